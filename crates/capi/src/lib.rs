@@ -1,0 +1,1 @@
+//! C ABI over the controller for a robot firmware image.

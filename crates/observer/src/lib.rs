@@ -1,0 +1,1 @@
+//! State estimation: posture, odometry, tilt and slope, delay compensation, partial feedback, backlash dead band (MATH.md section 10).

@@ -1,0 +1,44 @@
+//! `cargo xtask ...`: omnimpc's developer and user tasks.
+//!
+//! Each subcommand lives in its own module with an `Args` struct and a `run`
+//! function; this file only dispatches.
+
+use clap::{Parser, Subcommand};
+
+mod model;
+
+/// omnimpc tasks.
+#[derive(Parser, Debug)]
+#[command(name = "cargo xtask", version, about = "omnimpc developer and user tasks")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print the reduced model derived from the URDF (masses, heights, wheels, edges).
+    Model(model::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Model(args) => model::run(&args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error}");
+            let mut source = std::error::Error::source(error.as_ref());
+            while let Some(cause) = source {
+                eprintln!("  caused by: {cause}");
+                source = cause.source();
+            }
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// The error type every subcommand returns.
+pub type TaskError = Box<dyn std::error::Error + Send + Sync + 'static>;
