@@ -53,3 +53,49 @@ pub trait RobotDriver {
     /// Send actuator targets; the driver then advances one cycle.
     fn write_commands(&mut self, commands: &CommandFrame) -> Result<(), HwError>;
 }
+
+impl From<crate::FrameError> for HwError {
+    /// A frame that fails validation is an out-of-range value of the named
+    /// field (NaN and infinities keep their value, the bounds are the limits).
+    fn from(e: crate::FrameError) -> Self {
+        use crate::FrameError as F;
+        match e {
+            F::NotFinite {
+                frame,
+                field,
+                index,
+                device,
+                value,
+            } => HwError::OutOfRange {
+                field: format!("{frame}.{field}[{index}] ({device})"),
+                value,
+                min: f64::MIN,
+                max: f64::MAX,
+            },
+            F::OutOfRange {
+                frame,
+                field,
+                index,
+                device,
+                value,
+                min,
+                max,
+            } => HwError::OutOfRange {
+                field: format!("{frame}.{field}[{index}] ({device})"),
+                value,
+                min,
+                max,
+            },
+            F::BadLimit {
+                settings,
+                field,
+                value,
+            } => HwError::OutOfRange {
+                field: format!("{settings}.{field}"),
+                value,
+                min: 0.0,
+                max: f64::MAX,
+            },
+        }
+    }
+}

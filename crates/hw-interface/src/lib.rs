@@ -6,6 +6,11 @@
 //! computation, then [`RobotDriver::write_commands`]. A driver advances its
 //! clock by one [`RobotDriver::cycle_period_ns`] after each `write_commands`
 //! (a simulator steps its physics, a real driver waits for the next DCM cycle).
+//!
+//! Frames can be checked with [`SensorFrame::validate`] and
+//! [`CommandFrame::validate`] against [`SensorLimits`] / [`CommandLimits`].
+//! The NAOqi DCM key of every frame field is listed in `docs/dcm-keys.md`.
+//! Recording and replay live in [`log`].
 
 mod frames;
 
@@ -13,3 +18,9 @@ pub use frames::{CommandFrame, LEG_JOINT_NAMES, SensorFrame, WHEEL_NAMES};
 mod driver;
 
 pub use driver::{HwError, RobotDriver};
+mod limits;
+
+pub use limits::{
+    CommandLimits, FrameError, PEPPER_LEG_JOINT_LIMITS_RAD, STANDARD_GRAVITY_M_S2, SensorLimits,
+};
+pub mod log;

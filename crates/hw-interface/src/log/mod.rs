@@ -1,0 +1,30 @@
+//! MCAP recording and replay of the frames (format: `docs/log-format.md`).
+//!
+//! - [`McapLogWriter`] writes a log: `/sensors` and `/commands` frames plus
+//!   extra channels registered by the controller (diagnostics).
+//! - [`McapRecorder`] wraps any [`RobotDriver`](crate::RobotDriver) and records
+//!   every frame that passes through it.
+//! - [`read_log_bytes`] / [`read_log_file`] read a log, keeping every complete
+//!   message before any damage and reporting the damage with its byte offset.
+//! - [`McapReplay`] plays a log back as a [`RobotDriver`](crate::RobotDriver).
+//!
+//! Messages are JSON (every `f64` round-trips exactly), schemas are JSON
+//! schemas with versioned names, and `log_time = publish_time = timestamp_ns`:
+//! there is no wall clock anywhere, so a recording is reproducible byte for byte.
+
+mod error;
+mod reader;
+mod replay;
+mod schema;
+mod writer;
+
+pub use error::LogError;
+pub use reader::{LogRead, LoggedMessage, RecordedLog, read_log_bytes, read_log_file};
+pub use replay::McapReplay;
+pub use schema::{
+    COMMAND_FRAME_JSON_SCHEMA, COMMAND_FRAME_SCHEMA_NAME, COMMANDS_TOPIC, CYCLE_PERIOD_KEY,
+    FORMAT_VERSION, FORMAT_VERSION_KEY, LOG_METADATA_NAME, MESSAGE_ENCODING, PROFILE,
+    SCHEMA_ENCODING, SENSOR_FRAME_JSON_SCHEMA, SENSOR_FRAME_SCHEMA_NAME, SENSORS_TOPIC, TimeJson,
+    command_frame_json, parse_command_frame_json, parse_sensor_frame_json, sensor_frame_json,
+};
+pub use writer::{ChannelHandle, LIBRARY, McapLogWriter, McapRecorder};
