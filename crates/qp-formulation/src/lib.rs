@@ -2,6 +2,10 @@
 //! as dense QPs (MATH.md section 7), the solver interface, a real-time dense
 //! dual active-set solver and a clarabel backend.
 
+pub mod active_set;
+pub mod clarabel_backend;
 pub mod qp;
 
+pub use active_set::{ActiveSetSettings, ActiveSetSolver};
+pub use clarabel_backend::{ClarabelSettings, ClarabelSolver};
 pub use qp::{DenseQp, QpError, QpSolveInfo, QpSolver};

@@ -10,6 +10,7 @@
 //! changes only `g`, the bounds, `lower` and `upper`.
 
 use faer::Mat;
+use serde::{Deserialize, Serialize};
 
 /// A dense convex QP with simple bounds and two-sided general rows.
 #[derive(Clone, Debug)]
@@ -54,6 +55,204 @@ impl DenseQp {
     pub fn m(&self) -> usize {
         self.lower.len()
     }
+
+    /// Objective `1/2 x'Hx + g'x` at `x` (length n; extra entries are
+    /// ignored, missing ones read as zero).
+    pub fn objective(&self, x: &[f64]) -> f64 {
+        let n = self.n().min(x.len()).min(self.hessian.nrows());
+        let mut value = 0.0;
+        for j in 0..n {
+            let mut hx = 0.0;
+            for i in 0..n {
+                hx += self.hessian[(i, j)] * x[i];
+            }
+            value += x[j] * (0.5 * hx + self.gradient[j]);
+        }
+        value
+    }
+
+    /// Check that all dimensions agree and that no entry is NaN (infinite
+    /// entries are allowed only in the bounds, `lower` and `upper`).
+    /// `solver` names the caller in the error.
+    pub fn check(&self, solver: &'static str) -> Result<(), QpError> {
+        let n = self.n();
+        let m = self.m();
+        let bad = |detail: String| QpError::InvalidData { solver, detail };
+        if self.hessian.nrows() != n || self.hessian.ncols() != n {
+            return Err(bad(format!(
+                "hessian is {}x{}, gradient has length {n}",
+                self.hessian.nrows(),
+                self.hessian.ncols()
+            )));
+        }
+        if self.bounds_lower.len() != n || self.bounds_upper.len() != n {
+            return Err(bad(format!(
+                "bounds have lengths {}/{}, expected {n}",
+                self.bounds_lower.len(),
+                self.bounds_upper.len()
+            )));
+        }
+        if self.constraints.nrows() != m || self.constraints.ncols() != n || self.upper.len() != m {
+            return Err(bad(format!(
+                "constraints are {}x{}, lower/upper have lengths {m}/{}, expected {m}x{n}",
+                self.constraints.nrows(),
+                self.constraints.ncols(),
+                self.upper.len()
+            )));
+        }
+        for j in 0..n {
+            for i in 0..n {
+                if !self.hessian[(i, j)].is_finite() {
+                    return Err(bad(format!("hessian[({i}, {j})] is not finite")));
+                }
+            }
+        }
+        for j in 0..n {
+            for i in 0..m {
+                if !self.constraints[(i, j)].is_finite() {
+                    return Err(bad(format!("constraints[({i}, {j})] is not finite")));
+                }
+            }
+        }
+        self.check_vectors(solver)
+    }
+
+    /// The per-cycle part of [`check`](Self::check): `g` finite, no NaN in the
+    /// bounds, `lower`, `upper` (lengths assumed checked). Allocates only when
+    /// it returns an error.
+    pub fn check_vectors(&self, solver: &'static str) -> Result<(), QpError> {
+        let bad = |detail: String| QpError::InvalidData { solver, detail };
+        if let Some(j) = self.gradient.iter().position(|v| !v.is_finite()) {
+            return Err(bad(format!("gradient[{j}] is not finite")));
+        }
+        for (name, v) in [
+            ("bounds_lower", &self.bounds_lower),
+            ("bounds_upper", &self.bounds_upper),
+            ("lower", &self.lower),
+            ("upper", &self.upper),
+        ] {
+            if let Some(j) = v.iter().position(|v| v.is_nan()) {
+                return Err(bad(format!("{name}[{j}] is NaN")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Read the JSON export format
+    /// `{"n", "m", "H" (row-major n*n), "g", "C" (row-major m*n), "l", "u"}`
+    /// where `null` in `l`/`u` stands for `-inf`/`+inf`. The format has no
+    /// simple bounds: they come back infinite.
+    ///
+    /// ```
+    /// use omnimpc_qp_formulation::DenseQp;
+    /// let qp = DenseQp::from_json_str(
+    ///     r#"{"n":1,"m":1,"H":[2.0],"g":[-1.0],"C":[1.0],"l":[null],"u":[0.25]}"#,
+    /// )?;
+    /// assert_eq!(qp.upper, vec![0.25]);
+    /// assert!(qp.lower[0].is_infinite());
+    /// # Ok::<(), omnimpc_qp_formulation::QpError>(())
+    /// ```
+    pub fn from_json_str(text: &str) -> Result<Self, QpError> {
+        let raw: QpJson = serde_json::from_str(text).map_err(|e| QpError::Json {
+            detail: e.to_string(),
+        })?;
+        let (n, m) = (raw.n, raw.m);
+        let len = |field: &str, got: usize, want: usize| {
+            if got == want {
+                Ok(())
+            } else {
+                Err(QpError::Json {
+                    detail: format!("field {field:?} has {got} entries, expected {want}"),
+                })
+            }
+        };
+        let nn = n.checked_mul(n).ok_or_else(|| QpError::Json {
+            detail: format!("n = {n} is too large"),
+        })?;
+        let mn = m.checked_mul(n).ok_or_else(|| QpError::Json {
+            detail: format!("m = {m} times n = {n} is too large"),
+        })?;
+        len("H", raw.h.len(), nn)?;
+        len("g", raw.g.len(), n)?;
+        len("C", raw.c.len(), mn)?;
+        len("l", raw.l.len(), m)?;
+        len("u", raw.u.len(), m)?;
+        let mut qp = DenseQp::zeros(n, m);
+        qp.hessian = Mat::from_fn(n, n, |i, j| raw.h[i * n + j]);
+        qp.gradient = raw.g;
+        qp.constraints = Mat::from_fn(m, n, |i, j| raw.c[i * n + j]);
+        qp.lower = raw
+            .l
+            .iter()
+            .map(|v| v.unwrap_or(f64::NEG_INFINITY))
+            .collect();
+        qp.upper = raw.u.iter().map(|v| v.unwrap_or(f64::INFINITY)).collect();
+        Ok(qp)
+    }
+
+    /// Write the JSON export format of [`from_json_str`](Self::from_json_str).
+    /// Finite simple bounds are appended as unit rows of `C` (after the
+    /// general rows, in variable order), so the exported QP has the same
+    /// solution. Fails on non-finite `H`, `g` or `C` entries.
+    pub fn to_json_string(&self) -> Result<String, QpError> {
+        self.check("json").map_err(|e| QpError::Json {
+            detail: e.to_string(),
+        })?;
+        let n = self.n();
+        let bounded: Vec<usize> = (0..n)
+            .filter(|&j| self.bounds_lower[j].is_finite() || self.bounds_upper[j].is_finite())
+            .collect();
+        let m = self.m() + bounded.len();
+        let opt = |v: f64| if v.is_finite() { Some(v) } else { None };
+        let mut c = Vec::with_capacity(m * n);
+        for i in 0..self.m() {
+            c.extend((0..n).map(|j| self.constraints[(i, j)]));
+        }
+        for &k in &bounded {
+            c.extend((0..n).map(|j| if j == k { 1.0 } else { 0.0 }));
+        }
+        let raw = QpJson {
+            n,
+            m,
+            h: (0..n * n)
+                .map(|k| self.hessian[(k / n.max(1), k % n.max(1))])
+                .collect(),
+            g: self.gradient.clone(),
+            c,
+            l: self
+                .lower
+                .iter()
+                .copied()
+                .chain(bounded.iter().map(|&j| self.bounds_lower[j]))
+                .map(opt)
+                .collect(),
+            u: self
+                .upper
+                .iter()
+                .copied()
+                .chain(bounded.iter().map(|&j| self.bounds_upper[j]))
+                .map(opt)
+                .collect(),
+        };
+        serde_json::to_string(&raw).map_err(|e| QpError::Json {
+            detail: e.to_string(),
+        })
+    }
+}
+
+/// The JSON export format (field names as exported).
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct QpJson {
+    n: usize,
+    m: usize,
+    #[serde(rename = "H")]
+    h: Vec<f64>,
+    g: Vec<f64>,
+    #[serde(rename = "C")]
+    c: Vec<f64>,
+    l: Vec<Option<f64>>,
+    u: Vec<Option<f64>>,
 }
 
 /// What a solve reports besides the solution.
@@ -98,6 +297,29 @@ pub enum QpError {
         /// Solver name.
         solver: &'static str,
         /// What is wrong.
+        detail: String,
+    },
+    /// The backend stopped with a solution of reduced accuracy (clarabel's
+    /// "almost solved" statuses) and the settings do not accept it.
+    #[error("QP solved only to reduced accuracy ({solver}): {detail}")]
+    Inaccurate {
+        /// Solver name.
+        solver: &'static str,
+        /// The backend's status and residuals.
+        detail: String,
+    },
+    /// A solver setting is out of range.
+    #[error("invalid settings ({solver}): {detail}")]
+    Settings {
+        /// Solver name.
+        solver: &'static str,
+        /// Which setting and why.
+        detail: String,
+    },
+    /// The JSON export format could not be read or written.
+    #[error("QP JSON export format: {detail}")]
+    Json {
+        /// What is wrong, with the field name.
         detail: String,
     },
     /// Any other non-solved status of the backend.

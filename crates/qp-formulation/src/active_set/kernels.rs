@@ -1,0 +1,119 @@
+//! Small dense kernels of the active-set solver: dot products, axpy and Givens
+//! rotations on contiguous slices. Written as plain loops (four independent
+//! accumulators so the compiler can vectorise); they never allocate.
+
+/// `a . b` over the common length.
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [0.0f64; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut tail = 0.0;
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        tail += x * y;
+    }
+    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
+}
+
+/// `y += alpha x` over the common length.
+#[inline]
+pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// A plane rotation `[c s; -s c]` mapping `(a, b)` to `(r, 0)`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Givens {
+    pub(crate) c: f64,
+    pub(crate) s: f64,
+}
+
+impl Givens {
+    /// The rotation zeroing `b` against `a`, and `r = hypot(a, b) >= 0`.
+    #[inline]
+    pub(crate) fn new(a: f64, b: f64) -> (Self, f64) {
+        let r = a.hypot(b);
+        if r == 0.0 {
+            (Self { c: 1.0, s: 0.0 }, 0.0)
+        } else {
+            (Self { c: a / r, s: b / r }, r)
+        }
+    }
+
+    /// Apply to a pair of values.
+    #[inline]
+    pub(crate) fn apply(self, a: f64, b: f64) -> (f64, f64) {
+        (self.c * a + self.s * b, -self.s * a + self.c * b)
+    }
+
+    /// Apply to two vectors element-wise: `x <- c x + s y`, `y <- -s x + c y`.
+    #[inline]
+    pub(crate) fn apply_slices(self, x: &mut [f64], y: &mut [f64]) {
+        let (c, s) = (self.c, self.s);
+        for (xi, yi) in x.iter_mut().zip(y.iter_mut()) {
+            let (a, b) = (*xi, *yi);
+            *xi = c * a + s * b;
+            *yi = -s * a + c * b;
+        }
+    }
+}
+
+/// Rotate columns `j` and `j + 1` of a column-major matrix with `rows` rows.
+#[inline]
+pub(crate) fn rotate_adjacent_columns(data: &mut [f64], rows: usize, j: usize, g: Givens) {
+    let (left, right) = data.split_at_mut((j + 1) * rows);
+    let x = &mut left[j * rows..];
+    let y = &mut right[..rows];
+    g.apply_slices(x, y);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dot_matches_naive_sum_for_all_tail_lengths() {
+        for len in 0..11 {
+            let a: Vec<f64> = (0..len).map(|i| 1.0 + i as f64).collect();
+            let b: Vec<f64> = (0..len).map(|i| 2.0 - 0.5 * i as f64).collect();
+            let naive: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+            assert!((dot(&a, &b) - naive).abs() < 1e-12, "len {len}");
+        }
+    }
+
+    #[test]
+    fn givens_zeroes_second_entry_and_keeps_norm() {
+        let (g, r) = Givens::new(3.0, -4.0);
+        assert!((r - 5.0).abs() < 1e-15);
+        let (a, b) = g.apply(3.0, -4.0);
+        assert!((a - 5.0).abs() < 1e-15 && b.abs() < 1e-15);
+        let (g, r) = Givens::new(0.0, 0.0);
+        assert_eq!((g.c, g.s, r), (1.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn rotate_columns_is_orthogonal() {
+        // 2x3 column-major; rotate columns 1 and 2.
+        let mut m = vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let (g, _) = Givens::new(0.6, 0.8);
+        rotate_adjacent_columns(&mut m, 2, 1, g);
+        assert_eq!(&m[..2], &[1.0, 2.0]);
+        // column norms squared sum per row preserved: 3^2+5^2 = 34
+        assert!((m[2] * m[2] + m[4] * m[4] - 34.0).abs() < 1e-12);
+        assert!((m[2] - (0.6 * 3.0 + 0.8 * 5.0)).abs() < 1e-12);
+        assert!((m[4] - (-0.8 * 3.0 + 0.6 * 5.0)).abs() < 1e-12);
+        let mut v = vec![1.0, 2.0];
+        axpy(2.0, &[1.0, -1.0], &mut v);
+        assert_eq!(v, vec![3.0, 0.0]);
+    }
+}

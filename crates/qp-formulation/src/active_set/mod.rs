@@ -1,0 +1,1075 @@
+//! A real-time dense dual active-set QP solver (Goldfarb–Idnani).
+//!
+//! Every simple bound and general row is one constraint `a_k' x` in
+//! `[l_k, u_k]` (a bound is the unit row `e_j`, never stored as a row). A
+//! constraint in the working set is active at one side `sigma = +1` (lower,
+//! normal `a_k`, right-hand side `l_k`) or `sigma = -1` (upper, normal `-a_k`,
+//! right-hand side `-u_k`); written `n' x >= b` with a multiplier
+//! `lambda >= 0`. Rows with `l_k == u_k` are equalities: their multiplier has
+//! free sign and they are never dropped.
+//!
+//! With the Cholesky factor `H = L L'` (faer, once in
+//! [`prepare`](QpSolver::prepare)) and `J = L^{-T}` (so `J' H J = I`), the
+//! solver keeps `J~ = J Q` and an upper triangular `R` with
+//! `J~' N_A = [R; 0]` for the normals `N_A` of the `q` working-set
+//! constraints. Then, with `J~ = [J1 J2]`,
+//!
+//! * the minimiser on the working set is `x = J1 R^{-T} b_A - J2 J2' g` and its
+//!   multipliers are `lambda = R^{-1} (R^{-T} b_A + J1' g)`;
+//! * for a violated constraint `n_p`, with `d = J~' n_p`, the primal step
+//!   direction is `z = J2 d2` and the dual one `r = R^{-1} d1`;
+//! * adding a constraint zeroes `d[q+1..]` by Givens rotations of the columns
+//!   of `J~`, `O(n (n - q))`; dropping one restores the triangle of `R` by
+//!   Givens rotations, `O(n (q - k))`.
+//!
+//! `J~` and `R` depend on `H`, `C` and the working set only, not on `g`, `l`,
+//! `u`: they are the warm start. A solve recomputes `x` and `lambda` for the
+//! new data from the kept factorization (`O(n^2)`), drops constraints whose
+//! side became infinite and then, one at a time, inequality constraints with a
+//! negative multiplier, and continues with the dual iterations from that dual
+//! feasible point. Every [`ActiveSetSettings::refactor_interval`] warm solves
+//! the factorization is rebuilt from `J` for the kept working set, bounding
+//! the drift of the rotations.
+//!
+//! Degeneracy: a violated constraint whose normal is (numerically) in the span
+//! of the working set (`||d2|| <= dependency_tolerance * ||d||`) is never
+//! added; the solver takes the pure dual step that drops a blocking
+//! constraint, or, when no inequality multiplier blocks, reports
+//! [`QpError::Infeasible`] (the violated constraint is a nonnegative
+//! combination of active ones). Ties in the ratio test go to the lowest
+//! working-set position, ties in the choice of the violated constraint to the
+//! lowest index, so solves are deterministic. Every add/drop step counts
+//! against [`ActiveSetSettings::max_iterations`]
+//! ([`QpError::IterationLimit`]); a non-finite iterate gives
+//! [`QpError::Numerical`]. After any error the next solve starts cold.
+//!
+//! All buffers are sized in `prepare`; a successful `solve` allocates nothing
+//! (error messages do allocate their text).
+//!
+//! ```
+//! use faer::Mat;
+//! use omnimpc_qp_formulation::{ActiveSetSolver, DenseQp, QpSolver};
+//! // min x0^2 + x1^2 - 2 x0 - 2 x1  s.t.  x0 + x1 <= 1   ->  x = (0.5, 0.5)
+//! let mut qp = DenseQp::zeros(2, 1);
+//! qp.hessian = Mat::from_fn(2, 2, |i, j| if i == j { 2.0 } else { 0.0 });
+//! qp.gradient = vec![-2.0, -2.0];
+//! qp.constraints = Mat::from_fn(1, 2, |_, _| 1.0);
+//! qp.upper = vec![1.0];
+//! let mut solver = ActiveSetSolver::default();
+//! solver.prepare(&qp)?;
+//! solver.solve(&qp)?;
+//! assert!((solver.solution()[0] - 0.5).abs() < 1e-12);
+//! // multiplier of the row, negative at an upper side: H x + g = C' y
+//! assert!((solver.multipliers()[2] + 1.0).abs() < 1e-12);
+//! # Ok::<(), omnimpc_qp_formulation::QpError>(())
+//! ```
+
+mod kernels;
+
+use faer::Side;
+use faer::linalg::solvers::Llt;
+use serde::{Deserialize, Serialize};
+
+use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
+use kernels::{Givens, axpy, dot, rotate_adjacent_columns};
+
+const NAME: &str = "active-set";
+
+/// Settings of the active-set solver.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActiveSetSettings {
+    /// Cap on add/drop steps per solve, giving [`QpError::IterationLimit`].
+    /// Default `1000`.
+    pub max_iterations: usize,
+    /// A constraint counts as violated when `(l - a'x) / ||a||` (or
+    /// `(a'x - u) / ||a||`) exceeds this. Default `1e-9`.
+    pub primal_tolerance: f64,
+    /// A working-set multiplier below `-dual_tolerance` is dropped at the warm
+    /// start; between `-dual_tolerance` and 0 it is set to 0. Default `1e-10`.
+    pub dual_tolerance: f64,
+    /// A violated constraint is treated as linearly dependent on the working
+    /// set when `||d2|| <= dependency_tolerance * ||d||` (the part of its
+    /// normal outside the working set's span, in the metric of `H^{-1}`).
+    /// Default `1e-10`.
+    pub dependency_tolerance: f64,
+    /// Entries of the dual direction `r` at most this (relative to
+    /// `max |r|`) do not block the step. Default `1e-13`.
+    pub pivot_tolerance: f64,
+    /// Rebuild the factorization of the working set from `J` after this many
+    /// warm-started solves (0 = never). Default `1000`.
+    pub refactor_interval: usize,
+}
+
+impl Default for ActiveSetSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 1000,
+            primal_tolerance: 1e-9,
+            dual_tolerance: 1e-10,
+            dependency_tolerance: 1e-10,
+            pivot_tolerance: 1e-13,
+            refactor_interval: 1000,
+        }
+    }
+}
+
+impl ActiveSetSettings {
+    /// Check the settings: at least one iteration, tolerances finite and in
+    /// `[0, 1)` (the primal and dependency tolerances strictly positive).
+    pub fn validate(&self) -> Result<(), QpError> {
+        let bad = |detail: String| QpError::Settings {
+            solver: NAME,
+            detail,
+        };
+        if self.max_iterations == 0 {
+            return Err(bad("max_iterations must be at least 1".into()));
+        }
+        for (name, value, strict) in [
+            ("primal_tolerance", self.primal_tolerance, true),
+            ("dual_tolerance", self.dual_tolerance, false),
+            ("dependency_tolerance", self.dependency_tolerance, true),
+            ("pivot_tolerance", self.pivot_tolerance, false),
+        ] {
+            let low_ok = if strict { value > 0.0 } else { value >= 0.0 };
+            if !(low_ok && value < 1.0) {
+                return Err(bad(format!(
+                    "{name} must be in {}0, 1), got {value}",
+                    if strict { "(" } else { "[" }
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One working-set entry.
+#[derive(Clone, Copy, Debug, Default)]
+struct Active {
+    /// Constraint index: `0..n` bounds, `n..n+m` rows.
+    index: usize,
+    /// `+1` lower side, `-1` upper side.
+    side: f64,
+    /// `l == u`: free-sign multiplier, never dropped.
+    equality: bool,
+}
+
+/// The dense dual active-set solver (see the module documentation).
+pub struct ActiveSetSolver {
+    settings: ActiveSetSettings,
+    prepared: bool,
+    n: usize,
+    m: usize,
+    /// `J = L^{-T}`, column-major n x n.
+    j0: Vec<f64>,
+    /// `J~ = J Q`, column-major n x n.
+    jt: Vec<f64>,
+    /// `R`, column-major n x n, upper triangle of the leading q x q block.
+    r: Vec<f64>,
+    /// General rows, row-major m x n.
+    c: Vec<f64>,
+    /// `1 / ||a_k||` per constraint (1 for zero rows and for bounds).
+    inv_norm: Vec<f64>,
+    /// Working set, positions `0..q`.
+    active: Vec<Active>,
+    /// Multipliers of the working set, positions `0..q`.
+    lambda: Vec<f64>,
+    q: usize,
+    /// Per constraint: 0 inactive, +1 active at lower, -1 active at upper.
+    state: Vec<i8>,
+    x: Vec<f64>,
+    cx: Vec<f64>,
+    d: Vec<f64>,
+    z: Vec<f64>,
+    rv: Vec<f64>,
+    w: Vec<f64>,
+    y: Vec<f64>,
+    b_a: Vec<f64>,
+    multipliers: Vec<f64>,
+    warm: bool,
+    warm_solves: usize,
+}
+
+impl Default for ActiveSetSolver {
+    fn default() -> Self {
+        Self {
+            settings: ActiveSetSettings::default(),
+            prepared: false,
+            n: 0,
+            m: 0,
+            j0: Vec::new(),
+            jt: Vec::new(),
+            r: Vec::new(),
+            c: Vec::new(),
+            inv_norm: Vec::new(),
+            active: Vec::new(),
+            lambda: Vec::new(),
+            q: 0,
+            state: Vec::new(),
+            x: Vec::new(),
+            cx: Vec::new(),
+            d: Vec::new(),
+            z: Vec::new(),
+            rv: Vec::new(),
+            w: Vec::new(),
+            y: Vec::new(),
+            b_a: Vec::new(),
+            multipliers: Vec::new(),
+            warm: false,
+            warm_solves: 0,
+        }
+    }
+}
+
+/// How a solve ended inside the iteration (before mapping to [`QpError`]).
+enum Stop {
+    Infeasible {
+        index: usize,
+        side: f64,
+        violation: f64,
+    },
+    IterationLimit(usize),
+    NotFinite,
+}
+
+impl ActiveSetSolver {
+    /// A solver with `settings` (checked).
+    pub fn new(settings: ActiveSetSettings) -> Result<Self, QpError> {
+        settings.validate()?;
+        Ok(Self {
+            settings,
+            ..Self::default()
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &ActiveSetSettings {
+        &self.settings
+    }
+
+    /// Multipliers of the last solve, length `n + m` (bounds first, then
+    /// rows), signed so that `H x + g = y_bounds + C' y_rows`: positive at an
+    /// active lower side, negative at an active upper side, zero when inactive.
+    pub fn multipliers(&self) -> &[f64] {
+        &self.multipliers
+    }
+
+    /// Number of constraints in the working set after the last solve.
+    pub fn active_set_size(&self) -> usize {
+        self.q
+    }
+
+    /// Lower and upper value of constraint `k` in `qp`.
+    #[inline]
+    fn limits(&self, qp: &DenseQp, k: usize) -> (f64, f64) {
+        if k < self.n {
+            (qp.bounds_lower[k], qp.bounds_upper[k])
+        } else {
+            (qp.lower[k - self.n], qp.upper[k - self.n])
+        }
+    }
+
+    /// Right-hand side `b` of constraint `k` at `side`.
+    #[inline]
+    fn rhs(&self, qp: &DenseQp, k: usize, side: f64) -> f64 {
+        let (l, u) = self.limits(qp, k);
+        if side > 0.0 { l } else { -u }
+    }
+
+    /// `a_k' v`.
+    #[inline]
+    fn row_dot(&self, k: usize, v: &[f64]) -> f64 {
+        let n = self.n;
+        if k < n {
+            v[k]
+        } else {
+            dot(&self.c[(k - n) * n..(k - n + 1) * n], v)
+        }
+    }
+
+    /// `d = J~' (side a_k)`.
+    fn compute_d(&mut self, k: usize, side: f64) {
+        let n = self.n;
+        if k < n {
+            for col in 0..n {
+                self.d[col] = side * self.jt[col * n + k];
+            }
+        } else {
+            let row = &self.c[(k - n) * n..(k - n + 1) * n];
+            for col in 0..n {
+                self.d[col] = side * dot(&self.jt[col * n..(col + 1) * n], row);
+            }
+        }
+    }
+
+    /// `rv = R^{-1} v[0..q]` (back substitution, column oriented).
+    fn solve_r(&mut self, from_d: bool) {
+        let (n, q) = (self.n, self.q);
+        if from_d {
+            self.rv[..q].copy_from_slice(&self.d[..q]);
+        }
+        for j in (0..q).rev() {
+            let col = &self.r[j * n..j * n + j + 1];
+            let v = self.rv[j] / col[j];
+            self.rv[j] = v;
+            axpy(-v, &col[..j], &mut self.rv[..j]);
+        }
+    }
+
+    /// Add the constraint whose `d = J~' n_p` is in `self.d`, with multiplier
+    /// `lambda_p`. The caller has checked that it is independent (`q < n`).
+    fn add_constraint(&mut self, index: usize, side: f64, equality: bool, lambda_p: f64) {
+        let (n, q) = (self.n, self.q);
+        for j in (q + 1..n).rev() {
+            let b = self.d[j];
+            if b == 0.0 {
+                continue;
+            }
+            let (g, r) = Givens::new(self.d[j - 1], b);
+            self.d[j - 1] = r;
+            self.d[j] = 0.0;
+            rotate_adjacent_columns(&mut self.jt, n, j - 1, g);
+            let (w0, w1) = g.apply(self.w[j - 1], self.w[j]);
+            self.w[j - 1] = w0;
+            self.w[j] = w1;
+        }
+        self.r[q * n..q * n + q + 1].copy_from_slice(&self.d[..q + 1]);
+        self.active[q] = Active {
+            index,
+            side,
+            equality,
+        };
+        self.lambda[q] = lambda_p;
+        self.state[index] = if side > 0.0 { 1 } else { -1 };
+        self.q = q + 1;
+    }
+
+    /// Remove the working-set entry at position `k`.
+    fn drop_constraint(&mut self, k: usize) {
+        let (n, q) = (self.n, self.q);
+        self.state[self.active[k].index] = 0;
+        for pos in k..q - 1 {
+            self.active[pos] = self.active[pos + 1];
+            self.lambda[pos] = self.lambda[pos + 1];
+            // column pos+1 (entries 0..=pos+1) moves to column pos
+            self.r
+                .copy_within((pos + 1) * n..(pos + 1) * n + pos + 2, pos * n);
+        }
+        for j in k..q - 1 {
+            let (g, rr) = Givens::new(self.r[j * n + j], self.r[j * n + j + 1]);
+            self.r[j * n + j] = rr;
+            self.r[j * n + j + 1] = 0.0;
+            for col in j + 1..q - 1 {
+                let (a, b) = g.apply(self.r[col * n + j], self.r[col * n + j + 1]);
+                self.r[col * n + j] = a;
+                self.r[col * n + j + 1] = b;
+            }
+            rotate_adjacent_columns(&mut self.jt, n, j, g);
+            let (w0, w1) = g.apply(self.w[j], self.w[j + 1]);
+            self.w[j] = w0;
+            self.w[j + 1] = w1;
+        }
+        self.q = q - 1;
+    }
+
+    /// Start cold: `J~ = J`, empty working set.
+    fn cold(&mut self) {
+        self.jt.copy_from_slice(&self.j0);
+        for a in &self.active[..self.q] {
+            self.state[a.index] = 0;
+        }
+        self.q = 0;
+        self.warm_solves = 0;
+    }
+
+    /// Rebuild `J~`, `R` from `J` for the current working set (dropping any
+    /// entry that has become dependent, which cannot happen in exact
+    /// arithmetic).
+    fn refactor(&mut self) {
+        let q_old = self.q;
+        self.jt.copy_from_slice(&self.j0);
+        self.q = 0;
+        for pos in 0..q_old {
+            let entry = self.active[pos];
+            self.state[entry.index] = 0;
+            let lambda = self.lambda[pos];
+            if self.q >= self.n {
+                continue;
+            }
+            self.compute_d(entry.index, entry.side);
+            let total: f64 = dot(&self.d, &self.d);
+            let outside: f64 = dot(&self.d[self.q..], &self.d[self.q..]);
+            let tol = self.settings.dependency_tolerance;
+            if outside > tol * tol * total && total > 0.0 {
+                // `add_constraint` writes position self.q <= pos: entries
+                // after pos are read later, so nothing is overwritten early.
+                self.add_constraint(entry.index, entry.side, entry.equality, lambda);
+            }
+        }
+        self.warm_solves = 0;
+    }
+
+    /// Warm start for the data of `qp`: keep the factorization, recompute `x`
+    /// and the multipliers, drop what is no longer consistent.
+    fn warm_start(&mut self, qp: &DenseQp, iterations: &mut usize) -> Result<(), Stop> {
+        let n = self.n;
+        // Entries whose side became infinite no longer exist; refresh the
+        // equality flags.
+        let mut pos = 0;
+        while pos < self.q {
+            let entry = self.active[pos];
+            let (l, u) = self.limits(qp, entry.index);
+            let finite = if entry.side > 0.0 {
+                l.is_finite()
+            } else {
+                u.is_finite()
+            };
+            if finite {
+                self.active[pos].equality = l == u;
+                pos += 1;
+            } else {
+                self.drop_constraint(pos);
+            }
+        }
+        // w = J~' g
+        for col in 0..n {
+            self.w[col] = dot(&self.jt[col * n..(col + 1) * n], &qp.gradient);
+        }
+        loop {
+            let q = self.q;
+            for pos in 0..q {
+                let e = self.active[pos];
+                self.b_a[pos] = self.rhs(qp, e.index, e.side);
+            }
+            // y1 = R^{-T} b_A (forward substitution, R' lower triangular)
+            for i in 0..q {
+                let col = &self.r[i * n..i * n + i + 1];
+                self.y[i] = (self.b_a[i] - dot(&col[..i], &self.y[..i])) / col[i];
+            }
+            // lambda = R^{-1} (y1 + w1)
+            for i in 0..q {
+                self.rv[i] = self.y[i] + self.w[i];
+            }
+            self.solve_r(false);
+            let mut worst = -self.settings.dual_tolerance;
+            let mut worst_pos = None;
+            for pos in 0..q {
+                let v = self.rv[pos];
+                if !v.is_finite() {
+                    return Err(Stop::NotFinite);
+                }
+                if !self.active[pos].equality && v < worst {
+                    worst = v;
+                    worst_pos = Some(pos);
+                }
+            }
+            match worst_pos {
+                Some(pos) => {
+                    *iterations += 1;
+                    if *iterations > self.settings.max_iterations {
+                        return Err(Stop::IterationLimit(*iterations - 1));
+                    }
+                    self.drop_constraint(pos);
+                }
+                None => break,
+            }
+        }
+        let q = self.q;
+        for pos in 0..q {
+            let v = self.rv[pos];
+            self.lambda[pos] = if self.active[pos].equality {
+                v
+            } else {
+                v.max(0.0)
+            };
+        }
+        // x = J1 y1 - J2 w2
+        self.x.fill(0.0);
+        for col in 0..n {
+            let coef = if col < q { self.y[col] } else { -self.w[col] };
+            axpy(coef, &self.jt[col * n..(col + 1) * n], &mut self.x);
+        }
+        Ok(())
+    }
+
+    /// The most violated inactive constraint: `(index, side, scaled violation)`.
+    fn most_violated(&self, qp: &DenseQp) -> Option<(usize, f64, f64)> {
+        let tol = self.settings.primal_tolerance;
+        let mut best: Option<(usize, f64, f64)> = None;
+        let mut best_v = tol;
+        let n = self.n;
+        for k in 0..n + self.m {
+            if self.state[k] != 0 {
+                continue;
+            }
+            let (l, u) = self.limits(qp, k);
+            let v = if k < n { self.x[k] } else { self.cx[k - n] };
+            let s = self.inv_norm[k];
+            let low = (l - v) * s;
+            if low > best_v {
+                best_v = low;
+                best = Some((k, 1.0, low));
+            }
+            let up = (v - u) * s;
+            if up > best_v {
+                best_v = up;
+                best = Some((k, -1.0, up));
+            }
+        }
+        best
+    }
+
+    fn update_cx(&mut self) {
+        let n = self.n;
+        for i in 0..self.m {
+            self.cx[i] = dot(&self.c[i * n..(i + 1) * n], &self.x);
+        }
+    }
+
+    /// The dual iterations of Goldfarb–Idnani from the current dual feasible
+    /// working set.
+    fn iterate(&mut self, qp: &DenseQp, iterations: &mut usize) -> Result<(), Stop> {
+        let n = self.n;
+        let dep_tol2 = self.settings.dependency_tolerance * self.settings.dependency_tolerance;
+        loop {
+            if self.x.iter().any(|v| !v.is_finite()) {
+                return Err(Stop::NotFinite);
+            }
+            self.update_cx();
+            let Some((p, side, _)) = self.most_violated(qp) else {
+                return Ok(());
+            };
+            let (l, u) = self.limits(qp, p);
+            let equality = l == u;
+            let b_p = if side > 0.0 { l } else { -u };
+            let mut lambda_p = 0.0;
+            loop {
+                *iterations += 1;
+                if *iterations > self.settings.max_iterations {
+                    return Err(Stop::IterationLimit(*iterations - 1));
+                }
+                let q = self.q;
+                self.compute_d(p, side);
+                let total = dot(&self.d, &self.d);
+                let outside = dot(&self.d[q..], &self.d[q..]);
+                let dependent = q >= n || outside <= dep_tol2 * total;
+                // z = J2 d2
+                self.z.fill(0.0);
+                if !dependent {
+                    for col in q..n {
+                        let coef = self.d[col];
+                        if coef != 0.0 {
+                            axpy(coef, &self.jt[col * n..(col + 1) * n], &mut self.z);
+                        }
+                    }
+                }
+                // r = R^{-1} d1
+                self.solve_r(true);
+                let r_max = self.rv[..q].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let pivot = self.settings.pivot_tolerance * r_max;
+                let mut t1 = f64::INFINITY;
+                let mut k_block = None;
+                for pos in 0..q {
+                    let rp = self.rv[pos];
+                    if !self.active[pos].equality && rp > pivot && rp > 0.0 {
+                        let ratio = self.lambda[pos].max(0.0) / rp;
+                        if ratio < t1 {
+                            t1 = ratio;
+                            k_block = Some(pos);
+                        }
+                    }
+                }
+                let s_p = side * self.row_dot(p, &self.x) - b_p;
+                let t2 = if dependent {
+                    f64::INFINITY
+                } else {
+                    (-s_p / outside).max(0.0)
+                };
+                let Some(k) = k_block.filter(|_| t1 < t2) else {
+                    if t2.is_infinite() {
+                        return Err(Stop::Infeasible {
+                            index: p,
+                            side,
+                            violation: -s_p * self.inv_norm[p],
+                        });
+                    }
+                    // Full step: x moves onto constraint p, which joins.
+                    let t = t2;
+                    axpy(t, &self.z, &mut self.x);
+                    for pos in 0..q {
+                        self.lambda[pos] -= t * self.rv[pos];
+                    }
+                    lambda_p += t;
+                    self.add_constraint(p, side, equality, lambda_p);
+                    break;
+                };
+                // Partial step (primal + dual, or dual only when dependent):
+                // the blocking constraint k leaves.
+                let t = t1;
+                if !dependent {
+                    axpy(t, &self.z, &mut self.x);
+                }
+                for pos in 0..q {
+                    self.lambda[pos] -= t * self.rv[pos];
+                }
+                lambda_p += t;
+                self.lambda[k] = 0.0;
+                self.drop_constraint(k);
+            }
+        }
+    }
+
+    fn finish(&mut self, qp: &DenseQp) -> Result<f64, Stop> {
+        self.multipliers.fill(0.0);
+        let mut lambda_b = 0.0;
+        for pos in 0..self.q {
+            let e = self.active[pos];
+            let lam = self.lambda[pos];
+            if !lam.is_finite() {
+                return Err(Stop::NotFinite);
+            }
+            self.multipliers[e.index] = e.side * lam;
+            lambda_b += lam * self.rhs(qp, e.index, e.side);
+        }
+        if self.x.iter().any(|v| !v.is_finite()) {
+            return Err(Stop::NotFinite);
+        }
+        // At the KKT point x'Hx = sum lambda_i b_i - g'x.
+        let gx = dot(&qp.gradient, &self.x);
+        Ok(0.5 * (lambda_b + gx))
+    }
+
+    fn run(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, Stop> {
+        let mut iterations = 0;
+        if self.warm {
+            self.warm_solves += 1;
+            let interval = self.settings.refactor_interval;
+            if interval > 0 && self.warm_solves >= interval {
+                self.refactor();
+            }
+        } else {
+            self.cold();
+        }
+        self.warm_start(qp, &mut iterations)?;
+        self.iterate(qp, &mut iterations)?;
+        let objective = self.finish(qp)?;
+        Ok(QpSolveInfo {
+            iterations,
+            objective,
+        })
+    }
+}
+
+impl QpSolver for ActiveSetSolver {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn prepare(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        self.prepared = false;
+        self.warm = false;
+        qp.check(NAME)?;
+        let (n, m) = (qp.n(), qp.m());
+        for i in 0..n {
+            for j in 0..i {
+                let (a, b) = (qp.hessian[(i, j)], qp.hessian[(j, i)]);
+                if (a - b).abs() > 1e-12 * (1.0 + a.abs().max(b.abs())) {
+                    return Err(QpError::InvalidData {
+                        solver: NAME,
+                        detail: format!("hessian is not symmetric at ({i}, {j}): {a} vs {b}"),
+                    });
+                }
+            }
+        }
+        let llt = Llt::new(qp.hessian.as_ref(), Side::Lower).map_err(|e| QpError::NotConvex {
+            solver: NAME,
+            detail: format!("Cholesky factorization failed: {e:?}"),
+        })?;
+        let l = llt.L();
+        // J = L^{-T}: solve L' J = I column by column (J upper triangular).
+        self.j0.clear();
+        self.j0.resize(n * n, 0.0);
+        for col in 0..n {
+            // back substitution: L' is upper triangular with (L')[i][k] = L[k][i]
+            for i in (0..=col).rev() {
+                let mut s = if i == col { 1.0 } else { 0.0 };
+                for k in i + 1..=col {
+                    s -= l[(k, i)] * self.j0[col * n + k];
+                }
+                self.j0[col * n + i] = s / l[(i, i)];
+            }
+        }
+        if self.j0.iter().any(|v| !v.is_finite()) {
+            return Err(QpError::NotConvex {
+                solver: NAME,
+                detail: "inverse Cholesky factor is not finite".into(),
+            });
+        }
+        self.c.clear();
+        self.c.reserve(m * n);
+        for i in 0..m {
+            self.c.extend((0..n).map(|j| qp.constraints[(i, j)]));
+        }
+        self.inv_norm.clear();
+        self.inv_norm.resize(n + m, 1.0);
+        for i in 0..m {
+            let norm = dot(&self.c[i * n..(i + 1) * n], &self.c[i * n..(i + 1) * n]).sqrt();
+            if norm > 0.0 {
+                self.inv_norm[n + i] = 1.0 / norm;
+            }
+        }
+        self.n = n;
+        self.m = m;
+        let vec_n = |v: &mut Vec<f64>| {
+            v.clear();
+            v.resize(n, 0.0);
+        };
+        self.jt.clear();
+        self.jt.resize(n * n, 0.0);
+        self.r.clear();
+        self.r.resize(n * n, 0.0);
+        self.active.clear();
+        self.active.resize(n, Active::default());
+        for v in [
+            &mut self.lambda,
+            &mut self.x,
+            &mut self.d,
+            &mut self.z,
+            &mut self.rv,
+            &mut self.w,
+            &mut self.y,
+            &mut self.b_a,
+        ] {
+            vec_n(v);
+        }
+        self.cx.clear();
+        self.cx.resize(m, 0.0);
+        self.multipliers.clear();
+        self.multipliers.resize(n + m, 0.0);
+        self.state.clear();
+        self.state.resize(n + m, 0);
+        self.q = 0;
+        self.warm_solves = 0;
+        self.prepared = true;
+        Ok(())
+    }
+
+    fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
+        if !self.prepared {
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: "solve called before a successful prepare".into(),
+            });
+        }
+        let (n, m) = (self.n, self.m);
+        if qp.gradient.len() != n
+            || qp.bounds_lower.len() != n
+            || qp.bounds_upper.len() != n
+            || qp.lower.len() != m
+            || qp.upper.len() != m
+        {
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: format!(
+                    "QP has n = {}, m = {}, prepared for n = {n}, m = {m}",
+                    qp.n(),
+                    qp.m()
+                ),
+            });
+        }
+        qp.check_vectors(NAME)?;
+        for k in 0..n + m {
+            let (l, u) = self.limits(qp, k);
+            if l > u {
+                let (what, index) = if k < n { ("bound", k) } else { ("row", k - n) };
+                self.warm = false;
+                return Err(QpError::Infeasible {
+                    solver: NAME,
+                    detail: format!("{what} {index}: lower {l} > upper {u}"),
+                });
+            }
+        }
+        match self.run(qp) {
+            Ok(info) => {
+                self.warm = true;
+                Ok(info)
+            }
+            Err(stop) => {
+                self.warm = false;
+                Err(match stop {
+                    Stop::Infeasible {
+                        index,
+                        side,
+                        violation,
+                    } => {
+                        let (what, i) = if index < n {
+                            ("bound", index)
+                        } else {
+                            ("row", index - n)
+                        };
+                        QpError::Infeasible {
+                            solver: NAME,
+                            detail: format!(
+                                "{what} {i} ({} side) is violated by {violation:.3e} and its \
+                                 normal is a nonnegative combination of the active constraints",
+                                if side > 0.0 { "lower" } else { "upper" }
+                            ),
+                        }
+                    }
+                    Stop::IterationLimit(iterations) => QpError::IterationLimit {
+                        solver: NAME,
+                        iterations,
+                    },
+                    Stop::NotFinite => QpError::Numerical {
+                        solver: NAME,
+                        detail: "non-finite iterate (solution or multiplier)".into(),
+                    },
+                })
+            }
+        }
+    }
+
+    fn solution(&self) -> &[f64] {
+        &self.x
+    }
+
+    fn reset_warm_start(&mut self) {
+        self.warm = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+
+    fn spd(n: usize) -> Mat<f64> {
+        // A fixed SPD matrix: tridiagonal 4 on the diagonal, 1 off it.
+        Mat::from_fn(n, n, |i, j| {
+            if i == j {
+                4.0
+            } else if i.abs_diff(j) == 1 {
+                1.0
+            } else {
+                0.0
+            }
+        })
+    }
+
+    fn solve(qp: &DenseQp) -> (ActiveSetSolver, Result<QpSolveInfo, QpError>) {
+        let mut s = ActiveSetSolver::default();
+        s.prepare(qp).unwrap();
+        let r = s.solve(qp);
+        (s, r)
+    }
+
+    #[test]
+    fn unconstrained_minimum_is_minus_h_inverse_g() {
+        let n = 5;
+        let mut qp = DenseQp::zeros(n, 0);
+        qp.hessian = spd(n);
+        let xs = [1.0, -2.0, 0.5, 3.0, -1.0];
+        // g = -H x*  so that x* = -H^{-1} g
+        qp.gradient = (0..n)
+            .map(|i| -(0..n).map(|j| qp.hessian[(i, j)] * xs[j]).sum::<f64>())
+            .collect();
+        let (s, r) = solve(&qp);
+        let info = r.unwrap();
+        for i in 0..n {
+            assert!((s.solution()[i] - xs[i]).abs() < 1e-12, "{i}");
+        }
+        assert!((info.objective - qp.objective(&xs)).abs() < 1e-10);
+        assert_eq!(info.iterations, 0);
+    }
+
+    #[test]
+    fn one_active_row_by_hand() {
+        // min 1/2 |x - p|^2, p = (2, 1), s.t. x0 + 2 x1 <= 1.
+        // Projection: x = p - t (1, 2), t = (p0 + 2 p1 - 1) / 5 = 3/5.
+        let mut qp = DenseQp::zeros(2, 1);
+        qp.hessian = Mat::identity(2, 2);
+        qp.gradient = vec![-2.0, -1.0];
+        qp.constraints = Mat::from_fn(1, 2, |_, j| [1.0, 2.0][j]);
+        qp.upper = vec![1.0];
+        let (s, r) = solve(&qp);
+        r.unwrap();
+        assert!((s.solution()[0] - (2.0 - 0.6)).abs() < 1e-12);
+        assert!((s.solution()[1] - (1.0 - 1.2)).abs() < 1e-12);
+        assert!((s.multipliers()[2] + 0.6).abs() < 1e-12);
+        // The same row as a lower side with the opposite sign gives the same x.
+        qp.constraints = Mat::from_fn(1, 2, |_, j| [-1.0, -2.0][j]);
+        qp.upper = vec![f64::INFINITY];
+        qp.lower = vec![-1.0];
+        let (s, r) = solve(&qp);
+        r.unwrap();
+        assert!((s.solution()[1] - (1.0 - 1.2)).abs() < 1e-12);
+        assert!((s.multipliers()[2] - 0.6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn box_qp_with_diagonal_hessian_is_a_clamp() {
+        let n = 6;
+        let mut qp = DenseQp::zeros(n, 0);
+        let h = [1.0, 2.0, 0.5, 3.0, 1.5, 4.0];
+        qp.hessian = Mat::from_fn(n, n, |i, j| if i == j { h[i] } else { 0.0 });
+        qp.gradient = vec![-3.0, 4.0, 0.1, -0.3, 6.0, 0.0];
+        qp.bounds_lower = vec![-1.0; n];
+        qp.bounds_upper = vec![1.0, 1.0, 1.0, 1.0, f64::INFINITY, 1.0];
+        qp.bounds_lower[4] = -10.0;
+        let (s, r) = solve(&qp);
+        r.unwrap();
+        for i in 0..n {
+            let free = -qp.gradient[i] / h[i];
+            let expect = free.clamp(qp.bounds_lower[i], qp.bounds_upper[i]);
+            assert!((s.solution()[i] - expect).abs() < 1e-12, "{i}");
+        }
+    }
+
+    #[test]
+    fn equality_row_and_two_sided_rows() {
+        // min 1/2|x|^2 - x0 s.t. x0 + x1 + x2 = 3 (equality), 0 <= x1 - x2 <= 0.5
+        // Without the two-sided row: x = p - t 1 with p = (1,0,0), t = -2/3
+        // -> (5/3, 2/3, 2/3): x1 - x2 = 0 inside [0, 0.5].
+        let mut qp = DenseQp::zeros(3, 2);
+        qp.hessian = Mat::identity(3, 3);
+        qp.gradient = vec![-1.0, 0.0, 0.0];
+        qp.constraints = Mat::from_fn(2, 3, |i, j| [[1.0, 1.0, 1.0], [0.0, 1.0, -1.0]][i][j]);
+        qp.lower = vec![3.0, 0.0];
+        qp.upper = vec![3.0, 0.5];
+        let (mut s, r) = solve(&qp);
+        r.unwrap();
+        let x = s.solution().to_vec();
+        assert!((x[0] - 5.0 / 3.0).abs() < 1e-12 && (x[1] - 2.0 / 3.0).abs() < 1e-12);
+        // Push x1 up: gradient -2 on x1 -> unconstrained in the plane would
+        // give x1 - x2 = 2 > 0.5: the upper side becomes active.
+        qp.gradient = vec![-1.0, -2.0, 0.0];
+        s.solve(&qp).unwrap();
+        let x = s.solution();
+        assert!((x[0] + x[1] + x[2] - 3.0).abs() < 1e-12);
+        assert!((x[1] - x[2] - 0.5).abs() < 1e-12);
+        // closed form: minimise with both rows as equalities; stationarity
+        // x = p + a e + b f, e = (1,1,1), f = (0,1,-1), p = (1,2,0):
+        // e.x = 3 -> 3 + 3a = 3 -> a = 0; f.x = 0.5 -> 2 + 2b = 0.5 -> b = -0.75
+        assert!((x[0] - 1.0).abs() < 1e-12);
+        assert!((x[1] - 1.25).abs() < 1e-12);
+        assert!((s.multipliers()[4] + 0.75).abs() < 1e-12);
+    }
+
+    #[test]
+    fn contradictory_rows_are_infeasible() {
+        let mut qp = DenseQp::zeros(2, 2);
+        qp.hessian = Mat::identity(2, 2);
+        qp.constraints = Mat::from_fn(2, 2, |i, _| if i == 0 { 1.0 } else { 2.0 });
+        qp.lower = vec![1.0, f64::NEG_INFINITY];
+        qp.upper = vec![f64::INFINITY, 1.0]; // x0+x1 >= 1 and 2(x0+x1) <= 1
+        let (_, r) = solve(&qp);
+        assert!(matches!(r, Err(QpError::Infeasible { .. })), "{r:?}");
+        // l > u directly
+        qp.lower = vec![1.0, 2.0];
+        qp.upper = vec![f64::INFINITY, 1.0];
+        let (_, r) = solve(&qp);
+        assert!(matches!(r, Err(QpError::Infeasible { .. })), "{r:?}");
+    }
+
+    #[test]
+    fn duplicated_row_is_handled_by_the_dual_step() {
+        // The same row three times (degenerate): x0 + x1 >= 2 with H = I, g = 0.
+        let mut qp = DenseQp::zeros(2, 3);
+        qp.hessian = Mat::identity(2, 2);
+        qp.constraints = Mat::from_fn(3, 2, |i, _| 1.0 + i as f64);
+        qp.lower = vec![2.0, 4.0, 6.0];
+        let (s, r) = solve(&qp);
+        r.unwrap();
+        assert!((s.solution()[0] - 1.0).abs() < 1e-12);
+        assert!((s.solution()[1] - 1.0).abs() < 1e-12);
+        assert_eq!(s.active_set_size(), 1);
+    }
+
+    #[test]
+    fn iteration_cap_and_not_convex_and_bad_dimensions() {
+        let mut qp = DenseQp::zeros(3, 0);
+        qp.hessian = Mat::identity(3, 3);
+        qp.gradient = vec![-5.0; 3];
+        qp.bounds_upper = vec![1.0; 3];
+        let mut s = ActiveSetSolver::new(ActiveSetSettings {
+            max_iterations: 2,
+            ..ActiveSetSettings::default()
+        })
+        .unwrap();
+        s.prepare(&qp).unwrap();
+        assert!(matches!(
+            s.solve(&qp),
+            Err(QpError::IterationLimit { iterations: 2, .. })
+        ));
+        let mut bad = qp.clone();
+        bad.hessian[(2, 2)] = -1.0;
+        assert!(matches!(s.prepare(&bad), Err(QpError::NotConvex { .. })));
+        // after a failed prepare, solve is refused
+        assert!(matches!(s.solve(&qp), Err(QpError::InvalidData { .. })));
+        s.prepare(&qp).unwrap();
+        let mut short = qp.clone();
+        short.gradient.pop();
+        assert!(matches!(s.solve(&short), Err(QpError::InvalidData { .. })));
+        let mut nan = qp.clone();
+        nan.bounds_upper[1] = f64::NAN;
+        assert!(matches!(s.solve(&nan), Err(QpError::InvalidData { .. })));
+    }
+
+    #[test]
+    fn settings_validate_and_serde_defaults() {
+        assert!(ActiveSetSettings::default().validate().is_ok());
+        for bad in [
+            ActiveSetSettings {
+                max_iterations: 0,
+                ..Default::default()
+            },
+            ActiveSetSettings {
+                primal_tolerance: 0.0,
+                ..Default::default()
+            },
+            ActiveSetSettings {
+                dual_tolerance: f64::NAN,
+                ..Default::default()
+            },
+        ] {
+            assert!(matches!(bad.validate(), Err(QpError::Settings { .. })));
+            assert!(ActiveSetSolver::new(bad).is_err());
+        }
+        let s: ActiveSetSettings = serde_json::from_str(r#"{"max_iterations": 7}"#).unwrap();
+        assert_eq!(s.max_iterations, 7);
+        assert_eq!(s.refactor_interval, 1000);
+        assert!(serde_json::from_str::<ActiveSetSettings>(r#"{"max_iter": 7}"#).is_err());
+    }
+
+    #[test]
+    fn refactor_keeps_the_answer() {
+        let n = 4;
+        let mut qp = DenseQp::zeros(n, 2);
+        qp.hessian = spd(n);
+        qp.gradient = vec![-3.0, -1.0, 2.0, -4.0];
+        qp.constraints = Mat::from_fn(2, n, |i, j| ((i + 1) * (j + 2)) as f64 * 0.1 + 0.3);
+        qp.upper = vec![0.2, 0.1];
+        qp.bounds_lower = vec![-0.5; n];
+        let mut every = ActiveSetSolver::new(ActiveSetSettings {
+            refactor_interval: 1,
+            ..Default::default()
+        })
+        .unwrap();
+        let mut never = ActiveSetSolver::new(ActiveSetSettings {
+            refactor_interval: 0,
+            ..Default::default()
+        })
+        .unwrap();
+        every.prepare(&qp).unwrap();
+        never.prepare(&qp).unwrap();
+        for step in 0..5 {
+            qp.gradient[0] += 0.3 * step as f64;
+            qp.upper[1] -= 0.05;
+            every.solve(&qp).unwrap();
+            never.solve(&qp).unwrap();
+            for i in 0..n {
+                assert!((every.solution()[i] - never.solution()[i]).abs() < 1e-10);
+            }
+        }
+    }
+}
