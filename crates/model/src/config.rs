@@ -231,9 +231,19 @@ impl RobotSettings {
     /// Check ranges.
     pub fn validate(&self) -> Result<(), ModelError> {
         if let Some(r) = self.wheel_radius_m {
-            check("robot.wheel_radius_m", r, r > 0.0 && r < 1.0, "must be in (0, 1) m")?;
+            check(
+                "robot.wheel_radius_m",
+                r,
+                r > 0.0 && r < 1.0,
+                "must be in (0, 1) m",
+            )?;
         }
-        check("robot.gravity_m_s2", self.gravity_m_s2, self.gravity_m_s2 > 0.0, "must be > 0")?;
+        check(
+            "robot.gravity_m_s2",
+            self.gravity_m_s2,
+            self.gravity_m_s2 > 0.0,
+            "must be > 0",
+        )?;
         check(
             "robot.torso_pitch_rad",
             self.torso_pitch_rad,
@@ -293,7 +303,10 @@ impl LimitSettings {
             ("limits.base_acceleration_m_s2", self.base_acceleration_m_s2),
             ("limits.base_jerk_m_s3", self.base_jerk_m_s3),
             ("limits.yaw_rate_rad_s", self.yaw_rate_rad_s),
-            ("limits.yaw_acceleration_rad_s2", self.yaw_acceleration_rad_s2),
+            (
+                "limits.yaw_acceleration_rad_s2",
+                self.yaw_acceleration_rad_s2,
+            ),
             ("limits.wheel_speed_rad_s", self.wheel_speed_rad_s),
             ("limits.body_offset_x_m", self.body_offset_x_m),
             ("limits.body_offset_y_m", self.body_offset_y_m),
@@ -325,7 +338,12 @@ impl WeightSettings {
         ] {
             check(key, v, v >= 0.0, "must be >= 0")?;
         }
-        check("weights.jerk", self.jerk, self.jerk > 0.0, "must be > 0 (keeps the QP strictly convex)")?;
+        check(
+            "weights.jerk",
+            self.jerk,
+            self.jerk > 0.0,
+            "must be > 0 (keeps the QP strictly convex)",
+        )?;
         check("weights.slack", self.slack, self.slack > 0.0, "must be > 0")
     }
 }
@@ -335,7 +353,12 @@ impl SupportSettings {
     /// when the robot model is built).
     pub fn validate(&self) -> Result<(), ModelError> {
         for (k, &m) in self.edge_margins_m.iter().enumerate() {
-            check(&format!("support.edge_margins_m[{k}]"), m, (0.0..0.2).contains(&m), "must be in [0, 0.2) m")?;
+            check(
+                &format!("support.edge_margins_m[{k}]"),
+                m,
+                (0.0..0.2).contains(&m),
+                "must be in [0, 0.2) m",
+            )?;
         }
         Ok(())
     }

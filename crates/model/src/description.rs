@@ -4,7 +4,10 @@ use crate::error::ModelError;
 use crate::spatial::{Transform, Vec3, norm, scale};
 
 /// The URDF of Pepper written by this project (`data/pepper.urdf`), embedded.
-pub const PEPPER_URDF: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.urdf"));
+pub const PEPPER_URDF: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../data/pepper.urdf"
+));
 
 /// Source name used in errors for the embedded URDF.
 pub const BUILTIN_SOURCE: &str = "<built-in data/pepper.urdf>";
@@ -141,7 +144,10 @@ impl RobotDescription {
             let element = format!("link '{}'", link.name);
             let mass = link.inertial.mass.value;
             if !mass.is_finite() || mass < 0.0 {
-                return Err(err(element, format!("mass {mass} kg is negative or not finite")));
+                return Err(err(
+                    element,
+                    format!("mass {mass} kg is negative or not finite"),
+                ));
             }
             let com = link.inertial.origin.xyz.0;
             if com.iter().any(|v| !v.is_finite()) {
@@ -150,10 +156,14 @@ impl RobotDescription {
             let i = &link.inertial.inertia;
             let inertia = [i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz];
             if inertia.iter().any(|v| !v.is_finite()) || i.ixx < 0.0 || i.iyy < 0.0 || i.izz < 0.0 {
-                return Err(err(element, "inertia has a negative or non-finite diagonal".into()));
+                return Err(err(
+                    element,
+                    "inertia has a negative or non-finite diagonal".into(),
+                ));
             }
             let collision_radius_m = link.collision.iter().find_map(|c| match c.geometry {
-                urdf_rs::Geometry::Sphere { radius } | urdf_rs::Geometry::Cylinder { radius, .. } => Some(radius),
+                urdf_rs::Geometry::Sphere { radius }
+                | urdf_rs::Geometry::Cylinder { radius, .. } => Some(radius),
                 _ => None,
             });
             links.push(LinkInfo {
@@ -179,15 +189,31 @@ impl RobotDescription {
                 urdf_rs::JointType::Revolute => JointKind::Revolute,
                 urdf_rs::JointType::Continuous => JointKind::Continuous,
                 ref other => {
-                    return Err(err(element, format!("joint type {other:?} is not supported (fixed, revolute, continuous)")));
+                    return Err(err(
+                        element,
+                        format!(
+                            "joint type {other:?} is not supported (fixed, revolute, continuous)"
+                        ),
+                    ));
                 }
             };
-            let parent = link_index(&joint.parent.link)
-                .ok_or_else(|| err(element.clone(), format!("parent link '{}' does not exist", joint.parent.link)))?;
-            let child = link_index(&joint.child.link)
-                .ok_or_else(|| err(element.clone(), format!("child link '{}' does not exist", joint.child.link)))?;
+            let parent = link_index(&joint.parent.link).ok_or_else(|| {
+                err(
+                    element.clone(),
+                    format!("parent link '{}' does not exist", joint.parent.link),
+                )
+            })?;
+            let child = link_index(&joint.child.link).ok_or_else(|| {
+                err(
+                    element.clone(),
+                    format!("child link '{}' does not exist", joint.child.link),
+                )
+            })?;
             if parent_joint[child].is_some() {
-                return Err(err(element, format!("link '{}' has two parent joints", joint.child.link)));
+                return Err(err(
+                    element,
+                    format!("link '{}' has two parent joints", joint.child.link),
+                ));
             }
             parent_joint[child] = Some(joints.len());
             let xyz = joint.origin.xyz.0;
@@ -209,7 +235,10 @@ impl RobotDescription {
                 _ => (f64::NEG_INFINITY, f64::INFINITY),
             };
             if kind == JointKind::Revolute && !(lower <= upper) {
-                return Err(err(element, format!("limits lower {lower} > upper {upper}")));
+                return Err(err(
+                    element,
+                    format!("limits lower {lower} > upper {upper}"),
+                ));
             }
             joints.push(JointInfo {
                 name: joint.name.clone(),
@@ -224,10 +253,15 @@ impl RobotDescription {
                 effort_n_m: joint.limit.effort,
             });
         }
-        let roots: Vec<usize> = (0..links.len()).filter(|&l| parent_joint[l].is_none()).collect();
+        let roots: Vec<usize> = (0..links.len())
+            .filter(|&l| parent_joint[l].is_none())
+            .collect();
         if roots.len() != 1 {
             let names: Vec<&str> = roots.iter().map(|&r| links[r].name.as_str()).collect();
-            return Err(err("robot".into(), format!("must be one tree with one root link; roots: {names:?}")));
+            return Err(err(
+                "robot".into(),
+                format!("must be one tree with one root link; roots: {names:?}"),
+            ));
         }
         let root = roots[0];
         // Parents before children; a cycle leaves links unreached.
@@ -246,7 +280,10 @@ impl RobotDescription {
             }
         }
         if topological_order.len() != links.len() {
-            return Err(err("robot".into(), "joints form a cycle or leave links disconnected".into()));
+            return Err(err(
+                "robot".into(),
+                "joints form a cycle or leave links disconnected".into(),
+            ));
         }
         Ok(Self {
             source_name: source_name.to_string(),
@@ -261,22 +298,28 @@ impl RobotDescription {
 
     /// Index of the link named `name`; the error names the setting that needed it.
     pub fn link(&self, name: &str, needed_for: &str) -> Result<usize, ModelError> {
-        self.links.iter().position(|l| l.name == name).ok_or_else(|| ModelError::Missing {
-            source_name: self.source_name.clone(),
-            kind: "link",
-            name: name.to_string(),
-            needed_for: needed_for.to_string(),
-        })
+        self.links
+            .iter()
+            .position(|l| l.name == name)
+            .ok_or_else(|| ModelError::Missing {
+                source_name: self.source_name.clone(),
+                kind: "link",
+                name: name.to_string(),
+                needed_for: needed_for.to_string(),
+            })
     }
 
     /// Index of the joint named `name`; the error names the setting that needed it.
     pub fn joint(&self, name: &str, needed_for: &str) -> Result<usize, ModelError> {
-        self.joints.iter().position(|j| j.name == name).ok_or_else(|| ModelError::Missing {
-            source_name: self.source_name.clone(),
-            kind: "joint",
-            name: name.to_string(),
-            needed_for: needed_for.to_string(),
-        })
+        self.joints
+            .iter()
+            .position(|j| j.name == name)
+            .ok_or_else(|| ModelError::Missing {
+                source_name: self.source_name.clone(),
+                kind: "joint",
+                name: name.to_string(),
+                needed_for: needed_for.to_string(),
+            })
     }
 
     /// Poses of every link in the root frame for the joint positions given by

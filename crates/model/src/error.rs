@@ -63,9 +63,7 @@ pub enum ModelError {
         problem: String,
     },
     /// The leg inverse kinematics has no solution within the joint limits.
-    #[error(
-        "leg IK: target c - b = ({target_x_m:.4}, {target_y_m:.4}) m out of reach: {reason}"
-    )]
+    #[error("leg IK: target c - b = ({target_x_m:.4}, {target_y_m:.4}) m out of reach: {reason}")]
     OutOfReach {
         /// Requested forward offset of the upper body from the base (m).
         target_x_m: f64,
@@ -83,7 +81,9 @@ pub enum ModelError {
         value: f64,
     },
     /// The wheel geometry makes the omniwheel map singular.
-    #[error("omniwheel map is singular (determinant {determinant:e}): the wheels' drive lines are concurrent or parallel")]
+    #[error(
+        "omniwheel map is singular (determinant {determinant:e}): the wheels' drive lines are concurrent or parallel"
+    )]
     SingularWheelMap {
         /// The map's determinant.
         determinant: f64,

@@ -114,15 +114,23 @@ impl LegKinematics {
                 ));
             }
             if description.joints[j].kind != JointKind::Revolute {
-                return Err(description.error(format!("joint '{}'", leg_joints[k]), "a leg joint must be revolute"));
+                return Err(description.error(
+                    format!("joint '{}'", leg_joints[k]),
+                    "a leg joint must be revolute",
+                ));
             }
         }
-        let base_position = path.iter().position(|&j| j == base_joint_index).ok_or_else(|| {
-            description.error(
-                format!("joint '{base_joint}'"),
-                format!("robot.base_joint is not on the path from the root link to '{ground_frame}'"),
-            )
-        })?;
+        let base_position = path
+            .iter()
+            .position(|&j| j == base_joint_index)
+            .ok_or_else(|| {
+                description.error(
+                    format!("joint '{base_joint}'"),
+                    format!(
+                        "robot.base_joint is not on the path from the root link to '{ground_frame}'"
+                    ),
+                )
+            })?;
         if base_position + 1 != path.len() {
             return Err(description.error(
                 format!("joint '{base_joint}'"),
@@ -136,7 +144,10 @@ impl LegKinematics {
         for &j in &path {
             let joint = &description.joints[j];
             let previous = segment_frames[segment_frames.len() - 1];
-            let fixed_before = previous.inverse().compose(&zero[joint.parent]).compose(&joint.origin);
+            let fixed_before = previous
+                .inverse()
+                .compose(&zero[joint.parent])
+                .compose(&joint.origin);
             let leg_index = leg_joint_index.iter().position(|&x| x == j).unwrap_or(0);
             chain.push(ChainJoint {
                 fixed_before,
@@ -160,12 +171,18 @@ impl LegKinematics {
             if link.mass_kg == 0.0 {
                 continue;
             }
-            let segment = path.iter().filter(|&&j| description.is_ancestor(description.joints[j].child, l)).count();
+            let segment = path
+                .iter()
+                .filter(|&&j| description.is_ancestor(description.joints[j].child, l))
+                .count();
             let com_root = zero[l].apply(link.com_m);
             let com_in_segment_m = segment_frames[segment].apply_inverse(com_root);
             let is_base = segment >= base_first_segment;
             let group = match link_group {
-                Some(groups) => groups.get(l).copied().unwrap_or(if is_base { 0 } else { 1 }),
+                Some(groups) => groups
+                    .get(l)
+                    .copied()
+                    .unwrap_or(if is_base { 0 } else { 1 }),
                 None => usize::from(!is_base),
             };
             if group >= group_mass_kg.len() {
@@ -229,7 +246,11 @@ impl LegKinematics {
     pub fn upper_body_com(&self, angles: &LegAngles) -> Vec3 {
         let (segments, ground) = self.frames(angles);
         let mut moment = [0.0; 3];
-        for m in self.masses.iter().filter(|m| m.segment < self.base_first_segment) {
+        for m in self
+            .masses
+            .iter()
+            .filter(|m| m.segment < self.base_first_segment)
+        {
             let p = ground.apply_inverse(segments[m.segment].apply(m.com_in_segment_m));
             moment = add(moment, scale(p, m.mass_kg));
         }
@@ -306,7 +327,11 @@ impl LegKinematics {
     fn residual(&self, angles: &LegAngles, target: [f64; 2], lean_target: f64) -> [f64; 3] {
         let (offset, _) = self.body_offset(angles);
         let lean = self.torso_lean(angles);
-        [offset[0] - target[0], offset[1] - target[1], lean[0] - lean_target]
+        [
+            offset[0] - target[0],
+            offset[1] - target[1],
+            lean[0] - lean_target,
+        ]
     }
 
     /// Inverse kinematics: the joint angles that put the upper body's CoM at the
@@ -332,7 +357,10 @@ impl LegKinematics {
             ("leg IK torso pitch", torso_pitch_rad),
         ] {
             if !v.is_finite() {
-                return Err(ModelError::NotFinite { what: what.to_string(), value: v });
+                return Err(ModelError::NotFinite {
+                    what: what.to_string(),
+                    value: v,
+                });
             }
         }
         let lean_target = torso_pitch_rad.sin();
@@ -376,14 +404,19 @@ impl LegKinematics {
                     jac[i][k] = (rp[i] - rm[i]) / (2.0 * H);
                 }
             }
-            let step = solve3(jac, [-r[0], -r[1], -r[2]])
-                .ok_or_else(|| out_of_reach("the leg Jacobian is singular at this posture".to_string()))?;
+            let step = solve3(jac, [-r[0], -r[1], -r[2]]).ok_or_else(|| {
+                out_of_reach("the leg Jacobian is singular at this posture".to_string())
+            })?;
             // Backtracking on the residual norm, with projection onto the limits.
             let mut alpha = 1.0;
             let current = norm(&r);
             let mut accepted = false;
             for _ in 0..20 {
-                let mut trial = [q[0] + alpha * step[0], q[1] + alpha * step[1], q[2] + alpha * step[2]];
+                let mut trial = [
+                    q[0] + alpha * step[0],
+                    q[1] + alpha * step[1],
+                    q[2] + alpha * step[2],
+                ];
                 clamp(&mut trial);
                 let rt = self.residual(&trial, target_offset_m, lean_target);
                 if norm(&rt) < current {
@@ -402,12 +435,19 @@ impl LegKinematics {
                 let reason = if at_limit.is_empty() {
                     format!("no progress, residual {:.3e}", current)
                 } else {
-                    format!("joint(s) {} at their limit, residual {:.3e}", at_limit.join(", "), current)
+                    format!(
+                        "joint(s) {} at their limit, residual {:.3e}",
+                        at_limit.join(", "),
+                        current
+                    )
                 };
                 return Err(out_of_reach(reason));
             }
         }
-        Err(out_of_reach(format!("Newton did not converge in {MAX_ITERATIONS} iterations, residual {:.3e}", norm(&r))))
+        Err(out_of_reach(format!(
+            "Newton did not converge in {MAX_ITERATIONS} iterations, residual {:.3e}",
+            norm(&r)
+        )))
     }
 }
 
@@ -460,6 +500,12 @@ mod tests {
         for k in 0..3 {
             assert!((s[k] - x[k]).abs() < 1e-14);
         }
-        assert!(solve3([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]], [1.0, 2.0, 3.0]).is_none());
+        assert!(
+            solve3(
+                [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]],
+                [1.0, 2.0, 3.0]
+            )
+            .is_none()
+        );
     }
 }

@@ -32,10 +32,12 @@ mod support;
 mod tilt;
 
 pub use config::{
-    ControllerConfig, HorizonSettings, LimitSettings, MassGroup, MassModel, RobotSettings, SupportSettings,
-    WeightSettings,
+    ControllerConfig, HorizonSettings, LimitSettings, MassGroup, MassModel, RobotSettings,
+    SupportSettings, WeightSettings,
 };
-pub use description::{BUILTIN_SOURCE, JointInfo, JointKind, LinkInfo, PEPPER_URDF, RobotDescription};
+pub use description::{
+    BUILTIN_SOURCE, JointInfo, JointKind, LinkInfo, PEPPER_URDF, RobotDescription,
+};
 pub use error::ModelError;
 pub use kinematics::{LegAngles, LegKinematics, LegSolution, MAX_CHAIN_JOINTS};
 pub use omniwheel::{BaseTwist, OmniwheelKinematics, Wheel};

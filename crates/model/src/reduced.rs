@@ -57,7 +57,10 @@ impl ReducedModel {
 
     /// `sum_j m_j h_j^2`, kg m².
     pub fn sum_mass_height_squared(&self) -> f64 {
-        self.masses.iter().map(|m| m.mass_kg * m.height_m * m.height_m).sum()
+        self.masses
+            .iter()
+            .map(|m| m.mass_kg * m.height_m * m.height_m)
+            .sum()
     }
 
     /// Height of the whole robot's CoM, m.
@@ -73,8 +76,15 @@ impl ReducedModel {
         let s = self.sum_mass_height();
         CopCoefficients {
             position: self.masses.iter().map(|m| m.mass_kg / total).collect(),
-            acceleration: self.masses.iter().map(|m| -m.mass_kg * m.height_m / (total * gz)).collect(),
-            offset_m: [s * gravity_m_s2[0] / (total * gz), s * gravity_m_s2[1] / (total * gz)],
+            acceleration: self
+                .masses
+                .iter()
+                .map(|m| -m.mass_kg * m.height_m / (total * gz))
+                .collect(),
+            offset_m: [
+                s * gravity_m_s2[0] / (total * gz),
+                s * gravity_m_s2[1] / (total * gz),
+            ],
         }
     }
 
@@ -88,7 +98,10 @@ impl ReducedModel {
         accelerations_m_s2: &[[f64; 2]],
         gravity_m_s2: [f64; 3],
     ) -> Option<[f64; 2]> {
-        if positions_m.len() != self.len() || accelerations_m_s2.len() != self.len() || !(gravity_m_s2[2] < 0.0) {
+        if positions_m.len() != self.len()
+            || accelerations_m_s2.len() != self.len()
+            || !(gravity_m_s2[2] < 0.0)
+        {
             return None;
         }
         let gz = -gravity_m_s2[2];

@@ -73,7 +73,9 @@ impl RobotModel {
         let is_base = |l: usize| description.is_ancestor(base_root, l);
 
         // Link groups: 0 base, 1 upper body, 2.. custom groups.
-        let mut link_group: Vec<usize> = (0..description.links.len()).map(|l| usize::from(!is_base(l))).collect();
+        let mut link_group: Vec<usize> = (0..description.links.len())
+            .map(|l| usize::from(!is_base(l)))
+            .collect();
         if settings.mass_model == MassModel::Custom {
             for (g, group) in settings.mass_groups.iter().enumerate() {
                 for name in &group.links {
@@ -116,7 +118,11 @@ impl RobotModel {
             MassModel::One => vec![point("robot", total_mass_kg, com_m)],
             MassModel::Two => vec![
                 point("base", leg.base_mass_kg(), leg.base_com()),
-                point("upper_body", leg.upper_body_mass_kg(), leg.upper_body_com(&zero_angles)),
+                point(
+                    "upper_body",
+                    leg.upper_body_mass_kg(),
+                    leg.upper_body_com(&zero_angles),
+                ),
             ],
             MassModel::Custom => {
                 let mut v = vec![point("base", group_mass[0], group_com[0])];
@@ -138,7 +144,10 @@ impl RobotModel {
             if !(m.mass_kg > 0.0) || !(m.height_m > 0.0) {
                 return Err(description.error(
                     format!("point mass '{}'", m.name),
-                    format!("mass {} kg at height {} m: both must be > 0", m.mass_kg, m.height_m),
+                    format!(
+                        "mass {} kg at height {} m: both must be > 0",
+                        m.mass_kg, m.height_m
+                    ),
                 ));
             }
         }
@@ -154,7 +163,10 @@ impl RobotModel {
             if !is_base(joint.child) {
                 return Err(description.error(
                     format!("joint '{name}'"),
-                    format!("robot.wheel_joints[{k}] is not part of the base (below '{}')", settings.base_joint),
+                    format!(
+                        "robot.wheel_joints[{k}] is not part of the base (below '{}')",
+                        settings.base_joint
+                    ),
                 ));
             }
             let centre = ground_pose.apply_inverse(zero[joint.child].translation);
@@ -162,12 +174,17 @@ impl RobotModel {
             let axis = crate::spatial::mat_t_vec(&ground_pose.rotation, axis_root);
             let horizontal = (axis[0] * axis[0] + axis[1] * axis[1]).sqrt();
             if horizontal < 1e-6 {
-                return Err(description.error(format!("joint '{name}'"), "wheel spin axis is vertical"));
+                return Err(
+                    description.error(format!("joint '{name}'"), "wheel spin axis is vertical")
+                );
             }
             if !(centre[2] > 0.0) {
                 return Err(description.error(
                     format!("joint '{name}'"),
-                    format!("wheel centre height {} m is not above the ground frame", centre[2]),
+                    format!(
+                        "wheel centre height {} m is not above the ground frame",
+                        centre[2]
+                    ),
                 ));
             }
             let a = [axis[0] / horizontal, axis[1] / horizontal];
@@ -193,14 +210,15 @@ impl RobotModel {
                 wheels[k].contact_m[1] - base_position_m[1],
             ]
         });
-        let support_triangle = SupportTriangle::new(contacts, support.edge_margins_m).map_err(|e| match e {
-            ModelError::DegenerateSupport(m) => ModelError::ConfigValue {
-                key: "support.edge_margins_m".into(),
-                value: format!("{:?}", support.edge_margins_m),
-                problem: m,
-            },
-            other => other,
-        })?;
+        let support_triangle =
+            SupportTriangle::new(contacts, support.edge_margins_m).map_err(|e| match e {
+                ModelError::DegenerateSupport(m) => ModelError::ConfigValue {
+                    key: "support.edge_margins_m".into(),
+                    value: format!("{:?}", support.edge_margins_m),
+                    problem: m,
+                },
+                other => other,
+            })?;
         Ok(Self {
             description,
             leg,

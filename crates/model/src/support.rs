@@ -27,7 +27,8 @@ impl TriangleEdge {
     /// Signed distance of `point` from the edge line along the outward normal
     /// (negative inside), m.
     pub fn signed_distance(&self, point: [f64; 2]) -> f64 {
-        self.normal[0] * (point[0] - self.start_m[0]) + self.normal[1] * (point[1] - self.start_m[1])
+        self.normal[0] * (point[0] - self.start_m[0])
+            + self.normal[1] * (point[1] - self.start_m[1])
     }
 
     /// The row `a . x <= bound` of the shrunk triangle for this edge:

@@ -59,7 +59,11 @@ impl TiltModel {
         let s = reduced.sum_mass_height();
         let total = reduced.total_mass_kg();
         let mut inertia_kg_m2 = 0.0;
-        for (m, r) in reduced.masses.iter().zip(offsets_m.iter().chain(std::iter::repeat(&[0.0, 0.0]))) {
+        for (m, r) in reduced
+            .masses
+            .iter()
+            .zip(offsets_m.iter().chain(std::iter::repeat(&[0.0, 0.0])))
+        {
             let u = n[0] * r[0] + n[1] * r[1] - delta;
             inertia_kg_m2 += m.mass_kg
                 * (m.height_m * m.height_m
@@ -73,8 +77,16 @@ impl TiltModel {
             edge: *edge,
             inertia_kg_m2,
             omega_sq: gz * s / inertia_kg_m2,
-            position_gain: reduced.masses.iter().map(|m| gz * m.mass_kg / inertia_kg_m2).collect(),
-            acceleration_gain: reduced.masses.iter().map(|m| -m.mass_kg * m.height_m / inertia_kg_m2).collect(),
+            position_gain: reduced
+                .masses
+                .iter()
+                .map(|m| gz * m.mass_kg / inertia_kg_m2)
+                .collect(),
+            acceleration_gain: reduced
+                .masses
+                .iter()
+                .map(|m| -m.mass_kg * m.height_m / inertia_kg_m2)
+                .collect(),
             constant: (s * g_n - gz * total * delta) / inertia_kg_m2,
         }
     }
@@ -86,19 +98,29 @@ impl TiltModel {
 
     /// `psi''` for tilt `psi_rad`, mass offsets from the base `offsets_m`
     /// (ground frame, base first) and accelerations `accelerations_m_s2`, rad/s².
-    pub fn tilt_acceleration(&self, psi_rad: f64, offsets_m: &[[f64; 2]], accelerations_m_s2: &[[f64; 2]]) -> f64 {
+    pub fn tilt_acceleration(
+        &self,
+        psi_rad: f64,
+        offsets_m: &[[f64; 2]],
+        accelerations_m_s2: &[[f64; 2]],
+    ) -> f64 {
         let n = self.edge.normal;
         let mut out = self.omega_sq * psi_rad + self.constant;
         for (k, (r, a)) in offsets_m.iter().zip(accelerations_m_s2).enumerate() {
             out += self.position_gain.get(k).copied().unwrap_or(0.0) * (n[0] * r[0] + n[1] * r[1]);
-            out += self.acceleration_gain.get(k).copied().unwrap_or(0.0) * (n[0] * a[0] + n[1] * a[1]);
+            out +=
+                self.acceleration_gain.get(k).copied().unwrap_or(0.0) * (n[0] * a[0] + n[1] * a[1]);
         }
         out
     }
 
     /// Static tip angle of the rigid robot about this edge, rad: the tilt at
     /// which the whole CoM is above the edge, `atan(distance / height)`.
-    pub fn static_tip_angle_rad(reduced: &ReducedModel, edge: &TriangleEdge, offsets_m: &[[f64; 2]]) -> f64 {
+    pub fn static_tip_angle_rad(
+        reduced: &ReducedModel,
+        edge: &TriangleEdge,
+        offsets_m: &[[f64; 2]],
+    ) -> f64 {
         let total = reduced.total_mass_kg();
         let mut com = [0.0; 2];
         for (m, r) in reduced.masses.iter().zip(offsets_m) {
