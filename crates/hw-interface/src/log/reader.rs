@@ -616,10 +616,10 @@ impl Parser<'_> {
                 self.log.command_frames.push(frame);
             }
             Kind::Other => {
-                if channel.message_encoding == MESSAGE_ENCODING {
-                    if let Err(e) = serde_json::from_slice::<serde::de::IgnoredAny>(data) {
-                        return Err(invalid(format!("not valid JSON: {e}")));
-                    }
+                if channel.message_encoding == MESSAGE_ENCODING
+                    && let Err(e) = serde_json::from_slice::<serde::de::IgnoredAny>(data)
+                {
+                    return Err(invalid(format!("not valid JSON: {e}")));
                 }
                 let message = LoggedMessage {
                     topic: channel.topic.clone(),

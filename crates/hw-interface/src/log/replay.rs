@@ -42,10 +42,10 @@ impl McapReplay {
     /// (returning the damage if there was one) or no cycle period.
     pub fn from_log_read(read: LogRead) -> Result<Self, LogError> {
         let LogRead { log, error } = read;
-        if log.sensor_frames.is_empty() {
-            if let Some(e) = error {
-                return Err(e);
-            }
+        if log.sensor_frames.is_empty()
+            && let Some(e) = error
+        {
+            return Err(e);
         }
         let cycle_period_ns = log.cycle_period_ns()?;
         let written = Vec::with_capacity(log.sensor_frames.len());
