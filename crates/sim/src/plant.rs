@@ -1,0 +1,770 @@
+//! The physics plant: Pepper's bodies on rapier3d-f64, wheel drives, leg servos, sensors.
+
+use std::collections::VecDeque;
+use std::path::Path;
+
+use omnimpc_hw_interface::{CommandFrame, HwError, RobotDriver, SensorFrame};
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rapier3d_f64::glamx::EulerRot;
+use rapier3d_f64::prelude::*;
+
+use crate::robot::{ColliderRole, RobotDesc};
+use crate::truth::{GroundTruth, SupportEdge};
+use crate::{SimError, SimSettings};
+
+/// Numerical floor on a contact's normal force for the wheel to count as touching, N.
+const TOUCH_FORCE_N: f64 = 1e-6;
+
+/// Height of the base IMU above the ground frame's origin (PEPPER.md: about 7 cm), m.
+const IMU_HEIGHT_M: f64 = 0.07;
+
+/// A simulated Pepper: a free-floating multibody (torso, Hip, Pelvis, Tibia with
+/// its three wheels) on a ground plane, driven through [`RobotDriver`].
+///
+/// The world frame is the ground frame of MATH.md: origin on the ground, `z`
+/// normal to it; a slope tilts gravity, not the ground.
+///
+/// ```
+/// use omnimpc_hw_interface::{CommandFrame, RobotDriver};
+/// use omnimpc_sim::{PepperSim, SimSettings};
+///
+/// let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.urdf");
+/// let mut sim = PepperSim::from_urdf_file(urdf, SimSettings::default())?;
+/// for _ in 0..10 {
+///     let sensors = sim.read_sensors()?;
+///     let commands = CommandFrame { timestamp_ns: sensors.timestamp_ns, ..CommandFrame::default() };
+///     sim.write_commands(&commands)?;
+/// }
+/// assert_eq!(sim.time_ns(), 100_000_000);
+/// assert!(!sim.ground_truth().fallen);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct PepperSim {
+    settings: SimSettings,
+    desc: RobotDesc,
+    gravity: Vector,
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    body_handles: Vec<RigidBodyHandle>,
+    leg_joints: [ImpulseJointHandle; 3],
+    leg_limits_rad: [(f64, f64); 3],
+    leg_effort_n_m: [f64; 3],
+    leg_velocity_rad_s: [f64; 3],
+    wheel_colliders: [ColliderHandle; 3],
+    hull_colliders: Vec<ColliderHandle>,
+    ground: ColliderHandle,
+    steps_done: u64,
+    wheel_targets_rad_s: [f64; 3],
+    leg_targets_rad: [f64; 3],
+    leg_motor_rad: [f64; 3],
+    wheel_slip_integral_m: [f64; 3],
+    wheel_normal_force_n: [f64; 3],
+    wheel_traction_n: [f64; 3],
+    hull_touching: bool,
+    push_anchors: Vec<Option<(usize, Vector)>>,
+    imu_previous_velocity: Vector,
+    frames: VecDeque<SensorFrame>,
+    delay_frames: usize,
+    rng: ChaCha8Rng,
+    fallen: bool,
+}
+
+fn axis_rotation(axis: Vector, angle: f64) -> Rotation {
+    Rotation::from_axis_angle(axis, angle)
+}
+
+impl PepperSim {
+    /// Build the plant from a URDF file (e.g. `data/pepper.urdf`).
+    pub fn from_urdf_file(path: impl AsRef<Path>, settings: SimSettings) -> Result<Self, SimError> {
+        let desc = RobotDesc::from_urdf_file(path.as_ref())?;
+        Self::from_description(desc, settings)
+    }
+
+    /// Build the plant from URDF text; `source` names it in error messages.
+    pub fn from_urdf_str(
+        text: &str,
+        source: &str,
+        settings: SimSettings,
+    ) -> Result<Self, SimError> {
+        let desc = RobotDesc::from_urdf_str(text, source)?;
+        Self::from_description(desc, settings)
+    }
+
+    fn from_description(desc: RobotDesc, settings: SimSettings) -> Result<Self, SimError> {
+        settings.validate()?;
+        let step_s = settings.physics_step_ns as f64 * 1e-9;
+        let mut params = IntegrationParameters {
+            dt: step_s,
+            ..IntegrationParameters::default()
+        };
+        // 0.1 mm of allowed penetration (the default 5 mm would sink the wheels
+        // into the ground and put the skirt, 1 mm above it, on the floor).
+        params.normalized_allowed_linear_error = 1e-4;
+        params.normalized_prediction_distance = 2e-3;
+        params.num_solver_iterations = 4;
+
+        let g = settings.gravity_in_ground_m_s2();
+        let gravity = Vector::new(g[0], g[1], g[2]);
+
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let multibody_joints = MultibodyJointSet::new();
+        let mut impulse_joints = ImpulseJointSet::new();
+
+        let ground_body = bodies.insert(RigidBodyBuilder::fixed().build());
+        let ground = colliders.insert_with_parent(
+            ColliderBuilder::cuboid(200.0, 200.0, 1.0)
+                .translation(Vector::new(0.0, 0.0, -1.0))
+                .friction(0.6)
+                .restitution(0.0)
+                .build(),
+            ground_body,
+            &mut bodies,
+        );
+
+        // Pose of every body relative to the root at the initial posture.
+        let q0 = settings.initial_leg_joint_positions_rad;
+        let mut rel: Vec<Pose> = Vec::with_capacity(desc.bodies.len());
+        for (i, body) in desc.bodies.iter().enumerate() {
+            let pose = match &body.parent {
+                None => Pose::IDENTITY,
+                Some((parent, joint)) => {
+                    let q = desc
+                        .leg_joint_bodies
+                        .iter()
+                        .position(|b| *b == i)
+                        .map(|k| q0[k])
+                        .unwrap_or(0.0);
+                    rel[*parent]
+                        * joint.origin
+                        * Pose::from_rotation(axis_rotation(joint.axis, q))
+                        * joint.origin_in_child.inverse()
+                }
+            };
+            rel.push(pose);
+        }
+        // Put base_footprint at the ground origin, upright.
+        let base_world = desc.footprint_in_base.inverse();
+        let root_world = base_world * rel[desc.base_body].inverse();
+
+        let mut body_handles = Vec::with_capacity(desc.bodies.len());
+        let mut wheel_colliders = [ground; 3];
+        let mut hull_colliders = Vec::new();
+        for (i, body) in desc.bodies.iter().enumerate() {
+            let handle = bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(root_world * rel[i])
+                    .additional_mass_properties(body.mass)
+                    .can_sleep(false)
+                    .linear_damping(0.0)
+                    .angular_damping(0.0)
+                    .build(),
+            );
+            for collider in &body.colliders {
+                let (friction, rule) = match collider.role {
+                    ColliderRole::Wheel(_) => (0.0, CoefficientCombineRule::Min),
+                    ColliderRole::Hull => (0.5, CoefficientCombineRule::Average),
+                };
+                let c = colliders.insert_with_parent(
+                    ColliderBuilder::new(collider.shape.clone())
+                        .position(collider.pose)
+                        .density(0.0)
+                        .friction(friction)
+                        .friction_combine_rule(rule)
+                        .restitution(0.0)
+                        .build(),
+                    handle,
+                    &mut bodies,
+                );
+                match collider.role {
+                    ColliderRole::Wheel(w) => wheel_colliders[w] = c,
+                    ColliderRole::Hull => hull_colliders.push(c),
+                }
+            }
+            body_handles.push(handle);
+        }
+
+        let mut leg_joint_handles: [Option<ImpulseJointHandle>; 3] = [None; 3];
+        let mut leg_limits_rad = [(0.0, 0.0); 3];
+        let mut leg_effort_n_m = [0.0; 3];
+        let mut leg_velocity_rad_s = [0.0; 3];
+        for (i, body) in desc.bodies.iter().enumerate() {
+            let Some((parent, joint)) = &body.parent else {
+                continue;
+            };
+            let basis = Pose::from_rotation(GenericJoint::complete_ang_frame(joint.axis));
+            let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(joint.origin * basis)
+                .local_frame2(joint.origin_in_child * basis)
+                .contacts_enabled(false)
+                .limits(JointAxis::AngX, [joint.lower_rad, joint.upper_rad])
+                .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                .motor_position(
+                    JointAxis::AngX,
+                    0.0,
+                    settings.leg_servo_stiffness_n_m_rad,
+                    settings.leg_servo_damping_n_m_s_rad,
+                )
+                .motor_max_force(JointAxis::AngX, joint.effort_n_m)
+                .build();
+            let handle = impulse_joints.insert(body_handles[*parent], body_handles[i], data, true);
+            if let Some(k) = desc.leg_joint_bodies.iter().position(|b| *b == i) {
+                leg_joint_handles[k] = Some(handle);
+                leg_limits_rad[k] = (joint.lower_rad, joint.upper_rad);
+                leg_effort_n_m[k] = joint.effort_n_m;
+                leg_velocity_rad_s[k] = joint.velocity_rad_s;
+            }
+        }
+        let mut leg_joints = [ImpulseJointHandle::invalid(); 3];
+        for (k, handle) in leg_joint_handles.iter().enumerate() {
+            leg_joints[k] = handle.ok_or_else(|| SimError::UrdfContent {
+                path: String::from("<robot>"),
+                what: format!(
+                    "leg joint `{}` was not created",
+                    omnimpc_hw_interface::LEG_JOINT_NAMES[k]
+                ),
+            })?;
+        }
+
+        let period_ns = settings.control_period_ns;
+        let delay_frames = (settings.sensor_latency_ns / period_ns) as usize;
+        let seed = settings.noise.seed;
+        let push_count = settings.pushes.len();
+        let mut sim = Self {
+            settings,
+            desc,
+            gravity,
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints,
+            multibody_joints,
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            body_handles,
+            leg_joints,
+            leg_limits_rad,
+            leg_effort_n_m,
+            leg_velocity_rad_s,
+            wheel_colliders,
+            hull_colliders,
+            ground,
+            steps_done: 0,
+            wheel_targets_rad_s: [0.0; 3],
+            leg_targets_rad: q0,
+            leg_motor_rad: q0,
+            wheel_slip_integral_m: [0.0; 3],
+            wheel_normal_force_n: [0.0; 3],
+            wheel_traction_n: [0.0; 3],
+            hull_touching: false,
+            push_anchors: vec![None; push_count],
+            imu_previous_velocity: Vector::ZERO,
+            frames: VecDeque::with_capacity(delay_frames + 2),
+            delay_frames,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            fallen: false,
+        };
+        let frame = sim.measure();
+        sim.frames.push_back(frame);
+        Ok(sim)
+    }
+
+    /// The settings the plant runs with.
+    pub fn settings(&self) -> &SimSettings {
+        &self.settings
+    }
+
+    /// Simulated time, ns since the start.
+    pub fn time_ns(&self) -> u64 {
+        self.steps_done * self.settings.physics_step_ns
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_ns() as f64 * 1e-9
+    }
+
+    /// Total mass of the simulated robot, kg.
+    pub fn total_mass_kg(&self) -> f64 {
+        self.desc.total_mass_kg()
+    }
+
+    fn base(&self) -> &RigidBody {
+        &self.bodies[self.body_handles[self.desc.base_body]]
+    }
+
+    fn wheel_centre_world(&self, wheel: usize) -> Vector {
+        self.base()
+            .position()
+            .transform_point(self.desc.wheels[wheel].centre_in_base)
+    }
+
+    /// Drive direction of a wheel in the world, projected on the ground plane.
+    fn wheel_drive_world(&self, wheel: usize) -> Vector {
+        let w = &self.desc.wheels[wheel];
+        let t_base = w.spin_axis_in_base.cross(Vector::Z);
+        let t = self.base().position().rotation * t_base;
+        let flat = Vector::new(t.x, t.y, 0.0);
+        if flat.length() > 1e-9 {
+            flat.normalize()
+        } else {
+            t
+        }
+    }
+
+    fn wheel_contact_world(&self, wheel: usize) -> Vector {
+        self.wheel_centre_world(wheel) - Vector::Z * self.desc.wheels[wheel].radius_m
+    }
+
+    fn wheel_rim_speed_m_s(&self, wheel: usize) -> f64 {
+        let p = self.wheel_contact_world(wheel);
+        self.wheel_drive_world(wheel)
+            .dot(self.base().velocity_at_point(p))
+    }
+
+    fn leg_joint_angle_rad(&self, k: usize) -> f64 {
+        let Some(joint) = self.impulse_joints.get(self.leg_joints[k]) else {
+            return 0.0;
+        };
+        let frame1 =
+            self.bodies[joint.body1()].position().rotation * joint.data.local_frame1.rotation;
+        let frame2 =
+            self.bodies[joint.body2()].position().rotation * joint.data.local_frame2.rotation;
+        // The joint rotates frame 2 about frame 1's x axis.
+        let relative = frame1.inverse() * frame2;
+        let (x, w) = if relative.w < 0.0 {
+            (-relative.x, -relative.w)
+        } else {
+            (relative.x, relative.w)
+        };
+        2.0 * x.atan2(w)
+    }
+
+    fn pair_normal_force_n(&self, collider: ColliderHandle, dt: f64) -> f64 {
+        self.narrow_phase
+            .contact_pair(collider, self.ground)
+            .map(|pair| pair.total_impulse_magnitude() / dt)
+            .unwrap_or(0.0)
+    }
+
+    fn update_contacts(&mut self) {
+        let dt = self.params.dt;
+        for w in 0..3 {
+            self.wheel_normal_force_n[w] = self.pair_normal_force_n(self.wheel_colliders[w], dt);
+        }
+        self.hull_touching = self
+            .hull_colliders
+            .iter()
+            .any(|c| self.pair_normal_force_n(*c, dt) > TOUCH_FORCE_N);
+    }
+
+    fn apply_wheel_drives(&mut self) {
+        let dt = self.params.dt;
+        let kp = self.settings.wheel_servo_stiffness_n_m;
+        let kd = self.settings.wheel_servo_damping_n_s_m;
+        for w in 0..3 {
+            let normal = self.wheel_normal_force_n[w];
+            if normal <= TOUCH_FORCE_N {
+                self.wheel_slip_integral_m[w] = 0.0;
+                self.wheel_traction_n[w] = 0.0;
+                continue;
+            }
+            let wheel = self.desc.wheels[w];
+            let limit = (wheel.torque_limit_n_m / wheel.radius_m)
+                .min(self.settings.wheel_friction_mu * normal);
+            let slip = wheel.radius_m * self.wheel_targets_rad_s[w] - self.wheel_rim_speed_m_s(w);
+            let mut integral = self.wheel_slip_integral_m[w] + slip * dt;
+            if kp > 0.0 {
+                integral = integral.clamp(-limit / kp, limit / kp);
+            }
+            self.wheel_slip_integral_m[w] = integral;
+            let force = (kp * integral + kd * slip).clamp(-limit, limit);
+            self.wheel_traction_n[w] = force;
+            let direction = self.wheel_drive_world(w);
+            let point = self.wheel_contact_world(w);
+            let handle = self.body_handles[self.desc.base_body];
+            self.add_force_at(handle, direction * force, point);
+        }
+    }
+
+    /// Centre of mass of a body in the world: its frame's origin (the
+    /// description puts every body frame at the body's centre of mass); valid
+    /// before the engine's first step too.
+    fn body_com(&self, handle: RigidBodyHandle) -> Vector {
+        self.bodies[handle].position().translation
+    }
+
+    fn add_force_at(&mut self, handle: RigidBodyHandle, force: Vector, point: Vector) {
+        let lever = point - self.body_com(handle);
+        let body = &mut self.bodies[handle];
+        body.add_force(force, false);
+        body.add_torque(lever.cross(force), false);
+    }
+
+    /// The body containing height `h` over the base centre: the segment between its joints.
+    fn body_at_height(&self, height_m: f64) -> usize {
+        let mut best = self.desc.base_body;
+        let mut best_gap = f64::INFINITY;
+        for (i, body) in self.desc.bodies.iter().enumerate() {
+            let pose = self.bodies[self.body_handles[i]].position();
+            let com_z = self.body_com(self.body_handles[i]).z;
+            let mut joint_heights = Vec::new();
+            if let Some((parent, joint)) = &body.parent {
+                let parent_pose = self.bodies[self.body_handles[*parent]].position();
+                joint_heights.push((*parent_pose * joint.origin).translation.z);
+            }
+            for (j, other) in self.desc.bodies.iter().enumerate() {
+                if let Some((parent, joint)) = &other.parent {
+                    if *parent == i {
+                        let _ = j;
+                        joint_heights.push((*pose * joint.origin).translation.z);
+                    }
+                }
+            }
+            let lo_hi = match joint_heights.as_slice() {
+                [] => (f64::NEG_INFINITY, f64::INFINITY),
+                [h] if *h <= com_z => (*h, f64::INFINITY),
+                [h] => (f64::NEG_INFINITY, *h),
+                many => (
+                    many.iter().copied().fold(f64::INFINITY, f64::min),
+                    many.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                ),
+            };
+            let gap = if height_m >= lo_hi.0 && height_m <= lo_hi.1 {
+                0.0
+            } else {
+                (com_z - height_m).abs()
+            };
+            if gap < best_gap {
+                best_gap = gap;
+                best = i;
+            }
+        }
+        best
+    }
+
+    fn apply_pushes(&mut self, time_s: f64) {
+        for p in 0..self.settings.pushes.len() {
+            let push = self.settings.pushes[p].clone();
+            let force = push.force_at_n(time_s);
+            if force <= 0.0 {
+                if time_s >= push.start_s + push.duration_s {
+                    self.push_anchors[p] = None;
+                }
+                continue;
+            }
+            let anchor = match self.push_anchors[p] {
+                Some(anchor) => anchor,
+                None => {
+                    let footprint = *self.base().position() * self.desc.footprint_in_base;
+                    let point = Vector::new(
+                        footprint.translation.x,
+                        footprint.translation.y,
+                        push.height_m,
+                    );
+                    let body = self.body_at_height(push.height_m);
+                    let local = self.bodies[self.body_handles[body]]
+                        .position()
+                        .inverse_transform_point(point);
+                    self.push_anchors[p] = Some((body, local));
+                    (body, local)
+                }
+            };
+            let handle = self.body_handles[anchor.0];
+            let point = self.bodies[handle].position().transform_point(anchor.1);
+            let dir = push.direction_deg.to_radians();
+            let f = Vector::new(dir.cos(), dir.sin(), 0.0) * force;
+            self.add_force_at(handle, f, point);
+        }
+    }
+
+    fn apply_leg_servos(&mut self) {
+        let dt = self.params.dt;
+        let half_band = 0.5 * self.settings.leg_backlash_rad;
+        let k = self.settings.leg_servo_stiffness_n_m_rad;
+        let d = self.settings.leg_servo_damping_n_m_s_rad;
+        for j in 0..3 {
+            // The motor side moves to the target at the joint's velocity limit.
+            let max_step = self.leg_velocity_rad_s[j] * dt;
+            let error = self.leg_targets_rad[j] - self.leg_motor_rad[j];
+            self.leg_motor_rad[j] += error.clamp(-max_step, max_step);
+            let motor = self.leg_motor_rad[j];
+            let link_angle = self.leg_joint_angle_rad(j);
+            // Backlash: inside the dead band the link is free; outside it the
+            // servo pulls the link to the band's edge.
+            let effort = self.leg_effort_n_m[j];
+            let (target, stiffness, damping, effort) = if half_band <= 0.0 {
+                (motor, k, d, effort)
+            } else if link_angle > motor + half_band {
+                (motor + half_band, k, d, effort)
+            } else if link_angle < motor - half_band {
+                (motor - half_band, k, d, effort)
+            } else {
+                // A motor with zero gains still locks the velocity: free it by
+                // giving it no torque at all.
+                (link_angle, 0.0, 0.0, 0.0)
+            };
+            if let Some(joint) = self.impulse_joints.get_mut(self.leg_joints[j], false) {
+                joint
+                    .data
+                    .set_motor_position(JointAxis::AngX, target, stiffness, damping)
+                    .set_motor_max_force(JointAxis::AngX, effort);
+            }
+        }
+    }
+
+    fn physics_step(&mut self) -> Result<(), SimError> {
+        let time_s = self.time_s();
+        self.update_contacts();
+        for handle in &self.body_handles {
+            let body = &mut self.bodies[*handle];
+            body.reset_forces(false);
+            body.reset_torques(false);
+        }
+        self.apply_wheel_drives();
+        self.apply_pushes(time_s);
+        self.apply_leg_servos();
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+        self.steps_done += 1;
+        let base = self.base();
+        let p = base.position().translation;
+        if !(p.is_finite() && base.linvel().is_finite() && base.angvel().is_finite()) {
+            return Err(SimError::Diverged {
+                time_s: self.time_s(),
+                what: "base pose or velocity".to_owned(),
+            });
+        }
+        self.update_contacts();
+        let tilt = self.tilt_rad();
+        if self.hull_touching || tilt > self.settings.fall_tilt_deg.to_radians() {
+            self.fallen = true;
+        }
+        Ok(())
+    }
+
+    /// Advance one control period with the given commands (clamped to the
+    /// wheel speed limit and the leg joints' URDF limits).
+    pub fn step(&mut self, commands: &CommandFrame) -> Result<(), SimError> {
+        for (i, v) in commands.wheel_speed_targets_rad_s.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(SimError::NonFiniteCommand {
+                    field: format!("wheel_speed_targets_rad_s[{i}]"),
+                    value: *v,
+                });
+            }
+        }
+        for (i, v) in commands.leg_joint_targets_rad.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(SimError::NonFiniteCommand {
+                    field: format!("leg_joint_targets_rad[{i}]"),
+                    value: *v,
+                });
+            }
+        }
+        let limit = self.settings.wheel_speed_limit_rad_s;
+        for w in 0..3 {
+            self.wheel_targets_rad_s[w] =
+                commands.wheel_speed_targets_rad_s[w].clamp(-limit, limit);
+        }
+        for j in 0..3 {
+            let (lo, hi) = self.leg_limits_rad[j];
+            self.leg_targets_rad[j] = commands.leg_joint_targets_rad[j].clamp(lo, hi);
+        }
+        for _ in 0..self.settings.substeps() {
+            self.physics_step()?;
+        }
+        let frame = self.measure();
+        self.frames.push_back(frame);
+        while self.frames.len() > self.delay_frames + 1 {
+            self.frames.pop_front();
+        }
+        Ok(())
+    }
+
+    /// The sensor frame the controller sees now (delayed by the sensor latency).
+    pub fn sensors(&self) -> SensorFrame {
+        self.frames.front().copied().unwrap_or_default()
+    }
+
+    fn imu_point_world(&self) -> Vector {
+        let imu_in_base =
+            self.desc
+                .footprint_in_base
+                .transform_point(Vector::new(0.0, 0.0, IMU_HEIGHT_M));
+        self.base().position().transform_point(imu_in_base)
+    }
+
+    fn gaussian(&mut self, std_dev: f64) -> f64 {
+        if std_dev > 0.0 {
+            let n: f64 = StandardNormal.sample(&mut self.rng);
+            std_dev * n
+        } else {
+            0.0
+        }
+    }
+
+    /// Take a sensor reading of the current state (noise included).
+    fn measure(&mut self) -> SensorFrame {
+        let period_s = self.settings.control_period_ns as f64 * 1e-9;
+        let imu_velocity = self.base().velocity_at_point(self.imu_point_world());
+        let acceleration = if self.steps_done == 0 {
+            Vector::ZERO
+        } else {
+            (imu_velocity - self.imu_previous_velocity) / period_s
+        };
+        self.imu_previous_velocity = imu_velocity;
+        let rotation = self.base().position().rotation;
+        let specific_force = rotation.inverse() * (acceleration - self.gravity);
+        let gyro = rotation.inverse() * self.base().angvel();
+        let mut frame = SensorFrame {
+            timestamp_ns: self.time_ns(),
+            ..SensorFrame::default()
+        };
+        for w in 0..3 {
+            frame.wheel_speeds_rad_s[w] = if self.wheel_normal_force_n[w] > TOUCH_FORCE_N {
+                self.wheel_rim_speed_m_s(w) / self.desc.wheels[w].radius_m
+            } else {
+                self.wheel_targets_rad_s[w]
+            };
+        }
+        for j in 0..3 {
+            frame.leg_joint_positions_rad[j] = self.leg_joint_angle_rad(j);
+        }
+        frame.imu_accelerometer_m_s2 = [specific_force.x, specific_force.y, specific_force.z];
+        frame.imu_gyroscope_rad_s = [gyro.x, gyro.y, gyro.z];
+        let noise = self.settings.noise.clone();
+        for w in 0..3 {
+            frame.wheel_speeds_rad_s[w] += self.gaussian(noise.wheel_speed_rad_s);
+        }
+        for j in 0..3 {
+            frame.leg_joint_positions_rad[j] += self.gaussian(noise.leg_joint_rad);
+        }
+        for a in 0..3 {
+            frame.imu_accelerometer_m_s2[a] += self.gaussian(noise.accelerometer_m_s2);
+        }
+        for a in 0..3 {
+            frame.imu_gyroscope_rad_s[a] += self.gaussian(noise.gyroscope_rad_s);
+        }
+        frame
+    }
+
+    fn tilt_rad(&self) -> f64 {
+        let z = self.base().position().rotation * Vector::Z;
+        z.z.clamp(-1.0, 1.0).acos()
+    }
+
+    /// The true state of the robot, for tests and reports (never seen by a controller).
+    pub fn ground_truth(&self) -> GroundTruth {
+        let base = self.base();
+        let footprint = *base.position() * self.desc.footprint_in_base;
+        let (yaw, pitch, roll) = footprint.rotation.to_euler(EulerRot::ZYX);
+        let v = base.velocity_at_point(footprint.translation);
+        let w = base.angvel();
+        let (s, c) = yaw.sin_cos();
+        let touching = [0, 1, 2].map(|i| self.wheel_normal_force_n[i] > TOUCH_FORCE_N);
+        let total_normal: f64 = self.wheel_normal_force_n.iter().sum();
+        let cop = if total_normal > TOUCH_FORCE_N {
+            let mut acc = Vector::ZERO;
+            for i in 0..3 {
+                acc += self.wheel_contact_world(i) * self.wheel_normal_force_n[i];
+            }
+            let p = acc / total_normal;
+            Some([p.x, p.y])
+        } else {
+            None
+        };
+        let mut mass = 0.0;
+        let mut moment = Vector::ZERO;
+        for (i, handle) in self.body_handles.iter().enumerate() {
+            let body_mass = self.desc.bodies[i].mass.mass();
+            mass += body_mass;
+            moment += self.body_com(*handle) * body_mass;
+        }
+        let com = moment / mass.max(f64::MIN_POSITIVE);
+        let tilt_edge = match touching {
+            [true, true, false] => Some(SupportEdge::Front),
+            [true, false, true] => Some(SupportEdge::Left),
+            [false, true, true] => Some(SupportEdge::Right),
+            _ => None,
+        };
+        let wheel_contact_points_m = [0, 1, 2].map(|i| {
+            let p = self.wheel_contact_world(i);
+            [p.x, p.y, p.z]
+        });
+        GroundTruth {
+            time_s: self.time_s(),
+            base_position_m: footprint.translation.to_array(),
+            base_yaw_rad: yaw,
+            base_pitch_rad: pitch,
+            base_roll_rad: roll,
+            base_velocity_m_s: v.to_array(),
+            base_angular_velocity_rad_s: w.to_array(),
+            base_twist_in_heading: [c * v.x + s * v.y, -s * v.x + c * v.y, w.z],
+            tilt_rad: self.tilt_rad(),
+            tilt_edge,
+            wheels_touching: touching,
+            wheel_normal_forces_n: self.wheel_normal_force_n,
+            wheel_traction_forces_n: self.wheel_traction_n,
+            wheel_contact_points_m,
+            cop_m: cop,
+            com_m: com.to_array(),
+            leg_joint_positions_rad: [0, 1, 2].map(|j| self.leg_joint_angle_rad(j)),
+            hull_touching_ground: self.hull_touching,
+            fallen: self.fallen,
+        }
+    }
+}
+
+impl RobotDriver for PepperSim {
+    fn cycle_period_ns(&self) -> u64 {
+        self.settings.control_period_ns
+    }
+
+    fn read_sensors(&mut self) -> Result<SensorFrame, HwError> {
+        Ok(self.sensors())
+    }
+
+    fn write_commands(&mut self, commands: &CommandFrame) -> Result<(), HwError> {
+        self.step(commands).map_err(|error| match error {
+            SimError::NonFiniteCommand { field, value } => HwError::OutOfRange {
+                field,
+                value,
+                min: f64::MIN,
+                max: f64::MAX,
+            },
+            other => HwError::Fault {
+                device: "PepperSim".to_owned(),
+                reason: other.to_string(),
+            },
+        })
+    }
+}

@@ -1,0 +1,474 @@
+//! The rigid-body description of Pepper built from the URDF.
+//!
+//! Links joined by fixed joints (head, arms, `base_footprint`) and the
+//! continuous wheel joints are merged into their parent body: the plant keeps
+//! one rigid body per leg segment (torso, Hip, Pelvis, Tibia = the whole base
+//! with its wheels). The wheels' spin inertia is neglected (0.003 kg·m² each):
+//! each wheel's drive is a force at its contact (see [`crate::PepperSim`]).
+//!
+//! Note for later: `omnimpc-model` parses the same URDF for the controller;
+//! this module keeps its own small reader so that the plant stays independent
+//! of the model it is meant to check.
+
+use std::collections::BTreeMap;
+
+use omnimpc_hw_interface::{LEG_JOINT_NAMES, WHEEL_NAMES};
+use rapier3d_f64::geometry::SharedShape;
+use rapier3d_f64::glamx::EulerRot;
+use rapier3d_f64::math::{Matrix, Pose, Rotation, Vector};
+use rapier3d_f64::prelude::MassProperties;
+
+use crate::SimError;
+
+/// What a collider stands for (used for contact bookkeeping).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ColliderRole {
+    /// The ball collider of wheel `i` (order [`WHEEL_NAMES`]).
+    Wheel(usize),
+    /// Any other collider (skirt, trunk): touching the ground means a fall.
+    Hull,
+}
+
+/// A collider of a merged body, in that body's frame.
+#[derive(Clone)]
+pub(crate) struct ColliderDesc {
+    pub shape: SharedShape,
+    pub pose: Pose,
+    pub role: ColliderRole,
+}
+
+/// A revolute joint between a body and its parent.
+#[derive(Clone, Debug)]
+pub(crate) struct JointDesc {
+    /// Joint frame in the parent body's frame (URDF origin).
+    pub origin: Pose,
+    /// Joint frame in the child body's frame (a translation after re-centring).
+    pub origin_in_child: Pose,
+    /// Unit rotation axis in the joint frame.
+    pub axis: Vector,
+    pub lower_rad: f64,
+    pub upper_rad: f64,
+    pub effort_n_m: f64,
+    pub velocity_rad_s: f64,
+}
+
+/// One rigid body of the plant (one or more merged URDF links).
+#[derive(Clone)]
+pub(crate) struct BodyDesc {
+    /// Name of the URDF link heading the body.
+    pub name: String,
+    /// Mass properties in the body frame.
+    pub mass: MassProperties,
+    pub colliders: Vec<ColliderDesc>,
+    /// Parent body index and the joint to it (`None` for the root).
+    pub parent: Option<(usize, JointDesc)>,
+    /// Body frame in the root frame, zero posture.
+    pub pose_in_root: Pose,
+}
+
+/// One wheel, in the base body's frame.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct WheelDesc {
+    pub centre_in_base: Vector,
+    /// Unit spin axis (`a_i`), in the base frame.
+    pub spin_axis_in_base: Vector,
+    pub radius_m: f64,
+    pub torque_limit_n_m: f64,
+}
+
+/// Pepper's bodies, joints and wheels, as the plant needs them.
+#[derive(Clone)]
+pub(crate) struct RobotDesc {
+    pub bodies: Vec<BodyDesc>,
+    /// Index of the body carrying the wheels (Tibia).
+    pub base_body: usize,
+    /// `base_footprint` in the base body's frame.
+    pub footprint_in_base: Pose,
+    pub wheels: [WheelDesc; 3],
+    /// Body index whose parent joint is each leg joint, order [`LEG_JOINT_NAMES`].
+    pub leg_joint_bodies: [usize; 3],
+}
+
+fn urdf_pose(pose: &urdf_rs::Pose) -> Pose {
+    Pose::from_parts(
+        Vector::new(pose.xyz[0], pose.xyz[1], pose.xyz[2]),
+        Rotation::from_euler(EulerRot::ZYX, pose.rpy[2], pose.rpy[1], pose.rpy[0]),
+    )
+}
+
+fn link_mass(link: &urdf_rs::Link, pose_in_body: &Pose) -> Option<MassProperties> {
+    let inertial = &link.inertial;
+    if inertial.mass.value <= 0.0 {
+        return None;
+    }
+    let i = &inertial.inertia;
+    let tensor = Matrix::from_cols(
+        Vector::new(i.ixx, i.ixy, i.ixz),
+        Vector::new(i.ixy, i.iyy, i.iyz),
+        Vector::new(i.ixz, i.iyz, i.izz),
+    );
+    let local = MassProperties::with_inertia_matrix(Vector::ZERO, inertial.mass.value, tensor);
+    Some(local.transform_by(&(*pose_in_body * urdf_pose(&inertial.origin))))
+}
+
+impl RobotDesc {
+    /// Read and check a URDF file.
+    pub fn from_urdf_file(path: &std::path::Path) -> Result<Self, SimError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::UrdfRead {
+            path: shown.clone(),
+            reason: e.to_string(),
+        })?;
+        Self::from_urdf_str(&text, &shown)
+    }
+
+    /// Parse and check URDF text; `path` only names the source in errors.
+    pub fn from_urdf_str(text: &str, path: &str) -> Result<Self, SimError> {
+        let robot = urdf_rs::read_from_string(text).map_err(|e| SimError::UrdfRead {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })?;
+        Self::from_robot(&robot, path)
+    }
+
+    fn from_robot(robot: &urdf_rs::Robot, path: &str) -> Result<Self, SimError> {
+        let content = |what: String| SimError::UrdfContent {
+            path: path.to_owned(),
+            what,
+        };
+        let links: BTreeMap<&str, &urdf_rs::Link> =
+            robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let mut children: BTreeMap<&str, Vec<&urdf_rs::Joint>> = BTreeMap::new();
+        for joint in &robot.joints {
+            if !links.contains_key(joint.parent.link.as_str()) {
+                return Err(content(format!(
+                    "joint `{}` names unknown parent link `{}`",
+                    joint.name, joint.parent.link
+                )));
+            }
+            if !links.contains_key(joint.child.link.as_str()) {
+                return Err(content(format!(
+                    "joint `{}` names unknown child link `{}`",
+                    joint.name, joint.child.link
+                )));
+            }
+            children
+                .entry(joint.parent.link.as_str())
+                .or_default()
+                .push(joint);
+        }
+        let roots: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|name| !robot.joints.iter().any(|j| j.child.link == *name))
+            .collect();
+        let [root] = roots.as_slice() else {
+            return Err(content(format!(
+                "expected exactly one root link, found {roots:?}"
+            )));
+        };
+
+        let mut bodies: Vec<BodyDesc> = Vec::new();
+        let mut masses: Vec<Vec<MassProperties>> = Vec::new();
+        // (link name, body index, link pose in that body)
+        let mut link_body: BTreeMap<&str, (usize, Pose)> = BTreeMap::new();
+        let mut wheel_joint_info: [Option<(usize, Pose, Vector, f64)>; 3] = [None; 3];
+        let mut leg_joint_bodies: [Option<usize>; 3] = [None; 3];
+
+        bodies.push(BodyDesc {
+            name: (*root).to_owned(),
+            mass: MassProperties::default(),
+            colliders: Vec::new(),
+            parent: None,
+            pose_in_root: Pose::IDENTITY,
+        });
+        masses.push(Vec::new());
+        let mut queue: Vec<(&str, usize, Pose)> = vec![(root, 0, Pose::IDENTITY)];
+        while let Some((link_name, body, pose_in_body)) = queue.pop() {
+            if link_body.insert(link_name, (body, pose_in_body)).is_some() {
+                return Err(content(format!("link `{link_name}` is reached twice")));
+            }
+            let Some(link) = links.get(link_name) else {
+                return Err(content(format!("unknown link `{link_name}`")));
+            };
+            if let Some(mass) = link_mass(link, &pose_in_body) {
+                masses[body].push(mass);
+            }
+            for collision in &link.collision {
+                let local = pose_in_body * urdf_pose(&collision.origin);
+                let (shape, pose) = match &collision.geometry {
+                    urdf_rs::Geometry::Sphere { radius } => (SharedShape::ball(*radius), local),
+                    urdf_rs::Geometry::Box { size } => (
+                        SharedShape::cuboid(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0),
+                        local,
+                    ),
+                    // URDF cylinders run along z, the engine's along y.
+                    urdf_rs::Geometry::Cylinder { radius, length } => (
+                        SharedShape::cylinder(length / 2.0, *radius),
+                        local * Pose::rotation(Vector::X * std::f64::consts::FRAC_PI_2),
+                    ),
+                    urdf_rs::Geometry::Capsule { radius, length } => {
+                        (SharedShape::capsule_z(length / 2.0, *radius), local)
+                    }
+                    urdf_rs::Geometry::Mesh { filename, .. } => {
+                        return Err(content(format!(
+                            "link `{link_name}`: mesh collider `{filename}` is not supported (use primitives)"
+                        )));
+                    }
+                };
+                bodies[body].colliders.push(ColliderDesc {
+                    shape,
+                    pose,
+                    role: ColliderRole::Hull,
+                });
+            }
+            for joint in children.get(link_name).map(Vec::as_slice).unwrap_or(&[]) {
+                let origin = pose_in_body * urdf_pose(&joint.origin);
+                let axis = Vector::new(joint.axis.xyz[0], joint.axis.xyz[1], joint.axis.xyz[2]);
+                let wheel = WHEEL_NAMES.iter().position(|w| *w == joint.name);
+                let leg = LEG_JOINT_NAMES.iter().position(|w| *w == joint.name);
+                match (&joint.joint_type, wheel, leg) {
+                    (urdf_rs::JointType::Continuous, Some(w), _) => {
+                        if axis.length() < 1e-9 {
+                            return Err(content(format!(
+                                "wheel joint `{}` has a zero axis",
+                                joint.name
+                            )));
+                        }
+                        let spin = origin.rotation * axis.normalize();
+                        wheel_joint_info[w] = Some((body, origin, spin, joint.limit.effort));
+                        queue.push((joint.child.link.as_str(), body, origin));
+                    }
+                    (urdf_rs::JointType::Fixed, None, None) => {
+                        queue.push((joint.child.link.as_str(), body, origin));
+                    }
+                    (urdf_rs::JointType::Revolute, None, Some(l)) => {
+                        if axis.length() < 1e-9 {
+                            return Err(content(format!("joint `{}` has a zero axis", joint.name)));
+                        }
+                        let lim = &joint.limit;
+                        if !(lim.lower < lim.upper) || lim.effort <= 0.0 || lim.velocity <= 0.0 {
+                            return Err(content(format!(
+                                "joint `{}`: limits need lower < upper, effort > 0, velocity > 0 (got {}, {}, {}, {})",
+                                joint.name, lim.lower, lim.upper, lim.effort, lim.velocity
+                            )));
+                        }
+                        let index = bodies.len();
+                        let pose_in_root = bodies[body].pose_in_root * origin;
+                        bodies.push(BodyDesc {
+                            name: joint.child.link.clone(),
+                            mass: MassProperties::default(),
+                            colliders: Vec::new(),
+                            parent: Some((
+                                body,
+                                JointDesc {
+                                    origin,
+                                    origin_in_child: Pose::IDENTITY,
+                                    axis: axis.normalize(),
+                                    lower_rad: lim.lower,
+                                    upper_rad: lim.upper,
+                                    effort_n_m: lim.effort,
+                                    velocity_rad_s: lim.velocity,
+                                },
+                            )),
+                            pose_in_root,
+                        });
+                        masses.push(Vec::new());
+                        leg_joint_bodies[l] = Some(index);
+                        queue.push((joint.child.link.as_str(), index, Pose::IDENTITY));
+                    }
+                    (kind, _, _) => {
+                        return Err(content(format!(
+                            "joint `{}` of type {kind:?} is not supported here (wheels {WHEEL_NAMES:?} must be continuous, leg joints {LEG_JOINT_NAMES:?} revolute, others fixed)",
+                            joint.name
+                        )));
+                    }
+                }
+            }
+        }
+        for (body, list) in bodies.iter_mut().zip(masses) {
+            body.mass = list.into_iter().sum();
+            if body.mass.mass() <= 0.0 {
+                return Err(content(format!(
+                    "body headed by link `{}` has no mass",
+                    body.name
+                )));
+            }
+        }
+        let mut leg = [0usize; 3];
+        for (i, slot) in leg_joint_bodies.iter().enumerate() {
+            leg[i] = slot.ok_or_else(|| {
+                content(format!("missing revolute joint `{}`", LEG_JOINT_NAMES[i]))
+            })?;
+        }
+        let mut wheels = [WheelDesc {
+            centre_in_base: Vector::ZERO,
+            spin_axis_in_base: Vector::X,
+            radius_m: 0.0,
+            torque_limit_n_m: 0.0,
+        }; 3];
+        let mut base_body = None;
+        for (i, info) in wheel_joint_info.iter().enumerate() {
+            let Some((body, origin, spin, effort)) = info else {
+                return Err(content(format!(
+                    "missing continuous joint `{}`",
+                    WHEEL_NAMES[i]
+                )));
+            };
+            if *base_body.get_or_insert(*body) != *body {
+                return Err(content(format!(
+                    "wheel joint `{}` is not on the same body as the other wheels",
+                    WHEEL_NAMES[i]
+                )));
+            }
+            // The wheel link's sphere collider gives the radius and centre.
+            let wheel_link = robot
+                .joints
+                .iter()
+                .find(|j| j.name == WHEEL_NAMES[i])
+                .map(|j| j.child.link.as_str())
+                .unwrap_or_default();
+            let pos = bodies[*body].colliders.iter().position(|c| {
+                c.role == ColliderRole::Hull
+                    && c.shape.as_ball().is_some()
+                    && (c.pose.translation - origin.translation).length() < 0.05
+            });
+            let Some(pos) = pos else {
+                return Err(content(format!(
+                    "wheel link `{wheel_link}` needs a sphere collider at its origin"
+                )));
+            };
+            let collider = &mut bodies[*body].colliders[pos];
+            collider.role = ColliderRole::Wheel(i);
+            let radius = collider.shape.as_ball().map(|b| b.radius).unwrap_or(0.0);
+            if effort <= &0.0 {
+                return Err(content(format!(
+                    "wheel joint `{}` needs a positive effort limit",
+                    WHEEL_NAMES[i]
+                )));
+            }
+            wheels[i] = WheelDesc {
+                centre_in_base: collider.pose.translation,
+                spin_axis_in_base: *spin,
+                radius_m: radius,
+                torque_limit_n_m: *effort,
+            };
+        }
+        let base_body = base_body.unwrap_or(0);
+        let footprint_in_base = match link_body.get("base_footprint") {
+            Some((body, pose)) if *body == base_body => *pose,
+            _ => {
+                return Err(content(
+                    "link `base_footprint` must be fixed to the wheels' body".to_owned(),
+                ));
+            }
+        };
+        let mut desc = Self {
+            bodies,
+            base_body,
+            footprint_in_base,
+            wheels,
+            leg_joint_bodies: leg,
+        };
+        desc.recentre_bodies();
+        Ok(desc)
+    }
+
+    /// Move every body frame to the body's centre of mass (same orientation).
+    ///
+    /// rapier's reduced-coordinates multibody takes the free root joint's
+    /// linear velocity as that of the root's centre of mass; a root whose frame
+    /// origin is away from its centre of mass gets wrong dynamics (a 10 N
+    /// ground-level push tipped the robot over). Centring every body avoids it.
+    fn recentre_bodies(&mut self) {
+        let offsets: Vec<Vector> = self.bodies.iter().map(|b| b.mass.local_com).collect();
+        for (i, body) in self.bodies.iter_mut().enumerate() {
+            let to_new = Pose::from_translation(-offsets[i]);
+            body.mass = body.mass.transform_by(&to_new);
+            for collider in &mut body.colliders {
+                collider.pose = to_new * collider.pose;
+            }
+            if let Some((parent, joint)) = &mut body.parent {
+                joint.origin = Pose::from_translation(-offsets[*parent]) * joint.origin;
+                joint.origin_in_child = to_new;
+            }
+            body.pose_in_root = Pose::from_translation(-offsets[0])
+                * body.pose_in_root
+                * Pose::from_translation(offsets[i]);
+        }
+        let base = Pose::from_translation(-offsets[self.base_body]);
+        self.footprint_in_base = base * self.footprint_in_base;
+        for wheel in &mut self.wheels {
+            wheel.centre_in_base -= offsets[self.base_body];
+        }
+    }
+
+    /// Total mass, kg.
+    pub fn total_mass_kg(&self) -> f64 {
+        self.bodies.iter().map(|b| b.mass.mass()).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pepper() -> RobotDesc {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/pepper.urdf");
+        RobotDesc::from_urdf_file(&path).unwrap()
+    }
+
+    #[test]
+    fn merges_links_into_four_bodies_with_pepper_mass() {
+        let desc = pepper();
+        assert_eq!(desc.bodies.len(), 4);
+        // PEPPER.md: whole robot 28.6812 kg.
+        assert!(
+            (desc.total_mass_kg() - 28.6812).abs() < 2e-3,
+            "{}",
+            desc.total_mass_kg()
+        );
+        assert_eq!(desc.bodies[desc.base_body].name, "Tibia");
+        // The wheel centres are one radius (0.07 m) above base_footprint.
+        for wheel in &desc.wheels {
+            let above = wheel.centre_in_base.z - desc.footprint_in_base.translation.z;
+            assert!((above - 0.07).abs() < 1e-12, "{above}");
+        }
+        // Body frames sit at the bodies' centres of mass.
+        for body in &desc.bodies {
+            assert!(body.mass.local_com.length() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn wheel_drive_directions_match_math_md() {
+        let desc = pepper();
+        // t_i = a_i x z with axle yaws +-1.07517 and pi.
+        for (wheel, yaw) in desc
+            .wheels
+            .iter()
+            .zip([1.07517f64, -1.07517, -std::f64::consts::PI])
+        {
+            let t = wheel.spin_axis_in_base.cross(Vector::Z);
+            assert!((t.x - yaw.sin()).abs() < 1e-9 && (t.y + yaw.cos()).abs() < 1e-9);
+            assert!((wheel.radius_m - 0.07).abs() < 1e-12);
+            assert!((wheel.torque_limit_n_m - 3.25).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn missing_wheel_is_named() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/pepper.urdf");
+        let text = std::fs::read_to_string(path).unwrap();
+        let broken = text.replace("name=\"WheelB\"", "name=\"WheelBack\"");
+        let err = RobotDesc::from_urdf_str(&broken, "broken.urdf")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains("broken.urdf") && err.contains("WheelBack"),
+            "{err}"
+        );
+    }
+}

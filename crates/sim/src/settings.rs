@@ -1,0 +1,387 @@
+//! Simulator settings: slope, pushes, sensor defects, friction, servo gains, time steps.
+
+use serde::{Deserialize, Serialize};
+
+use crate::SimError;
+
+/// A horizontal push on the robot (a hand, a bump), in the ground frame.
+///
+/// The force is parallel to the ground plane, applied at a point fixed to the
+/// body that is at `height_m` above the ground over the base centre when the
+/// push starts. With `ramp_s > 0` the force rises linearly from 0 to `force_n`
+/// over `ramp_s`, then stays until `duration_s` has elapsed from the start.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Push {
+    /// Peak force magnitude, N. Default 60.
+    pub force_n: f64,
+    /// Total duration from the start, s (ramp included). Default 0.15.
+    pub duration_s: f64,
+    /// Height of the application point above the ground, m. Default 0.9.
+    pub height_m: f64,
+    /// Horizontal direction of the force in the ground frame, degrees
+    /// (0 = +x forward, 90 = +y left). Default 0.
+    pub direction_deg: f64,
+    /// Simulated time at which the push starts, s. Default 1.0.
+    pub start_s: f64,
+    /// Linear ramp-up time from 0 to `force_n`, s (0 = a step). Default 0.
+    pub ramp_s: f64,
+}
+
+impl Default for Push {
+    fn default() -> Self {
+        Self {
+            force_n: 60.0,
+            duration_s: 0.15,
+            height_m: 0.9,
+            direction_deg: 0.0,
+            start_s: 1.0,
+            ramp_s: 0.0,
+        }
+    }
+}
+
+impl Push {
+    /// The force magnitude (N) at simulated time `time_s`.
+    pub fn force_at_n(&self, time_s: f64) -> f64 {
+        let since = time_s - self.start_s;
+        if since < 0.0 || since >= self.duration_s {
+            0.0
+        } else if self.ramp_s > 0.0 && since < self.ramp_s {
+            self.force_n * since / self.ramp_s
+        } else {
+            self.force_n
+        }
+    }
+}
+
+/// Standard deviations of the white Gaussian noise added to each sensor.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorNoise {
+    /// Wheel speed noise, rad/s. Default 0.
+    pub wheel_speed_rad_s: f64,
+    /// Leg joint position noise, rad. Default 0.
+    pub leg_joint_rad: f64,
+    /// Accelerometer noise per axis, m/s². Default 0.
+    pub accelerometer_m_s2: f64,
+    /// Gyroscope noise per axis, rad/s. Default 0.
+    pub gyroscope_rad_s: f64,
+    /// Seed of the deterministic noise generator (ChaCha8). Default 0.
+    pub seed: u64,
+}
+
+impl Default for SensorNoise {
+    fn default() -> Self {
+        Self {
+            wheel_speed_rad_s: 0.0,
+            leg_joint_rad: 0.0,
+            accelerometer_m_s2: 0.0,
+            gyroscope_rad_s: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// All the simulator's settings. The defaults reproduce Pepper on flat ground
+/// with perfect sensors, a 10 ms control period and a 1 ms physics step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimSettings {
+    /// Control period: the simulated time between two sensor frames, ns. Default 10 000 000 (10 ms).
+    pub control_period_ns: u64,
+    /// Physics step, ns; must divide the control period. Default 1 000 000 (1 ms).
+    pub physics_step_ns: u64,
+    /// Ground slope about the ground's y axis, degrees; positive: the ground
+    /// rises towards +x (gravity pulls the robot backward). Default 0.
+    pub slope_pitch_deg: f64,
+    /// Ground slope about the ground's x axis, degrees; positive: the ground
+    /// rises towards +y (gravity pulls the robot to the right). Default 0.
+    pub slope_roll_deg: f64,
+    /// Gravity magnitude, m/s². Default 9.81.
+    pub gravity_m_s2: f64,
+    /// Pushes applied during the run. Default none.
+    pub pushes: Vec<Push>,
+    /// Sensor noise. Default none.
+    pub noise: SensorNoise,
+    /// Sensor latency: a frame read at time t was acquired at t minus this, ns
+    /// (rounded down to whole control periods). Default 0.
+    pub sensor_latency_ns: u64,
+    /// Leg gear backlash: total dead band between each leg servo and its link, rad. Default 0.
+    pub leg_backlash_rad: f64,
+    /// Wheel/ground friction coefficient capping each wheel's traction at
+    /// `mu * normal force`. Default 0.8.
+    pub wheel_friction_mu: f64,
+    /// Wheel speed command limit (commands are clamped to ±this), rad/s. Default 6.28319.
+    pub wheel_speed_limit_rad_s: f64,
+    /// Wheel drive servo: stiffness on the integrated rim-speed error, N/m. Default 20 000.
+    pub wheel_servo_stiffness_n_m: f64,
+    /// Wheel drive servo: gain on the rim-speed error, N/(m/s). Default 800.
+    pub wheel_servo_damping_n_s_m: f64,
+    /// Leg position servos' stiffness, N·m/rad. Default 2000.
+    pub leg_servo_stiffness_n_m_rad: f64,
+    /// Leg position servos' damping, N·m·s/rad. Default 100.
+    pub leg_servo_damping_n_m_s_rad: f64,
+    /// Initial leg joint positions (and servo targets), rad, order
+    /// `KneePitch, HipPitch, HipRoll`. Default zeros.
+    pub initial_leg_joint_positions_rad: [f64; 3],
+    /// Tilt (base inclination from the ground normal) above which the robot
+    /// counts as fallen, degrees. Default 25.
+    pub fall_tilt_deg: f64,
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        Self {
+            control_period_ns: 10_000_000,
+            physics_step_ns: 1_000_000,
+            slope_pitch_deg: 0.0,
+            slope_roll_deg: 0.0,
+            gravity_m_s2: 9.81,
+            pushes: Vec::new(),
+            noise: SensorNoise::default(),
+            sensor_latency_ns: 0,
+            leg_backlash_rad: 0.0,
+            wheel_friction_mu: 0.8,
+            wheel_speed_limit_rad_s: 6.28319,
+            wheel_servo_stiffness_n_m: 20_000.0,
+            wheel_servo_damping_n_s_m: 800.0,
+            leg_servo_stiffness_n_m_rad: 2000.0,
+            leg_servo_damping_n_m_s_rad: 100.0,
+            initial_leg_joint_positions_rad: [0.0; 3],
+            fall_tilt_deg: 25.0,
+        }
+    }
+}
+
+fn invalid(field: impl Into<String>, value: impl ToString, reason: &str) -> SimError {
+    SimError::InvalidSetting {
+        field: field.into(),
+        value: value.to_string(),
+        reason: reason.to_owned(),
+    }
+}
+
+fn check_finite_range(field: &str, value: f64, min: f64, max: f64) -> Result<(), SimError> {
+    if !value.is_finite() || value < min || value > max {
+        return Err(invalid(
+            field,
+            value,
+            &format!("must be finite and in [{min}, {max}]"),
+        ));
+    }
+    Ok(())
+}
+
+impl SimSettings {
+    /// Decode settings from TOML text (unknown keys are errors) and validate them.
+    pub fn from_toml_str(text: &str) -> Result<Self, SimError> {
+        let settings: Self =
+            toml::from_str(text).map_err(|e| SimError::SettingsDecode(e.to_string()))?;
+        settings.validate()?;
+        Ok(settings)
+    }
+
+    /// Number of physics steps per control period.
+    pub fn substeps(&self) -> u64 {
+        self.control_period_ns / self.physics_step_ns.max(1)
+    }
+
+    /// Gravity in the ground frame (x forward along the slope, z normal to the ground), m/s².
+    pub fn gravity_in_ground_m_s2(&self) -> [f64; 3] {
+        let p = self.slope_pitch_deg.to_radians();
+        let r = self.slope_roll_deg.to_radians();
+        let g = self.gravity_m_s2;
+        [-g * p.sin(), -g * p.cos() * r.sin(), -g * p.cos() * r.cos()]
+    }
+
+    /// Check every field; the error names the first invalid one.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if self.control_period_ns == 0 || self.control_period_ns > 1_000_000_000 {
+            return Err(invalid(
+                "control_period_ns",
+                self.control_period_ns,
+                "must be in (0, 1e9] ns",
+            ));
+        }
+        if self.physics_step_ns == 0 || self.physics_step_ns > 5_000_000 {
+            return Err(invalid(
+                "physics_step_ns",
+                self.physics_step_ns,
+                "must be in (0, 5e6] ns (at most 5 ms for a stable contact)",
+            ));
+        }
+        if self.control_period_ns % self.physics_step_ns != 0 {
+            return Err(invalid(
+                "physics_step_ns",
+                self.physics_step_ns,
+                &format!("must divide control_period_ns = {}", self.control_period_ns),
+            ));
+        }
+        check_finite_range("slope_pitch_deg", self.slope_pitch_deg, -30.0, 30.0)?;
+        check_finite_range("slope_roll_deg", self.slope_roll_deg, -30.0, 30.0)?;
+        check_finite_range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)?;
+        for (i, push) in self.pushes.iter().enumerate() {
+            check_finite_range(&format!("pushes[{i}].force_n"), push.force_n, 0.0, 1e4)?;
+            check_finite_range(
+                &format!("pushes[{i}].duration_s"),
+                push.duration_s,
+                0.0,
+                1e6,
+            )?;
+            check_finite_range(&format!("pushes[{i}].height_m"), push.height_m, 0.0, 1.3)?;
+            check_finite_range(
+                &format!("pushes[{i}].direction_deg"),
+                push.direction_deg,
+                -360.0,
+                360.0,
+            )?;
+            check_finite_range(&format!("pushes[{i}].start_s"), push.start_s, 0.0, 1e6)?;
+            check_finite_range(&format!("pushes[{i}].ramp_s"), push.ramp_s, 0.0, 1e6)?;
+        }
+        check_finite_range(
+            "noise.wheel_speed_rad_s",
+            self.noise.wheel_speed_rad_s,
+            0.0,
+            100.0,
+        )?;
+        check_finite_range("noise.leg_joint_rad", self.noise.leg_joint_rad, 0.0, 1.0)?;
+        check_finite_range(
+            "noise.accelerometer_m_s2",
+            self.noise.accelerometer_m_s2,
+            0.0,
+            100.0,
+        )?;
+        check_finite_range(
+            "noise.gyroscope_rad_s",
+            self.noise.gyroscope_rad_s,
+            0.0,
+            100.0,
+        )?;
+        if self.sensor_latency_ns > 10_000_000_000 {
+            return Err(invalid(
+                "sensor_latency_ns",
+                self.sensor_latency_ns,
+                "must be at most 1e10 ns (10 s)",
+            ));
+        }
+        check_finite_range("leg_backlash_rad", self.leg_backlash_rad, 0.0, 0.2)?;
+        check_finite_range("wheel_friction_mu", self.wheel_friction_mu, 0.0, 5.0)?;
+        check_finite_range(
+            "wheel_speed_limit_rad_s",
+            self.wheel_speed_limit_rad_s,
+            0.0,
+            1000.0,
+        )?;
+        check_finite_range(
+            "wheel_servo_stiffness_n_m",
+            self.wheel_servo_stiffness_n_m,
+            0.0,
+            1e6,
+        )?;
+        check_finite_range(
+            "wheel_servo_damping_n_s_m",
+            self.wheel_servo_damping_n_s_m,
+            0.0,
+            1e5,
+        )?;
+        check_finite_range(
+            "leg_servo_stiffness_n_m_rad",
+            self.leg_servo_stiffness_n_m_rad,
+            0.0,
+            1e7,
+        )?;
+        check_finite_range(
+            "leg_servo_damping_n_m_s_rad",
+            self.leg_servo_damping_n_m_s_rad,
+            0.0,
+            1e6,
+        )?;
+        for (i, q) in self.initial_leg_joint_positions_rad.iter().enumerate() {
+            check_finite_range(
+                &format!("initial_leg_joint_positions_rad[{i}]"),
+                *q,
+                -std::f64::consts::PI,
+                std::f64::consts::PI,
+            )?;
+        }
+        check_finite_range("fall_tilt_deg", self.fall_tilt_deg, 0.0, 90.0)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        assert!(SimSettings::default().validate().is_ok());
+    }
+
+    #[test]
+    fn step_must_divide_period() {
+        let settings = SimSettings {
+            physics_step_ns: 3_000_000,
+            ..SimSettings::default()
+        };
+        let err = settings.validate().unwrap_err().to_string();
+        assert!(err.contains("physics_step_ns"), "{err}");
+    }
+
+    #[test]
+    fn bad_push_names_its_index() {
+        let settings = SimSettings {
+            pushes: vec![
+                Push::default(),
+                Push {
+                    duration_s: f64::NAN,
+                    ..Push::default()
+                },
+            ],
+            ..SimSettings::default()
+        };
+        let err = settings.validate().unwrap_err().to_string();
+        assert!(err.contains("pushes[1].duration_s"), "{err}");
+    }
+
+    #[test]
+    fn unknown_toml_key_is_rejected() {
+        let err = SimSettings::from_toml_str("slope_pich_deg = 5.0").unwrap_err();
+        assert!(err.to_string().contains("slope_pich_deg"), "{err}");
+        let ok = SimSettings::from_toml_str("slope_pitch_deg = 5.0\n[[pushes]]\nforce_n = 10.0")
+            .unwrap();
+        assert_eq!(ok.slope_pitch_deg, 5.0);
+        assert_eq!(ok.pushes[0].force_n, 10.0);
+        assert_eq!(ok.pushes[0].height_m, Push::default().height_m);
+    }
+
+    #[test]
+    fn slope_gravity_keeps_its_magnitude_and_pulls_downhill() {
+        let settings = SimSettings {
+            slope_pitch_deg: 5.0,
+            slope_roll_deg: 3.0,
+            ..SimSettings::default()
+        };
+        let g = settings.gravity_in_ground_m_s2();
+        let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        assert!((norm - 9.81).abs() < 1e-12);
+        assert!(g[0] < 0.0 && g[1] < 0.0 && g[2] < 0.0);
+        assert!((g[0] / 9.81 + 5f64.to_radians().sin()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn push_ramp_profile() {
+        let push = Push {
+            force_n: 40.0,
+            duration_s: 2.0,
+            start_s: 1.0,
+            ramp_s: 1.0,
+            ..Push::default()
+        };
+        assert_eq!(push.force_at_n(0.5), 0.0);
+        assert!((push.force_at_n(1.5) - 20.0).abs() < 1e-12);
+        assert_eq!(push.force_at_n(2.5), 40.0);
+        assert_eq!(push.force_at_n(3.0), 0.0);
+    }
+}

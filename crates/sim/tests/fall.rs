@@ -1,0 +1,48 @@
+//! The uncontrolled robot (legs holding zero, wheels at zero speed) under pushes.
+
+use omnimpc_hw_interface::CommandFrame;
+use omnimpc_sim::{PepperSim, Push, SimSettings};
+
+const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.urdf");
+
+fn pushed(force_n: f64, duration_s: f64, seconds: f64) -> (bool, f64) {
+    let settings = SimSettings {
+        pushes: vec![Push {
+            force_n,
+            duration_s,
+            height_m: 0.9,
+            direction_deg: 0.0,
+            start_s: 0.2,
+            ramp_s: 0.0,
+        }],
+        ..SimSettings::default()
+    };
+    let mut sim = PepperSim::from_urdf_file(URDF, settings).unwrap();
+    let mut max_tilt: f64 = 0.0;
+    while sim.time_s() < seconds {
+        sim.step(&CommandFrame::default()).unwrap();
+        let truth = sim.ground_truth();
+        max_tilt = max_tilt.max(truth.tilt_rad);
+        if truth.fallen {
+            return (true, max_tilt);
+        }
+    }
+    (false, max_tilt)
+}
+
+#[test]
+fn an_80_n_push_for_0_2_s_at_0_9_m_makes_the_uncontrolled_robot_fall() {
+    let (fallen, max_tilt) = pushed(80.0, 0.2, 3.0);
+    assert!(fallen, "max tilt {}°", max_tilt.to_degrees());
+}
+
+#[test]
+fn a_short_light_push_tilts_a_little_and_the_robot_lands_back() {
+    let (fallen, max_tilt) = pushed(40.0, 0.1, 2.0);
+    assert!(!fallen);
+    assert!(
+        max_tilt.to_degrees() > 0.1 && max_tilt.to_degrees() < 10.0,
+        "{}",
+        max_tilt.to_degrees()
+    );
+}
