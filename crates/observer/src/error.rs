@@ -1,0 +1,44 @@
+//! The observer crate's error type.
+
+/// Everything the observer refuses.
+///
+/// Sensor values that are NaN, infinite or out of range are *not* errors: the
+/// observer holds its prediction for the affected quantity and flags it in
+/// [`crate::ObserverFlags`]. Errors are for what the observer cannot
+/// interpret at all (a timestamp going backwards, a non-finite command from the
+/// controller itself) and for invalid settings; an error leaves the observer's
+/// state unchanged.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ObserverError {
+    /// A setting is outside its valid range.
+    #[error("observer setting `{field}` = {value}: {expected}")]
+    InvalidSetting {
+        /// The field of [`crate::ObserverSettings`], with the index for arrays (`dead_band_m[1]`).
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What the field must be.
+        expected: &'static str,
+    },
+    /// A sensor frame's timestamp is not after the previous frame's: the frame
+    /// is rejected (a duplicated or reordered frame, or a clock reset; call
+    /// [`crate::Observer::reset`] after a clock reset).
+    #[error("sensor frame timestamp {current_ns} ns is not after the previous frame's {previous_ns} ns")]
+    NonIncreasingTimestamp {
+        /// Timestamp of the last accepted frame, ns.
+        previous_ns: u64,
+        /// Timestamp of the rejected frame, ns.
+        current_ns: u64,
+    },
+    /// The applied command handed to [`crate::Observer::update`] holds a NaN or
+    /// infinite value: the frame is rejected (a bug upstream, not a sensor fault).
+    #[error("applied command field `{field}[{index}]` is not finite ({value})")]
+    NonFiniteCommand {
+        /// The field of [`crate::AppliedCommand`].
+        field: &'static str,
+        /// The index within the field (0 = x / vx, 1 = y / vy, 2 = wz).
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+}

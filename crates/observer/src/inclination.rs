@@ -1,0 +1,279 @@
+//! Inclination of the base from the IMU (complementary filter of gyro and
+//! accelerometer), split into the ground slope (slow part) and the tilt about
+//! an edge (fast part).
+//!
+//! The filter keeps the world's "up" direction expressed in the base frame as
+//! a unit vector `u`. The gyro rotates it (`u' = u x omega`, integrated exactly
+//! for a constant rate); the accelerometer, once the base's own acceleration
+//! is removed, measures it (`f - R^T a = -R^T g = |g| u`) and pulls the
+//! gyro-integrated `u` towards it with the time constant
+//! `accelerometer_time_constant_s`.
+//!
+//! The inclination is then the *lean vector* `lambda`: the horizontal direction
+//! towards which the base's z axis leans, times the lean angle. For the small
+//! angles at stake (a 5° slope, a tilt of a few degrees) slope and tilt add as
+//! lean vectors; the slope is a property of the ground, so it is low-passed in
+//! the world frame, and the tilt is the remainder in the base's yaw frame.
+
+use omnimpc_model::TriangleEdge;
+
+use crate::odometry::rotate;
+
+/// Cross product.
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Rotate `v` by the angle `|w|` about the axis `w / |w|` (Rodrigues).
+fn rotate_by(v: [f64; 3], w: [f64; 3]) -> [f64; 3] {
+    let angle = norm(w);
+    if angle < 1e-12 {
+        let c = cross(w, v);
+        return [v[0] + c[0], v[1] + c[1], v[2] + c[2]];
+    }
+    let k = [w[0] / angle, w[1] / angle, w[2] / angle];
+    let (s, c) = angle.sin_cos();
+    let kxv = cross(k, v);
+    let kv = dot(k, v);
+    [
+        v[0] * c + kxv[0] * s + k[0] * kv * (1.0 - c),
+        v[1] * c + kxv[1] * s + k[1] * kv * (1.0 - c),
+        v[2] * c + kxv[2] * s + k[2] * kv * (1.0 - c),
+    ]
+}
+
+/// The lean vector of the base for the world's up direction `up` in the base frame.
+pub(crate) fn lean_of_up(up: [f64; 3]) -> [f64; 2] {
+    let horizontal = (up[0] * up[0] + up[1] * up[1]).sqrt();
+    if horizontal < 1e-12 {
+        return [0.0, 0.0];
+    }
+    let angle = horizontal.atan2(up[2]);
+    [-up[0] / horizontal * angle, -up[1] / horizontal * angle]
+}
+
+#[cfg(test)]
+/// The world's up direction in the base frame for a lean vector (inverse of [`lean_of_up`]).
+pub(crate) fn up_of_lean(lean: [f64; 2]) -> [f64; 3] {
+    let angle = (lean[0] * lean[0] + lean[1] * lean[1]).sqrt();
+    if angle < 1e-15 {
+        return [0.0, 0.0, 1.0];
+    }
+    let s = angle.sin() / angle;
+    [-lean[0] * s, -lean[1] * s, angle.cos()]
+}
+
+/// Output of one inclination update.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct InclinationOutput {
+    pub inclination_lean_world: [f64; 2],
+    pub slope_lean_world: [f64; 2],
+    pub tilt_lean_base: [f64; 2],
+    /// (lifted wheel, normal, psi >= 0, psi') of the best-matching edge.
+    pub edge: (usize, [f64; 2], f64, f64),
+    pub slope_drift_rad_s: f64,
+    pub slope_frozen: bool,
+    pub accelerometer_gated: bool,
+}
+
+/// The complementary filter's state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct InclinationFilter {
+    /// World up direction in the base frame (unit).
+    up: [f64; 3],
+    /// Slope lean vector, world frame, rad.
+    slope_lean_world: [f64; 2],
+    /// Last accepted gyro reading, rad/s.
+    last_gyro: [f64; 3],
+    edges: [TriangleEdge; 3],
+    gravity_m_s2: f64,
+}
+
+/// Settings the filter needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct InclinationSettings {
+    pub accelerometer_time_constant_s: f64,
+    pub accelerometer_gate_m_s2: f64,
+    pub slope_time_constant_s: f64,
+    pub slope_freeze_rate_rad_s: f64,
+}
+
+impl InclinationFilter {
+    pub(crate) fn new(edges: [TriangleEdge; 3], gravity_m_s2: f64) -> Self {
+        Self {
+            up: [0.0, 0.0, 1.0],
+            slope_lean_world: [0.0; 2],
+            last_gyro: [0.0; 3],
+            edges,
+            gravity_m_s2,
+        }
+    }
+
+    /// The slope lean vector, world frame, rad.
+    pub(crate) fn slope_lean_world(&self) -> [f64; 2] {
+        self.slope_lean_world
+    }
+
+    /// Restart from a specific force reading (`None`: level), the gyro reading
+    /// (`None`: zero) and either a known slope lean (world frame) or the reading's own.
+    pub(crate) fn initialize(
+        &mut self,
+        specific_force: Option<[f64; 3]>,
+        gyro: Option<[f64; 3]>,
+        slope_lean_world: Option<[f64; 2]>,
+        yaw_rad: f64,
+    ) {
+        self.up = match specific_force {
+            Some(f) if norm(f) > 1e-6 => {
+                let n = norm(f);
+                [f[0] / n, f[1] / n, f[2] / n]
+            }
+            _ => [0.0, 0.0, 1.0],
+        };
+        self.last_gyro = gyro.unwrap_or([0.0; 3]);
+        self.slope_lean_world = slope_lean_world.unwrap_or_else(|| rotate(lean_of_up(self.up), yaw_rad));
+    }
+
+    /// One update over `dt_s` (> 0) with the compensated specific force (if the
+    /// accelerometer was accepted) and the gyro reading (if accepted).
+    pub(crate) fn update(
+        &mut self,
+        settings: &InclinationSettings,
+        dt_s: f64,
+        compensated_force: Option<[f64; 3]>,
+        gyro: Option<[f64; 3]>,
+        yaw_rad: f64,
+    ) -> InclinationOutput {
+        let current_gyro = gyro.unwrap_or(self.last_gyro);
+        // Trapezoidal mean rate over the interval; u' = u x omega = -omega x u.
+        let mean = [
+            0.5 * (self.last_gyro[0] + current_gyro[0]),
+            0.5 * (self.last_gyro[1] + current_gyro[1]),
+            0.5 * (self.last_gyro[2] + current_gyro[2]),
+        ];
+        self.last_gyro = current_gyro;
+        self.up = rotate_by(self.up, [-mean[0] * dt_s, -mean[1] * dt_s, -mean[2] * dt_s]);
+        let mut accelerometer_gated = false;
+        if let Some(f) = compensated_force {
+            let magnitude = norm(f);
+            if (magnitude - self.gravity_m_s2).abs() <= settings.accelerometer_gate_m_s2 && magnitude > 1e-6 {
+                let measured = [f[0] / magnitude, f[1] / magnitude, f[2] / magnitude];
+                let k = 1.0 - (-dt_s / settings.accelerometer_time_constant_s).exp();
+                for i in 0..3 {
+                    self.up[i] += k * (measured[i] - self.up[i]);
+                }
+            } else {
+                accelerometer_gated = true;
+            }
+        }
+        let n = norm(self.up);
+        self.up = if n > 1e-9 && n.is_finite() {
+            [self.up[0] / n, self.up[1] / n, self.up[2] / n]
+        } else {
+            [0.0, 0.0, 1.0]
+        };
+
+        let lean_base = lean_of_up(self.up);
+        let lean_world = rotate(lean_base, yaw_rad);
+        let horizontal_rate = (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1]).sqrt();
+        let slope_frozen = horizontal_rate > settings.slope_freeze_rate_rad_s;
+        let before = self.slope_lean_world;
+        if !slope_frozen {
+            let k = 1.0 - (-dt_s / settings.slope_time_constant_s).exp();
+            for i in 0..2 {
+                self.slope_lean_world[i] += k * (lean_world[i] - self.slope_lean_world[i]);
+            }
+        }
+        let drift = [
+            (self.slope_lean_world[0] - before[0]) / dt_s,
+            (self.slope_lean_world[1] - before[1]) / dt_s,
+        ];
+        let tilt_world = [
+            lean_world[0] - self.slope_lean_world[0],
+            lean_world[1] - self.slope_lean_world[1],
+        ];
+        let tilt_lean_base = rotate(tilt_world, -yaw_rad);
+        // Lean rate in the base frame from the gyro: lambda' = (w_y, -w_x).
+        let lean_rate = [current_gyro[1], -current_gyro[0]];
+        InclinationOutput {
+            inclination_lean_world: lean_world,
+            slope_lean_world: self.slope_lean_world,
+            tilt_lean_base,
+            edge: self.best_edge(tilt_lean_base, lean_rate),
+            slope_drift_rad_s: (drift[0] * drift[0] + drift[1] * drift[1]).sqrt(),
+            slope_frozen,
+            accelerometer_gated,
+        }
+    }
+
+    /// The output without moving the filter (a (re)initialising frame).
+    pub(crate) fn current(&self, yaw_rad: f64) -> InclinationOutput {
+        let lean_world = rotate(lean_of_up(self.up), yaw_rad);
+        let tilt_world = [
+            lean_world[0] - self.slope_lean_world[0],
+            lean_world[1] - self.slope_lean_world[1],
+        ];
+        let tilt_lean_base = rotate(tilt_world, -yaw_rad);
+        InclinationOutput {
+            inclination_lean_world: lean_world,
+            slope_lean_world: self.slope_lean_world,
+            tilt_lean_base,
+            edge: self.best_edge(tilt_lean_base, [self.last_gyro[1], -self.last_gyro[0]]),
+            slope_drift_rad_s: 0.0,
+            slope_frozen: false,
+            accelerometer_gated: false,
+        }
+    }
+
+    /// The edge whose outward normal best matches the tilt lean vector, the tilt
+    /// angle about it (clamped at 0) and its rate.
+    fn best_edge(&self, tilt_lean_base: [f64; 2], lean_rate: [f64; 2]) -> (usize, [f64; 2], f64, f64) {
+        let mut best = (self.edges[0].lifted_wheel, self.edges[0].normal, f64::NEG_INFINITY, 0.0);
+        for e in &self.edges {
+            let psi = e.normal[0] * tilt_lean_base[0] + e.normal[1] * tilt_lean_base[1];
+            if psi > best.2 {
+                let rate = e.normal[0] * lean_rate[0] + e.normal[1] * lean_rate[1];
+                best = (e.lifted_wheel, e.normal, psi, rate);
+            }
+        }
+        best.2 = best.2.max(0.0);
+        best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lean_and_up_are_inverse() {
+        for lean in [[0.0, 0.0], [0.1, 0.0], [-0.05, 0.08], [0.3, -0.2]] {
+            let back = lean_of_up(up_of_lean(lean));
+            assert!((back[0] - lean[0]).abs() < 1e-14 && (back[1] - lean[1]).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn pitching_nose_down_leans_forward() {
+        // Base pitched by +0.1 rad about y (nose down): world up in the base frame
+        // is (-sin 0.1, 0, cos 0.1), the base leans towards +x.
+        let lean = lean_of_up([-(0.1f64).sin(), 0.0, (0.1f64).cos()]);
+        assert!((lean[0] - 0.1).abs() < 1e-15 && lean[1].abs() < 1e-15);
+    }
+
+    #[test]
+    fn gyro_rotation_is_exact_for_a_constant_rate() {
+        // Pitch rate 0.2 rad/s for 0.5 s: lean 0.1 rad forward.
+        let up = rotate_by([0.0, 0.0, 1.0], [0.0, -0.2 * 0.5, 0.0]);
+        let lean = lean_of_up(up);
+        assert!((lean[0] - 0.1).abs() < 1e-15, "{lean:?}");
+    }
+}

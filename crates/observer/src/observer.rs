@@ -1,0 +1,475 @@
+//! The observer: one update per control cycle.
+
+use omnimpc_hw_interface::SensorFrame;
+use omnimpc_model::{BaseTwist, LegKinematics, OmniwheelKinematics, RobotModel, gravity_on_slope};
+use omnimpc_predictive_model::JerkIntegrator;
+
+use crate::error::ObserverError;
+use crate::filter::{FeedbackGains, correct_position, correct_position_velocity, predict};
+use crate::inclination::{InclinationFilter, InclinationOutput, InclinationSettings};
+use crate::odometry::{PlanarPose, mean_twist, rotate};
+use crate::settings::ObserverSettings;
+use crate::state::{
+    AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset, SlopeEstimate,
+    TiltEstimate,
+};
+
+/// State of both masses, per coordinate `[x, y]` of `[position, velocity, acceleration]`.
+type MassAxes = [[f64; 3]; 2];
+
+fn mass_state(axes: &MassAxes) -> MassState {
+    MassState {
+        position_m: [axes[0][0], axes[1][0]],
+        velocity_m_s: [axes[0][1], axes[1][1]],
+        acceleration_m_s2: [axes[0][2], axes[1][2]],
+    }
+}
+
+fn all_finite(values: &[f64]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+/// The state observer of MATH.md section 10.
+///
+/// Owns its state explicitly; [`update`](Self::update) is called once per
+/// control cycle with the sensor frame and the command applied since the
+/// previous frame, allocates nothing, and is deterministic (time comes only
+/// from the frames' timestamps).
+///
+/// ```
+/// use omnimpc_hw_interface::SensorFrame;
+/// use omnimpc_model::RobotModel;
+/// use omnimpc_observer::{AppliedCommand, Observer, ObserverSettings};
+///
+/// let model = RobotModel::pepper()?;
+/// let mut observer = Observer::new(&model, ObserverSettings::default())?;
+/// let mut frame = SensorFrame { imu_accelerometer_m_s2: [0.0, 0.0, 9.81], ..SensorFrame::default() };
+/// for k in 0..10u64 {
+///     frame.timestamp_ns = k * 10_000_000;
+///     let state = observer.update(&frame, &AppliedCommand::default())?;
+///     assert!(state.tilt.is_none());
+///     assert!(state.slope.inclination_rad.abs() < 1e-12);
+/// }
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct Observer {
+    settings: ObserverSettings,
+    leg: LegKinematics,
+    omniwheel: OmniwheelKinematics,
+    joint_lower_rad: [f64; 3],
+    joint_upper_rad: [f64; 3],
+    /// The base mass's position in the base frame (constant), m.
+    base_com_m: [f64; 2],
+    gravity_m_s2: f64,
+    base_gains: FeedbackGains,
+    upper_body_gains: FeedbackGains,
+    inclination_settings: InclinationSettings,
+    // --- state ---
+    last_timestamp_ns: Option<u64>,
+    /// Whether a slope has been learnt since the last reset (kept across frame gaps).
+    started: bool,
+    pending_slope_lean: Option<[f64; 2]>,
+    pose: PlanarPose,
+    twist: BaseTwist,
+    base: MassAxes,
+    /// `c - b` in the world frame, filtered as its own triple integrator (jerk
+    /// `j_c - j_b`): the base's corrections then carry the upper body along, and
+    /// the dead band acts on the relative measurement only.
+    body_offset: MassAxes,
+    upper_body_height_m: f64,
+    measured_offset_m: [f64; 2],
+    inclination: InclinationFilter,
+    last: EstimatedState,
+}
+
+impl Observer {
+    /// An observer for `model` with `settings` (validated), at the world origin
+    /// with zero yaw, taking the first frame's inclination as the slope.
+    pub fn new(model: &RobotModel, settings: ObserverSettings) -> Result<Self, ObserverError> {
+        settings.validate()?;
+        let base_com = model.leg.base_com();
+        let (lower, upper) = model.leg.limits_rad();
+        let (offset, height) = model.leg.body_offset(&[0.0; 3]);
+        let inclination_settings = InclinationSettings {
+            accelerometer_time_constant_s: settings.accelerometer_time_constant_s,
+            accelerometer_gate_m_s2: settings.accelerometer_gate_m_s2,
+            slope_time_constant_s: settings.slope_time_constant_s,
+            slope_freeze_rate_rad_s: settings.slope_freeze_rate_rad_s,
+        };
+        let mut observer = Self {
+            base_gains: FeedbackGains::velocity_measured(settings.base_velocity_feedback),
+            upper_body_gains: FeedbackGains::position_measured(settings.upper_body_position_feedback),
+            inclination_settings,
+            settings,
+            leg: model.leg.clone(),
+            omniwheel: model.omniwheel.clone(),
+            joint_lower_rad: lower,
+            joint_upper_rad: upper,
+            base_com_m: [base_com[0], base_com[1]],
+            gravity_m_s2: model.gravity_m_s2,
+            last_timestamp_ns: None,
+            started: false,
+            pending_slope_lean: None,
+            pose: PlanarPose::default(),
+            twist: BaseTwist::default(),
+            base: [[0.0; 3]; 2],
+            body_offset: [[0.0; 3]; 2],
+            upper_body_height_m: height,
+            measured_offset_m: offset,
+            inclination: InclinationFilter::new(*model.support_triangle().edges(), model.gravity_m_s2),
+            last: EstimatedState::default(),
+        };
+        observer.reset(&ObserverReset::default());
+        Ok(observer)
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &ObserverSettings {
+        &self.settings
+    }
+
+    /// The gains derived from the partial-feedback settings: (base, upper body).
+    pub fn feedback_gains(&self) -> (FeedbackGains, FeedbackGains) {
+        (self.base_gains, self.upper_body_gains)
+    }
+
+    /// The last estimate returned by [`update`](Self::update) (all zeros before the first).
+    pub fn last_estimate(&self) -> &EstimatedState {
+        &self.last
+    }
+
+    /// Restart from a known pose (and slope, if given): the next frame
+    /// re-initialises the velocities, accelerations, posture and inclination
+    /// from its measurements, and its timestamp becomes the time reference.
+    /// Non-finite values in `reset` are replaced by 0 (and a non-finite slope by
+    /// "unknown").
+    pub fn reset(&mut self, reset: &ObserverReset) {
+        let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
+        self.pose = PlanarPose {
+            position_m: reset.ground_origin_m.map(finite_or_zero),
+            yaw_rad: finite_or_zero(reset.yaw_rad),
+        };
+        self.pending_slope_lean = reset.slope.and_then(|(inclination, heading)| {
+            (inclination.is_finite() && heading.is_finite())
+                .then(|| [inclination * heading.cos(), inclination * heading.sin()])
+        });
+        self.last_timestamp_ns = None;
+        self.started = false;
+        self.twist = BaseTwist::default();
+    }
+
+    fn wheels_ok(&self, frame: &SensorFrame) -> bool {
+        frame
+            .wheel_speeds_rad_s
+            .iter()
+            .all(|w| w.is_finite() && w.abs() <= self.settings.max_wheel_speed_rad_s)
+    }
+
+    fn legs_ok(&self, frame: &SensorFrame) -> bool {
+        let tol = self.settings.leg_joint_tolerance_rad;
+        frame
+            .leg_joint_positions_rad
+            .iter()
+            .enumerate()
+            .all(|(k, q)| q.is_finite() && *q >= self.joint_lower_rad[k] - tol && *q <= self.joint_upper_rad[k] + tol)
+    }
+
+    fn accelerometer_ok(&self, frame: &SensorFrame) -> bool {
+        frame
+            .imu_accelerometer_m_s2
+            .iter()
+            .all(|a| a.is_finite() && a.abs() <= self.settings.max_accelerometer_m_s2)
+    }
+
+    fn gyroscope_ok(&self, frame: &SensorFrame) -> bool {
+        frame
+            .imu_gyroscope_rad_s
+            .iter()
+            .all(|w| w.is_finite() && w.abs() <= self.settings.max_gyroscope_rad_s)
+    }
+
+    fn check_command(applied: &AppliedCommand) -> Result<(), ObserverError> {
+        let fields: [(&'static str, &[f64]); 3] = [
+            ("base_jerk_m_s3", &applied.base_jerk_m_s3),
+            ("upper_body_jerk_m_s3", &applied.upper_body_jerk_m_s3),
+            (
+                "base_twist",
+                &[
+                    applied.base_twist.vx_m_s,
+                    applied.base_twist.vy_m_s,
+                    applied.base_twist.wz_rad_s,
+                ],
+            ),
+        ];
+        for (field, values) in fields {
+            if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(ObserverError::NonFiniteCommand { field, index, value });
+            }
+        }
+        Ok(())
+    }
+
+    /// The base mass's position and velocity (world frame) for the ground
+    /// frame's pose and twist.
+    fn base_measurement(&self, pose: &PlanarPose, twist: &BaseTwist) -> ([f64; 2], [f64; 2]) {
+        let offset = rotate(self.base_com_m, pose.yaw_rad);
+        let position = [pose.position_m[0] + offset[0], pose.position_m[1] + offset[1]];
+        let local = [
+            twist.vx_m_s - twist.wz_rad_s * self.base_com_m[1],
+            twist.vy_m_s + twist.wz_rad_s * self.base_com_m[0],
+        ];
+        (position, rotate(local, pose.yaw_rad))
+    }
+
+    /// Process one sensor frame. `applied` is the command that was applied
+    /// between the previous frame and this one (the previous cycle's first plan
+    /// sample; all zeros on the first frame).
+    ///
+    /// Errors (the state is then unchanged): the timestamp is not after the
+    /// previous frame's; `applied` holds a non-finite value. Bad sensor values
+    /// are not errors: see [`ObserverFlags`].
+    pub fn update(&mut self, frame: &SensorFrame, applied: &AppliedCommand) -> Result<EstimatedState, ObserverError> {
+        Self::check_command(applied)?;
+        let dt_s = match self.last_timestamp_ns {
+            None => None,
+            Some(previous_ns) if frame.timestamp_ns <= previous_ns => {
+                return Err(ObserverError::NonIncreasingTimestamp {
+                    previous_ns,
+                    current_ns: frame.timestamp_ns,
+                });
+            }
+            Some(previous_ns) => {
+                let dt = (frame.timestamp_ns - previous_ns) as f64 * 1e-9;
+                (dt <= self.settings.max_frame_interval_s).then_some(dt)
+            }
+        };
+        self.last_timestamp_ns = Some(frame.timestamp_ns);
+
+        let mut flags = ObserverFlags {
+            wheel_speeds_rejected: !self.wheels_ok(frame),
+            leg_joints_rejected: !self.legs_ok(frame),
+            accelerometer_rejected: !self.accelerometer_ok(frame),
+            gyroscope_rejected: !self.gyroscope_ok(frame),
+            ..ObserverFlags::default()
+        };
+        let measured_twist = (!flags.wheel_speeds_rejected).then(|| self.omniwheel.twist(&frame.wheel_speeds_rad_s));
+        let twist = measured_twist.unwrap_or(applied.base_twist);
+        let posture = (!flags.leg_joints_rejected).then(|| self.leg.body_offset(&frame.leg_joint_positions_rad));
+        let accelerometer = (!flags.accelerometer_rejected).then_some(frame.imu_accelerometer_m_s2);
+        let gyroscope = (!flags.gyroscope_rejected).then_some(frame.imu_gyroscope_rad_s);
+
+        let mut diagnostics = ObserverDiagnostics {
+            odometry_twist: twist,
+            ..ObserverDiagnostics::default()
+        };
+        let inclination: InclinationOutput;
+        match dt_s {
+            None => {
+                // (Re)initialise: pose held, everything else from the measurements.
+                flags.reinitialized = true;
+                self.twist = twist;
+                let (b, vb) = self.base_measurement(&self.pose, &twist);
+                let vb = if measured_twist.is_some() { vb } else { [0.0; 2] };
+                if let Some((offset, height)) = posture {
+                    self.measured_offset_m = offset;
+                    self.upper_body_height_m = height;
+                }
+                let r = rotate(self.measured_offset_m, self.pose.yaw_rad);
+                // A posture held fixed in the base frame turns with the yaw rate.
+                let wz = if measured_twist.is_some() { twist.wz_rad_s } else { 0.0 };
+                let vr = [-wz * r[1], wz * r[0]];
+                for k in 0..2 {
+                    self.base[k] = [b[k], vb[k], 0.0];
+                    self.body_offset[k] = [r[k], vr[k], 0.0];
+                }
+                // After a gap the slope learnt so far is kept.
+                let slope = self
+                    .pending_slope_lean
+                    .take()
+                    .or_else(|| self.started.then(|| self.inclination.slope_lean_world()));
+                self.started = true;
+                self.inclination.initialize(accelerometer, gyroscope, slope, self.pose.yaw_rad);
+                inclination = self.inclination.current(self.pose.yaw_rad);
+            }
+            Some(dt) => {
+                diagnostics.frame_interval_s = dt;
+                // Odometry: mean of the previous and current twist over the interval.
+                let mean = mean_twist(&self.twist, &twist);
+                self.pose = self.pose.advanced(&mean, dt);
+                self.twist = twist;
+                let integrator = JerkIntegrator::new(dt);
+                // Base: prediction, corrected by the odometry.
+                let mut base_predicted = self.base;
+                for k in 0..2 {
+                    base_predicted[k] = predict(&integrator, self.base[k], applied.base_jerk_m_s3[k]);
+                }
+                let (b_measured, vb_measured) = self.base_measurement(&self.pose, &twist);
+                for k in 0..2 {
+                    self.base[k] = if measured_twist.is_some() {
+                        correct_position_velocity(
+                            base_predicted[k],
+                            b_measured[k],
+                            self.settings.base_position_feedback,
+                            vb_measured[k],
+                            &self.base_gains,
+                            dt,
+                        )
+                    } else {
+                        base_predicted[k]
+                    };
+                }
+                // Upper body relative to the base: prediction under j_c - j_b,
+                // corrected by the forward kinematics through the backlash dead zone.
+                let mut r_predicted = self.body_offset;
+                for k in 0..2 {
+                    let relative_jerk = applied.upper_body_jerk_m_s3[k] - applied.base_jerk_m_s3[k];
+                    r_predicted[k] = predict(&integrator, self.body_offset[k], relative_jerk);
+                }
+                self.body_offset = r_predicted;
+                if let Some((offset, height)) = posture {
+                    self.measured_offset_m = offset;
+                    self.upper_body_height_m = height;
+                    let yaw = self.pose.yaw_rad;
+                    let predicted_offset = rotate([r_predicted[0][0], r_predicted[1][0]], -yaw);
+                    let mut used = offset;
+                    for k in 0..2 {
+                        let deviation = offset[k] - predicted_offset[k];
+                        diagnostics.body_offset_deviation_m[k] = deviation;
+                        // Dead zone: the part of the deviation within the band is
+                        // ignored, only the excess is fed back (continuous, so a
+                        // model error does not turn the feedback into a relay).
+                        let excess = deviation.abs() - self.settings.dead_band_m[k];
+                        if excess <= 0.0 {
+                            used[k] = predicted_offset[k];
+                            flags.dead_band_active[k] = true;
+                        } else {
+                            used[k] = predicted_offset[k] + excess.copysign(deviation);
+                        }
+                    }
+                    let used_world = rotate(used, yaw);
+                    for k in 0..2 {
+                        self.body_offset[k] =
+                            correct_position(r_predicted[k], used_world[k], &self.upper_body_gains, dt);
+                    }
+                }
+                // Inclination, with the base's own acceleration removed from the
+                // accelerometer (ground-plane acceleration in the base frame).
+                let acceleration_base = rotate([self.base[0][2], self.base[1][2]], -self.pose.yaw_rad);
+                let compensated = accelerometer.map(|f| [f[0] - acceleration_base[0], f[1] - acceleration_base[1], f[2]]);
+                if let Some(f) = compensated {
+                    diagnostics.compensated_specific_force_m_s2 = f;
+                }
+                inclination =
+                    self.inclination
+                        .update(&self.inclination_settings, dt, compensated, gyroscope, self.pose.yaw_rad);
+                flags.accelerometer_gated = inclination.accelerometer_gated;
+                flags.slope_frozen = inclination.slope_frozen;
+            }
+        }
+        self.sanitize();
+        diagnostics.inclination_lean_rad = inclination.inclination_lean_world;
+        diagnostics.tilt_lean_rad = inclination.tilt_lean_base;
+        diagnostics.slope_drift_rad_s = inclination.slope_drift_rad_s;
+        diagnostics.measured_body_offset_m = self.measured_offset_m;
+        let state = self.output(frame.timestamp_ns, applied, &inclination, flags, diagnostics);
+        self.last = state;
+        Ok(state)
+    }
+
+    /// Defence in depth: no state may become non-finite (e.g. a huge but
+    /// accepted jerk overflowing). A non-finite coordinate is reset to the
+    /// measured value or zero.
+    fn sanitize(&mut self) {
+        let b_origin = self.pose.position_m;
+        for k in 0..2 {
+            if !all_finite(&self.base[k]) {
+                self.base[k] = [b_origin[k], 0.0, 0.0];
+            }
+            if !all_finite(&self.body_offset[k]) {
+                let r = rotate(self.measured_offset_m, self.pose.yaw_rad);
+                self.body_offset[k] = [r[k], 0.0, 0.0];
+            }
+        }
+        if !(self.pose.position_m.iter().all(|v| v.is_finite()) && self.pose.yaw_rad.is_finite()) {
+            self.pose = PlanarPose::default();
+        }
+    }
+
+    /// Build the estimate at measurement time + latency.
+    fn output(
+        &self,
+        measured_at_ns: u64,
+        applied: &AppliedCommand,
+        inclination: &InclinationOutput,
+        flags: ObserverFlags,
+        diagnostics: ObserverDiagnostics,
+    ) -> EstimatedState {
+        let latency_s = self.settings.sensor_latency_s;
+        let (mut base, mut offset, mut pose) = (self.base, self.body_offset, self.pose);
+        if latency_s > 0.0 {
+            let integrator = JerkIntegrator::new(latency_s);
+            for k in 0..2 {
+                base[k] = predict(&integrator, base[k], applied.base_jerk_m_s3[k]);
+                let relative_jerk = applied.upper_body_jerk_m_s3[k] - applied.base_jerk_m_s3[k];
+                offset[k] = predict(&integrator, offset[k], relative_jerk);
+            }
+            pose = pose.advanced(&self.twist, latency_s);
+        }
+        for axes in [&mut base, &mut offset] {
+            for k in 0..2 {
+                if !all_finite(&axes[k]) {
+                    axes[k] = [0.0; 3];
+                }
+            }
+        }
+        let mut upper_body = base;
+        for k in 0..2 {
+            for i in 0..3 {
+                upper_body[k][i] += offset[k][i];
+            }
+        }
+        let body_offset = [offset[0][0], offset[1][0]];
+        let slope_lean = inclination.slope_lean_world;
+        let inclination_rad = (slope_lean[0] * slope_lean[0] + slope_lean[1] * slope_lean[1]).sqrt();
+        let downhill_heading_rad = if inclination_rad > 0.0 {
+            slope_lean[1].atan2(slope_lean[0])
+        } else {
+            0.0
+        };
+        let slope = SlopeEstimate {
+            inclination_rad,
+            downhill_heading_rad,
+            gravity_m_s2: gravity_on_slope(self.gravity_m_s2, inclination_rad, downhill_heading_rad),
+            gravity_base_m_s2: gravity_on_slope(self.gravity_m_s2, inclination_rad, downhill_heading_rad - pose.yaw_rad),
+        };
+        let (lifted_wheel, edge_normal, psi, psi_rate) = inclination.edge;
+        let psi_extrapolated = (psi + psi_rate * latency_s).max(0.0);
+        let tilt = (psi_extrapolated >= self.settings.tilt_report_threshold_rad && psi_extrapolated > 0.0).then_some(
+            TiltEstimate {
+                lifted_wheel,
+                edge_normal,
+                angle_rad: psi_extrapolated,
+                rate_rad_s: psi_rate,
+            },
+        );
+        let latency_ns = (latency_s * 1e9).round() as u64;
+        EstimatedState {
+            measured_at_ns,
+            valid_at_ns: measured_at_ns.saturating_add(latency_ns),
+            base: mass_state(&base),
+            upper_body: mass_state(&upper_body),
+            ground_origin_m: pose.position_m,
+            yaw_rad: pose.yaw_rad,
+            yaw_rate_rad_s: self.twist.wz_rad_s,
+            base_twist: self.twist,
+            body_offset_m: body_offset,
+            body_offset_base_m: rotate(body_offset, -pose.yaw_rad),
+            upper_body_height_m: self.upper_body_height_m,
+            slope,
+            tilt,
+            flags,
+            diagnostics,
+        }
+    }
+}

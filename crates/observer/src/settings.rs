@@ -1,0 +1,203 @@
+//! The observer's tuning, loadable from TOML.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ObserverError;
+
+/// Tuning of the [`crate::Observer`].
+///
+/// Every field has a default (given in its doc) that suits Pepper at a 10 ms
+/// control cycle; unknown keys are refused when loading from TOML.
+///
+/// The three `*_feedback` fields are the partial-feedback factors `alpha` of
+/// MATH.md section 10, `x = alpha x_measured + (1 - alpha) x_predicted`, applied
+/// to the measured quantity of each mass. The unmeasured derivatives are
+/// corrected from the same innovation with the gains of a critically damped
+/// fading-memory filter of the same bandwidth (see [`crate::FeedbackGains`] and
+/// `docs/observer.md`), so one number per measured quantity tunes each loop.
+///
+/// ```
+/// use omnimpc_observer::ObserverSettings;
+/// let s: ObserverSettings = toml::from_str("sensor_latency_s = 0.02\ndead_band_m = [0.004, 0.003]")?;
+/// assert_eq!(s.sensor_latency_s, 0.02);
+/// assert_eq!(s.base_velocity_feedback, ObserverSettings::default().base_velocity_feedback);
+/// assert!(s.validate().is_ok());
+/// # Ok::<(), toml::de::Error>(())
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObserverSettings {
+    /// Partial feedback of the base position on the odometry position, in (0, 1].
+    /// Default `1.0`: the odometry position is already an integral of the wheel
+    /// speeds (its noise is integrated, not raw), and the model has no
+    /// independent information about the absolute position; a lower value only
+    /// makes the estimate lag the odometry.
+    pub base_position_feedback: f64,
+    /// Partial feedback of the base velocity on the odometry velocity, in (0, 1].
+    /// Default `0.5`: halves the variance of the wheel-speed noise
+    /// (`alpha / (2 - alpha)` = 1/3 of it in steady state) while a model error is
+    /// absorbed within a few cycles (error time constant about 3 cycles, 30 ms
+    /// at 10 ms). The seed (V.2.2) reports that the full sensor value is too noisy.
+    pub base_velocity_feedback: f64,
+    /// Partial feedback of the upper-body position on the forward kinematics of
+    /// the leg encoders, in (0, 1]. Default `0.5`, for the same reason as the
+    /// base velocity: encoder quantisation and gear backlash.
+    pub upper_body_position_feedback: f64,
+    /// Backlash dead band, m, per axis of the base frame (x forward, y left):
+    /// measured deviations of `c - b` from the predicted value smaller than this
+    /// are ignored, and of larger ones only the excess over the band is fed back
+    /// (a dead zone: continuous, so that a model error cannot make the feedback
+    /// chatter; the price is an uncorrected `c - b` error of up to the band). Default `[0.003, 0.003]` (about 0.4° of joint play at the
+    /// 0.46 m from the knee to the upper body's CoM; Pepper's actual backlash is
+    /// *unverified*). `0` disables the dead band.
+    pub dead_band_m: [f64; 2],
+    /// Time constant of the accelerometer correction of the gyro-integrated
+    /// inclination (complementary filter), s, > 0. Default `0.5`: the gyro carries
+    /// the motion below 0.5 s, the accelerometer removes gyro drift above.
+    pub accelerometer_time_constant_s: f64,
+    /// The accelerometer corrects the inclination only while its reading, after
+    /// removing the base's own acceleration, differs from `g` by less than this,
+    /// m/s², > 0. Default `2.0` (rejects impacts and unmodelled accelerations).
+    pub accelerometer_gate_m_s2: f64,
+    /// Time constant of the low-pass that extracts the ground slope from the
+    /// inclination, s, > 0. Default `3.0`. Longer: slower pushes are still seen as
+    /// tilt, but a real change of slope takes longer to be learnt.
+    pub slope_time_constant_s: f64,
+    /// The slope estimate is frozen while the gyroscope's horizontal rate (the
+    /// base rotating about a horizontal axis) exceeds this, rad/s, >= 0.
+    /// Default `0.05` (2.9°/s): a push tilts the robot faster than this, driving
+    /// onto a ramp at walking speed also does (and is then first seen as tilt).
+    /// `0` freezes the slope whenever the gyro reads any horizontal rate; a very
+    /// large value never freezes it.
+    pub slope_freeze_rate_rad_s: f64,
+    /// The tilt is reported (`EstimatedState::tilt` is `Some`) from this angle
+    /// about the best-matching edge, rad, >= 0. Default `0.004` (0.23°), above the
+    /// inclination noise; the supervisor applies its own entry threshold.
+    pub tilt_report_threshold_rad: f64,
+    /// Sensor latency compensated by extrapolating the estimate with the model,
+    /// s, in [0, 0.5]. Default `0.0` (Pepper's is *unverified*; the DCM cycle is
+    /// 10–12 ms).
+    pub sensor_latency_s: f64,
+    /// Largest accepted time between two frames, s, > 0. Default `0.1`. A longer
+    /// gap re-initialises the velocities, accelerations and inclination from the
+    /// measurements (position, yaw and slope are held) and sets
+    /// [`crate::ObserverFlags::reinitialized`].
+    pub max_frame_interval_s: f64,
+    /// Largest accepted |wheel speed|, rad/s, > 0. Default `25.0` (as the
+    /// hw-interface's sensor limits: 1.75 m/s at the rim).
+    pub max_wheel_speed_rad_s: f64,
+    /// Accepted excursion of a leg joint reading beyond the model's joint limits,
+    /// rad, >= 0. Default `0.05`.
+    pub leg_joint_tolerance_rad: f64,
+    /// Largest accepted |accelerometer component|, m/s², > 0. Default `156.9064` (16 g).
+    pub max_accelerometer_m_s2: f64,
+    /// Largest accepted |gyroscope component|, rad/s, > 0. Default `35.0`.
+    pub max_gyroscope_rad_s: f64,
+}
+
+impl Default for ObserverSettings {
+    fn default() -> Self {
+        Self {
+            base_position_feedback: 1.0,
+            base_velocity_feedback: 0.5,
+            upper_body_position_feedback: 0.5,
+            dead_band_m: [0.003, 0.003],
+            accelerometer_time_constant_s: 0.5,
+            accelerometer_gate_m_s2: 2.0,
+            slope_time_constant_s: 3.0,
+            slope_freeze_rate_rad_s: 0.05,
+            tilt_report_threshold_rad: 0.004,
+            sensor_latency_s: 0.0,
+            max_frame_interval_s: 0.1,
+            max_wheel_speed_rad_s: 25.0,
+            leg_joint_tolerance_rad: 0.05,
+            max_accelerometer_m_s2: 16.0 * 9.80665,
+            max_gyroscope_rad_s: 35.0,
+        }
+    }
+}
+
+fn check(field: &'static str, value: f64, ok: bool, expected: &'static str) -> Result<(), ObserverError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(ObserverError::InvalidSetting { field, value, expected })
+    }
+}
+
+impl ObserverSettings {
+    /// Check every field's range; the error names the first offending field.
+    pub fn validate(&self) -> Result<(), ObserverError> {
+        for (field, v) in [
+            ("base_position_feedback", self.base_position_feedback),
+            ("base_velocity_feedback", self.base_velocity_feedback),
+            ("upper_body_position_feedback", self.upper_body_position_feedback),
+        ] {
+            check(field, v, v > 0.0 && v <= 1.0, "a partial-feedback factor in (0, 1]")?;
+        }
+        for (field, v) in [("dead_band_m[0]", self.dead_band_m[0]), ("dead_band_m[1]", self.dead_band_m[1])] {
+            check(field, v, (0.0..=0.1).contains(&v), "a finite dead band in [0, 0.1] m")?;
+        }
+        for (field, v) in [
+            ("accelerometer_time_constant_s", self.accelerometer_time_constant_s),
+            ("accelerometer_gate_m_s2", self.accelerometer_gate_m_s2),
+            ("slope_time_constant_s", self.slope_time_constant_s),
+            ("max_frame_interval_s", self.max_frame_interval_s),
+            ("max_wheel_speed_rad_s", self.max_wheel_speed_rad_s),
+            ("max_accelerometer_m_s2", self.max_accelerometer_m_s2),
+            ("max_gyroscope_rad_s", self.max_gyroscope_rad_s),
+        ] {
+            check(field, v, v > 0.0, "a finite value > 0")?;
+        }
+        for (field, v) in [
+            ("slope_freeze_rate_rad_s", self.slope_freeze_rate_rad_s),
+            ("tilt_report_threshold_rad", self.tilt_report_threshold_rad),
+            ("leg_joint_tolerance_rad", self.leg_joint_tolerance_rad),
+        ] {
+            check(field, v, v >= 0.0, "a finite value >= 0")?;
+        }
+        check(
+            "sensor_latency_s",
+            self.sensor_latency_s,
+            (0.0..=0.5).contains(&self.sensor_latency_s),
+            "a latency in [0, 0.5] s",
+        )?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        assert_eq!(ObserverSettings::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn each_bad_value_names_its_field() {
+        let cases: [(fn(&mut ObserverSettings), &str); 6] = [
+            (|s| s.base_velocity_feedback = 0.0, "base_velocity_feedback"),
+            (|s| s.upper_body_position_feedback = 1.5, "upper_body_position_feedback"),
+            (|s| s.dead_band_m[1] = -0.001, "dead_band_m[1]"),
+            (|s| s.slope_time_constant_s = f64::NAN, "slope_time_constant_s"),
+            (|s| s.sensor_latency_s = 0.6, "sensor_latency_s"),
+            (|s| s.slope_freeze_rate_rad_s = f64::INFINITY, "slope_freeze_rate_rad_s"),
+        ];
+        for (spoil, name) in cases {
+            let mut s = ObserverSettings::default();
+            spoil(&mut s);
+            match s.validate() {
+                Err(ObserverError::InvalidSetting { field, .. }) => assert_eq!(field, name),
+                other => panic!("{name}: expected InvalidSetting, got {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn unknown_keys_are_refused() {
+        let r: Result<ObserverSettings, _> = toml::from_str("sensor_latency = 0.01");
+        assert!(r.is_err());
+    }
+}
