@@ -79,6 +79,8 @@ pub struct Observer {
     body_offset: MassAxes,
     upper_body_height_m: f64,
     measured_offset_m: [f64; 2],
+    /// The measured `c - b` after the backlash play operator, base frame, m.
+    held_offset_m: [f64; 2],
     inclination: InclinationFilter,
     last: EstimatedState,
 }
@@ -117,6 +119,7 @@ impl Observer {
             body_offset: [[0.0; 3]; 2],
             upper_body_height_m: height,
             measured_offset_m: offset,
+            held_offset_m: offset,
             inclination: InclinationFilter::new(*model.support_triangle().edges(), model.gravity_m_s2),
             last: EstimatedState::default(),
         };
@@ -275,6 +278,7 @@ impl Observer {
                     self.measured_offset_m = offset;
                     self.upper_body_height_m = height;
                 }
+                self.held_offset_m = self.measured_offset_m;
                 let r = rotate(self.measured_offset_m, self.pose.yaw_rad);
                 // A posture held fixed in the base frame turns with the yaw rate.
                 let wz = if measured_twist.is_some() { twist.wz_rad_s } else { 0.0 };
@@ -320,7 +324,7 @@ impl Observer {
                     };
                 }
                 // Upper body relative to the base: prediction under j_c - j_b,
-                // corrected by the forward kinematics through the backlash dead zone.
+                // corrected by the forward kinematics through the backlash dead band.
                 let mut r_predicted = self.body_offset;
                 for k in 0..2 {
                     let relative_jerk = applied.upper_body_jerk_m_s3[k] - applied.base_jerk_m_s3[k];
@@ -332,21 +336,19 @@ impl Observer {
                     self.upper_body_height_m = height;
                     let yaw = self.pose.yaw_rad;
                     let predicted_offset = rotate([r_predicted[0][0], r_predicted[1][0]], -yaw);
-                    let mut used = offset;
                     for k in 0..2 {
-                        let deviation = offset[k] - predicted_offset[k];
-                        diagnostics.body_offset_deviation_m[k] = deviation;
-                        // Dead zone: the part of the deviation within the band is
-                        // ignored, only the excess is fed back (continuous, so a
-                        // model error does not turn the feedback into a relay).
-                        let excess = deviation.abs() - self.settings.dead_band_m[k];
-                        if excess <= 0.0 {
-                            used[k] = predicted_offset[k];
+                        diagnostics.body_offset_deviation_m[k] = offset[k] - predicted_offset[k];
+                        // Backlash play operator: the held value moves only when the
+                        // reading is pushed farther than the band from it.
+                        let band = self.settings.dead_band_m[k];
+                        let held = self.held_offset_m[k];
+                        if (offset[k] - held).abs() <= band {
                             flags.dead_band_active[k] = true;
                         } else {
-                            used[k] = predicted_offset[k] + excess.copysign(deviation);
+                            self.held_offset_m[k] = held.clamp(offset[k] - band, offset[k] + band);
                         }
                     }
+                    let used = self.held_offset_m;
                     let used_world = rotate(used, yaw);
                     for k in 0..2 {
                         self.body_offset[k] =
@@ -372,6 +374,7 @@ impl Observer {
         diagnostics.tilt_lean_rad = inclination.tilt_lean_base;
         diagnostics.slope_drift_rad_s = inclination.slope_drift_rad_s;
         diagnostics.measured_body_offset_m = self.measured_offset_m;
+        diagnostics.held_body_offset_m = self.held_offset_m;
         let state = self.output(frame.timestamp_ns, applied, &inclination, flags, diagnostics);
         self.last = state;
         Ok(state)

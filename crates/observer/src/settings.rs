@@ -43,13 +43,15 @@ pub struct ObserverSettings {
     /// the leg encoders, in (0, 1]. Default `0.5`, for the same reason as the
     /// base velocity: encoder quantisation and gear backlash.
     pub upper_body_position_feedback: f64,
-    /// Backlash dead band, m, per axis of the base frame (x forward, y left):
-    /// measured deviations of `c - b` from the predicted value smaller than this
-    /// are ignored, and of larger ones only the excess over the band is fed back
-    /// (a dead zone: continuous, so that a model error cannot make the feedback
-    /// chatter; the price is an uncorrected `c - b` error of up to the band). Default `[0.003, 0.003]` (about 0.4° of joint play at the
-    /// 0.46 m from the knee to the upper body's CoM; Pepper's actual backlash is
-    /// *unverified*). `0` disables the dead band.
+    /// Backlash dead band, m, per axis of the base frame (x forward, y left).
+    /// The measured `c - b` goes through a play (backlash) operator of this
+    /// half-width: deviations of the reading from the held value smaller than the
+    /// band are ignored, larger ones drag the held value along at the band's
+    /// distance. The filter then corrects its prediction towards the held value.
+    /// Default `[0.003, 0.003]` (about 0.4° of joint play at the 0.46 m from the
+    /// knee to the upper body's CoM; Pepper's actual backlash is *unverified*).
+    /// `0` disables the dead band. See `docs/observer.md` for why the band is not
+    /// centred on the prediction.
     pub dead_band_m: [f64; 2],
     /// Time constant of the accelerometer correction of the gyro-integrated
     /// inclination (complementary filter), s, > 0. Default `0.5`: the gyro carries

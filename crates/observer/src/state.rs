@@ -96,8 +96,8 @@ pub struct ObserverFlags {
     /// The slope estimate did not move this cycle (the base rotated about a
     /// horizontal axis faster than the freeze rate).
     pub slope_frozen: bool,
-    /// Per base-frame axis (x, y): the measured `c - b` deviated from the
-    /// prediction by no more than the dead band and was ignored.
+    /// Per base-frame axis (x, y): the measured `c - b` stayed within the dead
+    /// band of the held value and was ignored (the backlash play absorbed it).
     pub dead_band_active: [bool; 2],
     /// This frame (re)started the observer: the first frame after construction or
     /// reset, or the first after a gap longer than the maximum frame interval.
@@ -124,6 +124,9 @@ pub struct ObserverDiagnostics {
     pub compensated_specific_force_m_s2: [f64; 3],
     /// Measured `c - b` from the leg encoders, base frame, m (the last accepted one).
     pub measured_body_offset_m: [f64; 2],
+    /// The measured `c - b` after the dead band's play operator, base frame, m:
+    /// what the upper-body filter is corrected towards.
+    pub held_body_offset_m: [f64; 2],
     /// Measured minus predicted `c - b`, base frame, m (before the dead band).
     pub body_offset_deviation_m: [f64; 2],
     /// Odometry base twist of this frame (the commanded twist if the wheels were rejected).

@@ -219,7 +219,8 @@ fn wrong_jerk_converges_to_the_closed_form_bias_under_feedback() {
     }
 
     // (b) Only the upper body's jerk wrong: the base is exact and c carries the
-    // bias of the c - b filter (the dead zone only shifts its position).
+    // bias of the c - b filter (the posture reading is constant, so the dead
+    // band holds it and changes nothing).
     let run_b = run(TRAJECTORY.jerk, wrong, 4.0, settings);
     let (t_end, last) = run_b.last().copied().unwrap();
     let truth = TRAJECTORY.at(t_end);
