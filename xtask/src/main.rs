@@ -6,10 +6,15 @@
 use clap::{Parser, Subcommand};
 
 mod model;
+mod sim;
 
 /// omnimpc tasks.
 #[derive(Parser, Debug)]
-#[command(name = "cargo xtask", version, about = "omnimpc developer and user tasks")]
+#[command(
+    name = "cargo xtask",
+    version,
+    about = "omnimpc developer and user tasks"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -19,12 +24,15 @@ struct Cli {
 enum Command {
     /// Print the reduced model derived from the URDF (masses, heights, wheels, edges).
     Model(model::Args),
+    /// Run open-loop scenarios on the simulated Pepper (stand, stand-slope5, drive, push, all).
+    Sim(sim::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model(args) => model::run(&args),
+        Command::Sim(args) => sim::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -50,4 +50,7 @@ pub enum SimError {
         /// Which quantity became non-finite.
         what: String,
     },
+    /// A driver wrapped around the plant (e.g. a recorder) failed.
+    #[error("driver around the simulator failed: {0}")]
+    Driver(String),
 }

@@ -428,12 +428,11 @@ impl PepperSim {
                 let parent_pose = self.bodies[self.body_handles[*parent]].position();
                 joint_heights.push((*parent_pose * joint.origin).translation.z);
             }
-            for (j, other) in self.desc.bodies.iter().enumerate() {
-                if let Some((parent, joint)) = &other.parent {
-                    if *parent == i {
-                        let _ = j;
-                        joint_heights.push((*pose * joint.origin).translation.z);
-                    }
+            for other in &self.desc.bodies {
+                if let Some((parent, joint)) = &other.parent
+                    && *parent == i
+                {
+                    joint_heights.push((*pose * joint.origin).translation.z);
                 }
             }
             let lo_hi = match joint_heights.as_slice() {

@@ -1,6 +1,6 @@
 //! Open-loop scenarios run by `cargo xtask sim` (no controller: fixed commands).
 
-use omnimpc_hw_interface::{CommandFrame, RobotDriver, SensorFrame, WHEEL_NAMES};
+use omnimpc_hw_interface::{CommandFrame, RobotDriver, WHEEL_NAMES};
 use serde::Serialize;
 
 use crate::{PepperSim, Push, SimError, SimSettings};
@@ -116,24 +116,31 @@ pub struct ScenarioSummary {
     pub cycles: u64,
 }
 
-/// Run a scenario on the URDF at `urdf_path`; `on_cycle` sees every sensor
-/// frame and the command sent in reply (for recording).
-pub fn run(
-    scenario: Scenario,
-    urdf_path: &std::path::Path,
-    mut on_cycle: impl FnMut(&SensorFrame, &CommandFrame),
-) -> Result<ScenarioSummary, SimError> {
+/// Run a scenario on a fresh plant built from the URDF at `urdf_path`.
+pub fn run(scenario: Scenario, urdf_path: &std::path::Path) -> Result<ScenarioSummary, SimError> {
     let mut sim = PepperSim::from_urdf_file(urdf_path, scenario.settings())?;
-    let start = sim.ground_truth().base_position_m;
-    let cycles = (scenario.duration_s() * 1e9 / sim.cycle_period_ns() as f64).round() as u64;
+    run_driver(scenario, &mut sim, |sim| sim)
+}
+
+/// Run a scenario through any driver that wraps a [`PepperSim`] built with
+/// [`Scenario::settings`] (e.g. an MCAP recorder around it); `sim_of` gives
+/// access to the plant for its ground truth.
+pub fn run_driver<D: RobotDriver>(
+    scenario: Scenario,
+    driver: &mut D,
+    sim_of: impl Fn(&D) -> &PepperSim,
+) -> Result<ScenarioSummary, SimError> {
+    let driver_error = |e: omnimpc_hw_interface::HwError| SimError::Driver(e.to_string());
+    let start = sim_of(driver).ground_truth().base_position_m;
+    let cycles = (scenario.duration_s() * 1e9 / driver.cycle_period_ns() as f64).round() as u64;
     let mut max_tilt_rad: f64 = 0.0;
     let mut lifted = [false; 3];
     for _ in 0..cycles {
-        let sensors = sim.sensors();
-        let command = scenario.command(sim.time_s(), sensors.timestamp_ns);
-        on_cycle(&sensors, &command);
-        sim.step(&command)?;
-        let truth = sim.ground_truth();
+        let sensors = driver.read_sensors().map_err(driver_error)?;
+        let time_s = sim_of(driver).time_s();
+        let command = scenario.command(time_s, sensors.timestamp_ns);
+        driver.write_commands(&command).map_err(driver_error)?;
+        let truth = sim_of(driver).ground_truth();
         max_tilt_rad = max_tilt_rad.max(truth.tilt_rad);
         if truth.time_s > 0.1 {
             for (l, touching) in lifted.iter_mut().zip(truth.wheels_touching) {
@@ -141,7 +148,7 @@ pub fn run(
             }
         }
     }
-    let truth = sim.ground_truth();
+    let truth = sim_of(driver).ground_truth();
     let dx = truth.base_position_m[0] - start[0];
     let dy = truth.base_position_m[1] - start[1];
     Ok(ScenarioSummary {

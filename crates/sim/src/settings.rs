@@ -211,7 +211,7 @@ impl SimSettings {
                 "must be in (0, 5e6] ns (at most 5 ms for a stable contact)",
             ));
         }
-        if self.control_period_ns % self.physics_step_ns != 0 {
+        if !self.control_period_ns.is_multiple_of(self.physics_step_ns) {
             return Err(invalid(
                 "physics_step_ns",
                 self.physics_step_ns,
