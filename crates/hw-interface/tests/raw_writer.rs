@@ -255,3 +255,40 @@ fn a_wrong_format_version_or_period_in_metadata_is_refused_with_the_key_named() 
         );
     }
 }
+
+#[test]
+fn a_truncated_chunked_log_keeps_the_complete_chunks() {
+    let mut log = raw_log(
+        WriteOptions::new().compression(None).chunk_size(Some(900)),
+        true,
+    );
+    let period = 12_000_000u64;
+    for i in 0..20u64 {
+        write_sensor(&mut log, i as u32, i * period, i);
+    }
+    log.writer.finish().unwrap();
+    let bytes = log.writer.into_inner().into_inner();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    // Chunks holding messages (the first chunk holds only schemas and channels).
+    let chunks: Vec<_> = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| !c.message_index_offsets.is_empty())
+        .collect();
+    assert!(chunks.len() >= 3);
+    // Cut in the middle of the second chunk of messages.
+    let second = chunks[1];
+    let cut = (second.chunk_start_offset + second.chunk_length / 2) as usize;
+    let read = read_log_bytes(&bytes[..cut], "chunked");
+    let kept = (0..20u64)
+        .filter(|i| i * period <= chunks[0].message_end_time)
+        .count();
+    assert_eq!(read.log.sensor_frames.len(), kept);
+    for (i, f) in read.log.sensor_frames.iter().enumerate() {
+        check_frame(f, i as u64 * period, i as u64);
+    }
+    assert!(matches!(
+        read.error,
+        Some(LogError::Truncated { offset, .. }) if offset == second.chunk_start_offset
+    ));
+}

@@ -32,7 +32,7 @@ pub enum LogError {
         source: std::io::Error,
     },
     /// Writing a record failed (I/O error underneath, or the MCAP writer refused).
-    #[error("{target}: writing {what} failed: {source}")]
+    #[error("{target}: writing {what} failed: {}", mcap_detail(.source))]
     Write {
         /// The file or writer label.
         target: String,
@@ -211,4 +211,13 @@ pub enum LogError {
         /// Why it could not be derived.
         reason: String,
     },
+}
+
+/// The MCAP error with the underlying I/O or parse error spelled out.
+pub(crate) fn mcap_detail(e: &mcap::McapError) -> String {
+    match e {
+        mcap::McapError::Io(io) => format!("I/O error: {io}"),
+        mcap::McapError::Parse(parse) => parse.to_string(),
+        other => other.to_string(),
+    }
 }

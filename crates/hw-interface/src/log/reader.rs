@@ -211,10 +211,7 @@ fn record_name(opcode: u8) -> &'static str {
 }
 
 fn mcap_reason(e: mcap::McapError) -> String {
-    match e {
-        mcap::McapError::Parse(inner) => inner.to_string(),
-        other => other.to_string(),
-    }
+    super::error::mcap_detail(&e)
 }
 
 /// One framed record: opcode, body, start offset and offset just past it

@@ -485,6 +485,16 @@ impl<D: RobotDriver, W: Write + Seek> McapRecorder<D, W> {
         self.log.register_channel(topic, schema_name, json_schema)
     }
 
+    /// Writes a metadata record (e.g. the controller configuration); see
+    /// [`McapLogWriter::write_metadata`].
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        self.log.write_metadata(name, entries)
+    }
+
     /// Writes `value` on a registered channel; see [`McapLogWriter::write_message`].
     /// A failure is returned and also stops recording, as for the frames.
     pub fn write_message<T: Serialize + ?Sized>(
