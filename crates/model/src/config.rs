@@ -88,6 +88,10 @@ pub struct HorizonSettings {
     pub steps: usize,
     /// Control cycle period (the QP is re-solved every cycle), s. Default 0.01.
     pub control_period_s: f64,
+    /// The planned yaw along the horizon is re-planned (and the QP's constraint
+    /// matrix rebuilt) only when the new plan differs from the one in use by more
+    /// than this at some sample, rad. Default 1e-3.
+    pub yaw_replan_tolerance_rad: f64,
 }
 
 impl Default for HorizonSettings {
@@ -96,6 +100,7 @@ impl Default for HorizonSettings {
             sampling_period_s: 0.1,
             steps: 16,
             control_period_s: 0.01,
+            yaw_replan_tolerance_rad: 1e-3,
         }
     }
 }
@@ -161,8 +166,11 @@ pub struct WeightSettings {
     pub tilt_rate: f64,
     /// Base velocity to zero in landing. Default 1.0.
     pub landing_velocity: f64,
-    /// Slack of the softened constraints. Default 1e5.
+    /// Slack of the softened constraints (quadratic weight). Default 1e5.
     pub slack: f64,
+    /// Linear weight of the slacks (makes the penalty exact: a slack stays 0
+    /// whenever the hard problem is feasible and this exceeds the row's multiplier). Default 1e3.
+    pub slack_linear: f64,
 }
 
 impl Default for WeightSettings {
@@ -177,6 +185,7 @@ impl Default for WeightSettings {
             tilt_rate: 10.0,
             landing_velocity: 1.0,
             slack: 1e5,
+            slack_linear: 1e3,
         }
     }
 }
@@ -291,6 +300,12 @@ impl HorizonSettings {
             self.control_period_s,
             self.control_period_s > 0.0 && self.control_period_s <= self.sampling_period_s,
             "must be in (0, sampling_period_s] s",
+        )?;
+        check(
+            "horizon.yaw_replan_tolerance_rad",
+            self.yaw_replan_tolerance_rad,
+            (0.0..0.1).contains(&self.yaw_replan_tolerance_rad),
+            "must be in [0, 0.1) rad",
         )
     }
 }
@@ -344,7 +359,8 @@ impl WeightSettings {
             self.jerk > 0.0,
             "must be > 0 (keeps the QP strictly convex)",
         )?;
-        check("weights.slack", self.slack, self.slack > 0.0, "must be > 0")
+        check("weights.slack", self.slack, self.slack > 0.0, "must be > 0")?;
+        check("weights.slack_linear", self.slack_linear, self.slack_linear >= 0.0, "must be >= 0")
     }
 }
 

@@ -4,8 +4,16 @@
 
 pub mod active_set;
 pub mod clarabel_backend;
+pub mod export;
+pub mod formulation;
 pub mod qp;
+pub mod scenario;
 
 pub use active_set::{ActiveSetSettings, ActiveSetSolver};
 pub use clarabel_backend::{ClarabelSettings, ClarabelSolver};
+pub use export::QpRecord;
+pub use formulation::{
+    FormulationError, MassState, MpcProblem, MpcState, Plan, PlanSample, ProblemKind, Reference,
+    SlackReport, TiltState,
+};
 pub use qp::{DenseQp, QpError, QpSolveInfo, QpSolver};

@@ -1,0 +1,1164 @@
+//! The MPC problems as dense QPs (see the module documentation of
+//! [`crate::formulation`]).
+
+use faer::Mat;
+use omnimpc_model::{ControllerConfig, RobotModel, TiltModel};
+use omnimpc_predictive_model::{
+    CopPrediction, JerkIntegrator, JerkPrediction, TiltDiscretization, TiltPrediction,
+};
+
+use super::types::{
+    FormulationError, MassState, MpcState, Plan, PlanSample, ProblemKind, Reference, SlackReport,
+};
+use crate::qp::DenseQp;
+
+/// Which kinematic quantity of a mass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Quantity {
+    Position,
+    Velocity,
+    Acceleration,
+}
+
+/// One objective row `w/2 (a.J + free - target)^2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Objective {
+    /// Base mass velocity, axis, sample.
+    BaseVelocity(usize, usize),
+    /// Base mass position, axis, sample.
+    BasePosition(usize, usize),
+    /// `D - B` to the incentre, axis, sample.
+    CopCentering(usize, usize),
+    /// `p_j - b` to its reference: mass, axis, sample.
+    Posture(usize, usize, usize),
+    /// Tilt angle at a sample.
+    TiltAngle(usize),
+    /// Tilt rate at a sample.
+    TiltRate(usize),
+}
+
+/// One constraint row `a.J - slack <= upper` (every row is one-sided).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Row {
+    /// Edge, sample.
+    Cop(usize, usize),
+    /// Polygon side, sample.
+    Velocity(usize, usize),
+    /// Polygon side, sample.
+    Acceleration(usize, usize),
+    /// Wheel, sign (0: +, 1: -), sample.
+    Wheel(usize, usize, usize),
+    /// Mass, axis, sign, sample.
+    Body(usize, usize, usize, usize),
+    /// `-psi_k <= 0` at a sample.
+    TiltNonNegative(usize),
+    /// `psi_N <= 0`.
+    TiltTerminal,
+}
+
+/// Indices of the slack variables.
+#[derive(Clone, Copy, Debug)]
+struct Slacks {
+    /// First of the `N` per-sample support slacks.
+    support: usize,
+    velocity: usize,
+    acceleration: usize,
+    wheel: usize,
+    body: usize,
+    /// Tilt recovery only.
+    terminal: Option<usize>,
+}
+
+/// The tilt part of a tilt-recovery problem.
+#[derive(Clone, Debug)]
+struct TiltPart {
+    model: TiltModel,
+    prediction: TiltPrediction,
+    control_step: TiltDiscretization,
+    /// `delta = n . (edge - b)`, m.
+    delta_m: f64,
+    /// Augmented initial state buffer.
+    x0: Vec<f64>,
+    /// Free responses (N each).
+    angle_free: Vec<f64>,
+    rate_free: Vec<f64>,
+    /// Current constant term, rad/s².
+    constant: f64,
+}
+
+/// One MPC problem (balanced, tilt recovery or landing) as a dense QP whose
+/// `H` and `C` are built at construction and whose `g`, bounds, `lower`,
+/// `upper` are updated in place by [`update`](Self::update).
+#[derive(Clone, Debug)]
+pub struct MpcProblem {
+    kind: ProblemKind,
+    steps: usize,
+    period_s: f64,
+    control_period_s: f64,
+    masses: usize,
+    jerk: JerkPrediction,
+    control_step: JerkIntegrator,
+    cop: CopPrediction,
+    tilt: Option<TiltPart>,
+    // model data (base yaw frame, relative to the base mass)
+    mass_kg: Vec<f64>,
+    total_mass_kg: f64,
+    sum_mass_height: f64,
+    reference_offsets_m: Vec<[f64; 2]>,
+    edge_rows: [([f64; 2], f64); 3],
+    incentre_m: [f64; 2],
+    wheel_rows: [[f64; 3]; 3],
+    base_mass_offset_m: [f64; 2],
+    // settings
+    weights: omnimpc_model::WeightSettings,
+    limits: omnimpc_model::LimitSettings,
+    yaw_tolerance_rad: f64,
+    polygon_normals: Vec<[f64; 2]>,
+    velocity_apothem_m_s: f64,
+    acceleration_apothem_m_s2: f64,
+    // layout
+    jerk_variables: usize,
+    slacks: Slacks,
+    objectives: Vec<Objective>,
+    objective_weights: Vec<f64>,
+    objective_rows: Mat<f64>,
+    rows: Vec<Row>,
+    qp: DenseQp,
+    // yaw plan in use (built into C): rate and yaw change at samples 1..=N
+    plan_rate: Vec<f64>,
+    plan_yaw: Vec<f64>,
+    plan_cos: Vec<f64>,
+    plan_sin: Vec<f64>,
+    candidate_rate: Vec<f64>,
+    candidate_yaw: Vec<f64>,
+    constraints_changed: bool,
+    updated_once: bool,
+    // per-cycle buffers (horizon frame: ground frame rotated by the current yaw,
+    // origin at the current base mass)
+    origin_m: [f64; 2],
+    yaw0_rad: f64,
+    yaw_rate0_rad_s: f64,
+    yaw_acceleration0_rad_s2: f64,
+    x0: Vec<[f64; 3]>,
+    cop_states: Vec<[f64; 3]>,
+    free: Vec<f64>,
+    cop_free: Vec<f64>,
+    gravity_h: [f64; 3],
+    lean_m: [f64; 2],
+    residual: Vec<f64>,
+    scratch: Vec<f64>,
+    reference: Reference,
+}
+
+fn rotate(c: f64, s: f64, v: [f64; 2]) -> [f64; 2] {
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+fn finite2(field: &'static str, v: [f64; 2]) -> Result<(), FormulationError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(FormulationError::InvalidInput {
+            field,
+            detail: format!("{v:?} is not finite"),
+        })
+    }
+}
+
+impl MpcProblem {
+    /// The problem `kind` for `model` and `config`, with the CoP map built for
+    /// `gravity_m_s2` (ground frame; pass `model.flat_gravity()` on flat ground).
+    /// Builds the prediction matrices, `H` and `C` (for a constant-yaw plan;
+    /// the first [`update`](Self::update) may rebuild `C`).
+    pub fn new(
+        model: &RobotModel,
+        config: &ControllerConfig,
+        kind: ProblemKind,
+        gravity_m_s2: [f64; 3],
+    ) -> Result<Self, FormulationError> {
+        config.validate()?;
+        if !(gravity_m_s2.iter().all(|g| g.is_finite()) && gravity_m_s2[2] < 0.0) {
+            return Err(FormulationError::InvalidInput {
+                field: "gravity_m_s2",
+                detail: format!("{gravity_m_s2:?}: must be finite with gz < 0"),
+            });
+        }
+        let steps = config.horizon.steps;
+        let period_s = config.horizon.sampling_period_s;
+        let masses = model.reduced.len();
+        let jerk = JerkPrediction::new(period_s, steps)?;
+        let coefficients = model.reduced.cop_coefficients(gravity_m_s2);
+        let cop = CopPrediction::new(&jerk, &coefficients)?;
+        let triangle = model.support_triangle();
+        let edge_rows = [0, 1, 2].map(|e| triangle.edges()[e].inside_row());
+        let tilt = match kind {
+            ProblemKind::TiltRecovery { lifted_wheel } => {
+                let edge = *triangle
+                    .edge_lifting(lifted_wheel)
+                    .ok_or(FormulationError::UnknownEdge(lifted_wheel))?;
+                let tilt_model = model
+                    .tilt_model(lifted_wheel, gravity_m_s2)
+                    .ok_or(FormulationError::UnknownEdge(lifted_wheel))?;
+                let prediction = TiltPrediction::new(&tilt_model, period_s, steps)?;
+                let control_step =
+                    TiltDiscretization::new(&tilt_model, config.horizon.control_period_s)?;
+                let s = control_step.state_dimension();
+                Some(TiltPart {
+                    delta_m: edge.normal[0] * edge.start_m[0] + edge.normal[1] * edge.start_m[1],
+                    model: tilt_model,
+                    prediction,
+                    control_step,
+                    x0: vec![0.0; s],
+                    angle_free: vec![0.0; steps],
+                    rate_free: vec![0.0; steps],
+                    constant: 0.0,
+                })
+            }
+            _ => None,
+        };
+        let sides = config.limits.polygon_sides;
+        let polygon_normals = (0..sides)
+            .map(|i| {
+                let a = 2.0 * std::f64::consts::PI * (i as f64 + 0.5) / sides as f64;
+                [a.cos(), a.sin()]
+            })
+            .collect();
+        let apothem = (std::f64::consts::PI / sides as f64).cos();
+        let jerk_variables = 2 * masses * steps;
+        let body_rows = masses > 1;
+        let mut count = jerk_variables;
+        let support = count;
+        count += steps;
+        let (velocity, acceleration, wheel, body) = (count, count + 1, count + 2, count + 3);
+        count += 4;
+        let terminal = if tilt.is_some() {
+            count += 1;
+            Some(count - 1)
+        } else {
+            None
+        };
+        let slacks = Slacks {
+            support,
+            velocity,
+            acceleration,
+            wheel,
+            body,
+            terminal,
+        };
+        let n = count;
+
+        // objective rows
+        let w = &config.weights;
+        let mut objectives = Vec::new();
+        let mut objective_weights = Vec::new();
+        let mut push = |o: Objective, weight: f64| {
+            if weight > 0.0 {
+                objectives.push(o);
+                objective_weights.push(weight);
+            }
+        };
+        for k in 0..steps {
+            for a in 0..2 {
+                match kind {
+                    ProblemKind::Balanced | ProblemKind::Landing => {
+                        let velocity_weight = if kind == ProblemKind::Balanced {
+                            w.velocity_tracking
+                        } else {
+                            w.landing_velocity
+                        };
+                        push(Objective::BaseVelocity(a, k), velocity_weight);
+                        if kind == ProblemKind::Balanced {
+                            push(Objective::BasePosition(a, k), w.position_tracking);
+                        }
+                        push(Objective::CopCentering(a, k), w.cop_centering);
+                        for j in 1..masses {
+                            push(Objective::Posture(j, a, k), w.posture);
+                        }
+                    }
+                    ProblemKind::TiltRecovery { .. } => {}
+                }
+            }
+            if tilt.is_some() {
+                push(Objective::TiltAngle(k), w.tilt_angle);
+                push(Objective::TiltRate(k), w.tilt_rate);
+            }
+        }
+        // constraint rows
+        let mut rows = Vec::new();
+        for k in 0..steps {
+            if tilt.is_some() {
+                rows.push(Row::TiltNonNegative(k));
+            } else {
+                for e in 0..3 {
+                    rows.push(Row::Cop(e, k));
+                }
+            }
+            for i in 0..sides {
+                rows.push(Row::Velocity(i, k));
+            }
+            for i in 0..sides {
+                rows.push(Row::Acceleration(i, k));
+            }
+            for wheel_index in 0..3 {
+                for sign in 0..2 {
+                    rows.push(Row::Wheel(wheel_index, sign, k));
+                }
+            }
+            if body_rows {
+                for j in 1..masses {
+                    for a in 0..2 {
+                        for sign in 0..2 {
+                            rows.push(Row::Body(j, a, sign, k));
+                        }
+                    }
+                }
+            }
+        }
+        if tilt.is_some() {
+            rows.push(Row::TiltTerminal);
+        }
+        let m = rows.len();
+        let base = model.base_mass_position_m();
+        let mut problem = Self {
+            kind,
+            steps,
+            period_s,
+            control_period_s: config.horizon.control_period_s,
+            masses,
+            control_step: JerkIntegrator::new(config.horizon.control_period_s),
+            cop,
+            tilt,
+            mass_kg: model.reduced.masses.iter().map(|p| p.mass_kg).collect(),
+            total_mass_kg: model.reduced.total_mass_kg(),
+            sum_mass_height: model.reduced.sum_mass_height(),
+            reference_offsets_m: model.reference_offsets_m(),
+            edge_rows,
+            incentre_m: triangle.incircle().0,
+            wheel_rows: model.omniwheel.twist_to_wheels,
+            base_mass_offset_m: base,
+            weights: config.weights.clone(),
+            limits: config.limits.clone(),
+            yaw_tolerance_rad: config.horizon.yaw_replan_tolerance_rad,
+            polygon_normals,
+            velocity_apothem_m_s: config.limits.base_velocity_m_s * apothem,
+            acceleration_apothem_m_s2: config.limits.base_acceleration_m_s2 * apothem,
+            jerk_variables,
+            slacks,
+            objective_rows: Mat::zeros(objectives.len(), n),
+            residual: vec![0.0; objectives.len()],
+            objectives,
+            objective_weights,
+            rows,
+            qp: DenseQp::zeros(n, m),
+            plan_rate: vec![0.0; steps],
+            plan_yaw: vec![0.0; steps],
+            plan_cos: vec![1.0; steps],
+            plan_sin: vec![0.0; steps],
+            candidate_rate: vec![0.0; steps],
+            candidate_yaw: vec![0.0; steps],
+            constraints_changed: true,
+            updated_once: false,
+            origin_m: [0.0; 2],
+            yaw0_rad: 0.0,
+            yaw_rate0_rad_s: 0.0,
+            yaw_acceleration0_rad_s2: 0.0,
+            x0: vec![[0.0; 3]; 2 * masses],
+            cop_states: vec![[0.0; 3]; masses],
+            free: vec![0.0; 3 * 2 * masses * steps],
+            cop_free: vec![0.0; 2 * steps],
+            gravity_h: gravity_m_s2,
+            lean_m: [0.0; 2],
+            scratch: vec![0.0; n],
+            reference: Reference::default(),
+            jerk,
+        };
+        problem.build_objective();
+        problem.build_constraints();
+        Ok(problem)
+    }
+
+    /// The problem kind.
+    pub fn kind(&self) -> ProblemKind {
+        self.kind
+    }
+
+    /// Horizon steps `N`.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The QP (valid after [`update`](Self::update)).
+    pub fn qp(&self) -> &DenseQp {
+        &self.qp
+    }
+
+    /// Whether the last [`update`](Self::update) rebuilt `C` (the yaw plan
+    /// changed by more than `horizon.yaw_replan_tolerance_rad`, or this is the
+    /// first update): the solver must then be [`prepare`](crate::QpSolver::prepare)d
+    /// again before solving. Always `true` before the first update.
+    pub fn constraints_changed(&self) -> bool {
+        self.constraints_changed
+    }
+
+    /// Index of the jerk of `mass` along `axis` (0 = x, 1 = y of the horizon
+    /// frame) at step `step` in the decision vector.
+    pub fn jerk_index(&self, mass: usize, axis: usize, step: usize) -> usize {
+        (2 * mass + axis) * self.steps + step
+    }
+
+    /// Number of jerk variables `2 n N` (the slacks follow them).
+    pub fn jerk_variables(&self) -> usize {
+        self.jerk_variables
+    }
+
+    /// The yaw changes `phi_k - phi_0` at samples `1..=N` the constraint rows are built for, rad.
+    pub fn planned_yaw_change_rad(&self) -> &[f64] {
+        &self.plan_yaw
+    }
+
+    fn var(&self, mass: usize, axis: usize, t: usize) -> usize {
+        (2 * mass + axis) * self.steps + t
+    }
+
+    fn condensed(&self, q: Quantity) -> &omnimpc_predictive_model::Condensed {
+        match q {
+            Quantity::Position => &self.jerk.position,
+            Quantity::Velocity => &self.jerk.velocity,
+            Quantity::Acceleration => &self.jerk.acceleration,
+        }
+    }
+
+    /// Adds `scale * q(mass, axis, sample k)`'s jerk coefficients to `row`.
+    fn add_mass(
+        &self,
+        row: &mut [f64],
+        q: Quantity,
+        mass: usize,
+        axis: usize,
+        k: usize,
+        scale: f64,
+    ) {
+        let u = &self.condensed(q).forced[0];
+        for t in 0..=k {
+            row[self.var(mass, axis, t)] += scale * u[(k, t)];
+        }
+    }
+
+    fn add_cop(&self, row: &mut [f64], axis: usize, k: usize, scale: f64) {
+        for j in 0..self.masses {
+            let u = &self.cop.forced[j];
+            for t in 0..=k {
+                row[self.var(j, axis, t)] += scale * u[(k, t)];
+            }
+        }
+    }
+
+    fn add_tilt(&self, row: &mut [f64], rate: bool, k: usize, scale: f64) {
+        if let Some(tilt) = &self.tilt {
+            let c = if rate {
+                &tilt.prediction.rate
+            } else {
+                &tilt.prediction.angle
+            };
+            let normal = tilt.model.edge.normal;
+            for j in 0..self.masses {
+                let u = &c.forced[j];
+                for axis in 0..2 {
+                    for t in 0..=k {
+                        row[self.var(j, axis, t)] += scale * normal[axis] * u[(k, t)];
+                    }
+                }
+            }
+        }
+    }
+
+    fn free_index(&self, q: Quantity, mass: usize, axis: usize, k: usize) -> usize {
+        let qi = match q {
+            Quantity::Position => 0,
+            Quantity::Velocity => 1,
+            Quantity::Acceleration => 2,
+        };
+        ((qi * self.masses + mass) * 2 + axis) * self.steps + k
+    }
+
+    fn free_of(&self, q: Quantity, mass: usize, axis: usize, k: usize) -> f64 {
+        self.free[self.free_index(q, mass, axis, k)]
+    }
+
+    fn objective_row(&self, o: Objective, row: &mut [f64]) {
+        row.iter_mut().for_each(|v| *v = 0.0);
+        match o {
+            Objective::BaseVelocity(a, k) => self.add_mass(row, Quantity::Velocity, 0, a, k, 1.0),
+            Objective::BasePosition(a, k) => self.add_mass(row, Quantity::Position, 0, a, k, 1.0),
+            Objective::CopCentering(a, k) => {
+                self.add_cop(row, a, k, 1.0);
+                self.add_mass(row, Quantity::Position, 0, a, k, -1.0);
+            }
+            Objective::Posture(j, a, k) => {
+                self.add_mass(row, Quantity::Position, j, a, k, 1.0);
+                self.add_mass(row, Quantity::Position, 0, a, k, -1.0);
+            }
+            Objective::TiltAngle(k) => self.add_tilt(row, false, k, 1.0),
+            Objective::TiltRate(k) => self.add_tilt(row, true, k, 1.0),
+        }
+    }
+
+    fn build_objective(&mut self) {
+        let n = self.qp.n();
+        let mut row = std::mem::take(&mut self.scratch);
+        let mut h = Mat::<f64>::zeros(n, n);
+        for r in 0..self.objectives.len() {
+            self.objective_row(self.objectives[r], &mut row);
+            let w = self.objective_weights[r];
+            for (i, &ai) in row.iter().enumerate() {
+                self.objective_rows[(r, i)] = ai;
+            }
+            for j in 0..n {
+                let aj = row[j];
+                if aj != 0.0 {
+                    for i in 0..n {
+                        h[(i, j)] += w * row[i] * aj;
+                    }
+                }
+            }
+        }
+        for i in 0..self.jerk_variables {
+            h[(i, i)] += self.weights.jerk;
+        }
+        for i in self.jerk_variables..n {
+            h[(i, i)] += self.weights.slack;
+            self.qp.gradient[i] = self.weights.slack_linear;
+        }
+        // exact symmetry
+        for j in 0..n {
+            for i in 0..j {
+                let v = 0.5 * (h[(i, j)] + h[(j, i)]);
+                h[(i, j)] = v;
+                h[(j, i)] = v;
+            }
+        }
+        self.qp.hessian = h;
+        self.scratch = row;
+        // bounds: slacks >= 0, base jerk box
+        for i in self.jerk_variables..n {
+            self.qp.bounds_lower[i] = 0.0;
+        }
+        let limit = self.limits.base_jerk_m_s3;
+        for a in 0..2 {
+            for t in 0..self.steps {
+                let i = self.var(0, a, t);
+                self.qp.bounds_lower[i] = -limit;
+                self.qp.bounds_upper[i] = limit;
+            }
+        }
+    }
+
+    /// Writes the coefficient row of constraint `r` (yaw plan in use) into `row`.
+    fn constraint_row(&self, r: Row, row: &mut [f64]) {
+        row.iter_mut().for_each(|v| *v = 0.0);
+        let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
+        match r {
+            Row::Cop(e, k) => {
+                let n = rot(k, self.edge_rows[e].0);
+                for a in 0..2 {
+                    self.add_cop(row, a, k, n[a]);
+                    self.add_mass(row, Quantity::Position, 0, a, k, -n[a]);
+                }
+                row[self.slacks.support + k] = -1.0;
+            }
+            Row::Velocity(i, k) | Row::Acceleration(i, k) => {
+                let n = rot(k, self.polygon_normals[i]);
+                let (q, slack) = match r {
+                    Row::Velocity(..) => (Quantity::Velocity, self.slacks.velocity),
+                    _ => (Quantity::Acceleration, self.slacks.acceleration),
+                };
+                for a in 0..2 {
+                    self.add_mass(row, q, 0, a, k, n[a]);
+                }
+                row[slack] = -1.0;
+            }
+            Row::Wheel(w, sign, k) => {
+                let s = if sign == 0 { 1.0 } else { -1.0 };
+                let n = rot(k, [self.wheel_rows[w][0], self.wheel_rows[w][1]]);
+                for a in 0..2 {
+                    self.add_mass(row, Quantity::Velocity, 0, a, k, s * n[a]);
+                }
+                row[self.slacks.wheel] = -1.0;
+            }
+            Row::Body(j, axis, sign, k) => {
+                let s = if sign == 0 { 1.0 } else { -1.0 };
+                let mut e = [0.0; 2];
+                e[axis] = 1.0;
+                let n = rot(k, e);
+                for a in 0..2 {
+                    self.add_mass(row, Quantity::Position, j, a, k, s * n[a]);
+                    self.add_mass(row, Quantity::Position, 0, a, k, -s * n[a]);
+                }
+                row[self.slacks.body] = -1.0;
+            }
+            Row::TiltNonNegative(k) => {
+                self.add_tilt(row, false, k, -1.0);
+                row[self.slacks.support + k] = -1.0;
+            }
+            Row::TiltTerminal => {
+                self.add_tilt(row, false, self.steps - 1, 1.0);
+                if let Some(t) = self.slacks.terminal {
+                    row[t] = -1.0;
+                }
+            }
+        }
+    }
+
+    /// (Re)builds `C` in place for the yaw plan in use. Allocates nothing.
+    fn build_constraints(&mut self) {
+        let mut row = std::mem::take(&mut self.scratch);
+        for r in 0..self.rows.len() {
+            self.constraint_row(self.rows[r], &mut row);
+            for (i, &v) in row.iter().enumerate() {
+                self.qp.constraints[(r, i)] = v;
+            }
+            self.qp.lower[r] = f64::NEG_INFINITY;
+        }
+        self.scratch = row;
+        self.constraints_changed = true;
+    }
+
+    /// The yaw plan for this cycle into the candidate buffers.
+    fn plan_yaw(&mut self, state: &MpcState, reference: &Reference) {
+        let limit = self.limits.yaw_rate_rad_s;
+        let target = match self.kind {
+            ProblemKind::Balanced => reference.yaw_rate_rad_s.clamp(-limit, limit),
+            ProblemKind::Landing => 0.0,
+            ProblemKind::TiltRecovery { .. } => {
+                // the tilt model is time-invariant only at constant yaw
+                self.candidate_rate.iter_mut().for_each(|v| *v = 0.0);
+                self.candidate_yaw.iter_mut().for_each(|v| *v = 0.0);
+                self.yaw_acceleration0_rad_s2 = 0.0;
+                return;
+            }
+        };
+        let step = self.limits.yaw_acceleration_rad_s2 * self.period_s;
+        let mut rate = state.yaw_rate_rad_s;
+        let mut yaw = 0.0;
+        for k in 0..self.steps {
+            let next = rate + (target - rate).clamp(-step, step);
+            if k == 0 {
+                self.yaw_acceleration0_rad_s2 = (next - rate) / self.period_s;
+            }
+            yaw += 0.5 * (rate + next) * self.period_s;
+            rate = next;
+            self.candidate_rate[k] = rate;
+            self.candidate_yaw[k] = yaw;
+        }
+    }
+
+    /// Update `g`, the bounds, `lower` and `upper` from `state` and
+    /// `reference` (ignored outside the balanced problem). Allocates nothing.
+    /// When the yaw plan changed (see [`constraints_changed`](Self::constraints_changed)),
+    /// `C` is rebuilt in place and the solver must be prepared again.
+    pub fn update(
+        &mut self,
+        state: &MpcState,
+        reference: &Reference,
+    ) -> Result<(), FormulationError> {
+        self.check_input(state, reference)?;
+        self.constraints_changed = false;
+        self.reference = *reference;
+        // horizon frame
+        let (s0, c0) = state.yaw_rad.sin_cos();
+        self.yaw0_rad = state.yaw_rad;
+        self.yaw_rate0_rad_s = state.yaw_rate_rad_s;
+        self.origin_m = state.masses[0].position_m;
+        for (j, m) in state.masses.iter().enumerate() {
+            let p = rotate(
+                c0,
+                -s0,
+                [
+                    m.position_m[0] - self.origin_m[0],
+                    m.position_m[1] - self.origin_m[1],
+                ],
+            );
+            let v = rotate(c0, -s0, m.velocity_m_s);
+            let a = rotate(c0, -s0, m.acceleration_m_s2);
+            for axis in 0..2 {
+                self.x0[2 * j + axis] = [p[axis], v[axis], a[axis]];
+            }
+        }
+        let g = rotate(c0, -s0, [state.gravity_m_s2[0], state.gravity_m_s2[1]]);
+        self.gravity_h = [g[0], g[1], state.gravity_m_s2[2]];
+        // yaw plan
+        self.plan_yaw(state, reference);
+        let moved = self
+            .candidate_yaw
+            .iter()
+            .zip(&self.plan_yaw)
+            .any(|(a, b)| (a - b).abs() > self.yaw_tolerance_rad);
+        if moved || !self.updated_once {
+            self.updated_once = true;
+            self.plan_yaw.copy_from_slice(&self.candidate_yaw);
+            for k in 0..self.steps {
+                let (s, c) = self.plan_yaw[k].sin_cos();
+                self.plan_sin[k] = s;
+                self.plan_cos[k] = c;
+            }
+            self.build_constraints();
+        }
+        // the yaw rates are not in C: use this cycle's plan for the wheel bounds
+        self.plan_rate.copy_from_slice(&self.candidate_rate);
+        self.free_responses()?;
+        if let Some(t) = state.tilt.filter(|_| self.tilt.is_some()) {
+            self.tilt_initial(t.angle_rad, t.rate_rad_s)?;
+        }
+        self.update_gradient();
+        self.update_bounds();
+        Ok(())
+    }
+
+    fn check_input(&self, state: &MpcState, reference: &Reference) -> Result<(), FormulationError> {
+        if state.masses.len() != self.masses {
+            return Err(FormulationError::InvalidInput {
+                field: "state.masses",
+                detail: format!(
+                    "{} masses, the model has {}",
+                    state.masses.len(),
+                    self.masses
+                ),
+            });
+        }
+        for m in &state.masses {
+            finite2("state.masses[..].position_m", m.position_m)?;
+            finite2("state.masses[..].velocity_m_s", m.velocity_m_s)?;
+            finite2("state.masses[..].acceleration_m_s2", m.acceleration_m_s2)?;
+        }
+        finite2(
+            "state.yaw_rad/yaw_rate_rad_s",
+            [state.yaw_rad, state.yaw_rate_rad_s],
+        )?;
+        let g = state.gravity_m_s2;
+        if !(g.iter().all(|v| v.is_finite()) && g[2] < 0.0) {
+            return Err(FormulationError::InvalidInput {
+                field: "state.gravity_m_s2",
+                detail: format!("{g:?}: must be finite with gz < 0"),
+            });
+        }
+        finite2("reference.velocity_m_s", reference.velocity_m_s)?;
+        finite2("reference.yaw_rate_rad_s", [reference.yaw_rate_rad_s, 0.0])?;
+        if let Some(p) = reference.position_m {
+            finite2("reference.position_m", p)?;
+        }
+        if let ProblemKind::TiltRecovery { lifted_wheel } = self.kind {
+            match state.tilt {
+                Some(t) if t.lifted_wheel == lifted_wheel => {
+                    finite2("state.tilt", [t.angle_rad, t.rate_rad_s])?;
+                }
+                other => {
+                    return Err(FormulationError::TiltStateMismatch {
+                        expected: lifted_wheel,
+                        got: other,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn free_responses(&mut self) -> Result<(), FormulationError> {
+        let n = self.steps;
+        let mut free = std::mem::take(&mut self.free);
+        for (qi, q) in [
+            Quantity::Position,
+            Quantity::Velocity,
+            Quantity::Acceleration,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            for j in 0..self.masses {
+                for axis in 0..2 {
+                    let start = ((qi * self.masses + j) * 2 + axis) * n;
+                    self.condensed(q).apply_free(
+                        &self.x0[2 * j + axis],
+                        0.0,
+                        &mut free[start..start + n],
+                    )?;
+                }
+            }
+        }
+        self.free = free;
+        let gz = -self.gravity_h[2];
+        for axis in 0..2 {
+            for j in 0..self.masses {
+                self.cop_states[j] = self.x0[2 * j + axis];
+            }
+            let offset = self.sum_mass_height * self.gravity_h[axis] / (self.total_mass_kg * gz);
+            self.cop.apply_free(
+                &self.cop_states,
+                offset,
+                &mut self.cop_free[axis * n..(axis + 1) * n],
+            )?;
+        }
+        // slope lean of the non-base masses: cancels the CoP offset
+        let upper_mass: f64 = self.mass_kg.iter().skip(1).sum();
+        self.lean_m = [0.0; 2];
+        if upper_mass > 0.0 {
+            let limits = [self.limits.body_offset_x_m, self.limits.body_offset_y_m];
+            for axis in 0..2 {
+                let offset =
+                    self.sum_mass_height * self.gravity_h[axis] / (self.total_mass_kg * gz);
+                self.lean_m[axis] =
+                    (-offset * self.total_mass_kg / upper_mass).clamp(-limits[axis], limits[axis]);
+            }
+        }
+        if let Some(tilt) = &mut self.tilt {
+            let normal = tilt.model.edge.normal;
+            for j in 0..self.masses {
+                for q in 0..3 {
+                    tilt.x0[3 * j + q] =
+                        normal[0] * self.x0[2 * j][q] + normal[1] * self.x0[2 * j + 1][q];
+                }
+            }
+            let g_n = normal[0] * self.gravity_h[0] + normal[1] * self.gravity_h[1];
+            tilt.constant = (self.sum_mass_height * g_n - gz * self.total_mass_kg * tilt.delta_m)
+                / tilt.model.inertia_kg_m2;
+        }
+        Ok(())
+    }
+
+    fn tilt_initial(&mut self, angle: f64, rate: f64) -> Result<(), FormulationError> {
+        if let Some(tilt) = &mut self.tilt {
+            let s = 3 * self.masses;
+            tilt.x0[s] = angle;
+            tilt.x0[s + 1] = rate;
+            tilt.prediction
+                .angle
+                .apply_free(&tilt.x0, tilt.constant, &mut tilt.angle_free)?;
+            tilt.prediction
+                .rate
+                .apply_free(&tilt.x0, tilt.constant, &mut tilt.rate_free)?;
+        }
+        Ok(())
+    }
+
+    /// Residual `free - target` of objective row `o`.
+    fn objective_residual(&self, o: Objective) -> f64 {
+        let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
+        match o {
+            Objective::BaseVelocity(a, k) => {
+                let target = match self.kind {
+                    ProblemKind::Balanced => self.reference_velocity(k)[a],
+                    _ => 0.0,
+                };
+                self.free_of(Quantity::Velocity, 0, a, k) - target
+            }
+            Objective::BasePosition(a, k) => {
+                let target = match self.reference.position_m {
+                    Some(p) => {
+                        let (s0, c0) = self.yaw0_rad.sin_cos();
+                        rotate(c0, -s0, [p[0] - self.origin_m[0], p[1] - self.origin_m[1]])[a]
+                    }
+                    None => {
+                        let mut x = 0.0;
+                        for i in 0..=k {
+                            x += self.reference_velocity(i)[a] * self.period_s;
+                        }
+                        x
+                    }
+                };
+                self.free_of(Quantity::Position, 0, a, k) - target
+            }
+            Objective::CopCentering(a, k) => {
+                self.cop_free[a * self.steps + k]
+                    - self.free_of(Quantity::Position, 0, a, k)
+                    - rot(k, self.incentre_m)[a]
+            }
+            Objective::Posture(j, a, k) => {
+                let target = rot(k, self.reference_offsets_m[j])[a] + self.lean_m[a];
+                self.free_of(Quantity::Position, j, a, k)
+                    - self.free_of(Quantity::Position, 0, a, k)
+                    - target
+            }
+            Objective::TiltAngle(k) => self.tilt.as_ref().map_or(0.0, |t| t.angle_free[k]),
+            Objective::TiltRate(k) => self.tilt.as_ref().map_or(0.0, |t| t.rate_free[k]),
+        }
+    }
+
+    /// Reference velocity of the base mass at sample `k`, horizon frame.
+    fn reference_velocity(&self, k: usize) -> [f64; 2] {
+        let wz = self.plan_rate[k];
+        let r = self.base_mass_offset_m;
+        let v = self.reference.velocity_m_s;
+        rotate(
+            self.plan_cos[k],
+            self.plan_sin[k],
+            [v[0] - wz * r[1], v[1] + wz * r[0]],
+        )
+    }
+
+    fn update_gradient(&mut self) {
+        for r in 0..self.objectives.len() {
+            self.residual[r] =
+                self.objective_weights[r] * self.objective_residual(self.objectives[r]);
+        }
+        for i in 0..self.jerk_variables {
+            let mut g = 0.0;
+            for (r, &e) in self.residual.iter().enumerate() {
+                g += self.objective_rows[(r, i)] * e;
+            }
+            self.qp.gradient[i] = g;
+        }
+    }
+
+    fn update_bounds(&mut self) {
+        for r in 0..self.rows.len() {
+            self.qp.upper[r] = self.row_upper(self.rows[r]);
+        }
+    }
+
+    /// Right-hand side of row `r`: its bound minus its free response.
+    fn row_upper(&self, r: Row) -> f64 {
+        let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
+        match r {
+            Row::Cop(e, k) => {
+                let (normal, bound) = self.edge_rows[e];
+                let n = rot(k, normal);
+                let mut free = 0.0;
+                for a in 0..2 {
+                    free += n[a]
+                        * (self.cop_free[a * self.steps + k]
+                            - self.free_of(Quantity::Position, 0, a, k));
+                }
+                bound - free
+            }
+            Row::Velocity(i, k) | Row::Acceleration(i, k) => {
+                let n = rot(k, self.polygon_normals[i]);
+                let (q, limit) = match r {
+                    Row::Velocity(..) => (Quantity::Velocity, self.velocity_apothem_m_s),
+                    _ => (Quantity::Acceleration, self.acceleration_apothem_m_s2),
+                };
+                limit - (0..2).map(|a| n[a] * self.free_of(q, 0, a, k)).sum::<f64>()
+            }
+            Row::Wheel(w, sign, k) => {
+                let s = if sign == 0 { 1.0 } else { -1.0 };
+                let row = self.wheel_rows[w];
+                let n = rot(k, [row[0], row[1]]);
+                let r = self.base_mass_offset_m;
+                // wheel speed = K_xy . (v_b - wz z x r_b) + K_z wz
+                let wz = self.plan_rate[k];
+                let yaw_part = wz * (row[0] * r[1] - row[1] * r[0] + row[2]);
+                let free: f64 = (0..2)
+                    .map(|a| n[a] * self.free_of(Quantity::Velocity, 0, a, k))
+                    .sum();
+                self.limits.wheel_speed_rad_s - s * (free + yaw_part)
+            }
+            Row::Body(j, axis, sign, k) => {
+                let s = if sign == 0 { 1.0 } else { -1.0 };
+                let mut e = [0.0; 2];
+                e[axis] = 1.0;
+                let n = rot(k, e);
+                let limit = [self.limits.body_offset_x_m, self.limits.body_offset_y_m][axis];
+                let free: f64 = (0..2)
+                    .map(|a| {
+                        n[a] * (self.free_of(Quantity::Position, j, a, k)
+                            - self.free_of(Quantity::Position, 0, a, k))
+                    })
+                    .sum();
+                limit + s * self.reference_offsets_m[j][axis] - s * free
+            }
+            Row::TiltNonNegative(k) => self.tilt.as_ref().map_or(0.0, |t| t.angle_free[k]),
+            Row::TiltTerminal => self
+                .tilt
+                .as_ref()
+                .map_or(0.0, |t| -t.angle_free[self.steps - 1]),
+        }
+    }
+
+    /// A plan with buffers sized for this problem (allocates; call once).
+    pub fn new_plan(&self) -> Plan {
+        let masses = vec![MassState::default(); self.masses];
+        Plan {
+            kind: self.kind,
+            samples: vec![
+                PlanSample {
+                    masses: masses.clone(),
+                    ..PlanSample::default()
+                };
+                self.steps
+            ],
+            first_jerks_m_s3: vec![[0.0; 2]; self.masses],
+            next_state: MpcState {
+                masses,
+                yaw_rad: 0.0,
+                yaw_rate_rad_s: 0.0,
+                gravity_m_s2: [0.0, 0.0, -9.81],
+                tilt: None,
+            },
+            slacks: SlackReport::default(),
+        }
+    }
+
+    /// Decode `solution` (of the QP last [`update`](Self::update)d) into `plan`
+    /// (from [`new_plan`](Self::new_plan)): every sample in the ground frame,
+    /// and the state after one control period. `state` must be the state
+    /// given to the last update. Allocates nothing.
+    pub fn decode(
+        &self,
+        solution: &[f64],
+        state: &MpcState,
+        plan: &mut Plan,
+    ) -> Result<(), FormulationError> {
+        if solution.len() != self.qp.n() {
+            return Err(FormulationError::SolutionLength {
+                expected: self.qp.n(),
+                got: solution.len(),
+            });
+        }
+        if plan.samples.len() != self.steps
+            || plan.first_jerks_m_s3.len() != self.masses
+            || plan.next_state.masses.len() != self.masses
+            || plan.samples.iter().any(|s| s.masses.len() != self.masses)
+        {
+            return Err(FormulationError::InvalidInput {
+                field: "plan",
+                detail: "not sized for this problem (use MpcProblem::new_plan)".into(),
+            });
+        }
+        let (s0, c0) = self.yaw0_rad.sin_cos();
+        let to_ground = |v: [f64; 2]| rotate(c0, s0, v);
+        let origin = self.origin_m;
+        let quantity = |q: Quantity, j: usize, a: usize, k: usize| {
+            let u = &self.condensed(q).forced[0];
+            let mut v = self.free_of(q, j, a, k);
+            for t in 0..=k {
+                v += u[(k, t)] * solution[self.var(j, a, t)];
+            }
+            v
+        };
+        plan.kind = self.kind;
+        for (k, sample) in plan.samples.iter_mut().enumerate() {
+            sample.time_s = (k + 1) as f64 * self.period_s;
+            for j in 0..self.masses {
+                let p = to_ground([
+                    quantity(Quantity::Position, j, 0, k),
+                    quantity(Quantity::Position, j, 1, k),
+                ]);
+                sample.masses[j] = MassState {
+                    position_m: [origin[0] + p[0], origin[1] + p[1]],
+                    velocity_m_s: to_ground([
+                        quantity(Quantity::Velocity, j, 0, k),
+                        quantity(Quantity::Velocity, j, 1, k),
+                    ]),
+                    acceleration_m_s2: to_ground([
+                        quantity(Quantity::Acceleration, j, 0, k),
+                        quantity(Quantity::Acceleration, j, 1, k),
+                    ]),
+                };
+            }
+            let mut d = [0.0; 2];
+            for (a, da) in d.iter_mut().enumerate() {
+                let mut v = self.cop_free[a * self.steps + k];
+                for j in 0..self.masses {
+                    for t in 0..=k {
+                        v += self.cop.forced[j][(k, t)] * solution[self.var(j, a, t)];
+                    }
+                }
+                *da = v;
+            }
+            let d = to_ground(d);
+            sample.cop_m = [origin[0] + d[0], origin[1] + d[1]];
+            sample.yaw_rad = self.yaw0_rad + self.plan_yaw[k];
+            sample.yaw_rate_rad_s = self.plan_rate[k];
+            let (angle, rate) = match &self.tilt {
+                Some(t) => {
+                    let mut angle = t.angle_free[k];
+                    let mut rate = t.rate_free[k];
+                    for j in 0..self.masses {
+                        for a in 0..2 {
+                            for tt in 0..=k {
+                                let x = t.model.edge.normal[a] * solution[self.var(j, a, tt)];
+                                angle += t.prediction.angle.forced[j][(k, tt)] * x;
+                                rate += t.prediction.rate.forced[j][(k, tt)] * x;
+                            }
+                        }
+                    }
+                    (angle, rate)
+                }
+                None => (0.0, 0.0),
+            };
+            sample.tilt_angle_rad = angle;
+            sample.tilt_rate_rad_s = rate;
+        }
+        // first jerks and the state after one control period
+        for j in 0..self.masses {
+            let jerk = [solution[self.var(j, 0, 0)], solution[self.var(j, 1, 0)]];
+            plan.first_jerks_m_s3[j] = to_ground(jerk);
+            let x = self.control_step.step(self.x0[2 * j], jerk[0]);
+            let y = self.control_step.step(self.x0[2 * j + 1], jerk[1]);
+            let p = to_ground([x[0], y[0]]);
+            plan.next_state.masses[j] = MassState {
+                position_m: [origin[0] + p[0], origin[1] + p[1]],
+                velocity_m_s: to_ground([x[1], y[1]]),
+                acceleration_m_s2: to_ground([x[2], y[2]]),
+            };
+        }
+        let dt = self.control_period_s;
+        plan.next_state.yaw_rad = self.yaw0_rad
+            + self.yaw_rate0_rad_s * dt
+            + 0.5 * self.yaw_acceleration0_rad_s2 * dt * dt;
+        plan.next_state.yaw_rate_rad_s = self.yaw_rate0_rad_s + self.yaw_acceleration0_rad_s2 * dt;
+        plan.next_state.gravity_m_s2 = state.gravity_m_s2;
+        plan.next_state.tilt = None;
+        if let (Some(t), Some(tilt_state)) = (&self.tilt, state.tilt) {
+            let mut next = [0.0; 32];
+            let s = t.control_step.state_dimension();
+            let mut jerks = [0.0; 8];
+            if s <= next.len() && self.masses <= jerks.len() {
+                for (j, v) in jerks.iter_mut().enumerate().take(self.masses) {
+                    *v = t.model.edge.normal[0] * solution[self.var(j, 0, 0)]
+                        + t.model.edge.normal[1] * solution[self.var(j, 1, 0)];
+                }
+                t.control_step
+                    .step(&t.x0, &jerks[..self.masses], t.constant, &mut next[..s])?;
+                let mut next_tilt = tilt_state;
+                next_tilt.angle_rad = next[3 * self.masses];
+                next_tilt.rate_rad_s = next[3 * self.masses + 1];
+                plan.next_state.tilt = Some(next_tilt);
+            }
+        }
+        let sl = &self.slacks;
+        let mut support: f64 = 0.0;
+        for k in 0..self.steps {
+            support = support.max(solution[sl.support + k]);
+        }
+        plan.slacks = SlackReport {
+            support,
+            velocity_m_s: solution[sl.velocity],
+            acceleration_m_s2: solution[sl.acceleration],
+            wheel_speed_rad_s: solution[sl.wheel],
+            body_offset_m: solution[sl.body],
+            terminal_tilt_rad: sl.terminal.map_or(0.0, |t| solution[t]),
+        };
+        Ok(())
+    }
+
+    /// Tilt recovery: whether `plan` brings the tilt back to 0 within the
+    /// horizon under the hard constraints. The terminal row `psi_N <= 0` and
+    /// the rows `psi_k >= 0` are soft with an exact penalty, so their slacks are
+    /// zero exactly when the recovery is feasible (and `weights.slack_linear`
+    /// exceeds their multipliers). A slack above `tolerance_rad` gives
+    /// [`FormulationError::HorizonTooShort`]. Always `Ok` for the other problems.
+    pub fn check_recovery(&self, plan: &Plan, tolerance_rad: f64) -> Result<(), FormulationError> {
+        if self.tilt.is_none() {
+            return Ok(());
+        }
+        let s = plan.slacks;
+        if s.terminal_tilt_rad > tolerance_rad || s.support > tolerance_rad {
+            return Err(FormulationError::HorizonTooShort {
+                steps: self.steps,
+                horizon_s: self.steps as f64 * self.period_s,
+                terminal_tilt_rad: s.terminal_tilt_rad,
+                negative_tilt_rad: s.support,
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,237 @@
+//! The state, reference and plan exchanged with the controller, and the error type.
+
+use omnimpc_model::ModelError;
+use omnimpc_predictive_model::PredictionError;
+
+use crate::qp::QpError;
+
+/// Which of the three problems of MATH.md section 7.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProblemKind {
+    /// Three wheels on the ground: tracking, CoP in the triangle (7.1).
+    Balanced,
+    /// Tilted about the edge that `lifted_wheel` (driver order) lifts off (7.2).
+    TiltRecovery {
+        /// The wheel in the air.
+        lifted_wheel: usize,
+    },
+    /// After landing: base velocity to zero with the balanced constraints (7.3).
+    Landing,
+}
+
+impl ProblemKind {
+    /// Short name (`"balanced"`, `"tilt_recovery"`, `"landing"`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Balanced => "balanced",
+            Self::TiltRecovery { .. } => "tilt_recovery",
+            Self::Landing => "landing",
+        }
+    }
+}
+
+/// Horizontal state of one point mass in the ground frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MassState {
+    /// Position, m.
+    pub position_m: [f64; 2],
+    /// Velocity, m/s.
+    pub velocity_m_s: [f64; 2],
+    /// Acceleration, m/s².
+    pub acceleration_m_s2: [f64; 2],
+}
+
+/// Tilt about one edge.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TiltState {
+    /// The wheel in the air (driver order).
+    pub lifted_wheel: usize,
+    /// Tilt angle `psi >= 0`, rad.
+    pub angle_rad: f64,
+    /// Tilt rate `psi'`, rad/s.
+    pub rate_rad_s: f64,
+}
+
+/// What the MPC starts from each cycle (ground frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MpcState {
+    /// The point masses, base first (as many as the reduced model has).
+    pub masses: Vec<MassState>,
+    /// Base yaw, rad.
+    pub yaw_rad: f64,
+    /// Base yaw rate, rad/s.
+    pub yaw_rate_rad_s: f64,
+    /// Gravity in the ground frame (`gz < 0`), m/s²; gives the slope.
+    pub gravity_m_s2: [f64; 3],
+    /// The tilt, when on two wheels (required by the tilt-recovery problem).
+    pub tilt: Option<TiltState>,
+}
+
+impl MpcState {
+    /// At rest at the reference posture of `model`, base mass at `base_position_m`,
+    /// on flat ground.
+    pub fn at_rest(
+        model: &omnimpc_model::RobotModel,
+        base_position_m: [f64; 2],
+        yaw_rad: f64,
+    ) -> Self {
+        let (s, c) = yaw_rad.sin_cos();
+        let masses = model
+            .reference_offsets_m()
+            .iter()
+            .map(|r| MassState {
+                position_m: [
+                    base_position_m[0] + c * r[0] - s * r[1],
+                    base_position_m[1] + s * r[0] + c * r[1],
+                ],
+                ..MassState::default()
+            })
+            .collect();
+        Self {
+            masses,
+            yaw_rad,
+            yaw_rate_rad_s: 0.0,
+            gravity_m_s2: model.flat_gravity(),
+            tilt: None,
+        }
+    }
+}
+
+/// What the robot is asked to do (balanced mode; ignored by the others).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reference {
+    /// Velocity of the base frame's origin in the base frame (forward, left), m/s.
+    pub velocity_m_s: [f64; 2],
+    /// Yaw rate, rad/s (integrated within the yaw limits into the yaw plan).
+    pub yaw_rate_rad_s: f64,
+    /// Ground-frame position target of the base mass (used when
+    /// `weights.position_tracking > 0`; without it the target is the path
+    /// integrated from the reference velocity), m.
+    pub position_m: Option<[f64; 2]>,
+}
+
+/// One sample of a plan, ground frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlanSample {
+    /// Time from now, s (`(k + 1) T`).
+    pub time_s: f64,
+    /// The masses, base first.
+    pub masses: Vec<MassState>,
+    /// The CoP (the virtual CoP in tilt recovery), m.
+    pub cop_m: [f64; 2],
+    /// Planned base yaw, rad.
+    pub yaw_rad: f64,
+    /// Planned yaw rate, rad/s.
+    pub yaw_rate_rad_s: f64,
+    /// Tilt angle (0 outside tilt recovery), rad.
+    pub tilt_angle_rad: f64,
+    /// Tilt rate (0 outside tilt recovery), rad/s.
+    pub tilt_rate_rad_s: f64,
+}
+
+/// The slack variables of a solution: how much each softened constraint
+/// family is violated (0 when the hard problem was feasible).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SlackReport {
+    /// Largest per-sample support slack: CoP rows (m) or, in tilt recovery, `psi >= 0` rows (rad).
+    pub support: f64,
+    /// Base velocity polygon, m/s.
+    pub velocity_m_s: f64,
+    /// Base acceleration polygon, m/s².
+    pub acceleration_m_s2: f64,
+    /// Wheel speeds, rad/s.
+    pub wheel_speed_rad_s: f64,
+    /// Body box, m.
+    pub body_offset_m: f64,
+    /// Tilt recovery: terminal `psi_N = 0` row, rad.
+    pub terminal_tilt_rad: f64,
+}
+
+impl SlackReport {
+    /// The largest slack.
+    pub fn max(&self) -> f64 {
+        [
+            self.support,
+            self.velocity_m_s,
+            self.acceleration_m_s2,
+            self.wheel_speed_rad_s,
+            self.body_offset_m,
+            self.terminal_tilt_rad,
+        ]
+        .into_iter()
+        .fold(0.0, f64::max)
+    }
+}
+
+/// A decoded solution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// The problem that produced it.
+    pub kind: ProblemKind,
+    /// The `N` samples.
+    pub samples: Vec<PlanSample>,
+    /// The first jerk of every mass (ground frame), m/s³: what is applied now.
+    pub first_jerks_m_s3: Vec<[f64; 2]>,
+    /// The state after one control period `dt` under the first jerks
+    /// (exact integration; tilt through the exact tilt discretization over `dt`).
+    pub next_state: MpcState,
+    /// The slacks.
+    pub slacks: SlackReport,
+}
+
+/// Why a problem could not be built or updated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FormulationError {
+    /// The robot model or configuration is unusable.
+    #[error("model/config: {0}")]
+    Model(#[from] ModelError),
+    /// The prediction matrices could not be built.
+    #[error("prediction: {0}")]
+    Prediction(#[from] PredictionError),
+    /// A solver failed.
+    #[error("solver: {0}")]
+    Solver(#[from] QpError),
+    /// A state or reference field is unusable.
+    #[error("invalid {field}: {detail}")]
+    InvalidInput {
+        /// The field (e.g. `"state.masses[1].velocity_m_s"`).
+        field: &'static str,
+        /// What is wrong.
+        detail: String,
+    },
+    /// The tilt-recovery problem was given no tilt, or the tilt of another edge.
+    #[error("tilt recovery about the edge lifting wheel {expected}: state has {got:?}")]
+    TiltStateMismatch {
+        /// The problem's lifted wheel.
+        expected: usize,
+        /// The state's tilt.
+        got: Option<TiltState>,
+    },
+    /// A wheel index that names no edge.
+    #[error("no support edge lifts wheel {0}")]
+    UnknownEdge(usize),
+    /// A solution vector of the wrong length.
+    #[error("solution has {got} entries, the QP has {expected} variables")]
+    SolutionLength {
+        /// Variables of the QP.
+        expected: usize,
+        /// Length given.
+        got: usize,
+    },
+    /// The tilt cannot be brought back to zero within the horizon under the
+    /// hard constraints (the terminal or the `psi >= 0` slack is active).
+    #[error(
+        "horizon of {steps} steps ({horizon_s:.2} s) too short to recover the tilt: terminal tilt {terminal_tilt_rad:.4} rad, psi >= 0 violated by {negative_tilt_rad:.4} rad"
+    )]
+    HorizonTooShort {
+        /// Steps `N`.
+        steps: usize,
+        /// `N T`, s.
+        horizon_s: f64,
+        /// The terminal slack: how far from 0 the plan ends, rad.
+        terminal_tilt_rad: f64,
+        /// The largest `psi >= 0` slack, rad.
+        negative_tilt_rad: f64,
+    },
+}
