@@ -7,6 +7,10 @@
 //! clock by one [`RobotDriver::cycle_period_ns`] after each `write_commands`
 //! (a simulator steps its physics, a real driver waits for the next DCM cycle).
 //!
+//! A driver that has separate motor and IMU parts implements [`MotorDriver`]
+//! and [`ImuDriver`] and is combined into a [`RobotDriver`] by
+//! [`CombinedDriver`], which rejects readings too far apart in time.
+//!
 //! Frames can be checked with [`SensorFrame::validate`] and
 //! [`CommandFrame::validate`] against [`SensorLimits`] / [`CommandLimits`].
 //! The NAOqi DCM key of every frame field is listed in `docs/dcm-keys.md`.
@@ -17,7 +21,9 @@ mod frames;
 pub use frames::{CommandFrame, LEG_JOINT_NAMES, SensorFrame, WHEEL_NAMES};
 mod driver;
 
-pub use driver::{HwError, RobotDriver};
+pub use driver::{
+    CombinedDriver, HwError, ImuDriver, ImuReading, MotorDriver, MotorReading, RobotDriver,
+};
 mod limits;
 
 pub use limits::{
