@@ -36,7 +36,14 @@
 //! added; the solver takes the pure dual step that drops a blocking
 //! constraint, or, when no inequality multiplier blocks, reports
 //! [`QpError::Infeasible`] (the violated constraint is a nonnegative
-//! combination of active ones). Ties in the ratio test go to the lowest
+//! combination of active ones) — provided the violation exceeds
+//! [`ActiveSetSettings::infeasibility_tolerance`]; a smaller violation of a
+//! dependent constraint is rounding error of an ill-conditioned working set
+//! (nearly parallel active rows) and that constraint is left out for the rest
+//! of the solve ([`ActiveSetSolver::skipped_constraints`]). After each
+//! addition `x` and the multipliers are recomputed from the factorization
+//! rather than updated, so active constraints stay satisfied to rounding even
+//! with large multipliers. Ties in the ratio test go to the lowest
 //! working-set position, ties in the choice of the violated constraint to the
 //! lowest index, so solves are deterministic. Every add/drop step counts
 //! against [`ActiveSetSettings::max_iterations`]
@@ -85,14 +92,21 @@ pub struct ActiveSetSettings {
     /// A constraint counts as violated when `(l - a'x) / ||a||` (or
     /// `(a'x - u) / ||a||`) exceeds this. Default `1e-9`.
     pub primal_tolerance: f64,
-    /// A working-set multiplier below `-dual_tolerance` is dropped at the warm
-    /// start; between `-dual_tolerance` and 0 it is set to 0. Default `1e-10`.
+    /// A working-set multiplier below `-dual_tolerance * max(1, max |lambda|)`
+    /// is dropped when the working set is settled (warm start, after each
+    /// addition); above that and below 0 it is set to 0. Default `1e-10`.
     pub dual_tolerance: f64,
     /// A violated constraint is treated as linearly dependent on the working
     /// set when `||d2|| <= dependency_tolerance * ||d||` (the part of its
     /// normal outside the working set's span, in the metric of `H^{-1}`).
     /// Default `1e-10`.
     pub dependency_tolerance: f64,
+    /// A violated constraint that is numerically dependent on the working set
+    /// with no blocking multiplier proves infeasibility only when its scaled
+    /// violation exceeds this; a smaller violation is rounding (nearly
+    /// parallel active rows) and the constraint is left out for the rest of
+    /// the solve, so it may end violated by at most this. Default `1e-6`.
+    pub infeasibility_tolerance: f64,
     /// Entries of the dual direction `r` at most this (relative to
     /// `max |r|`) do not block the step. Default `1e-13`.
     pub pivot_tolerance: f64,
@@ -108,6 +122,7 @@ impl Default for ActiveSetSettings {
             primal_tolerance: 1e-9,
             dual_tolerance: 1e-10,
             dependency_tolerance: 1e-10,
+            infeasibility_tolerance: 1e-6,
             pivot_tolerance: 1e-13,
             refactor_interval: 1000,
         }
@@ -129,6 +144,11 @@ impl ActiveSetSettings {
             ("primal_tolerance", self.primal_tolerance, true),
             ("dual_tolerance", self.dual_tolerance, false),
             ("dependency_tolerance", self.dependency_tolerance, true),
+            (
+                "infeasibility_tolerance",
+                self.infeasibility_tolerance,
+                true,
+            ),
             ("pivot_tolerance", self.pivot_tolerance, false),
         ] {
             let low_ok = if strict { value > 0.0 } else { value >= 0.0 };
@@ -177,6 +197,11 @@ pub struct ActiveSetSolver {
     q: usize,
     /// Per constraint: 0 inactive, +1 active at lower, -1 active at upper.
     state: Vec<i8>,
+    /// Per constraint: left out of this solve (violation within the
+    /// infeasibility tolerance but numerically dependent).
+    skipped: Vec<bool>,
+    /// Constraints left out in the last solve.
+    n_skipped: usize,
     x: Vec<f64>,
     cx: Vec<f64>,
     d: Vec<f64>,
@@ -206,6 +231,8 @@ impl Default for ActiveSetSolver {
             lambda: Vec::new(),
             q: 0,
             state: Vec::new(),
+            skipped: Vec::new(),
+            n_skipped: 0,
             x: Vec::new(),
             cx: Vec::new(),
             d: Vec::new(),
@@ -252,6 +279,14 @@ impl ActiveSetSolver {
     /// active lower side, negative at an active upper side, zero when inactive.
     pub fn multipliers(&self) -> &[f64] {
         &self.multipliers
+    }
+
+    /// Number of violated constraints the last solve left out as numerically
+    /// dependent on the working set with a violation within
+    /// [`ActiveSetSettings::infeasibility_tolerance`] (0 in well-conditioned
+    /// problems).
+    pub fn skipped_constraints(&self) -> usize {
+        self.n_skipped
     }
 
     /// Number of constraints in the working set after the last solve.
@@ -435,6 +470,17 @@ impl ActiveSetSolver {
         for col in 0..n {
             self.w[col] = dot(&self.jt[col * n..(col + 1) * n], &qp.gradient);
         }
+        self.settle(qp, iterations)
+    }
+
+    /// With `w = J~' g` current: compute the multipliers of the working set
+    /// for the data of `qp`, drop (one at a time, most negative first)
+    /// inequality entries with a multiplier below `-dual_tolerance` (relative), then set
+    /// `x` to the minimiser on the working set. Recomputing instead of
+    /// updating keeps the active constraints satisfied to rounding even when
+    /// the multipliers are large (nearly parallel active rows).
+    fn settle(&mut self, qp: &DenseQp, iterations: &mut usize) -> Result<(), Stop> {
+        let n = self.n;
         loop {
             let q = self.q;
             for pos in 0..q {
@@ -451,7 +497,8 @@ impl ActiveSetSolver {
                 self.rv[i] = self.y[i] + self.w[i];
             }
             self.solve_r(false);
-            let mut worst = -self.settings.dual_tolerance;
+            let scale = self.rv[..q].iter().fold(1.0f64, |a, v| a.max(v.abs()));
+            let mut worst = -self.settings.dual_tolerance * scale;
             let mut worst_pos = None;
             for pos in 0..q {
                 let v = self.rv[pos];
@@ -499,7 +546,7 @@ impl ActiveSetSolver {
         let mut best_v = tol;
         let n = self.n;
         for k in 0..n + self.m {
-            if self.state[k] != 0 {
+            if self.state[k] != 0 || self.skipped[k] {
                 continue;
             }
             let (l, u) = self.limits(qp, k);
@@ -587,11 +634,19 @@ impl ActiveSetSolver {
                 };
                 let Some(k) = k_block.filter(|_| t1 < t2) else {
                     if t2.is_infinite() {
-                        return Err(Stop::Infeasible {
-                            index: p,
-                            side,
-                            violation: -s_p * self.inv_norm[p],
-                        });
+                        let violation = -s_p * self.inv_norm[p];
+                        if violation > self.settings.infeasibility_tolerance {
+                            return Err(Stop::Infeasible {
+                                index: p,
+                                side,
+                                violation,
+                            });
+                        }
+                        self.skipped[p] = true;
+                        self.n_skipped += 1;
+                        // Back to the minimiser of the working set.
+                        self.settle(qp, iterations)?;
+                        break;
                     }
                     // Full step: x moves onto constraint p, which joins.
                     let t = t2;
@@ -601,6 +656,8 @@ impl ActiveSetSolver {
                     }
                     lambda_p += t;
                     self.add_constraint(p, side, equality, lambda_p);
+                    // x and lambda afresh from the factorization.
+                    self.settle(qp, iterations)?;
                     break;
                 };
                 // Partial step (primal + dual, or dual only when dependent):
@@ -641,6 +698,10 @@ impl ActiveSetSolver {
 
     fn run(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, Stop> {
         let mut iterations = 0;
+        if self.n_skipped > 0 {
+            self.skipped.fill(false);
+            self.n_skipped = 0;
+        }
         if self.warm {
             self.warm_solves += 1;
             let interval = self.settings.refactor_interval;
@@ -748,6 +809,9 @@ impl QpSolver for ActiveSetSolver {
         self.multipliers.resize(n + m, 0.0);
         self.state.clear();
         self.state.resize(n + m, 0);
+        self.skipped.clear();
+        self.skipped.resize(n + m, false);
+        self.n_skipped = 0;
         self.q = 0;
         self.warm_solves = 0;
         self.prepared = true;
