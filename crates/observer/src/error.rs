@@ -23,7 +23,9 @@ pub enum ObserverError {
     /// A sensor frame's timestamp is not after the previous frame's: the frame
     /// is rejected (a duplicated or reordered frame, or a clock reset; call
     /// [`crate::Observer::reset`] after a clock reset).
-    #[error("sensor frame timestamp {current_ns} ns is not after the previous frame's {previous_ns} ns")]
+    #[error(
+        "sensor frame timestamp {current_ns} ns is not after the previous frame's {previous_ns} ns"
+    )]
     NonIncreasingTimestamp {
         /// Timestamp of the last accepted frame, ns.
         previous_ns: u64,

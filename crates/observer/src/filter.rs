@@ -63,7 +63,12 @@ pub(crate) fn predict(integrator: &JerkIntegrator, state: [f64; 3], jerk_m_s3: f
 }
 
 /// Correct a predicted state with a measured position.
-pub(crate) fn correct_position(state: [f64; 3], measured_m: f64, gains: &FeedbackGains, dt_s: f64) -> [f64; 3] {
+pub(crate) fn correct_position(
+    state: [f64; 3],
+    measured_m: f64,
+    gains: &FeedbackGains,
+    dt_s: f64,
+) -> [f64; 3] {
     let innovation = measured_m - state[0];
     [
         state[0] + gains.measured * innovation,
@@ -132,7 +137,10 @@ mod tests {
             // ratio of decay over 100 steps close to theta^100 (polynomial factor <= 4).
             let ratio = e200 / e100;
             let expected = theta.powi(100);
-            assert!(ratio < 4.5 * expected && ratio > 0.5 * expected, "{ratio} vs {expected}");
+            assert!(
+                ratio < 4.5 * expected && ratio > 0.5 * expected,
+                "{ratio} vs {expected}"
+            );
         }
     }
 
@@ -141,6 +149,9 @@ mod tests {
         let g = FeedbackGains::velocity_measured(0.5);
         assert!((g.first_derivative - (2.0 - 0.5 - 2.0 * 0.5f64.sqrt())).abs() < 1e-12);
         let g = FeedbackGains::position_measured(1.0);
-        assert_eq!((g.measured, g.first_derivative, g.second_derivative), (1.0, 1.5, 1.0));
+        assert_eq!(
+            (g.measured, g.first_derivative, g.second_derivative),
+            (1.0, 1.5, 1.0)
+        );
     }
 }

@@ -21,7 +21,11 @@ use crate::odometry::rotate;
 
 /// Cross product.
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -139,7 +143,8 @@ impl InclinationFilter {
             _ => [0.0, 0.0, 1.0],
         };
         self.last_gyro = gyro.unwrap_or([0.0; 3]);
-        self.slope_lean_world = slope_lean_world.unwrap_or_else(|| rotate(lean_of_up(self.up), yaw_rad));
+        self.slope_lean_world =
+            slope_lean_world.unwrap_or_else(|| rotate(lean_of_up(self.up), yaw_rad));
     }
 
     /// One update over `dt_s` (> 0) with the compensated specific force (if the
@@ -164,7 +169,9 @@ impl InclinationFilter {
         let mut accelerometer_gated = false;
         if let Some(f) = compensated_force {
             let magnitude = norm(f);
-            if (magnitude - self.gravity_m_s2).abs() <= settings.accelerometer_gate_m_s2 && magnitude > 1e-6 {
+            if (magnitude - self.gravity_m_s2).abs() <= settings.accelerometer_gate_m_s2
+                && magnitude > 1e-6
+            {
                 let measured = [f[0] / magnitude, f[1] / magnitude, f[2] / magnitude];
                 let k = 1.0 - (-dt_s / settings.accelerometer_time_constant_s).exp();
                 for i in 0..3 {
@@ -183,7 +190,8 @@ impl InclinationFilter {
 
         let lean_base = lean_of_up(self.up);
         let lean_world = rotate(lean_base, yaw_rad);
-        let horizontal_rate = (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1]).sqrt();
+        let horizontal_rate =
+            (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1]).sqrt();
         let slope_frozen = horizontal_rate > settings.slope_freeze_rate_rad_s;
         let before = self.slope_lean_world;
         if !slope_frozen {
@@ -235,8 +243,17 @@ impl InclinationFilter {
 
     /// The edge whose outward normal best matches the tilt lean vector, the tilt
     /// angle about it (clamped at 0) and its rate.
-    fn best_edge(&self, tilt_lean_base: [f64; 2], lean_rate: [f64; 2]) -> (usize, [f64; 2], f64, f64) {
-        let mut best = (self.edges[0].lifted_wheel, self.edges[0].normal, f64::NEG_INFINITY, 0.0);
+    fn best_edge(
+        &self,
+        tilt_lean_base: [f64; 2],
+        lean_rate: [f64; 2],
+    ) -> (usize, [f64; 2], f64, f64) {
+        let mut best = (
+            self.edges[0].lifted_wheel,
+            self.edges[0].normal,
+            f64::NEG_INFINITY,
+            0.0,
+        );
         for e in &self.edges {
             let psi = e.normal[0] * tilt_lean_base[0] + e.normal[1] * tilt_lean_base[1];
             if psi > best.2 {

@@ -36,6 +36,6 @@ pub use observer::Observer;
 pub use odometry::PlanarPose;
 pub use settings::ObserverSettings;
 pub use state::{
-    AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset, SlopeEstimate,
-    TiltEstimate,
+    AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset,
+    SlopeEstimate, TiltEstimate,
 };

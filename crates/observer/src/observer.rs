@@ -10,8 +10,8 @@ use crate::inclination::{InclinationFilter, InclinationOutput, InclinationSettin
 use crate::odometry::{PlanarPose, mean_twist, rotate};
 use crate::settings::ObserverSettings;
 use crate::state::{
-    AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset, SlopeEstimate,
-    TiltEstimate,
+    AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset,
+    SlopeEstimate, TiltEstimate,
 };
 
 /// State of both masses, per coordinate `[x, y]` of `[position, velocity, acceleration]`.
@@ -101,7 +101,9 @@ impl Observer {
         };
         let mut observer = Self {
             base_gains: FeedbackGains::velocity_measured(settings.base_velocity_feedback),
-            upper_body_gains: FeedbackGains::position_measured(settings.upper_body_position_feedback),
+            upper_body_gains: FeedbackGains::position_measured(
+                settings.upper_body_position_feedback,
+            ),
             inclination_settings,
             settings,
             leg: model.leg.clone(),
@@ -120,7 +122,10 @@ impl Observer {
             upper_body_height_m: height,
             measured_offset_m: offset,
             held_offset_m: offset,
-            inclination: InclinationFilter::new(*model.support_triangle().edges(), model.gravity_m_s2),
+            inclination: InclinationFilter::new(
+                *model.support_triangle().edges(),
+                model.gravity_m_s2,
+            ),
             last: EstimatedState::default(),
         };
         observer.reset(&ObserverReset::default());
@@ -175,7 +180,11 @@ impl Observer {
             .leg_joint_positions_rad
             .iter()
             .enumerate()
-            .all(|(k, q)| q.is_finite() && *q >= self.joint_lower_rad[k] - tol && *q <= self.joint_upper_rad[k] + tol)
+            .all(|(k, q)| {
+                q.is_finite()
+                    && *q >= self.joint_lower_rad[k] - tol
+                    && *q <= self.joint_upper_rad[k] + tol
+            })
     }
 
     fn accelerometer_ok(&self, frame: &SensorFrame) -> bool {
@@ -207,7 +216,11 @@ impl Observer {
         ];
         for (field, values) in fields {
             if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(ObserverError::NonFiniteCommand { field, index, value });
+                return Err(ObserverError::NonFiniteCommand {
+                    field,
+                    index,
+                    value,
+                });
             }
         }
         Ok(())
@@ -217,7 +230,10 @@ impl Observer {
     /// frame's pose and twist.
     fn base_measurement(&self, pose: &PlanarPose, twist: &BaseTwist) -> ([f64; 2], [f64; 2]) {
         let offset = rotate(self.base_com_m, pose.yaw_rad);
-        let position = [pose.position_m[0] + offset[0], pose.position_m[1] + offset[1]];
+        let position = [
+            pose.position_m[0] + offset[0],
+            pose.position_m[1] + offset[1],
+        ];
         let local = [
             twist.vx_m_s - twist.wz_rad_s * self.base_com_m[1],
             twist.vy_m_s + twist.wz_rad_s * self.base_com_m[0],
@@ -232,7 +248,11 @@ impl Observer {
     /// Errors (the state is then unchanged): the timestamp is not after the
     /// previous frame's; `applied` holds a non-finite value. Bad sensor values
     /// are not errors: see [`ObserverFlags`].
-    pub fn update(&mut self, frame: &SensorFrame, applied: &AppliedCommand) -> Result<EstimatedState, ObserverError> {
+    pub fn update(
+        &mut self,
+        frame: &SensorFrame,
+        applied: &AppliedCommand,
+    ) -> Result<EstimatedState, ObserverError> {
         Self::check_command(applied)?;
         let dt_s = match self.last_timestamp_ns {
             None => None,
@@ -256,9 +276,11 @@ impl Observer {
             gyroscope_rejected: !self.gyroscope_ok(frame),
             ..ObserverFlags::default()
         };
-        let measured_twist = (!flags.wheel_speeds_rejected).then(|| self.omniwheel.twist(&frame.wheel_speeds_rad_s));
+        let measured_twist =
+            (!flags.wheel_speeds_rejected).then(|| self.omniwheel.twist(&frame.wheel_speeds_rad_s));
         let twist = measured_twist.unwrap_or(applied.base_twist);
-        let posture = (!flags.leg_joints_rejected).then(|| self.leg.body_offset(&frame.leg_joint_positions_rad));
+        let posture = (!flags.leg_joints_rejected)
+            .then(|| self.leg.body_offset(&frame.leg_joint_positions_rad));
         let accelerometer = (!flags.accelerometer_rejected).then_some(frame.imu_accelerometer_m_s2);
         let gyroscope = (!flags.gyroscope_rejected).then_some(frame.imu_gyroscope_rad_s);
 
@@ -273,7 +295,11 @@ impl Observer {
                 flags.reinitialized = true;
                 self.twist = twist;
                 let (b, vb) = self.base_measurement(&self.pose, &twist);
-                let vb = if measured_twist.is_some() { vb } else { [0.0; 2] };
+                let vb = if measured_twist.is_some() {
+                    vb
+                } else {
+                    [0.0; 2]
+                };
                 if let Some((offset, height)) = posture {
                     self.measured_offset_m = offset;
                     self.upper_body_height_m = height;
@@ -281,7 +307,11 @@ impl Observer {
                 self.held_offset_m = self.measured_offset_m;
                 let r = rotate(self.measured_offset_m, self.pose.yaw_rad);
                 // A posture held fixed in the base frame turns with the yaw rate.
-                let wz = if measured_twist.is_some() { twist.wz_rad_s } else { 0.0 };
+                let wz = if measured_twist.is_some() {
+                    twist.wz_rad_s
+                } else {
+                    0.0
+                };
                 let vr = [-wz * r[1], wz * r[0]];
                 for k in 0..2 {
                     self.base[k] = [b[k], vb[k], 0.0];
@@ -293,7 +323,8 @@ impl Observer {
                     .take()
                     .or_else(|| self.started.then(|| self.inclination.slope_lean_world()));
                 self.started = true;
-                self.inclination.initialize(accelerometer, gyroscope, slope, self.pose.yaw_rad);
+                self.inclination
+                    .initialize(accelerometer, gyroscope, slope, self.pose.yaw_rad);
                 inclination = self.inclination.current(self.pose.yaw_rad);
             }
             Some(dt) => {
@@ -306,7 +337,8 @@ impl Observer {
                 // Base: prediction, corrected by the odometry.
                 let mut base_predicted = self.base;
                 for k in 0..2 {
-                    base_predicted[k] = predict(&integrator, self.base[k], applied.base_jerk_m_s3[k]);
+                    base_predicted[k] =
+                        predict(&integrator, self.base[k], applied.base_jerk_m_s3[k]);
                 }
                 let (b_measured, vb_measured) = self.base_measurement(&self.pose, &twist);
                 for k in 0..2 {
@@ -351,20 +383,35 @@ impl Observer {
                     let used = self.held_offset_m;
                     let used_world = rotate(used, yaw);
                     for k in 0..2 {
-                        self.body_offset[k] =
-                            correct_position(r_predicted[k], used_world[k], &self.upper_body_gains, dt);
+                        self.body_offset[k] = correct_position(
+                            r_predicted[k],
+                            used_world[k],
+                            &self.upper_body_gains,
+                            dt,
+                        );
                     }
                 }
                 // Inclination, with the base's own acceleration removed from the
                 // accelerometer (ground-plane acceleration in the base frame).
-                let acceleration_base = rotate([self.base[0][2], self.base[1][2]], -self.pose.yaw_rad);
-                let compensated = accelerometer.map(|f| [f[0] - acceleration_base[0], f[1] - acceleration_base[1], f[2]]);
+                let acceleration_base =
+                    rotate([self.base[0][2], self.base[1][2]], -self.pose.yaw_rad);
+                let compensated = accelerometer.map(|f| {
+                    [
+                        f[0] - acceleration_base[0],
+                        f[1] - acceleration_base[1],
+                        f[2],
+                    ]
+                });
                 if let Some(f) = compensated {
                     diagnostics.compensated_specific_force_m_s2 = f;
                 }
-                inclination =
-                    self.inclination
-                        .update(&self.inclination_settings, dt, compensated, gyroscope, self.pose.yaw_rad);
+                inclination = self.inclination.update(
+                    &self.inclination_settings,
+                    dt,
+                    compensated,
+                    gyroscope,
+                    self.pose.yaw_rad,
+                );
                 flags.accelerometer_gated = inclination.accelerometer_gated;
                 flags.slope_frozen = inclination.slope_frozen;
             }
@@ -375,7 +422,13 @@ impl Observer {
         diagnostics.slope_drift_rad_s = inclination.slope_drift_rad_s;
         diagnostics.measured_body_offset_m = self.measured_offset_m;
         diagnostics.held_body_offset_m = self.held_offset_m;
-        let state = self.output(frame.timestamp_ns, applied, &inclination, flags, diagnostics);
+        let state = self.output(
+            frame.timestamp_ns,
+            applied,
+            &inclination,
+            flags,
+            diagnostics,
+        );
         self.last = state;
         Ok(state)
     }
@@ -434,7 +487,8 @@ impl Observer {
         }
         let body_offset = [offset[0][0], offset[1][0]];
         let slope_lean = inclination.slope_lean_world;
-        let inclination_rad = (slope_lean[0] * slope_lean[0] + slope_lean[1] * slope_lean[1]).sqrt();
+        let inclination_rad =
+            (slope_lean[0] * slope_lean[0] + slope_lean[1] * slope_lean[1]).sqrt();
         let downhill_heading_rad = if inclination_rad > 0.0 {
             slope_lean[1].atan2(slope_lean[0])
         } else {
@@ -443,19 +497,27 @@ impl Observer {
         let slope = SlopeEstimate {
             inclination_rad,
             downhill_heading_rad,
-            gravity_m_s2: gravity_on_slope(self.gravity_m_s2, inclination_rad, downhill_heading_rad),
-            gravity_base_m_s2: gravity_on_slope(self.gravity_m_s2, inclination_rad, downhill_heading_rad - pose.yaw_rad),
+            gravity_m_s2: gravity_on_slope(
+                self.gravity_m_s2,
+                inclination_rad,
+                downhill_heading_rad,
+            ),
+            gravity_base_m_s2: gravity_on_slope(
+                self.gravity_m_s2,
+                inclination_rad,
+                downhill_heading_rad - pose.yaw_rad,
+            ),
         };
         let (lifted_wheel, edge_normal, psi, psi_rate) = inclination.edge;
         let psi_extrapolated = (psi + psi_rate * latency_s).max(0.0);
-        let tilt = (psi_extrapolated >= self.settings.tilt_report_threshold_rad && psi_extrapolated > 0.0).then_some(
-            TiltEstimate {
+        let tilt = (psi_extrapolated >= self.settings.tilt_report_threshold_rad
+            && psi_extrapolated > 0.0)
+            .then_some(TiltEstimate {
                 lifted_wheel,
                 edge_normal,
                 angle_rad: psi_extrapolated,
                 rate_rad_s: psi_rate,
-            },
-        );
+            });
         let latency_ns = (latency_s * 1e9).round() as u64;
         EstimatedState {
             measured_at_ns,

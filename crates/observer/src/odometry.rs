@@ -28,7 +28,10 @@ impl PlanarPose {
             (turn.sin() / turn, (1.0 - turn.cos()) / turn)
         } else {
             let t2 = turn * turn;
-            (1.0 - t2 / 6.0 + t2 * t2 / 120.0, turn / 2.0 - turn * t2 / 24.0)
+            (
+                1.0 - t2 / 6.0 + t2 * t2 / 120.0,
+                turn / 2.0 - turn * t2 / 24.0,
+            )
         };
         let (vx, vy) = (twist.vx_m_s * dt_s, twist.vy_m_s * dt_s);
         let local = [sinc * vx - versc * vy, versc * vx + sinc * vy];

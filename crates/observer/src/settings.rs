@@ -119,11 +119,20 @@ impl Default for ObserverSettings {
     }
 }
 
-fn check(field: &'static str, value: f64, ok: bool, expected: &'static str) -> Result<(), ObserverError> {
+fn check(
+    field: &'static str,
+    value: f64,
+    ok: bool,
+    expected: &'static str,
+) -> Result<(), ObserverError> {
     if value.is_finite() && ok {
         Ok(())
     } else {
-        Err(ObserverError::InvalidSetting { field, value, expected })
+        Err(ObserverError::InvalidSetting {
+            field,
+            value,
+            expected,
+        })
     }
 }
 
@@ -133,15 +142,34 @@ impl ObserverSettings {
         for (field, v) in [
             ("base_position_feedback", self.base_position_feedback),
             ("base_velocity_feedback", self.base_velocity_feedback),
-            ("upper_body_position_feedback", self.upper_body_position_feedback),
+            (
+                "upper_body_position_feedback",
+                self.upper_body_position_feedback,
+            ),
         ] {
-            check(field, v, v > 0.0 && v <= 1.0, "a partial-feedback factor in (0, 1]")?;
-        }
-        for (field, v) in [("dead_band_m[0]", self.dead_band_m[0]), ("dead_band_m[1]", self.dead_band_m[1])] {
-            check(field, v, (0.0..=0.1).contains(&v), "a finite dead band in [0, 0.1] m")?;
+            check(
+                field,
+                v,
+                v > 0.0 && v <= 1.0,
+                "a partial-feedback factor in (0, 1]",
+            )?;
         }
         for (field, v) in [
-            ("accelerometer_time_constant_s", self.accelerometer_time_constant_s),
+            ("dead_band_m[0]", self.dead_band_m[0]),
+            ("dead_band_m[1]", self.dead_band_m[1]),
+        ] {
+            check(
+                field,
+                v,
+                (0.0..=0.1).contains(&v),
+                "a finite dead band in [0, 0.1] m",
+            )?;
+        }
+        for (field, v) in [
+            (
+                "accelerometer_time_constant_s",
+                self.accelerometer_time_constant_s,
+            ),
             ("accelerometer_gate_m_s2", self.accelerometer_gate_m_s2),
             ("slope_time_constant_s", self.slope_time_constant_s),
             ("max_frame_interval_s", self.max_frame_interval_s),
@@ -179,13 +207,23 @@ mod tests {
 
     #[test]
     fn each_bad_value_names_its_field() {
-        let cases: [(fn(&mut ObserverSettings), &str); 6] = [
+        type Spoil = fn(&mut ObserverSettings);
+        let cases: [(Spoil, &str); 6] = [
             (|s| s.base_velocity_feedback = 0.0, "base_velocity_feedback"),
-            (|s| s.upper_body_position_feedback = 1.5, "upper_body_position_feedback"),
+            (
+                |s| s.upper_body_position_feedback = 1.5,
+                "upper_body_position_feedback",
+            ),
             (|s| s.dead_band_m[1] = -0.001, "dead_band_m[1]"),
-            (|s| s.slope_time_constant_s = f64::NAN, "slope_time_constant_s"),
+            (
+                |s| s.slope_time_constant_s = f64::NAN,
+                "slope_time_constant_s",
+            ),
             (|s| s.sensor_latency_s = 0.6, "sensor_latency_s"),
-            (|s| s.slope_freeze_rate_rad_s = f64::INFINITY, "slope_freeze_rate_rad_s"),
+            (
+                |s| s.slope_freeze_rate_rad_s = f64::INFINITY,
+                "slope_freeze_rate_rad_s",
+            ),
         ];
         for (spoil, name) in cases {
             let mut s = ObserverSettings::default();

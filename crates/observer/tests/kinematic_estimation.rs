@@ -19,7 +19,10 @@ impl Cubic {
     fn at(&self, t: f64) -> [[f64; 3]; 2] {
         [0, 1].map(|k| {
             [
-                self.p0[k] + self.v0[k] * t + self.a0[k] * t * t / 2.0 + self.jerk[k] * t * t * t / 6.0,
+                self.p0[k]
+                    + self.v0[k] * t
+                    + self.a0[k] * t * t / 2.0
+                    + self.jerk[k] * t * t * t / 6.0,
                 self.v0[k] + self.a0[k] * t + self.jerk[k] * t * t / 2.0,
                 self.a0[k] + self.jerk[k] * t,
             ]
@@ -36,7 +39,12 @@ const TRAJECTORY: Cubic = Cubic {
 
 /// Run the observer on the cubic trajectory (yaw 0, constant posture `legs`),
 /// handing it `base_jerk` and `body_jerk` as the applied jerks; returns the estimates per frame.
-fn run(base_jerk: [f64; 2], body_jerk: [f64; 2], seconds: f64, settings: ObserverSettings) -> Vec<(f64, EstimatedState)> {
+fn run(
+    base_jerk: [f64; 2],
+    body_jerk: [f64; 2],
+    seconds: f64,
+    settings: ObserverSettings,
+) -> Vec<(f64, EstimatedState)> {
     let model = pepper();
     let legs = [0.05, -0.1, 0.03];
     let mut observer = Observer::new(&model, settings).unwrap();
@@ -135,20 +143,41 @@ fn correct_jerk_from_the_exact_initial_state_is_exact() {
             upper_body_jerk_m_s3: if k == 0 { [0.0; 2] } else { jerk },
             base_twist: twist,
         };
-        let f = frame(k, wheel_speeds(&model, twist), legs, [s[0][2], s[1][2], 9.81], [0.0; 3]);
+        let f = frame(
+            k,
+            wheel_speeds(&model, twist),
+            legs,
+            [s[0][2], s[1][2], 9.81],
+            [0.0; 3],
+        );
         let e = observer.update(&f, &applied).unwrap();
         for i in 0..2 {
             let trapezoid = jerk[i].abs() * PERIOD_S * PERIOD_S * t / 12.0;
-            assert!((e.base.position_m[i] - s[i][0]).abs() <= trapezoid + 1e-12, "t {t} axis {i}");
-            assert!((e.base.velocity_m_s[i] - s[i][1]).abs() < 1e-12, "t {t} axis {i}");
-            assert!((e.base.acceleration_m_s2[i] - s[i][2]).abs() < 1e-9, "t {t} axis {i}");
+            assert!(
+                (e.base.position_m[i] - s[i][0]).abs() <= trapezoid + 1e-12,
+                "t {t} axis {i}"
+            );
+            assert!(
+                (e.base.velocity_m_s[i] - s[i][1]).abs() < 1e-12,
+                "t {t} axis {i}"
+            );
+            assert!(
+                (e.base.acceleration_m_s2[i] - s[i][2]).abs() < 1e-9,
+                "t {t} axis {i}"
+            );
             // The upper body is measured relative to the estimated base, so it
             // inherits the base's trapezoidal position error (filtered).
             // (The filter follows that slow ramp with a lag of ~ its rate times
             // the filter's time constant: < 1e-7 m here.)
             assert!((e.upper_body.position_m[i] - (s[i][0] + offset[i])).abs() <= trapezoid + 1e-7);
-            assert!((e.upper_body.velocity_m_s[i] - s[i][1]).abs() < 1e-5, "t {t} axis {i}");
-            assert!((e.upper_body.acceleration_m_s2[i] - s[i][2]).abs() < 1e-3, "t {t} axis {i}");
+            assert!(
+                (e.upper_body.velocity_m_s[i] - s[i][1]).abs() < 1e-5,
+                "t {t} axis {i}"
+            );
+            assert!(
+                (e.upper_body.acceleration_m_s2[i] - s[i][2]).abs() < 1e-3,
+                "t {t} axis {i}"
+            );
         }
         if t >= seconds {
             break;
@@ -168,14 +197,25 @@ fn unknown_initial_acceleration_is_learnt_from_the_feedback() {
     let late = max_errors(&run_a, 1.0, body_offset());
     assert!(early[2] > 0.05, "the transient exists: {early:?}");
     assert!(late[1] < 1e-5 && late[2] < 1e-3, "base converged: {late:?}");
-    assert!(late[3] < 1e-5 && late[4] < 1e-4 && late[5] < 2e-3, "upper body converged: {late:?}");
+    assert!(
+        late[3] < 1e-5 && late[4] < 1e-4 && late[5] < 2e-3,
+        "upper body converged: {late:?}"
+    );
     // The upper body is estimated relative to the base, so the base's learnt
     // acceleration carries it along: with the default dead band too, c - b stays
     // exact and the upper body has exactly the base's (odometry) position error.
-    let run_b = run(TRAJECTORY.jerk, TRAJECTORY.jerk, 3.0, ObserverSettings::default());
+    let run_b = run(
+        TRAJECTORY.jerk,
+        TRAJECTORY.jerk,
+        3.0,
+        ObserverSettings::default(),
+    );
     let late = max_errors(&run_b, 1.5, body_offset());
     assert!(late[3] <= late[0] + 1e-12, "c - b exact: {late:?}");
-    assert!(late[4] < 1e-4 && late[5] < 2e-3, "upper body rates converged: {late:?}");
+    assert!(
+        late[4] < 1e-4 && late[5] < 2e-3,
+        "upper body rates converged: {late:?}"
+    );
 }
 
 #[test]
@@ -205,17 +245,29 @@ fn wrong_jerk_converges_to_the_closed_form_bias_under_feedback() {
     for k in 0..2 {
         let ea = last.base.acceleration_m_s2[k] - truth[k][2];
         let ev = last.base.velocity_m_s[k] - truth[k][1];
-        assert!((ea - ea_base).abs() < 0.02 * ea_base.abs(), "axis {k}: base acc error {ea} vs {ea_base}");
-        assert!((ev - ev_base).abs() < 0.02 * ev_base.abs(), "axis {k}: base vel error {ev} vs {ev_base}");
+        assert!(
+            (ea - ea_base).abs() < 0.02 * ea_base.abs(),
+            "axis {k}: base acc error {ea} vs {ea_base}"
+        );
+        assert!(
+            (ev - ev_base).abs() < 0.02 * ev_base.abs(),
+            "axis {k}: base vel error {ev} vs {ev_base}"
+        );
         let eac = last.upper_body.acceleration_m_s2[k] - truth[k][2];
-        assert!((eac - ea).abs() < 1e-6, "axis {k}: upper body {eac} vs base {ea}");
+        assert!(
+            (eac - ea).abs() < 1e-6,
+            "axis {k}: upper body {eac} vs base {ea}"
+        );
         assert!(ea.abs() < 0.1, "bounded, not the open loop's 2 m/s^2");
     }
     // Not drifting: the errors at 2 s and 4 s agree.
     let mid = max_errors(&run_a[190..=200], 0.0, body_offset());
     let end = max_errors(&run_a[390..], 0.0, body_offset());
     for i in [1, 2, 4, 5] {
-        assert!((mid[i] - end[i]).abs() < 0.02 * end[i].max(1e-6), "quantity {i}: {mid:?} vs {end:?}");
+        assert!(
+            (mid[i] - end[i]).abs() < 0.02 * end[i].max(1e-6),
+            "quantity {i}: {mid:?} vs {end:?}"
+        );
     }
 
     // (b) Only the upper body's jerk wrong: the base is exact and c carries the
@@ -227,7 +279,10 @@ fn wrong_jerk_converges_to_the_closed_form_bias_under_feedback() {
     for k in 0..2 {
         assert!((last.base.acceleration_m_s2[k] - truth[k][2]).abs() < 1e-9);
         let eac = last.upper_body.acceleration_m_s2[k] - truth[k][2];
-        assert!((eac - ea_body).abs() < 0.05 * ea_body.abs(), "axis {k}: body acc error {eac} vs {ea_body}");
+        assert!(
+            (eac - ea_body).abs() < 0.05 * ea_body.abs(),
+            "axis {k}: body acc error {eac} vs {ea_body}"
+        );
         assert!(eac.abs() < 0.1);
     }
 }

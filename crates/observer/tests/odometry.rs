@@ -31,10 +31,18 @@ fn run(twist: BaseTwist, steps: u64, mut wheels: impl FnMut(u64) -> [f64; 3]) ->
 fn math_md_wheel_speeds_give_the_forward_twist() {
     // MATH.md section 11: vx = 0.5 m/s is (+6.283, -6.283, 0) rad/s.
     let state = run(BaseTwist::default(), 100, |_| [6.283185, -6.283185, 0.0]);
-    assert!((state.base_twist.vx_m_s - 0.5).abs() < 1e-4, "{:?}", state.base_twist);
+    assert!(
+        (state.base_twist.vx_m_s - 0.5).abs() < 1e-4,
+        "{:?}",
+        state.base_twist
+    );
     assert!(state.base_twist.vy_m_s.abs() < 1e-4 && state.base_twist.wz_rad_s.abs() < 1e-4);
     // 100 periods = 1 s at 0.5 m/s.
-    assert!((state.ground_origin_m[0] - 0.5).abs() < 1e-4, "{:?}", state.ground_origin_m);
+    assert!(
+        (state.ground_origin_m[0] - 0.5).abs() < 1e-4,
+        "{:?}",
+        state.ground_origin_m
+    );
 }
 
 #[test]
@@ -54,7 +62,10 @@ fn constant_twist_straight_line_is_exact() {
     // The base mass sits at the model's base CoM, rigidly.
     let b0 = model.leg.base_com();
     assert!((state.base.position_m[0] - (0.3 * t + b0[0])).abs() < 1e-9);
-    assert!((state.base.velocity_m_s[0] - 0.3).abs() < 1e-9 && (state.base.velocity_m_s[1] + 0.2).abs() < 1e-9);
+    assert!(
+        (state.base.velocity_m_s[0] - 0.3).abs() < 1e-9
+            && (state.base.velocity_m_s[1] + 0.2).abs() < 1e-9
+    );
 }
 
 #[test]
@@ -74,19 +85,31 @@ fn circle_drift_is_below_one_millionth() {
     let r = v / w;
     let expected = [r * (w * t).sin(), r * (1.0 - (w * t).cos())];
     let travelled = v * t;
-    let error = ((state.ground_origin_m[0] - expected[0]).powi(2) + (state.ground_origin_m[1] - expected[1]).powi(2)).sqrt();
-    assert!(error < 1e-6 * travelled, "error {error} m over {travelled} m");
+    let error = ((state.ground_origin_m[0] - expected[0]).powi(2)
+        + (state.ground_origin_m[1] - expected[1]).powi(2))
+    .sqrt();
+    assert!(
+        error < 1e-6 * travelled,
+        "error {error} m over {travelled} m"
+    );
     assert!((state.yaw_rad - w * t).abs() < 1e-6 * w * t);
     // The base mass (off the origin) moves on its own circle: b = o + R(yaw) b0,
     // velocity R(yaw) (v + w x b0).
     let b0 = model.leg.base_com();
     let (s, c) = (w * t).sin_cos();
-    let b_expected = [expected[0] + c * b0[0] - s * b0[1], expected[1] + s * b0[0] + c * b0[1]];
+    let b_expected = [
+        expected[0] + c * b0[0] - s * b0[1],
+        expected[1] + s * b0[0] + c * b0[1],
+    ];
     let local = [v - w * b0[1], w * b0[0]];
     let vb_expected = [c * local[0] - s * local[1], s * local[0] + c * local[1]];
     for k in 0..2 {
         assert!((state.base.position_m[k] - b_expected[k]).abs() < 1e-6 * travelled);
-        assert!((state.base.velocity_m_s[k] - vb_expected[k]).abs() < 1e-3, "{:?}", state.base);
+        assert!(
+            (state.base.velocity_m_s[k] - vb_expected[k]).abs() < 1e-3,
+            "{:?}",
+            state.base
+        );
     }
 }
 
@@ -114,9 +137,17 @@ fn circle_under_wheel_noise_stays_within_the_random_walk_bound() {
     let position_sigma = row(0).max(row(1)) * walk + v * t * yaw_sigma;
     let r = v / w;
     let expected = [r * (w * t).sin(), r * (1.0 - (w * t).cos())];
-    let error = ((state.ground_origin_m[0] - expected[0]).powi(2) + (state.ground_origin_m[1] - expected[1]).powi(2)).sqrt();
-    assert!((state.yaw_rad - w * t).abs() < 5.0 * yaw_sigma, "yaw error vs sigma {yaw_sigma}");
-    assert!(error < 5.0 * position_sigma, "error {error} m, sigma {position_sigma} m");
+    let error = ((state.ground_origin_m[0] - expected[0]).powi(2)
+        + (state.ground_origin_m[1] - expected[1]).powi(2))
+    .sqrt();
+    assert!(
+        (state.yaw_rad - w * t).abs() < 5.0 * yaw_sigma,
+        "yaw error vs sigma {yaw_sigma}"
+    );
+    assert!(
+        error < 5.0 * position_sigma,
+        "error {error} m, sigma {position_sigma} m"
+    );
     // And the noise did move it: the bound is not vacuous.
     assert!(error > 1e-7);
 }

@@ -8,7 +8,12 @@ use omnimpc_observer::{AppliedCommand, EstimatedState, Observer, ObserverReset, 
 
 const LEVEL: [f64; 3] = [0.0, 0.0, 9.81];
 
-fn run_posture(settings: ObserverSettings, yaw: f64, legs: impl Fn(u64) -> [f64; 3], steps: u64) -> Vec<EstimatedState> {
+fn run_posture(
+    settings: ObserverSettings,
+    yaw: f64,
+    legs: impl Fn(u64) -> [f64; 3],
+    steps: u64,
+) -> Vec<EstimatedState> {
     let model = pepper();
     let mut observer = Observer::new(&model, settings).unwrap();
     observer.reset(&ObserverReset {
@@ -18,7 +23,10 @@ fn run_posture(settings: ObserverSettings, yaw: f64, legs: impl Fn(u64) -> [f64;
     (0..=steps)
         .map(|k| {
             observer
-                .update(&frame(k, [0.0; 3], legs(k), LEVEL, [0.0; 3]), &AppliedCommand::default())
+                .update(
+                    &frame(k, [0.0; 3], legs(k), LEVEL, [0.0; 3]),
+                    &AppliedCommand::default(),
+                )
                 .unwrap()
         })
         .collect()
@@ -27,20 +35,31 @@ fn run_posture(settings: ObserverSettings, yaw: f64, legs: impl Fn(u64) -> [f64;
 #[test]
 fn static_posture_is_the_forward_kinematics() {
     let model = pepper();
-    for (legs, yaw) in [([0.0, 0.0, 0.0], 0.0), ([0.2, -0.4, 0.1], 0.0), ([-0.3, 0.5, -0.2], 1.2)] {
+    for (legs, yaw) in [
+        ([0.0, 0.0, 0.0], 0.0),
+        ([0.2, -0.4, 0.1], 0.0),
+        ([-0.3, 0.5, -0.2], 1.2),
+    ] {
         let (offset, height) = model.leg.body_offset(&legs);
         let com = model.leg.upper_body_com(&legs);
         let base = model.leg.base_com();
         let run = run_posture(ObserverSettings::default(), yaw, |_| legs, 5);
         let s = run.last().unwrap();
         for k in 0..2 {
-            assert!((s.body_offset_base_m[k] - offset[k]).abs() < 1e-12, "{legs:?}: {:?}", s.body_offset_base_m);
+            assert!(
+                (s.body_offset_base_m[k] - offset[k]).abs() < 1e-12,
+                "{legs:?}: {:?}",
+                s.body_offset_base_m
+            );
             assert!((s.body_offset_base_m[k] - (com[k] - base[k])).abs() < 1e-12);
         }
         assert!((s.upper_body_height_m - height).abs() < 1e-12);
         // World frame: rotated by the yaw.
         let (sy, cy) = yaw.sin_cos();
-        let world = [cy * offset[0] - sy * offset[1], sy * offset[0] + cy * offset[1]];
+        let world = [
+            cy * offset[0] - sy * offset[1],
+            sy * offset[0] + cy * offset[1],
+        ];
         for k in 0..2 {
             assert!((s.body_offset_m[k] - world[k]).abs() < 1e-12);
             assert!((s.upper_body.position_m[k] - s.base.position_m[k] - world[k]).abs() < 1e-12);
@@ -73,7 +92,11 @@ fn dead_band_suppresses_sub_threshold_backlash_oscillation() {
         if k == 0 {
             q0
         } else {
-            [q0[0] + play[0] * phase.sin(), q0[1] + play[1] * phase.cos(), q0[2] - play[2] * phase.sin()]
+            [
+                q0[0] + play[0] * phase.sin(),
+                q0[1] + play[1] * phase.cos(),
+                q0[2] - play[2] * phase.sin(),
+            ]
         }
     };
     let (offset0, _) = model.leg.body_offset(&q0);
@@ -88,7 +111,10 @@ fn dead_band_suppresses_sub_threshold_backlash_oscillation() {
         }
     }
     for i in 0..2 {
-        assert!(measured_amplitude[i] < band[i] && measured_amplitude[i] > 0.2 * band[i], "{measured_amplitude:?}");
+        assert!(
+            measured_amplitude[i] < band[i] && measured_amplitude[i] > 0.2 * band[i],
+            "{measured_amplitude:?}"
+        );
     }
 
     let with_band = run_posture(ObserverSettings::default(), 0.0, legs, 200);
@@ -113,11 +139,27 @@ fn dead_band_suppresses_sub_threshold_backlash_oscillation() {
     let a_band = amplitude(&with_band);
     let a_free = amplitude(&without);
     for i in 0..2 {
-        assert!(a_band[i] < 1e-12, "axis {i}: the estimate moved by {} m", a_band[i]);
-        assert!(a_free[i] > 0.3 * measured_amplitude[i], "axis {i}: without the band it follows ({})", a_free[i]);
+        assert!(
+            a_band[i] < 1e-12,
+            "axis {i}: the estimate moved by {} m",
+            a_band[i]
+        );
+        assert!(
+            a_free[i] > 0.3 * measured_amplitude[i],
+            "axis {i}: without the band it follows ({})",
+            a_free[i]
+        );
     }
-    assert!(with_band[1..].iter().all(|s| s.flags.dead_band_active == [true, true]));
-    assert!(without[1..].iter().all(|s| s.flags.dead_band_active == [false, false]));
+    assert!(
+        with_band[1..]
+            .iter()
+            .all(|s| s.flags.dead_band_active == [true, true])
+    );
+    assert!(
+        without[1..]
+            .iter()
+            .all(|s| s.flags.dead_band_active == [false, false])
+    );
     // The deviation the band ignored is reported.
     let reported = with_band[1..]
         .iter()
@@ -131,7 +173,12 @@ fn posture_changes_beyond_the_band_are_tracked_up_to_the_band() {
     let model = pepper();
     let q0 = [0.0, 0.0, 0.0];
     let q1 = [0.0, 0.15, 0.3]; // several centimetres of c - b
-    let run = run_posture(ObserverSettings::default(), 0.0, |k| if k < 10 { q0 } else { q1 }, 300);
+    let run = run_posture(
+        ObserverSettings::default(),
+        0.0,
+        |k| if k < 10 { q0 } else { q1 },
+        300,
+    );
     let (target, _) = model.leg.body_offset(&q1);
     let band = ObserverSettings::default().dead_band_m;
     let s = run.last().unwrap();
@@ -141,10 +188,16 @@ fn posture_changes_beyond_the_band_are_tracked_up_to_the_band() {
         // is far beyond it, so most of it is taken, and the filter settles (no
         // limit cycle inside the band).
         assert!(error <= band[i] + 1e-9, "axis {i}: {error}");
-        assert!(s.upper_body.velocity_m_s[i].abs() < 1e-6 && s.upper_body.acceleration_m_s2[i].abs() < 1e-4);
+        assert!(
+            s.upper_body.velocity_m_s[i].abs() < 1e-6
+                && s.upper_body.acceleration_m_s2[i].abs() < 1e-4
+        );
     }
     let (start, _) = model.leg.body_offset(&q0);
-    assert!((target[0] - start[0]).abs() > 5.0 * band[0] && (target[1] - start[1]).abs() > 5.0 * band[1]);
+    assert!(
+        (target[0] - start[0]).abs() > 5.0 * band[0]
+            && (target[1] - start[1]).abs() > 5.0 * band[1]
+    );
     // And with the band off, the step is tracked exactly (position-measured filter converges).
     let run = run_posture(
         ObserverSettings {

@@ -61,7 +61,10 @@ pub fn rotation(axis: [f64; 3], angle: f64) -> Mat3 {
 /// Orientation of the ground plane in the gravity-aligned world frame: the plane
 /// descends by `inclination` towards `downhill_heading` (its normal leans that way).
 pub fn slope_rotation(inclination: f64, downhill_heading: f64) -> Mat3 {
-    rotation([-downhill_heading.sin(), downhill_heading.cos(), 0.0], inclination)
+    rotation(
+        [-downhill_heading.sin(), downhill_heading.cos(), 0.0],
+        inclination,
+    )
 }
 
 /// Pose of the rigid base: orientation (base to gravity-aligned world) and the
@@ -127,7 +130,11 @@ pub fn imu_reading(pose: &dyn Fn(f64) -> BasePose, t: f64, g: f64) -> ([f64; 3],
         }
     }
     let w = mat_mul(&rt, &rdot);
-    let gyro = [0.5 * (w[2][1] - w[1][2]), 0.5 * (w[0][2] - w[2][0]), 0.5 * (w[1][0] - w[0][1])];
+    let gyro = [
+        0.5 * (w[2][1] - w[1][2]),
+        0.5 * (w[0][2] - w[2][0]),
+        0.5 * (w[1][0] - w[0][1]),
+    ];
     (specific, gyro)
 }
 
@@ -137,7 +144,13 @@ pub fn wheel_speeds(model: &RobotModel, twist: BaseTwist) -> [f64; 3] {
 }
 
 /// A frame at `k` periods with the given readings.
-pub fn frame(k: u64, wheels: [f64; 3], legs: [f64; 3], accelerometer: [f64; 3], gyroscope: [f64; 3]) -> SensorFrame {
+pub fn frame(
+    k: u64,
+    wheels: [f64; 3],
+    legs: [f64; 3],
+    accelerometer: [f64; 3],
+    gyroscope: [f64; 3],
+) -> SensorFrame {
     SensorFrame {
         timestamp_ns: k * PERIOD_NS,
         wheel_speeds_rad_s: wheels,

@@ -1,0 +1,374 @@
+//! Inclination from the IMU, split into ground slope and tilt about an edge,
+//! against closed-form motions of the rigid base (IMU readings generated from
+//! the base's pose).
+
+mod common;
+
+use common::{BasePose, PERIOD_S, base_pose, deg, frame, imu_reading, pepper, wheel_speeds};
+use omnimpc_hw_interface::WHEEL_NAMES;
+use omnimpc_model::{BaseTwist, RobotModel, gravity_on_slope};
+use omnimpc_observer::{AppliedCommand, EstimatedState, Observer, ObserverReset, ObserverSettings};
+
+struct Scenario<'a> {
+    pose: &'a dyn Fn(f64) -> BasePose,
+    /// Base twist (base frame) at t, for the wheel speeds and the command.
+    twist: &'a dyn Fn(f64) -> BaseTwist,
+    /// Applied jerk of both masses at t (world frame).
+    jerk: &'a dyn Fn(f64) -> [f64; 2],
+    reset: ObserverReset,
+    seconds: f64,
+}
+
+fn run(model: &RobotModel, settings: ObserverSettings, s: &Scenario) -> Vec<(f64, EstimatedState)> {
+    let mut observer = Observer::new(model, settings).unwrap();
+    observer.reset(&s.reset);
+    let steps = (s.seconds / PERIOD_S).round() as u64;
+    let g = model.gravity_m_s2;
+    (0..=steps)
+        .map(|k| {
+            let t = k as f64 * PERIOD_S;
+            let (accel, gyro) = imu_reading(s.pose, t, g);
+            let twist = (s.twist)(t);
+            let jerk = (s.jerk)(t - PERIOD_S);
+            let applied = AppliedCommand {
+                base_jerk_m_s3: jerk,
+                upper_body_jerk_m_s3: jerk,
+                base_twist: twist,
+            };
+            let f = frame(k, wheel_speeds(model, twist), [0.0; 3], accel, gyro);
+            (t, observer.update(&f, &applied).unwrap())
+        })
+        .collect()
+}
+
+fn still(_: f64) -> BaseTwist {
+    BaseTwist::default()
+}
+
+fn no_jerk(_: f64) -> [f64; 2] {
+    [0.0; 2]
+}
+
+fn flat_known() -> ObserverReset {
+    ObserverReset {
+        slope: Some((0.0, 0.0)),
+        ..ObserverReset::default()
+    }
+}
+
+#[test]
+fn static_robot_on_a_five_degree_slope_learns_the_slope() {
+    let model = pepper();
+    let (inclination, heading, yaw) = (deg(5.0), deg(30.0), 0.4);
+    let pose = move |_t: f64| {
+        base_pose(
+            (inclination, heading),
+            [0.0; 2],
+            yaw,
+            [0.0; 2],
+            [1.0, 0.0],
+            0.0,
+        )
+    };
+    let scenario = Scenario {
+        pose: &pose,
+        twist: &still,
+        jerk: &no_jerk,
+        // The observer believes it starts on flat ground: it must learn the slope.
+        reset: ObserverReset {
+            yaw_rad: yaw,
+            ..flat_known()
+        },
+        seconds: 30.0,
+    };
+    let run = run(&model, ObserverSettings::default(), &scenario);
+    let (_, first) = run[1];
+    assert!(
+        first.tilt.is_some(),
+        "at first the unexplained inclination is seen as tilt"
+    );
+    let (_, s) = *run.last().unwrap();
+    assert!(
+        (s.slope.inclination_rad - inclination).abs() < deg(0.05),
+        "slope {}°",
+        s.slope.inclination_rad.to_degrees()
+    );
+    assert!((s.slope.downhill_heading_rad - heading).abs() < deg(0.5));
+    assert!(s.tilt.is_none(), "tilt {:?}", s.tilt);
+    let tilt = s.diagnostics.tilt_lean_rad;
+    assert!((tilt[0].hypot(tilt[1])) < deg(0.05));
+    let g = gravity_on_slope(model.gravity_m_s2, inclination, heading);
+    let g_base = gravity_on_slope(model.gravity_m_s2, inclination, heading - yaw);
+    for k in 0..3 {
+        assert!(
+            (s.slope.gravity_m_s2[k] - g[k]).abs() < 0.01,
+            "{:?} vs {g:?}",
+            s.slope.gravity_m_s2
+        );
+        assert!((s.slope.gravity_base_m_s2[k] - g_base[k]).abs() < 0.01);
+    }
+    // Downhill is where gravity pulls in the plane.
+    assert!(s.slope.gravity_m_s2[0] > 0.0 && s.slope.gravity_m_s2[1] > 0.0);
+}
+
+#[test]
+fn unknown_slope_at_start_is_taken_from_the_first_frame() {
+    let model = pepper();
+    let pose = |_t: f64| {
+        base_pose(
+            (deg(4.0), deg(-120.0)),
+            [0.0; 2],
+            0.0,
+            [0.0; 2],
+            [1.0, 0.0],
+            0.0,
+        )
+    };
+    let scenario = Scenario {
+        pose: &pose,
+        twist: &still,
+        jerk: &no_jerk,
+        reset: ObserverReset::default(),
+        seconds: 0.05,
+    };
+    for (_, s) in run(&model, ObserverSettings::default(), &scenario) {
+        assert!((s.slope.inclination_rad - deg(4.0)).abs() < 1e-9);
+        assert!((s.slope.downhill_heading_rad - deg(-120.0)).abs() < 1e-9);
+        assert!(s.tilt.is_none());
+    }
+}
+
+#[test]
+fn turning_in_place_on_a_slope_keeps_the_slope_in_the_world_frame() {
+    let model = pepper();
+    let (inclination, heading, wz) = (deg(5.0), deg(-60.0), 0.5);
+    let pose = move |t: f64| {
+        base_pose(
+            (inclination, heading),
+            [0.0; 2],
+            wz * t,
+            [0.0; 2],
+            [1.0, 0.0],
+            0.0,
+        )
+    };
+    let twist = move |_t: f64| BaseTwist {
+        vx_m_s: 0.0,
+        vy_m_s: 0.0,
+        wz_rad_s: wz,
+    };
+    let scenario = Scenario {
+        pose: &pose,
+        twist: &twist,
+        jerk: &no_jerk,
+        reset: ObserverReset {
+            slope: Some((inclination, heading)),
+            ..ObserverReset::default()
+        },
+        seconds: 10.0,
+    };
+    for (t, s) in run(&model, ObserverSettings::default(), &scenario) {
+        assert!(
+            (s.slope.inclination_rad - inclination).abs() < deg(0.05),
+            "t {t}"
+        );
+        assert!(
+            (s.slope.downhill_heading_rad - heading).abs() < deg(0.5),
+            "t {t}"
+        );
+        assert!(s.tilt.is_none(), "t {t}: {:?}", s.tilt);
+        let g_base = gravity_on_slope(model.gravity_m_s2, inclination, heading - wz * t);
+        for k in 0..3 {
+            assert!(
+                (s.slope.gravity_base_m_s2[k] - g_base[k]).abs() < 0.01,
+                "t {t}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_base_acceleration_is_removed_from_the_accelerometer() {
+    // Accelerating along x and y on flat ground, then on a 5° slope: the
+    // accelerometer's horizontal reading would mean an inclination of
+    // atan(a / g) (> 1.5°) without compensation.
+    let model = pepper();
+    let jerk = [0.4, -0.3];
+    let position = move |t: f64| [jerk[0] * t * t * t / 6.0, jerk[1] * t * t * t / 6.0];
+    for (slope, heading) in [(0.0, 0.0), (deg(5.0), deg(90.0))] {
+        let pose = move |t: f64| {
+            base_pose(
+                (slope, heading),
+                position(t),
+                0.0,
+                [0.0; 2],
+                [1.0, 0.0],
+                0.0,
+            )
+        };
+        let twist = move |t: f64| BaseTwist {
+            vx_m_s: jerk[0] * t * t / 2.0,
+            vy_m_s: jerk[1] * t * t / 2.0,
+            wz_rad_s: 0.0,
+        };
+        let jerk_of = move |_t: f64| jerk;
+        let scenario = Scenario {
+            pose: &pose,
+            twist: &twist,
+            jerk: &jerk_of,
+            reset: ObserverReset {
+                ground_origin_m: [0.0, 0.0],
+                slope: Some((slope, heading)),
+                ..ObserverReset::default()
+            },
+            seconds: 2.5,
+        };
+        let run = run(&model, ObserverSettings::default(), &scenario);
+        let (t, s) = *run.last().unwrap();
+        let a = [jerk[0] * t, jerk[1] * t];
+        // Without compensation: the lean the raw specific force implies.
+        let raw_lean = (a[0].hypot(a[1]) / model.gravity_m_s2).atan();
+        assert!(raw_lean > deg(1.5));
+        for (t, s) in &run {
+            assert!(
+                (s.slope.inclination_rad - slope).abs() < deg(0.05),
+                "t {t}: slope {}",
+                s.slope.inclination_rad
+            );
+            assert!(s.tilt.is_none(), "t {t}: {:?}", s.tilt);
+            assert!(!s.flags.accelerometer_gated);
+        }
+        assert!((s.base.acceleration_m_s2[0] - a[0]).abs() < 1e-6);
+    }
+}
+
+/// A push: the robot tilts about one edge at 0.2 rad/s from t = 1 s.
+fn tilt_ramp(
+    model: &RobotModel,
+    lifted_wheel: usize,
+    rate: f64,
+    start: f64,
+    seconds: f64,
+) -> Vec<(f64, f64, EstimatedState)> {
+    let edge = *model.support_triangle().edge_lifting(lifted_wheel).unwrap();
+    let b0 = model.base_mass_position_m();
+    // Edge point in ground-frame (base_footprint) coordinates.
+    let point = [edge.start_m[0] + b0[0], edge.start_m[1] + b0[1]];
+    let psi = move |t: f64| (rate * (t - start)).max(0.0);
+    let pose = move |t: f64| base_pose((0.0, 0.0), [0.0; 2], 0.0, point, edge.normal, psi(t));
+    let scenario = Scenario {
+        pose: &pose,
+        twist: &still,
+        jerk: &no_jerk,
+        reset: flat_known(),
+        seconds,
+    };
+    run(model, ObserverSettings::default(), &scenario)
+        .into_iter()
+        .map(|(t, s)| (t, psi(t), s))
+        .collect()
+}
+
+#[test]
+fn a_push_about_the_front_edge_is_a_tilt_lifting_wheel_b() {
+    let model = pepper();
+    assert_eq!(WHEEL_NAMES[2], "WheelB");
+    let run = tilt_ramp(&model, 2, 0.2, 1.0, 1.5);
+    let mut checked = 0;
+    for (t, psi, s) in &run {
+        assert!(
+            s.slope.inclination_rad < deg(0.1),
+            "t {t}: the slope moved to {}°",
+            s.slope.inclination_rad.to_degrees()
+        );
+        if *psi < 0.01 {
+            continue;
+        }
+        let tilt = s
+            .tilt
+            .unwrap_or_else(|| panic!("t {t}: psi {psi} not reported"));
+        assert_eq!(tilt.lifted_wheel, 2, "t {t}");
+        assert!(
+            (tilt.angle_rad - psi).abs() < deg(0.5),
+            "t {t}: psi {} vs {psi}",
+            tilt.angle_rad
+        );
+        assert!(
+            (tilt.rate_rad_s - 0.2).abs() < 0.01,
+            "t {t}: rate {}",
+            tilt.rate_rad_s
+        );
+        assert!(
+            tilt.edge_normal[0] > 0.99,
+            "front edge faces +x: {:?}",
+            tilt.edge_normal
+        );
+        checked += 1;
+    }
+    assert!(checked > 40, "{checked} frames with a tilt");
+    // Before the push: nothing.
+    assert!(
+        run.iter()
+            .filter(|(t, _, _)| *t < 1.0)
+            .all(|(_, _, s)| s.tilt.is_none())
+    );
+}
+
+#[test]
+fn pushes_about_each_edge_identify_the_lifted_wheel() {
+    let model = pepper();
+    for wheel in 0..3 {
+        let run = tilt_ramp(&model, wheel, 0.2, 0.5, 1.0);
+        let (t, psi, s) = run.last().unwrap();
+        let tilt = s
+            .tilt
+            .unwrap_or_else(|| panic!("wheel {wheel}: no tilt at t {t}"));
+        assert_eq!(tilt.lifted_wheel, wheel, "{} lifts", WHEEL_NAMES[wheel]);
+        assert!((tilt.angle_rad - psi).abs() < deg(0.5));
+        assert!(s.slope.inclination_rad < deg(0.1));
+    }
+}
+
+/// The documented failure mode (MATH.md section 10): a slow push is mistaken
+/// for a slope. The robot tilts about its front edge at 0.002 rad/s (0.11°/s)
+/// for 60 s, well below the slope's freeze rate: the slope estimate follows the
+/// inclination with the low-pass lag `rate * tau`, and the tilt estimate stays
+/// at about that lag while the real tilt reaches 0.12 rad (6.9°).
+#[test]
+fn a_slow_push_is_absorbed_into_the_slope() {
+    let model = pepper();
+    let rate = 0.002;
+    let tau = ObserverSettings::default().slope_time_constant_s;
+    let run = tilt_ramp(&model, 2, rate, 0.0, 60.0);
+    let (_, psi, s) = *run.last().unwrap();
+    assert!((psi - 0.12).abs() < 1e-9);
+    // The slope carries the tilt, minus the first-order lag rate * tau.
+    assert!(
+        (s.slope.inclination_rad - (psi - rate * tau)).abs() < 0.1 * rate * tau,
+        "slope {}",
+        s.slope.inclination_rad
+    );
+    assert!(
+        s.slope.downhill_heading_rad.abs() < deg(1.0),
+        "'downhill' is the tilt direction"
+    );
+    // The tilt seen is only the lag: a twentieth of the real one.
+    let seen = s.tilt.map_or(0.0, |t| t.angle_rad);
+    assert!(
+        (seen - rate * tau).abs() < 0.1 * rate * tau && seen < psi / 15.0,
+        "seen {seen}"
+    );
+    // What exposes it: the slope estimate drifts steadily at the push's rate
+    // (on a real slope it decays to 0), and the gyro rate about the edge is not 0.
+    assert!((s.diagnostics.slope_drift_rad_s - rate).abs() < 0.1 * rate);
+    assert!(!s.flags.slope_frozen);
+    // The same inclination reached by a fast push is a tilt (the freeze rate).
+    let fast = tilt_ramp(&model, 2, 0.2, 0.0, 0.6);
+    let (_, psi_fast, s_fast) = *fast.last().unwrap();
+    assert!((psi_fast - 0.12).abs() < 1e-9);
+    assert!(
+        s_fast
+            .tilt
+            .is_some_and(|t| (t.angle_rad - psi_fast).abs() < deg(0.5))
+    );
+}
