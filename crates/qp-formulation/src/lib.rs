@@ -13,7 +13,7 @@ pub use active_set::{ActiveSetSettings, ActiveSetSolver};
 pub use clarabel_backend::{ClarabelSettings, ClarabelSolver};
 pub use export::QpRecord;
 pub use formulation::{
-    FormulationError, MassState, MpcProblem, MpcState, Plan, PlanSample, ProblemKind, Reference,
-    SlackReport, TiltState,
+    FormulationError, MassState, MpcProblem, MpcState, Plan, PlanSample, ProblemKind,
+    RecoverySearch, Reference, SlackReport, TiltState,
 };
 pub use qp::{DenseQp, QpError, QpSolveInfo, QpSolver};

@@ -6,7 +6,7 @@
 use omnimpc_model::{ControllerConfig, RobotModel, gravity_on_slope};
 
 use crate::formulation::{
-    FormulationError, MpcProblem, MpcState, Plan, ProblemKind, Reference, TiltState,
+    FormulationError, MpcProblem, MpcState, Plan, ProblemKind, RecoverySearch, Reference, TiltState,
 };
 use crate::qp::{DenseQp, QpSolveInfo, QpSolver};
 
@@ -20,8 +20,8 @@ pub enum Scenario {
     /// 5° slope descending towards +x: stand for 1.5 s, then 0.2 m/s uphill for 1.5 s.
     Slope,
     /// Tilted forward about the front edge (back wheel lifted) from
-    /// `psi = 3°, psi' = 0.2 rad/s`: tilt recovery until the tilt returns to 0
-    /// (at most 1.5 s), then landing until 2.5 s.
+    /// `psi = 3°, psi' = 0.2 rad/s`: tilt recovery (impact-time search) until
+    /// the tilt returns to 0, then landing until 2.5 s.
     Tilt,
 }
 
@@ -84,6 +84,9 @@ impl Scenario {
 /// Edge of the tilt scenario: the back wheel lifts (forward tilt).
 pub const TILT_LIFTED_WHEEL: usize = 2;
 
+/// Slack (rad) above which the scenario's recovery search counts a recovery as infeasible.
+pub const RECOVERY_TOLERANCE_RAD: f64 = 1e-6;
+
 /// What a cycle hands to the observer.
 pub struct Cycle<'a> {
     /// Cycle index from 0.
@@ -106,85 +109,153 @@ pub struct Cycle<'a> {
     pub plan: &'a Plan,
     /// The problem (for its layout).
     pub problem: &'a MpcProblem,
+    /// Tilt recovery: whether the impact-time search found a feasible
+    /// recovery (`false`: the least violating candidate is used). `None` in
+    /// the other modes.
+    pub recovery_feasible: Option<bool>,
 }
 
-/// Run `scenario` with `solver`, calling `observe` after every cycle.
+/// Run `scenario`, calling `observe` after every cycle. The balanced and
+/// landing problems get one solver each from `make_solver`; tilt recovery is
+/// the impact-time search ([`RecoverySearch`], one solver per impact sample).
 /// Returns the number of cycles. Any failure (update, solve, decode) stops
-/// the run with its error.
+/// the run with its error, except an infeasible recovery, whose least
+/// violating plan is used (and reported through `observe`).
 pub fn run_scenario(
     scenario: Scenario,
     model: &RobotModel,
     config: &ControllerConfig,
-    solver: &mut dyn QpSolver,
+    make_solver: &mut dyn FnMut() -> Box<dyn QpSolver>,
     observe: &mut dyn FnMut(&Cycle<'_>),
 ) -> Result<usize, FormulationError> {
     let gravity = scenario.gravity(model);
     let mut balanced = MpcProblem::new(model, config, ProblemKind::Balanced, gravity)?;
     let mut landing = MpcProblem::new(model, config, ProblemKind::Landing, gravity)?;
-    let mut tilt = MpcProblem::new(
-        model,
-        config,
-        ProblemKind::TiltRecovery {
-            lifted_wheel: TILT_LIFTED_WHEEL,
-        },
-        gravity,
-    )?;
+    let mut balanced_solver = make_solver();
+    let mut landing_solver = make_solver();
+    let mut search = match scenario {
+        Scenario::Tilt => Some(RecoverySearch::new(
+            model,
+            config,
+            TILT_LIFTED_WHEEL,
+            gravity,
+            make_solver,
+            RECOVERY_TOLERANCE_RAD,
+        )?),
+        _ => None,
+    };
     let mut plan_balanced = balanced.new_plan();
     let mut plan_landing = landing.new_plan();
-    let mut plan_tilt = tilt.new_plan();
     let mut state = MpcState::at_rest(model, [0.0, 0.0], 0.0);
     state.gravity_m_s2 = gravity;
-    let mut mode = match scenario {
-        Scenario::Tilt => {
-            state.tilt = Some(TiltState {
-                lifted_wheel: TILT_LIFTED_WHEEL,
-                angle_rad: 3f64.to_radians(),
-                rate_rad_s: 0.2,
-            });
-            ProblemKind::TiltRecovery {
-                lifted_wheel: TILT_LIFTED_WHEEL,
-            }
-        }
-        _ => ProblemKind::Balanced,
-    };
+    let mut tilted = false;
+    if scenario == Scenario::Tilt {
+        state.tilt = Some(TiltState {
+            lifted_wheel: TILT_LIFTED_WHEEL,
+            angle_rad: 3f64.to_radians(),
+            rate_rad_s: 0.2,
+        });
+        tilted = true;
+    }
+    let mut landed = false;
     let dt = config.horizon.control_period_s;
     let cycles = (scenario.duration_s() / dt).round() as usize;
-    let mut last_kind: Option<ProblemKind> = None;
+    let mut prepared = [false; 2];
     for index in 0..cycles {
         let time_s = index as f64 * dt;
         let reference = scenario.reference(time_s);
-        let (problem, plan) = match mode {
-            ProblemKind::Balanced => (&mut balanced, &mut plan_balanced),
-            ProblemKind::Landing => (&mut landing, &mut plan_landing),
-            ProblemKind::TiltRecovery { .. } => (&mut tilt, &mut plan_tilt),
-        };
-        problem.update(&state, &reference)?;
-        if problem.constraints_changed() || last_kind != Some(mode) {
-            solver.prepare(problem.qp())?;
-        }
-        last_kind = Some(mode);
-        let info = solver.solve(problem.qp())?;
-        problem.decode(solver.solution(), &state, plan)?;
-        observe(&Cycle {
-            index,
-            time_s,
-            kind: mode,
-            state: &state,
-            reference: &reference,
-            qp: problem.qp(),
-            solution: solver.solution(),
-            info,
-            plan,
-            problem,
-        });
-        state.clone_from(&plan.next_state);
-        // mode switches of the tilt scenario: landing when the tilt returns to 0
-        if let ProblemKind::TiltRecovery { .. } = mode {
-            let landed = state.tilt.is_none_or(|t| t.angle_rad <= 0.0);
-            if landed || time_s >= 1.5 {
-                state.tilt = None;
-                mode = ProblemKind::Landing;
+        match (&mut search, tilted) {
+            (Some(search), true) => {
+                let mut feasible = true;
+                let chosen = match search.solve(&state) {
+                    Ok(i) => i,
+                    Err(FormulationError::HorizonTooShort { .. }) => {
+                        feasible = false;
+                        (0..search.len())
+                        .min_by(|&a, &b| {
+                            let v = |i: usize| {
+                                search
+                                    .plan(i)
+                                    .map_or(f64::INFINITY, |p| p.slacks.terminal_tilt_rad)
+                            };
+                            v(a).total_cmp(&v(b))
+                        })
+                        .unwrap_or(0)
+                    }
+                    Err(e) => return Err(e),
+                };
+                let (Some(problem), Some(plan), Some(solution)) = (
+                    search.problem(chosen),
+                    search.plan(chosen),
+                    search.solution(chosen),
+                ) else {
+                    return Err(FormulationError::InvalidInput {
+                        field: "recovery search",
+                        detail: format!("no candidate {chosen}"),
+                    });
+                };
+                observe(&Cycle {
+                    index,
+                    time_s,
+                    kind: problem.kind(),
+                    state: &state,
+                    reference: &reference,
+                    qp: problem.qp(),
+                    solution,
+                    info: QpSolveInfo {
+                        iterations: 0,
+                        objective: search.objective(chosen),
+                    },
+                    plan,
+                    problem,
+                    recovery_feasible: Some(feasible),
+                });
+                state.clone_from(&plan.next_state);
             }
+            _ => {
+                let (problem, plan, solver, ready) = if landed {
+                    (
+                        &mut landing,
+                        &mut plan_landing,
+                        &mut landing_solver,
+                        &mut prepared[1],
+                    )
+                } else {
+                    (
+                        &mut balanced,
+                        &mut plan_balanced,
+                        &mut balanced_solver,
+                        &mut prepared[0],
+                    )
+                };
+                problem.update(&state, &reference)?;
+                if problem.constraints_changed() || !*ready {
+                    solver.prepare(problem.qp())?;
+                    *ready = true;
+                }
+                let info = solver.solve(problem.qp())?;
+                problem.decode(solver.solution(), &state, plan)?;
+                observe(&Cycle {
+                    index,
+                    time_s,
+                    kind: problem.kind(),
+                    state: &state,
+                    reference: &reference,
+                    qp: problem.qp(),
+                    solution: solver.solution(),
+                    info,
+                    plan,
+                    problem,
+                    recovery_feasible: None,
+                });
+                state.clone_from(&plan.next_state);
+            }
+        }
+        // the tilt scenario lands when the tilt returns to 0 (inelastic impact)
+        if tilted && state.tilt.is_none_or(|t| t.angle_rad <= 0.0) {
+            state.tilt = None;
+            tilted = false;
+            landed = true;
         }
     }
     Ok(cycles)

@@ -6,6 +6,10 @@ use omnimpc_model::{ControllerConfig, RobotModel};
 use omnimpc_qp_formulation::scenario::{Cycle, Scenario, run_scenario};
 use omnimpc_qp_formulation::{ActiveSetSolver, PlanSample, QpSolver};
 
+fn active_set() -> Box<dyn QpSolver> {
+    Box::new(ActiveSetSolver::default())
+}
+
 /// Every sample's CoP, recomputed with the model's own CoP formula from the
 /// planned masses, expressed in the planned base yaw frame relative to the
 /// planned base mass, must satisfy the shrunk triangle's rows.
@@ -68,12 +72,11 @@ fn cop_of(model: &RobotModel, s: &PlanSample, gravity: [f64; 3]) -> [f64; 2] {
 fn ramp_reaches_half_a_metre_per_second_with_the_cop_inside() {
     let model = RobotModel::pepper().unwrap();
     let config = ControllerConfig::default();
-    let mut solver = ActiveSetSolver::default();
     let mut reached_at = None;
     let mut final_speed = f64::NAN;
     let mut max_speed: f64 = 0.0;
     let mut min_margin = f64::INFINITY;
-    let cycles = run_scenario(Scenario::Ramp, &model, &config, &mut solver, &mut |c| {
+    let cycles = run_scenario(Scenario::Ramp, &model, &config, &mut active_set, &mut |c| {
         min_margin = min_margin.min(assert_cop_inside(&model, c, 1e-6));
         assert_wheel_speeds(&model, &config, c);
         let v = c.plan.next_state.masses[0].velocity_m_s;
@@ -106,14 +109,13 @@ fn unreachable_velocity_step_degrades_gracefully_at_the_acceleration_limit() {
     let model = RobotModel::pepper().unwrap();
     let config = ControllerConfig::default();
     let a_max = config.limits.base_acceleration_m_s2;
-    let mut solver = ActiveSetSolver::default();
     let mut speeds = Vec::new();
     let mut max_accel: f64 = 0.0;
     run_scenario(
         Scenario::Infeasible,
         &model,
         &config,
-        &mut solver,
+        &mut active_set,
         &mut |c| {
             assert_cop_inside(&model, c, 1e-6);
             assert!(
@@ -159,25 +161,30 @@ fn five_degree_slope_leans_the_upper_body_uphill() {
     let model = RobotModel::pepper().unwrap();
     let config = ControllerConfig::default();
     let reference_offset = model.reference_offsets_m()[1];
-    let mut solver = ActiveSetSolver::default();
     let mut lean_at_rest = f64::NAN;
     let mut last_cop_x = f64::NAN;
-    run_scenario(Scenario::Slope, &model, &config, &mut solver, &mut |c| {
-        assert_cop_inside(&model, c, 1e-6);
-        assert!(
-            c.plan.slacks.max() < 1e-7,
-            "cycle {}: slacks {:?}",
-            c.index,
-            c.plan.slacks
-        );
-        if (c.time_s - 1.4).abs() < 1e-9 {
-            let s = &c.plan.next_state;
-            lean_at_rest =
-                s.masses[1].position_m[0] - s.masses[0].position_m[0] - reference_offset[0];
-            let d = cop_of(&model, &c.plan.samples[0], c.state.gravity_m_s2);
-            last_cop_x = d[0] - c.plan.samples[0].masses[0].position_m[0];
-        }
-    })
+    run_scenario(
+        Scenario::Slope,
+        &model,
+        &config,
+        &mut active_set,
+        &mut |c| {
+            assert_cop_inside(&model, c, 1e-6);
+            assert!(
+                c.plan.slacks.max() < 1e-7,
+                "cycle {}: slacks {:?}",
+                c.index,
+                c.plan.slacks
+            );
+            if (c.time_s - 1.4).abs() < 1e-9 {
+                let s = &c.plan.next_state;
+                lean_at_rest =
+                    s.masses[1].position_m[0] - s.masses[0].position_m[0] - reference_offset[0];
+                let d = cop_of(&model, &c.plan.samples[0], c.state.gravity_m_s2);
+                last_cop_x = d[0] - c.plan.samples[0].masses[0].position_m[0];
+            }
+        },
+    )
     .unwrap();
     // downhill is +x: the static CoP moves downhill by (S/M) tan 5°; the upper
     // body must lean uphill (-x) by that times M / m_c to cancel it
@@ -201,10 +208,9 @@ fn five_degree_slope_leans_the_upper_body_uphill() {
 fn clarabel_and_active_set_agree_on_the_ramp_qps() {
     let model = RobotModel::pepper().unwrap();
     let config = ControllerConfig::default();
-    let mut active = ActiveSetSolver::default();
     let mut clarabel = omnimpc_qp_formulation::ClarabelSolver::new(Default::default()).unwrap();
     let mut compared = 0;
-    run_scenario(Scenario::Ramp, &model, &config, &mut active, &mut |c| {
+    run_scenario(Scenario::Ramp, &model, &config, &mut active_set, &mut |c| {
         if c.index % 25 == 0 {
             clarabel.prepare(c.qp).unwrap();
             let b = clarabel.solve(c.qp).unwrap().objective;

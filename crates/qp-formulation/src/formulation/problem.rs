@@ -93,6 +93,8 @@ struct TiltPart {
 pub struct MpcProblem {
     kind: ProblemKind,
     steps: usize,
+    /// 0-based impact sample (tilt recovery; `usize::MAX` otherwise).
+    impact: usize,
     period_s: f64,
     control_period_s: f64,
     masses: usize,
@@ -192,7 +194,13 @@ impl MpcProblem {
         let triangle = model.support_triangle();
         let edge_rows = [0, 1, 2].map(|e| triangle.edges()[e].inside_row());
         let tilt = match kind {
-            ProblemKind::TiltRecovery { lifted_wheel } => {
+            ProblemKind::TiltRecovery {
+                lifted_wheel,
+                impact_step,
+            } => {
+                if impact_step == 0 || impact_step > steps {
+                    return Err(FormulationError::ImpactStep { impact_step, steps });
+                }
                 let edge = *triangle
                     .edge_lifting(lifted_wheel)
                     .ok_or(FormulationError::UnknownEdge(lifted_wheel))?;
@@ -247,6 +255,11 @@ impl MpcProblem {
         };
         let n = count;
 
+        // 0-based sample of the impact (tilt recovery), past the horizon otherwise
+        let impact = match kind {
+            ProblemKind::TiltRecovery { impact_step, .. } => impact_step - 1,
+            _ => usize::MAX,
+        };
         // objective rows
         let w = &config.weights;
         let mut objectives = Vec::new();
@@ -275,10 +288,18 @@ impl MpcProblem {
                             push(Objective::Posture(j, a, k), w.posture);
                         }
                     }
+                    ProblemKind::TiltRecovery { .. } if k > impact => {
+                        // three wheels again: the landing objectives
+                        push(Objective::BaseVelocity(a, k), w.landing_velocity);
+                        push(Objective::CopCentering(a, k), w.cop_centering);
+                        for j in 1..masses {
+                            push(Objective::Posture(j, a, k), w.posture);
+                        }
+                    }
                     ProblemKind::TiltRecovery { .. } => {}
                 }
             }
-            if tilt.is_some() {
+            if tilt.is_some() && k <= impact {
                 push(Objective::TiltAngle(k), w.tilt_angle);
                 push(Objective::TiltRate(k), w.tilt_rate);
             }
@@ -286,8 +307,11 @@ impl MpcProblem {
         // constraint rows
         let mut rows = Vec::new();
         for k in 0..steps {
-            if tilt.is_some() {
+            if tilt.is_some() && k <= impact {
                 rows.push(Row::TiltNonNegative(k));
+                if k == impact {
+                    rows.push(Row::TiltTerminal);
+                }
             } else {
                 for e in 0..3 {
                     rows.push(Row::Cop(e, k));
@@ -314,14 +338,12 @@ impl MpcProblem {
                 }
             }
         }
-        if tilt.is_some() {
-            rows.push(Row::TiltTerminal);
-        }
         let m = rows.len();
         let base = model.base_mass_position_m();
         let mut problem = Self {
             kind,
             steps,
+            impact,
             period_s,
             control_period_s: config.horizon.control_period_s,
             masses,
@@ -601,7 +623,7 @@ impl MpcProblem {
                 row[self.slacks.support + k] = -1.0;
             }
             Row::TiltTerminal => {
-                self.add_tilt(row, false, self.steps - 1, 1.0);
+                self.add_tilt(row, false, self.impact, 1.0);
                 if let Some(t) = self.slacks.terminal {
                     row[t] = -1.0;
                 }
@@ -746,7 +768,7 @@ impl MpcProblem {
         if let Some(p) = reference.position_m {
             finite2("reference.position_m", p)?;
         }
-        if let ProblemKind::TiltRecovery { lifted_wheel } = self.kind {
+        if let ProblemKind::TiltRecovery { lifted_wheel, .. } = self.kind {
             match state.tilt {
                 Some(t) if t.lifted_wheel == lifted_wheel => {
                     finite2("state.tilt", [t.angle_rad, t.rate_rad_s])?;
@@ -1068,7 +1090,7 @@ impl MpcProblem {
             sample.yaw_rad = self.yaw0_rad + self.plan_yaw[k];
             sample.yaw_rate_rad_s = self.plan_rate[k];
             let (angle, rate) = match &self.tilt {
-                Some(t) => {
+                Some(t) if k <= self.impact => {
                     let mut angle = t.angle_free[k];
                     let mut rate = t.rate_free[k];
                     for j in 0..self.masses {
@@ -1082,7 +1104,7 @@ impl MpcProblem {
                     }
                     (angle, rate)
                 }
-                None => (0.0, 0.0),
+                _ => (0.0, 0.0),
             };
             sample.tilt_angle_rad = angle;
             sample.tilt_rate_rad_s = rate;
@@ -1126,11 +1148,18 @@ impl MpcProblem {
         }
         let sl = &self.slacks;
         let mut support: f64 = 0.0;
+        let mut negative_tilt: f64 = 0.0;
         for k in 0..self.steps {
-            support = support.max(solution[sl.support + k]);
+            let v = solution[sl.support + k];
+            if self.tilt.is_some() && k <= self.impact {
+                negative_tilt = negative_tilt.max(v);
+            } else {
+                support = support.max(v);
+            }
         }
         plan.slacks = SlackReport {
             support,
+            negative_tilt_rad: negative_tilt,
             velocity_m_s: solution[sl.velocity],
             acceleration_m_s2: solution[sl.acceleration],
             wheel_speed_rad_s: solution[sl.wheel],
@@ -1140,23 +1169,24 @@ impl MpcProblem {
         Ok(())
     }
 
-    /// Tilt recovery: whether `plan` brings the tilt back to 0 within the
-    /// horizon under the hard constraints. The terminal row `psi_N <= 0` and
-    /// the rows `psi_k >= 0` are soft with an exact penalty, so their slacks are
-    /// zero exactly when the recovery is feasible (and `weights.slack_linear`
-    /// exceeds their multipliers). A slack above `tolerance_rad` gives
+    /// Tilt recovery: whether `plan` brings the tilt back to 0 at the impact
+    /// sample under the hard constraints. The row `psi_impact <= 0` and the
+    /// rows `psi_k >= 0` are soft with an exact penalty, so their slacks are
+    /// zero when the recovery is feasible
+    /// (and `weights.slack_linear` exceeds their multipliers; near the limit
+    /// the test is conservative). A slack above `tolerance_rad` gives
     /// [`FormulationError::HorizonTooShort`]. Always `Ok` for the other problems.
     pub fn check_recovery(&self, plan: &Plan, tolerance_rad: f64) -> Result<(), FormulationError> {
         if self.tilt.is_none() {
             return Ok(());
         }
         let s = plan.slacks;
-        if s.terminal_tilt_rad > tolerance_rad || s.support > tolerance_rad {
+        if s.terminal_tilt_rad > tolerance_rad || s.negative_tilt_rad > tolerance_rad {
             return Err(FormulationError::HorizonTooShort {
                 steps: self.steps,
                 horizon_s: self.steps as f64 * self.period_s,
                 terminal_tilt_rad: s.terminal_tilt_rad,
-                negative_tilt_rad: s.support,
+                negative_tilt_rad: s.negative_tilt_rad,
             });
         }
         Ok(())

@@ -11,10 +11,16 @@ use crate::qp::QpError;
 pub enum ProblemKind {
     /// Three wheels on the ground: tracking, CoP in the triangle (7.1).
     Balanced,
-    /// Tilted about the edge that `lifted_wheel` (driver order) lifts off (7.2).
+    /// Tilted about the edge that `lifted_wheel` (driver order) lifts off (7.2),
+    /// with the impact (the lifted wheel back on the ground) planned at sample
+    /// `impact_step` (1..=N, MATH.md section 8): the tilt model with `psi >= 0`
+    /// up to that sample, `psi = 0` at it, the three-wheel model with the CoP
+    /// rows after it.
     TiltRecovery {
         /// The wheel in the air.
         lifted_wheel: usize,
+        /// Sample of the planned impact, 1..=N.
+        impact_step: usize,
     },
     /// After landing: base velocity to zero with the balanced constraints (7.3).
     Landing,
@@ -124,9 +130,10 @@ pub struct PlanSample {
     pub yaw_rad: f64,
     /// Planned yaw rate, rad/s.
     pub yaw_rate_rad_s: f64,
-    /// Tilt angle (0 outside tilt recovery), rad.
+    /// Tilt angle (0 outside tilt recovery and after the impact), rad.
     pub tilt_angle_rad: f64,
-    /// Tilt rate (0 outside tilt recovery), rad/s.
+    /// Tilt rate (0 outside tilt recovery and after the impact; at the impact
+    /// sample, the rate just before the impact), rad/s.
     pub tilt_rate_rad_s: f64,
 }
 
@@ -134,8 +141,10 @@ pub struct PlanSample {
 /// family is violated (0 when the hard problem was feasible).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SlackReport {
-    /// Largest per-sample support slack: CoP rows (m) or, in tilt recovery, `psi >= 0` rows (rad).
+    /// Largest per-sample CoP slack (in tilt recovery: after the impact), m.
     pub support: f64,
+    /// Tilt recovery: largest `psi >= 0` slack up to the impact, rad.
+    pub negative_tilt_rad: f64,
     /// Base velocity polygon, m/s.
     pub velocity_m_s: f64,
     /// Base acceleration polygon, m/s².
@@ -144,7 +153,7 @@ pub struct SlackReport {
     pub wheel_speed_rad_s: f64,
     /// Body box, m.
     pub body_offset_m: f64,
-    /// Tilt recovery: terminal `psi_N = 0` row, rad.
+    /// Tilt recovery: the `psi = 0` row at the impact sample, rad.
     pub terminal_tilt_rad: f64,
 }
 
@@ -153,6 +162,7 @@ impl SlackReport {
     pub fn max(&self) -> f64 {
         [
             self.support,
+            self.negative_tilt_rad,
             self.velocity_m_s,
             self.acceleration_m_s2,
             self.wheel_speed_rad_s,
@@ -200,6 +210,14 @@ pub enum FormulationError {
         /// What is wrong.
         detail: String,
     },
+    /// An impact sample outside 1..=N.
+    #[error("impact step {impact_step} outside 1..={steps}")]
+    ImpactStep {
+        /// Requested.
+        impact_step: usize,
+        /// Horizon steps.
+        steps: usize,
+    },
     /// The tilt-recovery problem was given no tilt, or the tilt of another edge.
     #[error("tilt recovery about the edge lifting wheel {expected}: state has {got:?}")]
     TiltStateMismatch {
@@ -220,7 +238,7 @@ pub enum FormulationError {
         got: usize,
     },
     /// The tilt cannot be brought back to zero within the horizon under the
-    /// hard constraints (the terminal or the `psi >= 0` slack is active).
+    /// hard constraints (for the impact sample tried, or for every one).
     #[error(
         "horizon of {steps} steps ({horizon_s:.2} s) too short to recover the tilt: terminal tilt {terminal_tilt_rad:.4} rad, psi >= 0 violated by {negative_tilt_rad:.4} rad"
     )]

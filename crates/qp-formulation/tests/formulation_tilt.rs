@@ -1,0 +1,170 @@
+//! Tilt recovery: the planned tilt returns to 0 within the horizon without
+//! going negative; a horizon too short to recover is reported; the closed
+//! loop lands and hands over to the landing problem.
+
+use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_qp_formulation::scenario::{
+    RECOVERY_TOLERANCE_RAD, Scenario, TILT_LIFTED_WHEEL, run_scenario,
+};
+use omnimpc_qp_formulation::{
+    ActiveSetSolver, ClarabelSolver, FormulationError, MpcState, ProblemKind, QpSolver,
+    RecoverySearch, TiltState,
+};
+
+fn tilted_state(model: &RobotModel, angle_deg: f64, rate: f64) -> MpcState {
+    let mut state = MpcState::at_rest(model, [0.3, -0.2], 0.4);
+    state.tilt = Some(TiltState {
+        lifted_wheel: TILT_LIFTED_WHEEL,
+        angle_rad: angle_deg.to_radians(),
+        rate_rad_s: rate,
+    });
+    state
+}
+
+fn active_set() -> Box<dyn QpSolver> {
+    Box::new(ActiveSetSolver::default())
+}
+
+fn clarabel() -> Box<dyn QpSolver> {
+    Box::new(ClarabelSolver::new(Default::default()).unwrap())
+}
+
+fn search(
+    model: &RobotModel,
+    config: &ControllerConfig,
+    make: fn() -> Box<dyn QpSolver>,
+) -> RecoverySearch {
+    RecoverySearch::new(
+        model,
+        config,
+        TILT_LIFTED_WHEEL,
+        model.flat_gravity(),
+        &mut || make(),
+        RECOVERY_TOLERANCE_RAD,
+    )
+    .unwrap()
+}
+
+#[test]
+fn recovery_from_three_degrees_returns_to_zero_without_going_negative() {
+    let model = RobotModel::pepper().unwrap();
+    let config = ControllerConfig::default();
+    let state = tilted_state(&model, 3.0, 0.2);
+    let mut chosen_objectives = Vec::new();
+    for (name, make) in [
+        ("active-set", active_set as fn() -> Box<dyn QpSolver>),
+        ("clarabel", clarabel),
+    ] {
+        let mut search = search(&model, &config, make);
+        let chosen = search.solve(&state).unwrap();
+        let plan = search.plan(chosen).unwrap();
+        let ProblemKind::TiltRecovery { impact_step, .. } = plan.kind else {
+            panic!("not a tilt plan: {:?}", plan.kind)
+        };
+        assert_eq!(impact_step, chosen + 1);
+        let psi: Vec<f64> = plan.samples.iter().map(|s| s.tilt_angle_rad).collect();
+        println!(
+            "{name}: impact at sample {impact_step} ({:.1} s), psi (deg) {:?}, impact rate {:.3} rad/s",
+            plan.samples[chosen].time_s,
+            psi[..impact_step]
+                .iter()
+                .map(|p| (p.to_degrees() * 1e3).round() / 1e3)
+                .collect::<Vec<_>>(),
+            plan.samples[chosen].tilt_rate_rad_s
+        );
+        assert!(
+            psi[..impact_step].iter().all(|&p| p >= -1e-7),
+            "{name}: negative tilt {psi:?}"
+        );
+        assert!(
+            psi[chosen].abs() <= 1e-6,
+            "{name}: tilt at the impact {}",
+            psi[chosen]
+        );
+        // the tilt first grows (psi' > 0, unstable) before it is caught
+        assert!(psi[0] > 3f64.to_radians());
+        assert!(
+            plan.slacks.max() <= RECOVERY_TOLERANCE_RAD,
+            "{name}: {:?}",
+            plan.slacks
+        );
+        chosen_objectives.push(search.objective(chosen));
+    }
+    let (a, b) = (chosen_objectives[0], chosen_objectives[1]);
+    assert!(
+        (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1.0),
+        "active set {a} vs clarabel {b}"
+    );
+}
+
+#[test]
+fn too_short_a_horizon_is_reported() {
+    let model = RobotModel::pepper().unwrap();
+    let state = tilted_state(&model, 6.0, 0.5);
+    let mut outcome = Vec::new();
+    for steps in [2usize, 4, 16] {
+        let mut config = ControllerConfig::default();
+        config.horizon.steps = steps;
+        let mut search = search(&model, &config, clarabel);
+        let result = search.solve(&state);
+        println!("N = {steps}: {result:?}");
+        outcome.push((steps, result));
+    }
+    for (steps, result) in &outcome[..2] {
+        assert!(
+            matches!(result, Err(FormulationError::HorizonTooShort { steps: s, .. }) if s == steps),
+            "N = {steps}: {result:?}"
+        );
+    }
+    assert!(outcome[2].1.is_ok(), "N = 16: {:?}", outcome[2].1);
+}
+
+#[test]
+fn closed_loop_tilt_lands_and_hands_over_to_landing() {
+    let model = RobotModel::pepper().unwrap();
+    let config = ControllerConfig::default();
+    let mut landed_at = None;
+    let mut max_psi: f64 = 0.0;
+    let mut last_kind = ProblemKind::Balanced;
+    let mut max_body_slack: f64 = 0.0;
+    let mut max_cop_slack: f64 = 0.0;
+    let mut near_impact_fallbacks = 0;
+    let mut last_tilt_rate = 0.0;
+    run_scenario(Scenario::Tilt, &model, &config, &mut active_set, &mut |c| {
+        if let Some(t) = c.state.tilt {
+            max_psi = max_psi.max(t.angle_rad);
+            let sl = c.plan.slacks;
+            if c.recovery_feasible == Some(true) {
+                assert!(sl.terminal_tilt_rad.max(sl.negative_tilt_rad) <= RECOVERY_TOLERANCE_RAD, "cycle {}: {sl:?}", c.index);
+            } else {
+                // Close to the impact (here below 2°, moving down) the impact
+                // can fall between samples, where no candidate impact time
+                // fits exactly: the least violating plan is used and counted.
+                assert!(t.angle_rad < 2f64.to_radians() && t.rate_rad_s < 0.0, "cycle {}: no recovery found for {t:?}", c.index);
+                near_impact_fallbacks += 1;
+            }
+            // the body box is enforced at the samples (the executed state may
+            // leave it slightly between them); the CoP after the planned
+            // impact may need its slack: both are softened and reported
+            max_body_slack = max_body_slack.max(sl.body_offset_m);
+            max_cop_slack = max_cop_slack.max(sl.support);
+        }
+        if landed_at.is_none() && c.kind == ProblemKind::Landing {
+            landed_at = Some(c.time_s);
+        }
+        if let Some(t) = c.state.tilt {
+            last_tilt_rate = t.rate_rad_s;
+        }
+        last_kind = c.kind;
+    })
+    .unwrap();
+    println!(
+        "tilt: max psi {:.3} deg, landed at {landed_at:?} s with psi' {last_tilt_rate:.3} rad/s, body slack {max_body_slack:.4} m, post-impact CoP slack {max_cop_slack:.4} m, {near_impact_fallbacks} fallback cycles near the impact",
+        max_psi.to_degrees()
+    );
+    let landed = landed_at.expect("never landed");
+    assert!(landed < 1.6, "landing only at {landed} s");
+    assert_eq!(last_kind, ProblemKind::Landing);
+    assert!(max_body_slack < 0.005, "body box violated by {max_body_slack} m");
+    assert!(max_psi < 4f64.to_radians(), "tilt grew to {max_psi} rad");
+}
