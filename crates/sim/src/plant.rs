@@ -767,3 +767,63 @@ impl RobotDriver for PepperSim {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Push;
+
+    const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.urdf");
+
+    /// Largest distance between the two bodies' copies of a joint anchor, m.
+    fn worst_joint_gap_m(sim: &PepperSim) -> f64 {
+        sim.leg_joints
+            .iter()
+            .filter_map(|h| sim.impulse_joints.get(*h))
+            .map(|joint| {
+                let a = sim.bodies[joint.body1()]
+                    .position()
+                    .transform_point(joint.data.local_frame1.translation);
+                let b = sim.bodies[joint.body2()]
+                    .position()
+                    .transform_point(joint.data.local_frame2.translation);
+                (a - b).length()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn leg_joints_stay_assembled_standing_and_under_a_push() {
+        let settings = SimSettings {
+            pushes: vec![Push {
+                force_n: 60.0,
+                start_s: 0.5,
+                ..Push::default()
+            }],
+            ..SimSettings::default()
+        };
+        let mut sim = PepperSim::from_urdf_file(URDF, settings).unwrap();
+        let mut worst: f64 = 0.0;
+        for _ in 0..150 {
+            sim.step(&CommandFrame::default()).unwrap();
+            worst = worst.max(worst_joint_gap_m(&sim));
+        }
+        assert!(
+            sim.ground_truth().tilt_rad > 0.02,
+            "the push should tilt the robot"
+        );
+        assert!(worst < 1e-4, "joint gap {worst} m");
+        eprintln!("worst joint gap {worst} m");
+    }
+
+    #[test]
+    fn push_goes_to_the_body_at_its_height() {
+        let sim = PepperSim::from_urdf_file(URDF, SimSettings::default()).unwrap();
+        let name = |h: f64| sim.desc.bodies[sim.body_at_height(h)].name.clone();
+        // Joint heights: knee 0.334, HipPitch 0.602, HipRoll 0.681 m.
+        assert_eq!(name(0.9), "torso");
+        assert_eq!(name(0.65), "Hip");
+        assert_eq!(name(0.45), "Pelvis");
+        assert_eq!(name(0.1), "Tibia");
+    }
+}

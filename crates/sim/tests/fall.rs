@@ -46,3 +46,30 @@ fn a_short_light_push_tilts_a_little_and_the_robot_lands_back() {
         max_tilt.to_degrees()
     );
 }
+
+#[test]
+fn a_fallen_robot_comes_to_rest_on_the_ground() {
+    let settings = SimSettings {
+        pushes: vec![Push {
+            force_n: 80.0,
+            duration_s: 0.2,
+            height_m: 0.9,
+            direction_deg: 0.0,
+            start_s: 0.2,
+            ramp_s: 0.0,
+        }],
+        ..SimSettings::default()
+    };
+    let mut sim = PepperSim::from_urdf_file(URDF, settings).unwrap();
+    while sim.time_s() < 4.0 {
+        sim.step(&CommandFrame::default()).unwrap();
+    }
+    let truth = sim.ground_truth();
+    assert!(truth.fallen);
+    // Lying down: the CoM is far below its standing height (0.41 m) and the
+    // robot is still (no energy gained from the contacts).
+    assert!(truth.com_m[2] < 0.3, "CoM height {}", truth.com_m[2]);
+    let v = truth.base_velocity_m_s;
+    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    assert!(speed < 0.1, "still moving at {speed} m/s");
+}

@@ -78,6 +78,7 @@ fn slow_forward_push_lifts_the_back_wheel_at_the_static_tipping_force() {
     }
     let lift_force = lift_force.expect("the back wheel never lifted");
     let error = (lift_force - f_tip).abs() / f_tip;
+    eprintln!("lifted at {lift_force} N, statics {f_tip} N");
     assert!(error < 0.10, "lifted at {lift_force} N, statics {f_tip} N");
 }
 

@@ -37,6 +37,7 @@ fn achieved_twist(twist: [f64; 3]) -> [f64; 3] {
 
 fn check(twist: [f64; 3]) {
     let got = achieved_twist(twist);
+    eprintln!("twist {twist:?} achieved {got:?}");
     let scale = twist.iter().map(|v| v.abs()).fold(0.0, f64::max);
     for k in 0..3 {
         let tolerance = 0.02
