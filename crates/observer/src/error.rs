@@ -32,6 +32,18 @@ pub enum ObserverError {
         /// Timestamp of the rejected frame, ns.
         current_ns: u64,
     },
+    /// A sensor frame arrived sooner after the previous one than
+    /// [`crate::ObserverSettings::min_frame_interval_s`]: the frame is rejected
+    /// (the corrections' `1/dt` and `1/dt^2` would amplify its noise without bound).
+    #[error(
+        "sensor frame {interval_ns} ns after the previous one, less than the minimum {minimum_ns} ns"
+    )]
+    FrameIntervalTooShort {
+        /// Time since the last accepted frame, ns.
+        interval_ns: u64,
+        /// The configured minimum, ns.
+        minimum_ns: u64,
+    },
     /// The applied command handed to [`crate::Observer::update`] holds a NaN or
     /// infinite value: the frame is rejected (a bug upstream, not a sensor fault).
     #[error("applied command field `{field}[{index}]` is not finite ({value})")]

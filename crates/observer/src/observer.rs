@@ -246,7 +246,8 @@ impl Observer {
     /// sample; all zeros on the first frame).
     ///
     /// Errors (the state is then unchanged): the timestamp is not after the
-    /// previous frame's; `applied` holds a non-finite value. Bad sensor values
+    /// previous frame's, or less than the minimum frame interval after it;
+    /// `applied` holds a non-finite value. Bad sensor values
     /// are not errors: see [`ObserverFlags`].
     pub fn update(
         &mut self,
@@ -263,7 +264,14 @@ impl Observer {
                 });
             }
             Some(previous_ns) => {
-                let dt = (frame.timestamp_ns - previous_ns) as f64 * 1e-9;
+                let interval_ns = frame.timestamp_ns - previous_ns;
+                let dt = interval_ns as f64 * 1e-9;
+                if dt < self.settings.min_frame_interval_s {
+                    return Err(ObserverError::FrameIntervalTooShort {
+                        interval_ns,
+                        minimum_ns: (self.settings.min_frame_interval_s * 1e9).round() as u64,
+                    });
+                }
                 (dt <= self.settings.max_frame_interval_s).then_some(dt)
             }
         };

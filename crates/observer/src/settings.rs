@@ -85,6 +85,10 @@ pub struct ObserverSettings {
     /// measurements (position, yaw and slope are held) and sets
     /// [`crate::ObserverFlags::reinitialized`].
     pub max_frame_interval_s: f64,
+    /// Smallest accepted time between two frames, s, > 0 and below
+    /// `max_frame_interval_s`. Default `0.001`. A frame sooner than this is
+    /// rejected with [`crate::ObserverError::FrameIntervalTooShort`].
+    pub min_frame_interval_s: f64,
     /// Largest accepted |wheel speed|, rad/s, > 0. Default `25.0` (as the
     /// hw-interface's sensor limits: 1.75 m/s at the rim).
     pub max_wheel_speed_rad_s: f64,
@@ -111,6 +115,7 @@ impl Default for ObserverSettings {
             tilt_report_threshold_rad: 0.004,
             sensor_latency_s: 0.0,
             max_frame_interval_s: 0.1,
+            min_frame_interval_s: 0.001,
             max_wheel_speed_rad_s: 25.0,
             leg_joint_tolerance_rad: 0.05,
             max_accelerometer_m_s2: 16.0 * 9.80665,
@@ -173,6 +178,7 @@ impl ObserverSettings {
             ("accelerometer_gate_m_s2", self.accelerometer_gate_m_s2),
             ("slope_time_constant_s", self.slope_time_constant_s),
             ("max_frame_interval_s", self.max_frame_interval_s),
+            ("min_frame_interval_s", self.min_frame_interval_s),
             ("max_wheel_speed_rad_s", self.max_wheel_speed_rad_s),
             ("max_accelerometer_m_s2", self.max_accelerometer_m_s2),
             ("max_gyroscope_rad_s", self.max_gyroscope_rad_s),
@@ -186,6 +192,12 @@ impl ObserverSettings {
         ] {
             check(field, v, v >= 0.0, "a finite value >= 0")?;
         }
+        check(
+            "min_frame_interval_s",
+            self.min_frame_interval_s,
+            self.min_frame_interval_s < self.max_frame_interval_s,
+            "less than max_frame_interval_s",
+        )?;
         check(
             "sensor_latency_s",
             self.sensor_latency_s,

@@ -250,17 +250,32 @@ fn tilt_ramp(
     start: f64,
     seconds: f64,
 ) -> Vec<(f64, f64, EstimatedState)> {
+    tilt_ramp_on(model, (0.0, 0.0), lifted_wheel, rate, start, seconds)
+}
+
+/// The same push on a known slope `(inclination, downhill heading)`.
+fn tilt_ramp_on(
+    model: &RobotModel,
+    slope: (f64, f64),
+    lifted_wheel: usize,
+    rate: f64,
+    start: f64,
+    seconds: f64,
+) -> Vec<(f64, f64, EstimatedState)> {
     let edge = *model.support_triangle().edge_lifting(lifted_wheel).unwrap();
     let b0 = model.base_mass_position_m();
     // Edge point in ground-frame (base_footprint) coordinates.
     let point = [edge.start_m[0] + b0[0], edge.start_m[1] + b0[1]];
     let psi = move |t: f64| (rate * (t - start)).max(0.0);
-    let pose = move |t: f64| base_pose((0.0, 0.0), [0.0; 2], 0.0, point, edge.normal, psi(t));
+    let pose = move |t: f64| base_pose(slope, [0.0; 2], 0.0, point, edge.normal, psi(t));
     let scenario = Scenario {
         pose: &pose,
         twist: &still,
         jerk: &no_jerk,
-        reset: flat_known(),
+        reset: ObserverReset {
+            slope: Some(slope),
+            ..ObserverReset::default()
+        },
         seconds,
     };
     run(model, ObserverSettings::default(), &scenario)
@@ -326,6 +341,37 @@ fn pushes_about_each_edge_identify_the_lifted_wheel() {
         assert_eq!(tilt.lifted_wheel, wheel, "{} lifts", WHEEL_NAMES[wheel]);
         assert!((tilt.angle_rad - psi).abs() < deg(0.5));
         assert!(s.slope.inclination_rad < deg(0.1));
+    }
+}
+
+#[test]
+fn a_push_on_a_slope_is_told_apart_from_the_slope() {
+    // On a 5° slope, downhill to the left and to the front; pushes about the
+    // front edge and about the edge that lifts WheelFL, up to 0.1 rad (5.7°).
+    let model = pepper();
+    for (slope, wheel) in [
+        ((deg(5.0), deg(90.0)), 2),
+        ((deg(5.0), deg(0.0)), 2),
+        ((deg(5.0), deg(45.0)), 0),
+    ] {
+        let run = tilt_ramp_on(&model, slope, wheel, 0.2, 0.5, 1.0);
+        for (t, psi, s) in &run {
+            assert!(
+                (s.slope.inclination_rad - slope.0).abs() < deg(0.1),
+                "t {t}: slope moved"
+            );
+            if *psi < 0.01 {
+                continue;
+            }
+            let tilt = s.tilt.unwrap_or_else(|| panic!("{slope:?} t {t}: no tilt"));
+            assert_eq!(tilt.lifted_wheel, wheel);
+            // Slope and tilt add as lean vectors only to first order: allow 0.5°.
+            assert!(
+                (tilt.angle_rad - psi).abs() < deg(0.5),
+                "{slope:?} t {t}: psi {} vs {psi}",
+                tilt.angle_rad
+            );
+        }
     }
 }
 

@@ -207,6 +207,31 @@ fn a_timestamp_that_does_not_advance_is_an_error_and_changes_nothing() {
 }
 
 #[test]
+fn a_frame_too_soon_after_the_previous_is_rejected() {
+    let model = pepper();
+    let mut observer = Observer::new(&model, ObserverSettings::default()).unwrap();
+    let mut reference = Observer::new(&model, ObserverSettings::default()).unwrap();
+    for k in 0..5 {
+        observer.update(&clean_frame(k), &applied()).unwrap();
+        reference.update(&clean_frame(k), &applied()).unwrap();
+    }
+    let mut f = clean_frame(5);
+    f.timestamp_ns = 4 * PERIOD_NS + 1_000; // 1 us later
+    f.wheel_speeds_rad_s[0] += 5.0; // a noisy reading that 1/dt^2 would blow up
+    assert_eq!(
+        observer.update(&f, &applied()),
+        Err(ObserverError::FrameIntervalTooShort {
+            interval_ns: 1_000,
+            minimum_ns: 1_000_000
+        })
+    );
+    assert_eq!(
+        observer.update(&clean_frame(5), &applied()),
+        reference.update(&clean_frame(5), &applied())
+    );
+}
+
+#[test]
 fn a_non_finite_command_is_an_error_naming_the_field() {
     let model = pepper();
     let mut observer = Observer::new(&model, ObserverSettings::default()).unwrap();
