@@ -138,3 +138,36 @@ fn a_missing_urdf_names_the_file() {
         "{err}"
     );
 }
+
+#[test]
+fn a_lifted_wheel_reads_its_commanded_speed() {
+    // An 80 N forward push lifts the back wheel; while it is in the air it
+    // reads its command (1.5 rad/s), on the ground its rim speed.
+    let settings = SimSettings {
+        pushes: vec![omnimpc_sim::Push {
+            force_n: 80.0,
+            duration_s: 0.2,
+            height_m: 0.9,
+            direction_deg: 0.0,
+            start_s: 0.1,
+            ramp_s: 0.0,
+        }],
+        ..SimSettings::default()
+    };
+    let mut sim = PepperSim::from_urdf_file(URDF, settings).unwrap();
+    let mut airborne_cycles = 0;
+    for _ in 0..60 {
+        sim.write_commands(&CommandFrame {
+            wheel_speed_targets_rad_s: [0.0, 0.0, 1.5],
+            ..CommandFrame::default()
+        })
+        .unwrap();
+        let truth = sim.ground_truth();
+        let reading = sim.read_sensors().unwrap().wheel_speeds_rad_s[2];
+        if !truth.wheels_touching[2] {
+            airborne_cycles += 1;
+            assert_eq!(reading, 1.5);
+        }
+    }
+    assert!(airborne_cycles > 5, "the back wheel barely lifted");
+}
