@@ -4,7 +4,9 @@
 
 use omnimpc_model::{ControllerConfig, RobotModel};
 use omnimpc_qp_formulation::scenario::{Cycle, Scenario, run_scenario};
-use omnimpc_qp_formulation::{ActiveSetSolver, PlanSample, QpSolver};
+use omnimpc_qp_formulation::{
+    ActiveSetSolver, MpcProblem, MpcState, Plan, PlanSample, ProblemKind, QpSolver, Reference,
+};
 
 fn active_set() -> Box<dyn QpSolver> {
     Box::new(ActiveSetSolver::default())
@@ -14,10 +16,14 @@ fn active_set() -> Box<dyn QpSolver> {
 /// planned masses, expressed in the planned base yaw frame relative to the
 /// planned base mass, must satisfy the shrunk triangle's rows.
 fn assert_cop_inside(model: &RobotModel, cycle: &Cycle<'_>, tolerance_m: f64) -> f64 {
+    cop_margin(model, cycle.plan, cycle.state.gravity_m_s2, cycle.index, tolerance_m)
+}
+
+fn cop_margin(model: &RobotModel, plan: &Plan, gravity: [f64; 3], index: usize, tolerance_m: f64) -> f64 {
     let triangle = model.support_triangle();
     let mut worst = f64::INFINITY;
-    for (k, s) in cycle.plan.samples.iter().enumerate() {
-        let d = cop_of(model, s, cycle.state.gravity_m_s2);
+    for (k, s) in plan.samples.iter().enumerate() {
+        let d = cop_of(model, s, gravity);
         let b = s.masses[0].position_m;
         let (sn, cs) = s.yaw_rad.sin_cos();
         let rel = [
@@ -26,9 +32,7 @@ fn assert_cop_inside(model: &RobotModel, cycle: &Cycle<'_>, tolerance_m: f64) ->
         ];
         assert!(
             triangle.contains(rel, tolerance_m),
-            "cycle {} ({:.2} s) sample {k}: CoP {rel:?} outside the shrunk triangle",
-            cycle.index,
-            cycle.time_s
+            "cycle {index} sample {k}: CoP {rel:?} outside the shrunk triangle"
         );
         for e in triangle.edges() {
             let (n, bound) = e.inside_row();
@@ -41,8 +45,12 @@ fn assert_cop_inside(model: &RobotModel, cycle: &Cycle<'_>, tolerance_m: f64) ->
 /// The planned wheel speeds (model's omniwheel map of the base frame
 /// origin's twist) stay within the limit at every sample.
 fn assert_wheel_speeds(model: &RobotModel, config: &ControllerConfig, cycle: &Cycle<'_>) {
+    wheel_speeds_within(model, config, cycle.plan, cycle.index);
+}
+
+fn wheel_speeds_within(model: &RobotModel, config: &ControllerConfig, plan: &Plan, index: usize) {
     let r = model.base_mass_position_m();
-    for (k, s) in cycle.plan.samples.iter().enumerate() {
+    for (k, s) in plan.samples.iter().enumerate() {
         let v = s.masses[0].velocity_m_s;
         let (sn, cs) = s.yaw_rad.sin_cos();
         let vb = [cs * v[0] + sn * v[1], -sn * v[0] + cs * v[1]];
@@ -55,8 +63,7 @@ fn assert_wheel_speeds(model: &RobotModel, config: &ControllerConfig, cycle: &Cy
         for w in model.omniwheel.wheel_speeds(&twist) {
             assert!(
                 w.abs() <= config.limits.wheel_speed_rad_s + 1e-6,
-                "cycle {} sample {k}: wheel speed {w} rad/s",
-                cycle.index
+                "cycle {index} sample {k}: wheel speed {w} rad/s"
             );
         }
     }
@@ -225,4 +232,48 @@ fn clarabel_and_active_set_agree_on_the_ramp_qps() {
     })
     .unwrap();
     assert_eq!(compared, 20);
+}
+
+#[test]
+fn turning_rotates_the_rows_with_the_planned_yaw() {
+    let model = RobotModel::pepper().unwrap();
+    let config = ControllerConfig::default();
+    let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
+    let mut solver = ActiveSetSolver::default();
+    let mut plan = problem.new_plan();
+    let mut state = MpcState::at_rest(&model, [1.0, 2.0], 0.7);
+    let reference = Reference {
+        velocity_m_s: [0.3, 0.0],
+        yaw_rate_rad_s: 0.8,
+        position_m: None,
+    };
+    let mut rebuilds = Vec::new();
+    let mut max_yaw_acceleration: f64 = 0.0;
+    for cycle in 0..300 {
+        problem.update(&state, &reference).unwrap();
+        if problem.constraints_changed() {
+            solver.prepare(problem.qp()).unwrap();
+            rebuilds.push(cycle);
+        }
+        solver.solve(problem.qp()).unwrap();
+        problem.decode(solver.solution(), &state, &mut plan).unwrap();
+        cop_margin(&model, &plan, state.gravity_m_s2, cycle, 1e-6);
+        wheel_speeds_within(&model, &config, &plan, cycle);
+        assert!(plan.slacks.max() < 1e-7, "cycle {cycle}: {:?}", plan.slacks);
+        let previous_rate = state.yaw_rate_rad_s;
+        state.clone_from(&plan.next_state);
+        max_yaw_acceleration = max_yaw_acceleration.max((state.yaw_rate_rad_s - previous_rate).abs() / 0.01);
+    }
+    // forward velocity in the base frame tracks 0.3 m/s while turning
+    let v = state.masses[0].velocity_m_s;
+    let (s, c) = state.yaw_rad.sin_cos();
+    let forward = c * v[0] + s * v[1];
+    println!("turning: yaw rate {:.3} rad/s, forward {forward:.3} m/s, C rebuilt at cycles {rebuilds:?}", state.yaw_rate_rad_s);
+    assert!((state.yaw_rate_rad_s - 0.8).abs() < 1e-9);
+    assert!(max_yaw_acceleration <= config.limits.yaw_acceleration_rad_s2 + 1e-9);
+    assert!((forward - 0.3).abs() < 0.02, "forward velocity {forward}");
+    // C changes while the yaw rate ramps up, then stays constant at the
+    // constant rate (no rebuild in the last 2 s)
+    let last = *rebuilds.last().unwrap();
+    assert!(rebuilds.len() >= 2 && last < 100, "rebuilds at {rebuilds:?}");
 }

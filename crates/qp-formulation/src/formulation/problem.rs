@@ -1192,3 +1192,103 @@ impl MpcProblem {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formulation::types::TiltState;
+
+    fn setup(kind: ProblemKind) -> (RobotModel, MpcProblem) {
+        let model = RobotModel::pepper().unwrap();
+        let problem = MpcProblem::new(&model, &ControllerConfig::default(), kind, model.flat_gravity()).unwrap();
+        (model, problem)
+    }
+
+    #[test]
+    fn dimensions_follow_the_layout() {
+        let (_, p) = setup(ProblemKind::Balanced);
+        let n = 16;
+        assert_eq!(p.jerk_variables(), 4 * n);
+        // 4N jerks + N support slacks + 4 shared slacks
+        assert_eq!(p.qp().n(), 4 * n + n + 4);
+        // per sample: 3 CoP + 8 + 8 polygon sides + 6 wheel + 4 body rows
+        assert_eq!(p.qp().m(), n * (3 + 8 + 8 + 6 + 4));
+        assert_eq!(p.jerk_index(1, 1, 3), 3 * n + 3);
+        let h = &p.qp().hessian;
+        for i in 0..h.nrows() {
+            assert!(h[(i, i)] > 0.0);
+            for j in 0..i {
+                assert_eq!(h[(i, j)], h[(j, i)]);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_inputs_are_typed_errors() {
+        let (model, mut p) = setup(ProblemKind::Balanced);
+        let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+        let reference = Reference::default();
+        state.masses[1].velocity_m_s[0] = f64::NAN;
+        assert!(matches!(p.update(&state, &reference), Err(FormulationError::InvalidInput { .. })));
+        let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+        state.gravity_m_s2 = [0.0, 0.0, 9.81];
+        assert!(matches!(p.update(&state, &reference), Err(FormulationError::InvalidInput { .. })));
+        let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+        state.masses.pop();
+        assert!(matches!(p.update(&state, &reference), Err(FormulationError::InvalidInput { .. })));
+        let state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+        p.update(&state, &reference).unwrap();
+        let mut plan = p.new_plan();
+        assert!(matches!(
+            p.decode(&[0.0; 3], &state, &mut plan),
+            Err(FormulationError::SolutionLength { .. })
+        ));
+    }
+
+    #[test]
+    fn tilt_problems_check_edge_impact_and_state() {
+        let model = RobotModel::pepper().unwrap();
+        let config = ControllerConfig::default();
+        let g = model.flat_gravity();
+        let kind = |lifted_wheel, impact_step| ProblemKind::TiltRecovery {
+            lifted_wheel,
+            impact_step,
+        };
+        assert!(matches!(
+            MpcProblem::new(&model, &config, kind(0, 0), g),
+            Err(FormulationError::ImpactStep { .. })
+        ));
+        assert!(matches!(
+            MpcProblem::new(&model, &config, kind(0, 17), g),
+            Err(FormulationError::ImpactStep { .. })
+        ));
+        assert!(matches!(
+            MpcProblem::new(&model, &config, kind(5, 3), g),
+            Err(FormulationError::UnknownEdge(5))
+        ));
+        let mut p = MpcProblem::new(&model, &config, kind(1, 4), g).unwrap();
+        let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+        assert!(matches!(
+            p.update(&state, &Reference::default()),
+            Err(FormulationError::TiltStateMismatch { expected: 1, got: None })
+        ));
+        state.tilt = Some(TiltState {
+            lifted_wheel: 2,
+            angle_rad: 0.01,
+            rate_rad_s: 0.0,
+        });
+        assert!(matches!(
+            p.update(&state, &Reference::default()),
+            Err(FormulationError::TiltStateMismatch { .. })
+        ));
+        state.tilt = Some(TiltState {
+            lifted_wheel: 1,
+            angle_rad: 0.01,
+            rate_rad_s: 0.0,
+        });
+        p.update(&state, &Reference::default()).unwrap();
+        // rows: 4 x (psi >= 0) + 1 terminal + 12 x 3 CoP, plus the limits
+        let per_sample_limits = 8 + 8 + 6 + 4;
+        assert_eq!(p.qp().m(), 4 + 1 + 12 * 3 + 16 * per_sample_limits);
+    }
+}
