@@ -347,3 +347,79 @@ pub trait QpSolver {
     /// Forget the warm start: the next solve starts cold.
     fn reset_warm_start(&mut self);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> DenseQp {
+        let mut qp = DenseQp::zeros(2, 2);
+        qp.hessian = Mat::from_fn(2, 2, |i, j| [[2.0, 0.5], [0.5, 1.0]][i][j]);
+        qp.gradient = vec![-1.0, 0.1 + 0.2];
+        qp.constraints = Mat::from_fn(2, 2, |i, j| [[1.0, -1.0], [0.3, 0.7]][i][j]);
+        qp.lower = vec![f64::NEG_INFINITY, -2.0];
+        qp.upper = vec![1.0, f64::INFINITY];
+        qp
+    }
+
+    #[test]
+    fn json_round_trip_is_exact_with_null_infinities() {
+        let qp = sample();
+        let text = qp.to_json_string().unwrap();
+        assert!(text.contains("null"));
+        let back = DenseQp::from_json_str(&text).unwrap();
+        assert_eq!(back.gradient, qp.gradient); // bit-exact (float_roundtrip)
+        assert_eq!(back.lower, qp.lower);
+        assert_eq!(back.upper, qp.upper);
+        for i in 0..2 {
+            for j in 0..2 {
+                assert_eq!(back.hessian[(i, j)], qp.hessian[(i, j)]);
+                assert_eq!(back.constraints[(i, j)], qp.constraints[(i, j)]);
+            }
+        }
+        assert!(back.bounds_lower.iter().all(|v| *v == f64::NEG_INFINITY));
+    }
+
+    #[test]
+    fn json_export_turns_finite_bounds_into_unit_rows() {
+        let mut qp = sample();
+        qp.bounds_upper[1] = 3.0;
+        let back = DenseQp::from_json_str(&qp.to_json_string().unwrap()).unwrap();
+        assert_eq!(back.m(), 3);
+        assert_eq!(back.constraints[(2, 0)], 0.0);
+        assert_eq!(back.constraints[(2, 1)], 1.0);
+        assert_eq!(back.upper[2], 3.0);
+        assert_eq!(back.lower[2], f64::NEG_INFINITY);
+        // same objective everywhere
+        assert_eq!(back.objective(&[0.3, -0.2]), qp.objective(&[0.3, -0.2]));
+    }
+
+    #[test]
+    fn json_errors_name_the_field() {
+        let e = DenseQp::from_json_str(
+            r#"{"n":2,"m":0,"H":[1.0,0.0,0.0],"g":[0.0,0.0],"C":[],"l":[],"u":[]}"#,
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("\"H\" has 3 entries, expected 4"),
+            "{e}"
+        );
+        let e =
+            DenseQp::from_json_str(r#"{"n":1,"m":0,"H":[1],"g":[0],"C":[],"l":[],"u":[],"x":1}"#)
+                .unwrap_err();
+        assert!(matches!(e, QpError::Json { .. }));
+        assert!(DenseQp::from_json_str("not json").is_err());
+    }
+
+    #[test]
+    fn check_reports_dimension_and_nan_errors() {
+        let mut qp = sample();
+        assert!(qp.check("t").is_ok());
+        qp.gradient[1] = f64::NAN;
+        let e = qp.check("t").unwrap_err();
+        assert!(e.to_string().contains("gradient[1]"), "{e}");
+        let mut qp = sample();
+        qp.upper.pop();
+        assert!(matches!(qp.check("t"), Err(QpError::InvalidData { .. })));
+    }
+}
