@@ -64,7 +64,6 @@ pub(crate) fn lean_of_up(up: [f64; 3]) -> [f64; 2] {
     [-up[0] / horizontal * angle, -up[1] / horizontal * angle]
 }
 
-#[cfg(test)]
 /// The world's up direction in the base frame for a lean vector (inverse of [`lean_of_up`]).
 pub(crate) fn up_of_lean(lean: [f64; 2]) -> [f64; 3] {
     let angle = (lean[0] * lean[0] + lean[1] * lean[1]).sqrt();
@@ -126,17 +125,22 @@ impl InclinationFilter {
         self.slope_lean_world
     }
 
-    /// Restart from a specific force reading (`None`: level), the gyro reading
-    /// (`None`: zero) and either a known slope lean (world frame) or the reading's own.
+    /// Restart from the gyro reading (`None`: zero) and either a known slope
+    /// lean (world frame) or the specific force reading's own inclination. The
+    /// attitude is the known slope's when `attitude_from_slope` (the robot is
+    /// then assumed on its three wheels: one noisy accelerometer sample must not
+    /// look like a tilt), else the reading's (`None`: level).
     pub(crate) fn initialize(
         &mut self,
         specific_force: Option<[f64; 3]>,
         gyro: Option<[f64; 3]>,
         slope_lean_world: Option<[f64; 2]>,
+        attitude_from_slope: bool,
         yaw_rad: f64,
     ) {
-        self.up = match specific_force {
-            Some(f) if norm(f) > 1e-6 => {
+        self.up = match (slope_lean_world, specific_force) {
+            (Some(slope), _) if attitude_from_slope => up_of_lean(rotate(slope, -yaw_rad)),
+            (_, Some(f)) if norm(f) > 1e-6 => {
                 let n = norm(f);
                 [f[0] / n, f[1] / n, f[2] / n]
             }

@@ -325,14 +325,21 @@ impl Observer {
                     self.base[k] = [b[k], vb[k], 0.0];
                     self.body_offset[k] = [r[k], vr[k], 0.0];
                 }
-                // After a gap the slope learnt so far is kept.
-                let slope = self
-                    .pending_slope_lean
-                    .take()
-                    .or_else(|| self.started.then(|| self.inclination.slope_lean_world()));
+                // A slope given by `reset` also gives the attitude (three wheels
+                // on the ground); after a gap the slope learnt so far is kept and
+                // the attitude comes from the accelerometer.
+                let known = self.pending_slope_lean.take();
+                let attitude_from_slope = known.is_some();
+                let slope =
+                    known.or_else(|| self.started.then(|| self.inclination.slope_lean_world()));
                 self.started = true;
-                self.inclination
-                    .initialize(accelerometer, gyroscope, slope, self.pose.yaw_rad);
+                self.inclination.initialize(
+                    accelerometer,
+                    gyroscope,
+                    slope,
+                    attitude_from_slope,
+                    self.pose.yaw_rad,
+                );
                 inclination = self.inclination.current(self.pose.yaw_rad);
             }
             Some(dt) => {

@@ -27,9 +27,10 @@ pub struct ObserverReset {
     /// Yaw of the base in the world frame, rad.
     pub yaw_rad: f64,
     /// The ground slope, if known: `(inclination_rad, downhill_heading_rad)`
-    /// with the heading in the world frame. `None`: the first accepted
-    /// accelerometer reading's inclination is taken as the slope (the robot is
-    /// assumed to stand on three wheels when the observer starts).
+    /// with the heading in the world frame; the base's initial inclination is
+    /// then this slope. `None`: the first accepted accelerometer reading's
+    /// inclination is taken as the slope. Either way the robot is assumed to
+    /// stand on its three wheels when the observer (re)starts.
     pub slope: Option<(f64, f64)>,
 }
 

@@ -82,11 +82,10 @@ fn static_robot_on_a_five_degree_slope_learns_the_slope() {
         seconds: 30.0,
     };
     let run = run(&model, ObserverSettings::default(), &scenario);
-    let (_, first) = run[1];
-    assert!(
-        first.tilt.is_some(),
-        "at first the unexplained inclination is seen as tilt"
-    );
+    // The reset says flat: at first the accelerometer's unexplained
+    // inclination is seen as a tilt (after 0.5 s, 63 % of it is in the attitude).
+    let (_, first) = run[50];
+    assert!(first.tilt.is_some(), "{first:?}");
     let (_, s) = *run.last().unwrap();
     assert!(
         (s.slope.inclination_rad - inclination).abs() < deg(0.05),
@@ -417,4 +416,41 @@ fn a_slow_push_is_absorbed_into_the_slope() {
             .tilt
             .is_some_and(|t| (t.angle_rad - psi_fast).abs() < deg(0.5))
     );
+}
+
+#[test]
+fn imu_noise_neither_fakes_a_tilt_nor_moves_the_slope() {
+    // Standing still on a 3° slope for 60 s with accelerometer noise 0.05 m/s²
+    // and gyro noise 0.005 rad/s per axis (white, per sample): no tilt may be
+    // reported (a false push) and the slope stays within 0.1°.
+    let model = pepper();
+    let slope = (deg(3.0), deg(-30.0));
+    let mut observer = Observer::new(&model, ObserverSettings::default()).unwrap();
+    observer.reset(&ObserverReset {
+        slope: Some(slope),
+        ..ObserverReset::default()
+    });
+    let pose = move |_t: f64| base_pose(slope, [0.0; 2], 0.0, [0.0; 2], [1.0, 0.0], 0.0);
+    let mut noise = common::Gaussian::new(11);
+    let mut worst_tilt = 0.0f64;
+    for k in 0..6000u64 {
+        let (accel, gyro) = imu_reading(&pose, k as f64 * PERIOD_S, model.gravity_m_s2);
+        let accel = accel.map(|a| a + 0.05 * noise.sample());
+        let gyro = gyro.map(|w| w + 0.005 * noise.sample());
+        let s = observer
+            .update(
+                &frame(k, [0.0; 3], [0.0; 3], accel, gyro),
+                &AppliedCommand::default(),
+            )
+            .unwrap();
+        assert!(s.tilt.is_none(), "frame {k}: false tilt {:?}", s.tilt);
+        assert!(
+            (s.slope.inclination_rad - slope.0).abs() < deg(0.1),
+            "frame {k}"
+        );
+        let lean = s.diagnostics.tilt_lean_rad;
+        worst_tilt = worst_tilt.max(lean[0].hypot(lean[1]));
+    }
+    // The noise did reach the estimate (the test is not vacuous).
+    assert!(worst_tilt > 1e-5, "{worst_tilt}");
 }
