@@ -13,7 +13,7 @@
 //! Run: `cargo bench -p omnimpc-qp-formulation --bench solver -- --measurement-time 3 --warm-up-time 1`
 
 #[path = "../tests/solver_mpc_like.rs"]
-#[allow(dead_code, clippy::duplicate_mod)]
+#[allow(clippy::duplicate_mod)]
 mod mpc_like;
 
 use std::hint::black_box;

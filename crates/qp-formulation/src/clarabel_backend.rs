@@ -103,6 +103,7 @@ fn sides(lower: f64, upper: f64) -> Sides {
 }
 
 /// The clarabel backend (see the module documentation).
+#[derive(Default)]
 pub struct ClarabelSolver {
     settings: ClarabelSettings,
     n: usize,
@@ -265,24 +266,6 @@ impl ClarabelSolver {
             })?;
         self.solver = Some(solver);
         Ok(())
-    }
-}
-
-impl Default for ClarabelSolver {
-    fn default() -> Self {
-        Self {
-            settings: ClarabelSettings::default(),
-            n: 0,
-            m: 0,
-            p: None,
-            pattern: Vec::new(),
-            solver: None,
-            q: Vec::new(),
-            b: Vec::new(),
-            rows: Vec::new(),
-            x: Vec::new(),
-            prepared: false,
-        }
     }
 }
 

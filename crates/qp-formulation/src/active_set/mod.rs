@@ -175,6 +175,7 @@ struct Active {
 }
 
 /// The dense dual active-set solver (see the module documentation).
+#[derive(Default)]
 pub struct ActiveSetSolver {
     settings: ActiveSetSettings,
     prepared: bool,
@@ -213,39 +214,6 @@ pub struct ActiveSetSolver {
     multipliers: Vec<f64>,
     warm: bool,
     warm_solves: usize,
-}
-
-impl Default for ActiveSetSolver {
-    fn default() -> Self {
-        Self {
-            settings: ActiveSetSettings::default(),
-            prepared: false,
-            n: 0,
-            m: 0,
-            j0: Vec::new(),
-            jt: Vec::new(),
-            r: Vec::new(),
-            c: Vec::new(),
-            inv_norm: Vec::new(),
-            active: Vec::new(),
-            lambda: Vec::new(),
-            q: 0,
-            state: Vec::new(),
-            skipped: Vec::new(),
-            n_skipped: 0,
-            x: Vec::new(),
-            cx: Vec::new(),
-            d: Vec::new(),
-            z: Vec::new(),
-            rv: Vec::new(),
-            w: Vec::new(),
-            y: Vec::new(),
-            b_a: Vec::new(),
-            multipliers: Vec::new(),
-            warm: false,
-            warm_solves: 0,
-        }
-    }
 }
 
 /// How a solve ended inside the iteration (before mapping to [`QpError`]).
