@@ -6,6 +6,7 @@
 use clap::{Parser, Subcommand};
 
 mod model;
+mod qp_export;
 mod sim;
 
 /// omnimpc tasks.
@@ -24,6 +25,8 @@ struct Cli {
 enum Command {
     /// Print the reduced model derived from the URDF (masses, heights, wheels, edges).
     Model(model::Args),
+    /// Run a scripted MPC scenario (ramp, infeasible, slope, tilt, all) and export each cycle's QP and solution as JSON.
+    QpExport(qp_export::Args),
     /// Run open-loop scenarios on the simulated Pepper (stand, stand-slope5, drive, push, all).
     Sim(sim::Args),
 }
@@ -32,6 +35,7 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model(args) => model::run(&args),
+        Command::QpExport(args) => qp_export::run(&args),
         Command::Sim(args) => sim::run(&args),
     };
     match result {
