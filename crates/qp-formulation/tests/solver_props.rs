@@ -21,8 +21,8 @@
 //!
 //! Known limit (see docs/solver.md): with nearly parallel rows at relative
 //! angles of 1e-5 and below, active in a zero-slack wedge, multipliers reach
-//! 1e5..1e8 and warm and cold solves were seen to differ by up to ~1e-5
-//! relative in the objective; the tests use 1e-4.
+//! 1e5..1e8 and warm and cold solves were seen to differ by ~5e-6 relative
+//! in the objective (1e-5, 1e-6) and up to 6e-3 (1e-7); the tests use 1e-4.
 
 use faer::Mat;
 use omnimpc_qp_formulation::{
