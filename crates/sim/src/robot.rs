@@ -342,6 +342,11 @@ impl RobotDesc {
             let collider = &mut bodies[*body].colliders[pos];
             collider.role = ColliderRole::Wheel(i);
             let radius = collider.shape.as_ball().map(|b| b.radius).unwrap_or(0.0);
+            if !(radius > 0.0 && radius.is_finite()) {
+                return Err(content(format!(
+                    "wheel link `{wheel_link}` needs a sphere of positive radius (got {radius})"
+                )));
+            }
             if effort <= &0.0 {
                 return Err(content(format!(
                     "wheel joint `{}` needs a positive effort limit",
@@ -455,6 +460,18 @@ mod tests {
             assert!((wheel.radius_m - 0.07).abs() < 1e-12);
             assert!((wheel.torque_limit_n_m - 3.25).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn zero_wheel_radius_is_rejected() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/pepper.urdf");
+        let text = std::fs::read_to_string(path).unwrap();
+        let broken = text.replacen("<sphere radius=\"0.07\"/>", "<sphere radius=\"0\"/>", 1);
+        let err = RobotDesc::from_urdf_str(&broken, "r0.urdf")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.contains("r0.urdf") && err.contains("radius"), "{err}");
     }
 
     #[test]
