@@ -35,3 +35,20 @@ fn a_recorded_scenario_reads_back_bit_for_bit() {
     assert_eq!(read.log.sensor_frames, sensors);
     assert_eq!(read.log.command_frames, commands);
 }
+
+#[test]
+fn frames_of_every_scenario_pass_the_driver_boundary_checks() {
+    use omnimpc_hw_interface::SensorLimits;
+    let limits = SensorLimits::default();
+    for scenario in Scenario::ALL {
+        let mut sim = PepperSim::from_urdf_file(URDF, scenario.settings()).unwrap();
+        for _ in 0..200 {
+            let s = sim.read_sensors().unwrap();
+            if let Err(e) = s.validate(&limits) {
+                panic!("{} at {} ns: {e}", scenario.name(), s.timestamp_ns);
+            }
+            let c = scenario.command(sim.time_s(), s.timestamp_ns);
+            sim.write_commands(&c).unwrap();
+        }
+    }
+}
