@@ -41,7 +41,10 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
         Scenario::ALL.to_vec()
     } else {
         vec![Scenario::from_name(&args.scenario).ok_or_else(|| {
-            format!("unknown scenario {:?}: expected ramp, infeasible, slope, tilt or all", args.scenario)
+            format!(
+                "unknown scenario {:?}: expected ramp, infeasible, slope, tilt or all",
+                args.scenario
+            )
         })?]
     };
     if args.every == 0 {
@@ -58,7 +61,11 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
         }
     };
     if !matches!(args.solver.as_str(), "active-set" | "clarabel") {
-        return Err(format!("unknown solver {:?}: expected active-set or clarabel", args.solver).into());
+        return Err(format!(
+            "unknown solver {:?}: expected active-set or clarabel",
+            args.solver
+        )
+        .into());
     }
     for scenario in scenarios {
         let dir = args.out.join(scenario.name());
@@ -75,7 +82,8 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
             let result = QpRecord::to_json_string(c.qp, c.solution, c.kind.name())
                 .map_err(TaskError::from)
                 .and_then(|text| {
-                    std::fs::write(&path, text).map_err(|e| TaskError::from(format!("writing {}: {e}", path.display())))
+                    std::fs::write(&path, text)
+                        .map_err(|e| TaskError::from(format!("writing {}: {e}", path.display())))
                 });
             match result {
                 Ok(()) => written += 1,

@@ -28,4 +28,4 @@ pub use error::PredictionError;
 pub use expm::expm;
 pub use horizon::{CopPrediction, JerkPrediction};
 pub use jerk::{JerkIntegrator, integrate_jerk};
-pub use tilt::{TiltDiscretization, TiltPrediction};
+pub use tilt::{ContinuousTiltSystem, TiltDiscretization, TiltPrediction};

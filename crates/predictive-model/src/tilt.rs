@@ -21,6 +21,17 @@ use crate::condensed::{Condensed, check_period, check_steps};
 use crate::error::PredictionError;
 use crate::expm::expm;
 
+/// The continuous tilt-mode system `x' = A x + B u + constant * k`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContinuousTiltSystem {
+    /// `A_c` ((3n+2) x (3n+2)).
+    pub a: Mat<f64>,
+    /// `B_c` ((3n+2) x n): each jerk into its mass's acceleration row.
+    pub b: Mat<f64>,
+    /// `k_c` (3n+2): a unit constant term in the `psi''` row.
+    pub k: Vec<f64>,
+}
+
 /// Exact discretization `x_{k+1} = A x_k + B u_k + constant * k_unit` over one period.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TiltDiscretization {
@@ -53,9 +64,7 @@ impl TiltDiscretization {
     }
 
     /// The continuous system `(A_c, B_c, k_c)` of `model` (for a unit constant).
-    pub fn continuous(
-        model: &TiltModel,
-    ) -> Result<(Mat<f64>, Mat<f64>, Vec<f64>), PredictionError> {
+    pub fn continuous(model: &TiltModel) -> Result<ContinuousTiltSystem, PredictionError> {
         let n = model.position_gain.len();
         if n == 0 || model.acceleration_gain.len() != n {
             return Err(PredictionError::TiltModel(format!(
@@ -98,13 +107,17 @@ impl TiltDiscretization {
         a[(rate, angle)] = model.omega_sq;
         let mut k = vec![0.0; s];
         k[rate] = 1.0;
-        Ok((a, b, k))
+        Ok(ContinuousTiltSystem { a, b, k })
     }
 
     /// Discretize `model` over `period_s` with `expm([[A_c, B_c, k_c], [0, 0, 0]] T)`.
     pub fn new(model: &TiltModel, period_s: f64) -> Result<Self, PredictionError> {
         check_period("tilt discretization period", period_s)?;
-        let (ac, bc, kc) = Self::continuous(model)?;
+        let ContinuousTiltSystem {
+            a: ac,
+            b: bc,
+            k: kc,
+        } = Self::continuous(model)?;
         let n = bc.ncols();
         let s = ac.nrows();
         let big = s + n + 1;

@@ -27,7 +27,7 @@ fn derivative(model: &TiltModel, x: &[f64], jerks: &[f64], normal: [f64; 2]) -> 
 
 fn rk4(
     model: &TiltModel,
-    x: &mut Vec<f64>,
+    x: &mut [f64],
     jerks: &[f64],
     normal: [f64; 2],
     duration: f64,

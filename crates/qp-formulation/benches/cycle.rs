@@ -47,28 +47,40 @@ fn cycle(c: &mut Criterion) {
             ),
         ];
         for (name, mut solver) in solvers {
-            let mut problem = match MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()) {
-                Ok(p) => p,
-                Err(e) => panic!("problem: {e}"),
-            };
+            let mut problem =
+                match MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity())
+                {
+                    Ok(p) => p,
+                    Err(e) => panic!("problem: {e}"),
+                };
             let (s0, r0) = &sequence[0];
-            if let Err(e) = problem.update(s0, r0).map(|_| ()).and_then(|_| solver.prepare(problem.qp()).map_err(Into::into)) {
+            if let Err(e) = problem
+                .update(s0, r0)
+                .map(|_| ())
+                .and_then(|_| solver.prepare(problem.qp()).map_err(Into::into))
+            {
                 panic!("prepare: {e}");
             }
             let mut k = 0usize;
-            group.bench_function(BenchmarkId::new(name, format!("N={steps} n={} m={}", problem.qp().n(), problem.qp().m())), |b| {
-                b.iter(|| {
-                    let (state, reference) = &sequence[k % sequence.len()];
-                    k += 1;
-                    if let Err(e) = problem.update(state, reference) {
-                        panic!("update: {e}");
-                    }
-                    match solver.solve(problem.qp()) {
-                        Ok(info) => black_box(info.objective),
-                        Err(e) => panic!("solve: {e}"),
-                    }
-                })
-            });
+            group.bench_function(
+                BenchmarkId::new(
+                    name,
+                    format!("N={steps} n={} m={}", problem.qp().n(), problem.qp().m()),
+                ),
+                |b| {
+                    b.iter(|| {
+                        let (state, reference) = &sequence[k % sequence.len()];
+                        k += 1;
+                        if let Err(e) = problem.update(state, reference) {
+                            panic!("update: {e}");
+                        }
+                        match solver.solve(problem.qp()) {
+                            Ok(info) => black_box(info.objective),
+                            Err(e) => panic!("solve: {e}"),
+                        }
+                    })
+                },
+            );
         }
     }
     group.finish();

@@ -172,15 +172,15 @@ pub fn run_scenario(
                     Err(FormulationError::HorizonTooShort { .. }) => {
                         feasible = false;
                         (0..search.len())
-                        .min_by(|&a, &b| {
-                            let v = |i: usize| {
-                                search
-                                    .plan(i)
-                                    .map_or(f64::INFINITY, |p| p.slacks.terminal_tilt_rad)
-                            };
-                            v(a).total_cmp(&v(b))
-                        })
-                        .unwrap_or(0)
+                            .min_by(|&a, &b| {
+                                let v = |i: usize| {
+                                    search
+                                        .plan(i)
+                                        .map_or(f64::INFINITY, |p| p.slacks.terminal_tilt_rad)
+                                };
+                                v(a).total_cmp(&v(b))
+                            })
+                            .unwrap_or(0)
                     }
                     Err(e) => return Err(e),
                 };

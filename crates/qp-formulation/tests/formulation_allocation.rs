@@ -5,7 +5,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::{ActiveSetSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference};
+use omnimpc_qp_formulation::{
+    ActiveSetSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
+};
 
 struct Counting;
 
@@ -32,7 +34,8 @@ static GLOBAL: Counting = Counting;
 fn balanced_update_solve_decode_allocates_nothing() {
     let model = RobotModel::pepper().unwrap();
     let config = ControllerConfig::default();
-    let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
+    let mut problem =
+        MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
     let mut solver = ActiveSetSolver::default();
     let mut plan = problem.new_plan();
     let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.3);
@@ -47,9 +50,14 @@ fn balanced_update_solve_decode_allocates_nothing() {
     for cycle in 0..200 {
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         problem.update(&state, &reference).unwrap();
-        assert!(!problem.constraints_changed(), "cycle {cycle}: constant yaw plan must keep C");
+        assert!(
+            !problem.constraints_changed(),
+            "cycle {cycle}: constant yaw plan must keep C"
+        );
         solver.solve(problem.qp()).unwrap();
-        problem.decode(solver.solution(), &state, &mut plan).unwrap();
+        problem
+            .decode(solver.solution(), &state, &mut plan)
+            .unwrap();
         // (a derived `clone_from` allocates: copy the fields)
         state.masses.copy_from_slice(&plan.next_state.masses);
         state.yaw_rad = plan.next_state.yaw_rad;

@@ -16,10 +16,22 @@ fn active_set() -> Box<dyn QpSolver> {
 /// planned masses, expressed in the planned base yaw frame relative to the
 /// planned base mass, must satisfy the shrunk triangle's rows.
 fn assert_cop_inside(model: &RobotModel, cycle: &Cycle<'_>, tolerance_m: f64) -> f64 {
-    cop_margin(model, cycle.plan, cycle.state.gravity_m_s2, cycle.index, tolerance_m)
+    cop_margin(
+        model,
+        cycle.plan,
+        cycle.state.gravity_m_s2,
+        cycle.index,
+        tolerance_m,
+    )
 }
 
-fn cop_margin(model: &RobotModel, plan: &Plan, gravity: [f64; 3], index: usize, tolerance_m: f64) -> f64 {
+fn cop_margin(
+    model: &RobotModel,
+    plan: &Plan,
+    gravity: [f64; 3],
+    index: usize,
+    tolerance_m: f64,
+) -> f64 {
     let triangle = model.support_triangle();
     let mut worst = f64::INFINITY;
     for (k, s) in plan.samples.iter().enumerate() {
@@ -238,7 +250,8 @@ fn clarabel_and_active_set_agree_on_the_ramp_qps() {
 fn turning_rotates_the_rows_with_the_planned_yaw() {
     let model = RobotModel::pepper().unwrap();
     let config = ControllerConfig::default();
-    let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
+    let mut problem =
+        MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
     let mut solver = ActiveSetSolver::default();
     let mut plan = problem.new_plan();
     let mut state = MpcState::at_rest(&model, [1.0, 2.0], 0.7);
@@ -256,24 +269,33 @@ fn turning_rotates_the_rows_with_the_planned_yaw() {
             rebuilds.push(cycle);
         }
         solver.solve(problem.qp()).unwrap();
-        problem.decode(solver.solution(), &state, &mut plan).unwrap();
+        problem
+            .decode(solver.solution(), &state, &mut plan)
+            .unwrap();
         cop_margin(&model, &plan, state.gravity_m_s2, cycle, 1e-6);
         wheel_speeds_within(&model, &config, &plan, cycle);
         assert!(plan.slacks.max() < 1e-7, "cycle {cycle}: {:?}", plan.slacks);
         let previous_rate = state.yaw_rate_rad_s;
         state.clone_from(&plan.next_state);
-        max_yaw_acceleration = max_yaw_acceleration.max((state.yaw_rate_rad_s - previous_rate).abs() / 0.01);
+        max_yaw_acceleration =
+            max_yaw_acceleration.max((state.yaw_rate_rad_s - previous_rate).abs() / 0.01);
     }
     // forward velocity in the base frame tracks 0.3 m/s while turning
     let v = state.masses[0].velocity_m_s;
     let (s, c) = state.yaw_rad.sin_cos();
     let forward = c * v[0] + s * v[1];
-    println!("turning: yaw rate {:.3} rad/s, forward {forward:.3} m/s, C rebuilt at cycles {rebuilds:?}", state.yaw_rate_rad_s);
+    println!(
+        "turning: yaw rate {:.3} rad/s, forward {forward:.3} m/s, C rebuilt at cycles {rebuilds:?}",
+        state.yaw_rate_rad_s
+    );
     assert!((state.yaw_rate_rad_s - 0.8).abs() < 1e-9);
     assert!(max_yaw_acceleration <= config.limits.yaw_acceleration_rad_s2 + 1e-9);
     assert!((forward - 0.3).abs() < 0.02, "forward velocity {forward}");
     // C changes while the yaw rate ramps up, then stays constant at the
     // constant rate (no rebuild in the last 2 s)
     let last = *rebuilds.last().unwrap();
-    assert!(rebuilds.len() >= 2 && last < 100, "rebuilds at {rebuilds:?}");
+    assert!(
+        rebuilds.len() >= 2 && last < 100,
+        "rebuilds at {rebuilds:?}"
+    );
 }

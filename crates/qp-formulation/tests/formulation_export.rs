@@ -29,8 +29,15 @@ fn exported_records_solve_to_the_same_objective_with_the_other_solver() {
         let qp = &record.qp;
         // the exported solution satisfies the exported rows (bounds included)
         for i in 0..qp.m() {
-            let cx: f64 = (0..qp.n()).map(|j| qp.constraints[(i, j)] * record.x[j]).sum();
-            assert!(cx >= qp.lower[i] - 1e-7 && cx <= qp.upper[i] + 1e-7, "{scenario} cycle {index} row {i}: {cx} not in [{}, {}]", qp.lower[i], qp.upper[i]);
+            let cx: f64 = (0..qp.n())
+                .map(|j| qp.constraints[(i, j)] * record.x[j])
+                .sum();
+            assert!(
+                cx >= qp.lower[i] - 1e-7 && cx <= qp.upper[i] + 1e-7,
+                "{scenario} cycle {index} row {i}: {cx} not in [{}, {}]",
+                qp.lower[i],
+                qp.upper[i]
+            );
         }
         assert_eq!(record.objective, qp.objective(&record.x));
         clarabel.prepare(qp).unwrap();
@@ -41,5 +48,8 @@ fn exported_records_solve_to_the_same_objective_with_the_other_solver() {
             "{scenario} cycle {index}: active set {a} vs clarabel {b}"
         );
     }
-    assert!(modes.contains("balanced") && modes.contains("tilt_recovery") && modes.contains("landing"), "{modes:?}");
+    assert!(
+        modes.contains("balanced") && modes.contains("tilt_recovery") && modes.contains("landing"),
+        "{modes:?}"
+    );
 }

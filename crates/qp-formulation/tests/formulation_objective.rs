@@ -8,7 +8,14 @@ use omnimpc_qp_formulation::{MassState, MpcProblem, MpcState, ProblemKind, Refer
 use proptest::prelude::*;
 
 /// Direct cost (without slacks): velocity tracking, CoP centering, posture, jerk.
-fn direct_cost(model: &RobotModel, config: &ControllerConfig, state: &MpcState, reference: &Reference, jerks: &[f64], steps: usize) -> f64 {
+fn direct_cost(
+    model: &RobotModel,
+    config: &ControllerConfig,
+    state: &MpcState,
+    reference: &Reference,
+    jerks: &[f64],
+    steps: usize,
+) -> f64 {
     let w = &config.weights;
     let t = config.horizon.sampling_period_s;
     let integrator = JerkIntegrator::new(t);
@@ -19,7 +26,11 @@ fn direct_cost(model: &RobotModel, config: &ControllerConfig, state: &MpcState, 
         .map(|i| {
             let m = &state.masses[i / 2];
             let a = i % 2;
-            [m.position_m[a] - b0[a], m.velocity_m_s[a], m.acceleration_m_s2[a]]
+            [
+                m.position_m[a] - b0[a],
+                m.velocity_m_s[a],
+                m.acceleration_m_s2[a],
+            ]
         })
         .collect();
     let offsets = model.reference_offsets_m();
@@ -29,8 +40,12 @@ fn direct_cost(model: &RobotModel, config: &ControllerConfig, state: &MpcState, 
         for i in 0..2 * masses {
             x[i] = integrator.step(x[i], jerks[i * steps + k]);
         }
-        let p: Vec<[f64; 2]> = (0..masses).map(|j| [x[2 * j][0], x[2 * j + 1][0]]).collect();
-        let a: Vec<[f64; 2]> = (0..masses).map(|j| [x[2 * j][2], x[2 * j + 1][2]]).collect();
+        let p: Vec<[f64; 2]> = (0..masses)
+            .map(|j| [x[2 * j][0], x[2 * j + 1][0]])
+            .collect();
+        let a: Vec<[f64; 2]> = (0..masses)
+            .map(|j| [x[2 * j][2], x[2 * j + 1][2]])
+            .collect();
         let d = model.reduced.cop(&p, &a, state.gravity_m_s2).unwrap();
         for axis in 0..2 {
             let v = x[axis][1];

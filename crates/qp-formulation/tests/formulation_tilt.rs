@@ -135,12 +135,20 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
             max_psi = max_psi.max(t.angle_rad);
             let sl = c.plan.slacks;
             if c.recovery_feasible == Some(true) {
-                assert!(sl.terminal_tilt_rad.max(sl.negative_tilt_rad) <= RECOVERY_TOLERANCE_RAD, "cycle {}: {sl:?}", c.index);
+                assert!(
+                    sl.terminal_tilt_rad.max(sl.negative_tilt_rad) <= RECOVERY_TOLERANCE_RAD,
+                    "cycle {}: {sl:?}",
+                    c.index
+                );
             } else {
                 // Close to the impact (here below 2°, moving down) the impact
                 // can fall between samples, where no candidate impact time
                 // fits exactly: the least violating plan is used and counted.
-                assert!(t.angle_rad < 2f64.to_radians() && t.rate_rad_s < 0.0, "cycle {}: no recovery found for {t:?}", c.index);
+                assert!(
+                    t.angle_rad < 2f64.to_radians() && t.rate_rad_s < 0.0,
+                    "cycle {}: no recovery found for {t:?}",
+                    c.index
+                );
                 near_impact_fallbacks += 1;
             }
             // the body box is enforced at the samples (the executed state may
@@ -165,6 +173,9 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
     let landed = landed_at.expect("never landed");
     assert!(landed < 1.6, "landing only at {landed} s");
     assert_eq!(last_kind, ProblemKind::Landing);
-    assert!(max_body_slack < 0.005, "body box violated by {max_body_slack} m");
+    assert!(
+        max_body_slack < 0.005,
+        "body box violated by {max_body_slack} m"
+    );
     assert!(max_psi < 4f64.to_radians(), "tilt grew to {max_psi} rad");
 }

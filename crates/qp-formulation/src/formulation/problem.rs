@@ -1200,7 +1200,13 @@ mod tests {
 
     fn setup(kind: ProblemKind) -> (RobotModel, MpcProblem) {
         let model = RobotModel::pepper().unwrap();
-        let problem = MpcProblem::new(&model, &ControllerConfig::default(), kind, model.flat_gravity()).unwrap();
+        let problem = MpcProblem::new(
+            &model,
+            &ControllerConfig::default(),
+            kind,
+            model.flat_gravity(),
+        )
+        .unwrap();
         (model, problem)
     }
 
@@ -1229,13 +1235,22 @@ mod tests {
         let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
         let reference = Reference::default();
         state.masses[1].velocity_m_s[0] = f64::NAN;
-        assert!(matches!(p.update(&state, &reference), Err(FormulationError::InvalidInput { .. })));
+        assert!(matches!(
+            p.update(&state, &reference),
+            Err(FormulationError::InvalidInput { .. })
+        ));
         let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
         state.gravity_m_s2 = [0.0, 0.0, 9.81];
-        assert!(matches!(p.update(&state, &reference), Err(FormulationError::InvalidInput { .. })));
+        assert!(matches!(
+            p.update(&state, &reference),
+            Err(FormulationError::InvalidInput { .. })
+        ));
         let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
         state.masses.pop();
-        assert!(matches!(p.update(&state, &reference), Err(FormulationError::InvalidInput { .. })));
+        assert!(matches!(
+            p.update(&state, &reference),
+            Err(FormulationError::InvalidInput { .. })
+        ));
         let state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
         p.update(&state, &reference).unwrap();
         let mut plan = p.new_plan();
@@ -1270,7 +1285,10 @@ mod tests {
         let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
         assert!(matches!(
             p.update(&state, &Reference::default()),
-            Err(FormulationError::TiltStateMismatch { expected: 1, got: None })
+            Err(FormulationError::TiltStateMismatch {
+                expected: 1,
+                got: None
+            })
         ));
         state.tilt = Some(TiltState {
             lifted_wheel: 2,
