@@ -382,10 +382,9 @@ impl RobotDesc {
 
     /// Move every body frame to the body's centre of mass (same orientation).
     ///
-    /// rapier's reduced-coordinates multibody takes the free root joint's
-    /// linear velocity as that of the root's centre of mass; a root whose frame
-    /// origin is away from its centre of mass gets wrong dynamics (a 10 N
-    /// ground-level push tipped the robot over). Centring every body avoids it.
+    /// The plant then knows each body's CoM from its pose alone: the engine's
+    /// own mass properties are only valid after its first step, and the
+    /// plant needs CoMs before that (ground truth, moments of applied forces).
     fn recentre_bodies(&mut self) {
         let offsets: Vec<Vector> = self.bodies.iter().map(|b| b.mass.local_com).collect();
         for (i, body) in self.bodies.iter_mut().enumerate() {
