@@ -568,16 +568,6 @@ impl ActiveSetSolver {
                 let total = dot(&self.d, &self.d);
                 let outside = dot(&self.d[q..], &self.d[q..]);
                 let dependent = q >= n || outside <= dep_tol2 * total;
-                // z = J2 d2
-                self.z.fill(0.0);
-                if !dependent {
-                    for col in q..n {
-                        let coef = self.d[col];
-                        if coef != 0.0 {
-                            axpy(coef, &self.jt[col * n..(col + 1) * n], &mut self.z);
-                        }
-                    }
-                }
                 // r = R^{-1} d1
                 self.solve_r(true);
                 let r_max = self.rv[..q].iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -616,9 +606,10 @@ impl ActiveSetSolver {
                         self.settle(qp, iterations)?;
                         break;
                     }
-                    // Full step: x moves onto constraint p, which joins.
+                    // Full step: x moves onto constraint p, which joins; `settle`
+                    // recomputes x on the new working set, so the primal step
+                    // `x += t z` is not needed here.
                     let t = t2;
-                    axpy(t, &self.z, &mut self.x);
                     for pos in 0..q {
                         self.lambda[pos] -= t * self.rv[pos];
                     }
@@ -632,6 +623,14 @@ impl ActiveSetSolver {
                 // the blocking constraint k leaves.
                 let t = t1;
                 if !dependent {
+                    // x += t z with z = J2 d2
+                    self.z.fill(0.0);
+                    for col in q..n {
+                        let coef = self.d[col];
+                        if coef != 0.0 {
+                            axpy(coef, &self.jt[col * n..(col + 1) * n], &mut self.z);
+                        }
+                    }
                     axpy(t, &self.z, &mut self.x);
                 }
                 for pos in 0..q {
