@@ -119,6 +119,7 @@ pub struct ClarabelSolver {
     rows: Vec<f64>,
     x: Vec<f64>,
     prepared: bool,
+    setups: usize,
 }
 
 impl ClarabelSolver {
@@ -137,12 +138,19 @@ impl ClarabelSolver {
             rows: Vec::new(),
             x: Vec::new(),
             prepared: false,
+            setups: 0,
         })
     }
 
     /// The settings in use.
     pub fn settings(&self) -> &ClarabelSettings {
         &self.settings
+    }
+
+    /// How many times a clarabel solver was set up (once per `prepare`, plus
+    /// once per solve whose pattern of finite sides or equalities changed).
+    pub fn setups(&self) -> usize {
+        self.setups
     }
 
     fn clarabel_settings(&self) -> DefaultSettings<f64> {
@@ -265,6 +273,7 @@ impl ClarabelSolver {
                 detail: format!("setup failed: {e}"),
             })?;
         self.solver = Some(solver);
+        self.setups += 1;
         Ok(())
     }
 }
@@ -477,9 +486,11 @@ mod tests {
         s.prepare(&qp).unwrap();
         s.solve(&qp).unwrap();
         assert!((s.solution()[0] - 1.0).abs() < 1e-7);
-        // Same pattern (upper only): update path.
+        assert_eq!(s.setups(), 1);
+        // Same pattern (upper only): update path, no new setup.
         qp.upper = vec![-3.0];
         s.solve(&qp).unwrap();
+        assert_eq!(s.setups(), 1);
         // projection of (1,-2) onto x0+x1 = -3: (1,-2) - 0 * ... = (0, -3)
         assert!((s.solution()[0] - 0.0).abs() < 1e-6, "{:?}", s.solution());
         assert!((s.solution()[1] + 3.0).abs() < 1e-6);
@@ -487,6 +498,7 @@ mod tests {
         qp.lower = vec![1.0];
         qp.upper = vec![1.0];
         s.solve(&qp).unwrap();
+        assert_eq!(s.setups(), 2);
         assert!((s.solution()[0] - 2.0).abs() < 1e-6, "{:?}", s.solution());
         assert!((s.solution()[1] + 1.0).abs() < 1e-6);
     }
