@@ -357,6 +357,21 @@ mod tests {
     }
 
     #[test]
+    fn the_toml_in_docs_sim_md_is_the_defaults() {
+        let doc = include_str!("../../../docs/sim.md");
+        let start = doc.find("```toml\n").unwrap() + "```toml\n".len();
+        let end = start + doc[start..].find("```").unwrap();
+        let settings = SimSettings::from_toml_str(&doc[start..end]).unwrap();
+        assert_eq!(
+            settings,
+            SimSettings {
+                pushes: vec![Push::default()],
+                ..SimSettings::default()
+            }
+        );
+    }
+
+    #[test]
     fn slope_gravity_keeps_its_magnitude_and_pulls_downhill() {
         let settings = SimSettings {
             slope_pitch_deg: 5.0,
