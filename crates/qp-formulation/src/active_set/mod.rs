@@ -698,10 +698,18 @@ impl QpSolver for ActiveSetSolver {
         self.warm = false;
         qp.check(NAME)?;
         let (n, m) = (qp.n(), qp.m());
+        // H must be symmetric to 1e-10 of its largest entry; the Cholesky
+        // factorization reads the lower triangle.
+        let mut h_max = 0.0f64;
+        for j in 0..n {
+            for i in 0..n {
+                h_max = h_max.max(qp.hessian[(i, j)].abs());
+            }
+        }
         for i in 0..n {
             for j in 0..i {
                 let (a, b) = (qp.hessian[(i, j)], qp.hessian[(j, i)]);
-                if (a - b).abs() > 1e-12 * (1.0 + a.abs().max(b.abs())) {
+                if (a - b).abs() > 1e-10 * h_max {
                     return Err(QpError::InvalidData {
                         solver: NAME,
                         detail: format!("hessian is not symmetric at ({i}, {j}): {a} vs {b}"),
@@ -1032,6 +1040,9 @@ mod tests {
             s.solve(&qp),
             Err(QpError::IterationLimit { iterations: 2, .. })
         ));
+        let mut asym = qp.clone();
+        asym.hessian[(0, 1)] = 1e-3;
+        assert!(matches!(s.prepare(&asym), Err(QpError::InvalidData { .. })));
         let mut bad = qp.clone();
         bad.hessian[(2, 2)] = -1.0;
         assert!(matches!(s.prepare(&bad), Err(QpError::NotConvex { .. })));
