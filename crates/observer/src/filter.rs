@@ -44,6 +44,13 @@ impl FeedbackGains {
         }
     }
 
+    /// The same gains with the acceleration correction (the derivative gain of a
+    /// velocity-measured filter) scaled by `share` in [0, 1].
+    pub fn with_acceleration_share(mut self, share: f64) -> Self {
+        self.first_derivative *= share;
+        self
+    }
+
     /// Gains when the velocity is measured (the base through the wheel odometry).
     pub fn velocity_measured(alpha: f64) -> Self {
         let theta = (1.0 - alpha).max(0.0).sqrt();

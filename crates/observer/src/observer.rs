@@ -100,7 +100,8 @@ impl Observer {
             slope_freeze_rate_rad_s: settings.slope_freeze_rate_rad_s,
         };
         let mut observer = Self {
-            base_gains: FeedbackGains::velocity_measured(settings.base_velocity_feedback),
+            base_gains: FeedbackGains::velocity_measured(settings.base_velocity_feedback)
+                .with_acceleration_share(settings.base_acceleration_feedback),
             upper_body_gains: FeedbackGains::position_measured(
                 settings.upper_body_position_feedback,
             ),

@@ -39,6 +39,16 @@ pub struct ObserverSettings {
     /// absorbed within a few cycles (error time constant about 3 cycles, 30 ms
     /// at 10 ms). The seed (V.2.2) reports that the full sensor value is too noisy.
     pub base_velocity_feedback: f64,
+    /// Share, in [0, 1], of the critically damped acceleration correction that the
+    /// base velocity's innovation drives (1 = the full gain derived from
+    /// `base_velocity_feedback`, 0 = the base acceleration is the model's).
+    /// Default `0.0`: Pepper's base is velocity-servoed, so its acceleration is
+    /// the commanded one; feeding back an acceleration differentiated from the
+    /// wheel speeds closes a loop through the MPC's initial state (the command
+    /// follows the estimate, which follows the command's servo lag) that
+    /// overshot a 0.5 m/s stop by 0.48 m/s in closed loop on the simulator,
+    /// against 0.04 m/s without it (`docs/observer.md`).
+    pub base_acceleration_feedback: f64,
     /// Partial feedback of the upper-body position on the forward kinematics of
     /// the leg encoders, in (0, 1]. Default `0.5`, for the same reason as the
     /// base velocity: encoder quantisation and gear backlash.
@@ -106,6 +116,7 @@ impl Default for ObserverSettings {
         Self {
             base_position_feedback: 1.0,
             base_velocity_feedback: 0.5,
+            base_acceleration_feedback: 0.0,
             upper_body_position_feedback: 0.5,
             dead_band_m: [0.003, 0.003],
             accelerometer_time_constant_s: 0.5,
@@ -159,6 +170,12 @@ impl ObserverSettings {
                 "a partial-feedback factor in (0, 1]",
             )?;
         }
+        check(
+            "base_acceleration_feedback",
+            self.base_acceleration_feedback,
+            (0.0..=1.0).contains(&self.base_acceleration_feedback),
+            "a share in [0, 1]",
+        )?;
         for (field, v) in [
             ("dead_band_m[0]", self.dead_band_m[0]),
             ("dead_band_m[1]", self.dead_band_m[1]),

@@ -188,7 +188,10 @@ fn correct_jerk_from_the_exact_initial_state_is_exact() {
 #[test]
 fn unknown_initial_acceleration_is_learnt_from_the_feedback() {
     // a0_y = 0.1 m/s^2 but the observer starts at 0: correct jerk, the error decays.
+    // The base's acceleration correction is off by default (velocity-servoed
+    // base); these tests exercise the filter with it on.
     let no_dead_band = ObserverSettings {
+        base_acceleration_feedback: 1.0,
         dead_band_m: [0.0, 0.0],
         ..ObserverSettings::default()
     };
@@ -208,7 +211,10 @@ fn unknown_initial_acceleration_is_learnt_from_the_feedback() {
         TRAJECTORY.jerk,
         TRAJECTORY.jerk,
         3.0,
-        ObserverSettings::default(),
+        ObserverSettings {
+            base_acceleration_feedback: 1.0,
+            ..ObserverSettings::default()
+        },
     );
     let late = max_errors(&run_b, 1.5, body_offset());
     assert!(late[3] <= late[0] + 1e-12, "c - b exact: {late:?}");
@@ -220,9 +226,14 @@ fn unknown_initial_acceleration_is_learnt_from_the_feedback() {
 
 #[test]
 fn wrong_jerk_converges_to_the_closed_form_bias_under_feedback() {
+    // The base's acceleration correction is off by default (velocity-servoed
+    // base); the closed form below is that of the full critically damped filter.
     let dj = 0.5; // m/s^3 error on both axes
     let wrong = [TRAJECTORY.jerk[0] + dj, TRAJECTORY.jerk[1] + dj];
-    let settings = ObserverSettings::default();
+    let settings = ObserverSettings {
+        base_acceleration_feedback: 1.0,
+        ..ObserverSettings::default()
+    };
     let model = pepper();
     let observer = Observer::new(&model, settings.clone()).unwrap();
     let (base_gains, body_gains) = observer.feedback_gains();

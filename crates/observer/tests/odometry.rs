@@ -12,7 +12,13 @@ const LEVEL: [f64; 3] = [0.0, 0.0, 9.81];
 /// Run `steps` periods of a constant twist with wheel speeds `wheels(k)`.
 fn run(twist: BaseTwist, steps: u64, mut wheels: impl FnMut(u64) -> [f64; 3]) -> EstimatedState {
     let model = pepper();
-    let mut observer = Observer::new(&model, ObserverSettings::default()).unwrap();
+    // No planned jerk is applied here, so the base's (centripetal) acceleration
+    // on a circle is only known through the acceleration feedback: turn it on.
+    let settings = ObserverSettings {
+        base_acceleration_feedback: 1.0,
+        ..ObserverSettings::default()
+    };
+    let mut observer = Observer::new(&model, settings).unwrap();
     let applied = AppliedCommand {
         base_twist: twist,
         ..AppliedCommand::default()
