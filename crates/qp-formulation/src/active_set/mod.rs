@@ -1011,6 +1011,27 @@ mod tests {
     }
 
     #[test]
+    fn contradiction_below_the_infeasibility_tolerance_is_skipped() {
+        // x0 + x1 >= 2 and x0 + x1 <= 2 - gap, H = I, g = 0.
+        let make = |gap: f64| {
+            let mut qp = DenseQp::zeros(2, 2);
+            qp.hessian = Mat::identity(2, 2);
+            qp.constraints = Mat::from_fn(2, 2, |_, _| 1.0);
+            qp.lower = vec![2.0, f64::NEG_INFINITY];
+            qp.upper = vec![f64::INFINITY, 2.0 - gap];
+            qp
+        };
+        let gap = 1e-8 * 2f64.sqrt(); // scaled violation 1e-8 < 1e-6
+        let (s, r) = solve(&make(gap));
+        r.unwrap();
+        assert_eq!(s.skipped_constraints(), 1);
+        assert!((s.solution()[0] - 1.0).abs() < 1e-12);
+        let (s, r) = solve(&make(1e-3));
+        assert!(matches!(r, Err(QpError::Infeasible { .. })), "{r:?}");
+        assert_eq!(s.skipped_constraints(), 0);
+    }
+
+    #[test]
     fn duplicated_row_is_handled_by_the_dual_step() {
         // The same row three times (degenerate): x0 + x1 >= 2 with H = I, g = 0.
         let mut qp = DenseQp::zeros(2, 3);
