@@ -130,6 +130,7 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
     let mut max_cop_slack: f64 = 0.0;
     let mut near_impact_fallbacks = 0;
     let mut last_tilt_rate = 0.0;
+    let mut final_speed = f64::NAN;
     run_scenario(Scenario::Tilt, &model, &config, &mut active_set, &mut |c| {
         if let Some(t) = c.state.tilt {
             max_psi = max_psi.max(t.angle_rad);
@@ -163,6 +164,17 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
         if let Some(t) = c.state.tilt {
             last_tilt_rate = t.rate_rad_s;
         }
+        if c.kind == ProblemKind::Landing {
+            // landing keeps the CoP rows exactly (slack 0) at every sample
+            assert!(
+                c.plan.slacks.support < 1e-7,
+                "cycle {}: {:?}",
+                c.index,
+                c.plan.slacks
+            );
+            let v = c.plan.next_state.masses[0].velocity_m_s;
+            final_speed = v[0].hypot(v[1]);
+        }
         last_kind = c.kind;
     })
     .unwrap();
@@ -173,6 +185,11 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
     let landed = landed_at.expect("never landed");
     assert!(landed < 1.6, "landing only at {landed} s");
     assert_eq!(last_kind, ProblemKind::Landing);
+    println!("landing: base speed {final_speed:.4} m/s at the end");
+    assert!(
+        final_speed < 0.02,
+        "base still at {final_speed} m/s after landing"
+    );
     assert!(
         max_body_slack < 0.005,
         "body box violated by {max_body_slack} m"
