@@ -1130,21 +1130,24 @@ impl MpcProblem {
         plan.next_state.gravity_m_s2 = state.gravity_m_s2;
         plan.next_state.tilt = None;
         if let (Some(t), Some(tilt_state)) = (&self.tilt, state.tilt) {
-            let mut next = [0.0; 32];
-            let s = t.control_step.state_dimension();
-            let mut jerks = [0.0; 8];
-            if s <= next.len() && self.masses <= jerks.len() {
-                for (j, v) in jerks.iter_mut().enumerate().take(self.masses) {
-                    *v = t.model.edge.normal[0] * solution[self.var(j, 0, 0)]
-                        + t.model.edge.normal[1] * solution[self.var(j, 1, 0)];
+            // the two tilt rows of the exact one-period discretization
+            let d = &t.control_step;
+            let row = |r: usize| {
+                let mut v = t.constant * d.k_unit[r];
+                for (i, x) in t.x0.iter().enumerate() {
+                    v += d.a[(r, i)] * x;
                 }
-                t.control_step
-                    .step(&t.x0, &jerks[..self.masses], t.constant, &mut next[..s])?;
-                let mut next_tilt = tilt_state;
-                next_tilt.angle_rad = next[3 * self.masses];
-                next_tilt.rate_rad_s = next[3 * self.masses + 1];
-                plan.next_state.tilt = Some(next_tilt);
-            }
+                for j in 0..self.masses {
+                    let jerk = t.model.edge.normal[0] * solution[self.var(j, 0, 0)]
+                        + t.model.edge.normal[1] * solution[self.var(j, 1, 0)];
+                    v += d.b[(r, j)] * jerk;
+                }
+                v
+            };
+            let mut next_tilt = tilt_state;
+            next_tilt.angle_rad = row(d.angle_index());
+            next_tilt.rate_rad_s = row(d.rate_index());
+            plan.next_state.tilt = Some(next_tilt);
         }
         let sl = &self.slacks;
         let mut support: f64 = 0.0;
