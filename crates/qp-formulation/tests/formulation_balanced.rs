@@ -299,3 +299,37 @@ fn turning_rotates_the_rows_with_the_planned_yaw() {
         "rebuilds at {rebuilds:?}"
     );
 }
+
+#[test]
+fn position_tracking_brings_the_base_to_the_target() {
+    let model = RobotModel::pepper().unwrap();
+    let mut config = ControllerConfig::default();
+    config.weights.position_tracking = 1.0;
+    let mut problem =
+        MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
+    let mut solver = ActiveSetSolver::default();
+    let mut plan = problem.new_plan();
+    let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.5);
+    let target = [0.5, 0.2];
+    let reference = Reference {
+        velocity_m_s: [0.0, 0.0],
+        yaw_rate_rad_s: 0.0,
+        position_m: Some(target),
+    };
+    for cycle in 0..600 {
+        problem.update(&state, &reference).unwrap();
+        if problem.constraints_changed() {
+            solver.prepare(problem.qp()).unwrap();
+        }
+        solver.solve(problem.qp()).unwrap();
+        problem
+            .decode(solver.solution(), &state, &mut plan)
+            .unwrap();
+        cop_margin(&model, &plan, state.gravity_m_s2, cycle, 1e-6);
+        state.clone_from(&plan.next_state);
+    }
+    let b = state.masses[0].position_m;
+    let error = (b[0] - target[0]).hypot(b[1] - target[1]);
+    println!("position tracking: base at {b:?}, error {error:.4} m");
+    assert!(error < 0.02, "base at {b:?}, target {target:?}");
+}
