@@ -4,8 +4,8 @@
 
 use omnimpc_model::{ControllerConfig, RobotModel, gravity_on_slope};
 use omnimpc_qp_formulation::{
-    ActiveSetSolver, ClarabelSolver, MassState, MpcProblem, MpcState, ProblemKind, QpSolver,
-    Reference,
+    ActiveSetSettings, ActiveSetSolver, ClarabelSolver, MassState, MpcProblem, MpcState,
+    ProblemKind, QpSolver, Reference,
 };
 use proptest::prelude::*;
 
@@ -44,7 +44,9 @@ proptest! {
         let reference = Reference { velocity_m_s: [reference[0], reference[1]], yaw_rate_rad_s: reference[2], position_m: None };
         problem.update(&state, &reference).unwrap();
         let mut plan = problem.new_plan();
-        let mut active = ActiveSetSolver::default();
+        // A cold solve from a strongly disturbed state can need more than the
+        // default 1000 active-set changes (measured up to about 1200 here).
+        let mut active = ActiveSetSolver::new(ActiveSetSettings { max_iterations: 20_000, ..ActiveSetSettings::default() }).unwrap();
         active.prepare(problem.qp()).unwrap();
         let a = active.solve(problem.qp());
         prop_assert!(a.is_ok(), "active set: {:?}", a);
@@ -54,7 +56,11 @@ proptest! {
         clarabel.prepare(problem.qp()).unwrap();
         let c = clarabel.solve(problem.qp());
         prop_assert!(c.is_ok(), "clarabel: {:?}", c);
-        let (oa, oc) = (a.unwrap().objective, c.unwrap().objective);
+        let (ia, ic) = (a.unwrap(), c.unwrap());
+        if ia.iterations > 500 {
+            println!("cold active-set solve of a disturbed state: {} iterations", ia.iterations);
+        }
+        let (oa, oc) = (ia.objective, ic.objective);
         prop_assert!((oa - oc).abs() <= 1e-6 * oa.abs().max(oc.abs()).max(1.0), "{} vs {}", oa, oc);
     }
 }
