@@ -191,6 +191,8 @@ pub struct ActiveSetSolver {
     c: Vec<f64>,
     /// `1 / ||a_k||` per constraint (1 for zero rows and for bounds).
     inv_norm: Vec<f64>,
+    /// `1 / ||J' a_k||` per constraint (1 for zero rows).
+    inv_dual_norm: Vec<f64>,
     /// Working set, positions `0..q`.
     active: Vec<Active>,
     /// Multipliers of the working set, positions `0..q`.
@@ -508,10 +510,18 @@ impl ActiveSetSolver {
     }
 
     /// The most violated inactive constraint: `(index, side, scaled violation)`.
+    ///
+    /// A constraint counts as violated when its violation divided by `|a|`
+    /// exceeds `primal_tolerance`; among those the one with the largest
+    /// violation divided by `|J' a| = sqrt(a' H^{-1} a)` is chosen (the
+    /// largest increase of the dual objective for a full step from an empty
+    /// working set), which keeps the iteration count low when `H` is badly
+    /// scaled (heavily weighted slack variables next to lightly weighted
+    /// jerks).
     fn most_violated(&self, qp: &DenseQp) -> Option<(usize, f64, f64)> {
         let tol = self.settings.primal_tolerance;
         let mut best: Option<(usize, f64, f64)> = None;
-        let mut best_v = tol;
+        let mut best_score = 0.0;
         let n = self.n;
         for k in 0..n + self.m {
             if self.state[k] != 0 || self.skipped[k] {
@@ -520,15 +530,16 @@ impl ActiveSetSolver {
             let (l, u) = self.limits(qp, k);
             let v = if k < n { self.x[k] } else { self.cx[k - n] };
             let s = self.inv_norm[k];
-            let low = (l - v) * s;
-            if low > best_v {
-                best_v = low;
-                best = Some((k, 1.0, low));
+            let w = self.inv_dual_norm[k];
+            let low = l - v;
+            if low * s > tol && low * w > best_score {
+                best_score = low * w;
+                best = Some((k, 1.0, low * s));
             }
-            let up = (v - u) * s;
-            if up > best_v {
-                best_v = up;
-                best = Some((k, -1.0, up));
+            let up = v - u;
+            if up * s > tol && up * w > best_score {
+                best_score = up * w;
+                best = Some((k, -1.0, up * s));
             }
         }
         best
@@ -752,6 +763,31 @@ impl QpSolver for ActiveSetSolver {
             let norm = dot(&self.c[i * n..(i + 1) * n], &self.c[i * n..(i + 1) * n]).sqrt();
             if norm > 0.0 {
                 self.inv_norm[n + i] = 1.0 / norm;
+            }
+        }
+        // |J' a_k| = sqrt(a_k' H^{-1} a_k): bounds from the rows of J, rows
+        // from J' a (O(m n^2), once).
+        self.inv_dual_norm.clear();
+        self.inv_dual_norm.resize(n + m, 1.0);
+        for k in 0..n {
+            let mut sq = 0.0;
+            for col in 0..n {
+                let v = self.j0[col * n + k];
+                sq += v * v;
+            }
+            if sq > 0.0 {
+                self.inv_dual_norm[k] = 1.0 / sq.sqrt();
+            }
+        }
+        for i in 0..m {
+            let row = &self.c[i * n..(i + 1) * n];
+            let mut sq = 0.0;
+            for col in 0..n {
+                let v = dot(&self.j0[col * n..(col + 1) * n], row);
+                sq += v * v;
+            }
+            if sq > 0.0 {
+                self.inv_dual_norm[n + i] = 1.0 / sq.sqrt();
             }
         }
         self.n = n;
