@@ -50,8 +50,14 @@ pub struct ObserverSettings {
     /// against 0.04 m/s without it (`docs/observer.md`).
     pub base_acceleration_feedback: f64,
     /// Partial feedback of the upper-body position on the forward kinematics of
-    /// the leg encoders, in (0, 1]. Default `0.5`, for the same reason as the
-    /// base velocity: encoder quantisation and gear backlash.
+    /// the leg encoders, in (0, 1]. Default `0.05`: the leg joints are position
+    /// servos that follow the planned posture up to a steady error (gravity load,
+    /// backlash, encoder quantisation). Replanning each cycle from the full
+    /// measurement integrates that error: on a 5° slope the servos' 0.4 mm sag
+    /// per cycle ratcheted the body downhill until the robot rolled away in
+    /// closed loop on the simulator; at 0.05 the body leans uphill and holds
+    /// (`docs/observer.md`). The seed (V.2.2) reports the same: full feedback is
+    /// too noisy.
     pub upper_body_position_feedback: f64,
     /// Backlash dead band, m, per axis of the base frame (x forward, y left).
     /// The measured `c - b` goes through a play (backlash) operator of this
@@ -117,7 +123,7 @@ impl Default for ObserverSettings {
             base_position_feedback: 1.0,
             base_velocity_feedback: 0.5,
             base_acceleration_feedback: 0.0,
-            upper_body_position_feedback: 0.5,
+            upper_body_position_feedback: 0.05,
             dead_band_m: [0.003, 0.003],
             accelerometer_time_constant_s: 0.5,
             accelerometer_gate_m_s2: 2.0,

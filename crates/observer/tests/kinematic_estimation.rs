@@ -232,6 +232,7 @@ fn wrong_jerk_converges_to_the_closed_form_bias_under_feedback() {
     let wrong = [TRAJECTORY.jerk[0] + dj, TRAJECTORY.jerk[1] + dj];
     let settings = ObserverSettings {
         base_acceleration_feedback: 1.0,
+        upper_body_position_feedback: 0.5,
         ..ObserverSettings::default()
     };
     let model = pepper();

@@ -173,8 +173,14 @@ fn posture_changes_beyond_the_band_are_tracked_up_to_the_band() {
     let model = pepper();
     let q0 = [0.0, 0.0, 0.0];
     let q1 = [0.0, 0.15, 0.3]; // several centimetres of c - b
+    // An unplanned posture step (no jerk applied): with the default feedback
+    // (0.05, tuned for the closed loop) it settles in about 10 s; this test
+    // checks the play operator's bound with a faster filter.
     let run = run_posture(
-        ObserverSettings::default(),
+        ObserverSettings {
+            upper_body_position_feedback: 0.5,
+            ..ObserverSettings::default()
+        },
         0.0,
         |k| if k < 10 { q0 } else { q1 },
         300,
@@ -202,6 +208,7 @@ fn posture_changes_beyond_the_band_are_tracked_up_to_the_band() {
     let run = run_posture(
         ObserverSettings {
             dead_band_m: [0.0, 0.0],
+            upper_body_position_feedback: 0.5,
             ..ObserverSettings::default()
         },
         0.0,
