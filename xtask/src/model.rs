@@ -80,11 +80,17 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
     }
     println!("robot model from {}", out.source);
     println!("  total mass        {:8.4} kg", out.total_mass);
-    println!("  CoM               ({:.4}, {:.4}, {:.4}) m", out.com_x, out.com_y, out.com_height);
+    println!(
+        "  CoM               ({:.4}, {:.4}, {:.4}) m",
+        out.com_x, out.com_y, out.com_height
+    );
     println!("  wheel radius      {:8.4} m", out.wheel_radius);
     println!("\n  point masses          mass (kg)  height (m)   x (m)     y (m)");
     for m in &out.masses {
-        println!("  {:<20} {:9.4}  {:9.4}  {:8.4}  {:8.4}", m.name, m.mass, m.height, m.x, m.y);
+        println!(
+            "  {:<20} {:9.4}  {:9.4}  {:8.4}  {:8.4}",
+            m.name, m.mass, m.height, m.x, m.y
+        );
     }
     println!("\n  wheel      x (m)     y (m)   theta (deg)  d (m)   axle yaw (deg)");
     for w in &out.wheels {
@@ -131,10 +137,14 @@ fn describe(model: &RobotModel) -> ModelOut {
         .map(|e| {
             let tilt = TiltModel::new(&model.reduced, e, &offsets, gravity, model.tilt_inertia);
             EdgeOut {
-                wheels: [model.wheels[e.wheels[0]].name.clone(), model.wheels[e.wheels[1]].name.clone()],
+                wheels: [
+                    model.wheels[e.wheels[0]].name.clone(),
+                    model.wheels[e.wheels[1]].name.clone(),
+                ],
                 lifted_wheel: model.wheels[e.lifted_wheel].name.clone(),
                 omega: tilt.omega_rad_s(),
-                tip_angle_deg: TiltModel::static_tip_angle_rad(&model.reduced, e, &offsets).to_degrees(),
+                tip_angle_deg: TiltModel::static_tip_angle_rad(&model.reduced, e, &offsets)
+                    .to_degrees(),
                 margin_m: e.margin_m,
             }
         })

@@ -1,1 +1,25 @@
-//! The closed-loop controller pipeline of MATH.md section 12, configured from TOML, run against any hw-interface implementation.
+//! The closed-loop controller of omnimpc (MATH.md section 12): each cycle,
+//! sensors -> observer -> mode -> QP -> first sample -> wheel speeds and leg
+//! joint targets, with a defined fallback whenever something inside fails.
+//!
+//! - [`Controller`]: the pure algorithm, `step(&SensorFrame) -> CommandFrame`;
+//! - [`run`]: drives it against any [`omnimpc_hw_interface::RobotDriver`];
+//! - [`Config`]: the whole TOML configuration (`data/pepper.toml`).
+
+mod actuation;
+mod config;
+mod controller;
+mod course;
+mod diagnostics;
+mod error;
+mod runtime;
+mod safety;
+
+pub use actuation::{Actuation, ActuationReport};
+pub use config::{Config, SolverBackend, SolverSettings};
+pub use controller::{Clock, Controller};
+pub use course::{Course, CourseLeg, RateLimitedReference};
+pub use diagnostics::{CycleFault, DIAGNOSTICS_SCHEMA_NAME, Diagnostics, diagnostics_json_schema};
+pub use error::ControllerError;
+pub use runtime::{CycleRecord, run};
+pub use safety::{FallbackState, MotionSample, SafetySettings, decelerate};

@@ -1,0 +1,157 @@
+//! From the plan's first sample to actuator targets: base twist -> wheel speeds,
+//! body offset `c - b` -> leg joint targets (MATH.md section 12).
+
+use omnimpc_model::{BaseTwist, LegAngles, ModelError, RobotModel};
+
+/// What the actuation stage had to do to the requested motion.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ActuationReport {
+    /// Factor (<= 1) by which the wheel speeds were scaled to respect the wheel limit.
+    pub wheel_scale: f64,
+    /// The leg IK could not reach the target: the previous joint targets were held.
+    pub leg_ik_failed: bool,
+}
+
+/// Turns planned base velocities and body offsets into wheel and joint targets.
+#[derive(Clone, Debug)]
+pub struct Actuation {
+    model: RobotModel,
+    wheel_speed_limit_rad_s: f64,
+    last_leg_targets_rad: LegAngles,
+}
+
+impl Actuation {
+    /// For `model`, with the wheel speed limit `wheel_speed_limit_rad_s` (rad/s).
+    pub fn new(model: RobotModel, wheel_speed_limit_rad_s: f64) -> Self {
+        Self {
+            model,
+            wheel_speed_limit_rad_s,
+            last_leg_targets_rad: [0.0; 3],
+        }
+    }
+
+    /// The robot model used.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The twist of the ground frame's origin (base frame) for a base-mass
+    /// velocity `base_velocity_m_s` (world frame), yaw `yaw_rad` and yaw rate
+    /// `yaw_rate_rad_s`: `v_origin = v_b - w x r_b`, rotated into the base frame.
+    pub fn base_twist(
+        &self,
+        base_velocity_m_s: [f64; 2],
+        yaw_rad: f64,
+        yaw_rate_rad_s: f64,
+    ) -> BaseTwist {
+        let (s, c) = yaw_rad.sin_cos();
+        // Velocity of b in the base frame.
+        let vb = [
+            c * base_velocity_m_s[0] + s * base_velocity_m_s[1],
+            -s * base_velocity_m_s[0] + c * base_velocity_m_s[1],
+        ];
+        let r = self.model.base_mass_position_m();
+        BaseTwist {
+            vx_m_s: vb[0] + yaw_rate_rad_s * r[1],
+            vy_m_s: vb[1] - yaw_rate_rad_s * r[0],
+            wz_rad_s: yaw_rate_rad_s,
+        }
+    }
+
+    /// Wheel speed targets (rad/s, driver order) for `twist`, scaled down
+    /// uniformly (direction kept) if any wheel would exceed the limit. Returns
+    /// the speeds and the scale applied. Non-finite twists give zero speeds and
+    /// scale 0.
+    pub fn wheel_speeds(&self, twist: &BaseTwist) -> ([f64; 3], f64) {
+        let w = self.model.omniwheel.wheel_speeds(twist);
+        if w.iter().any(|v| !v.is_finite()) {
+            return ([0.0; 3], 0.0);
+        }
+        let largest = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if largest > self.wheel_speed_limit_rad_s {
+            let k = self.wheel_speed_limit_rad_s / largest;
+            ([w[0] * k, w[1] * k, w[2] * k], k)
+        } else {
+            (w, 1.0)
+        }
+    }
+
+    /// Leg joint targets (rad, driver order) that put the upper body at the
+    /// offset `body_offset_m` = `c - b` (world frame) with the base at yaw
+    /// `yaw_rad`. On an unreachable or non-finite target the previous targets are
+    /// held and the error returned alongside.
+    pub fn leg_targets(
+        &mut self,
+        body_offset_m: [f64; 2],
+        yaw_rad: f64,
+    ) -> (LegAngles, Option<ModelError>) {
+        let (s, c) = yaw_rad.sin_cos();
+        let local = [
+            c * body_offset_m[0] + s * body_offset_m[1],
+            -s * body_offset_m[0] + c * body_offset_m[1],
+        ];
+        match self
+            .model
+            .leg
+            .inverse(local, self.model.torso_pitch_rad, self.last_leg_targets_rad)
+        {
+            Ok(solution) => {
+                self.last_leg_targets_rad = solution.angles_rad;
+                (solution.angles_rad, None)
+            }
+            Err(e) => (self.last_leg_targets_rad, Some(e)),
+        }
+    }
+
+    /// Restart the IK from the given joint angles (e.g. the measured ones at start-up).
+    pub fn reset_leg(&mut self, angles_rad: LegAngles) {
+        let (lower, upper) = self.model.leg.limits_rad();
+        for k in 0..3 {
+            let v = if angles_rad[k].is_finite() {
+                angles_rad[k]
+            } else {
+                0.0
+            };
+            self.last_leg_targets_rad[k] = v.clamp(lower[k], upper[k]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn actuation() -> Actuation {
+        Actuation::new(RobotModel::pepper().expect("model"), 6.28319)
+    }
+
+    #[test]
+    fn forward_half_metre_per_second_is_at_the_wheel_limit_and_faster_is_scaled() {
+        let a = actuation();
+        let twist = a.base_twist([0.5, 0.0], 0.0, 0.0);
+        let (w, k) = a.wheel_speeds(&twist);
+        assert!((w[0] - 6.283).abs() < 2e-3 && k == 1.0, "{w:?}");
+        let (w, k) = a.wheel_speeds(&a.base_twist([1.0, 0.0], 0.0, 0.0));
+        assert!(k < 0.51 && w.iter().all(|v| v.abs() <= 6.28319 + 1e-12));
+        // Direction is kept: the back wheel stays at zero and FL = -FR.
+        assert!(w[2].abs() < 1e-9 && (w[0] + w[1]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn world_velocity_is_rotated_into_the_base_frame() {
+        let a = actuation();
+        let twist = a.base_twist([0.0, 0.3], std::f64::consts::FRAC_PI_2, 0.0);
+        assert!((twist.vx_m_s - 0.3).abs() < 1e-12 && twist.vy_m_s.abs() < 1e-12);
+    }
+
+    #[test]
+    fn leg_targets_reproduce_the_offset_and_hold_on_failure() {
+        let mut a = actuation();
+        let (q, e) = a.leg_targets([0.03, -0.01], 0.0);
+        assert!(e.is_none());
+        let (offset, _) = a.model().leg.body_offset(&q);
+        assert!((offset[0] - 0.03).abs() < 1e-10 && (offset[1] + 0.01).abs() < 1e-10);
+        let (held, e) = a.leg_targets([f64::NAN, 0.0], 0.0);
+        assert!(e.is_some() && held == q);
+    }
+}
