@@ -35,7 +35,10 @@ pub struct SolverSettings {
     pub backend: SolverBackend,
     /// Retry with clarabel when the active-set solver fails. Default true.
     pub clarabel_fallback: bool,
-    /// `[solver.active_set]`: the active-set solver's settings (defaults in its docs).
+    /// `[solver.active_set]`: the active-set solver's settings. Defaults as in
+    /// its docs except `max_iterations = 5000`: a cold solve from a strongly
+    /// disturbed state can take over 1000 iterations (docs/solver.md), and the
+    /// clarabel fallback costs milliseconds.
     pub active_set: ActiveSetSettings,
     /// `[solver.clarabel]`: clarabel's settings (defaults in its docs).
     pub clarabel: ClarabelSettings,
@@ -46,7 +49,10 @@ impl Default for SolverSettings {
         Self {
             backend: SolverBackend::ActiveSet,
             clarabel_fallback: true,
-            active_set: ActiveSetSettings::default(),
+            active_set: ActiveSetSettings {
+                max_iterations: 5000,
+                ..ActiveSetSettings::default()
+            },
             clarabel: ClarabelSettings::default(),
         }
     }

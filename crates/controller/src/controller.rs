@@ -40,6 +40,7 @@ pub struct Controller {
     problem: MpcProblem,
     primary: Box<dyn QpSolver + Send>,
     fallback_solver: Option<ClarabelSolver>,
+    fallback_stale: bool,
     plan: Plan,
     good_plan: Plan,
     have_good_plan: bool,
@@ -162,6 +163,7 @@ impl Controller {
             problem,
             primary,
             fallback_solver,
+            fallback_stale: false,
             plan,
             good_plan,
             have_good_plan: false,
@@ -389,12 +391,11 @@ impl Controller {
             .map_err(|_| CycleFault::FormulationFailed)?;
         if self.problem.constraints_changed() {
             self.primary
-                .prepare(self.problem.qp())
+                .update_constraints(self.problem.qp())
                 .map_err(|_| CycleFault::SolverFailed)?;
-            if let Some(s) = self.fallback_solver.as_mut() {
-                s.prepare(self.problem.qp())
-                    .map_err(|_| CycleFault::SolverFailed)?;
-            }
+            // The fallback is brought up to date only when it is needed (it
+            // allocates, on the failure path only).
+            self.fallback_stale = true;
         }
         let start = self.now_ns();
         let solved = match self.primary.solve(self.problem.qp()) {
@@ -403,7 +404,15 @@ impl Controller {
                 Some(false)
             }
             Err(_) => match self.fallback_solver.as_mut() {
-                Some(s) => match s.solve(self.problem.qp()) {
+                Some(s) => match (if self.fallback_stale {
+                    s.prepare(self.problem.qp())
+                } else {
+                    Ok(())
+                })
+                .and_then(|()| {
+                    self.fallback_stale = false;
+                    s.solve(self.problem.qp())
+                }) {
                     Ok(info) => {
                         diagnostics.qp_iterations = info.iterations as u32;
                         diagnostics.solver = s.name();

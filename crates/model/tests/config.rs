@@ -3,9 +3,15 @@
 use omnimpc_model::ControllerConfig;
 
 #[test]
-fn data_pepper_toml_holds_exactly_the_defaults() {
+fn data_pepper_toml_holds_exactly_the_model_defaults() {
+    // data/pepper.toml is the whole controller's file; the model's sections
+    // are these five (the controller crate checks the rest).
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.toml");
-    let config = ControllerConfig::from_toml_file(path).expect("data/pepper.toml");
+    let text = std::fs::read_to_string(path).expect("data/pepper.toml");
+    let mut table: toml::Table = toml::from_str(&text).expect("TOML");
+    table.retain(|key, _| ["robot", "horizon", "limits", "weights", "support"].contains(&key.as_ref()));
+    let config = ControllerConfig::from_toml_str(&toml::to_string(&table).expect("re-serialize"), path)
+        .expect("model sections");
     assert_eq!(config, ControllerConfig::default());
 }
 

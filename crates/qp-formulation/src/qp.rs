@@ -346,6 +346,13 @@ pub trait QpSolver {
     fn solution(&self) -> &[f64];
     /// Forget the warm start: the next solve starts cold.
     fn reset_warm_start(&mut self);
+    /// Take a new `C` (same dimensions, same `H` as the last
+    /// [`prepare`](Self::prepare)), e.g. when the planned yaw rotates the CoP
+    /// rows. The default prepares again; a backend that can keep its `H`
+    /// factorization overrides it to avoid allocating in the control loop.
+    fn update_constraints(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        self.prepare(qp)
+    }
 }
 
 #[cfg(test)]

@@ -752,46 +752,9 @@ impl QpSolver for ActiveSetSolver {
                 detail: "inverse Cholesky factor is not finite".into(),
             });
         }
-        self.c.clear();
-        self.c.reserve(m * n);
-        for i in 0..m {
-            self.c.extend((0..n).map(|j| qp.constraints[(i, j)]));
-        }
-        self.inv_norm.clear();
-        self.inv_norm.resize(n + m, 1.0);
-        for i in 0..m {
-            let norm = dot(&self.c[i * n..(i + 1) * n], &self.c[i * n..(i + 1) * n]).sqrt();
-            if norm > 0.0 {
-                self.inv_norm[n + i] = 1.0 / norm;
-            }
-        }
-        // |J' a_k| = sqrt(a_k' H^{-1} a_k): bounds from the rows of J, rows
-        // from J' a (O(m n^2), once).
-        self.inv_dual_norm.clear();
-        self.inv_dual_norm.resize(n + m, 1.0);
-        for k in 0..n {
-            let mut sq = 0.0;
-            for col in 0..n {
-                let v = self.j0[col * n + k];
-                sq += v * v;
-            }
-            if sq > 0.0 {
-                self.inv_dual_norm[k] = 1.0 / sq.sqrt();
-            }
-        }
-        for i in 0..m {
-            let row = &self.c[i * n..(i + 1) * n];
-            let mut sq = 0.0;
-            for col in 0..n {
-                let v = dot(&self.j0[col * n..(col + 1) * n], row);
-                sq += v * v;
-            }
-            if sq > 0.0 {
-                self.inv_dual_norm[n + i] = 1.0 / sq.sqrt();
-            }
-        }
         self.n = n;
         self.m = m;
+        self.load_constraints(qp);
         let vec_n = |v: &mut Vec<f64>| {
             v.clear();
             v.resize(n, 0.0);
@@ -826,6 +789,24 @@ impl QpSolver for ActiveSetSolver {
         self.q = 0;
         self.warm_solves = 0;
         self.prepared = true;
+        Ok(())
+    }
+
+    /// Keeps the Cholesky factor of `H` and the warm start (the working set
+    /// is refactored for the new rows); allocates nothing.
+    fn update_constraints(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        if !self.prepared || qp.n() != self.n || qp.m() != self.m {
+            return self.prepare(qp);
+        }
+        qp.check(NAME)?;
+        self.load_constraints(qp);
+        if self.warm {
+            // Keep the working set: rebuild its factorization for the new
+            // normals (the same path as the periodic refactorization).
+            self.refactor();
+        } else {
+            self.cold();
+        }
         Ok(())
     }
 
@@ -910,6 +891,52 @@ impl QpSolver for ActiveSetSolver {
 
     fn reset_warm_start(&mut self) {
         self.warm = false;
+    }
+}
+
+impl ActiveSetSolver {
+    /// Copy `C` and its row norms (needs `j0`, `n`, `m` set); no allocation
+    /// when the buffers already have the capacity.
+    fn load_constraints(&mut self, qp: &DenseQp) {
+        let (n, m) = (self.n, self.m);
+        self.c.clear();
+        self.c.reserve(m * n);
+        for i in 0..m {
+            self.c.extend((0..n).map(|j| qp.constraints[(i, j)]));
+        }
+        self.inv_norm.clear();
+        self.inv_norm.resize(n + m, 1.0);
+        for i in 0..m {
+            let norm = dot(&self.c[i * n..(i + 1) * n], &self.c[i * n..(i + 1) * n]).sqrt();
+            if norm > 0.0 {
+                self.inv_norm[n + i] = 1.0 / norm;
+            }
+        }
+        // |J' a_k| = sqrt(a_k' H^{-1} a_k): bounds from the rows of J, rows
+        // from J' a (O(m n^2), once).
+        self.inv_dual_norm.clear();
+        self.inv_dual_norm.resize(n + m, 1.0);
+        for k in 0..n {
+            let mut sq = 0.0;
+            for col in 0..n {
+                let v = self.j0[col * n + k];
+                sq += v * v;
+            }
+            if sq > 0.0 {
+                self.inv_dual_norm[k] = 1.0 / sq.sqrt();
+            }
+        }
+        for i in 0..m {
+            let row = &self.c[i * n..(i + 1) * n];
+            let mut sq = 0.0;
+            for col in 0..n {
+                let v = dot(&self.j0[col * n..(col + 1) * n], row);
+                sq += v * v;
+            }
+            if sq > 0.0 {
+                self.inv_dual_norm[n + i] = 1.0 / sq.sqrt();
+            }
+        }
     }
 }
 
