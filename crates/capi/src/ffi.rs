@@ -240,7 +240,24 @@ pub unsafe extern "C" fn omnimpc_controller_step(
         // SAFETY: non-NULL and readable by the contract; any bit pattern is a
         // valid `OmnimpcSensors` (integers and doubles only).
         let sensors = unsafe { r#in.read_unaligned() };
-        let (commands, result) = handle.step(&sensors);
+        // A panic outside the controller's own guard (inside `handle.step`)
+        // still leaves finite commands behind.
+        let stepped = catch_panic(F, || {
+            let (commands, result) = handle.step(&sensors);
+            Ok((commands, result))
+        });
+        let (commands, result) = match stepped {
+            Ok(pair) => pair,
+            Err(e) => {
+                handle.poison();
+                let emergency = catch_panic(F, || Ok(handle.emergency_commands(&sensors)))
+                    .unwrap_or(OmnimpcCommands {
+                        timestamp_ns: sensors.timestamp_ns,
+                        ..OmnimpcCommands::default()
+                    });
+                (emergency, Err(e))
+            }
+        };
         // SAFETY: non-NULL and writable by the contract.
         unsafe { out.write_unaligned(commands) };
         result
