@@ -95,6 +95,12 @@ impl OmnimpcController {
         &self.controller
     }
 
+    /// The wrapped controller, mutably (for Rust callers of the rlib, e.g. to
+    /// inject their own clock with `Controller::set_clock`).
+    pub fn controller_mut(&mut self) -> &mut Controller {
+        &mut self.controller
+    }
+
     /// Whether a panic was caught in an earlier call.
     pub fn is_poisoned(&self) -> bool {
         self.poisoned

@@ -487,3 +487,48 @@ fn handles_are_independent() {
     assert_eq!(a.step().0, OmnimpcStatus::Ok);
     assert_eq!(b.step().0, OmnimpcStatus::Ok);
 }
+
+#[test]
+fn a_panic_inside_the_controller_is_caught_and_poisons_the_handle() {
+    let mut l = Loop::new();
+    let mut last = OmnimpcCommands::default();
+    for _ in 0..30 {
+        let (s, out) = l.step();
+        assert_eq!(s, OmnimpcStatus::Ok);
+        last = out;
+    }
+    // A legitimate way to make the controller panic: an injected clock that
+    // panics (the controller calls it around the QP solve).
+    // SAFETY: a live handle created by this crate, used by this thread only.
+    let handle = unsafe { &mut *l.ctl };
+    handle
+        .controller_mut()
+        .set_clock(Box::new(|| panic!("deliberate panic from the test clock")));
+    let (s, out) = l.step();
+    assert_eq!(s, OmnimpcStatus::Panic);
+    let e = last_error(l.ctl);
+    assert!(
+        e.contains("panic caught in omnimpc_controller_step: deliberate panic from the test clock"),
+        "{e}"
+    );
+    // The emergency commands: wheels stopped, legs held at the last targets.
+    assert_eq!(out.wheel_speed_targets_rad_s, [0.0; 3]);
+    assert_eq!(out.leg_joint_targets_rad, last.leg_joint_targets_rad);
+    assert_eq!(out.timestamp_ns, 31 * PERIOD_NS);
+    // Poisoned from now on, even with a good clock again.
+    // SAFETY: as above.
+    let handle = unsafe { &mut *l.ctl };
+    handle.controller_mut().set_clock(Box::new(|| 0));
+    assert!(handle.is_poisoned());
+    let (s, out) = l.step();
+    assert_eq!(s, OmnimpcStatus::Poisoned);
+    assert_eq!(out.wheel_speed_targets_rad_s, [0.0; 3]);
+    assert!(last_error(l.ctl).contains("poisoned"));
+    // SAFETY: live handle.
+    assert_eq!(
+        unsafe { omnimpc_controller_set_velocity(l.ctl, 0.1, 0.0, 0.0) },
+        OmnimpcStatus::Poisoned
+    );
+    // Diagnostics stay readable, and `free` (in `Drop`) works.
+    let _ = l.diagnostics();
+}
