@@ -56,6 +56,28 @@ pub struct CourseSummary {
     pub travel_m: f64,
 }
 
+/// Topic of the velocity reference in effect for each cycle (needed to replay a run).
+pub const REFERENCE_TOPIC: &str = "/reference";
+/// Schema name of [`ReferenceMessage`].
+pub const REFERENCE_SCHEMA_NAME: &str = "omnimpc.Reference.v1";
+/// JSON schema of [`ReferenceMessage`] (flat).
+pub const REFERENCE_JSON_SCHEMA: &str = r#"{"title":"omnimpc.Reference.v1","type":"object","properties":{"timestamp_ns":{"type":"integer"},"vx_m_s":{"type":"number"},"vy_m_s":{"type":"number"},"wz_rad_s":{"type":"number"}},"required":["timestamp_ns","vx_m_s","vy_m_s","wz_rad_s"]}"#;
+/// Metadata record holding the controller configuration (`toml` entry) of a recorded run.
+pub const CONFIG_METADATA_NAME: &str = "omnimpc.config";
+
+/// The velocity reference of one cycle, as recorded on [`REFERENCE_TOPIC`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct ReferenceMessage {
+    /// The sensor frame's timestamp the reference applied to, ns.
+    pub timestamp_ns: u64,
+    /// Forward velocity, base frame, m/s.
+    pub vx_m_s: f64,
+    /// Leftward velocity, base frame, m/s.
+    pub vy_m_s: f64,
+    /// Yaw rate, rad/s.
+    pub wz_rad_s: f64,
+}
+
 /// Options of a run.
 #[derive(Clone, Debug, Default)]
 pub struct CourseRun {
@@ -101,9 +123,26 @@ pub fn run_course_observed(
                 DIAGNOSTICS_SCHEMA_NAME,
                 &diagnostics_json_schema(),
             )?;
+            let reference_channel = recorder.register_channel(
+                REFERENCE_TOPIC,
+                REFERENCE_SCHEMA_NAME,
+                REFERENCE_JSON_SCHEMA,
+            )?;
+            let mut config_entry = std::collections::BTreeMap::new();
+            config_entry.insert("toml".to_string(), toml::to_string(&run.config)?);
+            recorder.write_metadata(CONFIG_METADATA_NAME, &config_entry)?;
             let summary = drive(&mut controller, &mut recorder, run, |t, rec, c| {
                 on_cycle(t, c, &rec.truth());
-                rec.write_message(channel, c.diagnostics().timestamp_ns, c.diagnostics())
+                let stamp = c.diagnostics().timestamp_ns;
+                let r = c.reference();
+                let reference = ReferenceMessage {
+                    timestamp_ns: stamp,
+                    vx_m_s: r.velocity_m_s[0],
+                    vy_m_s: r.velocity_m_s[1],
+                    wz_rad_s: r.yaw_rate_rad_s,
+                };
+                rec.write_message(reference_channel, stamp, &reference)?;
+                rec.write_message(channel, stamp, c.diagnostics())
                     .map_err(|e| e.into())
             })?;
             recorder.finish()?;

@@ -1,4 +1,7 @@
-//! Library part of `xtask`: the closed-loop course runner shared by `cargo
-//! xtask demo` and the closed-loop tests under `xtask/tests/`.
+//! Library part of `xtask`: the closed-loop course runner and the log replay,
+//! shared by `cargo xtask demo` / `cargo xtask replay` and the tests under
+//! `xtask/tests/`.
 
 pub mod closed_loop;
+pub mod qp_bench;
+pub mod replay;

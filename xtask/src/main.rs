@@ -5,8 +5,11 @@
 
 use clap::{Parser, Subcommand};
 
+mod bench;
+mod demo;
 mod model;
 mod qp_export;
+mod replay_cmd;
 mod sim;
 
 /// omnimpc tasks.
@@ -23,20 +26,29 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// The main job: the closed-loop controller drives the simulated Pepper through the standard course, flat and on a 5° slope.
+    Demo(demo::Args),
+    /// Replay a recorded MCAP log through the full pipeline and compare the commands.
+    Replay(replay_cmd::Args),
     /// Print the reduced model derived from the URDF (masses, heights, wheels, edges).
     Model(model::Args),
     /// Run a scripted MPC scenario (ramp, infeasible, slope, tilt, all) and export each cycle's QP and solution as JSON.
     QpExport(qp_export::Args),
     /// Run open-loop scenarios on the simulated Pepper (stand, stand-slope5, drive, push, all).
     Sim(sim::Args),
+    /// Time both QP backends on the export scenarios' QP sequences (warm-started) and compare them.
+    Bench(bench::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(args) => demo::run(&args),
+        Command::Replay(args) => replay_cmd::run(&args),
         Command::Model(args) => model::run(&args),
         Command::QpExport(args) => qp_export::run(&args),
         Command::Sim(args) => sim::run(&args),
+        Command::Bench(args) => bench::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -11,13 +11,26 @@ fn data_pepper_toml_holds_exactly_the_defaults() {
 
 #[test]
 fn unknown_keys_and_bad_values_name_the_key() {
-    let e = Config::from_toml_str("[observer]\nalpha = 0.3\n", "typo.toml").expect_err("unknown key");
+    let e =
+        Config::from_toml_str("[observer]\nalpha = 0.3\n", "typo.toml").expect_err("unknown key");
     assert!(matches!(e, ControllerError::ConfigParse { .. }));
-    assert!(e.to_string().contains("typo.toml") && e.to_string().contains("alpha"), "{e}");
-    let e = Config::from_toml_str("[safety]\nstop_deceleration_m_s2 = -1.0\n", "neg.toml").expect_err("range");
-    assert!(e.to_string().contains("safety.stop_deceleration_m_s2"), "{e}");
-    let e = Config::from_toml_str("[solver]\nbackend = \"simplex\"\n", "backend.toml").expect_err("variant");
+    assert!(
+        e.to_string().contains("typo.toml") && e.to_string().contains("alpha"),
+        "{e}"
+    );
+    let e = Config::from_toml_str("[safety]\nstop_deceleration_m_s2 = -1.0\n", "neg.toml")
+        .expect_err("range");
+    assert!(
+        e.to_string().contains("safety.stop_deceleration_m_s2"),
+        "{e}"
+    );
+    let e = Config::from_toml_str("[solver]\nbackend = \"simplex\"\n", "backend.toml")
+        .expect_err("variant");
     assert!(e.to_string().contains("backend"), "{e}");
-    let e = Config::from_toml_str("[observer]\nupper_body_position_feedback = 0.0\n", "obs.toml").expect_err("range");
+    let e = Config::from_toml_str(
+        "[observer]\nupper_body_position_feedback = 0.0\n",
+        "obs.toml",
+    )
+    .expect_err("range");
     assert!(e.to_string().contains("observer"), "{e}");
 }

@@ -7,7 +7,8 @@ use omnimpc_hw_interface::{RobotDriver, SensorFrame};
 use omnimpc_sim::{PepperSim, SimSettings};
 
 fn sim() -> PepperSim {
-    PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", SimSettings::default()).expect("sim")
+    PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", SimSettings::default())
+        .expect("sim")
 }
 
 fn finite_within_limits(controller: &Controller, commands: &omnimpc_hw_interface::CommandFrame) {
@@ -17,7 +18,10 @@ fn finite_within_limits(controller: &Controller, commands: &omnimpc_hw_interface
     }
     let (lower, upper) = controller.model().leg.limits_rad();
     for (k, q) in commands.leg_joint_targets_rad.iter().enumerate() {
-        assert!(q.is_finite() && *q >= lower[k] - 1e-12 && *q <= upper[k] + 1e-12, "joint {k} = {q}");
+        assert!(
+            q.is_finite() && *q >= lower[k] - 1e-12 && *q <= upper[k] + 1e-12,
+            "joint {k} = {q}"
+        );
     }
 }
 
@@ -25,7 +29,9 @@ fn finite_within_limits(controller: &Controller, commands: &omnimpc_hw_interface
 fn driving(speed: f64, cycles: u32) -> (Controller, PepperSim) {
     let mut sim = sim();
     let mut controller = Controller::new(Config::default()).expect("controller");
-    controller.set_velocity_reference(speed, 0.0, 0.0).expect("finite");
+    controller
+        .set_velocity_reference(speed, 0.0, 0.0)
+        .expect("finite");
     for _ in 0..cycles {
         let frame = sim.read_sensors().expect("sensors");
         let commands = controller.step(&frame);
@@ -50,14 +56,21 @@ fn every_garbage_value_in_every_field_gives_finite_commands() {
             *slot = value;
             let commands = controller.step(&frame);
             finite_within_limits(&controller, &commands);
-            assert!(controller.diagnostics().sensor_rejected, "field {field} = {value} not flagged");
+            assert!(
+                controller.diagnostics().sensor_rejected,
+                "field {field} = {value} not flagged"
+            );
             sim.write_commands(&commands).expect("step");
         }
     }
     // And it is still driving on its feet.
     let truth = sim.ground_truth();
     assert!(!truth.fallen && truth.wheels_touching.iter().all(|&t| t));
-    assert!(truth.base_twist_in_heading[0] > 0.1, "{:?}", truth.base_twist_in_heading);
+    assert!(
+        truth.base_twist_in_heading[0] > 0.1,
+        "{:?}",
+        truth.base_twist_in_heading
+    );
 }
 
 #[test]
@@ -81,17 +94,28 @@ fn a_rejected_frame_stream_holds_then_stops_within_the_limits() {
         states.push(d.fallback);
         let vx = d.commanded_twist[0];
         // Never faster than the stop's deceleration (plus the held plan's own change).
-        assert!(previous_vx - vx <= config.safety.stop_deceleration_m_s2 * 0.01 + 0.01, "{previous_vx} -> {vx}");
+        assert!(
+            previous_vx - vx <= config.safety.stop_deceleration_m_s2 * 0.01 + 0.01,
+            "{previous_vx} -> {vx}"
+        );
         previous_vx = vx;
         sim.write_commands(&commands).expect("step");
     }
     let hold = config.safety.hold_cycles as usize;
-    assert!(states[..hold].iter().all(|s| *s == "holding"), "{:?}", &states[..hold + 1]);
+    assert!(
+        states[..hold].iter().all(|s| *s == "holding"),
+        "{:?}",
+        &states[..hold + 1]
+    );
     assert!(states[hold..].iter().all(|s| *s == "stopping"));
     // 0.3 m/s at 0.5 m/s^2: stopped well within the 1.4 s that followed.
     assert_eq!(controller.diagnostics().commanded_twist[0], 0.0);
     let truth = sim.ground_truth();
-    assert!(truth.base_twist_in_heading[0].abs() < 0.02, "{:?}", truth.base_twist_in_heading);
+    assert!(
+        truth.base_twist_in_heading[0].abs() < 0.02,
+        "{:?}",
+        truth.base_twist_in_heading
+    );
     assert!(!truth.fallen && truth.wheels_touching.iter().all(|&t| t));
 }
 
@@ -102,7 +126,9 @@ fn an_unsolvable_qp_falls_back_and_never_emits_nan() {
     config.solver.active_set.max_iterations = 1;
     config.solver.clarabel_fallback = false;
     let mut controller = Controller::new(config).expect("controller");
-    controller.set_velocity_reference(0.4, 0.0, 0.0).expect("finite");
+    controller
+        .set_velocity_reference(0.4, 0.0, 0.0)
+        .expect("finite");
     let mut sim = sim();
     let mut failures = 0;
     for _ in 0..200 {
@@ -122,7 +148,11 @@ fn an_unsolvable_qp_falls_back_and_never_emits_nan() {
 #[test]
 fn non_finite_references_are_refused() {
     let mut controller = Controller::new(Config::default()).expect("controller");
-    assert!(controller.set_velocity_reference(f64::NAN, 0.0, 0.0).is_err());
+    assert!(
+        controller
+            .set_velocity_reference(f64::NAN, 0.0, 0.0)
+            .is_err()
+    );
     assert!(controller.set_position_target(0.0, f64::INFINITY).is_err());
     assert_eq!(controller.reference().velocity_m_s, [0.0, 0.0]);
 }

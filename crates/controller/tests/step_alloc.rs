@@ -39,14 +39,18 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn step_allocates_nothing_over_a_course() {
-    let mut sim = PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", SimSettings::default()).expect("sim");
+    let mut sim =
+        PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", SimSettings::default())
+            .expect("sim");
     let mut controller = Controller::new(Config::default()).expect("controller");
     let course = Course::standard();
     let mut per_cycle = Vec::with_capacity(1000);
     for k in 0..1000u32 {
         let t = f64::from(k) * 0.01;
         let r = course.reference_at(t);
-        controller.set_velocity_reference(r[0], r[1], r[2]).expect("finite");
+        controller
+            .set_velocity_reference(r[0], r[1], r[2])
+            .expect("finite");
         let frame = sim.read_sensors().expect("sensors");
         ALLOCATIONS.store(0, Ordering::SeqCst);
         COUNTING.store(true, Ordering::SeqCst);
@@ -55,6 +59,14 @@ fn step_allocates_nothing_over_a_course() {
         per_cycle.push(ALLOCATIONS.load(Ordering::SeqCst));
         sim.write_commands(&commands).expect("step");
     }
-    let allocating: Vec<(usize, usize)> = per_cycle.iter().copied().enumerate().filter(|&(_, n)| n > 0).collect();
-    assert!(allocating.is_empty(), "cycles that allocated (cycle, count): {allocating:?}");
+    let allocating: Vec<(usize, usize)> = per_cycle
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|&(_, n)| n > 0)
+        .collect();
+    assert!(
+        allocating.is_empty(),
+        "cycles that allocated (cycle, count): {allocating:?}"
+    );
 }

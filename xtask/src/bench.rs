@@ -1,0 +1,328 @@
+//! `cargo xtask bench`: solve the QP sequence of every export scenario, at
+//! several horizons, warm-started with the active-set solver and with
+//! clarabel, and report per (scenario, N, backend) the solve-time median and
+//! p99, the largest iteration count and how far the two backends are apart.
+//! The sequences are generated in process (`xtask::qp_bench`), not read from
+//! exported files.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use omnimpc_model::ControllerConfig;
+use omnimpc_qp_formulation::scenario::Scenario;
+use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, QpSolver};
+use serde::Serialize;
+use xtask::qp_bench::{
+    ACTIVE_SET_MAX_ITERATIONS, Agreement, BenchError, QpSequence, SequenceRun, bench_active_set,
+    compare,
+};
+
+use crate::TaskError;
+
+/// Arguments of `bench`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// One JSON object per line instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Comma-separated scenarios (ramp, infeasible, slope, tilt) or all.
+    #[arg(long, default_value = "all")]
+    scenarios: String,
+    /// Comma-separated horizons N (steps).
+    #[arg(long, default_value = "16,20,30")]
+    horizons: String,
+    /// Passes over each sequence per backend (each pass starts cold); the
+    /// timing statistics are over all passes, the comparison over the first.
+    #[arg(long, default_value_t = 1)]
+    repeat: usize,
+    /// Clarabel's gap and feasibility tolerance (`ClarabelSettings::tolerance`).
+    #[arg(long, default_value_t = ClarabelSettings::default().tolerance)]
+    clarabel_tolerance: f64,
+    /// Controller configuration (TOML); default: Pepper's defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+/// One output line (`--json`): the first seven keys are the interface. The
+/// diffs (active set against clarabel, over the cycles both solved) are the
+/// same on both backends' lines; `null` when no cycle was solved by both.
+#[derive(Serialize)]
+struct Row<'a> {
+    scenario: &'a str,
+    horizon: usize,
+    backend: &'a str,
+    median_us: f64,
+    p99_us: f64,
+    iterations_max: usize,
+    max_rel_objective_diff: f64,
+    max_solution_diff: f64,
+    max_rel_objective_diff_cycle: usize,
+    max_solution_diff_cycle: usize,
+    max_solution_diff_variable: usize,
+    compared_cycles: usize,
+    clarabel_tolerance: f64,
+    n: usize,
+    m: usize,
+    cycles: usize,
+    solves: usize,
+    prepares: usize,
+    failed_solves: usize,
+    max_us: f64,
+    warm_median_us: f64,
+    warm_p99_us: f64,
+    active_set_max_iterations: usize,
+}
+
+fn parse_scenarios(text: &str) -> Result<Vec<Scenario>, BenchError> {
+    let mut out = Vec::new();
+    for name in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        if name == "all" {
+            out.extend(Scenario::ALL);
+            continue;
+        }
+        out.push(Scenario::from_name(name).ok_or_else(|| {
+            BenchError::Argument(format!(
+                "unknown scenario {name:?}: expected ramp, infeasible, slope, tilt or all"
+            ))
+        })?);
+    }
+    let mut seen = Vec::new();
+    out.retain(|s| {
+        let new = !seen.contains(s);
+        seen.push(*s);
+        new
+    });
+    if out.is_empty() {
+        return Err(BenchError::Argument("--scenarios names no scenario".into()));
+    }
+    Ok(out)
+}
+
+fn parse_horizons(text: &str) -> Result<Vec<usize>, BenchError> {
+    let mut out = Vec::new();
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let n: usize = item.parse().map_err(|_| {
+            BenchError::Argument(format!("--horizons: {item:?} is not a positive integer"))
+        })?;
+        if n == 0 {
+            return Err(BenchError::Argument(
+                "--horizons: N must be at least 1".into(),
+            ));
+        }
+        if !out.contains(&n) {
+            out.push(n);
+        }
+    }
+    if out.is_empty() {
+        return Err(BenchError::Argument("--horizons names no horizon".into()));
+    }
+    Ok(out)
+}
+
+fn row<'a>(
+    sequence: &QpSequence,
+    run: &'a SequenceRun,
+    agreement: &Agreement,
+    clarabel_tolerance: f64,
+) -> Row<'a> {
+    let all = run.all_times();
+    let warm = run.warm_times();
+    let (n, m) = sequence.size();
+    Row {
+        scenario: run.scenario,
+        horizon: run.horizon,
+        backend: run.backend,
+        median_us: all.median_us,
+        p99_us: all.p99_us,
+        iterations_max: run.iterations_max(),
+        max_rel_objective_diff: agreement.max_rel_objective_diff,
+        max_solution_diff: agreement.max_solution_diff,
+        max_rel_objective_diff_cycle: agreement.objective_cycle,
+        max_solution_diff_cycle: agreement.solution_cycle,
+        max_solution_diff_variable: agreement.solution_variable,
+        compared_cycles: agreement.compared,
+        clarabel_tolerance,
+        n,
+        m,
+        cycles: sequence.len(),
+        solves: all.count,
+        prepares: run.prepares(),
+        failed_solves: run.failures.len(),
+        max_us: all.max_us,
+        warm_median_us: warm.median_us,
+        warm_p99_us: warm.p99_us,
+        active_set_max_iterations: ACTIVE_SET_MAX_ITERATIONS,
+    }
+}
+
+fn print_table_header(out: &mut impl Write, repeat: usize) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "# warm-started solves of every cycle; active-set iteration cap {ACTIVE_SET_MAX_ITERATIONS} (for the cold first solve of each structure); {repeat} pass(es) per backend"
+    )?;
+    writeln!(
+        out,
+        "# times: the solve call alone (wall clock), all successful solves / warm = solves not right after a prepare; fail = failed solves (not timed, not compared; see stderr); diffs: active set vs clarabel, |f_as - f_cl| / max(1, |f_cl|) and max |x_as - x_cl|"
+    )?;
+    writeln!(
+        out,
+        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10} {:>10} {:>10} {:>10} {:>10} {:>6} {:>9} {:>9}",
+        "scenario",
+        "N",
+        "n",
+        "m",
+        "cycles",
+        "backend",
+        "solves",
+        "prep",
+        "fail",
+        "median_us",
+        "p99_us",
+        "max_us",
+        "warm_med",
+        "warm_p99",
+        "it_max",
+        "rel_obj",
+        "max_dx"
+    )
+}
+
+fn print_table_row(out: &mut impl Write, r: &Row<'_>) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>6} {:>9.1e} {:>9.1e}",
+        r.scenario,
+        r.horizon,
+        r.n,
+        r.m,
+        r.cycles,
+        r.backend,
+        r.solves,
+        r.prepares,
+        r.failed_solves,
+        r.median_us,
+        r.p99_us,
+        r.max_us,
+        r.warm_median_us,
+        r.warm_p99_us,
+        r.iterations_max,
+        r.max_rel_objective_diff,
+        r.max_solution_diff
+    )
+}
+
+/// Run the benchmark.
+pub fn run(args: &Args) -> Result<(), TaskError> {
+    let scenarios = parse_scenarios(&args.scenarios)?;
+    let horizons = parse_horizons(&args.horizons)?;
+    if args.repeat == 0 {
+        return Err(BenchError::Argument("--repeat must be at least 1".into()).into());
+    }
+    let config = match &args.config {
+        Some(path) => ControllerConfig::from_toml_file(path).map_err(BenchError::Model)?,
+        None => ControllerConfig::default(),
+    };
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    if !args.json {
+        print_table_header(&mut out, args.repeat)?;
+        out.flush()?;
+    }
+    let total = scenarios.len() * horizons.len();
+    let mut done = 0usize;
+    for &scenario in &scenarios {
+        for &horizon in &horizons {
+            done += 1;
+            eprintln!(
+                "[{done}/{total}] {} N = {horizon}: generating the QP sequence",
+                scenario.name()
+            );
+            let sequence = QpSequence::generate(scenario, &config, horizon)?;
+            let positions: Vec<usize> = (0..sequence.len()).collect();
+            let mut active_set = bench_active_set()?;
+            let mut clarabel = ClarabelSolver::new(ClarabelSettings {
+                tolerance: args.clarabel_tolerance,
+                ..ClarabelSettings::default()
+            })
+            .map_err(BenchError::Settings)?;
+            let mut runs = Vec::with_capacity(2);
+            for solver in [
+                &mut active_set as &mut dyn QpSolver,
+                &mut clarabel as &mut dyn QpSolver,
+            ] {
+                eprintln!(
+                    "[{done}/{total}] {} N = {horizon}: {} cycles ({} structures), {} x {}",
+                    scenario.name(),
+                    sequence.len(),
+                    sequence.structure_count(),
+                    args.repeat,
+                    solver.name()
+                );
+                let run = sequence.solve_with(solver, &positions, args.repeat)?;
+                for failure in run.failures.iter().take(3) {
+                    eprintln!("warning: {failure}");
+                }
+                if run.failures.len() > 3 {
+                    eprintln!(
+                        "warning: {} more failed {} solves in {} N = {horizon}",
+                        run.failures.len() - 3,
+                        solver.name(),
+                        scenario.name()
+                    );
+                }
+                runs.push(run);
+            }
+            let agreement = match compare(&sequence, &runs[0], &runs[1]) {
+                Ok(a) => a,
+                Err(e) => {
+                    // no cycle solved by both: report the timings, no diffs
+                    eprintln!("warning: {e}");
+                    Agreement {
+                        compared: 0,
+                        max_rel_objective_diff: f64::NAN,
+                        objective_cycle: 0,
+                        max_solution_diff: f64::NAN,
+                        solution_cycle: 0,
+                        solution_variable: 0,
+                    }
+                }
+            };
+            for run in &runs {
+                let r = row(&sequence, run, &agreement, args.clarabel_tolerance);
+                if args.json {
+                    serde_json::to_writer(&mut out, &r)?;
+                    writeln!(out)?;
+                } else {
+                    print_table_row(&mut out, &r)?;
+                }
+            }
+            out.flush()?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arguments_are_parsed_and_rejected_with_a_message() {
+        assert_eq!(parse_scenarios("all").unwrap(), Scenario::ALL.to_vec());
+        assert_eq!(
+            parse_scenarios("tilt, ramp,tilt").unwrap(),
+            vec![Scenario::Tilt, Scenario::Ramp]
+        );
+        assert!(
+            parse_scenarios("ramp,walk")
+                .unwrap_err()
+                .to_string()
+                .contains("walk")
+        );
+        assert!(parse_scenarios(",").is_err());
+        assert_eq!(parse_horizons("16,20,30").unwrap(), vec![16, 20, 30]);
+        assert!(parse_horizons("16,0").is_err());
+        assert!(parse_horizons("x").is_err());
+        assert!(parse_horizons("").is_err());
+    }
+}

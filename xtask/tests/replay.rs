@@ -1,0 +1,48 @@
+//! Replay is deterministic: a log recorded by the closed-loop runner (as
+//! `cargo xtask demo --out` records it) replays to the recorded commands bit
+//! for bit with the same configuration, and differs with another one.
+
+use omnimpc_controller::{Config, Course};
+use omnimpc_sim::SimSettings;
+use xtask::closed_loop::{CourseRun, run_course};
+use xtask::replay::replay;
+
+fn temp_path(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("omnimpc-replay-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+#[test]
+fn replaying_a_recorded_run_reproduces_its_commands_bit_for_bit() {
+    let log = temp_path("course.mcap");
+    let course = Course {
+        duration_s: 5.0,
+        ..Course::standard()
+    };
+    let run = CourseRun {
+        config: Config::default(),
+        sim: SimSettings::default(),
+        course,
+    };
+    let summary = run_course(&run, Some(&log)).expect("recorded run");
+    assert_eq!(summary.cycles, 500);
+    let same = replay(&log, None, None).expect("replay");
+    assert_eq!(same.frames, 500);
+    assert_eq!(same.config_source, "log metadata");
+    assert!(same.bit_identical, "max diff {:?}", same.max_command_diff);
+    assert_eq!(same.max_command_diff, Some(0.0));
+    assert_eq!(same.modes, vec!["balanced".to_string()]);
+    // The comparison can fail: another configuration gives other commands.
+    let mut other = Config::default();
+    other.weights.cop_centering *= 10.0;
+    let different = replay(&log, Some(other), None).expect("replay with another config");
+    assert!(!different.bit_identical);
+    assert!(different.max_command_diff.is_some_and(|d| d > 1e-6));
+    // Writing the recomputed stream gives a log that replays to itself.
+    let out = temp_path("recomputed.mcap");
+    replay(&log, None, Some(&out)).expect("replay with output");
+    let again = replay(&out, Some(Config::default()), None).expect("replay the recomputed log");
+    assert_eq!(again.frames, 500);
+    let _ = std::fs::remove_dir_all(log.parent().expect("dir"));
+}
