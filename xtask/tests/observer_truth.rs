@@ -335,17 +335,12 @@ fn the_slope_is_within_0_3_degrees_after_2_s_starting_up_on_a_5_degree_slope() {
 
 // ---------------------------------------------------------------- push
 
-/// Tilt tracking bound, rad. Issue 6 asks for 0.5 deg; measured in closed loop
-/// 0.62 deg (forward push) and 0.63 deg (sideways): during the push the
-/// accelerometer reads the push's acceleration of the base (which the observer's
-/// model does not know: `base_acceleration_feedback` is 0) and, once tilting,
-/// the tangential acceleration of the IMU point 7 cm above the edge; the
-/// complementary filter (0.5 s) is pulled towards that false inclination by
-/// about 0.03 deg per cycle. The error peaks as the wheel leaves the ground
-/// (the estimate lags by 0.55-0.6 deg) and changes sign near the peak tilt
-/// (+0.27 deg). Loosened to 0.75 deg so the test guards the present figure;
-/// see the report of issue 6.
-const TILT_BOUND_RAD: f64 = 0.75 * PI / 180.0;
+/// Tilt tracking bound, rad: issue 6's 0.5 deg. Measured 0.15 deg (forward
+/// push) and 0.34 deg (sideways) since the inclination filter stops the
+/// accelerometer correction while the base rotates fast; before that change the
+/// accelerometer, reading the push's own acceleration, dragged the estimate to
+/// 0.62-0.63 deg of error.
+const TILT_BOUND_RAD: f64 = 0.5 * PI / 180.0;
 
 /// Push on flat ground with the controller balancing; while the robot truly
 /// tilts by more than 1 deg, compare the estimate's tilt and lifted wheel with
@@ -386,10 +381,9 @@ fn check_push(name: &str, push: Push, tips: bool) {
         let lifted: Vec<usize> = (0..3).filter(|&w| !s.truth.wheels_touching[w]).collect();
         if lifted.len() == 1 && s.lifted_wheel != Some(lifted[0]) {
             wrong_wheel += 1;
-            // Measured: the sideways pushes name the opposite front wheel for
-            // 3 cycles as the tilt starts (truth 1.15-1.46 deg, estimate under
-            // 1 deg, its lean vector still dominated by the push's false
-            // acceleration); from 1.5 deg on the wheel is always right.
+            // Allowed only at the onset (below 1.5 deg of true tilt), where the
+            // lean vector is small; measured: never, since the accelerometer
+            // correction pauses while the base rotates fast (before: 3 cycles).
             assert!(
                 s.truth.tilt_rad < 1.5f64.to_radians(),
                 "{name}: at {:.2} s the estimate lifts {:?}, the truth {lifted:?} (tilt {:.3} deg)",

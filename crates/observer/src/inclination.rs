@@ -171,9 +171,16 @@ impl InclinationFilter {
         self.last_gyro = current_gyro;
         self.up = rotate_by(self.up, [-mean[0] * dt_s, -mean[1] * dt_s, -mean[2] * dt_s]);
         let mut accelerometer_gated = false;
+        // While the base rotates fast (a tilt in progress) the gyro carries the
+        // attitude alone: the accelerometer then also reads the push's and the
+        // rotation's own accelerations, which would drag the tilt estimate.
+        let rotating = (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1]).sqrt()
+            > settings.slope_freeze_rate_rad_s;
         if let Some(f) = compensated_force {
             let magnitude = norm(f);
-            if (magnitude - self.gravity_m_s2).abs() <= settings.accelerometer_gate_m_s2
+            if rotating {
+                accelerometer_gated = true;
+            } else if (magnitude - self.gravity_m_s2).abs() <= settings.accelerometer_gate_m_s2
                 && magnitude > 1e-6
             {
                 let measured = [f[0] / magnitude, f[1] / magnitude, f[2] / magnitude];
