@@ -360,7 +360,12 @@ impl WeightSettings {
             "must be > 0 (keeps the QP strictly convex)",
         )?;
         check("weights.slack", self.slack, self.slack > 0.0, "must be > 0")?;
-        check("weights.slack_linear", self.slack_linear, self.slack_linear >= 0.0, "must be >= 0")
+        check(
+            "weights.slack_linear",
+            self.slack_linear,
+            self.slack_linear >= 0.0,
+            "must be >= 0",
+        )
     }
 }
 

@@ -9,9 +9,10 @@ fn data_pepper_toml_holds_exactly_the_model_defaults() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.toml");
     let text = std::fs::read_to_string(path).expect("data/pepper.toml");
     let mut table: toml::Table = toml::from_str(&text).expect("TOML");
-    table.retain(|key, _| ["robot", "horizon", "limits", "weights", "support"].contains(&key.as_ref()));
-    let config = ControllerConfig::from_toml_str(&toml::to_string(&table).expect("re-serialize"), path)
-        .expect("model sections");
+    table.retain(|key, _| matches!(key, "robot" | "horizon" | "limits" | "weights" | "support"));
+    let config =
+        ControllerConfig::from_toml_str(&toml::to_string(&table).expect("re-serialize"), path)
+            .expect("model sections");
     assert_eq!(config, ControllerConfig::default());
 }
 

@@ -174,7 +174,8 @@ impl InclinationFilter {
         // While the base rotates fast (a tilt in progress) the gyro carries the
         // attitude alone: the accelerometer then also reads the push's and the
         // rotation's own accelerations, which would drag the tilt estimate.
-        let rotating = (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1]).sqrt()
+        let rotating = (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1])
+            .sqrt()
             > settings.slope_freeze_rate_rad_s;
         if let Some(f) = compensated_force {
             let magnitude = norm(f);

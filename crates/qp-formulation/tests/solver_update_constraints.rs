@@ -3,13 +3,16 @@
 //! rotates the CoP rows.
 
 use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::{ActiveSetSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference};
+use omnimpc_qp_formulation::{
+    ActiveSetSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
+};
 
 #[test]
 fn warm_update_of_the_rows_matches_a_fresh_prepare() {
     let model = RobotModel::pepper().expect("model");
     let config = ControllerConfig::default();
-    let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).expect("problem");
+    let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity())
+        .expect("problem");
     let mut warm = ActiveSetSolver::default();
     let mut plan = problem.new_plan();
     let mut state = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
@@ -42,7 +45,9 @@ fn warm_update_of_the_rows_matches_a_fresh_prepare() {
         for (a, b) in warm.solution().iter().zip(fresh.solution()) {
             assert!((a - b).abs() < 1e-6, "cycle {k}: solution differs");
         }
-        problem.decode(warm.solution(), &state, &mut plan).expect("decode");
+        problem
+            .decode(warm.solution(), &state, &mut plan)
+            .expect("decode");
         state = plan.next_state.clone();
     }
     assert!(changes > 0, "the yaw plan never changed the rows");
