@@ -24,8 +24,10 @@
 //! ends `Solved`, 1e-13, used here) then leaves 1e-5..1e-4 in `x`; 1e-6 would
 //! need `e` below 5e-17, under the rounding of `f`. Measured with
 //! `cargo xtask bench --horizons 16 --clarabel-tolerance T`, max `|dx|` over
-//! all cycles: 1e-3 at clarabel's default `T = 1e-9`, 2e-5 at 1e-11, 4e-5
-//! (ramp) at 1e-13; the objectives agree to 1e-9, 1e-11, 1e-12.
+//! all cycles of tilt and slope: 7e-4, 2e-5, 3e-7 at `T` = 1e-9 (clarabel's
+//! default), 1e-11, 1e-13 (objectives agree to 7e-10, 2e-11, 4e-13); ramp:
+//! 1e-3 at 1e-9, 4e-5 at 1e-13. The test's measured figures are printed
+//! with `--nocapture`.
 
 use omnimpc_model::ControllerConfig;
 use omnimpc_qp_formulation::scenario::Scenario;
