@@ -130,7 +130,14 @@ mod tests {
         let a = actuation();
         let twist = a.base_twist([0.5, 0.0], 0.0, 0.0);
         let (w, k) = a.wheel_speeds(&twist);
-        assert!((w[0] - 6.283).abs() < 2e-3 && k == 1.0, "{w:?}");
+        // 0.5 m/s needs 6.28335 rad/s on the front wheels, a hair above the
+        // 6.28319 rad/s limit: scaled by less than 3e-5.
+        assert!(
+            (w[0] - 6.283).abs() < 2e-3 && k < 1.0 && k > 1.0 - 3e-5,
+            "{w:?} {k}"
+        );
+        let (_, k) = a.wheel_speeds(&a.base_twist([0.4, 0.0], 0.0, 0.0));
+        assert_eq!(k, 1.0);
         let (w, k) = a.wheel_speeds(&a.base_twist([1.0, 0.0], 0.0, 0.0));
         assert!(k < 0.51 && w.iter().all(|v| v.abs() <= 6.28319 + 1e-12));
         // Direction is kept: the back wheel stays at zero and FL = -FR.

@@ -363,13 +363,9 @@ impl Controller {
         } else {
             diagnostics.tilt_lifted_wheel = -1;
         }
-        let to_mass = |m: &omnimpc_observer::MassState| MassState {
-            position_m: m.position_m,
-            velocity_m_s: m.velocity_m_s,
-            acceleration_m_s2: m.acceleration_m_s2,
-        };
-        self.state.masses[0] = to_mass(&estimate.base);
-        self.state.masses[1] = to_mass(&estimate.upper_body);
+
+        self.state.masses[0] = estimate.base;
+        self.state.masses[1] = estimate.upper_body;
         self.state.yaw_rad = estimate.yaw_rad;
         self.state.yaw_rate_rad_s = estimate.yaw_rate_rad_s;
         self.state.gravity_m_s2 = estimate.slope.gravity_m_s2;

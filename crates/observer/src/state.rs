@@ -34,16 +34,7 @@ pub struct ObserverReset {
     pub slope: Option<(f64, f64)>,
 }
 
-/// Horizontal position, velocity and acceleration of one point mass, world frame.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct MassState {
-    /// Position (x, y), m.
-    pub position_m: [f64; 2],
-    /// Velocity (x, y), m/s.
-    pub velocity_m_s: [f64; 2],
-    /// Acceleration (x, y), m/s².
-    pub acceleration_m_s2: [f64; 2],
-}
+pub use omnimpc_predictive_model::MassState;
 
 /// The estimated ground slope: the slowly varying part of the base's inclination.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -36,6 +36,20 @@ impl JerkIntegrator {
     }
 }
 
+/// Horizontal position, velocity and acceleration of one point mass (x, y),
+/// in the frame of whoever holds it (the world/odometry frame of the ground
+/// plane for the observer and the MPC). Shared by the observer's estimate and
+/// the MPC's state and plan.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MassState {
+    /// Position (x, y), m.
+    pub position_m: [f64; 2],
+    /// Velocity (x, y), m/s.
+    pub velocity_m_s: [f64; 2],
+    /// Acceleration (x, y), m/s².
+    pub acceleration_m_s2: [f64; 2],
+}
+
 /// Integrate `state` (position, velocity, acceleration) over `dt_s` under a constant jerk.
 pub fn integrate_jerk(state: [f64; 3], jerk_m_s3: f64, dt_s: f64) -> [f64; 3] {
     JerkIntegrator::new(dt_s).step(state, jerk_m_s3)

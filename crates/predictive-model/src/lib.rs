@@ -27,5 +27,5 @@ pub use condensed::{Condensed, MAX_STEPS};
 pub use error::PredictionError;
 pub use expm::expm;
 pub use horizon::{CopPrediction, JerkPrediction};
-pub use jerk::{JerkIntegrator, integrate_jerk};
+pub use jerk::{JerkIntegrator, MassState, integrate_jerk};
 pub use tilt::{ContinuousTiltSystem, TiltDiscretization, TiltPrediction};

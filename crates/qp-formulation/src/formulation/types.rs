@@ -37,16 +37,7 @@ impl ProblemKind {
     }
 }
 
-/// Horizontal state of one point mass in the ground frame.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct MassState {
-    /// Position, m.
-    pub position_m: [f64; 2],
-    /// Velocity, m/s.
-    pub velocity_m_s: [f64; 2],
-    /// Acceleration, m/s².
-    pub acceleration_m_s2: [f64; 2],
-}
+pub use omnimpc_predictive_model::MassState;
 
 /// Tilt about one edge.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
