@@ -754,7 +754,7 @@ impl QpSolver for ActiveSetSolver {
         }
         self.n = n;
         self.m = m;
-        self.load_constraints(qp);
+        self.load_constraints(qp, true);
         let vec_n = |v: &mut Vec<f64>| {
             v.clear();
             v.resize(n, 0.0);
@@ -799,7 +799,7 @@ impl QpSolver for ActiveSetSolver {
             return self.prepare(qp);
         }
         qp.check(NAME)?;
-        self.load_constraints(qp);
+        self.load_constraints(qp, false);
         if self.warm {
             // Keep the working set: rebuild its factorization for the new
             // normals (the same path as the periodic refactorization).
@@ -897,7 +897,11 @@ impl QpSolver for ActiveSetSolver {
 impl ActiveSetSolver {
     /// Copy `C` and its row norms (needs `j0`, `n`, `m` set); no allocation
     /// when the buffers already have the capacity.
-    fn load_constraints(&mut self, qp: &DenseQp) {
+    ///
+    /// `dual_norms`: also recompute the rows' `|J' a|` used to rank violated
+    /// constraints (`O(m n^2)`); `update_constraints` keeps the previous ones,
+    /// which only steer the choice of the next constraint, never the answer.
+    fn load_constraints(&mut self, qp: &DenseQp, dual_norms: bool) {
         let (n, m) = (self.n, self.m);
         self.c.clear();
         self.c.reserve(m * n);
@@ -911,6 +915,9 @@ impl ActiveSetSolver {
             if norm > 0.0 {
                 self.inv_norm[n + i] = 1.0 / norm;
             }
+        }
+        if !dual_norms && self.inv_dual_norm.len() == n + m {
+            return;
         }
         // |J' a_k| = sqrt(a_k' H^{-1} a_k): bounds from the rows of J, rows
         // from J' a (O(m n^2), once).
