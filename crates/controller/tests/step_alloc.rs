@@ -3,7 +3,7 @@
 //! constraint matrix is rebuilt) and a stop, on the simulator.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use omnimpc_controller::{Config, Controller, Course};
 use omnimpc_hw_interface::RobotDriver;
@@ -11,12 +11,35 @@ use omnimpc_sim::{PepperSim, SimSettings};
 
 struct Counting;
 static COUNTING: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static THREAD_ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// Count an allocation for the calling thread only: the test harness's own
+/// threads must not make a measurement flaky.
+fn count_one() {
+    let _ = THREAD_ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+/// The calling thread's allocation count, read and reset like an atomic.
+struct ThreadAllocations;
+
+impl ThreadAllocations {
+    fn load(&self, _: Ordering) -> usize {
+        THREAD_ALLOCATIONS.with(std::cell::Cell::get)
+    }
+    #[allow(dead_code)]
+    fn store(&self, value: usize, _: Ordering) {
+        THREAD_ALLOCATIONS.with(|c| c.set(value));
+    }
+}
+
+static ALLOCATIONS: ThreadAllocations = ThreadAllocations;
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+            count_one();
         }
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc(layout) }
@@ -27,7 +50,7 @@ unsafe impl GlobalAlloc for Counting {
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+            count_one();
         }
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.realloc(ptr, layout, new_size) }

@@ -3,7 +3,7 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::Ordering;
 
 use common::{PERIOD_NS, frame, pepper, wheel_speeds};
 use omnimpc_model::BaseTwist;
@@ -11,11 +11,34 @@ use omnimpc_observer::{AppliedCommand, Observer, ObserverSettings};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static THREAD_ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// Count an allocation for the calling thread only: the test harness's own
+/// threads must not make a measurement flaky.
+fn count_one() {
+    let _ = THREAD_ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+/// The calling thread's allocation count, read and reset like an atomic.
+struct ThreadAllocations;
+
+impl ThreadAllocations {
+    fn load(&self, _: Ordering) -> usize {
+        THREAD_ALLOCATIONS.with(std::cell::Cell::get)
+    }
+    #[allow(dead_code)]
+    fn store(&self, value: usize, _: Ordering) {
+        THREAD_ALLOCATIONS.with(|c| c.set(value));
+    }
+}
+
+static ALLOCATIONS: ThreadAllocations = ThreadAllocations;
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count_one();
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc(layout) }
     }
@@ -26,7 +49,7 @@ unsafe impl GlobalAlloc for Counting {
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count_one();
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
