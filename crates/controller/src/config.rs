@@ -11,6 +11,7 @@ use omnimpc_model::{
 };
 use omnimpc_observer::ObserverSettings;
 use omnimpc_qp_formulation::{ActiveSetSettings, ClarabelSettings};
+use omnimpc_supervisor::SupervisorSettings;
 use serde::{Deserialize, Serialize};
 
 use crate::error::ControllerError;
@@ -78,6 +79,8 @@ pub struct Config {
     pub solver: SolverSettings,
     /// `[safety]`: behaviour without a fresh plan.
     pub safety: SafetySettings,
+    /// `[supervisor]`: modes, tilt detection and the recovery strategy.
+    pub supervisor: SupervisorSettings,
 }
 
 impl Config {
@@ -113,6 +116,12 @@ impl Config {
             .validate()
             .map_err(|e| ControllerError::Config {
                 key: "solver.clarabel".into(),
+                problem: e.to_string(),
+            })?;
+        self.supervisor
+            .validate()
+            .map_err(|e| ControllerError::Config {
+                key: "supervisor".into(),
                 problem: e.to_string(),
             })?;
         self.safety.validate()

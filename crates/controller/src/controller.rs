@@ -5,7 +5,11 @@ use omnimpc_model::{RobotDescription, RobotModel};
 use omnimpc_observer::{AppliedCommand, EstimatedState, Observer, ObserverReset};
 use omnimpc_qp_formulation::{
     ActiveSetSolver, ClarabelSolver, MassState, MpcProblem, MpcState, Plan, ProblemKind, QpSolver,
-    Reference,
+    Reference, TiltState,
+};
+use omnimpc_supervisor::{
+    ImpactSearch, MachineInput, Mode, ModeMachine, RecoveryStrategy, SearchResult, SendSolver,
+    TiltObservation,
 };
 
 use crate::actuation::Actuation;
@@ -39,6 +43,11 @@ pub struct Controller {
     observer: Observer,
     problem: MpcProblem,
     primary: Box<dyn QpSolver + Send>,
+    landing: MpcProblem,
+    landing_solver: SendSolver,
+    search: Option<ImpactSearch>,
+    machine: ModeMachine,
+    mode: Mode,
     fallback_solver: Option<ClarabelSolver>,
     fallback_stale: bool,
     plan: Plan,
@@ -152,9 +161,61 @@ impl Controller {
         } else {
             None
         };
+        let state = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
+        let mut make_solver = || -> Result<SendSolver, omnimpc_qp_formulation::QpError> {
+            Ok(match config.solver.backend {
+                SolverBackend::ActiveSet => {
+                    Box::new(ActiveSetSolver::new(config.solver.active_set.clone())?)
+                }
+                SolverBackend::Clarabel => {
+                    Box::new(ClarabelSolver::new(config.solver.clarabel.clone())?)
+                }
+            })
+        };
+        let mut landing = MpcProblem::new(
+            &model,
+            &model_config,
+            ProblemKind::Landing,
+            model.flat_gravity(),
+        )
+        .map_err(|e| ControllerError::Config {
+            key: "horizon/limits/weights".into(),
+            problem: e.to_string(),
+        })?;
+        landing
+            .update(&state, &Reference::default())
+            .map_err(|e| ControllerError::Config {
+                key: "horizon/limits/weights".into(),
+                problem: e.to_string(),
+            })?;
+        let mut landing_solver = make_solver().map_err(|e| solver_error("solver", e))?;
+        landing_solver
+            .prepare(landing.qp())
+            .map_err(|e| solver_error("solver", e))?;
+        let supervisor = &config.supervisor;
+        let search = if supervisor.strategy == RecoveryStrategy::BalancedOnly {
+            None
+        } else {
+            Some(
+                ImpactSearch::new(
+                    &model,
+                    &model_config,
+                    model.flat_gravity(),
+                    supervisor.strategy,
+                    supervisor.threads,
+                    supervisor.recovery_tolerance_rad,
+                    supervisor.supervisor_recovery_time_s,
+                    &mut make_solver,
+                )
+                .map_err(|e| ControllerError::Config {
+                    key: "supervisor".into(),
+                    problem: e.to_string(),
+                })?,
+            )
+        };
+        let machine = ModeMachine::new(supervisor.clone());
         let plan = problem.new_plan();
         let good_plan = problem.new_plan();
-        let state = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
         let control_period_s = config.horizon.control_period_s;
         let wheel_limit = config.limits.wheel_speed_rad_s;
         Ok(Self {
@@ -162,6 +223,11 @@ impl Controller {
             observer,
             problem,
             primary,
+            landing,
+            landing_solver,
+            search,
+            machine,
+            mode: Mode::Balanced,
             fallback_solver,
             fallback_stale: false,
             plan,
@@ -267,7 +333,20 @@ impl Controller {
         self.fallback = FallbackState::Nominal;
         self.applied = AppliedCommand::default();
         self.primary.reset_warm_start();
+        self.landing_solver.reset_warm_start();
+        self.machine.reset();
+        self.mode = Mode::Balanced;
         self.started = false;
+    }
+
+    /// The supervisor's mode of the last cycle.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The supervisor's state machine (its transitions, dwell times).
+    pub fn mode_machine(&self) -> &ModeMachine {
+        &self.machine
     }
 
     fn now_ns(&mut self) -> u64 {
@@ -279,7 +358,9 @@ impl Controller {
     pub fn step(&mut self, sensors: &SensorFrame) -> CommandFrame {
         let mut diagnostics = Diagnostics {
             timestamp_ns: sensors.timestamp_ns,
-            mode: ProblemKind::Balanced.name(),
+            mode: self.mode.name(),
+            strategy: self.config.supervisor.strategy.name(),
+            mode_lifted_wheel: -1,
             solver: self.primary.name(),
             wheel_scale: 1.0,
             ..Diagnostics::default()
@@ -382,53 +463,39 @@ impl Controller {
         ) {
             diagnostics.cop_m = cop;
         }
-        self.problem
-            .update(&self.state, &self.reference)
-            .map_err(|_| CycleFault::FormulationFailed)?;
-        if self.problem.constraints_changed() {
-            self.primary
-                .update_constraints(self.problem.qp())
-                .map_err(|_| CycleFault::SolverFailed)?;
-            // The fallback is brought up to date only when it is needed (it
-            // allocates, on the failure path only).
-            self.fallback_stale = true;
-        }
+        let tilt = estimate.tilt.map(|t| TiltObservation {
+            lifted_wheel: t.lifted_wheel,
+            angle_rad: t.angle_rad,
+            rate_rad_s: t.rate_rad_s,
+        });
+        let v = estimate.base.velocity_m_s;
+        let previous_mode = self.mode;
+        self.mode = self.machine.update(&MachineInput {
+            time_s: sensors.timestamp_ns as f64 * 1e-9,
+            tilt,
+            base_speed_m_s: (v[0] * v[0] + v[1] * v[1]).sqrt(),
+            fault_stop: self.fallback == FallbackState::Stopping,
+            planning_ok: self.fallback == FallbackState::Nominal,
+        });
+        diagnostics.mode = self.mode.name();
+        diagnostics.mode_transitions = self.machine.transitions();
+        diagnostics.mode_lifted_wheel = self.mode.lifted_wheel().map_or(-1, |w| w as i32);
         let start = self.now_ns();
-        let solved = match self.primary.solve(self.problem.qp()) {
-            Ok(info) => {
-                diagnostics.qp_iterations = info.iterations as u32;
-                Some(false)
-            }
-            Err(_) => match self.fallback_solver.as_mut() {
-                Some(s) => match (if self.fallback_stale {
-                    s.prepare(self.problem.qp())
-                } else {
-                    Ok(())
-                })
-                .and_then(|()| {
-                    self.fallback_stale = false;
-                    s.solve(self.problem.qp())
-                }) {
-                    Ok(info) => {
-                        diagnostics.qp_iterations = info.iterations as u32;
-                        diagnostics.solver = s.name();
-                        Some(true)
+        let planned = match (self.mode, self.search.is_some()) {
+            (Mode::Tilting { lifted_wheel }, true) => {
+                if previous_mode != self.mode {
+                    if let Some(search) = self.search.as_mut() {
+                        search.start_episode(lifted_wheel);
                     }
-                    Err(_) => None,
-                },
-                None => None,
-            },
+                }
+                self.plan_tilting(lifted_wheel, tilt, diagnostics)
+            }
+            (Mode::Landing | Mode::SafeStop, _) => self.plan_landing(diagnostics),
+            _ => self.plan_balanced(diagnostics),
         };
         let end = self.now_ns();
         diagnostics.qp_time_us = end.saturating_sub(start) as f64 * 1e-3;
-        let used_fallback = solved.ok_or(CycleFault::SolverFailed)?;
-        let solution = match (used_fallback, self.fallback_solver.as_ref()) {
-            (true, Some(s)) => s.solution(),
-            _ => self.primary.solution(),
-        };
-        self.problem
-            .decode(solution, &self.state, &mut self.plan)
-            .map_err(|_| CycleFault::PlanInvalid)?;
+        planned?;
         let next = &self.plan.next_state;
         let sample = MotionSample {
             base_velocity_m_s: next.masses[0].velocity_m_s,
@@ -464,6 +531,118 @@ impl Controller {
         std::mem::swap(&mut self.plan, &mut self.good_plan);
         self.have_good_plan = true;
         Ok(sample)
+    }
+
+    /// The balanced QP (primary solver, clarabel fallback) into `self.plan`.
+    fn plan_balanced(&mut self, diagnostics: &mut Diagnostics) -> Result<(), CycleFault> {
+        self.problem
+            .update(&self.state, &self.reference)
+            .map_err(|_| CycleFault::FormulationFailed)?;
+        if self.problem.constraints_changed() {
+            self.primary
+                .update_constraints(self.problem.qp())
+                .map_err(|_| CycleFault::SolverFailed)?;
+            // The fallback is brought up to date only when it is needed (it
+            // allocates, on the failure path only).
+            self.fallback_stale = true;
+        }
+        diagnostics.qp_count = 1;
+        let solved = match self.primary.solve(self.problem.qp()) {
+            Ok(info) => {
+                diagnostics.qp_iterations = info.iterations as u32;
+                Some(false)
+            }
+            Err(_) => match self.fallback_solver.as_mut() {
+                Some(s) => match (if self.fallback_stale {
+                    s.prepare(self.problem.qp())
+                } else {
+                    Ok(())
+                })
+                .and_then(|()| {
+                    self.fallback_stale = false;
+                    s.solve(self.problem.qp())
+                }) {
+                    Ok(info) => {
+                        diagnostics.qp_iterations = info.iterations as u32;
+                        diagnostics.solver = s.name();
+                        diagnostics.qp_count = 2;
+                        Some(true)
+                    }
+                    Err(_) => None,
+                },
+                None => None,
+            },
+        };
+        let used_fallback = solved.ok_or(CycleFault::SolverFailed)?;
+        let solution = match (used_fallback, self.fallback_solver.as_ref()) {
+            (true, Some(s)) => s.solution(),
+            _ => self.primary.solution(),
+        };
+        self.problem
+            .decode(solution, &self.state, &mut self.plan)
+            .map_err(|_| CycleFault::PlanInvalid)
+    }
+
+    /// The landing QP (MATH 7.3: base to rest, CoP constraints) into
+    /// `self.plan`; also the controlled stop of `SafeStop`.
+    fn plan_landing(&mut self, diagnostics: &mut Diagnostics) -> Result<(), CycleFault> {
+        self.landing
+            .update(&self.state, &Reference::default())
+            .map_err(|_| CycleFault::FormulationFailed)?;
+        if self.landing.constraints_changed() {
+            self.landing_solver
+                .update_constraints(self.landing.qp())
+                .map_err(|_| CycleFault::SolverFailed)?;
+        }
+        diagnostics.qp_count = 1;
+        let info = match self.landing_solver.solve(self.landing.qp()) {
+            Ok(info) => info,
+            Err(_) => {
+                self.landing_solver.reset_warm_start();
+                return Err(CycleFault::SolverFailed);
+            }
+        };
+        diagnostics.qp_iterations = info.iterations as u32;
+        self.landing
+            .decode(self.landing_solver.solution(), &self.state, &mut self.plan)
+            .map_err(|_| CycleFault::PlanInvalid)
+    }
+
+    /// The tilt-recovery QPs of the strategy into `self.plan`.
+    fn plan_tilting(
+        &mut self,
+        lifted_wheel: usize,
+        tilt: Option<TiltObservation>,
+        diagnostics: &mut Diagnostics,
+    ) -> Result<(), CycleFault> {
+        let Some(search) = self.search.as_mut() else {
+            return Err(CycleFault::SolverFailed);
+        };
+        // The tilt of the mode's edge; another edge's (or none) reads as psi = 0.
+        let (angle, rate) = tilt
+            .filter(|t| t.lifted_wheel == lifted_wheel)
+            .map_or((0.0, 0.0), |t| (t.angle_rad.max(0.0), t.rate_rad_s));
+        self.state.tilt = Some(TiltState {
+            lifted_wheel,
+            angle_rad: angle,
+            rate_rad_s: rate,
+        });
+        let result: SearchResult = search.solve(&self.state);
+        self.state.tilt = None;
+        diagnostics.qp_count = result.qp_count;
+        diagnostics.qp_iterations = result.iterations as u32;
+        if !result.objective.is_finite() {
+            return Err(CycleFault::SolverFailed);
+        }
+        diagnostics.impact_step = result.impact_step as u32;
+        diagnostics.impact_time_s = result.impact_time_s;
+        diagnostics.impact_rate_rad_s = result.impact_rate_rad_s;
+        diagnostics.recovery_feasible = result.feasible;
+        if search.copy_plan(lifted_wheel, result.index, &mut self.plan) {
+            Ok(())
+        } else {
+            Err(CycleFault::PlanInvalid)
+        }
     }
 
     /// The motion when no fresh plan is available: follow the last good plan

@@ -24,8 +24,25 @@ pub enum CycleFault {
 pub struct Diagnostics {
     /// Sensor frame timestamp, ns.
     pub timestamp_ns: u64,
-    /// Mode the plan was computed in (`"balanced"`; later issues add the others).
+    /// Mode the plan was computed in: `"balanced"`, `"tilting"`, `"landing"`
+    /// or `"safe_stop"` (the supervisor's `Mode::name`).
     pub mode: &'static str,
+    /// Recovery strategy in use (`[supervisor] strategy`).
+    pub strategy: &'static str,
+    /// While tilting: the lifted wheel the mode was entered for (-1 otherwise).
+    pub mode_lifted_wheel: i32,
+    /// While tilting: the planned impact sample `k*` (1..=N; 0 otherwise).
+    pub impact_step: u32,
+    /// While tilting: predicted time to the impact, s (0 otherwise).
+    pub impact_time_s: f64,
+    /// While tilting: predicted tilt rate just before the impact, rad/s (0 otherwise).
+    pub impact_rate_rad_s: f64,
+    /// While tilting: whether the chosen plan recovers within the tolerance.
+    pub recovery_feasible: bool,
+    /// QPs solved this cycle.
+    pub qp_count: u32,
+    /// Mode transitions since start.
+    pub mode_transitions: u64,
     /// What went wrong this cycle.
     pub fault: CycleFault,
     /// Where the safe fallback is: `"nominal"`, `"holding"` or `"stopping"`.
@@ -60,7 +77,7 @@ pub struct Diagnostics {
     pub solver: &'static str,
     /// Solver iterations.
     pub qp_iterations: u32,
-    /// Solve time, µs (measured by the injected clock; 0 without one).
+    /// Time of this cycle's QP solves, µs (measured by the injected clock; 0 without one).
     pub qp_time_us: f64,
     /// Commanded base twist (base frame): vx m/s, vy m/s, wz rad/s.
     pub commanded_twist: [f64; 3],
@@ -72,7 +89,7 @@ pub struct Diagnostics {
 
 /// The JSON schema of [`Diagnostics`] for the MCAP `/diagnostics` channel
 /// (flat, versioned, so Foxglove plots every field).
-pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v1";
+pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v2";
 
 /// The schema text.
 pub fn diagnostics_json_schema() -> String {
@@ -84,6 +101,14 @@ pub fn diagnostics_json_schema() -> String {
     let fields: &[(&str, &str)] = &[
         ("timestamp_ns", r#"{"type":"integer"}"#),
         ("mode", string),
+        ("strategy", string),
+        ("mode_lifted_wheel", r#"{"type":"integer"}"#),
+        ("impact_step", r#"{"type":"integer"}"#),
+        ("impact_time_s", number),
+        ("impact_rate_rad_s", number),
+        ("recovery_feasible", boolean),
+        ("qp_count", r#"{"type":"integer"}"#),
+        ("mode_transitions", r#"{"type":"integer"}"#),
         ("fault", string),
         ("fallback", string),
         ("fallback_cycles", r#"{"type":"integer"}"#),

@@ -66,6 +66,20 @@ pub struct MpcState {
 }
 
 impl MpcState {
+    /// Make `self` equal to `other` without allocating when both have the
+    /// same number of masses (a derived `clone_from` would allocate).
+    pub fn copy_from(&mut self, other: &Self) {
+        if self.masses.len() == other.masses.len() {
+            self.masses.copy_from_slice(&other.masses);
+        } else {
+            self.masses.clone_from(&other.masses);
+        }
+        self.yaw_rad = other.yaw_rad;
+        self.yaw_rate_rad_s = other.yaw_rate_rad_s;
+        self.gravity_m_s2 = other.gravity_m_s2;
+        self.tilt = other.tilt;
+    }
+
     /// At rest at the reference posture of `model`, base mass at `base_position_m`,
     /// on flat ground.
     pub fn at_rest(
@@ -179,6 +193,47 @@ pub struct Plan {
     pub next_state: MpcState,
     /// The slacks.
     pub slacks: SlackReport,
+}
+
+impl PlanSample {
+    /// Make `self` equal to `other`, allocating only if the mass counts differ.
+    pub fn copy_from(&mut self, other: &Self) {
+        if self.masses.len() == other.masses.len() {
+            self.masses.copy_from_slice(&other.masses);
+        } else {
+            self.masses.clone_from(&other.masses);
+        }
+        self.time_s = other.time_s;
+        self.cop_m = other.cop_m;
+        self.yaw_rad = other.yaw_rad;
+        self.yaw_rate_rad_s = other.yaw_rate_rad_s;
+        self.tilt_angle_rad = other.tilt_angle_rad;
+        self.tilt_rate_rad_s = other.tilt_rate_rad_s;
+    }
+}
+
+impl Plan {
+    /// Make `self` equal to `other` without allocating when both come from
+    /// problems of the same horizon and masses (e.g. two
+    /// [`MpcProblem::new_plan`](super::MpcProblem::new_plan)s of one
+    /// configuration); otherwise it allocates what differs.
+    pub fn copy_from(&mut self, other: &Self) {
+        self.kind = other.kind;
+        if self.samples.len() == other.samples.len() {
+            for (a, b) in self.samples.iter_mut().zip(&other.samples) {
+                a.copy_from(b);
+            }
+        } else {
+            self.samples.clone_from(&other.samples);
+        }
+        if self.first_jerks_m_s3.len() == other.first_jerks_m_s3.len() {
+            self.first_jerks_m_s3.copy_from_slice(&other.first_jerks_m_s3);
+        } else {
+            self.first_jerks_m_s3.clone_from(&other.first_jerks_m_s3);
+        }
+        self.next_state.copy_from(&other.next_state);
+        self.slacks = other.slacks;
+    }
 }
 
 /// Why a problem could not be built or updated.

@@ -1,0 +1,259 @@
+//! `[supervisor]`: the recovery strategy, tilt detection, dwell times and the
+//! impact search.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::SupervisorError;
+
+/// How a tilt about one edge is handled (MATH.md sections 8 and 9).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecoveryStrategy {
+    /// No tilt mode at all: the balanced QP runs whatever happens (the
+    /// baseline of the comparison; the robot is never told it is on two wheels).
+    BalancedOnly,
+    /// The thesis's supervisor (seed III.4): the mode machine switches between
+    /// separate QPs, and while tilting one tilt-recovery QP per cycle is solved
+    /// with the impact sample set by the supervisor's own schedule (aimed at
+    /// `supervisor_recovery_time_s` when the tilt is detected, counting down,
+    /// postponed by one sample whenever the QP reports the schedule
+    /// infeasible): the impact time is not optimised.
+    Supervisor,
+    /// The unified treatment (seed III.5, MATH.md 8), exhaustive: the QPs of
+    /// every impact sample `k = 1..N` are solved each cycle, in parallel on
+    /// `threads` threads, and the cheapest feasible plan is kept (default).
+    #[default]
+    Unified,
+    /// The unified treatment, searched: a few QPs per cycle, a local descent
+    /// over `k` from the previous cycle's choice (unimodal cost assumed: the
+    /// seed's "solve 3 QPs and converge"), a coarse scan on entry.
+    UnifiedSearch,
+}
+
+impl RecoveryStrategy {
+    /// Short name (`"balanced_only"`, `"supervisor"`, `"unified"`, `"unified_search"`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::BalancedOnly => "balanced_only",
+            Self::Supervisor => "supervisor",
+            Self::Unified => "unified",
+            Self::UnifiedSearch => "unified_search",
+        }
+    }
+
+    /// Parse a [`name`](Self::name).
+    pub fn from_name(name: &str) -> Option<Self> {
+        [
+            Self::BalancedOnly,
+            Self::Supervisor,
+            Self::Unified,
+            Self::UnifiedSearch,
+        ]
+        .into_iter()
+        .find(|s| s.name() == name)
+    }
+}
+
+/// `[supervisor]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SupervisorSettings {
+    /// Recovery strategy. Default `"unified"`.
+    pub strategy: RecoveryStrategy,
+    /// Threads of the exhaustive unified search, the calling thread included
+    /// (1: sequential). The plans do not depend on it. Default 2.
+    pub threads: usize,
+    /// Tilt detection: the observer's tilt angle must exceed this, rad.
+    /// Default 0.012 (0.69°; the observer's tilt noise is about 0.1°).
+    pub tilt_enter_angle_rad: f64,
+    /// Tilt detection: and grow at least this fast, rad/s. Default 0.02.
+    pub tilt_enter_rate_rad_s: f64,
+    /// Tilt detection: above this angle the tilt is taken whatever its rate,
+    /// rad. Default 0.025 (1.4°).
+    pub tilt_certain_angle_rad: f64,
+    /// Tilt detection: consecutive cycles the condition must hold (same
+    /// edge). Default 2.
+    pub tilt_confirm_cycles: u32,
+    /// Impact detection: the tilt is over when the observer's tilt angle falls
+    /// below this, rad. Default 0.005 (0.29°).
+    pub landing_angle_rad: f64,
+    /// Shortest stay in `Tilting` before an impact is accepted, s. Default 0.05.
+    pub min_tilting_dwell_s: f64,
+    /// Shortest stay in `Landing` before returning to `Balanced`, s. Default 0.4.
+    pub min_landing_dwell_s: f64,
+    /// `Landing` ends once the estimated base speed is below this, m/s. Default 0.05.
+    pub landing_settle_speed_m_s: f64,
+    /// `Landing` ends after this long whatever the speed, s. Default 2.0.
+    pub max_landing_duration_s: f64,
+    /// Hysteresis: during the first `min_landing_dwell_s` of `Landing`, a new
+    /// tilt is taken only above `tilt_enter_angle_rad` times this factor.
+    /// Default 1.5.
+    pub retilt_angle_factor: f64,
+    /// `SafeStop` is entered when the tilt exceeds this (a fall the limits
+    /// cannot undo), rad. Default 0.35 (20°; the static tip-over angle is 11–12.5°).
+    pub safe_stop_tilt_rad: f64,
+    /// `SafeStop` is left for `Balanced` after this long on three wheels,
+    /// planning again, with the base below `landing_settle_speed_m_s`, s. Default 1.0.
+    pub safe_stop_release_s: f64,
+    /// Supervisor strategy: the impact time aimed at when a tilt is detected, s.
+    /// Default 0.5.
+    pub supervisor_recovery_time_s: f64,
+    /// A tilt-recovery plan is feasible when the slacks of `psi >= 0` and of
+    /// `psi = 0` at the impact stay below this, rad. Default 0.002.
+    pub recovery_tolerance_rad: f64,
+}
+
+impl Default for SupervisorSettings {
+    fn default() -> Self {
+        Self {
+            strategy: RecoveryStrategy::Unified,
+            threads: 2,
+            tilt_enter_angle_rad: 0.012,
+            tilt_enter_rate_rad_s: 0.02,
+            tilt_certain_angle_rad: 0.025,
+            tilt_confirm_cycles: 2,
+            landing_angle_rad: 0.005,
+            min_tilting_dwell_s: 0.05,
+            min_landing_dwell_s: 0.4,
+            landing_settle_speed_m_s: 0.05,
+            max_landing_duration_s: 2.0,
+            retilt_angle_factor: 1.5,
+            safe_stop_tilt_rad: 0.35,
+            safe_stop_release_s: 1.0,
+            supervisor_recovery_time_s: 0.5,
+            recovery_tolerance_rad: 0.002,
+        }
+    }
+}
+
+impl SupervisorSettings {
+    /// Check ranges; the error names the key.
+    pub fn validate(&self) -> Result<(), SupervisorError> {
+        let positive: [(&'static str, f64); 9] = [
+            ("tilt_enter_angle_rad", self.tilt_enter_angle_rad),
+            ("tilt_certain_angle_rad", self.tilt_certain_angle_rad),
+            ("landing_angle_rad", self.landing_angle_rad),
+            ("landing_settle_speed_m_s", self.landing_settle_speed_m_s),
+            ("max_landing_duration_s", self.max_landing_duration_s),
+            ("safe_stop_tilt_rad", self.safe_stop_tilt_rad),
+            ("safe_stop_release_s", self.safe_stop_release_s),
+            ("supervisor_recovery_time_s", self.supervisor_recovery_time_s),
+            ("recovery_tolerance_rad", self.recovery_tolerance_rad),
+        ];
+        for (key, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(SupervisorError::Setting {
+                    key,
+                    problem: format!("{v} must be finite and > 0"),
+                });
+            }
+        }
+        let non_negative: [(&'static str, f64); 3] = [
+            ("tilt_enter_rate_rad_s", self.tilt_enter_rate_rad_s),
+            ("min_tilting_dwell_s", self.min_tilting_dwell_s),
+            ("min_landing_dwell_s", self.min_landing_dwell_s),
+        ];
+        for (key, v) in non_negative {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(SupervisorError::Setting {
+                    key,
+                    problem: format!("{v} must be finite and >= 0"),
+                });
+            }
+        }
+        let order = |key: &'static str, ok: bool, problem: String| {
+            if ok {
+                Ok(())
+            } else {
+                Err(SupervisorError::Setting { key, problem })
+            }
+        };
+        order(
+            "landing_angle_rad",
+            self.landing_angle_rad < self.tilt_enter_angle_rad,
+            format!(
+                "{} must be below tilt_enter_angle_rad ({}): the hysteresis band",
+                self.landing_angle_rad, self.tilt_enter_angle_rad
+            ),
+        )?;
+        order(
+            "tilt_certain_angle_rad",
+            self.tilt_certain_angle_rad >= self.tilt_enter_angle_rad,
+            format!(
+                "{} must be at least tilt_enter_angle_rad ({})",
+                self.tilt_certain_angle_rad, self.tilt_enter_angle_rad
+            ),
+        )?;
+        order(
+            "safe_stop_tilt_rad",
+            self.safe_stop_tilt_rad > self.tilt_certain_angle_rad,
+            format!(
+                "{} must exceed tilt_certain_angle_rad ({})",
+                self.safe_stop_tilt_rad, self.tilt_certain_angle_rad
+            ),
+        )?;
+        order(
+            "max_landing_duration_s",
+            self.max_landing_duration_s >= self.min_landing_dwell_s,
+            format!(
+                "{} must be at least min_landing_dwell_s ({})",
+                self.max_landing_duration_s, self.min_landing_dwell_s
+            ),
+        )?;
+        order(
+            "retilt_angle_factor",
+            self.retilt_angle_factor >= 1.0 && self.retilt_angle_factor.is_finite(),
+            format!("{} must be finite and >= 1", self.retilt_angle_factor),
+        )?;
+        order(
+            "tilt_confirm_cycles",
+            (1..=100).contains(&self.tilt_confirm_cycles),
+            format!("{} must be within 1..=100", self.tilt_confirm_cycles),
+        )?;
+        order(
+            "threads",
+            (1..=64).contains(&self.threads),
+            format!("{} must be within 1..=64", self.threads),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_names_round_trip() {
+        SupervisorSettings::default().validate().unwrap();
+        for s in [
+            RecoveryStrategy::BalancedOnly,
+            RecoveryStrategy::Supervisor,
+            RecoveryStrategy::Unified,
+            RecoveryStrategy::UnifiedSearch,
+        ] {
+            assert_eq!(RecoveryStrategy::from_name(s.name()), Some(s));
+        }
+        assert_eq!(RecoveryStrategy::from_name("magic"), None);
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let cases: [(&str, fn(&mut SupervisorSettings)); 5] = [
+            ("tilt_enter_angle_rad", |s| s.tilt_enter_angle_rad = -1.0),
+            ("landing_angle_rad", |s| s.landing_angle_rad = 0.02),
+            ("threads", |s| s.threads = 0),
+            ("min_landing_dwell_s", |s| s.min_landing_dwell_s = f64::NAN),
+            ("retilt_angle_factor", |s| s.retilt_angle_factor = 0.5),
+        ];
+        for (key, spoil) in cases {
+            let mut s = SupervisorSettings::default();
+            spoil(&mut s);
+            let e = s.validate().unwrap_err();
+            assert!(
+                matches!(&e, SupervisorError::Setting { key: k, .. } if *k == key),
+                "{key}: {e}"
+            );
+            assert!(e.to_string().contains(key), "{e}");
+        }
+    }
+}
