@@ -17,7 +17,7 @@ use serde::Serialize;
 pub type RunError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// What a closed-loop run did, from the simulator's ground truth.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct CourseSummary {
     /// Simulated duration, s.
     pub duration_s: f64,

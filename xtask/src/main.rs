@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod bench;
 mod demo;
+mod experiments;
 mod model;
 mod qp_export;
 mod replay_cmd;
@@ -38,6 +39,8 @@ enum Command {
     Sim(sim::Args),
     /// Time both QP backends on the export scenarios' QP sequences (warm-started) and compare them.
     Bench(bench::Args),
+    /// Reproduce the thesis's chapter V experiments on the simulated Pepper and regenerate docs/experiments.md.
+    Experiments(experiments::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -49,6 +52,7 @@ fn main() -> std::process::ExitCode {
         Command::QpExport(args) => qp_export::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Experiments(args) => experiments::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

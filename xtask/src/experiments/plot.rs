@@ -1,0 +1,433 @@
+//! Plots of the report (plotters): line/scatter charts, grouped bars and a
+//! heat map, each written as PNG (800x500) and SVG, returned as a markdown
+//! image link with its caption.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::{Ctx, ExpError};
+
+const SIZE: (u32, u32) = (800, 500);
+const FONT: &str = "sans-serif";
+
+/// A qualitative palette (readable on white, distinguishable in print).
+const COLORS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+/// The `i`-th colour of the palette.
+pub fn color(i: usize) -> RGBColor {
+    COLORS[i % COLORS.len()]
+}
+
+/// One series of a line or scatter chart.
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// Legend entry.
+    pub name: String,
+    /// Points `(x, y)`.
+    pub points: Vec<(f64, f64)>,
+    /// Draw markers only (a scatter) instead of a line.
+    pub markers: bool,
+    /// Dashed (drawn thinner and lighter), for references and limits.
+    pub reference: bool,
+}
+
+impl Series {
+    /// A solid line.
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            name: name.into(),
+            points,
+            markers: false,
+            reference: false,
+        }
+    }
+    /// Markers with a connecting line.
+    pub fn markers(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            markers: true,
+            ..Self::line(name, points)
+        }
+    }
+    /// A thin reference line.
+    pub fn reference(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            reference: true,
+            ..Self::line(name, points)
+        }
+    }
+}
+
+/// Axis labels and title.
+#[derive(Clone, Debug)]
+pub struct Labels<'a> {
+    /// File stem (without extension).
+    pub file: &'a str,
+    /// Title drawn on the plot.
+    pub title: &'a str,
+    /// x axis label with unit.
+    pub x: &'a str,
+    /// y axis label with unit.
+    pub y: &'a str,
+    /// Caption under the image in the report (cites the thesis).
+    pub caption: &'a str,
+}
+
+fn err<E: std::fmt::Display>(e: E) -> ExpError {
+    format!("plot: {e}").into()
+}
+
+fn range(values: impl Iterator<Item = f64>, include_zero: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if include_zero {
+        lo = lo.min(0.0);
+        hi = hi.max(0.0);
+    }
+    let span = (hi - lo).max(1e-9);
+    let pad = 0.06 * span;
+    (lo - pad, hi + pad)
+}
+
+fn write_both(
+    ctx: &Ctx,
+    labels: &Labels,
+    draw: impl Fn(DrawingArea<BitMapBackend, Shift>) -> Result<(), ExpError>,
+    draw_svg: impl Fn(DrawingArea<SVGBackend, Shift>) -> Result<(), ExpError>,
+) -> Result<String, ExpError> {
+    std::fs::create_dir_all(&ctx.plot_dir)
+        .map_err(|e| format!("creating {}: {e}", ctx.plot_dir.display()))?;
+    let png = ctx.plot_dir.join(format!("{}.png", labels.file));
+    let svg = ctx.plot_dir.join(format!("{}.svg", labels.file));
+    draw(BitMapBackend::new(&png, SIZE).into_drawing_area())?;
+    draw_svg(SVGBackend::new(&svg, SIZE).into_drawing_area())?;
+    Ok(format!(
+        "![{title}]({p}{f}.png)\n\n*{caption}* ([SVG]({p}{f}.svg))\n\n",
+        title = labels.title,
+        p = ctx.link_prefix,
+        f = labels.file,
+        caption = labels.caption
+    ))
+}
+
+fn draw_lines<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    labels: &Labels,
+    series: &[Series],
+    include_zero: bool,
+) -> Result<(), ExpError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let (x0, x1) = range(
+        series.iter().flat_map(|s| s.points.iter().map(|p| p.0)),
+        false,
+    );
+    let (y0, y1) = range(
+        series.iter().flat_map(|s| s.points.iter().map(|p| p.1)),
+        include_zero,
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption(labels.title, (FONT, 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(labels.x)
+        .y_desc(labels.y)
+        .label_style((FONT, 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    let mut k = 0;
+    for s in series {
+        let c = color(k);
+        k += 1;
+        let width = if s.reference { 1 } else { 2 };
+        let style = if s.reference {
+            c.mix(0.55).stroke_width(width)
+        } else {
+            c.stroke_width(width)
+        };
+        chart
+            .draw_series(LineSeries::new(s.points.iter().copied(), style))
+            .map_err(err)?
+            .label(s.name.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        if s.markers {
+            chart
+                .draw_series(
+                    s.points
+                        .iter()
+                        .map(|&(x, y)| Circle::new((x, y), 4, c.filled())),
+                )
+                .map_err(err)?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// A line chart; returns the markdown.
+pub fn lines(
+    ctx: &Ctx,
+    labels: &Labels,
+    series: &[Series],
+    include_zero: bool,
+) -> Result<String, ExpError> {
+    write_both(
+        ctx,
+        labels,
+        |a| draw_lines(a, labels, series, include_zero),
+        |a| draw_lines(a, labels, series, include_zero),
+    )
+}
+
+fn draw_bars<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    labels: &Labels,
+    categories: &[String],
+    series: &[(String, Vec<f64>)],
+) -> Result<(), ExpError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let n = categories.len().max(1);
+    let (y0, y1) = range(series.iter().flat_map(|s| s.1.iter().copied()), true);
+    let y1 = y1 + 0.15 * (y1 - y0); // room for the legend
+    let mut chart = ChartBuilder::on(&root)
+        .caption(labels.title, (FONT, 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-0.5..(n as f64 - 0.5), y0..y1)
+        .map_err(err)?;
+    let cats = categories.to_vec();
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n * 2 + 1)
+        .x_label_formatter(&move |x: &f64| {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < cats.len() {
+                cats[i as usize].clone()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc(labels.x)
+        .y_desc(labels.y)
+        .label_style((FONT, 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    let m = series.len().max(1);
+    let width = 0.8 / m as f64;
+    for (j, (name, values)) in series.iter().enumerate() {
+        let c = color(j);
+        chart
+            .draw_series(
+                values
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| v.is_finite())
+                    .map(|(i, &v)| {
+                        let x = i as f64 - 0.4 + j as f64 * width;
+                        Rectangle::new([(x, 0.0), (x + width * 0.92, v)], c.filled())
+                    }),
+            )
+            .map_err(err)?
+            .label(name.as_str())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// A grouped bar chart over `categories`; returns the markdown.
+pub fn bars(
+    ctx: &Ctx,
+    labels: &Labels,
+    categories: &[String],
+    series: &[(String, Vec<f64>)],
+) -> Result<String, ExpError> {
+    write_both(
+        ctx,
+        labels,
+        |a| draw_bars(a, labels, categories, series),
+        |a| draw_bars(a, labels, categories, series),
+    )
+}
+
+/// One cell of a heat map.
+#[derive(Clone, Debug)]
+pub struct Cell {
+    /// Value shown by colour (and printed).
+    pub value: f64,
+    /// Marked as a failure (drawn hatched black, labelled `FALL`).
+    pub failed: bool,
+}
+
+/// A heat map: `cells[row][col]`, columns labelled `cols`, rows `rows`.
+pub struct HeatMap<'a> {
+    /// Column labels (x).
+    pub cols: &'a [String],
+    /// Row labels (y, bottom to top).
+    pub rows: &'a [String],
+    /// Cells, `None` = not run.
+    pub cells: &'a [Vec<Option<Cell>>],
+    /// Value at which the colour saturates (red).
+    pub max_value: f64,
+}
+
+fn heat_color(v: f64, max: f64) -> RGBColor {
+    let t = (v / max.max(1e-9)).clamp(0.0, 1.0);
+    // green -> yellow -> red
+    let (r, g) = if t < 0.5 {
+        (2.0 * t, 1.0)
+    } else {
+        (1.0, 2.0 * (1.0 - t))
+    };
+    RGBColor((60.0 + 195.0 * r) as u8, (60.0 + 160.0 * g) as u8, 80)
+}
+
+fn draw_heat<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    labels: &Labels,
+    map: &HeatMap,
+) -> Result<(), ExpError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(err)?;
+    let nc = map.cols.len().max(1);
+    let nr = map.rows.len().max(1);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(labels.title, (FONT, 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(-0.5..(nc as f64 - 0.5), -0.5..(nr as f64 - 0.5))
+        .map_err(err)?;
+    let cols = map.cols.to_vec();
+    let rows = map.rows.to_vec();
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(nc * 2 + 1)
+        .y_labels(nr * 2 + 1)
+        .x_label_formatter(&move |x: &f64| {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < cols.len() {
+                cols[i as usize].clone()
+            } else {
+                String::new()
+            }
+        })
+        .y_label_formatter(&move |y: &f64| {
+            let i = y.round();
+            if (y - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < rows.len() {
+                rows[i as usize].clone()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc(labels.x)
+        .y_desc(labels.y)
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(err)?;
+    for (r, row) in map.cells.iter().enumerate() {
+        for (c, cell) in row.iter().enumerate() {
+            let (x, y) = (c as f64, r as f64);
+            let (fill, text) = match cell {
+                None => (RGBColor(230, 230, 230), "-".to_string()),
+                Some(cell) if cell.failed => (RGBColor(40, 40, 40), "FALL".to_string()),
+                Some(cell) => (
+                    heat_color(cell.value, map.max_value),
+                    format!("{:.1}", cell.value),
+                ),
+            };
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x - 0.48, y - 0.48), (x + 0.48, y + 0.48)],
+                    fill.filled(),
+                )))
+                .map_err(err)?;
+            let color = if matches!(cell, Some(c) if c.failed) {
+                WHITE
+            } else {
+                BLACK
+            };
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    text,
+                    (x - 0.25, y + 0.1),
+                    (FONT, 13).into_font().color(&color),
+                )))
+                .map_err(err)?;
+        }
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// A heat map; returns the markdown.
+pub fn heat(ctx: &Ctx, labels: &Labels, map: &HeatMap) -> Result<String, ExpError> {
+    write_both(
+        ctx,
+        labels,
+        |a| draw_heat(a, labels, map),
+        |a| draw_heat(a, labels, map),
+    )
+}
+
+/// A markdown table from a header and rows.
+pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut s = String::new();
+    s.push_str(&format!("| {} |\n", header.join(" | ")));
+    s.push_str(&format!(
+        "|{}\n",
+        header.iter().map(|_| "---|").collect::<String>()
+    ));
+    for row in rows {
+        s.push_str(&format!("| {} |\n", row.join(" | ")));
+    }
+    s.push('\n');
+    s
+}

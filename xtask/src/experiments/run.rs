@@ -1,0 +1,697 @@
+//! Running one case on the plant: the closed loop (through
+//! [`xtask::closed_loop::run_course_observed`]) or the plant alone with its
+//! posture held, with the extra ground-truth figures the experiments need and
+//! a down-sampled time series for the plots.
+
+use std::collections::BTreeMap;
+
+use omnimpc_controller::{Config, Controller, Course, CourseLeg};
+use omnimpc_hw_interface::{CommandFrame, RobotDriver, SensorFrame};
+use omnimpc_model::SupportTriangle;
+use omnimpc_sim::{GroundTruth, PepperSim, SimSettings};
+use serde::{Deserialize, Serialize};
+use xtask::closed_loop::{CourseRun, CourseSummary, run_course_observed};
+
+use super::ExpError;
+
+/// The wheel drive's torque cap at the rim, N (3.25 N·m / 0.07 m, `docs/sim.md`).
+pub const WHEEL_TORQUE_FORCE_N: f64 = 3.25 / 0.07;
+
+/// Figures from the ground truth and the diagnostics beyond [`CourseSummary`].
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Extra {
+    /// RMS of the base jerk the MPC applied (first plan sample), m/s³.
+    pub jerk_rms_m_s3: f64,
+    /// RMS of the cycle-to-cycle change of the commanded base velocity, m/s.
+    pub command_jitter_m_s: f64,
+    /// RMS of the true leg joint speeds, rad/s (posture chatter).
+    pub leg_speed_rms_rad_s: f64,
+    /// Cycles with the wheel speeds scaled down to the wheel limit.
+    pub wheel_saturated_cycles: u64,
+    /// Cycles with a touching wheel's traction at its friction cap (`mu N`).
+    pub friction_limited_cycles: u64,
+    /// Cycles with a touching wheel's traction at the drive's torque cap.
+    pub torque_limited_cycles: u64,
+    /// Time with exactly two wheels on the ground, s.
+    pub two_wheel_time_s: f64,
+    /// Number of landings (back from fewer than three wheels to three).
+    pub landings: u32,
+    /// Largest tilt rate just before a landing, rad/s (the impact velocity).
+    pub impact_velocity_rad_s: f64,
+    /// Base displacement from start to end, ground frame, m.
+    pub displacement_m: [f64; 2],
+    /// Largest slack of the MPC's soft constraints.
+    pub max_slack: f64,
+    /// The observer's slope estimate at the end, rad.
+    pub final_slope_estimate_rad: f64,
+    /// Largest tilt the observer reported, rad.
+    pub max_tilt_estimate_rad: f64,
+    /// RMS of the observer's base velocity minus the true one, m/s.
+    pub velocity_estimate_error_rms_m_s: f64,
+    /// Largest true |base speed|, m/s.
+    pub max_speed_m_s: f64,
+}
+
+/// A down-sampled time series: `t` and named channels.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Trace {
+    /// Time, s.
+    pub t: Vec<f64>,
+    /// Channels by name, same length as `t`.
+    pub channels: BTreeMap<String, Vec<f64>>,
+}
+
+impl Trace {
+    fn push(&mut self, name: &str, v: f64) {
+        self.channels.entry(name.to_string()).or_default().push(v);
+    }
+
+    /// The points `(t, channel)` of one channel (empty if absent).
+    pub fn points(&self, name: &str) -> Vec<(f64, f64)> {
+        self.channels
+            .get(name)
+            .map(|c| self.t.iter().copied().zip(c.iter().copied()).collect())
+            .unwrap_or_default()
+    }
+}
+
+/// The outcome of one run.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Outcome {
+    /// The runner's summary (for the plant alone: the fields that apply).
+    pub summary: CourseSummary,
+    /// The extra figures.
+    pub extra: Extra,
+    /// The time series, if asked for.
+    pub trace: Option<Trace>,
+}
+
+/// True CoP margin inside the triangle of the true wheel contacts, m; -1
+/// when no wheel touches (JSON has no infinities).
+pub fn true_cop_margin(truth: &GroundTruth) -> f64 {
+    let contacts = truth.wheel_contact_points_m.map(|p| [p[0], p[1]]);
+    match (truth.cop_m, SupportTriangle::new(contacts, [0.0; 3])) {
+        (Some(cop), Ok(triangle)) => triangle.margin_of(cop).max(-1.0),
+        _ => -1.0,
+    }
+}
+
+/// Replace the non-finite figures of a summary (JSON cannot hold them): a
+/// margin of `-inf` (no wheel touching) becomes -1, other non-finite values 0.
+pub fn sanitize(summary: &mut CourseSummary) {
+    let fix = |v: &mut f64, bad: f64| {
+        if !v.is_finite() {
+            *v = bad;
+        }
+    };
+    fix(&mut summary.min_cop_margin_m, -1.0);
+    fix(&mut summary.tracking_rms_m_s, 0.0);
+    fix(&mut summary.tracking_max_m_s, 0.0);
+    fix(&mut summary.yaw_rate_rms_rad_s, 0.0);
+    fix(&mut summary.max_tilt_deg, 0.0);
+    fix(&mut summary.max_forward_speed_m_s, 0.0);
+    fix(&mut summary.max_forward_acceleration_m_s2, 0.0);
+    fix(&mut summary.travel_m, 0.0);
+    for v in &mut summary.mean_body_offset_base_m {
+        fix(v, 0.0);
+    }
+}
+
+/// Accumulates [`Extra`] over the cycles of a run.
+struct Meter {
+    dt: f64,
+    mu: f64,
+    trace_every: Option<usize>,
+    k: usize,
+    start: [f64; 3],
+    last_pos: [f64; 3],
+    prev_tilt: f64,
+    prev_rate: f64,
+    prev_touching: usize,
+    prev_joints: Option<[f64; 3]>,
+    prev_cmd: Option<[f64; 2]>,
+    sums: [f64; 5],
+    n: f64,
+    extra: Extra,
+    trace: Trace,
+    limited: omnimpc_controller::RateLimitedReference,
+}
+
+impl Meter {
+    fn new(dt: f64, mu: f64, trace_every: Option<usize>, start: &GroundTruth) -> Self {
+        Self {
+            dt,
+            mu,
+            trace_every,
+            k: 0,
+            start: start.base_position_m,
+            last_pos: start.base_position_m,
+            prev_tilt: start.tilt_rad,
+            prev_rate: 0.0,
+            prev_touching: 3,
+            prev_joints: None,
+            prev_cmd: None,
+            sums: [0.0; 5],
+            n: 0.0,
+            extra: Extra::default(),
+            trace: Trace::default(),
+            limited: Default::default(),
+        }
+    }
+
+    fn update(
+        &mut self,
+        t: f64,
+        truth: &GroundTruth,
+        controller: Option<&Controller>,
+        reference: [f64; 3],
+        acceleration: (f64, f64),
+    ) {
+        let dt = self.dt;
+        let touching = truth.wheels_touching.iter().filter(|&&w| w).count();
+        let rate = (truth.tilt_rad - self.prev_tilt) / dt;
+        if touching == 2 {
+            self.extra.two_wheel_time_s += dt;
+        }
+        if touching == 3 && self.prev_touching < 3 {
+            self.extra.landings += 1;
+            self.extra.impact_velocity_rad_s =
+                self.extra.impact_velocity_rad_s.max(self.prev_rate.abs());
+        }
+        for w in 0..3 {
+            if !truth.wheels_touching[w] {
+                continue;
+            }
+            let f = truth.wheel_traction_forces_n[w].abs();
+            let friction = self.mu * truth.wheel_normal_forces_n[w];
+            if friction < WHEEL_TORQUE_FORCE_N {
+                if f >= 0.98 * friction && friction > 0.0 {
+                    self.extra.friction_limited_cycles += 1;
+                    break;
+                }
+            } else if f >= 0.98 * WHEEL_TORQUE_FORCE_N {
+                self.extra.torque_limited_cycles += 1;
+                break;
+            }
+        }
+        let v = truth.base_velocity_m_s;
+        self.extra.max_speed_m_s = self
+            .extra
+            .max_speed_m_s
+            .max((v[0] * v[0] + v[1] * v[1]).sqrt());
+        if let Some(prev) = self.prev_joints {
+            let s: f64 = (0..3)
+                .map(|j| ((truth.leg_joint_positions_rad[j] - prev[j]) / dt).powi(2))
+                .sum();
+            self.sums[2] += s;
+        }
+        self.prev_joints = Some(truth.leg_joint_positions_rad);
+        let mut slope_est = 0.0;
+        let mut tilt_est = 0.0;
+        let mut body = [0.0; 2];
+        let mut lean = [0.0; 4];
+        if let Some(c) = controller {
+            let od = &c.estimate().diagnostics;
+            lean = [
+                od.inclination_lean_rad[0],
+                od.inclination_lean_rad[1],
+                od.tilt_lean_rad[0],
+                od.tilt_lean_rad[1],
+            ];
+            let d = c.diagnostics();
+            if let Some(plan) = c.last_plan() {
+                let j = plan.first_jerks_m_s3[0];
+                self.sums[0] += j[0] * j[0] + j[1] * j[1];
+            }
+            let cmd = [d.commanded_twist[0], d.commanded_twist[1]];
+            if let Some(p) = self.prev_cmd {
+                self.sums[1] += (cmd[0] - p[0]).powi(2) + (cmd[1] - p[1]).powi(2);
+            }
+            self.prev_cmd = Some(cmd);
+            if d.wheel_scale < 0.999 {
+                self.extra.wheel_saturated_cycles += 1;
+            }
+            if d.max_slack.is_finite() {
+                self.extra.max_slack = self.extra.max_slack.max(d.max_slack);
+            }
+            self.extra.final_slope_estimate_rad = d.slope_rad;
+            slope_est = d.slope_rad;
+            tilt_est = if d.tilt_lifted_wheel >= 0 {
+                d.tilt_angle_rad
+            } else {
+                0.0
+            };
+            self.extra.max_tilt_estimate_rad = self.extra.max_tilt_estimate_rad.max(tilt_est);
+            let e = [d.base_velocity_m_s[0] - v[0], d.base_velocity_m_s[1] - v[1]];
+            self.sums[3] += e[0] * e[0] + e[1] * e[1];
+            body = d.body_offset_m;
+        }
+        self.n += 1.0;
+        if let Some(every) = self.trace_every
+            && self.k % every == 0
+        {
+            let expected =
+                self.limited
+                    .step(reference, dt * every as f64, acceleration.0, acceleration.1);
+            let h = truth.base_twist_in_heading;
+            self.trace.t.push(t);
+            self.trace.push("vx", h[0]);
+            self.trace.push("vy", h[1]);
+            self.trace.push("wz", h[2]);
+            self.trace.push("vx_ref", reference[0]);
+            self.trace.push("vy_ref", reference[1]);
+            self.trace.push("wz_ref", reference[2]);
+            self.trace.push("vx_limited", expected[0]);
+            self.trace.push("vy_limited", expected[1]);
+            self.trace.push("tilt_deg", truth.tilt_rad.to_degrees());
+            self.trace
+                .push("cop_margin_m", true_cop_margin(truth).max(-0.2));
+            self.trace.push("slope_est_deg", slope_est.to_degrees());
+            self.trace.push("tilt_est_deg", tilt_est.to_degrees());
+            self.trace.push("lean_x_deg", lean[0].to_degrees());
+            self.trace.push("lean_y_deg", lean[1].to_degrees());
+            self.trace.push("tilt_lean_x_deg", lean[2].to_degrees());
+            self.trace.push("tilt_lean_y_deg", lean[3].to_degrees());
+            self.trace.push("body_x_m", body[0]);
+            self.trace.push("body_y_m", body[1]);
+            self.trace
+                .push("x_m", truth.base_position_m[0] - self.start[0]);
+            self.trace
+                .push("y_m", truth.base_position_m[1] - self.start[1]);
+            self.trace.push("wheels_touching", touching as f64);
+        }
+        self.k += 1;
+        self.prev_rate = rate;
+        self.prev_tilt = truth.tilt_rad;
+        self.prev_touching = touching;
+        self.last_pos = truth.base_position_m;
+    }
+
+    fn finish(mut self) -> (Extra, Option<Trace>) {
+        let n = self.n.max(1.0);
+        self.extra.jerk_rms_m_s3 = (self.sums[0] / n).sqrt();
+        self.extra.command_jitter_m_s = (self.sums[1] / n).sqrt();
+        self.extra.leg_speed_rms_rad_s = (self.sums[2] / n).sqrt();
+        self.extra.velocity_estimate_error_rms_m_s = (self.sums[3] / n).sqrt();
+        self.extra.displacement_m = [
+            self.last_pos[0] - self.start[0],
+            self.last_pos[1] - self.start[1],
+        ];
+        let trace = self.trace_every.map(|_| self.trace);
+        (self.extra, trace)
+    }
+}
+
+/// How one cycle's sensor frame is altered before the controller sees it
+/// (the slow-push experiment injects a slow base rotation into the IMU).
+pub type SensorHook = Box<dyn FnMut(f64, &mut SensorFrame)>;
+
+/// Run the closed loop over `course` and measure it; with `trace_every`,
+/// sample the time series every that many cycles.
+pub fn closed_loop(
+    config: Config,
+    sim: SimSettings,
+    course: Course,
+    trace_every: Option<usize>,
+) -> Result<Outcome, ExpError> {
+    let mu = sim.wheel_friction_mu;
+    let dt = sim.control_period_ns as f64 * 1e-9;
+    let acc = (
+        config.limits.base_acceleration_m_s2,
+        config.limits.yaw_acceleration_rad_s2,
+    );
+    let run = CourseRun {
+        config,
+        sim,
+        course: course.clone(),
+    };
+    let mut meter: Option<Meter> = None;
+    let mut summary = run_course_observed(&run, None, |t, controller, truth| {
+        let m = meter.get_or_insert_with(|| Meter::new(dt, mu, trace_every, truth));
+        m.update(t, truth, Some(controller), course.reference_at(t - dt), acc);
+    })?;
+    sanitize(&mut summary);
+    let (extra, trace) = match meter {
+        Some(m) => m.finish(),
+        None => (Extra::default(), None),
+    };
+    Ok(Outcome {
+        summary,
+        extra,
+        trace,
+    })
+}
+
+/// The closed loop with a given controller (e.g. built on a modified model)
+/// and the sensor frames optionally altered by `hook(time, frame)`; its own
+/// loop, because [`xtask::closed_loop`] builds the controller and reads the
+/// plant itself. Tracking is measured as there.
+pub fn closed_loop_custom(
+    mut controller: Controller,
+    sim: SimSettings,
+    course: Course,
+    trace_every: Option<usize>,
+    mut hook: Option<SensorHook>,
+) -> Result<Outcome, ExpError> {
+    let mu = sim.wheel_friction_mu;
+    let limits = controller.config().limits.clone();
+    let acc = (
+        limits.base_acceleration_m_s2,
+        limits.yaw_acceleration_rad_s2,
+    );
+    let mut plant = PepperSim::from_urdf_str(
+        omnimpc_model::PEPPER_URDF,
+        omnimpc_model::BUILTIN_SOURCE,
+        sim,
+    )?;
+    let dt = plant.cycle_period_ns() as f64 * 1e-9;
+    let cycles = (course.duration_s / dt).round() as u64;
+    let start = plant.ground_truth();
+    let mut meter = Meter::new(dt, mu, trace_every, &start);
+    let mut summary = summary_start();
+    let mut limited = omnimpc_controller::RateLimitedReference::default();
+    let (mut sq, mut sq_w) = (0.0, 0.0);
+    for k in 0..cycles {
+        let t = k as f64 * dt;
+        let r = course.reference_at(t);
+        controller.set_velocity_reference(r[0], r[1], r[2])?;
+        let mut frame = plant.read_sensors()?;
+        if let Some(hook) = hook.as_mut() {
+            hook(t, &mut frame);
+        }
+        let commands = controller.step(&frame);
+        plant.write_commands(&commands)?;
+        let truth = plant.ground_truth();
+        meter.update(t + dt, &truth, Some(&controller), r, acc);
+        accumulate(&mut summary, &truth, &controller, dt);
+        let expected = limited.step(r, dt, acc.0, acc.1);
+        let v = truth.base_twist_in_heading;
+        let e = ((v[0] - expected[0]).powi(2) + (v[1] - expected[1]).powi(2)).sqrt();
+        sq += e * e;
+        sq_w += (v[2] - expected[2]).powi(2);
+        summary.tracking_max_m_s = summary.tracking_max_m_s.max(e);
+    }
+    finish_summary(&mut summary, &start, &plant.ground_truth(), dt);
+    let n = summary.cycles.max(1) as f64;
+    summary.tracking_rms_m_s = (sq / n).sqrt();
+    summary.yaw_rate_rms_rad_s = (sq_w / n).sqrt();
+    let (extra, trace) = meter.finish();
+    Ok(Outcome {
+        summary,
+        extra,
+        trace,
+    })
+}
+
+fn summary_start() -> CourseSummary {
+    CourseSummary {
+        min_cop_margin_m: f64::INFINITY,
+        ..CourseSummary::default()
+    }
+}
+
+fn accumulate(summary: &mut CourseSummary, truth: &GroundTruth, controller: &Controller, _dt: f64) {
+    summary.cycles += 1;
+    summary.min_cop_margin_m = summary.min_cop_margin_m.min(true_cop_margin(truth));
+    if truth.wheels_touching.iter().any(|&w| !w) {
+        summary.cycles_with_a_wheel_lifted += 1;
+    }
+    for (w, name) in omnimpc_hw_interface::WHEEL_NAMES.iter().enumerate() {
+        if !truth.wheels_touching[w] && !summary.wheels_lifted_names.iter().any(|n| n == name) {
+            summary.wheels_lifted_names.push(name.to_string());
+        }
+    }
+    summary.wheels_lifted = summary.wheels_lifted_names.len();
+    summary.max_tilt_deg = summary.max_tilt_deg.max(truth.tilt_rad.to_degrees());
+    summary.fallen |= truth.fallen;
+    summary.max_forward_speed_m_s = summary
+        .max_forward_speed_m_s
+        .max(truth.base_twist_in_heading[0]);
+    if controller.diagnostics().fault != omnimpc_controller::CycleFault::None {
+        summary.fault_cycles += 1;
+    }
+}
+
+fn finish_summary(summary: &mut CourseSummary, start: &GroundTruth, end: &GroundTruth, dt: f64) {
+    summary.duration_s = summary.cycles as f64 * dt;
+    let (a, b) = (start.base_position_m, end.base_position_m);
+    summary.travel_m = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+    sanitize(summary);
+}
+
+/// The plant alone for `duration_s`: wheels commanded to zero speed (the
+/// wheel servos hold the base), leg joints held at the initial posture; no MPC.
+pub fn plant_only(
+    sim: SimSettings,
+    duration_s: f64,
+    trace_every: Option<usize>,
+) -> Result<Outcome, ExpError> {
+    let mu = sim.wheel_friction_mu;
+    let legs = sim.initial_leg_joint_positions_rad;
+    let mut plant = PepperSim::from_urdf_str(
+        omnimpc_model::PEPPER_URDF,
+        omnimpc_model::BUILTIN_SOURCE,
+        sim,
+    )?;
+    let dt = plant.cycle_period_ns() as f64 * 1e-9;
+    let cycles = (duration_s / dt).round() as u64;
+    let start = plant.ground_truth();
+    let mut meter = Meter::new(dt, mu, trace_every, &start);
+    let mut summary = summary_start();
+    for k in 0..cycles {
+        let frame = plant.read_sensors()?;
+        plant.write_commands(&CommandFrame {
+            timestamp_ns: frame.timestamp_ns,
+            wheel_speed_targets_rad_s: [0.0; 3],
+            leg_joint_targets_rad: legs,
+        })?;
+        let truth = plant.ground_truth();
+        meter.update((k + 1) as f64 * dt, &truth, None, [0.0; 3], (1.0, 1.0));
+        summary.cycles += 1;
+        summary.min_cop_margin_m = summary.min_cop_margin_m.min(true_cop_margin(&truth));
+        if truth.wheels_touching.iter().any(|&w| !w) {
+            summary.cycles_with_a_wheel_lifted += 1;
+        }
+        for (w, name) in omnimpc_hw_interface::WHEEL_NAMES.iter().enumerate() {
+            if !truth.wheels_touching[w] && !summary.wheels_lifted_names.iter().any(|n| n == name) {
+                summary.wheels_lifted_names.push(name.to_string());
+            }
+        }
+        summary.wheels_lifted = summary.wheels_lifted_names.len();
+        summary.max_tilt_deg = summary.max_tilt_deg.max(truth.tilt_rad.to_degrees());
+        summary.fallen |= truth.fallen;
+    }
+    finish_summary(&mut summary, &start, &plant.ground_truth(), dt);
+    let (extra, trace) = meter.finish();
+    Ok(Outcome {
+        summary,
+        extra,
+        trace,
+    })
+}
+
+/// A course from `(start_s, vx, vy, wz)` legs.
+pub fn course(legs: &[(f64, f64, f64, f64)], duration_s: f64) -> Course {
+    Course {
+        legs: legs
+            .iter()
+            .map(|&(start_s, vx_m_s, vy_m_s, wz_rad_s)| CourseLeg {
+                start_s,
+                vx_m_s,
+                vy_m_s,
+                wz_rad_s,
+            })
+            .collect(),
+        duration_s,
+    }
+}
+
+/// Format a float with `d` decimals; `-` for NaN.
+pub fn f(v: f64, d: usize) -> String {
+    if v.is_nan() {
+        "-".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf".into() } else { "-inf".into() }
+    } else {
+        format!("{v:.d$}")
+    }
+}
+
+/// `yes` / `no`.
+pub fn yn(b: bool) -> String {
+    if b { "yes".into() } else { "no".into() }
+}
+
+/// A closed-loop case described declaratively: a named course, a TOML patch
+/// of the controller configuration and one of the plant's settings. Most
+/// experiments are grids of these; a new variant is a new TOML snippet.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct ClosedCase {
+    /// Course name (see [`named_course`]).
+    pub course: String,
+    /// Controller configuration patch (TOML over the defaults of `data/pepper.toml`).
+    pub config: String,
+    /// Plant settings patch (TOML over `SimSettings::default()`).
+    pub sim: String,
+    /// Sample the time series every this many cycles (0 = no trace).
+    pub trace_every: usize,
+    /// Free labels the summary groups by (variant, disturbance, ...).
+    pub tags: BTreeMap<String, String>,
+    /// Numeric labels (latency, alpha, slope, ...).
+    pub values: BTreeMap<String, f64>,
+}
+
+impl ClosedCase {
+    /// A tag's value (empty if absent).
+    pub fn tag(&self, key: &str) -> &str {
+        self.tags.get(key).map_or("", String::as_str)
+    }
+    /// A numeric label (NaN if absent).
+    pub fn value(&self, key: &str) -> f64 {
+        self.values.get(key).copied().unwrap_or(f64::NAN)
+    }
+}
+
+/// Run a [`ClosedCase`].
+pub fn run_closed_case(params: &serde_json::Value) -> Result<serde_json::Value, ExpError> {
+    let case: ClosedCase = serde_json::from_value(params.clone())?;
+    let config = Config::from_toml_str(&case.config, "experiment config patch")?;
+    let sim = SimSettings::from_toml_str(&case.sim)?;
+    let course = named_course(&case.course)?;
+    let trace = (case.trace_every > 0).then_some(case.trace_every);
+    let outcome = closed_loop(config, sim, course, trace)?;
+    Ok(serde_json::to_value(outcome)?)
+}
+
+/// The courses of the experiments by name.
+pub fn named_course(name: &str) -> Result<Course, ExpError> {
+    Ok(match name {
+        "standard" => Course::standard(),
+        "stand" => course(&[(0.0, 0.0, 0.0, 0.0)], 6.0),
+        "stand-long" => course(&[(0.0, 0.0, 0.0, 0.0)], 10.0),
+        "step03" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.3, 0.0, 0.0),
+                (4.5, 0.0, 0.0, 0.0),
+            ],
+            7.0,
+        ),
+        "sideways" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.0, 0.2, 0.0),
+                (4.0, 0.0, 0.0, 0.0),
+            ],
+            6.0,
+        ),
+        "spin" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.0, 0.0, 1.0),
+                (3.5, 0.0, 0.0, 0.0),
+            ],
+            5.0,
+        ),
+        "circle" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.3, 0.0, 0.5),
+                (8.0, 0.0, 0.0, 0.0),
+            ],
+            10.0,
+        ),
+        "circle-slow" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.2, 0.0, 0.3),
+                (21.5, 0.0, 0.0, 0.0),
+            ],
+            24.0,
+        ),
+        "fast1" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 1.0, 0.0, 0.0),
+                (4.5, 0.0, 0.0, 0.0),
+            ],
+            7.0,
+        ),
+        "side1" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.0, 1.0, 0.0),
+                (4.5, 0.0, 0.0, 0.0),
+            ],
+            7.0,
+        ),
+        "diag" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.8, 0.8, 0.0),
+                (4.5, 0.0, 0.0, 0.0),
+            ],
+            7.0,
+        ),
+        "fast-turn" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 1.0, 0.0, 2.5),
+                (4.5, 0.0, 0.0, 0.0),
+            ],
+            7.0,
+        ),
+        "spin3" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.0, 0.0, 3.0),
+                (3.5, 0.0, 0.0, 0.0),
+            ],
+            5.0,
+        ),
+        "reverse" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.5, 0.0, 0.0),
+                (3.0, -0.5, 0.0, 0.0),
+                (5.5, 0.0, 0.0, 0.0),
+            ],
+            8.0,
+        ),
+        "step05" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (0.5, 0.5, 0.0, 0.0),
+                (3.0, -0.3, 0.0, 0.0),
+                (5.5, 0.0, 0.0, 0.0),
+            ],
+            8.0,
+        ),
+        "drive-up" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (2.0, 0.3, 0.0, 0.0),
+                (6.0, 0.0, 0.0, 0.0),
+            ],
+            9.0,
+        ),
+        "drive-side" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (2.0, 0.0, 0.2, 0.0),
+                (6.0, 0.0, 0.0, 0.0),
+            ],
+            9.0,
+        ),
+        "up-down" => course(
+            &[
+                (0.0, 0.0, 0.0, 0.0),
+                (1.0, 0.3, 0.0, 0.0),
+                (4.0, -0.3, 0.0, 0.0),
+                (7.0, 0.0, 0.0, 0.0),
+            ],
+            9.0,
+        ),
+        other => return Err(format!("unknown course {other:?}").into()),
+    })
+}
