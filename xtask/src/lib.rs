@@ -3,5 +3,6 @@
 //! `xtask/tests/`.
 
 pub mod closed_loop;
+pub mod push;
 pub mod qp_bench;
 pub mod replay;

@@ -9,6 +9,7 @@ mod bench;
 mod demo;
 mod experiments;
 mod model;
+mod push_cmd;
 mod qp_export;
 mod replay_cmd;
 mod sim;
@@ -39,6 +40,8 @@ enum Command {
     Sim(sim::Args),
     /// Time both QP backends on the export scenarios' QP sequences (warm-started) and compare them.
     Bench(bench::Args),
+    /// One closed-loop push on the simulated Pepper: max tilt, time on two wheels, impact velocity, base travel, recovered or fallen.
+    Push(push_cmd::Args),
     /// Reproduce the thesis's chapter V experiments on the simulated Pepper and regenerate docs/experiments.md.
     Experiments(experiments::Args),
 }
@@ -52,6 +55,7 @@ fn main() -> std::process::ExitCode {
         Command::QpExport(args) => qp_export::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Push(args) => push_cmd::run(&args),
         Command::Experiments(args) => experiments::run(&args),
     };
     match result {

@@ -172,9 +172,10 @@ impl Controller {
                 }
             })
         };
+        let recovery_config = config.supervisor.recovery_config(&model_config);
         let mut landing = MpcProblem::new(
             &model,
-            &model_config,
+            &recovery_config,
             ProblemKind::Landing,
             model.flat_gravity(),
         )
@@ -199,12 +200,13 @@ impl Controller {
             Some(
                 ImpactSearch::new(
                     &model,
-                    &model_config,
+                    &recovery_config,
                     model.flat_gravity(),
                     supervisor.strategy,
                     supervisor.threads,
                     supervisor.recovery_tolerance_rad,
                     supervisor.supervisor_recovery_time_s,
+                    supervisor.impact_switch_margin,
                     &mut make_solver,
                 )
                 .map_err(|e| ControllerError::Config {

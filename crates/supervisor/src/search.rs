@@ -36,7 +36,9 @@ pub struct CandidateOutcome {
     /// Its plan recovers within the tolerance (slacks of `psi >= 0` and of the
     /// impact row).
     pub feasible: bool,
-    /// QP objective (infinite when not solved).
+    /// Full cost of the plan: QP objective plus the constant it leaves out
+    /// ([`MpcProblem::objective_constant`]), comparable between impact
+    /// samples (infinite when not solved).
     pub objective: f64,
     /// Largest of the two recovery slacks, rad (infinite when not solved).
     pub violation_rad: f64,
@@ -123,7 +125,8 @@ impl Candidate {
                 .problem
                 .check_recovery(&self.plan, tolerance_rad)
                 .is_ok(),
-            objective: info.objective,
+            // full cost: the candidates' objective rows differ
+            objective: info.objective + self.problem.objective_constant(),
             violation_rad: s.terminal_tilt_rad.max(s.negative_tilt_rad),
             iterations: info.iterations,
         };
@@ -236,6 +239,7 @@ pub struct ImpactSearch {
     control_period_s: f64,
     tolerance_rad: f64,
     supervisor_recovery_time_s: f64,
+    switch_margin: f64,
     evaluated: Vec<bool>,
     episode: Option<Episode>,
 }
@@ -272,6 +276,7 @@ impl ImpactSearch {
         threads: usize,
         tolerance_rad: f64,
         supervisor_recovery_time_s: f64,
+        switch_margin: f64,
         make_solver: &mut dyn FnMut() -> Result<SendSolver, omnimpc_qp_formulation::QpError>,
     ) -> Result<Self, SupervisorError> {
         let steps = config.horizon.steps;
@@ -348,6 +353,7 @@ impl ImpactSearch {
             control_period_s: config.horizon.control_period_s,
             tolerance_rad,
             supervisor_recovery_time_s,
+            switch_margin,
             evaluated: vec![false; steps],
             episode: None,
         };
@@ -439,6 +445,23 @@ impl ImpactSearch {
         lock(&self.shared.candidates[edge * self.steps + index]).outcome
     }
 
+    /// Hysteresis: the previous choice stays if it is feasible and `best`
+    /// is not cheaper by the switch margin.
+    fn keep_previous(&self, edge: usize, previous: Option<usize>, best: usize) -> usize {
+        let Some(p) = previous.filter(|&p| p < self.steps && self.evaluated[p]) else {
+            return best;
+        };
+        let (op, ob) = (self.outcome_of(edge, p), self.outcome_of(edge, best));
+        if op.feasible
+            && ob.feasible
+            && ob.objective >= op.objective - self.switch_margin * op.objective.abs()
+        {
+            p
+        } else {
+            best
+        }
+    }
+
     /// Solve every candidate of `edge` (on the pool when it has workers).
     fn solve_all(&mut self, edge: usize, state: &MpcState) {
         let threads = self.shared.threads;
@@ -492,13 +515,14 @@ impl ImpactSearch {
             RecoveryStrategy::Unified | RecoveryStrategy::BalancedOnly => {
                 self.solve_all(edge, state);
                 count = n as u32;
-                (0..n).fold(0, |best, i| {
+                let best = (0..n).fold(0, |best, i| {
                     if self.outcome_of(edge, i).better_than(&self.outcome_of(edge, best)) {
                         i
                     } else {
                         best
                     }
-                })
+                });
+                self.keep_previous(edge, episode.previous_index, best)
             }
             RecoveryStrategy::UnifiedSearch => {
                 let mut center = match episode.previous_index {
@@ -536,7 +560,7 @@ impl ImpactSearch {
                     }
                     center = best;
                 }
-                center
+                self.keep_previous(edge, episode.previous_index, center)
             }
             RecoveryStrategy::Supervisor => {
                 let t = episode.scheduled_impact_s.max(0.0);

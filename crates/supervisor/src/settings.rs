@@ -101,6 +101,18 @@ pub struct SupervisorSettings {
     /// A tilt-recovery plan is feasible when the slacks of `psi >= 0` and of
     /// `psi = 0` at the impact stay below this, rad. Default 0.002.
     pub recovery_tolerance_rad: f64,
+    /// Base acceleration limit of the tilt-recovery and landing QPs, m/s².
+    /// The balanced mode keeps `limits.base_acceleration_m_s2` (NAOqi's
+    /// locomotion setting, 0.55), a comfort limit far below what the wheels
+    /// can do: two wheels of 3.25 N m at 0.07 m radius push 93 N, 3.2 m/s² for
+    /// 28.7 kg. Default 2.0.
+    pub recovery_base_acceleration_m_s2: f64,
+    /// Base jerk limit of the tilt-recovery and landing QPs, m/s³. Default 40.
+    pub recovery_base_jerk_m_s3: f64,
+    /// The impact search keeps the previous cycle's impact sample unless
+    /// another feasible one is cheaper by this fraction of its objective
+    /// (against chattering between nearly equal plans). Default 0.05.
+    pub impact_switch_margin: f64,
 }
 
 impl Default for SupervisorSettings {
@@ -122,14 +134,34 @@ impl Default for SupervisorSettings {
             safe_stop_release_s: 1.0,
             supervisor_recovery_time_s: 0.5,
             recovery_tolerance_rad: 0.002,
+            recovery_base_acceleration_m_s2: 2.0,
+            recovery_base_jerk_m_s3: 40.0,
+            impact_switch_margin: 0.05,
         }
     }
 }
 
 impl SupervisorSettings {
+    /// The model configuration of the recovery QPs (tilt recovery, landing):
+    /// `base` with the recovery acceleration and jerk limits.
+    pub fn recovery_config(
+        &self,
+        base: &omnimpc_model::ControllerConfig,
+    ) -> omnimpc_model::ControllerConfig {
+        let mut config = base.clone();
+        config.limits.base_acceleration_m_s2 = self.recovery_base_acceleration_m_s2;
+        config.limits.base_jerk_m_s3 = self.recovery_base_jerk_m_s3;
+        config
+    }
+
     /// Check ranges; the error names the key.
     pub fn validate(&self) -> Result<(), SupervisorError> {
-        let positive: [(&'static str, f64); 9] = [
+        let positive: [(&'static str, f64); 11] = [
+            (
+                "recovery_base_acceleration_m_s2",
+                self.recovery_base_acceleration_m_s2,
+            ),
+            ("recovery_base_jerk_m_s3", self.recovery_base_jerk_m_s3),
             ("tilt_enter_angle_rad", self.tilt_enter_angle_rad),
             ("tilt_certain_angle_rad", self.tilt_certain_angle_rad),
             ("landing_angle_rad", self.landing_angle_rad),
@@ -148,7 +180,8 @@ impl SupervisorSettings {
                 });
             }
         }
-        let non_negative: [(&'static str, f64); 3] = [
+        let non_negative: [(&'static str, f64); 4] = [
+            ("impact_switch_margin", self.impact_switch_margin),
             ("tilt_enter_rate_rad_s", self.tilt_enter_rate_rad_s),
             ("min_tilting_dwell_s", self.min_tilting_dwell_s),
             ("min_landing_dwell_s", self.min_landing_dwell_s),

@@ -1194,6 +1194,20 @@ impl MpcProblem {
         }
         Ok(())
     }
+
+    /// The constant the QP's objective leaves out for this cycle's
+    /// [`update`](Self::update): `1/2 sum_r w_r (free_r - target_r)^2` over
+    /// the objective rows (the cost of doing nothing). The full cost of a
+    /// solution is its QP objective plus this; compare full costs, not QP
+    /// objectives, between problems whose objective rows differ (tilt
+    /// recoveries with different impact samples: MATH.md section 8).
+    pub fn objective_constant(&self) -> f64 {
+        self.objectives
+            .iter()
+            .zip(&self.objective_weights)
+            .map(|(&o, &w)| 0.5 * w * self.objective_residual(o).powi(2))
+            .sum()
+    }
 }
 
 #[cfg(test)]

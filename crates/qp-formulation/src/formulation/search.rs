@@ -85,7 +85,8 @@ impl RecoverySearch {
                 }
             };
             problem.decode(self.solvers[i].solution(), state, &mut self.plans[i])?;
-            self.objectives[i] = info.objective;
+            // full cost: the objective rows differ between impact samples
+            self.objectives[i] = info.objective + problem.objective_constant();
             self.feasible[i] = problem
                 .check_recovery(&self.plans[i], self.tolerance_rad)
                 .is_ok();

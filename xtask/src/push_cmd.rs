@@ -1,0 +1,286 @@
+//! `cargo xtask push --direction DEG --force N --duration S [--slope DEG]
+//! [--strategy ...] [--config FILE] [--json]`: one closed-loop push on the
+//! simulated Pepper.
+
+use std::path::PathBuf;
+
+use omnimpc_controller::Config;
+use omnimpc_supervisor::RecoveryStrategy;
+use xtask::push::{PushRun, run_push, run_push_observed};
+
+/// Arguments of `cargo xtask push`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Direction of the push in the ground frame, degrees (0 = pushed forward, 90 = to the left).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    direction: f64,
+    /// Force, N (applied at 0.9 m above the ground).
+    #[arg(long, default_value_t = 60.0)]
+    force: f64,
+    /// Duration of the push, s.
+    #[arg(long, default_value_t = 0.2)]
+    duration: f64,
+    /// Ground slope, degrees (the ground rises towards +x).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    slope: f64,
+    /// Recovery strategy: none (no controller), balanced_only, supervisor, unified, unified_search.
+    /// Default: the configuration's (`unified` on the embedded defaults).
+    #[arg(long)]
+    strategy: Option<String>,
+    /// Controller configuration (TOML); default: the embedded defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override the wheel speed limit of both the plant and the controller,
+    /// rad/s (PEPPER.md: 6.28319). For showing what the limit costs; not a tuning knob.
+    #[arg(long)]
+    wheel_speed_limit: Option<f64>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Instead of one push: the recovery-limit sweep (every strategy, 8
+    /// directions, forces 20, 40, .. 120 N for `--duration`, each direction
+    /// scanned upwards until the first failure), printed as a markdown table
+    /// of the largest recovered impulse.
+    #[arg(long)]
+    sweep: bool,
+    /// Print a CSV line per control cycle (time, true and estimated tilt, mode,
+    /// planned impact, QPs, commanded twist) to standard error.
+    #[arg(long)]
+    trace: bool,
+}
+
+/// Run the task.
+pub fn run(args: &Args) -> Result<(), crate::TaskError> {
+    let config = match &args.config {
+        Some(path) => Config::from_toml_file(path)?,
+        None => Config::default(),
+    };
+    let strategy = match args.strategy.as_deref() {
+        None => Some(config.supervisor.strategy),
+        Some("none") => None,
+        Some(name) => Some(RecoveryStrategy::from_name(name).ok_or_else(|| {
+            format!(
+                "--strategy {name}: unknown; use none, balanced_only, supervisor, unified or unified_search"
+            )
+        })?),
+    };
+    for (name, v, ok) in [
+        ("--force", args.force, args.force >= 0.0),
+        ("--duration", args.duration, args.duration > 0.0),
+        ("--direction", args.direction, true),
+        ("--slope", args.slope, args.slope.abs() < 30.0),
+    ] {
+        if !v.is_finite() || !ok {
+            return Err(format!("{name} {v}: out of range").into());
+        }
+    }
+    if args.sweep {
+        return sweep(&config, args);
+    }
+    let mut run = PushRun::new(args.force, args.duration, args.direction, args.slope, strategy);
+    run.config = config;
+    run.time_planning = true;
+    if let Some(limit) = args.wheel_speed_limit {
+        if !(limit.is_finite() && limit > 0.0) {
+            return Err(format!("--wheel-speed-limit {limit}: must be > 0").into());
+        }
+        run.sim.wheel_speed_limit_rad_s = limit;
+        run.config.limits.wheel_speed_rad_s = limit;
+    }
+    if args.trace {
+        eprintln!(
+            "time_s,true_tilt_deg,wheels_touching,est_tilt_deg,est_tilt_rate_rad_s,est_lifted_wheel,mode,impact_step,feasible,qp_count,qp_iterations,plan_time_us,fault,vx_cmd_m_s,vy_cmd_m_s,base_vx_m_s,base_vy_m_s"
+        );
+    }
+    let trace = args.trace;
+    let s = run_push_observed(&run, |controller, truth| {
+        if !trace {
+            return;
+        }
+        let touching: String = truth
+            .wheels_touching
+            .iter()
+            .map(|&w| if w { '1' } else { '0' })
+            .collect();
+        match controller {
+            Some(c) => {
+                let d = c.diagnostics();
+                eprintln!(
+                    "{:.3},{:.3},{touching},{:.3},{:.3},{},{},{},{},{},{},{:.0},{:?},{:.3},{:.3},{:.3},{:.3}",
+                    truth.time_s,
+                    truth.tilt_rad.to_degrees(),
+                    d.tilt_angle_rad.to_degrees(),
+                    c.estimate().tilt.map_or(0.0, |t| t.rate_rad_s),
+                    d.tilt_lifted_wheel,
+                    d.mode,
+                    d.impact_step,
+                    d.recovery_feasible,
+                    d.qp_count,
+                    d.qp_iterations,
+                    d.qp_time_us,
+                    d.fault,
+                    d.commanded_twist[0],
+                    d.commanded_twist[1],
+                    truth.base_velocity_m_s[0],
+                    truth.base_velocity_m_s[1],
+                );
+            }
+            None => eprintln!(
+                "{:.3},{:.3},{touching},,,,,,,,,,,,,{:.3},{:.3}",
+                truth.time_s,
+                truth.tilt_rad.to_degrees(),
+                truth.base_velocity_m_s[0],
+                truth.base_velocity_m_s[1]
+            ),
+        }
+    })?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "max_tilt_deg": s.max_tilt_deg,
+                "time_on_two_wheels_s": s.time_on_two_wheels_s,
+                "impact_velocity_rad_s": s.impact_velocity_rad_s,
+                "base_travel_m": s.base_travel_m,
+                "recovered": s.recovered,
+                "fallen": s.fallen,
+                "strategy": s.strategy,
+                "impulse_n_s": s.impulse_n_s,
+                "detection_delay_s": s.detection_delay_s,
+                "modes": s.modes,
+                "mode_transitions": s.mode_transitions,
+                "tilting_time_median_us": s.tilting_time_median_us,
+                "tilting_time_p99_us": s.tilting_time_p99_us,
+            })
+        );
+        return Ok(());
+    }
+    println!(
+        "push {:.0} N for {:.2} s ({:.1} N s) at 0.9 m towards {:.0} deg, slope {:.1} deg, strategy {}",
+        s.force_n, s.duration_s, s.impulse_n_s, s.direction_deg, s.slope_deg, s.strategy
+    );
+    println!("  max tilt               {:.2} deg", s.max_tilt_deg);
+    println!("  time on two wheels     {:.2} s", s.time_on_two_wheels_s);
+    println!("  impact velocity        {:.3} rad/s", s.impact_velocity_rad_s);
+    println!(
+        "  base travel            {:.3} m (max speed {:.2} m/s{})",
+        s.base_travel_m,
+        s.max_base_speed_m_s,
+        if s.backed_up { ", backed up" } else { "" }
+    );
+    if s.strategy != "none" {
+        println!(
+            "  modes                  {} ({} transitions, {} after landing)",
+            s.modes.join(" -> "),
+            s.mode_transitions,
+            s.transitions_after_landing
+        );
+        if s.detection_delay_s >= 0.0 {
+            println!(
+                "  tilt detected after    {:.3} s; planning while tilting: median {:.0} us, p99 {:.0} us, up to {} QPs a cycle",
+                s.detection_delay_s, s.tilting_time_median_us, s.tilting_time_p99_us, s.max_qp_count
+            );
+        }
+    }
+    println!(
+        "  outcome                {}",
+        if s.fallen {
+            "FALLEN"
+        } else if s.recovered {
+            "recovered"
+        } else {
+            "standing but not settled"
+        }
+    );
+    Ok(())
+}
+
+/// The recovery-limit sweep (`--sweep`).
+fn sweep(config: &Config, args: &Args) -> Result<(), crate::TaskError> {
+    use indicatif::{ProgressBar, ProgressStyle};
+    let strategies: [Option<RecoveryStrategy>; 5] = [
+        None,
+        Some(RecoveryStrategy::BalancedOnly),
+        Some(RecoveryStrategy::Supervisor),
+        Some(RecoveryStrategy::Unified),
+        Some(RecoveryStrategy::UnifiedSearch),
+    ];
+    let forces = [20.0, 40.0, 60.0, 80.0, 100.0, 120.0];
+    let directions: Vec<f64> = (0..8).map(|k| k as f64 * 45.0).collect();
+    // one job = one (strategy, direction) scan, upwards until the first failure
+    let jobs: Vec<(usize, usize)> = (0..strategies.len())
+        .flat_map(|s| (0..directions.len()).map(move |d| (s, d)))
+        .collect();
+    let bar = ProgressBar::new(jobs.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} scans {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(vec![(0.0f64, String::new()); jobs.len()]);
+    let failure = std::sync::Mutex::new(None::<String>);
+    std::thread::scope(|scope| {
+        for _ in 0..2 {
+            scope.spawn(|| {
+                loop {
+                    let j = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some(&(s, d)) = jobs.get(j) else { break };
+                    let mut best = 0.0;
+                    let mut note = String::new();
+                    for &force in &forces {
+                        let mut run = PushRun::new(
+                            force,
+                            args.duration,
+                            directions[d],
+                            args.slope,
+                            strategies[s],
+                        );
+                        run.config = config.clone();
+                        match run_push(&run) {
+                            Ok(summary) if summary.recovered => best = force * args.duration,
+                            Ok(summary) => {
+                                note = if summary.fallen {
+                                    format!("falls at {force:.0} N")
+                                } else {
+                                    format!("unsettled at {force:.0} N")
+                                };
+                                break;
+                            }
+                            Err(e) => {
+                                *failure.lock().unwrap_or_else(|p| p.into_inner()) =
+                                    Some(e.to_string());
+                                break;
+                            }
+                        }
+                    }
+                    results.lock().unwrap_or_else(|p| p.into_inner())[j] = (best, note);
+                    bar.inc(1);
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    if let Some(e) = failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e.into());
+    }
+    let results = results.into_inner().unwrap_or_else(|p| p.into_inner());
+    println!(
+        "Largest recovered impulse, N s (pushes of {:.2} s at 0.9 m, forces 20..120 N in steps of 20; slope {:.1} deg); then the first failure",
+        args.duration, args.slope
+    );
+    print!("| strategy |");
+    for d in &directions {
+        print!(" {d:.0} deg |");
+    }
+    println!();
+    println!("|---|{}", "---|".repeat(directions.len()));
+    for (s, strategy) in strategies.iter().enumerate() {
+        print!("| {} |", strategy.map_or("none (posture held)", |x| x.name()));
+        for d in 0..directions.len() {
+            let (best, note) = &results[s * directions.len() + d];
+            print!(" {best:.0} ({note}) |");
+        }
+        println!();
+    }
+    Ok(())
+}
