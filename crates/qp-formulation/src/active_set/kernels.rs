@@ -31,6 +31,38 @@ pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `y += a[0] x0 + a[1] x1 + a[2] x2 + a[3] x3` over the common length (one
+/// pass over `y` for four columns).
+#[inline]
+pub(crate) fn axpy4(a: [f64; 4], x: [&[f64]; 4], y: &mut [f64]) {
+    let len = y.len().min(x.iter().map(|c| c.len()).min().unwrap_or(0));
+    let (x0, x1, x2, x3) = (&x[0][..len], &x[1][..len], &x[2][..len], &x[3][..len]);
+    for (i, yi) in y[..len].iter_mut().enumerate() {
+        *yi += (a[0] * x0[i] + a[1] * x1[i]) + (a[2] * x2[i] + a[3] * x3[i]);
+    }
+}
+
+/// `y = sum_j coef(j) * column j` of a column-major matrix with `rows` rows
+/// and `coef.len()` columns (overwrites `y`, length `rows`).
+pub(crate) fn gemv_columns(data: &[f64], rows: usize, coef: &[f64], y: &mut [f64]) {
+    y[..rows].fill(0.0);
+    let cols = coef.len();
+    let mut j = 0;
+    while j + 4 <= cols {
+        let c = |k: usize| &data[(j + k) * rows..(j + k + 1) * rows];
+        axpy4(
+            [coef[j], coef[j + 1], coef[j + 2], coef[j + 3]],
+            [c(0), c(1), c(2), c(3)],
+            &mut y[..rows],
+        );
+        j += 4;
+    }
+    while j < cols {
+        axpy(coef[j], &data[j * rows..(j + 1) * rows], &mut y[..rows]);
+        j += 1;
+    }
+}
+
 /// A plane rotation `[c s; -s c]` mapping `(a, b)` to `(r, 0)`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Givens {
@@ -88,6 +120,21 @@ mod tests {
             let b: Vec<f64> = (0..len).map(|i| 2.0 - 0.5 * i as f64).collect();
             let naive: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
             assert!((dot(&a, &b) - naive).abs() < 1e-12, "len {len}");
+        }
+    }
+
+    #[test]
+    fn gemv_columns_matches_naive_product() {
+        for cols in 0..10 {
+            let rows = 3;
+            let data: Vec<f64> = (0..rows * cols).map(|i| 0.5 + i as f64).collect();
+            let coef: Vec<f64> = (0..cols).map(|j| 1.0 - 0.25 * j as f64).collect();
+            let mut y = vec![7.0; rows];
+            gemv_columns(&data, rows, &coef, &mut y);
+            for (i, yi) in y.iter().enumerate() {
+                let naive: f64 = (0..cols).map(|j| data[j * rows + i] * coef[j]).sum();
+                assert!((yi - naive).abs() < 1e-12, "cols {cols} row {i}");
+            }
         }
     }
 

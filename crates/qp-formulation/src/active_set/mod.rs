@@ -73,12 +73,12 @@
 
 mod kernels;
 
-use faer::Side;
 use faer::linalg::solvers::Llt;
+use faer::Side;
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
-use kernels::{Givens, axpy, dot, rotate_adjacent_columns};
+use kernels::{axpy, dot, gemv_columns, rotate_adjacent_columns, Givens};
 
 const NAME: &str = "active-set";
 
@@ -163,6 +163,15 @@ impl ActiveSetSettings {
     }
 }
 
+/// A run of (mostly) nonzero entries of a general row: columns
+/// `start..end`, values at `packed[offset..offset + end - start]`.
+#[derive(Clone, Copy, Debug, Default)]
+struct Run {
+    start: u32,
+    end: u32,
+    offset: u32,
+}
+
 /// One working-set entry.
 #[derive(Clone, Copy, Debug, Default)]
 struct Active {
@@ -189,6 +198,15 @@ pub struct ActiveSetSolver {
     r: Vec<f64>,
     /// General rows, row-major m x n.
     c: Vec<f64>,
+    /// Nonzero runs of the rows: row `i` is zero outside the column ranges
+    /// `segments[segment_start[i]..segment_start[i + 1]]`. The formulation's
+    /// rows are sparse (a row of sample `k` touches the jerks `0..=k` of some
+    /// axes): products with `C` cost its nonzeros, not `m n`.
+    segments: Vec<Run>,
+    /// The entries of all runs, contiguous (row after row, run after run).
+    packed: Vec<f64>,
+    /// Offsets into `segments`, length `m + 1`.
+    segment_start: Vec<u32>,
     /// `1 / ||a_k||` per constraint (1 for zero rows and for bounds).
     inv_norm: Vec<f64>,
     /// `1 / ||J' a_k||` per constraint (1 for zero rows).
@@ -278,7 +296,11 @@ impl ActiveSetSolver {
     #[inline]
     fn rhs(&self, qp: &DenseQp, k: usize, side: f64) -> f64 {
         let (l, u) = self.limits(qp, k);
-        if side > 0.0 { l } else { -u }
+        if side > 0.0 {
+            l
+        } else {
+            -u
+        }
     }
 
     /// `a_k' v`.
@@ -288,8 +310,21 @@ impl ActiveSetSolver {
         if k < n {
             v[k]
         } else {
-            dot(&self.c[(k - n) * n..(k - n + 1) * n], v)
+            self.general_dot(k - n, v)
         }
+    }
+
+    /// `c_i' v` for general row `i`, over its nonzero runs.
+    #[inline]
+    fn general_dot(&self, i: usize, v: &[f64]) -> f64 {
+        let runs =
+            &self.segments[self.segment_start[i] as usize..self.segment_start[i + 1] as usize];
+        let mut sum = 0.0;
+        for run in runs {
+            let (s, e, o) = (run.start as usize, run.end as usize, run.offset as usize);
+            sum += dot(&self.packed[o..o + e - s], &v[s..e]);
+        }
+        sum
     }
 
     /// `d = J~' (side a_k)`.
@@ -300,9 +335,9 @@ impl ActiveSetSolver {
                 self.d[col] = side * self.jt[col * n + k];
             }
         } else {
-            let row = &self.c[(k - n) * n..(k - n + 1) * n];
+            let i = k - n;
             for col in 0..n {
-                self.d[col] = side * dot(&self.jt[col * n..(col + 1) * n], row);
+                self.d[col] = side * self.general_dot(i, &self.jt[col * n..(col + 1) * n]);
             }
         }
     }
@@ -500,12 +535,12 @@ impl ActiveSetSolver {
                 v.max(0.0)
             };
         }
-        // x = J1 y1 - J2 w2
-        self.x.fill(0.0);
-        for col in 0..n {
-            let coef = if col < q { self.y[col] } else { -self.w[col] };
-            axpy(coef, &self.jt[col * n..(col + 1) * n], &mut self.x);
+        // x = J~ (y1, -w2) = J1 y1 - J2 w2 (the coefficients in `z`)
+        self.z[..q].copy_from_slice(&self.y[..q]);
+        for col in q..n {
+            self.z[col] = -self.w[col];
         }
+        gemv_columns(&self.jt, n, &self.z[..n], &mut self.x);
         Ok(())
     }
 
@@ -546,9 +581,8 @@ impl ActiveSetSolver {
     }
 
     fn update_cx(&mut self) {
-        let n = self.n;
         for i in 0..self.m {
-            self.cx[i] = dot(&self.c[i * n..(i + 1) * n], &self.x);
+            self.cx[i] = self.general_dot(i, &self.x);
         }
     }
 
@@ -895,6 +929,67 @@ impl QpSolver for ActiveSetSolver {
 }
 
 impl ActiveSetSolver {
+    /// At most this many nonzero runs are kept per row (more are merged), so
+    /// the run buffer has a fixed size `m * MAX_RUNS` and
+    /// `update_constraints` never allocates.
+    const MAX_RUNS: usize = 8;
+    /// Runs separated by fewer zeros than this are merged (a short loop over
+    /// zeros is cheaper than another run).
+    const RUN_GAP: usize = 4;
+
+    /// The nonzero runs of every row of `self.c` into `segments`.
+    fn find_segments(&mut self) {
+        let (n, m) = (self.n, self.m);
+        self.segments.clear();
+        self.segments.reserve(m * Self::MAX_RUNS);
+        self.segment_start.clear();
+        self.segment_start.reserve(m + 1);
+        self.segment_start.push(0);
+        for i in 0..m {
+            let row = &self.c[i * n..(i + 1) * n];
+            let first = self.segments.len();
+            let mut j = 0;
+            while j < n {
+                if row[j] == 0.0 {
+                    j += 1;
+                    continue;
+                }
+                let start = j;
+                while j < n && row[j] != 0.0 {
+                    j += 1;
+                }
+                let count = self.segments.len() - first;
+                match self.segments.last_mut() {
+                    Some(last)
+                        if count > 0
+                            && (start - (last.end as usize) < Self::RUN_GAP
+                                || count == Self::MAX_RUNS) =>
+                    {
+                        last.end = j as u32;
+                    }
+                    _ => self.segments.push(Run {
+                        start: start as u32,
+                        end: j as u32,
+                        offset: 0,
+                    }),
+                }
+            }
+            self.segment_start.push(self.segments.len() as u32);
+        }
+        // pack the runs' entries (at most m n of them)
+        self.packed.clear();
+        self.packed.reserve(m * n);
+        for i in 0..m {
+            let row = &self.c[i * n..(i + 1) * n];
+            let runs = self.segment_start[i] as usize..self.segment_start[i + 1] as usize;
+            for run in &mut self.segments[runs] {
+                run.offset = self.packed.len() as u32;
+                self.packed
+                    .extend_from_slice(&row[run.start as usize..run.end as usize]);
+            }
+        }
+    }
+
     /// Copy `C` and its row norms (needs `j0`, `n`, `m` set); no allocation
     /// when the buffers already have the capacity.
     ///
@@ -904,10 +999,14 @@ impl ActiveSetSolver {
     fn load_constraints(&mut self, qp: &DenseQp, dual_norms: bool) {
         let (n, m) = (self.n, self.m);
         self.c.clear();
-        self.c.reserve(m * n);
-        for i in 0..m {
-            self.c.extend((0..n).map(|j| qp.constraints[(i, j)]));
+        self.c.resize(m * n, 0.0);
+        for j in 0..n {
+            let column = qp.constraints.col(j);
+            for i in 0..m {
+                self.c[i * n + j] = column[i];
+            }
         }
+        self.find_segments();
         self.inv_norm.clear();
         self.inv_norm.resize(n + m, 1.0);
         for i in 0..m {
@@ -934,10 +1033,9 @@ impl ActiveSetSolver {
             }
         }
         for i in 0..m {
-            let row = &self.c[i * n..(i + 1) * n];
             let mut sq = 0.0;
             for col in 0..n {
-                let v = dot(&self.j0[col * n..(col + 1) * n], row);
+                let v = self.general_dot(i, &self.j0[col * n..(col + 1) * n]);
                 sq += v * v;
             }
             if sq > 0.0 {
