@@ -1,46 +1,16 @@
 //! The per-cycle path allocates nothing: recording a cycle (into a sink with
-//! room) and replaying a cycle. Counted with a per-thread counting allocator.
+//! room) and replaying a cycle. Counted with `omnimpc-alloc-counter` (this thread only).
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::io::Cursor;
 
 use common::{FakeDriver, awkward_frames, command_for};
+use omnimpc_alloc_counter::count_allocations;
 use omnimpc_hw_interface::RobotDriver;
 use omnimpc_hw_interface::log::{McapRecorder, McapReplay};
 
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; only counts on the side.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> u64 {
-    ALLOCS.with(|c| c.get())
-}
+omnimpc_alloc_counter::install!();
 
 #[test]
 fn recording_and_replaying_a_cycle_do_not_allocate() {
@@ -57,12 +27,12 @@ fn recording_and_replaying_a_cycle_do_not_allocate() {
         let s = rec.read_sensors().unwrap();
         rec.write_commands(&command_for(&s)).unwrap();
     }
-    let before = allocations();
-    for _ in 0..95 {
-        let s = rec.read_sensors().unwrap();
-        rec.write_commands(&command_for(&s)).unwrap();
-    }
-    let during_recording = allocations() - before;
+    let ((), during_recording) = count_allocations(|| {
+        for _ in 0..95 {
+            let s = rec.read_sensors().unwrap();
+            rec.write_commands(&command_for(&s)).unwrap();
+        }
+    });
     assert!(rec.log_error().is_none());
     let bytes = rec.finish().unwrap().into_inner();
     assert!(
@@ -73,12 +43,12 @@ fn recording_and_replaying_a_cycle_do_not_allocate() {
     assert!(bytes.len() * 100 / 195 > 40 * 1024, "{} bytes", bytes.len());
 
     let mut replay = McapReplay::from_bytes(&bytes, "alloc").unwrap();
-    let before = allocations();
-    for _ in 0..195 {
-        let s = replay.read_sensors().unwrap();
-        replay.write_commands(&command_for(&s)).unwrap();
-    }
-    let during_replay = allocations() - before;
+    let ((), during_replay) = count_allocations(|| {
+        for _ in 0..195 {
+            let s = replay.read_sensors().unwrap();
+            replay.write_commands(&command_for(&s)).unwrap();
+        }
+    });
     assert_eq!(
         during_recording, 0,
         "recording allocated {during_recording} times in 95 cycles"

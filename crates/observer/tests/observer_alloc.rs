@@ -2,61 +2,12 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::Ordering;
-
 use common::{PERIOD_NS, frame, pepper, wheel_speeds};
+use omnimpc_alloc_counter::count_allocations;
 use omnimpc_model::BaseTwist;
 use omnimpc_observer::{AppliedCommand, Observer, ObserverSettings};
 
-struct Counting;
-
-thread_local! {
-    static THREAD_ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
-/// Count an allocation for the calling thread only: the test harness's own
-/// threads must not make a measurement flaky.
-fn count_one() {
-    let _ = THREAD_ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-/// The calling thread's allocation count, read and reset like an atomic.
-struct ThreadAllocations;
-
-impl ThreadAllocations {
-    fn load(&self, _: Ordering) -> usize {
-        THREAD_ALLOCATIONS.with(std::cell::Cell::get)
-    }
-    #[allow(dead_code)]
-    fn store(&self, value: usize, _: Ordering) {
-        THREAD_ALLOCATIONS.with(|c| c.set(value));
-    }
-}
-
-static ALLOCATIONS: ThreadAllocations = ThreadAllocations;
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` was allocated by `alloc` above with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+omnimpc_alloc_counter::install!();
 
 #[test]
 fn update_allocates_nothing() {
@@ -105,30 +56,22 @@ fn update_allocates_nothing() {
     let mut bad_command = applied;
     bad_command.base_jerk_m_s3[0] = f64::NAN;
 
-    // The counter is live: an allocation in the window would be seen.
-    let probe = ALLOCATIONS.load(Ordering::SeqCst);
-    drop(std::hint::black_box(Box::new(1u64)));
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) > probe);
-
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    // (`count_allocations` checks that the counter is live: a probe
+    // allocation must be seen, so the test cannot pass vacuously.)
     let mut accepted = 0usize;
     let mut rejected = 0usize;
-    for (k, f) in frames.iter().enumerate() {
-        match observer.update(f, &applied) {
-            Ok(s) => accepted += usize::from(s.base.position_m[0].is_finite()),
-            Err(_) => rejected += 1,
+    let ((), allocations) = count_allocations(|| {
+        for (k, f) in frames.iter().enumerate() {
+            match observer.update(f, &applied) {
+                Ok(s) => accepted += usize::from(s.base.position_m[0].is_finite()),
+                Err(_) => rejected += 1,
+            }
+            if k == 100 {
+                rejected += usize::from(observer.update(&stale, &applied).is_err());
+                rejected += usize::from(observer.update(f, &bad_command).is_err());
+            }
         }
-        if k == 100 {
-            rejected += usize::from(observer.update(&stale, &applied).is_err());
-            rejected += usize::from(observer.update(f, &bad_command).is_err());
-        }
-    }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
-    assert_eq!(
-        after - before,
-        0,
-        "update allocated {} times",
-        after - before
-    );
+    });
+    assert_eq!(allocations, 0, "update allocated {allocations} times");
     assert_eq!((accepted, rejected), (600, 2));
 }

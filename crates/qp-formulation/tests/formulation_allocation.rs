@@ -1,57 +1,13 @@
 //! The per-cycle path of the balanced problem (update, active-set solve,
 //! decode) allocates nothing once constructed and prepared.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::Ordering;
-
+use omnimpc_alloc_counter::count_allocations;
 use omnimpc_model::{ControllerConfig, RobotModel};
 use omnimpc_qp_formulation::{
     ActiveSetSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
 };
 
-struct Counting;
-
-thread_local! {
-    static THREAD_ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
-/// Count an allocation for the calling thread only: the test harness's own
-/// threads must not make a measurement flaky.
-fn count_one() {
-    let _ = THREAD_ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-/// The calling thread's allocation count, read and reset like an atomic.
-struct ThreadAllocations;
-
-impl ThreadAllocations {
-    fn load(&self, _: Ordering) -> usize {
-        THREAD_ALLOCATIONS.with(std::cell::Cell::get)
-    }
-    #[allow(dead_code)]
-    fn store(&self, value: usize, _: Ordering) {
-        THREAD_ALLOCATIONS.with(|c| c.set(value));
-    }
-}
-
-static ALLOCATIONS: ThreadAllocations = ThreadAllocations;
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+omnimpc_alloc_counter::install!();
 
 #[test]
 fn balanced_update_solve_decode_allocates_nothing() {
@@ -71,23 +27,23 @@ fn balanced_update_solve_decode_allocates_nothing() {
     let mut counted = 0;
     let mut cycles = 0;
     for cycle in 0..200 {
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
-        problem.update(&state, &reference).unwrap();
-        assert!(
-            !problem.constraints_changed(),
-            "cycle {cycle}: constant yaw plan must keep C"
-        );
-        solver.solve(problem.qp()).unwrap();
-        problem
-            .decode(solver.solution(), &state, &mut plan)
-            .unwrap();
-        // (a derived `clone_from` allocates: copy the fields)
-        state.masses.copy_from_slice(&plan.next_state.masses);
-        state.yaw_rad = plan.next_state.yaw_rad;
-        state.yaw_rate_rad_s = plan.next_state.yaw_rate_rad_s;
-        let after = ALLOCATIONS.load(Ordering::Relaxed);
+        let ((), allocations) = count_allocations(|| {
+            problem.update(&state, &reference).unwrap();
+            assert!(
+                !problem.constraints_changed(),
+                "cycle {cycle}: constant yaw plan must keep C"
+            );
+            solver.solve(problem.qp()).unwrap();
+            problem
+                .decode(solver.solution(), &state, &mut plan)
+                .unwrap();
+            // (a derived `clone_from` allocates: copy the fields)
+            state.masses.copy_from_slice(&plan.next_state.masses);
+            state.yaw_rad = plan.next_state.yaw_rad;
+            state.yaw_rate_rad_s = plan.next_state.yaw_rate_rad_s;
+        });
         if cycle >= 5 {
-            counted += after - before;
+            counted += allocations;
             cycles += 1;
         }
     }
