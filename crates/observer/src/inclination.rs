@@ -14,6 +14,13 @@
 //! angles at stake (a 5° slope, a tilt of a few degrees) slope and tilt add as
 //! lean vectors; the slope is a property of the ground, so it is low-passed in
 //! the world frame, and the tilt is the remainder in the base's yaw frame.
+//!
+//! The slope's low-pass adapts to what the physics allows: frozen while the
+//! base rotates about a horizontal axis (a tilt in progress), slow while a tilt
+//! is plausible (a recent rotation, or the model's CoP near an edge), fast once
+//! the gyro has been quiet long enough that no unsupported tilt could persist
+//! and the CoP is well inside the support triangle: the base then stands on its
+//! three wheels and its inclination is the ground's.
 
 use omnimpc_model::TriangleEdge;
 
@@ -84,6 +91,10 @@ pub(crate) struct InclinationOutput {
     pub edge: (usize, [f64; 2], f64, f64),
     pub slope_drift_rad_s: f64,
     pub slope_frozen: bool,
+    /// The fast slope filter was used this cycle.
+    pub slope_fast: bool,
+    /// The low-passed horizontal gyro rate's magnitude, rad/s.
+    pub filtered_rate_rad_s: f64,
     pub accelerometer_gated: bool,
 }
 
@@ -96,6 +107,10 @@ pub(crate) struct InclinationFilter {
     slope_lean_world: [f64; 2],
     /// Last accepted gyro reading, rad/s.
     last_gyro: [f64; 3],
+    /// Horizontal gyro rate (base frame x, y), low-passed over `slope_quiet_time_s`, rad/s.
+    filtered_rate: [f64; 2],
+    /// How long the filtered rate has been below the quiet rate, s (capped).
+    quiet_for_s: f64,
     edges: [TriangleEdge; 3],
     gravity_m_s2: f64,
 }
@@ -107,6 +122,10 @@ pub(crate) struct InclinationSettings {
     pub accelerometer_gate_m_s2: f64,
     pub slope_time_constant_s: f64,
     pub slope_freeze_rate_rad_s: f64,
+    pub slope_fast_time_constant_s: f64,
+    pub slope_quiet_rate_rad_s: f64,
+    pub slope_quiet_time_s: f64,
+    pub slope_fast_min_cop_margin_m: f64,
 }
 
 impl InclinationFilter {
@@ -115,6 +134,8 @@ impl InclinationFilter {
             up: [0.0, 0.0, 1.0],
             slope_lean_world: [0.0; 2],
             last_gyro: [0.0; 3],
+            filtered_rate: [0.0; 2],
+            quiet_for_s: 0.0,
             edges,
             gravity_m_s2,
         }
@@ -125,11 +146,29 @@ impl InclinationFilter {
         self.slope_lean_world
     }
 
+    /// The whole inclination of the base as a lean vector in the base frame, rad
+    /// (as of the last update).
+    pub(crate) fn lean_base(&self) -> [f64; 2] {
+        lean_of_up(self.up)
+    }
+
+    /// The smallest distance of `point` (base yaw frame, relative to the base
+    /// mass) to the support triangle's edge lines, positive inside, m.
+    pub(crate) fn support_margin_m(&self, point: [f64; 2]) -> f64 {
+        self.edges
+            .iter()
+            .map(|e| -e.signed_distance(point))
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Restart from the gyro reading (`None`: zero) and either a known slope
     /// lean (world frame) or the specific force reading's own inclination. The
     /// attitude is the known slope's when `attitude_from_slope` (the robot is
     /// then assumed on its three wheels: one noisy accelerometer sample must not
-    /// look like a tilt), else the reading's (`None`: level).
+    /// look like a tilt), else the reading's (`None`: level). The robot being
+    /// assumed at rest on its three wheels, the gyro counts as quiet already
+    /// when its reading is below `quiet_rate_rad_s` (the fast slope filter may
+    /// then be used from the next frame on).
     pub(crate) fn initialize(
         &mut self,
         specific_force: Option<[f64; 3]>,
@@ -137,6 +176,7 @@ impl InclinationFilter {
         slope_lean_world: Option<[f64; 2]>,
         attitude_from_slope: bool,
         yaw_rad: f64,
+        settings: &InclinationSettings,
     ) {
         self.up = match (slope_lean_world, specific_force) {
             (Some(slope), _) if attitude_from_slope => up_of_lean(rotate(slope, -yaw_rad)),
@@ -147,12 +187,22 @@ impl InclinationFilter {
             _ => [0.0, 0.0, 1.0],
         };
         self.last_gyro = gyro.unwrap_or([0.0; 3]);
+        self.filtered_rate = [self.last_gyro[0], self.last_gyro[1]];
+        self.quiet_for_s = if self.filtered_rate[0].hypot(self.filtered_rate[1])
+            < settings.slope_quiet_rate_rad_s
+        {
+            settings.slope_quiet_time_s
+        } else {
+            0.0
+        };
         self.slope_lean_world =
             slope_lean_world.unwrap_or_else(|| rotate(lean_of_up(self.up), yaw_rad));
     }
 
     /// One update over `dt_s` (> 0) with the compensated specific force (if the
-    /// accelerometer was accepted) and the gyro reading (if accepted).
+    /// accelerometer was accepted), the gyro reading (if accepted) and the
+    /// model's CoP margin inside the support triangle (`None`: unknown, which
+    /// keeps the slow slope filter).
     pub(crate) fn update(
         &mut self,
         settings: &InclinationSettings,
@@ -160,6 +210,7 @@ impl InclinationFilter {
         compensated_force: Option<[f64; 3]>,
         gyro: Option<[f64; 3]>,
         yaw_rad: f64,
+        cop_margin_m: Option<f64>,
     ) -> InclinationOutput {
         let current_gyro = gyro.unwrap_or(self.last_gyro);
         // Trapezoidal mean rate over the interval; u' = u x omega = -omega x u.
@@ -205,9 +256,36 @@ impl InclinationFilter {
         let horizontal_rate =
             (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1]).sqrt();
         let slope_frozen = horizontal_rate > settings.slope_freeze_rate_rad_s;
+        // Quiet gyro: the low-passed horizontal rate (white noise averages out,
+        // a slow steady rotation does not) below the quiet rate, and no fast
+        // rotation this cycle.
+        let kq = 1.0 - (-dt_s / settings.slope_quiet_time_s).exp();
+        for i in 0..2 {
+            self.filtered_rate[i] += kq * (current_gyro[i] - self.filtered_rate[i]);
+        }
+        let filtered_rate = self.filtered_rate[0].hypot(self.filtered_rate[1]);
+        if !filtered_rate.is_finite() {
+            self.filtered_rate = [0.0; 2];
+        }
+        let quiet = !slope_frozen && filtered_rate < settings.slope_quiet_rate_rad_s;
+        self.quiet_for_s = if quiet {
+            (self.quiet_for_s + dt_s).min(1e6)
+        } else {
+            0.0
+        };
+        // Three wheels on the ground: no tilt could have stayed this still
+        // without a holding force, and the robot's own motion cannot lift a
+        // wheel (CoP well inside the triangle).
+        let slope_fast = self.quiet_for_s >= settings.slope_quiet_time_s
+            && cop_margin_m.is_some_and(|m| m >= settings.slope_fast_min_cop_margin_m);
         let before = self.slope_lean_world;
         if !slope_frozen {
-            let k = 1.0 - (-dt_s / settings.slope_time_constant_s).exp();
+            let tau = if slope_fast {
+                settings.slope_fast_time_constant_s
+            } else {
+                settings.slope_time_constant_s
+            };
+            let k = 1.0 - (-dt_s / tau).exp();
             for i in 0..2 {
                 self.slope_lean_world[i] += k * (lean_world[i] - self.slope_lean_world[i]);
             }
@@ -230,6 +308,12 @@ impl InclinationFilter {
             edge: self.best_edge(tilt_lean_base, lean_rate),
             slope_drift_rad_s: (drift[0] * drift[0] + drift[1] * drift[1]).sqrt(),
             slope_frozen,
+            slope_fast,
+            filtered_rate_rad_s: if filtered_rate.is_finite() {
+                filtered_rate
+            } else {
+                0.0
+            },
             accelerometer_gated,
         }
     }
@@ -249,6 +333,8 @@ impl InclinationFilter {
             edge: self.best_edge(tilt_lean_base, [self.last_gyro[1], -self.last_gyro[0]]),
             slope_drift_rad_s: 0.0,
             slope_frozen: false,
+            slope_fast: false,
+            filtered_rate_rad_s: self.filtered_rate[0].hypot(self.filtered_rate[1]),
             accelerometer_gated: false,
         }
     }

@@ -61,6 +61,11 @@ pub struct Observer {
     joint_upper_rad: [f64; 3],
     /// The base mass's position in the base frame (constant), m.
     base_com_m: [f64; 2],
+    /// The base mass, its height, and the upper body's mass, for the model's
+    /// CoP: kg, m, kg.
+    base_mass_kg: f64,
+    base_height_m: f64,
+    upper_body_mass_kg: f64,
     gravity_m_s2: f64,
     base_gains: FeedbackGains,
     upper_body_gains: FeedbackGains,
@@ -98,7 +103,12 @@ impl Observer {
             accelerometer_gate_m_s2: settings.accelerometer_gate_m_s2,
             slope_time_constant_s: settings.slope_time_constant_s,
             slope_freeze_rate_rad_s: settings.slope_freeze_rate_rad_s,
+            slope_fast_time_constant_s: settings.slope_fast_time_constant_s,
+            slope_quiet_rate_rad_s: settings.slope_quiet_rate_rad_s,
+            slope_quiet_time_s: settings.slope_quiet_time_s,
+            slope_fast_min_cop_margin_m: settings.slope_fast_min_cop_margin_m,
         };
+        let base_mass_kg = model.leg.base_mass_kg();
         let mut observer = Self {
             base_gains: FeedbackGains::velocity_measured(settings.base_velocity_feedback)
                 .with_acceleration_share(settings.base_acceleration_feedback),
@@ -112,6 +122,9 @@ impl Observer {
             joint_lower_rad: lower,
             joint_upper_rad: upper,
             base_com_m: [base_com[0], base_com[1]],
+            base_mass_kg,
+            base_height_m: base_com[2],
+            upper_body_mass_kg: model.leg.upper_body_mass_kg(),
             gravity_m_s2: model.gravity_m_s2,
             last_timestamp_ns: None,
             started: false,
@@ -340,6 +353,7 @@ impl Observer {
                     slope,
                     attitude_from_slope,
                     self.pose.yaw_rad,
+                    &self.inclination_settings,
                 );
                 inclination = self.inclination.current(self.pose.yaw_rad);
             }
@@ -421,15 +435,20 @@ impl Observer {
                 if let Some(f) = compensated {
                     diagnostics.compensated_specific_force_m_s2 = f;
                 }
+                let cop_margin = self.model_cop_margin_m();
+                diagnostics.cop_margin_m = cop_margin.unwrap_or(0.0);
                 inclination = self.inclination.update(
                     &self.inclination_settings,
                     dt,
                     compensated,
                     gyroscope,
                     self.pose.yaw_rad,
+                    cop_margin,
                 );
                 flags.accelerometer_gated = inclination.accelerometer_gated;
                 flags.slope_frozen = inclination.slope_frozen;
+                flags.slope_fast = inclination.slope_fast;
+                diagnostics.filtered_gyro_rate_rad_s = inclination.filtered_rate_rad_s;
             }
         }
         self.sanitize();
@@ -447,6 +466,42 @@ impl Observer {
         );
         self.last = state;
         Ok(state)
+    }
+
+    /// The margin of the two-mass model's CoP inside the (unshrunk) support
+    /// triangle, m, for the current estimate of both masses (positions and
+    /// accelerations) under the gravity of the base's current inclination taken
+    /// as ground slope (the hypothesis "three wheels on the ground" being
+    /// tested). `None` if it is not finite or gravity does not push into the
+    /// ground.
+    fn model_cop_margin_m(&self) -> Option<f64> {
+        let lean = self.inclination.lean_base();
+        let inclination = lean[0].hypot(lean[1]);
+        let heading = if inclination > 0.0 {
+            lean[1].atan2(lean[0])
+        } else {
+            0.0
+        };
+        let g = gravity_on_slope(self.gravity_m_s2, inclination, heading);
+        let gz = -g[2];
+        let total = self.base_mass_kg + self.upper_body_mass_kg;
+        if !(gz > 0.0 && total > 0.0) {
+            return None;
+        }
+        let yaw = self.pose.yaw_rad;
+        let a_b = rotate([self.base[0][2], self.base[1][2]], -yaw);
+        let r = rotate([self.body_offset[0][0], self.body_offset[1][0]], -yaw);
+        let a_r = rotate([self.body_offset[0][2], self.body_offset[1][2]], -yaw);
+        let h_c = self.upper_body_height_m;
+        let mut cop = [0.0; 2];
+        for k in 0..2 {
+            let a_c = a_b[k] + a_r[k];
+            cop[k] = (-self.base_mass_kg * self.base_height_m * (a_b[k] - g[k])
+                + self.upper_body_mass_kg * (gz * r[k] - h_c * (a_c - g[k])))
+                / (total * gz);
+        }
+        let margin = self.inclination.support_margin_m(cop);
+        margin.is_finite().then_some(margin)
     }
 
     /// Defence in depth: no state may become non-finite (e.g. a huge but

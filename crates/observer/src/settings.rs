@@ -78,9 +78,41 @@ pub struct ObserverSettings {
     /// m/s², > 0. Default `2.0` (rejects impacts and unmodelled accelerations).
     pub accelerometer_gate_m_s2: f64,
     /// Time constant of the low-pass that extracts the ground slope from the
-    /// inclination, s, > 0. Default `3.0`. Longer: slower pushes are still seen as
-    /// tilt, but a real change of slope takes longer to be learnt.
+    /// inclination while a tilt is physically plausible (the base rotated
+    /// recently, or the model's CoP is near an edge), s, > 0. Default `3.0`.
+    /// Longer: slower pushes are still seen as tilt, but a real change of slope
+    /// takes longer to be learnt.
     pub slope_time_constant_s: f64,
+    /// Time constant of the slope low-pass while a tilt is physically
+    /// implausible: the gyroscope has been quiet for `slope_quiet_time_s` and the
+    /// model's CoP is at least `slope_fast_min_cop_margin_m` inside the support
+    /// triangle, so the base stands on its three wheels and its inclination *is*
+    /// the ground's. s, > 0 and at most `slope_time_constant_s`. Default `0.2`:
+    /// from a flat belief on a 5° slope the estimate is within 0.3° after 1.7 s
+    /// (the accelerometer's own 0.5 s lag dominates), and IMU noise is still
+    /// averaged over 20 cycles. See `docs/observer.md`.
+    pub slope_fast_time_constant_s: f64,
+    /// The gyroscope counts as quiet while its horizontal rate, low-passed with
+    /// the time constant `slope_quiet_time_s`, is below this, rad/s, >= 0 and at
+    /// most `slope_freeze_rate_rad_s`. Default `0.01` (0.57°/s; white gyro noise
+    /// of 0.005 rad/s per sample averages to 0.0007 rad/s). A tilt that builds up
+    /// slower than this is absorbed into the slope within about
+    /// `slope_fast_time_constant_s` (the documented failure mode); `0` never
+    /// uses the fast slope filter.
+    pub slope_quiet_rate_rad_s: f64,
+    /// How long the gyroscope must have been quiet before the fast slope filter
+    /// is used, and the time constant of the rate's low-pass, s, > 0. Default
+    /// `0.5`: a tilt without a holding force cannot stay still that long (the
+    /// robot falls back onto its wheels within a few tenths of a second), and
+    /// after a push the slope stays on the slow filter until about 2 s after the
+    /// rotation stopped.
+    pub slope_quiet_time_s: f64,
+    /// The fast slope filter needs the model's centre of pressure (the two
+    /// masses' estimated positions and accelerations, under the gravity of the
+    /// current inclination) at least this far inside the unshrunk support
+    /// triangle, m, >= 0. Default `0.02`: with the CoP nearer an edge the robot's
+    /// own motion can lift a wheel, so a change of inclination may be a tilt.
+    pub slope_fast_min_cop_margin_m: f64,
     /// The slope estimate is frozen while the gyroscope's horizontal rate (the
     /// base rotating about a horizontal axis) exceeds this, rad/s, >= 0.
     /// Default `0.05` (2.9°/s): a push tilts the robot faster than this, driving
@@ -128,6 +160,10 @@ impl Default for ObserverSettings {
             accelerometer_time_constant_s: 0.5,
             accelerometer_gate_m_s2: 2.0,
             slope_time_constant_s: 3.0,
+            slope_fast_time_constant_s: 0.2,
+            slope_quiet_rate_rad_s: 0.01,
+            slope_quiet_time_s: 0.5,
+            slope_fast_min_cop_margin_m: 0.02,
             slope_freeze_rate_rad_s: 0.05,
             tilt_report_threshold_rad: 0.004,
             sensor_latency_s: 0.0,
@@ -200,6 +236,11 @@ impl ObserverSettings {
             ),
             ("accelerometer_gate_m_s2", self.accelerometer_gate_m_s2),
             ("slope_time_constant_s", self.slope_time_constant_s),
+            (
+                "slope_fast_time_constant_s",
+                self.slope_fast_time_constant_s,
+            ),
+            ("slope_quiet_time_s", self.slope_quiet_time_s),
             ("max_frame_interval_s", self.max_frame_interval_s),
             ("min_frame_interval_s", self.min_frame_interval_s),
             ("max_wheel_speed_rad_s", self.max_wheel_speed_rad_s),
@@ -212,6 +253,11 @@ impl ObserverSettings {
             ("slope_freeze_rate_rad_s", self.slope_freeze_rate_rad_s),
             ("tilt_report_threshold_rad", self.tilt_report_threshold_rad),
             ("leg_joint_tolerance_rad", self.leg_joint_tolerance_rad),
+            ("slope_quiet_rate_rad_s", self.slope_quiet_rate_rad_s),
+            (
+                "slope_fast_min_cop_margin_m",
+                self.slope_fast_min_cop_margin_m,
+            ),
         ] {
             check(field, v, v >= 0.0, "a finite value >= 0")?;
         }
@@ -220,6 +266,18 @@ impl ObserverSettings {
             self.min_frame_interval_s,
             self.min_frame_interval_s < self.max_frame_interval_s,
             "less than max_frame_interval_s",
+        )?;
+        check(
+            "slope_fast_time_constant_s",
+            self.slope_fast_time_constant_s,
+            self.slope_fast_time_constant_s <= self.slope_time_constant_s,
+            "at most slope_time_constant_s",
+        )?;
+        check(
+            "slope_quiet_rate_rad_s",
+            self.slope_quiet_rate_rad_s,
+            self.slope_quiet_rate_rad_s <= self.slope_freeze_rate_rad_s,
+            "at most slope_freeze_rate_rad_s",
         )?;
         check(
             "sensor_latency_s",
@@ -243,7 +301,7 @@ mod tests {
     #[test]
     fn each_bad_value_names_its_field() {
         type Spoil = fn(&mut ObserverSettings);
-        let cases: [(Spoil, &str); 6] = [
+        let cases: [(Spoil, &str); 11] = [
             (|s| s.base_velocity_feedback = 0.0, "base_velocity_feedback"),
             (
                 |s| s.upper_body_position_feedback = 1.5,
@@ -258,6 +316,23 @@ mod tests {
             (
                 |s| s.slope_freeze_rate_rad_s = f64::INFINITY,
                 "slope_freeze_rate_rad_s",
+            ),
+            (
+                |s| s.slope_fast_time_constant_s = 0.0,
+                "slope_fast_time_constant_s",
+            ),
+            (
+                |s| s.slope_fast_time_constant_s = 4.0,
+                "slope_fast_time_constant_s",
+            ),
+            (
+                |s| s.slope_quiet_rate_rad_s = 0.06,
+                "slope_quiet_rate_rad_s",
+            ),
+            (|s| s.slope_quiet_time_s = -1.0, "slope_quiet_time_s"),
+            (
+                |s| s.slope_fast_min_cop_margin_m = f64::NAN,
+                "slope_fast_min_cop_margin_m",
             ),
         ];
         for (spoil, name) in cases {

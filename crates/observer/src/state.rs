@@ -88,6 +88,12 @@ pub struct ObserverFlags {
     /// The slope estimate did not move this cycle (the base rotated about a
     /// horizontal axis faster than the freeze rate).
     pub slope_frozen: bool,
+    /// The slope followed the inclination with the fast time constant this
+    /// cycle: the gyro had been quiet for the quiet time and the model's CoP was
+    /// well inside the support triangle, so a tilt was physically implausible
+    /// (`ObserverSettings::slope_fast_time_constant_s`). `false` with
+    /// `slope_frozen` also `false`: the slow filter was used.
+    pub slope_fast: bool,
     /// Per base-frame axis (x, y): the measured `c - b` stayed within the dead
     /// band of the held value and was ignored (the backlash play absorbed it).
     pub dead_band_active: [bool; 2],
@@ -111,6 +117,14 @@ pub struct ObserverDiagnostics {
     /// slope it decays to 0; a steady value is a slow tilt being absorbed into
     /// the slope (the observer's documented failure mode).
     pub slope_drift_rad_s: f64,
+    /// The gyroscope's horizontal rate, low-passed over
+    /// `ObserverSettings::slope_quiet_time_s`, rad/s: compared with the quiet rate.
+    pub filtered_gyro_rate_rad_s: f64,
+    /// Margin of the two-mass model's CoP inside the unshrunk support triangle
+    /// (estimated positions and accelerations, gravity of the current
+    /// inclination), m; compared with `slope_fast_min_cop_margin_m`. 0 when not
+    /// computed (a (re)initialising frame) or not finite.
+    pub cop_margin_m: f64,
     /// The accelerometer's specific force after removing the base's estimated
     /// acceleration, base frame, m/s².
     pub compensated_specific_force_m_s2: [f64; 3],

@@ -56,20 +56,16 @@ fn flat_known() -> ObserverReset {
     }
 }
 
+/// Standing still at `yaw` on a slope `(inclination, downhill heading)`.
+fn standing(slope: (f64, f64), yaw: f64) -> impl Fn(f64) -> BasePose {
+    move |_t: f64| base_pose(slope, [0.0; 2], yaw, [0.0; 2], [1.0, 0.0], 0.0)
+}
+
 #[test]
 fn static_robot_on_a_five_degree_slope_learns_the_slope() {
     let model = pepper();
     let (inclination, heading, yaw) = (deg(5.0), deg(30.0), 0.4);
-    let pose = move |_t: f64| {
-        base_pose(
-            (inclination, heading),
-            [0.0; 2],
-            yaw,
-            [0.0; 2],
-            [1.0, 0.0],
-            0.0,
-        )
-    };
+    let pose = standing((inclination, heading), yaw);
     let scenario = Scenario {
         pose: &pose,
         twist: &still,
@@ -376,17 +372,22 @@ fn a_push_on_a_slope_is_told_apart_from_the_slope() {
 
 /// The documented failure mode (MATH.md section 10): a slow push is mistaken
 /// for a slope. The robot tilts about its front edge at 0.002 rad/s (0.11°/s)
-/// for 60 s, well below the slope's freeze rate: the slope estimate follows the
-/// inclination with the low-pass lag `rate * tau`, and the tilt estimate stays
-/// at about that lag while the real tilt reaches 0.12 rad (6.9°).
+/// for 60 s, below the quiet rate (0.01 rad/s, low-passed): nothing
+/// distinguishes it from standing on a slowly steepening ground, the base is
+/// believed on its three wheels (the model's CoP stays inside) and the slope
+/// follows the inclination with the fast filter's lag `rate * tau_fast`, while
+/// the real tilt reaches 0.12 rad (6.9°).
 #[test]
 fn a_slow_push_is_absorbed_into_the_slope() {
     let model = pepper();
+    let settings = ObserverSettings::default();
     let rate = 0.002;
-    let tau = ObserverSettings::default().slope_time_constant_s;
+    assert!(rate < settings.slope_quiet_rate_rad_s);
+    let tau = settings.slope_fast_time_constant_s;
     let run = tilt_ramp(&model, 2, rate, 0.0, 60.0);
     let (_, psi, s) = *run.last().unwrap();
     assert!((psi - 0.12).abs() < 1e-9);
+    assert!(s.flags.slope_fast && !s.flags.slope_frozen, "{:?}", s.flags);
     // The slope carries the tilt, minus the first-order lag rate * tau.
     assert!(
         (s.slope.inclination_rad - (psi - rate * tau)).abs() < 0.1 * rate * tau,
@@ -397,16 +398,44 @@ fn a_slow_push_is_absorbed_into_the_slope() {
         s.slope.downhill_heading_rad.abs() < deg(1.0),
         "'downhill' is the tilt direction"
     );
-    // The tilt seen is only the lag: a twentieth of the real one.
-    let seen = s.tilt.map_or(0.0, |t| t.angle_rad);
+    // The tilt left is only the lag (0.0004 rad), below the report threshold:
+    // the push is invisible.
+    let lean = s.diagnostics.tilt_lean_rad;
+    let seen = lean[0].hypot(lean[1]);
     assert!(
-        (seen - rate * tau).abs() < 0.1 * rate * tau && seen < psi / 15.0,
-        "seen {seen}"
+        (seen - rate * tau).abs() < 0.1 * rate * tau,
+        "tilt lean {seen}"
     );
+    assert!(s.tilt.is_none(), "{:?}", s.tilt);
     // What exposes it: the slope estimate drifts steadily at the push's rate
-    // (on a real slope it decays to 0), and the gyro rate about the edge is not 0.
+    // (on a real slope it decays to 0), the filtered gyro rate is the push's,
+    // and the model's CoP margin shrinks as the "slope" steepens.
     assert!((s.diagnostics.slope_drift_rad_s - rate).abs() < 0.1 * rate);
-    assert!(!s.flags.slope_frozen);
+    assert!((s.diagnostics.filtered_gyro_rate_rad_s - rate).abs() < 0.1 * rate);
+    assert!(s.diagnostics.cop_margin_m < run[10].2.diagnostics.cop_margin_m - 0.04);
+
+    // Faster than the quiet rate but slower than the freeze rate (0.02 rad/s):
+    // the slow filter (3 s); the tilt is seen, short of the first-order lag of
+    // a ramp, `rate tau_s (1 - exp(-t / tau_s))`.
+    let rate = 0.02;
+    let tau_s = settings.slope_time_constant_s;
+    let run = tilt_ramp(&model, 2, rate, 0.0, 6.0);
+    let (t, psi, s) = *run.last().unwrap();
+    assert!((psi - 0.12).abs() < 1e-9);
+    assert!(
+        !s.flags.slope_fast && !s.flags.slope_frozen,
+        "{:?}",
+        s.flags
+    );
+    let lag = rate * tau_s * (1.0 - (-t / tau_s).exp());
+    let tilt = s.tilt.expect("a tilt at 0.02 rad/s is reported");
+    assert_eq!(tilt.lifted_wheel, 2);
+    assert!(
+        (tilt.angle_rad - lag).abs() < 0.05 * lag,
+        "seen {} vs lag {lag}",
+        tilt.angle_rad
+    );
+
     // The same inclination reached by a fast push is a tilt (the freeze rate).
     let fast = tilt_ramp(&model, 2, 0.2, 0.0, 0.6);
     let (_, psi_fast, s_fast) = *fast.last().unwrap();
@@ -415,6 +444,66 @@ fn a_slow_push_is_absorbed_into_the_slope() {
         s_fast
             .tilt
             .is_some_and(|t| (t.angle_rad - psi_fast).abs() < deg(0.5))
+    );
+}
+
+/// The adaptive slope filter from a flat belief on a 5° slope (standing still,
+/// IMU signals from the closed-form pose): fast from the first frame, the
+/// estimate follows the two first-order lags in cascade (accelerometer 0.5 s,
+/// fast slope 0.2 s) and is within 0.3° after 1.7 s; with the fast filter
+/// disabled (`slope_quiet_rate_rad_s = 0`) it is still 1.9° off at 2 s (the
+/// 3 s filter).
+#[test]
+fn from_a_flat_belief_the_slope_is_learnt_within_2_s_when_no_tilt_is_plausible() {
+    let model = pepper();
+    let (inclination, heading) = (deg(5.0), deg(150.0));
+    let pose = standing((inclination, heading), 0.0);
+    let scenario = Scenario {
+        pose: &pose,
+        twist: &still,
+        jerk: &no_jerk,
+        reset: flat_known(),
+        seconds: 4.0,
+    };
+    let settings = ObserverSettings::default();
+    let (ta, tf) = (
+        settings.accelerometer_time_constant_s,
+        settings.slope_fast_time_constant_s,
+    );
+    let cascade =
+        |t: f64| inclination * (1.0 - (tf * (-t / tf).exp() - ta * (-t / ta).exp()) / (tf - ta));
+    for (t, s) in run(&model, settings.clone(), &scenario).iter().skip(1) {
+        assert!(s.flags.slope_fast, "t {t}: {:?}", s.flags);
+        // The discrete filters follow the continuous law to a few cycles' lag.
+        assert!(
+            (s.slope.inclination_rad - cascade(*t)).abs() < deg(0.05),
+            "t {t}: {}° vs the law's {}°",
+            s.slope.inclination_rad.to_degrees(),
+            cascade(*t).to_degrees()
+        );
+        if *t >= 2.0 {
+            assert!(
+                (s.slope.inclination_rad - inclination).abs() < deg(0.3),
+                "t {t}"
+            );
+            assert!(
+                (s.slope.downhill_heading_rad - heading).abs() < deg(0.5),
+                "t {t}"
+            );
+            assert!(s.tilt.is_none(), "t {t}: {:?}", s.tilt);
+        }
+    }
+    let slow = ObserverSettings {
+        slope_quiet_rate_rad_s: 0.0,
+        ..settings
+    };
+    let run_slow = run(&model, slow, &scenario);
+    let (_, at_2s) = run_slow[200];
+    assert!(!at_2s.flags.slope_fast);
+    assert!(
+        (at_2s.slope.inclination_rad - inclination).abs() > deg(1.5),
+        "slow filter: {}°",
+        at_2s.slope.inclination_rad.to_degrees()
     );
 }
 
