@@ -13,8 +13,8 @@ use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, QpSolver};
 use serde::Serialize;
 use xtask::qp_bench::{
-    ACTIVE_SET_MAX_ITERATIONS, Agreement, BenchError, QpSequence, SequenceRun, bench_active_set,
-    compare,
+    bench_active_set, compare, Agreement, BenchError, QpSequence, SequenceRun,
+    ACTIVE_SET_MAX_ITERATIONS,
 };
 
 use crate::TaskError;
@@ -38,6 +38,11 @@ pub struct Args {
     /// Clarabel's gap and feasibility tolerance (`ClarabelSettings::tolerance`).
     #[arg(long, default_value_t = ClarabelSettings::default().tolerance)]
     clarabel_tolerance: f64,
+    /// Polish clarabel's points (`ClarabelSettings::polish`: the
+    /// equality-constrained QP on its active set, solved exactly); the
+    /// polish is inside clarabel's timed solve.
+    #[arg(long)]
+    clarabel_polish: bool,
     /// Controller configuration (TOML); default: Pepper's defaults.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -242,6 +247,7 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
             let mut active_set = bench_active_set()?;
             let mut clarabel = ClarabelSolver::new(ClarabelSettings {
                 tolerance: args.clarabel_tolerance,
+                polish: args.clarabel_polish,
                 ..ClarabelSettings::default()
             })
             .map_err(BenchError::Settings)?;
@@ -313,12 +319,10 @@ mod tests {
             parse_scenarios("tilt, ramp,tilt").unwrap(),
             vec![Scenario::Tilt, Scenario::Ramp]
         );
-        assert!(
-            parse_scenarios("ramp,walk")
-                .unwrap_err()
-                .to_string()
-                .contains("walk")
-        );
+        assert!(parse_scenarios("ramp,walk")
+            .unwrap_err()
+            .to_string()
+            .contains("walk"));
         assert!(parse_scenarios(",").is_err());
         assert_eq!(parse_horizons("16,20,30").unwrap(), vec![16, 20, 30]);
         assert!(parse_horizons("16,0").is_err());

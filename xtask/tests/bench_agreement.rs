@@ -8,38 +8,39 @@
 //! about [`MAX_CLARABEL_SOLVES`] evenly spread cycles per scenario plus every
 //! cycle that starts a new `H`/`C` (the active set's cold solves).
 //!
+//! The reference is clarabel at tightened tolerances ([`CLARABEL_TOLERANCE`])
+//! with its polish ([`ClarabelSettings::polish`]): the equality-constrained
+//! QP on the constraints clarabel finds active, solved exactly by a dense KKT
+//! system, accepted only if feasible with correctly signed multipliers. An
+//! interior-point point alone is not accurate enough for 1e-6 in `x`: the
+//! jerks carry a weight of 1e-4, so `H` has eigenvalues near 1e-4 and an
+//! objective excess `e` moves the solution by up to `sqrt(2 e / 1e-4)` (ramp:
+//! 4e-5 at clarabel's tightest tolerance 1e-13 without the polish). The
+//! polished point is computed independently of the active-set solver (its
+//! working set comes from clarabel's duals and slacks).
+//!
 //! Checked on the subsample:
+//! * every clarabel point was polished;
 //! * objectives `|f_as - f_cl| / max(1, |f_cl|) <= 1e-7`;
+//! * solutions `max |x_as - x_cl| <= 1e-6` ([`SOLUTION_TOLERANCE`]);
 //! * the active-set solution satisfies the KKT conditions (with the solver's
 //!   multipliers): it is the minimiser, independently of clarabel;
-//! * solutions: `max |x_as - x_cl|` within [`SOLUTION_TOLERANCE`], and the
-//!   difference is what clarabel's objective excess allows:
-//!   `1/2 dx'H dx <= f_cl - f_as` (+ rounding), which holds when `x_as` is
+//! * `1/2 dx'H dx <= f_cl - f_as` (+ rounding), which holds when `x_as` is
 //!   the minimiser and `x_cl` feasible.
 //!
-//! Why the solution tolerance is 1e-4 and not 1e-6: the jerks carry a weight
-//! of 1e-4, so `H` has eigenvalues near 1e-4, and along those directions an
-//! objective excess `e` moves the solution by `sqrt(2 e / 1e-4)`. An
-//! objective accurate to 1e-13 (clarabel at its tightest tolerance that still
-//! ends `Solved`, 1e-13, used here) then leaves 1e-5..1e-4 in `x`; 1e-6 would
-//! need `e` below 5e-17, under the rounding of `f`. Measured with
-//! `cargo xtask bench --horizons 16 --clarabel-tolerance T`, max `|dx|` over
-//! all cycles of tilt and slope: 7e-4, 2e-5, 3e-7 at `T` = 1e-9 (clarabel's
-//! default), 1e-11, 1e-13 (objectives agree to 7e-10, 2e-11, 4e-13); ramp:
-//! 1e-3 at 1e-9, 4e-5 at 1e-13. The test's measured figures are printed
-//! with `--nocapture`.
+//! The measured figures are printed with `--nocapture`.
 
 use omnimpc_model::ControllerConfig;
 use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, DenseQp, QpSolver};
-use xtask::qp_bench::{QpSequence, bench_active_set, compare};
+use xtask::qp_bench::{bench_active_set, compare, QpSequence};
 
 /// Evenly spread clarabel solves per scenario (plus the structure starts).
 const MAX_CLARABEL_SOLVES: usize = 50;
-/// Largest accepted `max |x_as - x_cl|` (see the module documentation).
-const SOLUTION_TOLERANCE: f64 = 1e-4;
+/// Largest accepted `max |x_as - x_cl|` (issue 4).
+const SOLUTION_TOLERANCE: f64 = 1e-6;
 /// Clarabel's gap and feasibility tolerance in this test.
-const CLARABEL_TOLERANCE: f64 = 1e-13;
+const CLARABEL_TOLERANCE: f64 = 1e-10;
 
 /// Largest KKT residuals of `x` with multipliers `y` (length n + m, bounds
 /// first, `H x + g = y_b + C' y_r`, positive at a lower side):
@@ -124,9 +125,23 @@ fn backends_agree_on_every_export_scenario_at_n16() {
         // clarabel on the picks
         let mut clarabel = ClarabelSolver::new(ClarabelSettings {
             tolerance: CLARABEL_TOLERANCE,
+            polish: true,
             ..ClarabelSettings::default()
         })
         .expect("settings");
+        let mut unpolished = Vec::new();
+        for &position in &picks {
+            let qp = sequence.qp(position).expect("qp");
+            clarabel.prepare(&qp).expect("clarabel prepare");
+            clarabel.solve(&qp).expect("clarabel solve");
+            if !clarabel.polished() {
+                unpolished.push(sequence.cycle_index(position).unwrap_or(position));
+            }
+        }
+        assert!(
+            unpolished.is_empty(),
+            "{name}: not polished at cycles {unpolished:?}"
+        );
         let cl_run = sequence
             .solve_with(&mut clarabel, &picks, 1)
             .expect("clarabel run");

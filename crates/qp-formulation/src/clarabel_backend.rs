@@ -33,6 +33,7 @@ use clarabel::solver::{
     DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
     ZeroConeT,
 };
+use faer::linalg::solvers::Solve;
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
@@ -51,6 +52,20 @@ pub struct ClarabelSettings {
     /// Accept clarabel's `AlmostSolved` status (reduced accuracy, around
     /// `1e-5`) as a solution instead of [`QpError::Inaccurate`]. Default `false`.
     pub accept_almost_solved: bool,
+    /// Polish a `Solved` point: take the constraints clarabel finds active
+    /// (equalities, and inequalities whose dual exceeds their slack), solve
+    /// the equality-constrained QP on them exactly (dense KKT system, full
+    /// pivoting LU, one step of iterative refinement), correct the guess
+    /// (drop the most negative multiplier, add the violated constraints; at
+    /// most 20 rounds) and keep the first point that is feasible (every
+    /// violation at most `polish_tolerance` per unit row norm) with
+    /// multipliers of the right sign (at least
+    /// `-polish_tolerance * max(1, max |mu|)`): the KKT point. Otherwise
+    /// clarabel's point is kept ([`ClarabelSolver::polished`] is `false`).
+    /// Default `false`.
+    pub polish: bool,
+    /// Feasibility and dual-sign tolerance of the polish. Default `1e-9`.
+    pub polish_tolerance: f64,
 }
 
 impl Default for ClarabelSettings {
@@ -59,6 +74,8 @@ impl Default for ClarabelSettings {
             max_iterations: 200,
             tolerance: 1e-9,
             accept_almost_solved: false,
+            polish: false,
+            polish_tolerance: 1e-9,
         }
     }
 }
@@ -70,6 +87,15 @@ impl ClarabelSettings {
             return Err(QpError::Settings {
                 solver: NAME,
                 detail: "max_iterations must be at least 1".into(),
+            });
+        }
+        if !(self.polish_tolerance > 0.0 && self.polish_tolerance < 1.0) {
+            return Err(QpError::Settings {
+                solver: NAME,
+                detail: format!(
+                    "polish_tolerance must be in (0, 1), got {}",
+                    self.polish_tolerance
+                ),
             });
         }
         if !(self.tolerance > 0.0 && self.tolerance < 1.0) {
@@ -120,6 +146,7 @@ pub struct ClarabelSolver {
     x: Vec<f64>,
     prepared: bool,
     setups: usize,
+    polished: bool,
 }
 
 impl ClarabelSolver {
@@ -139,6 +166,7 @@ impl ClarabelSolver {
             x: Vec::new(),
             prepared: false,
             setups: 0,
+            polished: false,
         })
     }
 
@@ -151,6 +179,173 @@ impl ClarabelSolver {
     /// once per solve whose pattern of finite sides or equalities changed).
     pub fn setups(&self) -> usize {
         self.setups
+    }
+
+    /// Whether the last successful solve's point is the polished one (see
+    /// [`ClarabelSettings::polish`]).
+    pub fn polished(&self) -> bool {
+        self.polished
+    }
+
+    /// The cone rows in order: `(constraint, sign, equality)` with the row
+    /// `sign a_k' x (+ s) = b` (see [`Self::fill_b`]).
+    fn cone_rows(&self) -> Vec<(usize, f64, bool)> {
+        let mut out = Vec::new();
+        for (k, s) in self.pattern.iter().enumerate() {
+            if *s == Sides::Equality {
+                out.push((k, 1.0, true));
+            }
+        }
+        for (k, s) in self.pattern.iter().enumerate() {
+            match s {
+                Sides::Lower => out.push((k, -1.0, false)),
+                Sides::Upper => out.push((k, 1.0, false)),
+                Sides::Both => {
+                    out.push((k, -1.0, false));
+                    out.push((k, 1.0, false));
+                }
+                Sides::None | Sides::Equality => {}
+            }
+        }
+        out
+    }
+
+    /// `a_k' x` for constraint `k` (bound or row).
+    fn constraint_dot(&self, k: usize, x: &[f64]) -> f64 {
+        let n = self.n;
+        if k < n {
+            x[k]
+        } else {
+            let row = &self.rows[(k - n) * n..(k - n + 1) * n];
+            row.iter().zip(x).map(|(a, b)| a * b).sum()
+        }
+    }
+
+    /// The polished point for clarabel's duals `z` and slacks `s` (cone row
+    /// order), or `None` when no feasible, dual-feasible point is found.
+    ///
+    /// Starts from the cone rows with `z > s` (and the equalities), solves the
+    /// equality-constrained QP on them, then corrects the guess a few times:
+    /// the most negative inequality multiplier leaves, else every violated
+    /// cone row joins (constraints active with a tiny multiplier, where
+    /// clarabel's `z` and `s` are both near 0, are the usual misses).
+    fn polish(&self, qp: &DenseQp, z: &[f64], s: &[f64]) -> Option<Vec<f64>> {
+        const ROUNDS: usize = 20;
+        let n = self.n;
+        let rows = self.cone_rows();
+        if rows.len() != z.len() || rows.len() != s.len() || rows.len() != self.b.len() {
+            return None;
+        }
+        let mut in_set: Vec<bool> = (0..rows.len()).map(|r| rows[r].2 || z[r] > s[r]).collect();
+        let tol = self.settings.polish_tolerance;
+        let norms: Vec<f64> = (0..n + self.m)
+            .map(|k| {
+                if k < n {
+                    1.0
+                } else {
+                    let row = &self.rows[(k - n) * n..(k - n + 1) * n];
+                    row.iter()
+                        .map(|v| v * v)
+                        .sum::<f64>()
+                        .sqrt()
+                        .max(f64::MIN_POSITIVE)
+                }
+            })
+            .collect();
+        for _ in 0..ROUNDS {
+            let active: Vec<usize> = (0..rows.len()).filter(|&r| in_set[r]).collect();
+            let (x, mu) = self.solve_kkt(qp, &rows, &active)?;
+            // dual signs
+            let mu_scale = 1.0;
+            let mut worst: Option<(usize, f64)> = None;
+            for (pos, &r) in active.iter().enumerate() {
+                if !rows[r].2 && mu[pos] < -tol * mu_scale && worst.is_none_or(|w| mu[pos] < w.1) {
+                    worst = Some((r, mu[pos]));
+                }
+            }
+            if let Some((r, _)) = worst {
+                in_set[r] = false;
+                continue;
+            }
+            // primal feasibility of every cone row
+            let mut violated = false;
+            for (r, &(k, sign, _)) in rows.iter().enumerate() {
+                let v = sign * self.constraint_dot(k, &x) - self.b[r];
+                if v / norms[k] > tol && !in_set[r] {
+                    in_set[r] = true;
+                    violated = true;
+                }
+            }
+            if !violated {
+                return Some(x);
+            }
+        }
+        None
+    }
+
+    /// Solve `[H N'; N 0] [x; mu] = [-g; b_A]` for the signed normals `N` of
+    /// the cone rows `active` (full pivoting LU, one refinement step).
+    fn solve_kkt(
+        &self,
+        qp: &DenseQp,
+        rows: &[(usize, f64, bool)],
+        active: &[usize],
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
+        let n = self.n;
+        let a = active.len();
+        let dim = n + a;
+        let mut kkt = faer::Mat::<f64>::zeros(dim, dim);
+        for j in 0..n {
+            for i in 0..n {
+                kkt[(i, j)] = qp.hessian[(i, j)];
+            }
+        }
+        for (pos, &r) in active.iter().enumerate() {
+            let (k, sign, _) = rows[r];
+            for j in 0..n {
+                let v = if k < n {
+                    if j == k {
+                        sign
+                    } else {
+                        0.0
+                    }
+                } else {
+                    sign * self.rows[(k - n) * n + j]
+                };
+                kkt[(n + pos, j)] = v;
+                kkt[(j, n + pos)] = v;
+            }
+        }
+        let mut rhs = faer::Mat::<f64>::zeros(dim, 1);
+        for i in 0..n {
+            rhs[(i, 0)] = -qp.gradient[i];
+        }
+        for (pos, &r) in active.iter().enumerate() {
+            rhs[(n + pos, 0)] = self.b[r];
+        }
+        let lu = kkt.full_piv_lu();
+        let mut sol = rhs.clone();
+        lu.solve_in_place(sol.as_mut());
+        let mut residual = rhs;
+        for j in 0..dim {
+            let v = sol[(j, 0)];
+            if v != 0.0 {
+                for i in 0..dim {
+                    residual[(i, 0)] -= kkt[(i, j)] * v;
+                }
+            }
+        }
+        lu.solve_in_place(residual.as_mut());
+        for i in 0..dim {
+            sol[(i, 0)] += residual[(i, 0)];
+        }
+        let x: Vec<f64> = (0..n).map(|i| sol[(i, 0)]).collect();
+        let mu: Vec<f64> = (n..dim).map(|i| sol[(i, 0)]).collect();
+        if x.iter().chain(&mu).all(|v| v.is_finite()) {
+            Some((x, mu))
+        } else {
+            None
+        }
     }
 
     fn clarabel_settings(&self) -> DefaultSettings<f64> {
@@ -436,6 +631,14 @@ impl QpSolver for ClarabelSolver {
             });
         }
         self.x.copy_from_slice(&sol.x);
+        self.polished = false;
+        if self.settings.polish && sol.status == SolverStatus::Solved {
+            let (z, s) = (sol.z.clone(), sol.s.clone());
+            if let Some(x) = self.polish(qp, &z, &s) {
+                self.x = x;
+                self.polished = true;
+            }
+        }
         Ok(QpSolveInfo {
             iterations,
             objective: qp.objective(&self.x),
@@ -515,6 +718,41 @@ mod tests {
         qp.lower = vec![3.0];
         qp.upper = vec![2.0];
         assert!(matches!(s.solve(&qp), Err(QpError::Infeasible { .. })));
+    }
+
+    #[test]
+    fn polish_gives_the_exact_vertex() {
+        // min 1/2 |x - p|^2, p = (2, 1), s.t. x0 + 2 x1 <= 1, x1 >= -0.1:
+        // projection onto the row: (1.4, -0.2) violates x1 >= -0.1, so both
+        // are active: x1 = -0.1, x0 = 1.2; multipliers from H x + g = -N' mu
+        // with N = [[1, 2], [0, -1]]: mu1 = 0.8, mu2 = 2 mu1 - 1.1 = 0.5 > 0.
+        let mut qp = DenseQp::zeros(2, 1);
+        qp.hessian = faer::Mat::identity(2, 2);
+        qp.gradient = vec![-2.0, -1.0];
+        qp.constraints = faer::Mat::from_fn(1, 2, |_, j| [1.0, 2.0][j]);
+        qp.upper = vec![1.0];
+        qp.bounds_lower = vec![f64::NEG_INFINITY, -0.1];
+        let mut s = ClarabelSolver::new(ClarabelSettings {
+            polish: true,
+            ..ClarabelSettings::default()
+        })
+        .unwrap();
+        s.prepare(&qp).unwrap();
+        s.solve(&qp).unwrap();
+        assert!(s.polished());
+        assert!((s.solution()[0] - 1.2).abs() < 1e-14, "{:?}", s.solution());
+        assert!((s.solution()[1] + 0.1).abs() < 1e-14, "{:?}", s.solution());
+        // without polish: clarabel's own accuracy
+        let mut plain = ClarabelSolver::default();
+        plain.prepare(&qp).unwrap();
+        plain.solve(&qp).unwrap();
+        assert!(!plain.polished());
+        assert!((plain.solution()[0] - 1.2).abs() < 1e-6);
+        let bad = ClarabelSettings {
+            polish_tolerance: 0.0,
+            ..ClarabelSettings::default()
+        };
+        assert!(matches!(bad.validate(), Err(QpError::Settings { .. })));
     }
 
     #[test]

@@ -94,7 +94,11 @@ pub struct ActiveSetSettings {
     pub primal_tolerance: f64,
     /// A working-set multiplier below `-dual_tolerance * max(1, max |lambda|)`
     /// is dropped when the working set is settled (warm start, after each
-    /// addition); above that and below 0 it is set to 0. Default `1e-10`.
+    /// addition); above that and below 0 it is set to 0. Default `1e-13`:
+    /// zeroing a multiplier `-t` leaves `t` in the stationarity, and along the
+    /// lightly weighted jerks (`H` eigenvalues near 1e-4) next to slack
+    /// multipliers of 1e3..1e5 the former default 1e-10 moved the solution by
+    /// up to 1e-5 (ramp, against the polished clarabel reference).
     pub dual_tolerance: f64,
     /// A violated constraint is treated as linearly dependent on the working
     /// set when `||d2|| <= dependency_tolerance * ||d||` (the part of its
@@ -120,7 +124,7 @@ impl Default for ActiveSetSettings {
         Self {
             max_iterations: 1000,
             primal_tolerance: 1e-9,
-            dual_tolerance: 1e-10,
+            dual_tolerance: 1e-13,
             dependency_tolerance: 1e-10,
             infeasibility_tolerance: 1e-6,
             pivot_tolerance: 1e-13,
