@@ -124,6 +124,10 @@ pub struct MpcProblem {
     objectives: Vec<Objective>,
     objective_weights: Vec<f64>,
     objective_rows: Mat<f64>,
+    /// Per jerk variable, the range of objective rows that can be nonzero in
+    /// its column (first to last nonzero; rows of sample `k` only touch the
+    /// jerks `0..=k`), so `update_gradient` skips the structural zeros.
+    objective_column_range: Vec<(usize, usize)>,
     rows: Vec<Row>,
     qp: DenseQp,
     // yaw plan in use (built into C): rate and yaw change at samples 1..=N
@@ -367,6 +371,7 @@ impl MpcProblem {
             jerk_variables,
             slacks,
             objective_rows: Mat::zeros(objectives.len(), n),
+            objective_column_range: vec![(0, 0); jerk_variables],
             residual: vec![0.0; objectives.len()],
             objectives,
             objective_weights,
@@ -546,6 +551,16 @@ impl MpcProblem {
         }
         for i in 0..self.jerk_variables {
             h[(i, i)] += self.weights.jerk;
+        }
+        for i in 0..self.jerk_variables {
+            let column = self.objective_rows.col(i);
+            let rows = self.objectives.len();
+            let first = (0..rows).find(|&r| column[r] != 0.0).unwrap_or(rows);
+            let last = (first..rows)
+                .rev()
+                .find(|&r| column[r] != 0.0)
+                .map_or(first, |r| r + 1);
+            self.objective_column_range[i] = (first, last);
         }
         for i in self.jerk_variables..n {
             h[(i, i)] += self.weights.slack;
@@ -922,9 +937,11 @@ impl MpcProblem {
                 self.objective_weights[r] * self.objective_residual(self.objectives[r]);
         }
         for i in 0..self.jerk_variables {
+            let (first, last) = self.objective_column_range[i];
+            let column = self.objective_rows.col(i);
             let mut g = 0.0;
-            for (r, &e) in self.residual.iter().enumerate() {
-                g += self.objective_rows[(r, i)] * e;
+            for r in first..last {
+                g += column[r] * self.residual[r];
             }
             self.qp.gradient[i] = g;
         }
