@@ -683,14 +683,26 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             ));
         }
     }
-    md.push_str(
+    let fitted_hb = models
+        .iter()
+        .find(|m| m.name == "two masses (fitted)")
+        .map_or(f64::NAN, |m| m.h_b);
+    let urdf_hb = models.first().map_or(f64::NAN, |m| m.h_b);
+    md.push_str(&format!(
         "**Agrees / differs:** as the thesis argues, two masses predict the CoP of the \
          full robot better than one: the upper body leans relative to the base and \
          carries most of the `m h` moment. The fitted values land close to the URDF \
-         partition (the plant's bodies are point-mass-like except for their rotational \
-         inertia, which the reduced model neglects); annex B's own figures are not in the \
-         draft.\n\n",
-    );
+         partition in mass; the base height comes out {} ({} m against {} m; the fit also absorbs the \
+         bodies' rotational inertia, which the point masses neglect). In closed loop the \
+         MPC with the fitted two-mass model behaves like the URDF one to the table's \
+         precision (its CoP rows change by a few mm, its constraints are not active on \
+         this course), while the one-mass MPC, which cannot use the body's lean, keeps \
+         a smaller true CoP margin (the table). Annex B's own figures are not \
+         in the draft.\n\n",
+        if fitted_hb < urdf_hb { "lower" } else { "higher" },
+        f(fitted_hb, 3),
+        f(urdf_hb, 3),
+    ));
     Ok(Section {
         markdown: md,
         checks,

@@ -633,7 +633,10 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
                 args.jobs
             )
         } else {
-            " (merged)".to_string()
+            format!(
+                " (merged; the cases' own wall times sum to {:.0} s)",
+                records.iter().map(|r| r.wall_s).sum::<f64>()
+            )
         }
     );
     let ctx = Ctx {
@@ -697,7 +700,7 @@ mod tests {
     #[test]
     fn shards_partition_the_cases() {
         let n = 3;
-        let mut seen = vec![0; 10];
+        let mut seen = [0; 10];
         for i in 1..=n {
             for (k, s) in seen.iter_mut().enumerate() {
                 if in_shard(k, Some((i, n))) {
@@ -710,5 +713,62 @@ mod tests {
         assert!(parse_shard("3/2").is_err());
         assert!(parse_shard("x").is_err());
         assert_eq!(parse_shard("2/4").ok(), Some((2, 4)));
+    }
+
+    fn record(experiment: &str, case: &str, value: f64) -> Record {
+        Record {
+            experiment: experiment.into(),
+            case: case.into(),
+            quick: true,
+            params: serde_json::json!({ "x": value }),
+            result: serde_json::json!({ "y": value }),
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn records_round_trip_and_merge_one_per_case() {
+        let base = std::env::temp_dir().join(format!("omnimpc-exp-test-{}", std::process::id()));
+        let (a, b) = (base.join("a"), base.join("b"));
+        write_record(&a, &record("e1", "c/1", 1.0)).expect("write");
+        write_record(&a, &record("e1", "c2", 2.0)).expect("write");
+        write_record(&b, &record("e1", "c2", 3.0)).expect("write");
+        write_record(&b, &record("e2", "c1", 4.0)).expect("write");
+        let sets = vec![
+            read_records(&a).expect("read a"),
+            read_records(&b).expect("read b"),
+        ];
+        let merged = merge_records(sets);
+        assert_eq!(merged.len(), 3);
+        let c2 = merged.iter().find(|r| r.case == "c2").expect("c2");
+        assert_eq!(c2.result["y"], 3.0, "the later set wins");
+        assert!(
+            merged.iter().any(|r| r.case == "c/1"),
+            "ids are kept, file names sanitised"
+        );
+        assert!(read_records(&base.join("missing")).is_err());
+        let _ = std::fs::remove_dir_all(&base);
+    }
+
+    #[test]
+    fn unknown_experiment_names_are_reported() {
+        let all = registry();
+        let err = select(&all, &["nope".to_string()]).err().expect("an error");
+        assert!(err.to_string().contains("nope"));
+        assert_eq!(select(&all, &[]).expect("all").len(), all.len());
+    }
+
+    #[test]
+    fn case_ids_are_unique_within_each_experiment() {
+        for e in registry() {
+            for quick in [true, false] {
+                let cases = (e.cases)(quick);
+                let mut ids: Vec<&str> = cases.iter().map(|c| c.id.as_str()).collect();
+                ids.sort_unstable();
+                let n = ids.len();
+                ids.dedup();
+                assert_eq!(ids.len(), n, "{} (quick {quick})", e.name);
+            }
+        }
     }
 }

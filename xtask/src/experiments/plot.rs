@@ -157,10 +157,8 @@ where
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(err)?;
-    let mut k = 0;
-    for s in series {
+    for (k, s) in series.iter().enumerate() {
         let c = color(k);
-        k += 1;
         let width = if s.reference { 1 } else { 2 };
         let style = if s.reference {
             c.mix(0.55).stroke_width(width)

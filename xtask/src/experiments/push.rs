@@ -469,6 +469,10 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             .iter()
             .filter_map(|&d| find(strategy, d, smallest).map(|x| &x.1))
             .collect();
+        if small.is_empty() {
+            // Not in this grid (the quick grid leaves `unified` out).
+            continue;
+        }
         checks.push(Check::new(
             format!(
                 "{}, {:.1} N s: no wheel lifts and no failed cycle (no recovery when not needed)",

@@ -248,7 +248,7 @@ impl Meter {
         }
         self.n += 1.0;
         if let Some(every) = self.trace_every
-            && self.k % every == 0
+            && self.k.is_multiple_of(every)
         {
             let expected =
                 self.limited

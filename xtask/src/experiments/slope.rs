@@ -945,19 +945,45 @@ fn slow_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     if !taus.is_empty() {
         let lo = taus.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = taus.iter().copied().fold(0.0, f64::max);
+        if lo >= 0.75 * tau && hi <= 1.1 * tau {
+            md.push_str(&format!(
+                "**Against the closed form:** below the freeze rate the slope estimate lags \
+                 the ramp by `rate x tau_eff` with tau_eff = {}-{} s (the unthresholded tilt \
+                 lean at the end of the ramp / rate), as `slope_time_constant_s` = {tau} s \
+                 predicts (the shorter ramps have not reached the steady lag yet).\n\n",
+                f(lo, 2),
+                f(hi, 2)
+            ));
+        } else {
+            md.push_str(&format!(
+                "**Differs from the closed form:** below the freeze rate the slope estimate \
+                 lags the ramp by `rate x tau_eff` with tau_eff = {}-{} s (the unthresholded \
+                 tilt lean at the end of the ramp / rate), not `rate x {tau}` s.\n\n",
+                f(lo, 2),
+                f(hi, 2)
+            ));
+        }
+    }
+    let far: Vec<String> = cases
+        .iter()
+        .filter(|(c, o)| matches!(c, SlowCase::Injected { .. }) && o.outcome.summary.travel_m > 0.5)
+        .map(|(c, o)| match c {
+            SlowCase::Injected { rate_rad_s, .. } => format!(
+                "{} rad/s: {} m",
+                f(*rate_rad_s, 3),
+                f(o.outcome.summary.travel_m, 2)
+            ),
+            SlowCase::Physical { .. } => String::new(),
+        })
+        .collect();
+    if !far.is_empty() {
         md.push_str(&format!(
-            "**Differs from the observer's documented closed form:** below the freeze rate \
-             the slope estimate lags the ramp by `rate x tau_eff` with tau_eff = {}-{} s \
-             (the unthresholded tilt lean at the end of the ramp / rate), not `rate x {tau}` \
-             s, and tau_eff grows with the rate: the slope follows a slow tilt much faster than \
-             `slope_time_constant_s` = {tau} s implies, so more of a slow tilt is absorbed \
-             than the closed form predicts (the expected column). The bare observer (no \
-             plant, no controller) fed the same synthetic IMU frames showed the same lag \
-             during development, while `crates/observer/tests/inclination.rs` (a tilt about \
-             a wheel edge, from closed-form poses) finds `rate x tau`; the difference is left \
-             to the observer's owners.\n\n",
-            f(lo, 2),
-            f(hi, 2)
+            "**The other side of the hypothesis:** where the injected tilt is reported as a \
+             tilt, the controller's recovery strategy (default `[supervisor]` strategy) acts \
+             on it although all three wheels are on the ground, and the base travels ({}). \
+             Nothing in the IMU distinguishes this phantom tilt from a real one; the thesis \
+             trusts the IMU the same way.\n\n",
+            far.join(", ")
         ));
     }
     md.push_str(&plot::lines(
