@@ -94,8 +94,13 @@ pub struct ObserverSettings {
     pub slope_fast_time_constant_s: f64,
     /// The gyroscope counts as quiet while its horizontal rate, low-passed with
     /// the time constant `slope_quiet_time_s`, is below this, rad/s, >= 0 and at
-    /// most `slope_freeze_rate_rad_s`. Default `0.01` (0.57°/s; white gyro noise
-    /// of 0.005 rad/s per sample averages to 0.0007 rad/s). A tilt that builds up
+    /// most `slope_freeze_rate_rad_s`. Default `0.0`: the fast filter is
+    /// **disabled** (the 3 s filter throughout, as before it existed), because in
+    /// closed loop on the simulator it let unmodelled accelerations through to
+    /// the slope (an 80 N push that does not tip moved it 1.7°, driving on a 5°
+    /// slope 0.54°; `docs/observer.md`). `0.01` (0.57°/s; white gyro noise of
+    /// 0.005 rad/s per sample averages to 0.0007 rad/s) enables it: from a flat
+    /// belief on 5° the slope is then within 0.3° after 1.5-1.65 s. A tilt that builds up
     /// slower than this is absorbed into the slope within about
     /// `slope_fast_time_constant_s` (the documented failure mode); `0` never
     /// uses the fast slope filter.
@@ -161,7 +166,7 @@ impl Default for ObserverSettings {
             accelerometer_gate_m_s2: 2.0,
             slope_time_constant_s: 3.0,
             slope_fast_time_constant_s: 0.2,
-            slope_quiet_rate_rad_s: 0.01,
+            slope_quiet_rate_rad_s: 0.0,
             slope_quiet_time_s: 0.5,
             slope_fast_min_cop_margin_m: 0.02,
             slope_freeze_rate_rad_s: 0.05,

@@ -56,6 +56,15 @@ fn flat_known() -> ObserverReset {
     }
 }
 
+/// The settings with the adaptive slope filter enabled (its fast mode is off
+/// by default; `docs/observer.md`).
+fn adaptive() -> ObserverSettings {
+    ObserverSettings {
+        slope_quiet_rate_rad_s: 0.01,
+        ..ObserverSettings::default()
+    }
+}
+
 /// Standing still at `yaw` on a slope `(inclination, downhill heading)`.
 fn standing(slope: (f64, f64), yaw: f64) -> impl Fn(f64) -> BasePose {
     move |_t: f64| base_pose(slope, [0.0; 2], yaw, [0.0; 2], [1.0, 0.0], 0.0)
@@ -77,7 +86,7 @@ fn static_robot_on_a_five_degree_slope_learns_the_slope() {
         },
         seconds: 30.0,
     };
-    let run = run(&model, ObserverSettings::default(), &scenario);
+    let run = run(&model, adaptive(), &scenario);
     // The reset says flat: at first the accelerometer's unexplained
     // inclination is seen as a tilt (after 0.5 s, 63 % of it is in the attitude).
     let (_, first) = run[50];
@@ -126,7 +135,7 @@ fn unknown_slope_at_start_is_taken_from_the_first_frame() {
         reset: ObserverReset::default(),
         seconds: 0.05,
     };
-    for (_, s) in run(&model, ObserverSettings::default(), &scenario) {
+    for (_, s) in run(&model, adaptive(), &scenario) {
         assert!((s.slope.inclination_rad - deg(4.0)).abs() < 1e-9);
         assert!((s.slope.downhill_heading_rad - deg(-120.0)).abs() < 1e-9);
         assert!(s.tilt.is_none());
@@ -162,7 +171,7 @@ fn turning_in_place_on_a_slope_keeps_the_slope_in_the_world_frame() {
         },
         seconds: 10.0,
     };
-    for (t, s) in run(&model, ObserverSettings::default(), &scenario) {
+    for (t, s) in run(&model, adaptive(), &scenario) {
         assert!(
             (s.slope.inclination_rad - inclination).abs() < deg(0.05),
             "t {t}"
@@ -218,7 +227,7 @@ fn the_base_acceleration_is_removed_from_the_accelerometer() {
             },
             seconds: 2.5,
         };
-        let run = run(&model, ObserverSettings::default(), &scenario);
+        let run = run(&model, adaptive(), &scenario);
         let (t, s) = *run.last().unwrap();
         let a = [jerk[0] * t, jerk[1] * t];
         // Without compensation: the lean the raw specific force implies.
@@ -273,7 +282,7 @@ fn tilt_ramp_on(
         },
         seconds,
     };
-    run(model, ObserverSettings::default(), &scenario)
+    run(model, adaptive(), &scenario)
         .into_iter()
         .map(|(t, s)| (t, psi(t), s))
         .collect()
@@ -380,7 +389,7 @@ fn a_push_on_a_slope_is_told_apart_from_the_slope() {
 #[test]
 fn a_slow_push_is_absorbed_into_the_slope() {
     let model = pepper();
-    let settings = ObserverSettings::default();
+    let settings = adaptive();
     let rate = 0.002;
     assert!(rate < settings.slope_quiet_rate_rad_s);
     let tau = settings.slope_fast_time_constant_s;
@@ -465,7 +474,7 @@ fn from_a_flat_belief_the_slope_is_learnt_within_2_s_when_no_tilt_is_plausible()
         reset: flat_known(),
         seconds: 4.0,
     };
-    let settings = ObserverSettings::default();
+    let settings = adaptive();
     let (ta, tf) = (
         settings.accelerometer_time_constant_s,
         settings.slope_fast_time_constant_s,
@@ -514,7 +523,7 @@ fn imu_noise_neither_fakes_a_tilt_nor_moves_the_slope() {
     // reported (a false push) and the slope stays within 0.1°.
     let model = pepper();
     let slope = (deg(3.0), deg(-30.0));
-    let mut observer = Observer::new(&model, ObserverSettings::default()).unwrap();
+    let mut observer = Observer::new(&model, adaptive()).unwrap();
     observer.reset(&ObserverReset {
         slope: Some(slope),
         ..ObserverReset::default()
