@@ -935,7 +935,8 @@ fn slow_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         "**Threshold:** the tilt is mostly (> 50 %) absorbed into the slope below \
          **{} rad/s** ({}). Over the 6 s hold the rest is absorbed too (a held tilt is \
          believed to be a slope after a few time constants), and the controller then \
-         leans the body against a slope that is not there: the min true CoP margin column.\n\n",
+         plans for a slope that is not there: the min true CoP margin and base travel \
+         columns show what that does to the real robot.\n\n",
         threshold.map_or("-".into(), |t| f(t, 3)),
         threshold.map_or("no rate absorbed less than half".into(), |t| format!(
             "{:.2}°/s",
@@ -958,7 +959,10 @@ fn slow_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             md.push_str(&format!(
                 "**Differs from the closed form:** below the freeze rate the slope estimate \
                  lags the ramp by `rate x tau_eff` with tau_eff = {}-{} s (the unthresholded \
-                 tilt lean at the end of the ramp / rate), not `rate x {tau}` s.\n\n",
+                 tilt lean at the end of the ramp / rate), not `rate x {tau}` s: the \
+                 observer's slope filter is adaptive (faster once the gyro has been \
+                 quiet and the CoP is well inside, `docs/observer.md`), the closed form \
+                 here assumes `slope_time_constant_s` throughout.\n\n",
                 f(lo, 2),
                 f(hi, 2)
             ));
