@@ -99,6 +99,8 @@ pub struct PushSummary {
     pub modes: Vec<String>,
     /// Mode transitions of the run.
     pub mode_transitions: u64,
+    /// Mode of the last cycle (`""` without a controller).
+    pub final_mode: String,
     /// Mode transitions after the first entry into `landing`.
     pub transitions_after_landing: u64,
     /// Time from the push start to the controller's `tilting`, s (negative: never).
@@ -231,6 +233,9 @@ pub fn run_push_observed(
                 summary.modes.push(d.mode.to_string());
             }
             summary.mode_transitions = d.mode_transitions;
+            if summary.final_mode != d.mode {
+                summary.final_mode = d.mode.to_string();
+            }
             if d.mode == "landing" && !landing_seen {
                 landing_seen = true;
                 transitions_at_landing = d.mode_transitions;

@@ -77,7 +77,13 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
     if args.sweep {
         return sweep(&config, args);
     }
-    let mut run = PushRun::new(args.force, args.duration, args.direction, args.slope, strategy);
+    let mut run = PushRun::new(
+        args.force,
+        args.duration,
+        args.direction,
+        args.slope,
+        strategy,
+    );
     run.config = config;
     run.time_planning = true;
     if let Some(limit) = args.wheel_speed_limit {
@@ -161,7 +167,10 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
     );
     println!("  max tilt               {:.2} deg", s.max_tilt_deg);
     println!("  time on two wheels     {:.2} s", s.time_on_two_wheels_s);
-    println!("  impact velocity        {:.3} rad/s", s.impact_velocity_rad_s);
+    println!(
+        "  impact velocity        {:.3} rad/s",
+        s.impact_velocity_rad_s
+    );
     println!(
         "  base travel            {:.3} m (max speed {:.2} m/s{})",
         s.base_travel_m,
@@ -178,7 +187,10 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         if s.detection_delay_s >= 0.0 {
             println!(
                 "  tilt detected after    {:.3} s; planning while tilting: median {:.0} us, p99 {:.0} us, up to {} QPs a cycle",
-                s.detection_delay_s, s.tilting_time_median_us, s.tilting_time_p99_us, s.max_qp_count
+                s.detection_delay_s,
+                s.tilting_time_median_us,
+                s.tilting_time_p99_us,
+                s.max_qp_count
             );
         }
     }
@@ -275,7 +287,10 @@ fn sweep(config: &Config, args: &Args) -> Result<(), crate::TaskError> {
     println!();
     println!("|---|{}", "---|".repeat(directions.len()));
     for (s, strategy) in strategies.iter().enumerate() {
-        print!("| {} |", strategy.map_or("none (posture held)", |x| x.name()));
+        print!(
+            "| {} |",
+            strategy.map_or("none (posture held)", |x| x.name())
+        );
         for d in 0..directions.len() {
             let (best, note) = &results[s * directions.len() + d];
             print!(" {best:.0} ({note}) |");

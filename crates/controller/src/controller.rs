@@ -172,10 +172,12 @@ impl Controller {
                 }
             })
         };
+        // The landing QP keeps the balanced limits: decelerating at the
+        // recovery limits tipped the robot again (docs/supervisor.md).
         let recovery_config = config.supervisor.recovery_config(&model_config);
         let mut landing = MpcProblem::new(
             &model,
-            &recovery_config,
+            &model_config,
             ProblemKind::Landing,
             model.flat_gravity(),
         )

@@ -55,8 +55,8 @@ fn step_allocates_nothing_while_tilting_and_landing_on_any_thread() {
         }],
         ..SimSettings::default()
     };
-    let mut sim = PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", settings)
-        .expect("sim");
+    let mut sim =
+        PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", settings).expect("sim");
     let mut config = Config::default();
     config.supervisor.strategy = RecoveryStrategy::Unified;
     config.supervisor.threads = 2;

@@ -160,9 +160,9 @@ pub struct WeightSettings {
     pub posture: f64,
     /// Jerk of every mass. Default 1e-4.
     pub jerk: f64,
-    /// Tilt angle in recovery. Default 1000.0.
+    /// Tilt angle in recovery. Default 100.0.
     pub tilt_angle: f64,
-    /// Tilt rate in recovery. Default 100.0.
+    /// Tilt rate in recovery. Default 10.0.
     pub tilt_rate: f64,
     /// Base velocity to zero in landing. Default 1.0.
     pub landing_velocity: f64,
@@ -181,8 +181,8 @@ impl Default for WeightSettings {
             cop_centering: 0.1,
             posture: 1.0,
             jerk: 1e-4,
-            tilt_angle: 1000.0,
-            tilt_rate: 100.0,
+            tilt_angle: 100.0,
+            tilt_rate: 10.0,
             landing_velocity: 1.0,
             slack: 1e5,
             slack_linear: 1e3,

@@ -190,9 +190,8 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
         final_speed < 0.02,
         "base still at {final_speed} m/s after landing"
     );
-    // 3.4 mm with tilt weights 100/10, 5.2 mm with 1000/100 (a faster recovery)
     assert!(
-        max_body_slack < 0.006,
+        max_body_slack < 0.005,
         "body box violated by {max_body_slack} m"
     );
     assert!(max_psi < 4f64.to_radians(), "tilt grew to {max_psi} rad");

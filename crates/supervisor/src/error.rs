@@ -14,7 +14,9 @@ pub enum SupervisorError {
         problem: String,
     },
     /// A tilt-recovery problem could not be built or primed.
-    #[error("impact search, edge lifting wheel {lifted_wheel}, impact sample {impact_step}: {source}")]
+    #[error(
+        "impact search, edge lifting wheel {lifted_wheel}, impact sample {impact_step}: {source}"
+    )]
     Formulation {
         /// The lifted wheel (driver order).
         lifted_wheel: usize,
@@ -24,7 +26,9 @@ pub enum SupervisorError {
         source: FormulationError,
     },
     /// A solver could not take a tilt-recovery problem.
-    #[error("impact search, edge lifting wheel {lifted_wheel}, impact sample {impact_step}: solver: {source}")]
+    #[error(
+        "impact search, edge lifting wheel {lifted_wheel}, impact sample {impact_step}: solver: {source}"
+    )]
     Solver {
         /// The lifted wheel (driver order).
         lifted_wheel: usize,

@@ -237,7 +237,8 @@ impl ModeMachine {
             Mode::Tilting { lifted_wheel } => {
                 let same_edge = input.tilt.filter(|o| o.lifted_wheel == lifted_wheel);
                 let other_edge = input.tilt.filter(|o| o.lifted_wheel != lifted_wheel);
-                let landed = same_edge.is_none_or(|o| o.angle_rad < self.settings.landing_angle_rad);
+                let landed =
+                    same_edge.is_none_or(|o| o.angle_rad < self.settings.landing_angle_rad);
                 if let Some(edge) = self
                     .tilt_confirmed(other_edge, 1.0)
                     .filter(|_| dwell >= self.settings.min_tilting_dwell_s)
@@ -263,8 +264,9 @@ impl ModeMachine {
                 }
             }
             Mode::SafeStop => {
-                let on_three_wheels =
-                    input.tilt.is_none_or(|o| o.angle_rad < self.settings.landing_angle_rad);
+                let on_three_wheels = input
+                    .tilt
+                    .is_none_or(|o| o.angle_rad < self.settings.landing_angle_rad);
                 if !on_three_wheels || !input.planning_ok {
                     self.entered_s = t;
                 } else if dwell >= self.settings.safe_stop_release_s
@@ -299,7 +301,10 @@ mod tests {
     #[test]
     fn a_growing_tilt_is_confirmed_after_the_configured_cycles() {
         let mut m = ModeMachine::new(SupervisorSettings::default());
-        assert_eq!(m.update(&input(0.00, Some((2, 0.015, 0.1)), 0.0)), Mode::Balanced);
+        assert_eq!(
+            m.update(&input(0.00, Some((2, 0.015, 0.1)), 0.0)),
+            Mode::Balanced
+        );
         assert_eq!(
             m.update(&input(0.01, Some((2, 0.016, 0.1)), 0.0)),
             Mode::Tilting { lifted_wheel: 2 }
@@ -336,10 +341,16 @@ mod tests {
             m.update(&input(0.02, None, 0.3)),
             Mode::Tilting { lifted_wheel: 0 }
         );
-        assert_eq!(m.update(&input(0.01 + s.min_tilting_dwell_s, None, 0.3)), Mode::Landing);
+        assert_eq!(
+            m.update(&input(0.01 + s.min_tilting_dwell_s, None, 0.3)),
+            Mode::Landing
+        );
         let landed = m.entered_s();
         // moving: landing holds past its dwell until the base settles
-        assert_eq!(m.update(&input(landed + s.min_landing_dwell_s + 0.1, None, 0.3)), Mode::Landing);
+        assert_eq!(
+            m.update(&input(landed + s.min_landing_dwell_s + 0.1, None, 0.3)),
+            Mode::Landing
+        );
         assert_eq!(
             m.update(&input(landed + s.min_landing_dwell_s + 0.2, None, 0.01)),
             Mode::Balanced
@@ -351,20 +362,26 @@ mod tests {
     fn landing_ends_at_its_maximum_duration() {
         let s = SupervisorSettings::default();
         let mut m = ModeMachine::new(s.clone());
-        m.update(&input(0.0, Some((1, 0.05, 0.0)), 0.0));
-        m.update(&input(0.01, Some((1, 0.05, 0.0)), 0.0));
+        m.update(&input(0.0, Some((1, 0.05, 0.1)), 0.0));
+        m.update(&input(0.01, Some((1, 0.05, 0.1)), 0.0));
         m.update(&input(0.2, None, 0.4));
         assert_eq!(m.mode(), Mode::Landing);
-        assert_eq!(m.update(&input(0.2 + s.max_landing_duration_s - 0.01, None, 0.4)), Mode::Landing);
-        assert_eq!(m.update(&input(0.2 + s.max_landing_duration_s, None, 0.4)), Mode::Balanced);
+        assert_eq!(
+            m.update(&input(0.2 + s.max_landing_duration_s - 0.01, None, 0.4)),
+            Mode::Landing
+        );
+        assert_eq!(
+            m.update(&input(0.2 + s.max_landing_duration_s, None, 0.4)),
+            Mode::Balanced
+        );
     }
 
     #[test]
     fn a_bounce_right_after_landing_needs_a_larger_tilt() {
         let s = SupervisorSettings::default();
         let mut m = ModeMachine::new(s.clone());
-        m.update(&input(0.0, Some((2, 0.05, 0.0)), 0.0));
-        m.update(&input(0.01, Some((2, 0.05, 0.0)), 0.0));
+        m.update(&input(0.0, Some((2, 0.05, 0.1)), 0.0));
+        m.update(&input(0.01, Some((2, 0.05, 0.1)), 0.0));
         m.update(&input(0.2, None, 0.2));
         assert_eq!(m.mode(), Mode::Landing);
         // just above the normal threshold, growing, but inside the hysteresis
@@ -399,9 +416,24 @@ mod tests {
         // a tilt beyond the fall angle
         let mut m = ModeMachine::new(s.clone());
         assert_eq!(
-            m.update(&input(0.0, Some((0, s.safe_stop_tilt_rad + 0.01, 1.0)), 0.0)),
+            m.update(&input(
+                0.0,
+                Some((0, s.safe_stop_tilt_rad + 0.01, 1.0)),
+                0.0
+            )),
             Mode::SafeStop
         );
+    }
+
+    #[test]
+    fn a_constant_tilt_below_the_tip_over_angle_is_not_entered() {
+        // a robot started on a 5 deg slope with a flat belief
+        let mut m = ModeMachine::new(SupervisorSettings::default());
+        for k in 0..100 {
+            let rate = if k % 2 == 0 { 0.005 } else { -0.005 };
+            m.update(&input(k as f64 * 0.01, Some((1, 0.087, rate)), 0.0));
+        }
+        assert_eq!(m.mode(), Mode::Balanced);
     }
 
     #[test]

@@ -188,7 +188,11 @@ fn worker(shared: Arc<Shared>, index: usize, mut state: MpcState) {
         };
         state.copy_from(&lock(&shared.state));
         for i in (index..shared.steps).step_by(shared.threads) {
-            solve_guarded(&shared.candidates[edge * shared.steps + i], &state, tolerance);
+            solve_guarded(
+                &shared.candidates[edge * shared.steps + i],
+                &state,
+                tolerance,
+            );
         }
         let mut job = lock(&shared.job);
         job.busy_workers -= 1;
@@ -516,7 +520,10 @@ impl ImpactSearch {
                 self.solve_all(edge, state);
                 count = n as u32;
                 let best = (0..n).fold(0, |best, i| {
-                    if self.outcome_of(edge, i).better_than(&self.outcome_of(edge, best)) {
+                    if self
+                        .outcome_of(edge, i)
+                        .better_than(&self.outcome_of(edge, best))
+                    {
                         i
                     } else {
                         best
@@ -525,24 +532,26 @@ impl ImpactSearch {
                 self.keep_previous(edge, episode.previous_index, best)
             }
             RecoveryStrategy::UnifiedSearch => {
-                let mut center = match episode.previous_index {
-                    Some(i) => i.min(n - 1),
-                    None => {
-                        // coarse scan: four evenly spread samples
-                        let probes = 4.min(n);
-                        let mut best = None::<usize>;
-                        for j in 0..probes {
-                            let i = ((2 * j + 1) * n) / (2 * probes);
-                            self.evaluate(edge, i, state, &mut count);
-                            if best.is_none_or(|b| {
-                                self.outcome_of(edge, i).better_than(&self.outcome_of(edge, b))
-                            }) {
-                                best = Some(i);
-                            }
-                        }
-                        best.unwrap_or(0)
+                // a coarse scan of four evenly spread samples, every cycle
+                // (the cost is not exactly unimodal: a descent from the
+                // previous choice alone got stuck), then a local descent from
+                // the best of the scan and of the previous choice
+                let probes = 4.min(n);
+                let mut center = episode.previous_index.map_or(0, |i| i.min(n - 1));
+                if episode.previous_index.is_some() {
+                    self.evaluate(edge, center, state, &mut count);
+                }
+                for j in 0..probes {
+                    let i = ((2 * j + 1) * n) / (2 * probes);
+                    self.evaluate(edge, i, state, &mut count);
+                    if (episode.previous_index.is_none() && j == 0)
+                        || self
+                            .outcome_of(edge, i)
+                            .better_than(&self.outcome_of(edge, center))
+                    {
+                        center = i;
                     }
-                };
+                }
                 for _ in 0..n {
                     let lo = center.saturating_sub(1);
                     let hi = (center + 1).min(n - 1);
@@ -551,7 +560,10 @@ impl ImpactSearch {
                         self.evaluate(edge, i, state, &mut count);
                     }
                     for i in lo..=hi {
-                        if self.outcome_of(edge, i).better_than(&self.outcome_of(edge, best)) {
+                        if self
+                            .outcome_of(edge, i)
+                            .better_than(&self.outcome_of(edge, best))
+                        {
                             best = i;
                         }
                     }
@@ -568,8 +580,7 @@ impl ImpactSearch {
                 self.evaluate(edge, index, state, &mut count);
                 if !self.outcome_of(edge, index).feasible {
                     // behind schedule: postpone the impact by one sample
-                    episode.scheduled_impact_s =
-                        (t + self.period_s).min(n as f64 * self.period_s);
+                    episode.scheduled_impact_s = (t + self.period_s).min(n as f64 * self.period_s);
                 }
                 index
             }

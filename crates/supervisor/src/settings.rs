@@ -24,9 +24,9 @@ pub enum RecoveryStrategy {
     /// `threads` threads, and the cheapest feasible plan is kept (default).
     #[default]
     Unified,
-    /// The unified treatment, searched: a few QPs per cycle, a local descent
-    /// over `k` from the previous cycle's choice (unimodal cost assumed: the
-    /// seed's "solve 3 QPs and converge"), a coarse scan on entry.
+    /// The unified treatment, searched: a few QPs per cycle (the seed's
+    /// "solve 3 QPs and converge"): a coarse scan of four samples and the
+    /// previous cycle's choice, then a local descent over `k` from the best.
     UnifiedSearch,
 }
 
@@ -69,7 +69,9 @@ pub struct SupervisorSettings {
     /// Tilt detection: and grow at least this fast, rad/s. Default 0.02.
     pub tilt_enter_rate_rad_s: f64,
     /// Tilt detection: above this angle the tilt is taken whatever its rate,
-    /// rad. Default 0.025 (1.4°).
+    /// rad. Default 0.19 (the static tip-over angle, 11°): below it a tilt
+    /// that does not grow is not entered (a robot started on a slope with a
+    /// flat belief sees a constant "tilt" of the slope's size).
     pub tilt_certain_angle_rad: f64,
     /// Tilt detection: consecutive cycles the condition must hold (same
     /// edge). Default 2.
@@ -101,13 +103,13 @@ pub struct SupervisorSettings {
     /// A tilt-recovery plan is feasible when the slacks of `psi >= 0` and of
     /// `psi = 0` at the impact stay below this, rad. Default 0.002.
     pub recovery_tolerance_rad: f64,
-    /// Base acceleration limit of the tilt-recovery and landing QPs, m/s².
+    /// Base acceleration limit of the tilt-recovery QPs, m/s².
     /// The balanced mode keeps `limits.base_acceleration_m_s2` (NAOqi's
     /// locomotion setting, 0.55), a comfort limit far below what the wheels
     /// can do: two wheels of 3.25 N m at 0.07 m radius push 93 N, 3.2 m/s² for
     /// 28.7 kg. Default 2.0.
     pub recovery_base_acceleration_m_s2: f64,
-    /// Base jerk limit of the tilt-recovery and landing QPs, m/s³. Default 40.
+    /// Base jerk limit of the tilt-recovery QPs, m/s³. Default 40.
     pub recovery_base_jerk_m_s3: f64,
     /// The impact search keeps the previous cycle's impact sample unless
     /// another feasible one is cheaper by this fraction of its objective
@@ -122,7 +124,7 @@ impl Default for SupervisorSettings {
             threads: 2,
             tilt_enter_angle_rad: 0.012,
             tilt_enter_rate_rad_s: 0.02,
-            tilt_certain_angle_rad: 0.025,
+            tilt_certain_angle_rad: 0.19,
             tilt_confirm_cycles: 2,
             landing_angle_rad: 0.005,
             min_tilting_dwell_s: 0.05,
@@ -142,7 +144,7 @@ impl Default for SupervisorSettings {
 }
 
 impl SupervisorSettings {
-    /// The model configuration of the recovery QPs (tilt recovery, landing):
+    /// The model configuration of the tilt-recovery QPs:
     /// `base` with the recovery acceleration and jerk limits.
     pub fn recovery_config(
         &self,
@@ -169,7 +171,10 @@ impl SupervisorSettings {
             ("max_landing_duration_s", self.max_landing_duration_s),
             ("safe_stop_tilt_rad", self.safe_stop_tilt_rad),
             ("safe_stop_release_s", self.safe_stop_release_s),
-            ("supervisor_recovery_time_s", self.supervisor_recovery_time_s),
+            (
+                "supervisor_recovery_time_s",
+                self.supervisor_recovery_time_s,
+            ),
             ("recovery_tolerance_rad", self.recovery_tolerance_rad),
         ];
         for (key, v) in positive {

@@ -55,7 +55,8 @@ fn debug_iterations() {
                 ra.as_ref().map(|i| i.iterations),
                 ta,
                 ra.as_ref().map(|i| i.objective).unwrap_or(f64::NAN) + p.objective_constant(),
-                plan.slacks, plan.first_jerks_m_s3
+                plan.slacks,
+                plan.first_jerks_m_s3
             );
         }
     }
