@@ -95,5 +95,5 @@ fn counts_nest() {
     assert_eq!(v.len(), 8);
     assert_eq!(inner, 1);
     // The outer count holds the inner one, the box and the inner probe.
-    assert!(outer >= inner + 1, "outer {outer}, inner {inner}");
+    assert!(outer > inner, "outer {outer}, inner {inner}");
 }

@@ -487,10 +487,10 @@ impl Controller {
         let start = self.now_ns();
         let planned = match (self.mode, self.search.is_some()) {
             (Mode::Tilting { lifted_wheel }, true) => {
-                if previous_mode != self.mode {
-                    if let Some(search) = self.search.as_mut() {
-                        search.start_episode(lifted_wheel);
-                    }
+                if previous_mode != self.mode
+                    && let Some(search) = self.search.as_mut()
+                {
+                    search.start_episode(lifted_wheel);
                 }
                 self.plan_tilting(lifted_wheel, tilt, diagnostics)
             }

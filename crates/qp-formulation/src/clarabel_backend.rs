@@ -304,11 +304,7 @@ impl ClarabelSolver {
             let (k, sign, _) = rows[r];
             for j in 0..n {
                 let v = if k < n {
-                    if j == k {
-                        sign
-                    } else {
-                        0.0
-                    }
+                    if j == k { sign } else { 0.0 }
                 } else {
                     sign * self.rows[(k - n) * n + j]
                 };

@@ -204,14 +204,14 @@ impl ModeMachine {
         if self.settings.strategy == RecoveryStrategy::BalancedOnly {
             // The comparison baseline: only faults change the mode.
             match self.mode {
-                Mode::SafeStop => {
+                Mode::SafeStop
                     if !input.fault_stop
                         && input.planning_ok
-                        && t - self.entered_s >= self.settings.safe_stop_release_s
-                    {
-                        self.enter(Mode::Balanced, t);
-                    }
+                        && t - self.entered_s >= self.settings.safe_stop_release_s =>
+                {
+                    self.enter(Mode::Balanced, t);
                 }
+                Mode::SafeStop => {}
                 _ if input.fault_stop => self.enter(Mode::SafeStop, t),
                 _ => {}
             }

@@ -274,9 +274,11 @@ mod tests {
         assert_eq!(RecoveryStrategy::from_name("magic"), None);
     }
 
+    type Spoil = fn(&mut SupervisorSettings);
+
     #[test]
     fn bad_values_name_their_key() {
-        let cases: [(&str, fn(&mut SupervisorSettings)); 5] = [
+        let cases: [(&str, Spoil); 5] = [
             ("tilt_enter_angle_rad", |s| s.tilt_enter_angle_rad = -1.0),
             ("landing_angle_rad", |s| s.landing_angle_rad = 0.02),
             ("threads", |s| s.threads = 0),

@@ -1,63 +1,144 @@
-//! The impact search's candidates against clarabel on states of a real push.
+//! The impact search's candidates against clarabel, and the search's choice
+//! against an independent exhaustive evaluation, on tilted states.
 
 use omnimpc_model::{ControllerConfig, RobotModel};
 use omnimpc_qp_formulation::{
     ActiveSetSettings, ActiveSetSolver, ClarabelSettings, ClarabelSolver, MpcProblem, MpcState,
     ProblemKind, QpSolver, Reference, TiltState,
 };
+use omnimpc_supervisor::{ImpactSearch, RecoveryStrategy, SendSolver, SupervisorSettings};
 
-fn tilted_state(model: &RobotModel, angle: f64, rate: f64, vx: f64) -> MpcState {
+fn tilted_state(model: &RobotModel, lifted_wheel: usize, angle: f64, rate: f64) -> MpcState {
     let mut s = MpcState::at_rest(model, model.base_mass_position_m(), 0.0);
-    s.masses[0].velocity_m_s = [vx, 0.0];
-    s.masses[1].velocity_m_s = [vx, 0.0];
     s.tilt = Some(TiltState {
-        lifted_wheel: 2,
+        lifted_wheel,
         angle_rad: angle,
         rate_rad_s: rate,
     });
     s
 }
 
-#[test]
-fn debug_iterations() {
-    let model = RobotModel::pepper().unwrap();
-    let mut config = ControllerConfig::default();
-    config.limits.base_acceleration_m_s2 = 2.0;
-    config.limits.base_jerk_m_s3 = 40.0;
-    for (angle, rate, vx) in [(0.026, 0.5, 0.0), (0.1, 0.8, 0.07), (0.15, 0.3, 0.25)] {
-        let state = tilted_state(&model, angle, rate, vx);
-        for k in 1..=16 {
+fn recovery_config() -> ControllerConfig {
+    SupervisorSettings::default().recovery_config(&ControllerConfig::default())
+}
+
+/// Full cost of every impact sample, solved cold by clarabel (the reference).
+fn clarabel_costs(model: &RobotModel, config: &ControllerConfig, state: &MpcState) -> Vec<f64> {
+    let lifted_wheel = state.tilt.unwrap().lifted_wheel;
+    (1..=config.horizon.steps)
+        .map(|impact_step| {
             let mut p = MpcProblem::new(
-                &model,
-                &config,
+                model,
+                config,
                 ProblemKind::TiltRecovery {
-                    lifted_wheel: 2,
-                    impact_step: k,
+                    lifted_wheel,
+                    impact_step,
                 },
                 model.flat_gravity(),
             )
             .unwrap();
-            p.update(&state, &Reference::default()).unwrap();
-            let mut a = ActiveSetSolver::new(ActiveSetSettings {
-                max_iterations: 20000,
+            p.update(state, &Reference::default()).unwrap();
+            let mut c = ClarabelSolver::new(ClarabelSettings::default()).unwrap();
+            c.prepare(p.qp()).unwrap();
+            c.solve(p.qp()).unwrap().objective + p.objective_constant()
+        })
+        .collect()
+}
+
+#[test]
+fn the_exhaustive_search_picks_the_cheapest_impact_sample_by_full_cost() {
+    let model = RobotModel::pepper().unwrap();
+    let config = recovery_config();
+    let mut make: Box<dyn FnMut() -> Result<SendSolver, omnimpc_qp_formulation::QpError>> =
+        Box::new(|| {
+            Ok(Box::new(ActiveSetSolver::new(ActiveSetSettings {
+                max_iterations: 20_000,
                 ..ActiveSetSettings::default()
-            })
-            .unwrap();
-            a.prepare(p.qp()).unwrap();
-            let t0 = std::time::Instant::now();
-            let ra = a.solve(p.qp());
-            let ta = t0.elapsed();
-            let mut plan = p.new_plan();
-            p.decode(a.solution(), &state, &mut plan).unwrap();
-            let _ = (ClarabelSolver::new(ClarabelSettings::default()),);
-            println!(
-                "psi {angle} rate {rate} k {k}: it {:?} {:?} full {:.3} slacks {:?} first jerk {:?}",
-                ra.as_ref().map(|i| i.iterations),
-                ta,
-                ra.as_ref().map(|i| i.objective).unwrap_or(f64::NAN) + p.objective_constant(),
-                plan.slacks,
-                plan.first_jerks_m_s3
+            })?) as SendSolver)
+        });
+    let mut search = ImpactSearch::new(
+        &model,
+        &config,
+        model.flat_gravity(),
+        RecoveryStrategy::Unified,
+        2,
+        0.002,
+        0.5,
+        0.0,
+        &mut *make,
+    )
+    .unwrap();
+    for (wheel, angle, rate) in [(2, 0.026, 0.5), (0, 0.05, 0.2), (1, 0.03, -0.1)] {
+        let state = tilted_state(&model, wheel, angle, rate);
+        search.start_episode(wheel);
+        let result = search.solve(&state);
+        let reference = clarabel_costs(&model, &config, &state);
+        for (i, &c) in reference.iter().enumerate() {
+            let mine = search.outcome(wheel, i).unwrap().objective;
+            // every full cost is a sum of squares and positive penalties
+            assert!(c > -1e-9, "wheel {wheel}, k {}: full cost {c}", i + 1);
+            assert!(
+                (mine - c).abs() <= 1e-6 * c.abs().max(1.0),
+                "wheel {wheel}, k {}: active set {mine}, clarabel {c}",
+                i + 1
             );
         }
+        let best = (0..reference.len())
+            .min_by(|&a, &b| reference[a].total_cmp(&reference[b]))
+            .unwrap();
+        assert!(
+            reference[result.index] <= reference[best] * (1.0 + 1e-6) + 1e-9,
+            "wheel {wheel}: chose k {} (cost {}), clarabel's cheapest is k {} (cost {})",
+            result.impact_step,
+            reference[result.index],
+            best + 1,
+            reference[best]
+        );
+        assert_eq!(result.qp_count as usize, reference.len());
     }
+}
+
+#[test]
+fn the_plans_do_not_depend_on_the_thread_count() {
+    let model = RobotModel::pepper().unwrap();
+    let config = recovery_config();
+    let run = |threads: usize| {
+        let mut make = || -> Result<SendSolver, omnimpc_qp_formulation::QpError> {
+            Ok(Box::new(
+                ActiveSetSolver::new(ActiveSetSettings::default())?,
+            ))
+        };
+        let mut search = ImpactSearch::new(
+            &model,
+            &config,
+            model.flat_gravity(),
+            RecoveryStrategy::Unified,
+            threads,
+            0.002,
+            0.5,
+            0.05,
+            &mut make,
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        for k in 0..20 {
+            let state = tilted_state(&model, 2, 0.03 - 0.001 * k as f64, -0.05);
+            let r = search.solve(&state);
+            let mut plan = MpcProblem::new(
+                &model,
+                &config,
+                ProblemKind::TiltRecovery {
+                    lifted_wheel: 2,
+                    impact_step: 1,
+                },
+                model.flat_gravity(),
+            )
+            .unwrap()
+            .new_plan();
+            assert!(search.copy_plan(2, r.index, &mut plan));
+            out.push((r.index, r.objective.to_bits(), plan.first_jerks_m_s3));
+        }
+        out
+    };
+    assert_eq!(run(1), run(3));
 }

@@ -73,12 +73,12 @@
 
 mod kernels;
 
-use faer::linalg::solvers::Llt;
 use faer::Side;
+use faer::linalg::solvers::Llt;
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
-use kernels::{axpy, dot, gemv_columns, rotate_adjacent_columns, Givens};
+use kernels::{Givens, axpy, dot, gemv_columns, rotate_adjacent_columns};
 
 const NAME: &str = "active-set";
 
@@ -300,11 +300,7 @@ impl ActiveSetSolver {
     #[inline]
     fn rhs(&self, qp: &DenseQp, k: usize, side: f64) -> f64 {
         let (l, u) = self.limits(qp, k);
-        if side > 0.0 {
-            l
-        } else {
-            -u
-        }
+        if side > 0.0 { l } else { -u }
     }
 
     /// `a_k' v`.

@@ -227,7 +227,8 @@ impl Plan {
             self.samples.clone_from(&other.samples);
         }
         if self.first_jerks_m_s3.len() == other.first_jerks_m_s3.len() {
-            self.first_jerks_m_s3.copy_from_slice(&other.first_jerks_m_s3);
+            self.first_jerks_m_s3
+                .copy_from_slice(&other.first_jerks_m_s3);
         } else {
             self.first_jerks_m_s3.clone_from(&other.first_jerks_m_s3);
         }
