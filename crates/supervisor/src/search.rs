@@ -373,6 +373,19 @@ impl ImpactSearch {
                 })?;
             search.workers.push(handle);
         }
+        // One solve of every candidate now, so that the workers' first
+        // wake-up (thread-local set-up) and every solver's first solve happen
+        // at construction, not in the control loop. Done whatever the thread
+        // count, so the plans stay independent of it.
+        for edge in 0..3 {
+            let mut primer = rest.clone();
+            primer.tilt = Some(TiltState {
+                lifted_wheel: edge,
+                angle_rad: 0.02,
+                rate_rad_s: 0.1,
+            });
+            search.solve_all(edge, &primer);
+        }
         Ok(search)
     }
 
