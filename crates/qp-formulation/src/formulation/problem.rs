@@ -1007,7 +1007,7 @@ impl MpcProblem {
             Row::TiltTerminal => self
                 .tilt
                 .as_ref()
-                .map_or(0.0, |t| -t.angle_free[self.steps - 1]),
+                .map_or(0.0, |t| -t.angle_free[self.impact]),
         }
     }
 
@@ -1342,5 +1342,64 @@ mod tests {
         // rows: 4 x (psi >= 0) + 1 terminal + 12 x 3 CoP, plus the limits
         let per_sample_limits = 8 + 8 + 6 + 4;
         assert_eq!(p.qp().m(), 4 + 1 + 12 * 3 + 16 * per_sample_limits);
+    }
+
+    /// The tilt rows, evaluated at an arbitrary decision vector, are the
+    /// decoded plan's tilt: `-psi_k - s_k` for `psi_k >= 0` (bound 0) and
+    /// `psi_k* - s_term` at the impact sample (bound 0), for every impact sample.
+    #[test]
+    fn tilt_rows_are_the_decoded_tilt_at_their_samples() {
+        let model = RobotModel::pepper().unwrap();
+        let config = ControllerConfig::default();
+        let steps = config.horizon.steps;
+        let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
+        state.masses[0].velocity_m_s = [0.2, 0.1];
+        state.masses[1].acceleration_m_s2 = [0.5, -0.3];
+        for impact_step in [1, 3, 8, steps - 1, steps] {
+            let kind = ProblemKind::TiltRecovery {
+                lifted_wheel: 0,
+                impact_step,
+            };
+            let mut p = MpcProblem::new(&model, &config, kind, model.flat_gravity()).unwrap();
+            state.tilt = Some(TiltState {
+                lifted_wheel: 0,
+                angle_rad: 0.05,
+                rate_rad_s: 0.4,
+            });
+            p.update(&state, &Reference::default()).unwrap();
+            let n = p.qp().n();
+            let x: Vec<f64> = (0..n)
+                .map(|i| {
+                    if i < p.jerk_variables() {
+                        ((i * 7 % 11) as f64 - 5.0) * 0.3
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let mut plan = p.new_plan();
+            p.decode(&x, &state, &mut plan).unwrap();
+            let value = |r: usize| -> f64 {
+                (0..n)
+                    .map(|i| p.qp().constraints[(r, i)] * x[i])
+                    .sum::<f64>()
+                    - p.qp().upper[r]
+            };
+            let mut checked = 0;
+            for (r, row) in p.rows.iter().enumerate() {
+                let expected = match *row {
+                    Row::TiltNonNegative(k) => -plan.samples[k].tilt_angle_rad,
+                    Row::TiltTerminal => plan.samples[impact_step - 1].tilt_angle_rad,
+                    _ => continue,
+                };
+                let got = value(r);
+                assert!(
+                    (got - expected).abs() <= 1e-9 * expected.abs().max(1.0),
+                    "impact {impact_step}, {row:?}: row value {got}, decoded tilt {expected}"
+                );
+                checked += 1;
+            }
+            assert_eq!(checked, impact_step + 1);
+        }
     }
 }
