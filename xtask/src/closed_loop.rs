@@ -107,13 +107,29 @@ pub fn run_course(run: &CourseRun, record: Option<&Path>) -> Result<CourseSummar
 pub fn run_course_observed(
     run: &CourseRun,
     record: Option<&Path>,
-    mut on_cycle: impl FnMut(f64, &Controller, &GroundTruth),
+    on_cycle: impl FnMut(f64, &Controller, &GroundTruth),
 ) -> Result<CourseSummary, RunError> {
-    let sim = PepperSim::from_urdf_str(
+    run_course_on_plant(
+        run,
         omnimpc_model::PEPPER_URDF,
         omnimpc_model::BUILTIN_SOURCE,
-        run.sim.clone(),
-    )?;
+        record,
+        on_cycle,
+    )
+}
+
+/// [`run_course_observed`] with the simulator built from `plant_urdf` (shown as
+/// `plant_source` in errors) while the controller keeps the model of its
+/// configuration: a robot that differs from the model
+/// ([`crate::plant_variant::PlantVariant`]).
+pub fn run_course_on_plant(
+    run: &CourseRun,
+    plant_urdf: &str,
+    plant_source: &str,
+    record: Option<&Path>,
+    mut on_cycle: impl FnMut(f64, &Controller, &GroundTruth),
+) -> Result<CourseSummary, RunError> {
+    let sim = PepperSim::from_urdf_str(plant_urdf, plant_source, run.sim.clone())?;
     let mut controller = Controller::new(run.config.clone())?;
     match record {
         Some(path) => {

@@ -3,6 +3,7 @@
 //! `xtask/tests/`.
 
 pub mod closed_loop;
+pub mod plant_variant;
 pub mod push;
 pub mod qp_bench;
 pub mod replay;
