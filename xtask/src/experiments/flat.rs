@@ -3,10 +3,11 @@
 //! MPC, the control period, delay compensation, backlash rejection and the
 //! partial-feedback `alpha` under noise.
 
+use std::cmp::Ordering::{Greater, Less};
 use std::collections::BTreeMap;
 
 use super::plot::{self, Labels, Series};
-use super::run::{ClosedCase, Outcome, f, run_closed_case, yn};
+use super::run::{ClosedCase, Outcome, Trace, compare, f, grid, run_closed_case, yn};
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section};
 
 /// A [`ClosedCase`] from its parts.
@@ -54,7 +55,7 @@ pub fn experiments() -> Vec<Experiment> {
             name: "infeasible",
             thesis: "V.2 (a)",
             title: "An infeasible trajectory: saturate, never tip",
-            cases: infeasible_cases,
+            cases: |quick| course_cases(courses_of(quick, INFEASIBLE_COURSES)),
             run: run_closed_case,
             summarise: infeasible_summary,
         },
@@ -62,7 +63,7 @@ pub fn experiments() -> Vec<Experiment> {
             name: "feasible",
             thesis: "V.2 (b)",
             title: "A feasible trajectory: tracking error",
-            cases: feasible_cases,
+            cases: |quick| course_cases(courses_of(quick, FEASIBLE_COURSES)),
             run: run_closed_case,
             summarise: feasible_summary,
         },
@@ -119,28 +120,61 @@ pub fn experiments() -> Vec<Experiment> {
 
 // ---------------------------------------------------------------- (a)
 
-fn infeasible_courses(quick: bool) -> Vec<(&'static str, &'static str)> {
-    let mut v = vec![
-        ("fast1", "vx 1.0 m/s (limit 0.55)"),
-        ("side1", "vy 1.0 m/s"),
-        ("reverse", "vx +0.5 -> -0.5 m/s step"),
-    ];
-    if !quick {
-        v.extend([
-            ("diag", "(0.8, 0.8) m/s"),
-            ("fast-turn", "vx 1.0 m/s, wz 2.5 rad/s"),
-            ("spin3", "wz 3.0 rad/s (limit 2.0)"),
-        ]);
-    }
-    v
+/// Named courses with what they ask for; the quick grid runs the first three.
+type Courses = [(&'static str, &'static str)];
+
+/// The quick grid's courses (the first three) or all of them.
+fn courses_of(quick: bool, all: &'static Courses) -> &'static Courses {
+    if quick { &all[..3.min(all.len())] } else { all }
 }
 
-fn infeasible_cases(quick: bool) -> Vec<Case> {
-    infeasible_courses(quick)
-        .into_iter()
-        .map(|(c, what)| Case::new(c, cc(c, "", "", 5, &[("what", what)], &[])))
+/// One case per course: the default configuration on flat ground, traced
+/// every 5 cycles, tagged with what the course asks for.
+fn course_cases(courses: &Courses) -> Vec<Case> {
+    courses
+        .iter()
+        .map(|&(c, what)| Case::new(c, cc(c, "", "", 5, &[("what", what)], &[])))
         .collect()
 }
+
+/// The time series of case `id`, if it ran with one.
+pub fn trace_of<'a>(
+    data: &'a BTreeMap<String, (ClosedCase, Outcome)>,
+    id: &str,
+) -> Option<&'a Trace> {
+    data.get(id).and_then(|(_, o)| o.trace.as_ref())
+}
+
+/// The outcomes of cases `a` and `b`, if both ran.
+fn both<'a>(
+    data: &'a BTreeMap<String, (ClosedCase, Outcome)>,
+    a: &str,
+    b: &str,
+) -> Option<(&'a Outcome, &'a Outcome)> {
+    Some((&data.get(a)?.1, &data.get(b)?.1))
+}
+
+/// The outcome of case `id`, or `None` with a failed presence check pushed.
+fn outcome_or_missing<'a>(
+    data: &'a BTreeMap<String, (ClosedCase, Outcome)>,
+    id: &str,
+    checks: &mut Vec<Check>,
+) -> Option<&'a Outcome> {
+    let found = data.get(id).map(|(_, o)| o);
+    if found.is_none() {
+        checks.push(missing(id));
+    }
+    found
+}
+
+const INFEASIBLE_COURSES: &Courses = &[
+    ("fast1", "vx 1.0 m/s (limit 0.55)"),
+    ("side1", "vy 1.0 m/s"),
+    ("reverse", "vx +0.5 -> -0.5 m/s step"),
+    ("diag", "(0.8, 0.8) m/s"),
+    ("fast-turn", "vx 1.0 m/s, wz 2.5 rad/s"),
+    ("spin3", "wz 3.0 rad/s (limit 2.0)"),
+];
 
 fn infeasible_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let data = load(records)?;
@@ -154,9 +188,8 @@ fn infeasible_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError
     );
     let mut rows = Vec::new();
     let mut checks = Vec::new();
-    for (id, what) in infeasible_courses(ctx.quick) {
-        let Some((_, o)) = data.get(id) else {
-            checks.push(missing(id));
+    for &(id, what) in courses_of(ctx.quick, INFEASIBLE_COURSES) {
+        let Some(o) = outcome_or_missing(&data, id, &mut checks) else {
             continue;
         };
         let s = &o.summary;
@@ -214,9 +247,7 @@ fn infeasible_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError
         &rows,
     ));
     for id in ["fast1", "reverse"] {
-        if let Some((_, o)) = data.get(id)
-            && let Some(t) = &o.trace
-        {
+        if let Some(t) = trace_of(&data, id) {
             let series = vec![
                 Series::line("true vx", t.points("vx")),
                 Series::line("true vy", t.points("vy")),
@@ -269,27 +300,13 @@ fn infeasible_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError
 
 // ---------------------------------------------------------------- (b)
 
-fn feasible_courses(quick: bool) -> Vec<(&'static str, &'static str)> {
-    let mut v = vec![
-        ("standard", "stand, 0.5 m/s, turn 0.3 m/s + 0.6 rad/s, stop"),
-        ("step03", "0.3 m/s forward, stop"),
-        ("sideways", "0.2 m/s to the left, stop"),
-    ];
-    if !quick {
-        v.extend([
-            ("spin", "1.0 rad/s in place"),
-            ("circle", "0.3 m/s + 0.5 rad/s"),
-        ]);
-    }
-    v
-}
-
-fn feasible_cases(quick: bool) -> Vec<Case> {
-    feasible_courses(quick)
-        .into_iter()
-        .map(|(c, what)| Case::new(c, cc(c, "", "", 5, &[("what", what)], &[])))
-        .collect()
-}
+const FEASIBLE_COURSES: &Courses = &[
+    ("standard", "stand, 0.5 m/s, turn 0.3 m/s + 0.6 rad/s, stop"),
+    ("step03", "0.3 m/s forward, stop"),
+    ("sideways", "0.2 m/s to the left, stop"),
+    ("spin", "1.0 rad/s in place"),
+    ("circle", "0.3 m/s + 0.5 rad/s"),
+];
 
 fn feasible_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let data = load(records)?;
@@ -301,9 +318,8 @@ fn feasible_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> 
     );
     let mut rows = Vec::new();
     let mut checks = Vec::new();
-    for (id, what) in feasible_courses(ctx.quick) {
-        let Some((_, o)) = data.get(id) else {
-            checks.push(missing(id));
+    for &(id, what) in courses_of(ctx.quick, FEASIBLE_COURSES) {
+        let Some(o) = outcome_or_missing(&data, id, &mut checks) else {
             continue;
         };
         let s = &o.summary;
@@ -340,9 +356,7 @@ fn feasible_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> 
         ],
         &rows,
     ));
-    if let Some((_, o)) = data.get("standard")
-        && let Some(t) = &o.trace
-    {
+    if let Some(t) = trace_of(&data, "standard") {
         md.push_str(&plot::lines(
             ctx,
             &Labels {
@@ -408,11 +422,7 @@ const WEIGHT_SETS: [(&str, &str, &str); 4] = [
 ];
 
 fn weight_courses(quick: bool) -> Vec<&'static str> {
-    if quick {
-        vec!["step05"]
-    } else {
-        vec!["step05", "standard"]
-    }
+    grid(quick, vec!["step05"], vec!["step05", "standard"])
 }
 
 fn weights_cases(quick: bool) -> Vec<Case> {
@@ -443,8 +453,7 @@ fn weights_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     for course in weight_courses(ctx.quick) {
         for (name, _, what) in WEIGHT_SETS {
             let id = format!("{course}-{name}");
-            let Some((_, o)) = data.get(&id) else {
-                checks.push(missing(&id));
+            let Some(o) = outcome_or_missing(&data, &id, &mut checks) else {
                 continue;
             };
             let s = &o.summary;
@@ -502,14 +511,12 @@ fn weights_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
                 f(t.summary.tracking_rms_m_s, 4)
             ),
         ));
-        checks.push(Check::new(
+        checks.push(compare(
             "step05: a larger jerk weight lowers the applied jerk",
-            s.extra.jerk_rms_m_s3 < d.extra.jerk_rms_m_s3,
-            format!(
-                "{} vs {} m/s³",
-                f(s.extra.jerk_rms_m_s3, 3),
-                f(d.extra.jerk_rms_m_s3, 3)
-            ),
+            ("", s.extra.jerk_rms_m_s3),
+            Less,
+            ("", d.extra.jerk_rms_m_s3),
+            (3, "m/s³"),
         ));
     }
     if !scatter.is_empty() {
@@ -643,14 +650,12 @@ fn open_loop_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError>
         match (c, o) {
             // A finding, not a regression check: see the text.
             (Some(_), Some(_)) if d == "slow-servos" => {}
-            (Some(c), Some(o)) => checks.push(Check::new(
+            (Some(c), Some(o)) => checks.push(compare(
                 format!("{d}: closed loop tracks better than open loop"),
-                c.summary.tracking_rms_m_s < o.summary.tracking_rms_m_s,
-                format!(
-                    "{} vs {} m/s RMS",
-                    f(c.summary.tracking_rms_m_s, 4),
-                    f(o.summary.tracking_rms_m_s, 4)
-                ),
+                ("", c.summary.tracking_rms_m_s),
+                Less,
+                ("", o.summary.tracking_rms_m_s),
+                (4, "m/s RMS"),
             )),
             _ => checks.push(missing(d)),
         }
@@ -686,11 +691,10 @@ fn open_loop_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError>
         ],
     )?);
     for d in ["slow-servos"] {
-        if let (Some((_, c)), Some((_, o))) = (
-            data.get(&format!("{d}-closed")),
-            data.get(&format!("{d}-open")),
-        ) && let (Some(tc), Some(to)) = (&c.trace, &o.trace)
-        {
+        if let (Some(tc), Some(to)) = (
+            trace_of(&data, &format!("{d}-closed")),
+            trace_of(&data, &format!("{d}-open")),
+        ) {
             md.push_str(&plot::lines(
                 ctx,
                 &Labels {
@@ -732,11 +736,7 @@ fn open_loop_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError>
 // ---------------------------------------------------------------- (f)
 
 fn periods(quick: bool) -> Vec<u64> {
-    if quick {
-        vec![10, 100]
-    } else {
-        vec![10, 20, 50, 100]
-    }
+    grid(quick, vec![10, 100], vec![10, 20, 50, 100])
 }
 
 fn period_courses(_quick: bool) -> Vec<(&'static str, &'static str)> {
@@ -792,8 +792,7 @@ fn period_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         let mut pts = Vec::new();
         for ms in periods(ctx.quick) {
             let id = format!("{name}-{ms}ms");
-            let Some((_, o)) = data.get(&id) else {
-                checks.push(missing(&id));
+            let Some(o) = outcome_or_missing(&data, &id, &mut checks) else {
                 continue;
             };
             let s = &o.summary;
@@ -811,18 +810,13 @@ fn period_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         }
         series.push(Series::markers(name, pts));
     }
-    if let (Some((_, a)), Some((_, b))) = (
-        data.get("standard-push-10ms"),
-        data.get("standard-push-100ms"),
-    ) {
-        checks.push(Check::new(
+    if let Some((a, b)) = both(&data, "standard-push-10ms", "standard-push-100ms") {
+        checks.push(compare(
             "push: the 10 ms loop keeps a larger true CoP margin than the 100 ms loop",
-            a.summary.min_cop_margin_m > b.summary.min_cop_margin_m,
-            format!(
-                "{} vs {} m",
-                f(a.summary.min_cop_margin_m, 4),
-                f(b.summary.min_cop_margin_m, 4)
-            ),
+            ("", a.summary.min_cop_margin_m),
+            Greater,
+            ("", b.summary.min_cop_margin_m),
+            (4, "m"),
         ));
         checks.push(Check::new(
             "push: the 10 ms loop stays on three wheels",
@@ -859,9 +853,10 @@ fn period_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         &series,
         true,
     )?);
-    if let (Some((_, a)), Some((_, b))) = (data.get("standard-10ms"), data.get("standard-100ms"))
-        && let (Some(ta), Some(tb)) = (&a.trace, &b.trace)
-    {
+    if let (Some(ta), Some(tb)) = (
+        trace_of(&data, "standard-10ms"),
+        trace_of(&data, "standard-100ms"),
+    ) {
         md.push_str(&plot::lines(
             ctx,
             &Labels {
@@ -898,11 +893,7 @@ fn period_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
 // ---------------------------------------------------------------- (g)
 
 fn latencies(quick: bool) -> Vec<u64> {
-    if quick {
-        vec![0, 20, 40]
-    } else {
-        vec![0, 10, 20, 30, 40]
-    }
+    grid(quick, vec![0, 20, 40], vec![0, 10, 20, 30, 40])
 }
 
 fn delay_cases(quick: bool) -> Vec<Case> {
@@ -969,25 +960,21 @@ fn delay_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             }
         }
     }
-    match (data.get("40ms-off"), data.get("40ms-on")) {
-        (Some((_, a)), Some((_, b))) => {
-            checks.push(Check::new(
+    match both(&data, "40ms-off", "40ms-on") {
+        Some((a, b)) => {
+            checks.push(compare(
                 "40 ms latency: compensation reduces the tracking error",
-                b.summary.tracking_rms_m_s < a.summary.tracking_rms_m_s,
-                format!(
-                    "on {} vs off {} m/s RMS",
-                    f(b.summary.tracking_rms_m_s, 4),
-                    f(a.summary.tracking_rms_m_s, 4)
-                ),
+                ("on ", b.summary.tracking_rms_m_s),
+                Less,
+                ("off ", a.summary.tracking_rms_m_s),
+                (4, "m/s RMS"),
             ));
-            checks.push(Check::new(
+            checks.push(compare(
                 "40 ms latency: compensation reduces the velocity estimate's error",
-                b.extra.velocity_estimate_error_rms_m_s < a.extra.velocity_estimate_error_rms_m_s,
-                format!(
-                    "on {} vs off {} m/s RMS",
-                    f(b.extra.velocity_estimate_error_rms_m_s, 4),
-                    f(a.extra.velocity_estimate_error_rms_m_s, 4)
-                ),
+                ("on ", b.extra.velocity_estimate_error_rms_m_s),
+                Less,
+                ("off ", a.extra.velocity_estimate_error_rms_m_s),
+                (4, "m/s RMS"),
             ));
         }
         _ => checks.push(missing("40ms-off / 40ms-on")),
@@ -1038,11 +1025,7 @@ fn delay_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
 // ---------------------------------------------------------------- (h)
 
 fn backlashes(quick: bool) -> Vec<f64> {
-    if quick {
-        vec![0.0, 0.02]
-    } else {
-        vec![0.0, 0.005, 0.01, 0.02, 0.03]
-    }
+    grid(quick, vec![0.0, 0.02], vec![0.0, 0.005, 0.01, 0.02, 0.03])
 }
 
 fn backlash_cases(quick: bool) -> Vec<Case> {
@@ -1086,8 +1069,7 @@ fn backlash_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> 
         cats.push(format!("{:.3} rad", b));
         for (mode, list) in [("off", &mut off), ("on", &mut on)] {
             let id = format!("{:.3}rad-{mode}", b);
-            let Some((_, o)) = data.get(&id) else {
-                checks.push(missing(&id));
+            let Some(o) = outcome_or_missing(&data, &id, &mut checks) else {
                 list.push(f64::NAN);
                 continue;
             };
@@ -1105,25 +1087,21 @@ fn backlash_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> 
         }
     }
     // 0.02 rad is in both grids (the quick grid's largest).
-    match (data.get("0.020rad-off"), data.get("0.020rad-on")) {
-        (Some((_, a)), Some((_, b))) => {
-            checks.push(Check::new(
+    match both(&data, "0.020rad-off", "0.020rad-on") {
+        Some((a, b)) => {
+            checks.push(compare(
                 "backlash 0.02 rad: the dead band reduces the posture chatter",
-                b.extra.leg_speed_rms_rad_s < a.extra.leg_speed_rms_rad_s,
-                format!(
-                    "leg joint speed RMS on {} vs off {} rad/s",
-                    f(b.extra.leg_speed_rms_rad_s, 4),
-                    f(a.extra.leg_speed_rms_rad_s, 4)
-                ),
+                ("leg joint speed RMS on ", b.extra.leg_speed_rms_rad_s),
+                Less,
+                ("off ", a.extra.leg_speed_rms_rad_s),
+                (4, "rad/s"),
             ));
-            checks.push(Check::new(
+            checks.push(compare(
                 "backlash 0.02 rad: the dead band keeps a larger true CoP margin",
-                b.summary.min_cop_margin_m > a.summary.min_cop_margin_m,
-                format!(
-                    "on {} vs off {} m",
-                    f(b.summary.min_cop_margin_m, 4),
-                    f(a.summary.min_cop_margin_m, 4)
-                ),
+                ("on ", b.summary.min_cop_margin_m),
+                Greater,
+                ("off ", a.summary.min_cop_margin_m),
+                (4, "m"),
             ));
             checks.push(Check::new(
                 "backlash 0.02 rad: three wheels throughout with the dead band",
@@ -1183,11 +1161,11 @@ fn backlash_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> 
 pub const NOISE: &str = "[noise]\nwheel_speed_rad_s = 0.1\nleg_joint_rad = 0.002\naccelerometer_m_s2 = 0.05\ngyroscope_rad_s = 0.005\nseed = 7\n";
 
 fn alphas(quick: bool) -> Vec<f64> {
-    if quick {
-        vec![0.2, 0.5, 1.0]
-    } else {
-        vec![0.1, 0.2, 0.3, 0.5, 0.7, 1.0]
-    }
+    grid(
+        quick,
+        vec![0.2, 0.5, 1.0],
+        vec![0.1, 0.2, 0.3, 0.5, 0.7, 1.0],
+    )
 }
 
 fn alpha_cases(quick: bool) -> Vec<Case> {
@@ -1224,8 +1202,7 @@ fn alpha_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let (mut track, mut jitter, mut est) = (Vec::new(), Vec::new(), Vec::new());
     for a in alphas(ctx.quick) {
         let id = format!("alpha{a:.1}");
-        let Some((_, o)) = data.get(&id) else {
-            checks.push(missing(&id));
+        let Some(o) = outcome_or_missing(&data, &id, &mut checks) else {
             continue;
         };
         rows.push(vec![
@@ -1240,24 +1217,20 @@ fn alpha_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         jitter.push((a, o.extra.command_jitter_m_s));
         est.push((a, o.extra.velocity_estimate_error_rms_m_s));
     }
-    if let (Some((_, h)), Some((_, full))) = (data.get("alpha0.5"), data.get("alpha1.0")) {
-        checks.push(Check::new(
+    if let Some((h, full)) = both(&data, "alpha0.5", "alpha1.0") {
+        checks.push(compare(
             "noise: full feedback (alpha 1) makes the command noisier than alpha 0.5",
-            full.extra.command_jitter_m_s > h.extra.command_jitter_m_s,
-            format!(
-                "jitter {} vs {} m/s",
-                f(full.extra.command_jitter_m_s, 5),
-                f(h.extra.command_jitter_m_s, 5)
-            ),
+            ("jitter ", full.extra.command_jitter_m_s),
+            Greater,
+            ("", h.extra.command_jitter_m_s),
+            (5, "m/s"),
         ));
-        checks.push(Check::new(
+        checks.push(compare(
             "noise: alpha 0.5 estimates the velocity better than the raw measurement",
-            h.extra.velocity_estimate_error_rms_m_s < full.extra.velocity_estimate_error_rms_m_s,
-            format!(
-                "{} vs {} m/s RMS",
-                f(h.extra.velocity_estimate_error_rms_m_s, 4),
-                f(full.extra.velocity_estimate_error_rms_m_s, 4)
-            ),
+            ("", h.extra.velocity_estimate_error_rms_m_s),
+            Less,
+            ("", full.extra.velocity_estimate_error_rms_m_s),
+            (4, "m/s RMS"),
         ));
     }
     md.push_str(&plot::table(

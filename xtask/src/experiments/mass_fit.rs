@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::plot::{self, Labels, Series};
-use super::run::{Outcome, closed_loop_custom, f, named_course, yn};
+use super::run::{Outcome, closed_loop_custom, f, grid, named_course, versus, yn};
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section};
 
 const G: f64 = 9.81;
@@ -62,19 +62,15 @@ pub enum MassCase {
 }
 
 fn train_motions(quick: bool) -> Vec<&'static str> {
-    if quick {
-        vec!["standard"]
-    } else {
-        vec!["standard", "step05"]
-    }
+    grid(quick, vec!["standard"], vec!["standard", "step05"])
 }
 
 fn test_motions(quick: bool) -> Vec<&'static str> {
-    if quick {
-        vec!["sideways"]
-    } else {
-        vec!["sideways", "circle", "reverse"]
-    }
+    grid(
+        quick,
+        vec!["sideways"],
+        vec!["sideways", "circle", "reverse"],
+    )
 }
 
 const MODELS: [&str; 3] = ["two-urdf", "two-fitted", "one-urdf"];
@@ -536,34 +532,40 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         get("two masses (URDF)"),
         get("one mass (URDF)"),
     ) {
-        checks.push(Check::new(
-            "the fitted two-mass model has a smaller CoP error than the fitted one-mass model",
-            two.1 < one.1,
-            format!(
-                "training {} vs {} mm",
-                f(1000.0 * two.1, 2),
-                f(1000.0 * one.1, 2)
+        // (name, passed, label of the first figure, the two CoP errors in m)
+        for (name, passed, label, a, b) in [
+            (
+                "the fitted two-mass model has a smaller CoP error than the fitted one-mass model",
+                two.1 < one.1,
+                "training ",
+                two.1,
+                one.1,
             ),
-        ));
-        checks.push(Check::new(
-            "...also on the held-out motions",
-            two.2 < one.2,
-            format!("{} vs {} mm", f(1000.0 * two.2, 2), f(1000.0 * one.2, 2)),
-        ));
-        checks.push(Check::new(
-            "the URDF two-mass model beats the URDF one-mass model",
-            two_u.1 < one_u.1,
-            format!(
-                "training {} vs {} mm",
-                f(1000.0 * two_u.1, 2),
-                f(1000.0 * one_u.1, 2)
+            (
+                "...also on the held-out motions",
+                two.2 < one.2,
+                "",
+                two.2,
+                one.2,
             ),
-        ));
-        checks.push(Check::new(
-            "the fit does not do worse than the URDF values on its training data",
-            two.1 <= two_u.1 + 1e-9,
-            format!("{} vs {} mm", f(1000.0 * two.1, 2), f(1000.0 * two_u.1, 2)),
-        ));
+            (
+                "the URDF two-mass model beats the URDF one-mass model",
+                two_u.1 < one_u.1,
+                "training ",
+                two_u.1,
+                one_u.1,
+            ),
+            (
+                "the fit does not do worse than the URDF values on its training data",
+                two.1 <= two_u.1 + 1e-9,
+                "",
+                two.1,
+                two_u.1,
+            ),
+        ] {
+            let detail = versus(label, 1000.0 * a, "", 1000.0 * b, 2, "mm");
+            checks.push(Check::new(name, passed, detail));
+        }
     }
     let cats: Vec<String> = errors.iter().map(|e| e.0.replace(" (", "\n(")).collect();
     md.push_str(&plot::bars(
@@ -675,11 +677,7 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             checks.push(Check::new(
                 "closed loop: the two-mass MPC keeps the true CoP at least as far inside as the one-mass MPC",
                 two.outcome.summary.min_cop_margin_m >= one.outcome.summary.min_cop_margin_m - 0.002,
-                format!(
-                    "{} vs {} m",
-                    f(two.outcome.summary.min_cop_margin_m, 4),
-                    f(one.outcome.summary.min_cop_margin_m, 4)
-                ),
+                versus("", two.outcome.summary.min_cop_margin_m, "", one.outcome.summary.min_cop_margin_m, 4, "m"),
             ));
         }
     }

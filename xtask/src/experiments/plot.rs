@@ -3,6 +3,7 @@
 //! image link with its caption.
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::{Ctx, ExpError};
@@ -124,6 +125,56 @@ fn write_both(
     ))
 }
 
+/// A chart titled `title` on `root` over `x` by `y`, its y labels `y_area` px wide.
+fn chart_on<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    y_area: u32,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, ExpError>
+where
+    DB::ErrorType: 'static,
+{
+    ChartBuilder::on(root)
+        .caption(title, (FONT, 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(y_area)
+        .build_cartesian_2d(x, y)
+        .map_err(err)
+}
+
+/// Draw the series' legend in the upper right corner and present `root`.
+fn legend_and_present<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    root: &DrawingArea<DB, Shift>,
+) -> Result<(), ExpError>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// The label of the category at axis position `v` (categories stand at
+/// 0, 1, ...; empty between them and outside).
+fn category_label(categories: &[String], v: f64) -> String {
+    let i = v.round();
+    if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < categories.len() {
+        categories[i as usize].clone()
+    } else {
+        String::new()
+    }
+}
+
 fn draw_lines<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     labels: &Labels,
@@ -142,13 +193,7 @@ where
         series.iter().flat_map(|s| s.points.iter().map(|p| p.1)),
         include_zero,
     );
-    let mut chart = ChartBuilder::on(&root)
-        .caption(labels.title, (FONT, 20))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
+    let mut chart = chart_on(&root, labels.title, 70, x0..x1, y0..y1)?;
     chart
         .configure_mesh()
         .x_desc(labels.x)
@@ -180,16 +225,7 @@ where
                 .map_err(err)?;
         }
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(err)?;
-    root.present().map_err(err)?;
-    Ok(())
+    legend_and_present(&mut chart, &root)
 }
 
 /// A line chart; returns the markdown.
@@ -220,26 +256,13 @@ where
     let n = categories.len().max(1);
     let (y0, y1) = range(series.iter().flat_map(|s| s.1.iter().copied()), true);
     let y1 = y1 + 0.15 * (y1 - y0); // room for the legend
-    let mut chart = ChartBuilder::on(&root)
-        .caption(labels.title, (FONT, 20))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(-0.5..(n as f64 - 0.5), y0..y1)
-        .map_err(err)?;
+    let mut chart = chart_on(&root, labels.title, 70, -0.5..(n as f64 - 0.5), y0..y1)?;
     let cats = categories.to_vec();
     chart
         .configure_mesh()
         .disable_x_mesh()
         .x_labels(n * 2 + 1)
-        .x_label_formatter(&move |x: &f64| {
-            let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < cats.len() {
-                cats[i as usize].clone()
-            } else {
-                String::new()
-            }
-        })
+        .x_label_formatter(&move |x: &f64| category_label(&cats, *x))
         .x_desc(labels.x)
         .y_desc(labels.y)
         .label_style((FONT, 14))
@@ -265,16 +288,7 @@ where
             .label(name.as_str())
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(err)?;
-    root.present().map_err(err)?;
-    Ok(())
+    legend_and_present(&mut chart, &root)
 }
 
 /// A grouped bar chart over `categories`; returns the markdown.
@@ -335,13 +349,8 @@ where
     root.fill(&WHITE).map_err(err)?;
     let nc = map.cols.len().max(1);
     let nr = map.rows.len().max(1);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(labels.title, (FONT, 20))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(-0.5..(nc as f64 - 0.5), -0.5..(nr as f64 - 0.5))
-        .map_err(err)?;
+    let x = -0.5..(nc as f64 - 0.5);
+    let mut chart = chart_on(&root, labels.title, 80, x, -0.5..(nr as f64 - 0.5))?;
     let cols = map.cols.to_vec();
     let rows = map.rows.to_vec();
     chart
@@ -349,22 +358,8 @@ where
         .disable_mesh()
         .x_labels(nc * 2 + 1)
         .y_labels(nr * 2 + 1)
-        .x_label_formatter(&move |x: &f64| {
-            let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < cols.len() {
-                cols[i as usize].clone()
-            } else {
-                String::new()
-            }
-        })
-        .y_label_formatter(&move |y: &f64| {
-            let i = y.round();
-            if (y - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < rows.len() {
-                rows[i as usize].clone()
-            } else {
-                String::new()
-            }
-        })
+        .x_label_formatter(&move |x: &f64| category_label(&cols, *x))
+        .y_label_formatter(&move |y: &f64| category_label(&rows, *y))
         .x_desc(labels.x)
         .y_desc(labels.y)
         .label_style((FONT, 14))

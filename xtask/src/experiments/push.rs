@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::plot::{self, Cell, HeatMap, Labels, Series};
-use super::run::{Outcome, closed_loop, course, f, plant_only};
+use super::run::{Outcome, closed_loop, course, f, grid, plant_only};
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section};
 
 /// How the robot answers a push.
@@ -169,11 +169,11 @@ fn directions(quick: bool) -> Vec<f64> {
 }
 
 fn forces(quick: bool) -> Vec<f64> {
-    if quick {
-        vec![20.0, 50.0, 100.0]
-    } else {
-        vec![20.0, 40.0, 60.0, 80.0, 100.0, 120.0]
-    }
+    grid(
+        quick,
+        vec![20.0, 50.0, 100.0],
+        vec![20.0, 40.0, 60.0, 80.0, 100.0, 120.0],
+    )
 }
 
 fn case_id(c: &PushCase) -> String {
@@ -246,6 +246,15 @@ pub fn load(records: &[Record]) -> Result<Vec<(PushCase, PushOut)>, ExpError> {
         .collect()
 }
 
+/// "max tilt X °": the largest max tilt of `outs` (0 if none), for a check's detail.
+fn max_tilt_detail(outs: &[&PushOut]) -> String {
+    let max = outs
+        .iter()
+        .map(|o| o.outcome.summary.max_tilt_deg)
+        .fold(0.0, f64::max);
+    format!("max tilt {} °", f(max, 2))
+}
+
 fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let data = load(records)?;
     let walls: Vec<(Strategy, f64)> = records
@@ -278,6 +287,12 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let find = |s: Strategy, d: f64, force: f64| {
         data.iter()
             .find(|(c, _)| c.strategy == s && c.direction_deg == d && c.force_n == force)
+    };
+    // The outcomes of one strategy at one force, over the directions.
+    let at_force = |s: Strategy, force: f64| -> Vec<&PushOut> {
+        dirs.iter()
+            .filter_map(|&d| find(s, d, force).map(|x| &x.1))
+            .collect()
     };
     let mut table = Vec::new();
     for strategy in Strategy::ALL {
@@ -314,10 +329,7 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             },
         )?);
         for &force in &fs {
-            let here: Vec<&PushOut> = dirs
-                .iter()
-                .filter_map(|&d| find(strategy, d, force).map(|x| &x.1))
-                .collect();
+            let here = at_force(strategy, force);
             if here.is_empty() {
                 continue;
             }
@@ -438,26 +450,14 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     }
     // Checks.
     let smallest = fs[0];
-    let small: Vec<&PushOut> = dirs
-        .iter()
-        .filter_map(|&d| find(Strategy::BalancedOnly, d, smallest).map(|x| &x.1))
-        .collect();
+    let small = at_force(Strategy::BalancedOnly, smallest);
     checks.push(Check::new(
         format!(
             "balanced-only, {:.1} N s: no wheel lifts in any direction (no recovery needed)",
             smallest * 0.15
         ),
         !small.is_empty() && small.iter().all(|o| o.outcome.summary.wheels_lifted == 0),
-        format!(
-            "max tilt {} °",
-            f(
-                small
-                    .iter()
-                    .map(|o| o.outcome.summary.max_tilt_deg)
-                    .fold(0.0, f64::max),
-                2
-            )
-        ),
+        max_tilt_detail(&small),
     ));
     let falls = |s: Strategy| {
         data.iter()
@@ -465,10 +465,7 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             .count()
     };
     for strategy in [Strategy::Supervisor, Strategy::Unified] {
-        let small: Vec<&PushOut> = dirs
-            .iter()
-            .filter_map(|&d| find(strategy, d, smallest).map(|x| &x.1))
-            .collect();
+        let small = at_force(strategy, smallest);
         if small.is_empty() {
             // Not in this grid (the quick grid leaves `unified` out).
             continue;
@@ -483,16 +480,7 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
                 && small.iter().all(|o| {
                     o.outcome.summary.wheels_lifted == 0 && o.outcome.summary.fault_cycles == 0
                 }),
-            format!(
-                "max tilt {} °",
-                f(
-                    small
-                        .iter()
-                        .map(|o| o.outcome.summary.max_tilt_deg)
-                        .fold(0.0, f64::max),
-                    2
-                )
-            ),
+            max_tilt_detail(&small),
         ));
     }
     // Strategies compared: reported, not asserted (the supervisor is new).
@@ -569,10 +557,9 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         format!("{fb} vs {fn_} falls"),
     ));
     let largest = fs[fs.len() - 1];
-    let big_falls = dirs
+    let big_falls = at_force(Strategy::NoController, largest)
         .iter()
-        .filter_map(|&d| find(Strategy::NoController, d, largest))
-        .filter(|(_, o)| o.outcome.summary.fallen)
+        .filter(|o| o.outcome.summary.fallen)
         .count();
     checks.push(Check::new(
         format!(

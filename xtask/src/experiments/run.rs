@@ -3,6 +3,7 @@
 //! posture held, with the extra ground-truth figures the experiments need and
 //! a down-sampled time series for the plots.
 
+use std::cmp::Ordering;
 use std::collections::BTreeMap;
 
 use omnimpc_controller::{Config, Controller, Course, CourseLeg};
@@ -12,7 +13,7 @@ use omnimpc_sim::{GroundTruth, PepperSim, SimSettings};
 use serde::{Deserialize, Serialize};
 use xtask::closed_loop::{CourseRun, CourseSummary, run_course_observed};
 
-use super::ExpError;
+use super::{Check, ExpError};
 
 /// The wheel drive's torque cap at the rim, N (3.25 N·m / 0.07 m, `docs/sim.md`).
 pub const WHEEL_TORQUE_FORCE_N: f64 = 3.25 / 0.07;
@@ -353,36 +354,27 @@ pub fn closed_loop_custom(
     trace_every: Option<usize>,
     mut hook: Option<SensorHook>,
 ) -> Result<Outcome, ExpError> {
-    let mu = sim.wheel_friction_mu;
     let limits = controller.config().limits.clone();
     let acc = (
         limits.base_acceleration_m_s2,
         limits.yaw_acceleration_rad_s2,
     );
-    let mut plant = PepperSim::from_urdf_str(
-        omnimpc_model::PEPPER_URDF,
-        omnimpc_model::BUILTIN_SOURCE,
-        sim,
-    )?;
-    let dt = plant.cycle_period_ns() as f64 * 1e-9;
-    let cycles = (course.duration_s / dt).round() as u64;
-    let start = plant.ground_truth();
-    let mut meter = Meter::new(dt, mu, trace_every, &start);
-    let mut summary = summary_start();
+    let mut run = PlantRun::new(sim, course.duration_s, trace_every)?;
+    let (dt, mut summary) = (run.dt, summary_start());
     let mut limited = omnimpc_controller::RateLimitedReference::default();
     let (mut sq, mut sq_w) = (0.0, 0.0);
-    for k in 0..cycles {
+    for k in 0..run.cycles {
         let t = k as f64 * dt;
         let r = course.reference_at(t);
         controller.set_velocity_reference(r[0], r[1], r[2])?;
-        let mut frame = plant.read_sensors()?;
+        let mut frame = run.plant.read_sensors()?;
         if let Some(hook) = hook.as_mut() {
             hook(t, &mut frame);
         }
         let commands = controller.step(&frame);
-        plant.write_commands(&commands)?;
-        let truth = plant.ground_truth();
-        meter.update(t + dt, &truth, Some(&controller), r, acc);
+        run.plant.write_commands(&commands)?;
+        let truth = run.plant.ground_truth();
+        run.meter.update(t + dt, &truth, Some(&controller), r, acc);
         accumulate(&mut summary, &truth, &controller, dt);
         let expected = limited.step(r, dt, acc.0, acc.1);
         let v = truth.base_twist_in_heading;
@@ -391,16 +383,61 @@ pub fn closed_loop_custom(
         sq_w += (v[2] - expected[2]).powi(2);
         summary.tracking_max_m_s = summary.tracking_max_m_s.max(e);
     }
-    finish_summary(&mut summary, &start, &plant.ground_truth(), dt);
-    let n = summary.cycles.max(1) as f64;
-    summary.tracking_rms_m_s = (sq / n).sqrt();
-    summary.yaw_rate_rms_rad_s = (sq_w / n).sqrt();
-    let (extra, trace) = meter.finish();
-    Ok(Outcome {
-        summary,
-        extra,
-        trace,
-    })
+    let mut outcome = run.finish(summary);
+    let n = outcome.summary.cycles.max(1) as f64;
+    outcome.summary.tracking_rms_m_s = (sq / n).sqrt();
+    outcome.summary.yaw_rate_rms_rad_s = (sq_w / n).sqrt();
+    Ok(outcome)
+}
+
+/// A fresh plant for a run of the given length, with a [`Meter`] on it.
+struct PlantRun {
+    plant: PepperSim,
+    /// Cycle period, s.
+    dt: f64,
+    cycles: u64,
+    start: GroundTruth,
+    meter: Meter,
+}
+
+impl PlantRun {
+    fn new(
+        sim: SimSettings,
+        duration_s: f64,
+        trace_every: Option<usize>,
+    ) -> Result<Self, ExpError> {
+        let mu = sim.wheel_friction_mu;
+        let plant = PepperSim::from_urdf_str(
+            omnimpc_model::PEPPER_URDF,
+            omnimpc_model::BUILTIN_SOURCE,
+            sim,
+        )?;
+        let dt = plant.cycle_period_ns() as f64 * 1e-9;
+        let start = plant.ground_truth();
+        Ok(Self {
+            cycles: (duration_s / dt).round() as u64,
+            meter: Meter::new(dt, mu, trace_every, &start),
+            plant,
+            dt,
+            start,
+        })
+    }
+
+    /// The outcome: `summary` finished over the run, and the meter's figures.
+    fn finish(self, mut summary: CourseSummary) -> Outcome {
+        finish_summary(
+            &mut summary,
+            &self.start,
+            &self.plant.ground_truth(),
+            self.dt,
+        );
+        let (extra, trace) = self.meter.finish();
+        Outcome {
+            summary,
+            extra,
+            trace,
+        }
+    }
 }
 
 fn summary_start() -> CourseSummary {
@@ -410,7 +447,8 @@ fn summary_start() -> CourseSummary {
     }
 }
 
-fn accumulate(summary: &mut CourseSummary, truth: &GroundTruth, controller: &Controller, _dt: f64) {
+/// The figures of one cycle that need the plant only (no controller).
+fn accumulate_truth(summary: &mut CourseSummary, truth: &GroundTruth) {
     summary.cycles += 1;
     summary.min_cop_margin_m = summary.min_cop_margin_m.min(true_cop_margin(truth));
     if truth.wheels_touching.iter().any(|&w| !w) {
@@ -424,6 +462,10 @@ fn accumulate(summary: &mut CourseSummary, truth: &GroundTruth, controller: &Con
     summary.wheels_lifted = summary.wheels_lifted_names.len();
     summary.max_tilt_deg = summary.max_tilt_deg.max(truth.tilt_rad.to_degrees());
     summary.fallen |= truth.fallen;
+}
+
+fn accumulate(summary: &mut CourseSummary, truth: &GroundTruth, controller: &Controller, _dt: f64) {
+    accumulate_truth(summary, truth);
     summary.max_forward_speed_m_s = summary
         .max_forward_speed_m_s
         .max(truth.base_twist_in_heading[0]);
@@ -446,48 +488,22 @@ pub fn plant_only(
     duration_s: f64,
     trace_every: Option<usize>,
 ) -> Result<Outcome, ExpError> {
-    let mu = sim.wheel_friction_mu;
     let legs = sim.initial_leg_joint_positions_rad;
-    let mut plant = PepperSim::from_urdf_str(
-        omnimpc_model::PEPPER_URDF,
-        omnimpc_model::BUILTIN_SOURCE,
-        sim,
-    )?;
-    let dt = plant.cycle_period_ns() as f64 * 1e-9;
-    let cycles = (duration_s / dt).round() as u64;
-    let start = plant.ground_truth();
-    let mut meter = Meter::new(dt, mu, trace_every, &start);
-    let mut summary = summary_start();
-    for k in 0..cycles {
-        let frame = plant.read_sensors()?;
-        plant.write_commands(&CommandFrame {
+    let mut run = PlantRun::new(sim, duration_s, trace_every)?;
+    let (dt, mut summary) = (run.dt, summary_start());
+    for k in 0..run.cycles {
+        let frame = run.plant.read_sensors()?;
+        run.plant.write_commands(&CommandFrame {
             timestamp_ns: frame.timestamp_ns,
             wheel_speed_targets_rad_s: [0.0; 3],
             leg_joint_targets_rad: legs,
         })?;
-        let truth = plant.ground_truth();
-        meter.update((k + 1) as f64 * dt, &truth, None, [0.0; 3], (1.0, 1.0));
-        summary.cycles += 1;
-        summary.min_cop_margin_m = summary.min_cop_margin_m.min(true_cop_margin(&truth));
-        if truth.wheels_touching.iter().any(|&w| !w) {
-            summary.cycles_with_a_wheel_lifted += 1;
-        }
-        for (w, name) in omnimpc_hw_interface::WHEEL_NAMES.iter().enumerate() {
-            if !truth.wheels_touching[w] && !summary.wheels_lifted_names.iter().any(|n| n == name) {
-                summary.wheels_lifted_names.push(name.to_string());
-            }
-        }
-        summary.wheels_lifted = summary.wheels_lifted_names.len();
-        summary.max_tilt_deg = summary.max_tilt_deg.max(truth.tilt_rad.to_degrees());
-        summary.fallen |= truth.fallen;
+        let truth = run.plant.ground_truth();
+        run.meter
+            .update((k + 1) as f64 * dt, &truth, None, [0.0; 3], (1.0, 1.0));
+        accumulate_truth(&mut summary, &truth);
     }
-    finish_summary(&mut summary, &start, &plant.ground_truth(), dt);
-    let (extra, trace) = meter.finish();
-    Ok(Outcome {
-        summary,
-        extra,
-        trace,
-    })
+    Ok(run.finish(summary))
 }
 
 /// A course from `(start_s, vx, vy, wz)` legs.
@@ -515,6 +531,35 @@ pub fn f(v: f64, d: usize) -> String {
     } else {
         format!("{v:.d$}")
     }
+}
+
+/// The detail of a check comparing two figures, `"{a_label}A vs {b_label}B unit"`
+/// with `digits` decimals (the labels carry their own trailing space).
+pub fn versus(a_label: &str, a: f64, b_label: &str, b: f64, digits: usize, unit: &str) -> String {
+    format!(
+        "{a_label}{} vs {b_label}{} {unit}",
+        f(a, digits),
+        f(b, digits)
+    )
+}
+
+/// A check named `name` that the first `(label, value)` figure compares to
+/// the second as `order` (`Less`: below it, `Greater`: above it; a NaN fails),
+/// detailed as [`versus`].
+pub fn compare(
+    name: impl Into<String>,
+    (a_label, a): (&str, f64),
+    order: Ordering,
+    (b_label, b): (&str, f64),
+    (digits, unit): (usize, &str),
+) -> Check {
+    let passed = a.partial_cmp(&b) == Some(order);
+    Check::new(name, passed, versus(a_label, a, b_label, b, digits, unit))
+}
+
+/// The quick grid's values with `quick`, else the full grid's.
+pub fn grid<T>(quick: bool, quick_grid: Vec<T>, full_grid: Vec<T>) -> Vec<T> {
+    if quick { quick_grid } else { full_grid }
 }
 
 /// `yes` / `no`.
@@ -563,135 +608,54 @@ pub fn run_closed_case(params: &serde_json::Value) -> Result<serde_json::Value, 
     Ok(serde_json::to_value(outcome)?)
 }
 
+/// A course that stands still, holds the velocity `[vx, vy, wz]` from `start_s`
+/// to `stop_s`, then stands still again until `duration_s`.
+fn pulse(v: [f64; 3], start_s: f64, stop_s: f64, duration_s: f64) -> Course {
+    course(
+        &[
+            (0.0, 0.0, 0.0, 0.0),
+            (start_s, v[0], v[1], v[2]),
+            (stop_s, 0.0, 0.0, 0.0),
+        ],
+        duration_s,
+    )
+}
+
+/// A course that stands still, drives forward at `vx1` from `times[0]`, at
+/// `vx2` from `times[1]`, stands still again from `times[2]` until `duration_s`.
+fn forward_back(vx1: f64, vx2: f64, times: [f64; 3], duration_s: f64) -> Course {
+    course(
+        &[
+            (0.0, 0.0, 0.0, 0.0),
+            (times[0], vx1, 0.0, 0.0),
+            (times[1], vx2, 0.0, 0.0),
+            (times[2], 0.0, 0.0, 0.0),
+        ],
+        duration_s,
+    )
+}
+
 /// The courses of the experiments by name.
 pub fn named_course(name: &str) -> Result<Course, ExpError> {
     Ok(match name {
         "standard" => Course::standard(),
         "stand" => course(&[(0.0, 0.0, 0.0, 0.0)], 6.0),
         "stand-long" => course(&[(0.0, 0.0, 0.0, 0.0)], 10.0),
-        "step03" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.3, 0.0, 0.0),
-                (4.5, 0.0, 0.0, 0.0),
-            ],
-            7.0,
-        ),
-        "sideways" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.0, 0.2, 0.0),
-                (4.0, 0.0, 0.0, 0.0),
-            ],
-            6.0,
-        ),
-        "spin" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.0, 0.0, 1.0),
-                (3.5, 0.0, 0.0, 0.0),
-            ],
-            5.0,
-        ),
-        "circle" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.3, 0.0, 0.5),
-                (8.0, 0.0, 0.0, 0.0),
-            ],
-            10.0,
-        ),
-        "circle-slow" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.2, 0.0, 0.3),
-                (21.5, 0.0, 0.0, 0.0),
-            ],
-            24.0,
-        ),
-        "fast1" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 1.0, 0.0, 0.0),
-                (4.5, 0.0, 0.0, 0.0),
-            ],
-            7.0,
-        ),
-        "side1" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.0, 1.0, 0.0),
-                (4.5, 0.0, 0.0, 0.0),
-            ],
-            7.0,
-        ),
-        "diag" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.8, 0.8, 0.0),
-                (4.5, 0.0, 0.0, 0.0),
-            ],
-            7.0,
-        ),
-        "fast-turn" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 1.0, 0.0, 2.5),
-                (4.5, 0.0, 0.0, 0.0),
-            ],
-            7.0,
-        ),
-        "spin3" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.0, 0.0, 3.0),
-                (3.5, 0.0, 0.0, 0.0),
-            ],
-            5.0,
-        ),
-        "reverse" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.5, 0.0, 0.0),
-                (3.0, -0.5, 0.0, 0.0),
-                (5.5, 0.0, 0.0, 0.0),
-            ],
-            8.0,
-        ),
-        "step05" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (0.5, 0.5, 0.0, 0.0),
-                (3.0, -0.3, 0.0, 0.0),
-                (5.5, 0.0, 0.0, 0.0),
-            ],
-            8.0,
-        ),
-        "drive-up" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (2.0, 0.3, 0.0, 0.0),
-                (6.0, 0.0, 0.0, 0.0),
-            ],
-            9.0,
-        ),
-        "drive-side" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (2.0, 0.0, 0.2, 0.0),
-                (6.0, 0.0, 0.0, 0.0),
-            ],
-            9.0,
-        ),
-        "up-down" => course(
-            &[
-                (0.0, 0.0, 0.0, 0.0),
-                (1.0, 0.3, 0.0, 0.0),
-                (4.0, -0.3, 0.0, 0.0),
-                (7.0, 0.0, 0.0, 0.0),
-            ],
-            9.0,
-        ),
+        "step03" => pulse([0.3, 0.0, 0.0], 0.5, 4.5, 7.0),
+        "sideways" => pulse([0.0, 0.2, 0.0], 0.5, 4.0, 6.0),
+        "spin" => pulse([0.0, 0.0, 1.0], 0.5, 3.5, 5.0),
+        "circle" => pulse([0.3, 0.0, 0.5], 0.5, 8.0, 10.0),
+        "circle-slow" => pulse([0.2, 0.0, 0.3], 0.5, 21.5, 24.0),
+        "fast1" => pulse([1.0, 0.0, 0.0], 0.5, 4.5, 7.0),
+        "side1" => pulse([0.0, 1.0, 0.0], 0.5, 4.5, 7.0),
+        "diag" => pulse([0.8, 0.8, 0.0], 0.5, 4.5, 7.0),
+        "fast-turn" => pulse([1.0, 0.0, 2.5], 0.5, 4.5, 7.0),
+        "spin3" => pulse([0.0, 0.0, 3.0], 0.5, 3.5, 5.0),
+        "reverse" => forward_back(0.5, -0.5, [0.5, 3.0, 5.5], 8.0),
+        "step05" => forward_back(0.5, -0.3, [0.5, 3.0, 5.5], 8.0),
+        "drive-up" => pulse([0.3, 0.0, 0.0], 2.0, 6.0, 9.0),
+        "drive-side" => pulse([0.0, 0.2, 0.0], 2.0, 6.0, 9.0),
+        "up-down" => forward_back(0.3, -0.3, [1.0, 4.0, 7.0], 9.0),
         other => return Err(format!("unknown course {other:?}").into()),
     })
 }

@@ -7,10 +7,10 @@ use omnimpc_sim::SimSettings;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::flat::{cc, load};
+use super::flat::{cc, load, trace_of};
 use super::plot::{self, Labels, Series};
 use super::push::{PushCase, PushOut, Strategy, run_push};
-use super::run::{Outcome, closed_loop_custom, course, f, run_closed_case, yn};
+use super::run::{Outcome, closed_loop_custom, course, f, grid, run_closed_case, yn};
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section};
 
 /// The V.4 experiments in report order.
@@ -54,11 +54,11 @@ pub fn experiments() -> Vec<Experiment> {
 // ---------------------------------------------------------------- (a)
 
 fn slopes(quick: bool) -> Vec<f64> {
-    if quick {
-        vec![0.0, 5.0, 8.0]
-    } else {
-        vec![0.0, 2.0, 4.0, 5.0, 6.0, 8.0]
-    }
+    grid(
+        quick,
+        vec![0.0, 5.0, 8.0],
+        vec![0.0, 2.0, 4.0, 5.0, 6.0, 8.0],
+    )
 }
 
 const ORIENTATIONS: [(&str, &str); 3] = [
@@ -234,9 +234,7 @@ fn drive_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         &series,
         true,
     )?);
-    if let Some((_, o)) = data.get("uphill-5deg-drive")
-        && let Some(t) = &o.trace
-    {
+    if let Some(t) = trace_of(&data, "uphill-5deg-drive") {
         md.push_str(&plot::lines(
             ctx,
             &Labels {
@@ -286,11 +284,7 @@ fn drive_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
 // ---------------------------------------------------------------- (b)
 
 fn course_slopes(quick: bool) -> Vec<f64> {
-    if quick {
-        vec![5.0]
-    } else {
-        vec![3.0, 5.0, 8.0]
-    }
+    grid(quick, vec![5.0], vec![3.0, 5.0, 8.0])
 }
 
 const SLOPE_COURSES: [(&str, &str); 3] = [
@@ -387,9 +381,7 @@ fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         ],
         &rows,
     ));
-    if let Some((_, o)) = data.get("circle-slow-5deg")
-        && let Some(t) = &o.trace
-    {
+    if let Some(t) = trace_of(&data, "circle-slow-5deg") {
         md.push_str(&plot::lines(
             ctx,
             &Labels {
@@ -445,11 +437,7 @@ fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
 // ---------------------------------------------------------------- (c)
 
 fn push_forces(quick: bool) -> Vec<f64> {
-    if quick {
-        vec![40.0, 60.0]
-    } else {
-        vec![30.0, 45.0, 60.0, 75.0]
-    }
+    grid(quick, vec![40.0, 60.0], vec![30.0, 45.0, 60.0, 75.0])
 }
 
 fn push_cases(quick: bool) -> Vec<Case> {
@@ -642,11 +630,11 @@ pub enum SlowCase {
 }
 
 fn slow_rates(quick: bool) -> Vec<f64> {
-    if quick {
-        vec![0.002, 0.01, 0.2]
-    } else {
-        vec![0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2]
-    }
+    grid(
+        quick,
+        vec![0.002, 0.01, 0.2],
+        vec![0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2],
+    )
 }
 
 const SLOW_ANGLE: f64 = 0.05;
