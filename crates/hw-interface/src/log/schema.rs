@@ -31,57 +31,62 @@ pub const CYCLE_PERIOD_KEY: &str = "cycle_period_ns";
 /// MCAP profile string written in the header.
 pub const PROFILE: &str = "omnimpc";
 
+/// The `timestamp` property of the frame schemas (a string literal, for `concat!`).
+macro_rules! timestamp_property {
+    () => {
+        r#"    "timestamp": {
+      "type": "object",
+      "description": "timestamp_ns split for plotting: sec * 1000000000 + nsec = timestamp_ns",
+      "properties": {
+        "sec": { "type": "integer", "minimum": 0 },
+        "nsec": { "type": "integer", "minimum": 0, "maximum": 999999999 }
+      },
+      "required": ["sec", "nsec"],
+      "additionalProperties": false
+    },
+"#
+    };
+}
+
 /// JSON schema (draft 2020-12) of `omnimpc.SensorFrame.v1`.
-pub const SENSOR_FRAME_JSON_SCHEMA: &str = r#"{
+pub const SENSOR_FRAME_JSON_SCHEMA: &str = concat!(
+    r#"{
   "$schema": "https://json-schema.org/draft/2020-12/schema",
   "title": "omnimpc.SensorFrame.v1",
   "description": "One reading of Pepper's sensors in driver units and driver order. Array elements are JSON numbers; a non-finite value is the string \"NaN\", \"Infinity\" or \"-Infinity\".",
   "type": "object",
   "properties": {
     "timestamp_ns": { "type": "integer", "minimum": 0, "maximum": 18446744073709551615, "description": "acquisition time, ns on the driver's monotonic clock; equals the message log_time and publish_time" },
-    "timestamp": {
-      "type": "object",
-      "description": "timestamp_ns split for plotting: sec * 1000000000 + nsec = timestamp_ns",
-      "properties": {
-        "sec": { "type": "integer", "minimum": 0 },
-        "nsec": { "type": "integer", "minimum": 0, "maximum": 999999999 }
-      },
-      "required": ["sec", "nsec"],
-      "additionalProperties": false
-    },
-    "wheel_speeds_rad_s": { "type": "array", "items": { "type": ["number", "string"] }, "minItems": 3, "maxItems": 3, "description": "measured wheel speeds, rad/s, [WheelFL, WheelFR, WheelB], positive about each wheel's +x joint axis" },
+"#,
+    timestamp_property!(),
+    r#"    "wheel_speeds_rad_s": { "type": "array", "items": { "type": ["number", "string"] }, "minItems": 3, "maxItems": 3, "description": "measured wheel speeds, rad/s, [WheelFL, WheelFR, WheelB], positive about each wheel's +x joint axis" },
     "leg_joint_positions_rad": { "type": "array", "items": { "type": ["number", "string"] }, "minItems": 3, "maxItems": 3, "description": "measured leg joint angles, rad, [KneePitch, HipPitch, HipRoll], URDF signs" },
     "imu_accelerometer_m_s2": { "type": "array", "items": { "type": ["number", "string"] }, "minItems": 3, "maxItems": 3, "description": "base IMU specific force, m/s^2, [x forward, y left, z up], about (0, 0, +9.81) at rest" },
     "imu_gyroscope_rad_s": { "type": "array", "items": { "type": ["number", "string"] }, "minItems": 3, "maxItems": 3, "description": "base IMU angular velocity, rad/s, [x, y, z] in the base frame" }
   },
   "required": ["timestamp_ns", "timestamp", "wheel_speeds_rad_s", "leg_joint_positions_rad", "imu_accelerometer_m_s2", "imu_gyroscope_rad_s"],
   "additionalProperties": false
-}"#;
+}"#
+);
 
 /// JSON schema (draft 2020-12) of `omnimpc.CommandFrame.v1`.
-pub const COMMAND_FRAME_JSON_SCHEMA: &str = r#"{
+pub const COMMAND_FRAME_JSON_SCHEMA: &str = concat!(
+    r#"{
   "$schema": "https://json-schema.org/draft/2020-12/schema",
   "title": "omnimpc.CommandFrame.v1",
   "description": "One set of Pepper's actuator targets in driver units and driver order. Array elements are JSON numbers; a non-finite value is the string \"NaN\", \"Infinity\" or \"-Infinity\".",
   "type": "object",
   "properties": {
     "timestamp_ns": { "type": "integer", "minimum": 0, "maximum": 18446744073709551615, "description": "time the command was computed for (the sensor frame's timestamp), ns; equals the message log_time and publish_time" },
-    "timestamp": {
-      "type": "object",
-      "description": "timestamp_ns split for plotting: sec * 1000000000 + nsec = timestamp_ns",
-      "properties": {
-        "sec": { "type": "integer", "minimum": 0 },
-        "nsec": { "type": "integer", "minimum": 0, "maximum": 999999999 }
-      },
-      "required": ["sec", "nsec"],
-      "additionalProperties": false
-    },
-    "wheel_speed_targets_rad_s": { "type": "array", "items": { "type": ["number", "string"] }, "minItems": 3, "maxItems": 3, "description": "wheel speed targets, rad/s, [WheelFL, WheelFR, WheelB]" },
+"#,
+    timestamp_property!(),
+    r#"    "wheel_speed_targets_rad_s": { "type": "array", "items": { "type": ["number", "string"] }, "minItems": 3, "maxItems": 3, "description": "wheel speed targets, rad/s, [WheelFL, WheelFR, WheelB]" },
     "leg_joint_targets_rad": { "type": "array", "items": { "type": ["number", "string"] }, "minItems": 3, "maxItems": 3, "description": "leg joint position targets, rad, [KneePitch, HipPitch, HipRoll]" }
   },
   "required": ["timestamp_ns", "timestamp", "wheel_speed_targets_rad_s", "leg_joint_targets_rad"],
   "additionalProperties": false
-}"#;
+}"#
+);
 
 /// A time split for JavaScript readers (integers above 2^53 lose precision there).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -129,26 +129,25 @@ impl<W: Write + Seek> McapLogWriter<W> {
             .library(LIBRARY);
         let mut writer = Writer::with_options(sink, options).map_err(werr("header"))?;
         let empty = BTreeMap::new();
-        let sensor_schema = writer
-            .add_schema(
-                SENSOR_FRAME_SCHEMA_NAME,
-                SCHEMA_ENCODING,
-                SENSOR_FRAME_JSON_SCHEMA.as_bytes(),
-            )
-            .map_err(werr("schema omnimpc.SensorFrame.v1"))?;
-        let sensors_channel = writer
-            .add_channel(sensor_schema, SENSORS_TOPIC, MESSAGE_ENCODING, &empty)
-            .map_err(werr("channel /sensors"))?;
-        let command_schema = writer
-            .add_schema(
-                COMMAND_FRAME_SCHEMA_NAME,
-                SCHEMA_ENCODING,
-                COMMAND_FRAME_JSON_SCHEMA.as_bytes(),
-            )
-            .map_err(werr("schema omnimpc.CommandFrame.v1"))?;
-        let commands_channel = writer
-            .add_channel(command_schema, COMMANDS_TOPIC, MESSAGE_ENCODING, &empty)
-            .map_err(werr("channel /commands"))?;
+        // A JSON schema and one channel of it on `topic`.
+        let mut add = |schema_name: &str, json_schema: &str, topic: &str| {
+            let schema = writer
+                .add_schema(schema_name, SCHEMA_ENCODING, json_schema.as_bytes())
+                .map_err(werr(&format!("schema {schema_name}")))?;
+            writer
+                .add_channel(schema, topic, MESSAGE_ENCODING, &empty)
+                .map_err(werr(&format!("channel {topic}")))
+        };
+        let sensors_channel = add(
+            SENSOR_FRAME_SCHEMA_NAME,
+            SENSOR_FRAME_JSON_SCHEMA,
+            SENSORS_TOPIC,
+        )?;
+        let commands_channel = add(
+            COMMAND_FRAME_SCHEMA_NAME,
+            COMMAND_FRAME_JSON_SCHEMA,
+            COMMANDS_TOPIC,
+        )?;
         let mut meta = BTreeMap::new();
         meta.insert(FORMAT_VERSION_KEY.to_owned(), FORMAT_VERSION.to_owned());
         if let Some(period) = cycle_period_ns {
@@ -269,26 +268,39 @@ impl<W: Write + Seek> McapLogWriter<W> {
 
     /// Writes one sensor frame to `/sensors`, `log_time = publish_time = timestamp_ns`.
     pub fn write_sensor_frame(&mut self, frame: &SensorFrame) -> Result<(), LogError> {
-        self.scratch.clear();
-        let sequence = self.sensor_sequence;
-        if let Err(source) = encode_sensor_frame(frame, &mut self.scratch) {
-            return Err(self.encode_error(SENSORS_TOPIC, sequence, source));
-        }
-        self.write_scratch(self.sensors_channel, sequence, frame.timestamp_ns)?;
+        let (channel, sequence) = (self.sensors_channel, self.sensor_sequence);
+        self.write_frame(SENSORS_TOPIC, channel, sequence, frame.timestamp_ns, |out| {
+            encode_sensor_frame(frame, out)
+        })?;
         self.sensor_sequence = sequence.wrapping_add(1);
         Ok(())
     }
 
     /// Writes one command frame to `/commands`, `log_time = publish_time = timestamp_ns`.
     pub fn write_command_frame(&mut self, frame: &CommandFrame) -> Result<(), LogError> {
-        self.scratch.clear();
-        let sequence = self.command_sequence;
-        if let Err(source) = encode_command_frame(frame, &mut self.scratch) {
-            return Err(self.encode_error(COMMANDS_TOPIC, sequence, source));
-        }
-        self.write_scratch(self.commands_channel, sequence, frame.timestamp_ns)?;
+        let (channel, sequence) = (self.commands_channel, self.command_sequence);
+        self.write_frame(COMMANDS_TOPIC, channel, sequence, frame.timestamp_ns, |out| {
+            encode_command_frame(frame, out)
+        })?;
         self.command_sequence = sequence.wrapping_add(1);
         Ok(())
+    }
+
+    /// Encodes one frame into the scratch buffer with `encode` and writes it
+    /// on `channel` (of `topic`) as message `sequence`.
+    fn write_frame(
+        &mut self,
+        topic: &str,
+        channel: u16,
+        sequence: u32,
+        timestamp_ns: u64,
+        encode: impl FnOnce(&mut Vec<u8>) -> serde_json::Result<()>,
+    ) -> Result<(), LogError> {
+        self.scratch.clear();
+        if let Err(source) = encode(&mut self.scratch) {
+            return Err(self.encode_error(topic, sequence, source));
+        }
+        self.write_scratch(channel, sequence, timestamp_ns)
     }
 
     /// Writes `value` as JSON on a registered channel, with
