@@ -20,7 +20,8 @@ pub struct Args {
     /// Duration of the push, s.
     #[arg(long, default_value_t = 0.2)]
     duration: f64,
-    /// Ground slope, degrees (the ground rises towards +x).
+    /// Ground slope, degrees (the ground rises towards +x: a push towards 0
+    /// deg is uphill, towards 180 deg downhill).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     slope: f64,
     /// Recovery strategy: none (no controller), balanced_only, supervisor, unified, unified_search.

@@ -59,9 +59,14 @@ fn assert_recovered(s: &PushSummary) {
 }
 
 #[test]
-fn sixty_newtons_from_eight_directions_are_recovered_by_both_unified_strategies() {
+fn sixty_newtons_from_eight_directions_are_recovered_by_the_supervisor_and_both_unified_strategies()
+{
     let mut runs = Vec::new();
-    for strategy in [RecoveryStrategy::Unified, RecoveryStrategy::UnifiedSearch] {
+    for strategy in [
+        RecoveryStrategy::Supervisor,
+        RecoveryStrategy::Unified,
+        RecoveryStrategy::UnifiedSearch,
+    ] {
         for k in 0..8 {
             runs.push(PushRun::new(
                 60.0,
@@ -94,17 +99,17 @@ fn eighty_newtons_backward_is_recovered_and_fells_the_uncontrolled_robot_forward
 }
 
 #[test]
-fn sixty_newtons_downhill_on_a_five_degree_slope_is_recovered() {
-    // The ground rises towards +x: pushed towards 180 deg, the robot is pushed
-    // downhill. Pushed uphill (0 deg) it is not recovered: the open failure
-    // documented in docs/supervisor.md (it stays on two wheels for 2.7 s).
-    let s = run_push(&PushRun::new(
-        60.0,
-        0.2,
-        180.0,
-        5.0,
-        Some(RecoveryStrategy::Unified),
-    ))
-    .unwrap();
-    assert_recovered(&s);
+fn sixty_newtons_downhill_and_uphill_on_a_five_degree_slope_are_recovered() {
+    // The ground rises towards +x: pushed towards 180 deg the robot is pushed
+    // downhill, towards 0 deg uphill (it tips about the front edge; it stayed
+    // on two wheels for 2.7 s while the impact row was wrong).
+    let mut runs = Vec::new();
+    for strategy in [RecoveryStrategy::Supervisor, RecoveryStrategy::Unified] {
+        for direction in [180.0, 0.0] {
+            runs.push(PushRun::new(60.0, 0.2, direction, 5.0, Some(strategy)));
+        }
+    }
+    for s in run_all(runs) {
+        assert_recovered(&s);
+    }
 }

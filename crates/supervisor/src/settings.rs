@@ -14,10 +14,12 @@ pub enum RecoveryStrategy {
     BalancedOnly,
     /// The thesis's supervisor (seed III.4): the mode machine switches between
     /// separate QPs, and while tilting one tilt-recovery QP per cycle is solved
-    /// with the impact sample set by the supervisor's own schedule (aimed at
-    /// `supervisor_recovery_time_s` when the tilt is detected, counting down,
-    /// postponed by one sample whenever the QP reports the schedule
-    /// infeasible): the impact time is not optimised.
+    /// with the impact sample chosen by the supervisor from the state (the
+    /// closed-form earliest soft landing of the linear tilt model under the
+    /// recovery limits, or its earliest return, plus
+    /// `supervisor_recovery_time_s`, recomputed every cycle), postponed by one
+    /// sample (a second QP) when that QP reports it infeasible: the impact
+    /// time is not optimised.
     Supervisor,
     /// The unified treatment (seed III.5, MATH.md 8), exhaustive: the QPs of
     /// every impact sample `k = 1..N` are solved each cycle, in parallel on
@@ -97,8 +99,10 @@ pub struct SupervisorSettings {
     /// `SafeStop` is left for `Balanced` after this long on three wheels,
     /// planning again, with the base below `landing_settle_speed_m_s`, s. Default 1.0.
     pub safe_stop_release_s: f64,
-    /// Supervisor strategy: the impact time aimed at when a tilt is detected, s.
-    /// Default 0.5.
+    /// Supervisor strategy: the margin added to the impact time the
+    /// supervisor computes from the state each cycle (the earliest soft
+    /// landing, or the earliest return of the tilt, of the linear tilt model
+    /// under the recovery limits), s. Default 0.1 (one sampling period).
     pub supervisor_recovery_time_s: f64,
     /// A tilt-recovery plan is feasible when the slacks of `psi >= 0` and of
     /// `psi = 0` at the impact stay below this, rad. Default 0.002.
@@ -134,7 +138,7 @@ impl Default for SupervisorSettings {
             retilt_angle_factor: 1.5,
             safe_stop_tilt_rad: 0.35,
             safe_stop_release_s: 1.0,
-            supervisor_recovery_time_s: 0.5,
+            supervisor_recovery_time_s: 0.1,
             recovery_tolerance_rad: 0.002,
             recovery_base_acceleration_m_s2: 2.0,
             recovery_base_jerk_m_s3: 40.0,
