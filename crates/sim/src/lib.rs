@@ -18,5 +18,5 @@ mod truth;
 
 pub use error::SimError;
 pub use plant::PepperSim;
-pub use settings::{Push, SensorNoise, SimSettings};
+pub use settings::{Push, SensorNoise, SimSettings, SlopeRamp};
 pub use truth::{GroundTruth, SupportEdge};

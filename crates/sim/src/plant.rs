@@ -45,6 +45,11 @@ pub struct PepperSim {
     settings: SimSettings,
     desc: RobotDesc,
     gravity: Vector,
+    /// The slope (pitch, roll) where the base is, rad (as of the last step).
+    slope_rad: [f64; 2],
+    /// Rotation rate of the ground under the base (the slope changing along
+    /// the path as the base moves), ground frame, rad/s.
+    ground_rate_rad_s: Vector,
     params: IntegrationParameters,
     pipeline: PhysicsPipeline,
     islands: IslandManager,
@@ -114,7 +119,9 @@ impl PepperSim {
         params.normalized_prediction_distance = 2e-3;
         params.num_solver_iterations = 4;
 
-        let g = settings.gravity_in_ground_m_s2();
+        // The base starts with its footprint at the ground origin.
+        let (pitch_deg, roll_deg) = settings.slope_at_deg(0.0);
+        let g = settings.gravity_for_slope_m_s2(pitch_deg, roll_deg);
         let gravity = Vector::new(g[0], g[1], g[2]);
 
         let mut bodies = RigidBodySet::new();
@@ -245,6 +252,8 @@ impl PepperSim {
             settings,
             desc,
             gravity,
+            slope_rad: [pitch_deg.to_radians(), roll_deg.to_radians()],
+            ground_rate_rad_s: Vector::ZERO,
             params,
             pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),
@@ -527,6 +536,26 @@ impl PepperSim {
         }
     }
 
+    /// Turn gravity to the slope where the base is now, and keep the rate at
+    /// which the ground under the base turns (the gyroscope reads it: the
+    /// robot's true rotation is the ground's plus its own on the ground).
+    fn follow_slope_ramps(&mut self) {
+        let footprint = *self.base().position() * self.desc.footprint_in_base;
+        let (pitch_deg, roll_deg) = self.settings.slope_at_deg(footprint.translation.x);
+        let slope = [pitch_deg.to_radians(), roll_deg.to_radians()];
+        let dt = self.params.dt;
+        // The ground turned by -d(pitch) about y and +d(roll) about x (small
+        // changes per step: the rotations commute to first order).
+        self.ground_rate_rad_s = Vector::new(
+            (slope[1] - self.slope_rad[1]) / dt,
+            -(slope[0] - self.slope_rad[0]) / dt,
+            0.0,
+        );
+        self.slope_rad = slope;
+        let g = self.settings.gravity_for_slope_m_s2(pitch_deg, roll_deg);
+        self.gravity = Vector::new(g[0], g[1], g[2]);
+    }
+
     fn physics_step(&mut self) -> Result<(), SimError> {
         let time_s = self.time_s();
         self.update_contacts();
@@ -538,6 +567,9 @@ impl PepperSim {
         self.apply_wheel_drives();
         self.apply_pushes(time_s);
         self.apply_leg_servos();
+        if !self.settings.slope_ramps.is_empty() {
+            self.follow_slope_ramps();
+        }
         self.pipeline.step(
             self.gravity,
             &self.params,
@@ -643,7 +675,7 @@ impl PepperSim {
         self.imu_previous_velocity = imu_velocity;
         let rotation = self.base().position().rotation;
         let specific_force = rotation.inverse() * (acceleration - self.gravity);
-        let gyro = rotation.inverse() * self.base().angvel();
+        let gyro = rotation.inverse() * (self.base().angvel() + self.ground_rate_rad_s);
         let mut frame = SensorFrame {
             timestamp_ns: self.time_ns(),
             ..SensorFrame::default()
@@ -679,6 +711,15 @@ impl PepperSim {
     fn tilt_rad(&self) -> f64 {
         let z = self.base().position().rotation * Vector::Z;
         z.z.clamp(-1.0, 1.0).acos()
+    }
+
+    /// The ground slope (pitch, roll) where the base is, degrees: the constant
+    /// slope plus the [`crate::SlopeRamp`]s passed so far.
+    pub fn slope_here_deg(&self) -> (f64, f64) {
+        (
+            self.slope_rad[0].to_degrees(),
+            self.slope_rad[1].to_degrees(),
+        )
     }
 
     /// The true state of the robot, for tests and reports (never seen by a controller).

@@ -83,6 +83,54 @@ impl Default for SensorNoise {
     }
 }
 
+/// A change of the ground's slope along the ground's x axis, for a slope that
+/// changes along the path: over `start_x_m <= x <= start_x_m + length_m` of
+/// the base's position the slope goes linearly from its value before the ramp
+/// to that value plus the changes, and keeps it beyond.
+///
+/// Like the constant slope, it is simulated by turning gravity (the ground
+/// plane stays `z = 0`), now as a function of where the base is; the IMU's
+/// gyroscope also reads the rotation of the ground the robot drives over
+/// (the rate of the slope change). Valid while the slope changes slowly over
+/// the robot's size (a ramp longer than the wheelbase, about 0.3 m): the
+/// ground under the three wheels is then a plane.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SlopeRamp {
+    /// Ground x coordinate of the base where the change begins, m. Default 1.
+    pub start_x_m: f64,
+    /// Distance over which the slope changes, m, >= 0 (0: a step). Default 1.
+    pub length_m: f64,
+    /// Change of `slope_pitch_deg` over the ramp, degrees. Default 5.
+    pub pitch_change_deg: f64,
+    /// Change of `slope_roll_deg` over the ramp, degrees. Default 0.
+    pub roll_change_deg: f64,
+}
+
+impl Default for SlopeRamp {
+    fn default() -> Self {
+        Self {
+            start_x_m: 1.0,
+            length_m: 1.0,
+            pitch_change_deg: 5.0,
+            roll_change_deg: 0.0,
+        }
+    }
+}
+
+impl SlopeRamp {
+    /// How far through the ramp the base at ground x `x_m` is, in [0, 1].
+    fn progress(&self, x_m: f64) -> f64 {
+        if self.length_m > 0.0 {
+            ((x_m - self.start_x_m) / self.length_m).clamp(0.0, 1.0)
+        } else if x_m >= self.start_x_m {
+            1.0
+        } else {
+            0.0
+        }
+    }
+}
+
 /// All the simulator's settings. The defaults reproduce Pepper on flat ground
 /// with perfect sensors, a 10 ms control period and a 1 ms physics step.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -98,6 +146,10 @@ pub struct SimSettings {
     /// Ground slope about the ground's x axis, degrees; positive: the ground
     /// rises towards +y (gravity pulls the robot to the right). Default 0.
     pub slope_roll_deg: f64,
+    /// Changes of the slope along the ground's x axis, added to
+    /// `slope_pitch_deg` / `slope_roll_deg` where the base is ([`SlopeRamp`]).
+    /// Default none (the slope is the same everywhere).
+    pub slope_ramps: Vec<SlopeRamp>,
     /// Gravity magnitude, m/s². Default 9.81.
     pub gravity_m_s2: f64,
     /// Pushes applied during the run. Default none.
@@ -137,6 +189,7 @@ impl Default for SimSettings {
             physics_step_ns: 1_000_000,
             slope_pitch_deg: 0.0,
             slope_roll_deg: 0.0,
+            slope_ramps: Vec::new(),
             gravity_m_s2: 9.81,
             pushes: Vec::new(),
             noise: SensorNoise::default(),
@@ -189,8 +242,28 @@ impl SimSettings {
 
     /// Gravity in the ground frame (x forward along the slope, z normal to the ground), m/s².
     pub fn gravity_in_ground_m_s2(&self) -> [f64; 3] {
-        let p = self.slope_pitch_deg.to_radians();
-        let r = self.slope_roll_deg.to_radians();
+        self.gravity_for_slope_m_s2(self.slope_pitch_deg, self.slope_roll_deg)
+    }
+
+    /// The slope (pitch, roll), degrees, with the base at ground x `x_m`: the
+    /// constant slope plus every [`SlopeRamp`]'s change so far.
+    pub fn slope_at_deg(&self, x_m: f64) -> (f64, f64) {
+        self.slope_ramps.iter().fold(
+            (self.slope_pitch_deg, self.slope_roll_deg),
+            |(pitch, roll), ramp| {
+                let k = ramp.progress(x_m);
+                (
+                    pitch + k * ramp.pitch_change_deg,
+                    roll + k * ramp.roll_change_deg,
+                )
+            },
+        )
+    }
+
+    /// Gravity in the ground frame for a slope (pitch, roll) in degrees, m/s².
+    pub fn gravity_for_slope_m_s2(&self, pitch_deg: f64, roll_deg: f64) -> [f64; 3] {
+        let p = pitch_deg.to_radians();
+        let r = roll_deg.to_radians();
         let g = self.gravity_m_s2;
         [-g * p.sin(), -g * p.cos() * r.sin(), -g * p.cos() * r.cos()]
     }
@@ -221,6 +294,44 @@ impl SimSettings {
         check_finite_range("slope_pitch_deg", self.slope_pitch_deg, -30.0, 30.0)?;
         check_finite_range("slope_roll_deg", self.slope_roll_deg, -30.0, 30.0)?;
         check_finite_range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)?;
+        for (i, ramp) in self.slope_ramps.iter().enumerate() {
+            check_finite_range(
+                &format!("slope_ramps[{i}].start_x_m"),
+                ramp.start_x_m,
+                -1e4,
+                1e4,
+            )?;
+            check_finite_range(
+                &format!("slope_ramps[{i}].length_m"),
+                ramp.length_m,
+                0.0,
+                1e4,
+            )?;
+            check_finite_range(
+                &format!("slope_ramps[{i}].pitch_change_deg"),
+                ramp.pitch_change_deg,
+                -30.0,
+                30.0,
+            )?;
+            check_finite_range(
+                &format!("slope_ramps[{i}].roll_change_deg"),
+                ramp.roll_change_deg,
+                -30.0,
+                30.0,
+            )?;
+        }
+        let (mut pitch, mut roll) = (self.slope_pitch_deg, self.slope_roll_deg);
+        for ramp in &self.slope_ramps {
+            pitch += ramp.pitch_change_deg;
+            roll += ramp.roll_change_deg;
+            if pitch.abs() > 30.0 || roll.abs() > 30.0 {
+                return Err(invalid(
+                    "slope_ramps",
+                    format!("pitch {pitch} deg, roll {roll} deg"),
+                    "the slope after the ramps must stay within 30 degrees",
+                ));
+            }
+        }
         for (i, push) in self.pushes.iter().enumerate() {
             check_finite_range(&format!("pushes[{i}].force_n"), push.force_n, 0.0, 1e4)?;
             check_finite_range(
@@ -369,6 +480,55 @@ mod tests {
                 ..SimSettings::default()
             }
         );
+    }
+
+    #[test]
+    fn slope_ramps_add_their_change_linearly_along_x() {
+        let settings = SimSettings {
+            slope_pitch_deg: 1.0,
+            slope_ramps: vec![
+                SlopeRamp {
+                    start_x_m: 1.0,
+                    length_m: 2.0,
+                    pitch_change_deg: 4.0,
+                    roll_change_deg: -2.0,
+                },
+                SlopeRamp {
+                    start_x_m: 5.0,
+                    length_m: 0.0,
+                    pitch_change_deg: -5.0,
+                    roll_change_deg: 0.0,
+                },
+            ],
+            ..SimSettings::default()
+        };
+        settings.validate().unwrap();
+        let close = |(p, r): (f64, f64), (ep, er): (f64, f64)| {
+            assert!((p - ep).abs() < 1e-12 && (r - er).abs() < 1e-12, "{p}, {r}");
+        };
+        close(settings.slope_at_deg(0.0), (1.0, 0.0));
+        close(settings.slope_at_deg(2.0), (3.0, -1.0));
+        close(settings.slope_at_deg(4.0), (5.0, -2.0));
+        close(settings.slope_at_deg(5.0), (0.0, -2.0));
+        let too_steep = SimSettings {
+            slope_pitch_deg: 20.0,
+            slope_ramps: vec![SlopeRamp {
+                pitch_change_deg: 15.0,
+                ..SlopeRamp::default()
+            }],
+            ..SimSettings::default()
+        };
+        let err = too_steep.validate().unwrap_err();
+        assert!(err.to_string().contains("slope_ramps"), "{err}");
+        let negative = SimSettings {
+            slope_ramps: vec![SlopeRamp {
+                length_m: -1.0,
+                ..SlopeRamp::default()
+            }],
+            ..SimSettings::default()
+        };
+        let err = negative.validate().unwrap_err();
+        assert!(err.to_string().contains("slope_ramps[0].length_m"), "{err}");
     }
 
     #[test]
