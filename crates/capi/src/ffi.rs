@@ -35,6 +35,19 @@ fn clear_global_error() {
 
 /// The status of `result`, recording its error on `handle` (if given and the
 /// error is not a panic outside the handle's own guard) or globally.
+/// `Err(NullPointer)` naming `function`'s `argument` if `pointer` is NULL.
+fn non_null<T>(
+    pointer: *const T,
+    function: &'static str,
+    argument: &'static str,
+) -> Result<(), CapiError> {
+    if pointer.is_null() {
+        Err(CapiError::NullPointer { function, argument })
+    } else {
+        Ok(())
+    }
+}
+
 fn finish(result: Result<(), CapiError>, handle: Option<&mut OmnimpcController>) -> OmnimpcStatus {
     match result {
         Ok(()) => OmnimpcStatus::Ok,
@@ -93,12 +106,7 @@ pub unsafe extern "C" fn omnimpc_controller_create(
 ) -> OmnimpcStatus {
     clear_global_error();
     let result = catch_panic("omnimpc_controller_create", || {
-        if out.is_null() {
-            return Err(CapiError::NullPointer {
-                function: "omnimpc_controller_create",
-                argument: "out",
-            });
-        }
+        non_null(out, "omnimpc_controller_create", "out")?;
         // SAFETY: `out` is non-NULL and writable by the contract.
         unsafe { out.write_unaligned(std::ptr::null_mut()) };
         // SAFETY: the text arguments are NULL or NUL-terminated by the contract.
@@ -167,14 +175,8 @@ pub unsafe extern "C" fn omnimpc_controller_set_velocity(
     vy_m_s: f64,
     wz_rad_s: f64,
 ) -> OmnimpcStatus {
-    if ctl.is_null() {
-        return finish(
-            Err(CapiError::NullPointer {
-                function: "omnimpc_controller_set_velocity",
-                argument: "ctl",
-            }),
-            None,
-        );
+    if let Err(e) = non_null(ctl, "omnimpc_controller_set_velocity", "ctl") {
+        return finish(Err(e), None);
     }
     // SAFETY: a live handle used by this thread only (contract).
     let handle = unsafe { &mut *ctl };
@@ -212,31 +214,15 @@ pub unsafe extern "C" fn omnimpc_controller_step(
     out: *mut OmnimpcCommands,
 ) -> OmnimpcStatus {
     const F: &str = "omnimpc_controller_step";
-    if ctl.is_null() {
-        return finish(
-            Err(CapiError::NullPointer {
-                function: F,
-                argument: "ctl",
-            }),
-            None,
-        );
+    if let Err(e) = non_null(ctl, F, "ctl") {
+        return finish(Err(e), None);
     }
     // SAFETY: a live handle used by this thread only (contract).
     let handle = unsafe { &mut *ctl };
     handle.error.clear();
     let result = catch_panic(F, || {
-        if r#in.is_null() {
-            return Err(CapiError::NullPointer {
-                function: F,
-                argument: "in",
-            });
-        }
-        if out.is_null() {
-            return Err(CapiError::NullPointer {
-                function: F,
-                argument: "out",
-            });
-        }
+        non_null(r#in, F, "in")?;
+        non_null(out, F, "out")?;
         // SAFETY: non-NULL and readable by the contract; any bit pattern is a
         // valid `OmnimpcSensors` (integers and doubles only).
         let sensors = unsafe { r#in.read_unaligned() };
@@ -277,25 +263,14 @@ pub unsafe extern "C" fn omnimpc_controller_diagnostics(
     out: *mut OmnimpcDiagnostics,
 ) -> OmnimpcStatus {
     const F: &str = "omnimpc_controller_diagnostics";
-    if ctl.is_null() {
-        return finish(
-            Err(CapiError::NullPointer {
-                function: F,
-                argument: "ctl",
-            }),
-            None,
-        );
+    if let Err(e) = non_null(ctl, F, "ctl") {
+        return finish(Err(e), None);
     }
     // SAFETY: a live handle used by this thread only (contract).
     let handle = unsafe { &mut *ctl };
     handle.error.clear();
     let result = catch_panic(F, || {
-        if out.is_null() {
-            return Err(CapiError::NullPointer {
-                function: F,
-                argument: "out",
-            });
-        }
+        non_null(out, F, "out")?;
         let diagnostics = handle.diagnostics();
         // SAFETY: non-NULL and writable by the contract.
         unsafe { out.write_unaligned(diagnostics) };

@@ -138,11 +138,19 @@ fn run(cmd: &mut Command) -> Output {
 }
 
 /// Compile and link the C file `source` against the static library.
+/// `compiler` with `-std=<std>` and every warning an error.
+fn strict(compiler: &str, std: &str) -> Command {
+    let mut command = Command::new(compiler);
+    command
+        .arg(format!("-std={std}"))
+        .args(["-Wall", "-Wextra", "-pedantic", "-Werror"]);
+    command
+}
+
 fn build_c_static(source: &Path, std: &str, exe_name: &str) -> PathBuf {
     let exe = out_dir().join(exe_name);
-    run(Command::new(tool("CC", "cc"))
-        .arg(format!("-std={std}"))
-        .args(["-Wall", "-Wextra", "-pedantic", "-Werror", "-I"])
+    run(strict(&tool("CC", "cc"), std)
+        .arg("-I")
         .arg(include_dir())
         .arg(source)
         .arg(library("libomnimpc.a"))
@@ -203,8 +211,8 @@ fn the_c_demo_builds_against_the_shared_library_and_runs() {
     let so = library("libomnimpc.so");
     let lib_dir = so.parent().unwrap();
     let exe = out_dir().join("demo-shared");
-    run(Command::new(tool("CC", "cc"))
-        .args(["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-I"])
+    run(strict(&tool("CC", "cc"), "c99")
+        .arg("-I")
         .arg(include_dir())
         .arg(workspace().join("examples/c/demo.c"))
         .arg("-L")
@@ -218,32 +226,14 @@ fn the_c_demo_builds_against_the_shared_library_and_runs() {
 #[test]
 fn the_header_compiles_as_c99_and_as_cpp() {
     let header = include_dir().join("omnimpc.h");
-    run(Command::new(tool("CC", "cc"))
-        .args([
-            "-std=c99",
-            "-Wall",
-            "-Wextra",
-            "-pedantic",
-            "-Werror",
-            "-fsyntax-only",
-            "-x",
-            "c",
-        ])
+    run(strict(&tool("CC", "cc"), "c99")
+        .args(["-fsyntax-only", "-x", "c"])
         .arg(&header));
     let cxx = tool("CXX", "c++");
     match Command::new(&cxx).arg("--version").output() {
         Ok(_) => {
-            run(Command::new(&cxx)
-                .args([
-                    "-std=c++11",
-                    "-Wall",
-                    "-Wextra",
-                    "-pedantic",
-                    "-Werror",
-                    "-fsyntax-only",
-                    "-x",
-                    "c++",
-                ])
+            run(strict(&cxx, "c++11")
+                .args(["-fsyntax-only", "-x", "c++"])
                 .arg(&header));
         }
         Err(e) => {
@@ -260,15 +250,8 @@ fn a_cpp_program_links_against_the_library() {
         return;
     }
     let exe = out_dir().join("hook-cpp");
-    run(Command::new(&cxx)
-        .args([
-            "-std=c++11",
-            "-Wall",
-            "-Wextra",
-            "-pedantic",
-            "-Werror",
-            "-I",
-        ])
+    run(strict(&cxx, "c++11")
+        .arg("-I")
         .arg(include_dir())
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c/hook.cpp"))
         .arg(library("libomnimpc.a"))
