@@ -46,6 +46,10 @@ pub struct Args {
     /// Controller configuration (TOML); default: Pepper's defaults.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Time the active-set solver only (no clarabel run, no agreement
+    /// columns): for profiling the active set, e.g. under callgrind.
+    #[arg(long)]
+    no_clarabel: bool,
 }
 
 /// One output line (`--json`): the first seven keys are the interface. The
@@ -252,10 +256,12 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
             })
             .map_err(BenchError::Settings)?;
             let mut runs = Vec::with_capacity(2);
-            for solver in [
-                &mut active_set as &mut dyn QpSolver,
-                &mut clarabel as &mut dyn QpSolver,
-            ] {
+            let solvers: Vec<&mut dyn QpSolver> = if args.no_clarabel {
+                vec![&mut active_set]
+            } else {
+                vec![&mut active_set, &mut clarabel]
+            };
+            for solver in solvers {
                 eprintln!(
                     "[{done}/{total}] {} N = {horizon}: {} cycles ({} structures), {} x {}",
                     scenario.name(),
@@ -278,7 +284,13 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
                 }
                 runs.push(run);
             }
-            let agreement = match compare(&sequence, &runs[0], &runs[1]) {
+            let compared = match runs.as_slice() {
+                [a, b] => compare(&sequence, a, b),
+                _ => Err(BenchError::Argument(
+                    "clarabel not run (--no-clarabel)".into(),
+                )),
+            };
+            let agreement = match compared {
                 Ok(a) => a,
                 Err(e) => {
                     // no cycle solved by both: report the timings, no diffs

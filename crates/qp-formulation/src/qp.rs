@@ -75,6 +75,29 @@ impl DenseQp {
     /// entries are allowed only in the bounds, `lower` and `upper`).
     /// `solver` names the caller in the error.
     pub fn check(&self, solver: &'static str) -> Result<(), QpError> {
+        self.check_dimensions(solver)?;
+        let n = self.n();
+        let m = self.m();
+        let bad = |detail: String| QpError::InvalidData { solver, detail };
+        for j in 0..n {
+            for i in 0..n {
+                if !self.hessian[(i, j)].is_finite() {
+                    return Err(bad(format!("hessian[({i}, {j})] is not finite")));
+                }
+            }
+        }
+        for j in 0..n {
+            for i in 0..m {
+                if !self.constraints[(i, j)].is_finite() {
+                    return Err(bad(format!("constraints[({i}, {j})] is not finite")));
+                }
+            }
+        }
+        self.check_vectors(solver)
+    }
+
+    /// The dimension checks of [`check`](Self::check) alone (no entry is read).
+    pub fn check_dimensions(&self, solver: &'static str) -> Result<(), QpError> {
         let n = self.n();
         let m = self.m();
         let bad = |detail: String| QpError::InvalidData { solver, detail };
@@ -100,21 +123,7 @@ impl DenseQp {
                 self.upper.len()
             )));
         }
-        for j in 0..n {
-            for i in 0..n {
-                if !self.hessian[(i, j)].is_finite() {
-                    return Err(bad(format!("hessian[({i}, {j})] is not finite")));
-                }
-            }
-        }
-        for j in 0..n {
-            for i in 0..m {
-                if !self.constraints[(i, j)].is_finite() {
-                    return Err(bad(format!("constraints[({i}, {j})] is not finite")));
-                }
-            }
-        }
-        self.check_vectors(solver)
+        Ok(())
     }
 
     /// The per-cycle part of [`check`](Self::check): `g` finite, no NaN in the

@@ -23,6 +23,80 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
+/// `[c0 . a, c1 . a, c2 . a, c3 . a]` over `a.len()` (every `c` at least
+/// that long): one pass over `a` for four columns, two accumulators per
+/// column (even and odd entries) so eight independent sums are in flight.
+#[inline]
+pub(crate) fn dot4(a: &[f64], c: [&[f64]; 4]) -> [f64; 4] {
+    let len = a.len();
+    let (c0, c1, c2, c3) = (&c[0][..len], &c[1][..len], &c[2][..len], &c[3][..len]);
+    let mut even = [0.0f64; 4];
+    let mut odd = [0.0f64; 4];
+    let pairs = len / 2;
+    for k in 0..pairs {
+        let (i, j) = (2 * k, 2 * k + 1);
+        let (ai, aj) = (a[i], a[j]);
+        even[0] += c0[i] * ai;
+        odd[0] += c0[j] * aj;
+        even[1] += c1[i] * ai;
+        odd[1] += c1[j] * aj;
+        even[2] += c2[i] * ai;
+        odd[2] += c2[j] * aj;
+        even[3] += c3[i] * ai;
+        odd[3] += c3[j] * aj;
+    }
+    if len % 2 == 1 {
+        let i = len - 1;
+        let ai = a[i];
+        even[0] += c0[i] * ai;
+        even[1] += c1[i] * ai;
+        even[2] += c2[i] * ai;
+        even[3] += c3[i] * ai;
+    }
+    [
+        even[0] + odd[0],
+        even[1] + odd[1],
+        even[2] + odd[2],
+        even[3] + odd[3],
+    ]
+}
+
+/// Four rows at once, stored interleaved: `values[4 j + t]` is entry `j` of
+/// row `t`; returns `[row_t . x]` over `x.len()` columns (`values` at least
+/// `4 x.len()` long). Two accumulators per row (even and odd columns).
+#[inline]
+pub(crate) fn interleaved_dot4(values: &[f64], x: &[f64]) -> [f64; 4] {
+    let len = x.len();
+    let values = &values[..4 * len];
+    let mut even = [0.0f64; 4];
+    let mut odd = [0.0f64; 4];
+    let mut cols = values.chunks_exact(8);
+    let mut xs = x.chunks_exact(2);
+    for (v, xx) in (&mut cols).zip(&mut xs) {
+        let (x0, x1) = (xx[0], xx[1]);
+        even[0] += v[0] * x0;
+        even[1] += v[1] * x0;
+        even[2] += v[2] * x0;
+        even[3] += v[3] * x0;
+        odd[0] += v[4] * x1;
+        odd[1] += v[5] * x1;
+        odd[2] += v[6] * x1;
+        odd[3] += v[7] * x1;
+    }
+    if let (Some(&x0), [v0, v1, v2, v3, ..]) = (xs.remainder().first(), cols.remainder()) {
+        even[0] += v0 * x0;
+        even[1] += v1 * x0;
+        even[2] += v2 * x0;
+        even[3] += v3 * x0;
+    }
+    [
+        even[0] + odd[0],
+        even[1] + odd[1],
+        even[2] + odd[2],
+        even[3] + odd[3],
+    ]
+}
+
 /// `y += alpha x` over the common length.
 #[inline]
 pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
@@ -120,6 +194,36 @@ mod tests {
             let b: Vec<f64> = (0..len).map(|i| 2.0 - 0.5 * i as f64).collect();
             let naive: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
             assert!((dot(&a, &b) - naive).abs() < 1e-12, "len {len}");
+        }
+    }
+
+    #[test]
+    fn four_column_and_interleaved_dots_match_naive_sums() {
+        for len in 0..9 {
+            let a: Vec<f64> = (0..len).map(|i| 1.0 + i as f64).collect();
+            let cols: Vec<Vec<f64>> = (0..4)
+                .map(|t| {
+                    (0..len + 2)
+                        .map(|i| 0.5 * t as f64 - 0.25 * i as f64)
+                        .collect()
+                })
+                .collect();
+            let naive = |t: usize| -> f64 { (0..len).map(|i| a[i] * cols[t][i]).sum() };
+            let d = dot4(&a, [&cols[0], &cols[1], &cols[2], &cols[3]]);
+            let mut inter = vec![0.0; 4 * len];
+            for j in 0..len {
+                for t in 0..4 {
+                    inter[4 * j + t] = cols[t][j];
+                }
+            }
+            let e = interleaved_dot4(&inter, &a);
+            for t in 0..4 {
+                assert!((d[t] - naive(t)).abs() < 1e-12, "dot4 len {len} col {t}");
+                assert!(
+                    (e[t] - naive(t)).abs() < 1e-12,
+                    "interleaved len {len} row {t}"
+                );
+            }
         }
     }
 

@@ -78,7 +78,7 @@ use faer::linalg::solvers::Llt;
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
-use kernels::{Givens, axpy, dot, gemv_columns, rotate_adjacent_columns};
+use kernels::{Givens, axpy, dot, dot4, gemv_columns, interleaved_dot4, rotate_adjacent_columns};
 
 const NAME: &str = "active-set";
 
@@ -176,6 +176,17 @@ struct Run {
     offset: u32,
 }
 
+/// Up to four consecutive general rows with the same nonzero runs
+/// (`first..first + count`), their entries interleaved four to a column at
+/// `interleaved[offset..]` (run after run; unused lanes zero), so that `C x`
+/// reads `x` once for the block with eight independent sums in flight.
+#[derive(Clone, Copy, Debug, Default)]
+struct Block {
+    first: u32,
+    count: u32,
+    offset: u32,
+}
+
 /// One working-set entry.
 #[derive(Clone, Copy, Debug, Default)]
 struct Active {
@@ -211,6 +222,10 @@ pub struct ActiveSetSolver {
     packed: Vec<f64>,
     /// Offsets into `segments`, length `m + 1`.
     segment_start: Vec<u32>,
+    /// The rows grouped for `C x` (see [`Block`]).
+    blocks: Vec<Block>,
+    /// The blocks' entries, interleaved.
+    interleaved: Vec<f64>,
     /// `1 / ||a_k||` per constraint (1 for zero rows and for bounds).
     inv_norm: Vec<f64>,
     /// `1 / ||J' a_k||` per constraint (1 for zero rows).
@@ -336,8 +351,36 @@ impl ActiveSetSolver {
             }
         } else {
             let i = k - n;
-            for col in 0..n {
+            let runs =
+                &self.segments[self.segment_start[i] as usize..self.segment_start[i + 1] as usize];
+            let mut col = 0;
+            while col + 4 <= n {
+                let jt = &self.jt[col * n..(col + 4) * n];
+                let c = [
+                    &jt[..n],
+                    &jt[n..2 * n],
+                    &jt[2 * n..3 * n],
+                    &jt[3 * n..4 * n],
+                ];
+                let mut acc = [0.0; 4];
+                for run in runs {
+                    let (s, e, o) = (run.start as usize, run.end as usize, run.offset as usize);
+                    let r = dot4(
+                        &self.packed[o..o + e - s],
+                        [&c[0][s..e], &c[1][s..e], &c[2][s..e], &c[3][s..e]],
+                    );
+                    for t in 0..4 {
+                        acc[t] += r[t];
+                    }
+                }
+                for t in 0..4 {
+                    self.d[col + t] = side * acc[t];
+                }
+                col += 4;
+            }
+            while col < n {
                 self.d[col] = side * self.general_dot(i, &self.jt[col * n..(col + 1) * n]);
+                col += 1;
             }
         }
     }
@@ -471,9 +514,21 @@ impl ActiveSetSolver {
                 self.drop_constraint(pos);
             }
         }
-        // w = J~' g
-        for col in 0..n {
-            self.w[col] = dot(&self.jt[col * n..(col + 1) * n], &qp.gradient);
+        // w = J~' g, four columns per pass over g
+        let g = &qp.gradient[..n];
+        let mut col = 0;
+        while col + 4 <= n {
+            let jt = &self.jt[col * n..(col + 4) * n];
+            let r = dot4(
+                g,
+                [&jt[..n], &jt[n..2 * n], &jt[2 * n..3 * n], &jt[3 * n..]],
+            );
+            self.w[col..col + 4].copy_from_slice(&r);
+            col += 4;
+        }
+        while col < n {
+            self.w[col] = dot(&self.jt[col * n..(col + 1) * n], g);
+            col += 1;
         }
         self.settle(qp, iterations)
     }
@@ -580,9 +635,30 @@ impl ActiveSetSolver {
         best
     }
 
+    /// `cx = C x`, block by block (see [`Block`]).
     fn update_cx(&mut self) {
-        for i in 0..self.m {
-            self.cx[i] = self.general_dot(i, &self.x);
+        for b in &self.blocks {
+            let first = b.first as usize;
+            if b.count == 1 {
+                self.cx[first] = self.general_dot(first, &self.x);
+                continue;
+            }
+            let runs = &self.segments
+                [self.segment_start[first] as usize..self.segment_start[first + 1] as usize];
+            let mut acc = [0.0; 4];
+            let mut offset = b.offset as usize;
+            for run in runs {
+                let (s, e) = (run.start as usize, run.end as usize);
+                let len = e - s;
+                let r =
+                    interleaved_dot4(&self.interleaved[offset..offset + 4 * len], &self.x[s..e]);
+                for t in 0..4 {
+                    acc[t] += r[t];
+                }
+                offset += 4 * len;
+            }
+            let count = b.count as usize;
+            self.cx[first..first + count].copy_from_slice(&acc[..count]);
         }
     }
 
@@ -788,7 +864,13 @@ impl QpSolver for ActiveSetSolver {
         }
         self.n = n;
         self.m = m;
-        self.load_constraints(qp, true);
+        if !self.load_constraints(qp, true) {
+            // `qp.check` above rejected non-finite entries already
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: "constraints are not finite".into(),
+            });
+        }
         let vec_n = |v: &mut Vec<f64>| {
             v.clear();
             v.resize(n, 0.0);
@@ -832,8 +914,18 @@ impl QpSolver for ActiveSetSolver {
         if !self.prepared || qp.n() != self.n || qp.m() != self.m {
             return self.prepare(qp);
         }
-        qp.check(NAME)?;
-        self.load_constraints(qp, false);
+        // `H` is not read (its factor is kept): check the rest; the entries
+        // of `C` are checked while they are copied.
+        qp.check_dimensions(NAME)?;
+        qp.check_vectors(NAME)?;
+        if !self.load_constraints(qp, false) {
+            self.prepared = false;
+            self.warm = false;
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: "constraints have a non-finite entry".into(),
+            });
+        }
         if self.warm {
             // Keep the working set: rebuild its factorization for the new
             // normals (the same path as the periodic refactorization).
@@ -988,6 +1080,60 @@ impl ActiveSetSolver {
                     .extend_from_slice(&row[run.start as usize..run.end as usize]);
             }
         }
+        self.find_blocks();
+    }
+
+    /// Group consecutive rows with identical runs, four at most, and
+    /// interleave the entries of the groups of two or more (at most
+    /// `2 m n` values: a group of `c >= 2` rows stores `4 / c` times its
+    /// entries).
+    fn find_blocks(&mut self) {
+        let (n, m) = (self.n, self.m);
+        self.blocks.clear();
+        self.blocks.reserve(m);
+        self.interleaved.clear();
+        self.interleaved.reserve(2 * m * n);
+        fn runs_of(s: &ActiveSetSolver, i: usize) -> &[Run] {
+            &s.segments[s.segment_start[i] as usize..s.segment_start[i + 1] as usize]
+        }
+        let mut i = 0;
+        while i < m {
+            let mut count = 1;
+            while count < 4 && i + count < m {
+                let (a, b) = (runs_of(self, i), runs_of(self, i + count));
+                let same = a.len() == b.len()
+                    && a.iter()
+                        .zip(b)
+                        .all(|(x, y)| x.start == y.start && x.end == y.end);
+                if !same {
+                    break;
+                }
+                count += 1;
+            }
+            let offset = self.interleaved.len() as u32;
+            if count > 1 {
+                let first_runs = self.segment_start[i] as usize..self.segment_start[i + 1] as usize;
+                for r in first_runs {
+                    let run = self.segments[r];
+                    for col in run.start as usize..run.end as usize {
+                        for t in 0..4 {
+                            let v = if t < count {
+                                self.c[(i + t) * n + col]
+                            } else {
+                                0.0
+                            };
+                            self.interleaved.push(v);
+                        }
+                    }
+                }
+            }
+            self.blocks.push(Block {
+                first: i as u32,
+                count: count as u32,
+                offset,
+            });
+            i += count;
+        }
     }
 
     /// Copy `C` and its row norms (needs `j0`, `n`, `m` set); no allocation
@@ -996,27 +1142,49 @@ impl ActiveSetSolver {
     /// `dual_norms`: also recompute the rows' `|J' a|` used to rank violated
     /// constraints (`O(m n^2)`); `update_constraints` keeps the previous ones,
     /// which only steer the choice of the next constraint, never the answer.
-    fn load_constraints(&mut self, qp: &DenseQp, dual_norms: bool) {
+    ///
+    /// Returns `false` (and loads nothing further) when `C` has a non-finite
+    /// entry.
+    fn load_constraints(&mut self, qp: &DenseQp, dual_norms: bool) -> bool {
         let (n, m) = (self.n, self.m);
-        self.c.clear();
-        self.c.resize(m * n, 0.0);
+        // every entry is overwritten: no clearing pass
+        if self.c.len() != m * n {
+            self.c.clear();
+            self.c.resize(m * n, 0.0);
+        }
+        let mut finite = true;
         for j in 0..n {
             let column = qp.constraints.col(j);
-            for i in 0..m {
-                self.c[i * n + j] = column[i];
+            match column.try_as_col_major() {
+                Some(column) => {
+                    for (i, &v) in column.as_slice()[..m].iter().enumerate() {
+                        finite &= v.is_finite();
+                        self.c[i * n + j] = v;
+                    }
+                }
+                None => {
+                    for i in 0..m {
+                        let v = column[i];
+                        finite &= v.is_finite();
+                        self.c[i * n + j] = v;
+                    }
+                }
             }
+        }
+        if !finite {
+            return false;
         }
         self.find_segments();
         self.inv_norm.clear();
         self.inv_norm.resize(n + m, 1.0);
         for i in 0..m {
-            let norm = dot(&self.c[i * n..(i + 1) * n], &self.c[i * n..(i + 1) * n]).sqrt();
+            let norm = self.general_dot(i, &self.c[i * n..(i + 1) * n]).sqrt();
             if norm > 0.0 {
                 self.inv_norm[n + i] = 1.0 / norm;
             }
         }
         if !dual_norms && self.inv_dual_norm.len() == n + m {
-            return;
+            return true;
         }
         // |J' a_k| = sqrt(a_k' H^{-1} a_k): bounds from the rows of J, rows
         // from J' a (O(m n^2), once).
@@ -1042,6 +1210,7 @@ impl ActiveSetSolver {
                 self.inv_dual_norm[n + i] = 1.0 / sq.sqrt();
             }
         }
+        true
     }
 }
 
@@ -1300,6 +1469,66 @@ mod tests {
             never.solve(&qp).unwrap();
             for i in 0..n {
                 assert!((every.solution()[i] - never.solution()[i]).abs() < 1e-10);
+            }
+        }
+    }
+
+    #[test]
+    fn update_constraints_matches_a_fresh_solve() {
+        // A box of rows around a shifted target; rotating some rows (as a
+        // yaw replan does) keeps the working set (refactored for the new
+        // rows) and must give the same answer as a solver prepared from
+        // scratch.
+        let n = 8;
+        let m = 12;
+        let mut qp = DenseQp::zeros(n, m);
+        qp.hessian = spd(n);
+        qp.gradient = (0..n).map(|i| -3.0 + 0.7 * i as f64).collect();
+        let row = |i: usize, angle: f64, j: usize| -> f64 {
+            let (s, c) = angle.sin_cos();
+            match (j + i) % 4 {
+                0 => c,
+                1 => s,
+                2 => -s * 0.5,
+                _ => {
+                    if j <= i % n {
+                        0.25
+                    } else {
+                        0.0
+                    }
+                }
+            }
+        };
+        qp.constraints = Mat::from_fn(m, n, |i, j| row(i, 0.0, j));
+        qp.upper = (0..m).map(|i| 0.1 + 0.05 * i as f64).collect();
+        qp.bounds_lower = vec![-0.4; n];
+        qp.bounds_upper = vec![0.6; n];
+        let mut warm = ActiveSetSolver::default();
+        warm.prepare(&qp).unwrap();
+        warm.solve(&qp).unwrap();
+        assert!(warm.active_set_size() >= 3, "{}", warm.active_set_size());
+        for step in 1..6 {
+            let angle = 0.15 * step as f64;
+            // only the even rows turn
+            qp.constraints =
+                Mat::from_fn(m, n, |i, j| row(i, if i % 2 == 0 { angle } else { 0.0 }, j));
+            qp.gradient[step] += 0.2;
+            warm.update_constraints(&qp).unwrap();
+            let info = warm.solve(&qp).unwrap();
+            let mut fresh = ActiveSetSolver::default();
+            fresh.prepare(&qp).unwrap();
+            let cold = fresh.solve(&qp).unwrap();
+            assert!(
+                (info.objective - cold.objective).abs() <= 1e-10 * cold.objective.abs().max(1.0),
+                "step {step}: {} vs {}",
+                info.objective,
+                cold.objective
+            );
+            for i in 0..n {
+                assert!(
+                    (warm.solution()[i] - fresh.solution()[i]).abs() < 1e-9,
+                    "step {step} x[{i}]"
+                );
             }
         }
     }
