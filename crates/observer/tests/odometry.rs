@@ -3,7 +3,7 @@
 mod common;
 
 use common::{Gaussian, PERIOD_S, frame, pepper, wheel_speeds};
-use omnimpc_model::BaseTwist;
+use omnimpc_model::{BaseTwist, RobotModel};
 use omnimpc_observer::{AppliedCommand, EstimatedState, Observer, ObserverSettings};
 use proptest::prelude::*;
 
@@ -31,6 +31,18 @@ fn run(twist: BaseTwist, steps: u64, mut wheels: impl FnMut(u64) -> [f64; 3]) ->
             .unwrap();
     }
     last
+}
+
+/// The circle of the tests: 0.3 m/s forward while turning at 0.5 rad/s, a
+/// circle of radius 0.6 m about (0, 0.6): `(v, w)`, the twist, its wheel speeds.
+fn circle(model: &RobotModel) -> (f64, f64, BaseTwist, [f64; 3]) {
+    let (v, w) = (0.3, 0.5);
+    let twist = BaseTwist {
+        vx_m_s: v,
+        vy_m_s: 0.0,
+        wz_rad_s: w,
+    };
+    (v, w, twist, wheel_speeds(model, twist))
 }
 
 #[test]
@@ -77,14 +89,7 @@ fn constant_twist_straight_line_is_exact() {
 #[test]
 fn circle_drift_is_below_one_millionth() {
     let model = pepper();
-    // 0.3 m/s forward while turning at 0.5 rad/s: a circle of radius 0.6 m about (0, 0.6).
-    let (v, w) = (0.3, 0.5);
-    let twist = BaseTwist {
-        vx_m_s: v,
-        vy_m_s: 0.0,
-        wz_rad_s: w,
-    };
-    let speeds = wheel_speeds(&model, twist);
+    let (v, w, twist, speeds) = circle(&model);
     let steps = 2000; // 20 s, 1.6 turns
     let state = run(twist, steps, |_| speeds);
     let t = steps as f64 * PERIOD_S;
@@ -122,13 +127,7 @@ fn circle_drift_is_below_one_millionth() {
 #[test]
 fn circle_under_wheel_noise_stays_within_the_random_walk_bound() {
     let model = pepper();
-    let (v, w) = (0.3, 0.5);
-    let twist = BaseTwist {
-        vx_m_s: v,
-        vy_m_s: 0.0,
-        wz_rad_s: w,
-    };
-    let speeds = wheel_speeds(&model, twist);
+    let (v, w, twist, speeds) = circle(&model);
     let sigma = 0.05; // rad/s per wheel
     let steps = 1000u64; // 10 s
     let mut noise = Gaussian::new(7);
