@@ -1,22 +1,17 @@
 //! The per-cycle path of the balanced problem (update, active-set solve,
 //! decode) allocates nothing once constructed and prepared.
 
+mod common;
+
+use common::balanced;
 use omnimpc_alloc_counter::count_allocations;
-use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::{
-    ActiveSetSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
-};
+use omnimpc_qp_formulation::{MpcState, QpSolver, Reference};
 
 omnimpc_alloc_counter::install!();
 
 #[test]
 fn balanced_update_solve_decode_allocates_nothing() {
-    let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
-    let mut problem =
-        MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
-    let mut solver = ActiveSetSolver::default();
-    let mut plan = problem.new_plan();
+    let (model, mut problem, mut solver, mut plan) = balanced();
     let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.3);
     let reference = Reference {
         velocity_m_s: [0.4, 0.1],

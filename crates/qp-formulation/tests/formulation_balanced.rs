@@ -2,11 +2,12 @@
 //! reduced model: CoP inside the shrunk triangle, velocity tracking within
 //! the limits, graceful degradation for an unreachable reference, slope lean.
 
+mod common;
+
+use common::balanced_with;
 use omnimpc_model::{ControllerConfig, RobotModel};
 use omnimpc_qp_formulation::scenario::{Cycle, Scenario, run_scenario};
-use omnimpc_qp_formulation::{
-    ActiveSetSolver, MpcProblem, MpcState, Plan, PlanSample, ProblemKind, QpSolver, Reference,
-};
+use omnimpc_qp_formulation::{ActiveSetSolver, MpcState, Plan, PlanSample, QpSolver, Reference};
 
 fn active_set() -> Box<dyn QpSolver> {
     Box::new(ActiveSetSolver::default())
@@ -248,12 +249,8 @@ fn clarabel_and_active_set_agree_on_the_ramp_qps() {
 
 #[test]
 fn turning_rotates_the_rows_with_the_planned_yaw() {
-    let model = RobotModel::pepper().unwrap();
     let config = ControllerConfig::default();
-    let mut problem =
-        MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
-    let mut solver = ActiveSetSolver::default();
-    let mut plan = problem.new_plan();
+    let (model, mut problem, mut solver, mut plan) = balanced_with(&config);
     let mut state = MpcState::at_rest(&model, [1.0, 2.0], 0.7);
     let reference = Reference {
         velocity_m_s: [0.3, 0.0],
@@ -302,13 +299,9 @@ fn turning_rotates_the_rows_with_the_planned_yaw() {
 
 #[test]
 fn position_tracking_brings_the_base_to_the_target() {
-    let model = RobotModel::pepper().unwrap();
     let mut config = ControllerConfig::default();
     config.weights.position_tracking = 1.0;
-    let mut problem =
-        MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
-    let mut solver = ActiveSetSolver::default();
-    let mut plan = problem.new_plan();
+    let (model, mut problem, mut solver, mut plan) = balanced_with(&config);
     let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.5);
     let target = [0.5, 0.2];
     let reference = Reference {

@@ -2,6 +2,9 @@
 //! the softened rows absorb what the state makes infeasible, the slacks
 //! report it, and they are zero again from a feasible state.
 
+mod common;
+
+use common::balanced;
 use omnimpc_model::{ControllerConfig, RobotModel, gravity_on_slope};
 use omnimpc_qp_formulation::{
     ActiveSetSettings, ActiveSetSolver, ClarabelSolver, MassState, MpcProblem, MpcState,
@@ -67,12 +70,7 @@ proptest! {
 
 #[test]
 fn slacks_report_a_disturbance_and_vanish_from_rest() {
-    let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
-    let mut problem =
-        MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
-    let mut solver = ActiveSetSolver::default();
-    let mut plan = problem.new_plan();
+    let (model, mut problem, mut solver, mut plan) = balanced();
     // upper body thrown 0.15 m forward (beyond the 0.08 m box) and moving on
     let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
     state.masses[1].position_m[0] += 0.15;
