@@ -269,9 +269,13 @@ impl<W: Write + Seek> McapLogWriter<W> {
     /// Writes one sensor frame to `/sensors`, `log_time = publish_time = timestamp_ns`.
     pub fn write_sensor_frame(&mut self, frame: &SensorFrame) -> Result<(), LogError> {
         let (channel, sequence) = (self.sensors_channel, self.sensor_sequence);
-        self.write_frame(SENSORS_TOPIC, channel, sequence, frame.timestamp_ns, |out| {
-            encode_sensor_frame(frame, out)
-        })?;
+        self.write_frame(
+            SENSORS_TOPIC,
+            channel,
+            sequence,
+            frame.timestamp_ns,
+            |out| encode_sensor_frame(frame, out),
+        )?;
         self.sensor_sequence = sequence.wrapping_add(1);
         Ok(())
     }
@@ -279,9 +283,13 @@ impl<W: Write + Seek> McapLogWriter<W> {
     /// Writes one command frame to `/commands`, `log_time = publish_time = timestamp_ns`.
     pub fn write_command_frame(&mut self, frame: &CommandFrame) -> Result<(), LogError> {
         let (channel, sequence) = (self.commands_channel, self.command_sequence);
-        self.write_frame(COMMANDS_TOPIC, channel, sequence, frame.timestamp_ns, |out| {
-            encode_command_frame(frame, out)
-        })?;
+        self.write_frame(
+            COMMANDS_TOPIC,
+            channel,
+            sequence,
+            frame.timestamp_ns,
+            |out| encode_command_frame(frame, out),
+        )?;
         self.command_sequence = sequence.wrapping_add(1);
         Ok(())
     }
