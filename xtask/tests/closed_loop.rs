@@ -112,13 +112,7 @@ fn completes_with_sensor_noise_and_20_ms_latency() {
     let sim = SimSettings {
         sensor_latency_ns: 20_000_000,
         // Encoder and IMU noise of the order of Pepper's sensors (assumed figures).
-        noise: SensorNoise {
-            wheel_speed_rad_s: 0.05,
-            leg_joint_rad: 0.002,
-            accelerometer_m_s2: 0.05,
-            gyroscope_rad_s: 0.005,
-            seed: 7,
-        },
+        noise: SensorNoise::assumed_pepper(7),
         ..SimSettings::default()
     };
     let s = run(config, sim, Course::standard());

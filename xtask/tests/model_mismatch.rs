@@ -94,13 +94,7 @@ fn a_mismatched_robot_on_a_slope_with_noise_latency_and_less_grip() {
             slope_pitch_deg: 5.0,
             sensor_latency_ns: 20_000_000,
             // As in closed_loop.rs's noise test (assumed figures).
-            noise: SensorNoise {
-                wheel_speed_rad_s: 0.05,
-                leg_joint_rad: 0.002,
-                accelerometer_m_s2: 0.05,
-                gyroscope_rad_s: 0.005,
-                seed: 11,
-            },
+            noise: SensorNoise::assumed_pepper(11),
             wheel_friction_mu: 0.6,
             ..SimSettings::default()
         },

@@ -71,6 +71,21 @@ pub struct SensorNoise {
     pub seed: u64,
 }
 
+impl SensorNoise {
+    /// Encoder and IMU noise of the order of Pepper's sensors (assumed figures,
+    /// PEPPER.md gives none): wheel speeds 0.05 rad/s, leg joints 0.002 rad,
+    /// accelerometer 0.05 m/s², gyroscope 0.005 rad/s, with `seed`.
+    pub fn assumed_pepper(seed: u64) -> Self {
+        Self {
+            wheel_speed_rad_s: 0.05,
+            leg_joint_rad: 0.002,
+            accelerometer_m_s2: 0.05,
+            gyroscope_rad_s: 0.005,
+            seed,
+        }
+    }
+}
+
 impl Default for SensorNoise {
     fn default() -> Self {
         Self {

@@ -656,6 +656,7 @@ pub fn named_course(name: &str) -> Result<Course, ExpError> {
         "drive-up" => pulse([0.3, 0.0, 0.0], 2.0, 6.0, 9.0),
         "drive-side" => pulse([0.0, 0.2, 0.0], 2.0, 6.0, 9.0),
         "up-down" => forward_back(0.3, -0.3, [1.0, 4.0, 7.0], 9.0),
+        "ramp-drive" => pulse([0.3, 0.0, 0.0], 0.5, 11.5, 12.0),
         other => return Err(format!("unknown course {other:?}").into()),
     })
 }

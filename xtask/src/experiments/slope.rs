@@ -293,8 +293,30 @@ const SLOPE_COURSES: [(&str, &str); 3] = [
     ("circle-slow", "a circle at 0.2 m/s, 0.3 rad/s (one turn)"),
 ];
 
+/// The ramp of the slope changing along the path: from flat ground onto the
+/// slope over 1.5 m, starting 0.8 m ahead (`SimSettings::slope_ramps`).
+fn ramp_sim(s: f64) -> String {
+    format!("[[slope_ramps]]\nstart_x_m = 0.8\nlength_m = 1.5\npitch_change_deg = {s}\n")
+}
+
 fn course_cases(quick: bool) -> Vec<Case> {
     let mut v = Vec::new();
+    for s in course_slopes(quick) {
+        v.push(Case::new(
+            format!("ramp-{s:.0}deg"),
+            cc(
+                "ramp-drive",
+                "",
+                &ramp_sim(s),
+                5,
+                &[(
+                    "what",
+                    "0.3 m/s from flat ground onto the slope (a 1.5 m ramp)",
+                )],
+                &[("slope_deg", s)],
+            ),
+        ));
+    }
     for s in course_slopes(quick) {
         for (c, what) in SLOPE_COURSES {
             v.push(Case::new(
@@ -313,17 +335,42 @@ fn course_cases(quick: bool) -> Vec<Case> {
     v
 }
 
+/// The true slope under the base, the designed estimate (the true slope
+/// through a first-order low-pass of `tau_s`, stepped over the trace's own
+/// sample times) and the observer's estimate, degrees over time.
+#[allow(clippy::type_complexity)]
+fn ramp_series(
+    o: &Outcome,
+    sim: &SimSettings,
+    tau_s: f64,
+) -> (Vec<(f64, f64)>, Vec<(f64, f64)>, Vec<(f64, f64)>) {
+    let Some(trace) = o.trace.as_ref() else {
+        return (Vec::new(), Vec::new(), Vec::new());
+    };
+    let truth: Vec<(f64, f64)> = trace
+        .points("x_m")
+        .into_iter()
+        .map(|(t, x)| (t, sim.slope_at_deg(x).0))
+        .collect();
+    let mut lag = Vec::with_capacity(truth.len());
+    let (mut value, mut previous_t) = (0.0, 0.0);
+    for &(t, true_deg) in &truth {
+        let k = 1.0 - (-(t - previous_t).max(0.0) / tau_s).exp();
+        value += k * (true_deg - value);
+        previous_t = t;
+        lag.push((t, value));
+    }
+    (truth, lag, trace.points("slope_est_deg"))
+}
+
 fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let data = load(records)?;
     let mut md = String::from(
         "**Thesis (V.4.1):** \"modifier la direction de déplacement\", \"pente \
          variable\".\n\n**Setup:** slopes uphill ahead at the start. Turning on a slope \
          changes the slope in the robot's frame: the observer must keep the slope fixed \
-         in the world while the base turns. The plant's slope is a uniform tilt of \
-         gravity, constant in time and space, so *a slope that changes along the path in \
-         the world* cannot be simulated; the circle is the nearest the plant allows: along \
-         it the slope in the robot's own frame turns continuously from uphill through \
-         sideways to downhill and back.\n\n",
+         in the world while the base turns. Along the circle the slope in the robot's own \
+         frame turns continuously from uphill through sideways to downhill and back.\n\n",
     );
     let mut rows = Vec::new();
     let mut checks = Vec::new();
@@ -381,6 +428,90 @@ fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         ],
         &rows,
     ));
+    // The slope changing along the path: the designed estimate is the 3 s
+    // low-pass of the true slope under the base (the gyroscope carries the
+    // rotation onto the ramp).
+    md.push_str(
+        "\n**The slope changing along the path** (`[[slope_ramps]]`: gravity turned \
+         where the base is, the gyroscope reading the ground's rotation; \
+         `docs/sim.md`): the robot drives at 0.3 m/s from flat ground onto the slope \
+         over a 1.5 m ramp. \"designed lag\" is the slope estimate the observer is \
+         designed to give: the true slope under the base through the \
+         `slope_time_constant_s` low-pass.\n\n",
+    );
+    let tau_s = Config::default().observer.slope_time_constant_s;
+    let mut ramp_rows = Vec::new();
+    for s in course_slopes(ctx.quick) {
+        let id = format!("ramp-{s:.0}deg");
+        let Some((case, o)) = data.get(&id) else {
+            checks.push(Check::new(format!("{id} present"), false, "missing"));
+            continue;
+        };
+        let sim = SimSettings::from_toml_str(&case.sim)?;
+        let (truth, lag, estimate) = ramp_series(o, &sim, tau_s);
+        let end_error = estimate.last().map_or(f64::NAN, |p| (p.1 - s).abs());
+        let lag_error = estimate
+            .iter()
+            .zip(&lag)
+            .map(|(e, l)| (e.1 - l.1).abs())
+            .fold(0.0, f64::max);
+        let sm = &o.summary;
+        ramp_rows.push(vec![
+            f(s, 0),
+            f(sm.tracking_rms_m_s, 4),
+            f(sm.min_cop_margin_m, 4),
+            f(end_error, 2),
+            f(lag_error, 2),
+            sm.wheels_lifted.to_string(),
+            yn(sm.fallen),
+        ]);
+        if s <= 5.0 {
+            checks.push(Check::new(
+                format!(
+                    "ramp onto {s:.0}°: three wheels throughout, the slope estimate within \
+                     0.3° of its designed lag"
+                ),
+                sm.wheels_lifted == 0 && !sm.fallen && lag_error < 0.3,
+                format!(
+                    "off the designed lag by {} °, min CoP margin {} m",
+                    f(lag_error, 2),
+                    f(sm.min_cop_margin_m, 4)
+                ),
+            ));
+        }
+        if (s - 5.0).abs() < 1e-9 {
+            md.push_str(&plot::lines(
+                ctx,
+                &Labels {
+                    file: "slope-ramp",
+                    title: "Driving onto a 5° slope over a 1.5 m ramp",
+                    x: "time (s)",
+                    y: "slope (°)",
+                    caption: "Thesis V.4.1, \"pente variable\": the true slope under the \
+                              base, the observer's estimate, and the estimate it is \
+                              designed to give (the 3 s low-pass of the true slope).",
+                },
+                &[
+                    Series::line("true slope under the base (°)", truth),
+                    Series::line("slope estimate (°)", estimate),
+                    Series::line("designed lag (°)", lag),
+                ],
+                true,
+            )?);
+        }
+    }
+    md.push_str(&plot::table(
+        &[
+            "ramp to °",
+            "tracking RMS m/s",
+            "min CoP margin m",
+            "slope estimate error at 12 s °",
+            "max deviation from the designed lag °",
+            "wheels lifted",
+            "fallen",
+        ],
+        &ramp_rows,
+    ));
     if let Some(t) = trace_of(&data, "circle-slow-5deg") {
         md.push_str(&plot::lines(
             ctx,
@@ -423,10 +554,12 @@ fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     md.push_str(
         "**Agrees / differs:** turning and reversing on the slope are handled: the \
          slope is estimated in the world frame, so the lean stays uphill as the base \
-         turns. The thesis's variable slope (a ramp starting along the path) is not \
-         reproduced (plant limitation, above); the observer's documented behaviour for \
-         it is that driving onto a ramp faster than the freeze rate is first seen as a \
-         tilt, then learnt over the 3 s time constant (`docs/observer.md`).\n\n",
+         turns. On the thesis's variable slope (the ramp) the robot stays on three \
+         wheels and the slope estimate is the designed one: the gyroscope carries the \
+         base's rotation onto the ramp and the slope follows with the 3 s time \
+         constant, so it lags a ramp taken at walking speed (0.75° left at 12 s, 3.5 s after \
+         reaching 5°); a ramp taken faster than the freeze rate (2.9°/s) is first seen \
+         as a tilt (`docs/observer.md`).\n\n",
     );
     Ok(Section {
         markdown: md,
