@@ -196,13 +196,10 @@ pub fn quick_strategies() -> Vec<Strategy> {
     ]
 }
 
-fn strategy_directions(quick: bool, strategy: Strategy) -> Vec<f64> {
-    if !quick && strategy == Strategy::Unified {
-        // Cost (see quick_strategies): the four main directions only.
-        vec![0.0, 90.0, 180.0, 270.0]
-    } else {
-        directions(quick)
-    }
+fn strategy_directions(quick: bool, _strategy: Strategy) -> Vec<f64> {
+    // Every strategy in every direction (the full grid's unified cases take
+    // about a minute on 2 cores since the impact-row fix shortened the tilts).
+    directions(quick)
 }
 
 fn cases(quick: bool) -> Vec<Case> {
@@ -275,9 +272,9 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
          balanced MPC whatever happens, no tilt model), `supervisor` (the thesis's mode \
          machine with separate QPs, III.4), `unified` (the impact sample optimised over \
          all N tilt-recovery QPs each cycle, III.5; the controller's default). The \
-         quick grid leaves `unified` out and the full grid runs it in four directions \
-         only: its exhaustive search costs up to a few tenths of a second of wall time per \
-         tilting cycle here (the wall-time column below).\n\n",
+         quick grid leaves `unified` out (its exhaustive search is the costliest per \
+         tilting cycle, the wall-time column below); the full grid runs every strategy in \
+         the 8 directions.\n\n",
     );
     let mut checks = Vec::new();
     let dirs = directions(ctx.quick);
