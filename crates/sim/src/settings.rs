@@ -492,6 +492,7 @@ mod tests {
             settings,
             SimSettings {
                 pushes: vec![Push::default()],
+                slope_ramps: vec![SlopeRamp::default()],
                 ..SimSettings::default()
             }
         );
