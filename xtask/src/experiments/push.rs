@@ -196,12 +196,6 @@ pub fn quick_strategies() -> Vec<Strategy> {
     ]
 }
 
-fn strategy_directions(quick: bool, _strategy: Strategy) -> Vec<f64> {
-    // Every strategy in every direction (the full grid's unified cases take
-    // about a minute on 2 cores since the impact-row fix shortened the tilts).
-    directions(quick)
-}
-
 fn cases(quick: bool) -> Vec<Case> {
     let mut v = Vec::new();
     let strategies = if quick {
@@ -211,7 +205,7 @@ fn cases(quick: bool) -> Vec<Case> {
     };
     for strategy in strategies {
         for &force in &forces(quick) {
-            for &dir in &strategy_directions(quick, strategy) {
+            for &dir in &directions(quick) {
                 let mut c = PushCase::standing(strategy, dir, force);
                 if dir == 0.0 || dir == 180.0 {
                     c.trace_every = 2;
