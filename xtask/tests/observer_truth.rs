@@ -335,11 +335,13 @@ fn the_slope_is_within_0_3_degrees_after_2_s_starting_up_on_a_5_degree_slope() {
 
 // ---------------------------------------------------------------- push
 
-/// Tilt tracking bound, rad: issue 6's 0.5 deg. Measured 0.15 deg (forward
-/// push) and 0.34 deg (sideways) since the inclination filter stops the
-/// accelerometer correction while the base rotates fast; before that change the
-/// accelerometer, reading the push's own acceleration, dragged the estimate to
-/// 0.62-0.63 deg of error.
+/// Tilt tracking bound, rad: issue 6's 0.5 deg. Measured 0.487 deg (forward
+/// push) and 0.063-0.084 deg (sideways) with the accelerometer compensated by
+/// the odometry's acceleration and the lifted wheel ignored (before: 0.15 and
+/// 0.34 deg; the forward figure rose because two errors no longer cancel: the
+/// simulator's gyro does not integrate to its pose, `docs/observer.md`); the
+/// accelerometer correction also stops while the base rotates fast (before
+/// that, 0.62-0.63 deg).
 const TILT_BOUND_RAD: f64 = 0.5 * PI / 180.0;
 
 /// Push on flat ground with the controller balancing; while the robot truly

@@ -34,7 +34,7 @@ pub use error::ObserverError;
 pub use filter::FeedbackGains;
 pub use observer::Observer;
 pub use odometry::PlanarPose;
-pub use settings::ObserverSettings;
+pub use settings::{AccelerometerCompensation, ObserverSettings};
 pub use state::{
     AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset,
     SlopeEstimate, TiltEstimate,

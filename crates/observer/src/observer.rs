@@ -8,7 +8,7 @@ use crate::error::ObserverError;
 use crate::filter::{FeedbackGains, correct_position, correct_position_velocity, predict};
 use crate::inclination::{InclinationFilter, InclinationOutput, InclinationSettings};
 use crate::odometry::{PlanarPose, mean_twist, rotate};
-use crate::settings::ObserverSettings;
+use crate::settings::{AccelerometerCompensation, ObserverSettings};
 use crate::state::{
     AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset,
     SlopeEstimate, TiltEstimate,
@@ -77,6 +77,10 @@ pub struct Observer {
     pending_slope_lean: Option<[f64; 2]>,
     pose: PlanarPose,
     twist: BaseTwist,
+    /// The odometry's base velocity (world frame, m/s) of the previous frame,
+    /// if that frame's wheel speeds were accepted: the accelerometer's
+    /// compensation differentiates it.
+    last_odometry_velocity_m_s: Option<[f64; 2]>,
     base: MassAxes,
     /// `c - b` in the world frame, filtered as its own triple integrator (jerk
     /// `j_c - j_b`): the base's corrections then carry the upper body along, and
@@ -131,6 +135,7 @@ impl Observer {
             pending_slope_lean: None,
             pose: PlanarPose::default(),
             twist: BaseTwist::default(),
+            last_odometry_velocity_m_s: None,
             base: [[0.0; 3]; 2],
             body_offset: [[0.0; 3]; 2],
             upper_body_height_m: height,
@@ -298,8 +303,28 @@ impl Observer {
             gyroscope_rejected: !self.gyroscope_ok(frame),
             ..ObserverFlags::default()
         };
-        let measured_twist =
-            (!flags.wheel_speeds_rejected).then(|| self.omniwheel.twist(&frame.wheel_speeds_rad_s));
+        let measured_twist = (!flags.wheel_speeds_rejected).then(|| {
+            let mut speeds = frame.wheel_speeds_rad_s;
+            // A wheel off the ground spins at its motor's command and says
+            // nothing of the base's motion: while the last estimate has the robot
+            // tilted onto an edge, the lifted wheel's reading is replaced by the
+            // one the two wheels on the ground and the gyro's yaw rate imply.
+            if let (Some(tilt), false) = (self.last.tilt, flags.gyroscope_rejected) {
+                let m = &self.omniwheel.wheels_to_twist;
+                let lifted = tilt.lifted_wheel.min(2);
+                if m[2][lifted].abs() > 1e-12 {
+                    let others: f64 = (0..3)
+                        .filter(|&j| j != lifted)
+                        .map(|j| m[2][j] * speeds[j])
+                        .sum();
+                    let implied = (frame.imu_gyroscope_rad_s[2] - others) / m[2][lifted];
+                    if implied.is_finite() {
+                        speeds[lifted] = implied;
+                    }
+                }
+            }
+            self.omniwheel.twist(&speeds)
+        });
         let twist = measured_twist.unwrap_or(applied.base_twist);
         let posture = (!flags.leg_joints_rejected)
             .then(|| self.leg.body_offset(&frame.leg_joint_positions_rad));
@@ -339,6 +364,7 @@ impl Observer {
                     self.base[k] = [b[k], vb[k], 0.0];
                     self.body_offset[k] = [r[k], vr[k], 0.0];
                 }
+                self.last_odometry_velocity_m_s = measured_twist.is_some().then_some(vb);
                 // A slope given by `reset` also gives the attitude (three wheels
                 // on the ground); after a gap the slope learnt so far is kept and
                 // the attitude comes from the accelerometer.
@@ -371,6 +397,16 @@ impl Observer {
                         predict(&integrator, self.base[k], applied.base_jerk_m_s3[k]);
                 }
                 let (b_measured, vb_measured) = self.base_measurement(&self.pose, &twist);
+                // The base's acceleration as the wheels saw it over the interval.
+                let odometry_acceleration = match (measured_twist, self.last_odometry_velocity_m_s)
+                {
+                    (Some(_), Some(last)) => Some([
+                        (vb_measured[0] - last[0]) / dt,
+                        (vb_measured[1] - last[1]) / dt,
+                    ]),
+                    _ => None,
+                };
+                self.last_odometry_velocity_m_s = measured_twist.is_some().then_some(vb_measured);
                 for k in 0..2 {
                     self.base[k] = if measured_twist.is_some() {
                         correct_position_velocity(
@@ -423,8 +459,14 @@ impl Observer {
                 }
                 // Inclination, with the base's own acceleration removed from the
                 // accelerometer (ground-plane acceleration in the base frame).
-                let acceleration_base =
-                    rotate([self.base[0][2], self.base[1][2]], -self.pose.yaw_rad);
+                let model_acceleration = [self.base[0][2], self.base[1][2]];
+                let acceleration_world = match self.settings.accelerometer_compensation {
+                    AccelerometerCompensation::Odometry => {
+                        odometry_acceleration.unwrap_or(model_acceleration)
+                    }
+                    AccelerometerCompensation::Model => model_acceleration,
+                };
+                let acceleration_base = rotate(acceleration_world, -self.pose.yaw_rad);
                 let compensated = accelerometer.map(|f| {
                     [
                         f[0] - acceleration_base[0],

@@ -77,6 +77,16 @@ pub struct ObserverSettings {
     /// removing the base's own acceleration, differs from `g` by less than this,
     /// m/s², > 0. Default `2.0` (rejects impacts and unmodelled accelerations).
     pub accelerometer_gate_m_s2: f64,
+    /// Which estimate of the base's own acceleration is removed from the
+    /// accelerometer before it corrects the inclination. Default `"odometry"`:
+    /// the change of the odometry's base velocity over the frame interval (what
+    /// the wheels actually did, a push included); `"model"`: the filtered
+    /// two-mass estimate (the commanded jerk corrected by odometry), which lags a
+    /// push by a few tenths of a second and lets its acceleration into the
+    /// inclination (0.9° of false tilt for a 40 N sideways push that truly
+    /// tilts the robot by 0.2°; `docs/observer.md`). Without a valid odometry in
+    /// this frame and the previous one, the model's acceleration is used.
+    pub accelerometer_compensation: AccelerometerCompensation,
     /// Time constant of the low-pass that extracts the ground slope from the
     /// inclination while a tilt is physically plausible (the base rotated
     /// recently, or the model's CoP is near an edge), s, > 0. Default `3.0`.
@@ -154,6 +164,18 @@ pub struct ObserverSettings {
     pub max_gyroscope_rad_s: f64,
 }
 
+/// The base acceleration removed from the accelerometer reading
+/// ([`ObserverSettings::accelerometer_compensation`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelerometerCompensation {
+    /// The finite difference of the odometry's base velocity (the default).
+    #[default]
+    Odometry,
+    /// The filtered two-mass estimate of the base acceleration.
+    Model,
+}
+
 impl Default for ObserverSettings {
     fn default() -> Self {
         Self {
@@ -164,6 +186,7 @@ impl Default for ObserverSettings {
             dead_band_m: [0.003, 0.003],
             accelerometer_time_constant_s: 0.5,
             accelerometer_gate_m_s2: 2.0,
+            accelerometer_compensation: AccelerometerCompensation::Odometry,
             slope_time_constant_s: 3.0,
             slope_fast_time_constant_s: 0.2,
             slope_quiet_rate_rad_s: 0.0,
