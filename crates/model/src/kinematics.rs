@@ -11,7 +11,7 @@
 
 use crate::description::{JointKind, RobotDescription};
 use crate::error::ModelError;
-use crate::spatial::{Transform, Vec3, add, scale};
+use crate::spatial::{add, cross, mat_t_vec, scale, sub, Transform, Vec3};
 
 /// Largest number of movable joints on the path from the root to the ground frame.
 pub const MAX_CHAIN_JOINTS: usize = 6;
@@ -61,6 +61,20 @@ pub struct LegKinematics {
     base_com_m: Vec3,
     base_mass_kg: f64,
     upper_mass_kg: f64,
+    /// Per segment above the base: the mass of its upper-body links (kg) and
+    /// their first moment `sum m c` in the segment frame (kg m), so the
+    /// upper body's CoM costs one transform per segment, not one per link.
+    upper_segment_mass_kg: [f64; MAX_CHAIN_JOINTS + 1],
+    upper_segment_moment: [Vec3; MAX_CHAIN_JOINTS + 1],
+}
+
+/// The IK residual, its Jacobian (columns in driver order) and the upper
+/// body's CoM height at one posture.
+#[derive(Debug)]
+struct Evaluation {
+    residual: [f64; 3],
+    jacobian: [[f64; 3]; 3],
+    height_m: f64,
 }
 
 impl LegKinematics {
@@ -215,6 +229,15 @@ impl LegKinematics {
             lower_rad[k] = description.joints[leg_joint_index[k]].lower_rad;
             upper_rad[k] = description.joints[leg_joint_index[k]].upper_rad;
         }
+        let mut upper_segment_mass_kg = [0.0; MAX_CHAIN_JOINTS + 1];
+        let mut upper_segment_moment = [[0.0; 3]; MAX_CHAIN_JOINTS + 1];
+        for m in masses.iter().filter(|m| m.segment < base_first_segment) {
+            upper_segment_mass_kg[m.segment] += m.mass_kg;
+            upper_segment_moment[m.segment] = add(
+                upper_segment_moment[m.segment],
+                scale(m.com_in_segment_m, m.mass_kg),
+            );
+        }
         Ok(Self {
             chain,
             ground_fixed,
@@ -227,6 +250,8 @@ impl LegKinematics {
             base_com_m: scale(base_moment, 1.0 / base_mass),
             base_mass_kg: base_mass,
             upper_mass_kg: upper_mass,
+            upper_segment_mass_kg,
+            upper_segment_moment,
         })
     }
 
@@ -245,16 +270,27 @@ impl LegKinematics {
     /// ground frame (m).
     pub fn upper_body_com(&self, angles: &LegAngles) -> Vec3 {
         let (segments, ground) = self.frames(angles);
+        ground.apply_inverse(scale(
+            self.upper_moment(&segments, self.base_first_segment),
+            1.0 / self.upper_mass_kg,
+        ))
+    }
+
+    /// First moment `sum m p` (root frame, kg m) of the upper-body links on
+    /// the segments `0..end`.
+    fn upper_moment(&self, segments: &[Transform; MAX_CHAIN_JOINTS + 1], end: usize) -> Vec3 {
         let mut moment = [0.0; 3];
-        for m in self
-            .masses
-            .iter()
-            .filter(|m| m.segment < self.base_first_segment)
-        {
-            let p = ground.apply_inverse(segments[m.segment].apply(m.com_in_segment_m));
-            moment = add(moment, scale(p, m.mass_kg));
+        for s in 0..end.min(self.base_first_segment) {
+            let t = &segments[s];
+            moment = add(
+                moment,
+                add(
+                    t.apply_direction(self.upper_segment_moment[s]),
+                    scale(t.translation, self.upper_segment_mass_kg[s]),
+                ),
+            );
         }
-        scale(moment, 1.0 / self.upper_mass_kg)
+        moment
     }
 
     /// Centre of mass of each mass group in the ground frame, written to `out`
@@ -324,14 +360,67 @@ impl LegKinematics {
         &self.joint_names
     }
 
-    fn residual(&self, angles: &LegAngles, target: [f64; 2], lean_target: f64) -> [f64; 3] {
-        let (offset, _) = self.body_offset(angles);
-        let lean = self.torso_lean(angles);
-        [
-            offset[0] - target[0],
-            offset[1] - target[1],
-            lean[0] - lean_target,
-        ]
+    /// The IK residual `(offset - target, lean_x - lean_target)` at `angles`,
+    /// its exact Jacobian and the upper body's CoM height, from one pass
+    /// over the chain (the same frames as [`frames`](Self::frames)).
+    ///
+    /// Rotating chain joint `i` (axis `w_i` through `o_i`, root frame) by
+    /// `dq` turns everything downstream of it, the ground frame included,
+    /// by `w_i dq` about `o_i`; seen from the ground frame the links upstream
+    /// of it (segments `<= i`) turn by `-w_i dq`:
+    /// `dp/dq_i = -R_G^T (w_i x (p - o_i))` for those links and 0 for the
+    /// others, and the torso's up axis `R_G^T e_z` moves by `-R_G^T (w_i x e_z)`.
+    fn evaluate(&self, angles: &LegAngles, target: [f64; 2], lean_target: f64) -> Evaluation {
+        let mut segments = [Transform::IDENTITY; MAX_CHAIN_JOINTS + 1];
+        let mut axes = [[0.0; 3]; MAX_CHAIN_JOINTS];
+        let mut origins = [[0.0; 3]; MAX_CHAIN_JOINTS];
+        for (i, joint) in self.chain.iter().enumerate() {
+            let before = segments[i].compose(&joint.fixed_before);
+            axes[i] = before.apply_direction(joint.axis);
+            origins[i] = before.translation;
+            let motion = Transform::rotation_about(joint.axis, angles[joint.leg_index]);
+            segments[i + 1] = before.compose(&motion);
+        }
+        let ground = segments[self.chain.len()].compose(&self.ground_fixed);
+        let r = &ground.rotation;
+        let inverse_mass = 1.0 / self.upper_mass_kg;
+        let com = ground.apply_inverse(scale(
+            self.upper_moment(&segments, self.base_first_segment),
+            inverse_mass,
+        ));
+        let residual = [
+            com[0] - self.base_com_m[0] - target[0],
+            com[1] - self.base_com_m[1] - target[1],
+            r[2][0] - lean_target,
+        ];
+        let mut jacobian = [[0.0; 3]; 3];
+        let mut moment = [0.0; 3];
+        let mut mass = 0.0;
+        for (i, joint) in self.chain.iter().enumerate() {
+            if i < self.base_first_segment {
+                let t = &segments[i];
+                moment = add(
+                    moment,
+                    add(
+                        t.apply_direction(self.upper_segment_moment[i]),
+                        scale(t.translation, self.upper_segment_mass_kg[i]),
+                    ),
+                );
+                mass += self.upper_segment_mass_kg[i];
+            }
+            let w = axes[i];
+            let d = mat_t_vec(r, cross(w, sub(moment, scale(origins[i], mass))));
+            let k = joint.leg_index;
+            jacobian[0][k] -= d[0] * inverse_mass;
+            jacobian[1][k] -= d[1] * inverse_mass;
+            // -(R^T (w x e_z))_x with w x e_z = (w_y, -w_x, 0)
+            jacobian[2][k] -= r[0][0] * w[1] - r[1][0] * w[0];
+        }
+        Evaluation {
+            residual,
+            jacobian,
+            height_m: com[2],
+        }
     }
 
     /// Inverse kinematics: the joint angles that put the upper body's CoM at the
@@ -342,9 +431,9 @@ impl LegKinematics {
     /// and stationary at the upright posture, so a height equation is singular
     /// there) gives a unique, well-conditioned solution; the CoM height then
     /// changes only to second order (see `docs/model.md`). Newton's method with
-    /// a finite-difference Jacobian, started from `initial` (the previous
-    /// solution in a control loop), projected onto the joint limits.
-    /// Allocation-free.
+    /// the exact Jacobian (one pass over the chain per iterate), started from
+    /// `initial` (the previous solution in a control loop), projected onto the
+    /// joint limits. Allocation-free (except for the error text on failure).
     pub fn inverse(
         &self,
         target_offset_m: [f64; 2],
@@ -375,36 +464,22 @@ impl LegKinematics {
         const TOLERANCE: f64 = 1e-13;
         const MAX_ITERATIONS: usize = 60;
         let norm = |r: &[f64; 3]| (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-        let mut r = self.residual(&q, target_offset_m, lean_target);
+        let mut e = self.evaluate(&q, target_offset_m, lean_target);
         let out_of_reach = |reason: String| ModelError::OutOfReach {
             target_x_m: target_offset_m[0],
             target_y_m: target_offset_m[1],
             reason,
         };
         for iteration in 0..MAX_ITERATIONS {
+            let r = e.residual;
             if norm(&r) < TOLERANCE {
-                let (_, height) = self.body_offset(&q);
                 return Ok(LegSolution {
                     angles_rad: q,
-                    upper_body_height_m: height,
+                    upper_body_height_m: e.height_m,
                     iterations: iteration,
                 });
             }
-            // Central-difference Jacobian, columns = joints.
-            let mut jac = [[0.0; 3]; 3];
-            const H: f64 = 1e-6;
-            for k in 0..3 {
-                let mut qp = q;
-                let mut qm = q;
-                qp[k] += H;
-                qm[k] -= H;
-                let rp = self.residual(&qp, target_offset_m, lean_target);
-                let rm = self.residual(&qm, target_offset_m, lean_target);
-                for i in 0..3 {
-                    jac[i][k] = (rp[i] - rm[i]) / (2.0 * H);
-                }
-            }
-            let step = solve3(jac, [-r[0], -r[1], -r[2]]).ok_or_else(|| {
+            let step = solve3(e.jacobian, [-r[0], -r[1], -r[2]]).ok_or_else(|| {
                 out_of_reach("the leg Jacobian is singular at this posture".to_string())
             })?;
             // Backtracking on the residual norm, with projection onto the limits.
@@ -418,10 +493,10 @@ impl LegKinematics {
                     q[2] + alpha * step[2],
                 ];
                 clamp(&mut trial);
-                let rt = self.residual(&trial, target_offset_m, lean_target);
-                if norm(&rt) < current {
+                let et = self.evaluate(&trial, target_offset_m, lean_target);
+                if norm(&et.residual) < current {
                     q = trial;
-                    r = rt;
+                    e = et;
                     accepted = true;
                     break;
                 }
@@ -446,7 +521,7 @@ impl LegKinematics {
         }
         Err(out_of_reach(format!(
             "Newton did not converge in {MAX_ITERATIONS} iterations, residual {:.3e}",
-            norm(&r)
+            norm(&e.residual)
         )))
     }
 }
@@ -488,6 +563,44 @@ mod tests {
     use super::*;
 
     #[test]
+    fn exact_jacobian_matches_central_differences() {
+        let model = crate::RobotModel::pepper().expect("model");
+        let leg = &model.leg;
+        let target = [0.01, -0.02];
+        let lean_target = 0.05;
+        for q in [[0.0; 3], [0.2, -0.3, 0.1], [-0.4, 0.5, -0.2]] {
+            let e = leg.evaluate(&q, target, lean_target);
+            let (offset, height) = leg.body_offset(&q);
+            let lean = leg.torso_lean(&q);
+            let expected = [
+                offset[0] - target[0],
+                offset[1] - target[1],
+                lean[0] - lean_target,
+            ];
+            for i in 0..3 {
+                assert!((e.residual[i] - expected[i]).abs() < 1e-15, "{e:?}");
+            }
+            assert!((e.height_m - height).abs() < 1e-15);
+            const H: f64 = 1e-6;
+            for k in 0..3 {
+                let (mut qp, mut qm) = (q, q);
+                qp[k] += H;
+                qm[k] -= H;
+                let rp = leg.evaluate(&qp, target, lean_target).residual;
+                let rm = leg.evaluate(&qm, target, lean_target).residual;
+                for i in 0..3 {
+                    let fd = (rp[i] - rm[i]) / (2.0 * H);
+                    assert!(
+                        (e.jacobian[i][k] - fd).abs() < 1e-8,
+                        "q {q:?}, d r{i} / d q{k}: {} vs {fd}",
+                        e.jacobian[i][k]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn solve3_matches_known_solution() {
         let a = [[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]];
         let x = [1.0, -2.0, 0.5];
@@ -500,12 +613,10 @@ mod tests {
         for k in 0..3 {
             assert!((s[k] - x[k]).abs() < 1e-14);
         }
-        assert!(
-            solve3(
-                [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]],
-                [1.0, 2.0, 3.0]
-            )
-            .is_none()
-        );
+        assert!(solve3(
+            [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]],
+            [1.0, 2.0, 3.0]
+        )
+        .is_none());
     }
 }
