@@ -130,16 +130,23 @@ impl DenseQp {
     /// bounds, `lower`, `upper` (lengths assumed checked). Allocates only when
     /// it returns an error.
     pub fn check_vectors(&self, solver: &'static str) -> Result<(), QpError> {
-        let bad = |detail: String| QpError::InvalidData { solver, detail };
-        if let Some(j) = self.gradient.iter().position(|v| !v.is_finite()) {
-            return Err(bad(format!("gradient[{j}] is not finite")));
-        }
-        for (name, v) in [
+        // Branch-free scans first (they vectorize); the index only on failure.
+        let all_finite = |v: &[f64]| v.iter().fold(true, |ok, x| ok & x.is_finite());
+        let no_nan = |v: &[f64]| v.iter().fold(true, |ok, x| ok & !x.is_nan());
+        let vectors = [
             ("bounds_lower", &self.bounds_lower),
             ("bounds_upper", &self.bounds_upper),
             ("lower", &self.lower),
             ("upper", &self.upper),
-        ] {
+        ];
+        if all_finite(&self.gradient) && vectors.iter().all(|(_, v)| no_nan(v)) {
+            return Ok(());
+        }
+        let bad = |detail: String| QpError::InvalidData { solver, detail };
+        if let Some(j) = self.gradient.iter().position(|v| !v.is_finite()) {
+            return Err(bad(format!("gradient[{j}] is not finite")));
+        }
+        for (name, v) in vectors {
             if let Some(j) = v.iter().position(|v| v.is_nan()) {
                 return Err(bad(format!("{name}[{j}] is NaN")));
             }

@@ -100,7 +100,18 @@ pub struct MpcProblem {
     masses: usize,
     jerk: JerkPrediction,
     control_step: JerkIntegrator,
+    /// One sampling period of the triple integrator (decodes the plan by recurrence).
+    sample_step: JerkIntegrator,
     cop: CopPrediction,
+    /// First columns of the Toeplitz `U_p`, `U_v`, `U_a` (`U[(k, t)] = markov[k - t]`).
+    markov: [Vec<f64>; 3],
+    /// First columns of the CoP's `forced[j]`, per mass.
+    cop_markov: Vec<Vec<f64>>,
+    /// Per mass, the CoP map's position and acceleration weights.
+    cop_position: Vec<f64>,
+    cop_acceleration: Vec<f64>,
+    /// This cycle's slope offset of the CoP (horizon frame), m.
+    cop_offset_m: [f64; 2],
     tilt: Option<TiltPart>,
     // model data (base yaw frame, relative to the base mass)
     mass_kg: Vec<f64>,
@@ -124,10 +135,9 @@ pub struct MpcProblem {
     objectives: Vec<Objective>,
     objective_weights: Vec<f64>,
     objective_rows: Mat<f64>,
-    /// Per jerk variable, the range of objective rows that can be nonzero in
-    /// its column (first to last nonzero; rows of sample `k` only touch the
-    /// jerks `0..=k`), so `update_gradient` skips the structural zeros.
-    objective_column_range: Vec<(usize, usize)>,
+    /// The tilt objective rows (their gradient is taken from `objective_rows`;
+    /// the others' by the adjoint recurrence of the triple integrator).
+    tilt_objectives: Vec<usize>,
     rows: Vec<Row>,
     qp: DenseQp,
     // yaw plan in use (built into C): rate and yaw change at samples 1..=N
@@ -151,9 +161,27 @@ pub struct MpcProblem {
     cop_free: Vec<f64>,
     gravity_h: [f64; 3],
     lean_m: [f64; 2],
+    /// Weighted residual `w_r (free_r - target_r)` per objective row.
     residual: Vec<f64>,
+    /// Residual `free_r - target_r` per objective row.
+    raw_residual: Vec<f64>,
+    /// Per mass, axis and sample: the weighted residuals on its
+    /// (position, velocity, acceleration) (the adjoint's inputs).
+    adjoint: Vec<[f64; 3]>,
+    /// This cycle's velocity and position targets of the base mass per sample
+    /// (horizon frame).
+    target_velocity: Vec<[f64; 2]>,
+    target_position: Vec<[f64; 2]>,
     scratch: Vec<f64>,
     reference: Reference,
+}
+
+/// `row[t] += scale * markov[k - t]` for `t = 0..=k` (row `k` of a lower
+/// triangular Toeplitz matrix with first column `markov`).
+fn add_toeplitz(row: &mut [f64], markov: &[f64], k: usize, scale: f64) {
+    for (v, &u) in row[..=k].iter_mut().zip(markov[..=k].iter().rev()) {
+        *v += scale * u;
+    }
 }
 
 fn rotate(c: f64, s: f64, v: [f64; 2]) -> [f64; 2] {
@@ -344,6 +372,11 @@ impl MpcProblem {
         }
         let m = rows.len();
         let base = model.base_mass_position_m();
+        let cop_markov = cop
+            .forced
+            .iter()
+            .map(|u| (0..steps).map(|m| u[(m, 0)]).collect())
+            .collect();
         let mut problem = Self {
             kind,
             steps,
@@ -352,7 +385,14 @@ impl MpcProblem {
             control_period_s: config.horizon.control_period_s,
             masses,
             control_step: JerkIntegrator::new(config.horizon.control_period_s),
+            sample_step: JerkIntegrator::new(period_s),
             cop,
+            markov: [&jerk.position, &jerk.velocity, &jerk.acceleration]
+                .map(|c| (0..steps).map(|m| c.forced[0][(m, 0)]).collect()),
+            cop_markov,
+            cop_position: coefficients.position.clone(),
+            cop_acceleration: coefficients.acceleration.clone(),
+            cop_offset_m: [0.0; 2],
             tilt,
             mass_kg: model.reduced.masses.iter().map(|p| p.mass_kg).collect(),
             total_mass_kg: model.reduced.total_mass_kg(),
@@ -371,8 +411,17 @@ impl MpcProblem {
             jerk_variables,
             slacks,
             objective_rows: Mat::zeros(objectives.len(), n),
-            objective_column_range: vec![(0, 0); jerk_variables],
+            tilt_objectives: objectives
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| matches!(o, Objective::TiltAngle(_) | Objective::TiltRate(_)))
+                .map(|(r, _)| r)
+                .collect(),
             residual: vec![0.0; objectives.len()],
+            raw_residual: vec![0.0; objectives.len()],
+            adjoint: vec![[0.0; 3]; jerk_variables],
+            target_velocity: vec![[0.0; 2]; steps],
+            target_position: vec![[0.0; 2]; steps],
             objectives,
             objective_weights,
             rows,
@@ -465,18 +514,22 @@ impl MpcProblem {
         k: usize,
         scale: f64,
     ) {
-        let u = &self.condensed(q).forced[0];
-        for t in 0..=k {
-            row[self.var(mass, axis, t)] += scale * u[(k, t)];
-        }
+        let markov = match q {
+            Quantity::Position => &self.markov[0],
+            Quantity::Velocity => &self.markov[1],
+            Quantity::Acceleration => &self.markov[2],
+        };
+        add_toeplitz(&mut row[self.var(mass, axis, 0)..], markov, k, scale);
     }
 
     fn add_cop(&self, row: &mut [f64], axis: usize, k: usize, scale: f64) {
         for j in 0..self.masses {
-            let u = &self.cop.forced[j];
-            for t in 0..=k {
-                row[self.var(j, axis, t)] += scale * u[(k, t)];
-            }
+            add_toeplitz(
+                &mut row[self.var(j, axis, 0)..],
+                &self.cop_markov[j],
+                k,
+                scale,
+            );
         }
     }
 
@@ -552,16 +605,6 @@ impl MpcProblem {
         for i in 0..self.jerk_variables {
             h[(i, i)] += self.weights.jerk;
         }
-        for i in 0..self.jerk_variables {
-            let column = self.objective_rows.col(i);
-            let rows = self.objectives.len();
-            let first = (0..rows).find(|&r| column[r] != 0.0).unwrap_or(rows);
-            let last = (first..rows)
-                .rev()
-                .find(|&r| column[r] != 0.0)
-                .map_or(first, |r| r + 1);
-            self.objective_column_range[i] = (first, last);
-        }
         for i in self.jerk_variables..n {
             h[(i, i)] += self.weights.slack;
             self.qp.gradient[i] = self.weights.slack_linear;
@@ -590,9 +633,10 @@ impl MpcProblem {
         }
     }
 
-    /// Writes the coefficient row of constraint `r` (yaw plan in use) into `row`.
-    fn constraint_row(&self, r: Row, row: &mut [f64]) {
-        row.iter_mut().for_each(|v| *v = 0.0);
+    /// Adds the coefficient row of constraint `r` (yaw plan in use) to `row`
+    /// (zero on entry). Its nonzeros are among the jerks of samples
+    /// `0..=k` of every mass and axis and one slack: returns `k` and that slack.
+    fn constraint_row(&self, r: Row, row: &mut [f64]) -> (usize, Option<usize>) {
         let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
         match r {
             Row::Cop(e, k) => {
@@ -602,6 +646,7 @@ impl MpcProblem {
                     self.add_mass(row, Quantity::Position, 0, a, k, -n[a]);
                 }
                 row[self.slacks.support + k] = -1.0;
+                (k, Some(self.slacks.support + k))
             }
             Row::Velocity(i, k) | Row::Acceleration(i, k) => {
                 let n = rot(k, self.polygon_normals[i]);
@@ -613,6 +658,7 @@ impl MpcProblem {
                     self.add_mass(row, q, 0, a, k, n[a]);
                 }
                 row[slack] = -1.0;
+                (k, Some(slack))
             }
             Row::Wheel(w, sign, k) => {
                 let s = if sign == 0 { 1.0 } else { -1.0 };
@@ -621,6 +667,7 @@ impl MpcProblem {
                     self.add_mass(row, Quantity::Velocity, 0, a, k, s * n[a]);
                 }
                 row[self.slacks.wheel] = -1.0;
+                (k, Some(self.slacks.wheel))
             }
             Row::Body(j, axis, sign, k) => {
                 let s = if sign == 0 { 1.0 } else { -1.0 };
@@ -632,27 +679,41 @@ impl MpcProblem {
                     self.add_mass(row, Quantity::Position, 0, a, k, -s * n[a]);
                 }
                 row[self.slacks.body] = -1.0;
+                (k, Some(self.slacks.body))
             }
             Row::TiltNonNegative(k) => {
                 self.add_tilt(row, false, k, -1.0);
                 row[self.slacks.support + k] = -1.0;
+                (k, Some(self.slacks.support + k))
             }
             Row::TiltTerminal => {
                 self.add_tilt(row, false, self.impact, 1.0);
                 if let Some(t) = self.slacks.terminal {
                     row[t] = -1.0;
                 }
+                (self.impact, self.slacks.terminal)
             }
         }
     }
 
     /// (Re)builds `C` in place for the yaw plan in use. Allocates nothing.
+    /// Writes only the entries that can be nonzero (jerks of samples `0..=k`
+    /// and the row's slack): the others are zero since construction.
     fn build_constraints(&mut self) {
         let mut row = std::mem::take(&mut self.scratch);
+        row.iter_mut().for_each(|v| *v = 0.0);
         for r in 0..self.rows.len() {
-            self.constraint_row(self.rows[r], &mut row);
-            for (i, &v) in row.iter().enumerate() {
-                self.qp.constraints[(r, i)] = v;
+            let (k, slack) = self.constraint_row(self.rows[r], &mut row);
+            for block in 0..2 * self.masses {
+                let start = block * self.steps;
+                for (i, v) in row[start..=start + k].iter_mut().enumerate() {
+                    self.qp.constraints[(r, start + i)] = *v;
+                    *v = 0.0;
+                }
+            }
+            if let Some(i) = slack {
+                self.qp.constraints[(r, i)] = row[i];
+                row[i] = 0.0;
             }
             self.qp.lower[r] = f64::NEG_INFINITY;
         }
@@ -828,6 +889,7 @@ impl MpcProblem {
                 self.cop_states[j] = self.x0[2 * j + axis];
             }
             let offset = self.sum_mass_height * self.gravity_h[axis] / (self.total_mass_kg * gz);
+            self.cop_offset_m[axis] = offset;
             self.cop.apply_free(
                 &self.cop_states,
                 offset,
@@ -881,27 +943,10 @@ impl MpcProblem {
         let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
         match o {
             Objective::BaseVelocity(a, k) => {
-                let target = match self.kind {
-                    ProblemKind::Balanced => self.reference_velocity(k)[a],
-                    _ => 0.0,
-                };
-                self.free_of(Quantity::Velocity, 0, a, k) - target
+                self.free_of(Quantity::Velocity, 0, a, k) - self.target_velocity[k][a]
             }
             Objective::BasePosition(a, k) => {
-                let target = match self.reference.position_m {
-                    Some(p) => {
-                        let (s0, c0) = self.yaw0_rad.sin_cos();
-                        rotate(c0, -s0, [p[0] - self.origin_m[0], p[1] - self.origin_m[1]])[a]
-                    }
-                    None => {
-                        let mut x = 0.0;
-                        for i in 0..=k {
-                            x += self.reference_velocity(i)[a] * self.period_s;
-                        }
-                        x
-                    }
-                };
-                self.free_of(Quantity::Position, 0, a, k) - target
+                self.free_of(Quantity::Position, 0, a, k) - self.target_position[k][a]
             }
             Objective::CopCentering(a, k) => {
                 self.cop_free[a * self.steps + k]
@@ -931,19 +976,88 @@ impl MpcProblem {
         )
     }
 
-    fn update_gradient(&mut self) {
-        for r in 0..self.objectives.len() {
-            self.residual[r] =
-                self.objective_weights[r] * self.objective_residual(self.objectives[r]);
-        }
-        for i in 0..self.jerk_variables {
-            let (first, last) = self.objective_column_range[i];
-            let column = self.objective_rows.col(i);
-            let mut g = 0.0;
-            for r in first..last {
-                g += column[r] * self.residual[r];
+    /// This cycle's targets of the base mass (horizon frame): the reference
+    /// velocity per sample (balanced problem; zero otherwise) and the position
+    /// target, or the reference velocity's running integral.
+    fn update_targets(&mut self) {
+        let position = self.reference.position_m.map(|p| {
+            let (s0, c0) = self.yaw0_rad.sin_cos();
+            rotate(c0, -s0, [p[0] - self.origin_m[0], p[1] - self.origin_m[1]])
+        });
+        let mut x = [0.0; 2];
+        for k in 0..self.steps {
+            let v = self.reference_velocity(k);
+            self.target_velocity[k] = match self.kind {
+                ProblemKind::Balanced => v,
+                _ => [0.0; 2],
+            };
+            for a in 0..2 {
+                x[a] += v[a] * self.period_s;
             }
-            self.qp.gradient[i] = g;
+            self.target_position[k] = position.unwrap_or(x);
+        }
+    }
+
+    /// `g = A' W (free - target)` over the objective rows: the rows on the
+    /// masses' positions, velocities and accelerations (every row but the
+    /// tilt's) through the adjoint of the triple integrator, backwards over
+    /// the samples (`O(N)` per mass and axis; `A` is lower triangular
+    /// Toeplitz with entries `c' A^(k-t) B`), the tilt rows from their stored
+    /// coefficients.
+    fn update_gradient(&mut self) {
+        self.update_targets();
+        self.adjoint.iter_mut().for_each(|e| *e = [0.0; 3]);
+        let steps = self.steps;
+        let block = |j: usize, a: usize, k: usize| (2 * j + a) * steps + k;
+        for r in 0..self.objectives.len() {
+            let o = self.objectives[r];
+            let raw = self.objective_residual(o);
+            let w = self.objective_weights[r] * raw;
+            self.raw_residual[r] = raw;
+            self.residual[r] = w;
+            match o {
+                Objective::BaseVelocity(a, k) => self.adjoint[block(0, a, k)][1] += w,
+                Objective::BasePosition(a, k) => self.adjoint[block(0, a, k)][0] += w,
+                Objective::CopCentering(a, k) => {
+                    for j in 0..self.masses {
+                        let e = &mut self.adjoint[block(j, a, k)];
+                        e[0] += self.cop_position[j] * w;
+                        e[2] += self.cop_acceleration[j] * w;
+                    }
+                    self.adjoint[block(0, a, k)][0] -= w;
+                }
+                Objective::Posture(j, a, k) => {
+                    self.adjoint[block(j, a, k)][0] += w;
+                    self.adjoint[block(0, a, k)][0] -= w;
+                }
+                Objective::TiltAngle(_) | Objective::TiltRate(_) => {}
+            }
+        }
+        let (ta, tb) = (self.sample_step.a, self.sample_step.b);
+        let jerks = &mut self.qp.gradient[..self.jerk_variables];
+        for (g, e) in jerks
+            .chunks_exact_mut(steps)
+            .zip(self.adjoint.chunks_exact(steps))
+        {
+            // mu_t = e_t + A' mu_(t+1), g_t = B . mu_t
+            let mut mu = [0.0; 3];
+            for (gt, et) in g.iter_mut().zip(e).rev() {
+                mu = [
+                    et[0] + ta[0][0] * mu[0],
+                    et[1] + ta[0][1] * mu[0] + ta[1][1] * mu[1],
+                    et[2] + ta[0][2] * mu[0] + ta[1][2] * mu[1] + ta[2][2] * mu[2],
+                ];
+                *gt = tb[0] * mu[0] + tb[1] * mu[1] + tb[2] * mu[2];
+            }
+        }
+        for &r in &self.tilt_objectives {
+            let w = self.residual[r];
+            for (i, g) in self.qp.gradient[..self.jerk_variables]
+                .iter_mut()
+                .enumerate()
+            {
+                *g += self.objective_rows[(r, i)] * w;
+            }
         }
     }
 
@@ -1064,45 +1178,35 @@ impl MpcProblem {
         let (s0, c0) = self.yaw0_rad.sin_cos();
         let to_ground = |v: [f64; 2]| rotate(c0, s0, v);
         let origin = self.origin_m;
-        let quantity = |q: Quantity, j: usize, a: usize, k: usize| {
-            let u = &self.condensed(q).forced[0];
-            let mut v = self.free_of(q, j, a, k);
-            for t in 0..=k {
-                v += u[(k, t)] * solution[self.var(j, a, t)];
-            }
-            v
-        };
         plan.kind = self.kind;
+        // The masses by recurrence of the triple integrator over the sampling
+        // period (the same prediction as the condensed matrices, O(N) per
+        // coordinate); the CoP (horizon frame) accumulated in `cop_m`.
         for (k, sample) in plan.samples.iter_mut().enumerate() {
             sample.time_s = (k + 1) as f64 * self.period_s;
-            for j in 0..self.masses {
-                let p = to_ground([
-                    quantity(Quantity::Position, j, 0, k),
-                    quantity(Quantity::Position, j, 1, k),
-                ]);
+            sample.cop_m = self.cop_offset_m;
+        }
+        for j in 0..self.masses {
+            let (weight_p, weight_a) = (self.cop_position[j], self.cop_acceleration[j]);
+            let mut x = self.x0[2 * j];
+            let mut y = self.x0[2 * j + 1];
+            let jerks_x = &solution[self.var(j, 0, 0)..][..self.steps];
+            let jerks_y = &solution[self.var(j, 1, 0)..][..self.steps];
+            for ((sample, &jx), &jy) in plan.samples.iter_mut().zip(jerks_x).zip(jerks_y) {
+                x = self.sample_step.step(x, jx);
+                y = self.sample_step.step(y, jy);
+                let p = to_ground([x[0], y[0]]);
                 sample.masses[j] = MassState {
                     position_m: [origin[0] + p[0], origin[1] + p[1]],
-                    velocity_m_s: to_ground([
-                        quantity(Quantity::Velocity, j, 0, k),
-                        quantity(Quantity::Velocity, j, 1, k),
-                    ]),
-                    acceleration_m_s2: to_ground([
-                        quantity(Quantity::Acceleration, j, 0, k),
-                        quantity(Quantity::Acceleration, j, 1, k),
-                    ]),
+                    velocity_m_s: to_ground([x[1], y[1]]),
+                    acceleration_m_s2: to_ground([x[2], y[2]]),
                 };
+                sample.cop_m[0] += weight_p * x[0] + weight_a * x[2];
+                sample.cop_m[1] += weight_p * y[0] + weight_a * y[2];
             }
-            let mut d = [0.0; 2];
-            for (a, da) in d.iter_mut().enumerate() {
-                let mut v = self.cop_free[a * self.steps + k];
-                for j in 0..self.masses {
-                    for t in 0..=k {
-                        v += self.cop.forced[j][(k, t)] * solution[self.var(j, a, t)];
-                    }
-                }
-                *da = v;
-            }
-            let d = to_ground(d);
+        }
+        for (k, sample) in plan.samples.iter_mut().enumerate() {
+            let d = to_ground(sample.cop_m);
             sample.cop_m = [origin[0] + d[0], origin[1] + d[1]];
             sample.yaw_rad = self.yaw0_rad + self.plan_yaw[k];
             sample.yaw_rate_rad_s = self.plan_rate[k];
@@ -1219,10 +1323,10 @@ impl MpcProblem {
     /// objectives, between problems whose objective rows differ (tilt
     /// recoveries with different impact samples: MATH.md section 8).
     pub fn objective_constant(&self) -> f64 {
-        self.objectives
+        self.raw_residual
             .iter()
             .zip(&self.objective_weights)
-            .map(|(&o, &w)| 0.5 * w * self.objective_residual(o).powi(2))
+            .map(|(&r, &w)| 0.5 * w * r.powi(2))
             .sum()
     }
 }
