@@ -13,8 +13,8 @@ use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, QpSolver};
 use serde::Serialize;
 use xtask::qp_bench::{
-    ACTIVE_SET_MAX_ITERATIONS, Agreement, BenchError, QpSequence, SequenceRun, bench_active_set,
-    compare,
+    bench_active_set, compare, Agreement, BenchError, QpSequence, SequenceRun,
+    ACTIVE_SET_MAX_ITERATIONS,
 };
 
 use crate::TaskError;
@@ -237,6 +237,9 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
         print_table_header(&mut out, args.repeat)?;
         out.flush()?;
     }
+    if args.no_clarabel {
+        eprintln!("# clarabel not run (--no-clarabel): agreement columns are NaN");
+    }
     let total = scenarios.len() * horizons.len();
     let mut done = 0usize;
     for &scenario in &scenarios {
@@ -284,26 +287,25 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
                 }
                 runs.push(run);
             }
-            let compared = match runs.as_slice() {
-                [a, b] => compare(&sequence, a, b),
-                _ => Err(BenchError::Argument(
-                    "clarabel not run (--no-clarabel)".into(),
-                )),
+            let no_agreement = Agreement {
+                compared: 0,
+                max_rel_objective_diff: f64::NAN,
+                objective_cycle: 0,
+                max_solution_diff: f64::NAN,
+                solution_cycle: 0,
+                solution_variable: 0,
             };
-            let agreement = match compared {
-                Ok(a) => a,
-                Err(e) => {
-                    // no cycle solved by both: report the timings, no diffs
-                    eprintln!("warning: {e}");
-                    Agreement {
-                        compared: 0,
-                        max_rel_objective_diff: f64::NAN,
-                        objective_cycle: 0,
-                        max_solution_diff: f64::NAN,
-                        solution_cycle: 0,
-                        solution_variable: 0,
+            let agreement = match runs.as_slice() {
+                [a, b] => match compare(&sequence, a, b) {
+                    Ok(a) => a,
+                    Err(e) => {
+                        // no cycle solved by both: report the timings, no diffs
+                        eprintln!("warning: {e}");
+                        no_agreement
                     }
-                }
+                },
+                // --no-clarabel: noted once before the first scenario
+                _ => no_agreement,
             };
             for run in &runs {
                 let r = row(&sequence, run, &agreement, args.clarabel_tolerance);
@@ -331,12 +333,10 @@ mod tests {
             parse_scenarios("tilt, ramp,tilt").unwrap(),
             vec![Scenario::Tilt, Scenario::Ramp]
         );
-        assert!(
-            parse_scenarios("ramp,walk")
-                .unwrap_err()
-                .to_string()
-                .contains("walk")
-        );
+        assert!(parse_scenarios("ramp,walk")
+            .unwrap_err()
+            .to_string()
+            .contains("walk"));
         assert!(parse_scenarios(",").is_err());
         assert_eq!(parse_horizons("16,20,30").unwrap(), vec![16, 20, 30]);
         assert!(parse_horizons("16,0").is_err());

@@ -73,12 +73,12 @@
 
 mod kernels;
 
-use faer::Side;
 use faer::linalg::solvers::Llt;
+use faer::Side;
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
-use kernels::{Givens, axpy, dot, dot4, gemv_columns, interleaved_dot4, rotate_adjacent_columns};
+use kernels::{axpy, dot, dot4, gemv_columns, interleaved_dot4, rotate_adjacent_columns, Givens};
 
 const NAME: &str = "active-set";
 
@@ -211,8 +211,12 @@ pub struct ActiveSetSolver {
     jt: Vec<f64>,
     /// `R`, column-major n x n, upper triangle of the leading q x q block.
     r: Vec<f64>,
-    /// General rows, row-major m x n.
+    /// General rows, column-major m x n (a copy of `C`, read when the runs
+    /// are packed).
     c: Vec<f64>,
+    /// Nonzero masks of the rows, `ceil(n / 64)` words per row, word-major
+    /// (see `copy_and_mask`).
+    masks: Vec<u64>,
     /// Nonzero runs of the rows: row `i` is zero outside the column ranges
     /// `segments[segment_start[i]..segment_start[i + 1]]`. The formulation's
     /// rows are sparse (a row of sample `k` touches the jerks `0..=k` of some
@@ -222,8 +226,9 @@ pub struct ActiveSetSolver {
     packed: Vec<f64>,
     /// Offsets into `segments`, length `m + 1`.
     segment_start: Vec<u32>,
-    /// The rows grouped for `C x` (see [`Block`]).
+    /// The rows grouped for `C x` (see [`Block`]), `0..n_blocks` used.
     blocks: Vec<Block>,
+    n_blocks: usize,
     /// The blocks' entries, interleaved.
     interleaved: Vec<f64>,
     /// `1 / ||a_k||` per constraint (1 for zero rows and for bounds).
@@ -315,7 +320,11 @@ impl ActiveSetSolver {
     #[inline]
     fn rhs(&self, qp: &DenseQp, k: usize, side: f64) -> f64 {
         let (l, u) = self.limits(qp, k);
-        if side > 0.0 { l } else { -u }
+        if side > 0.0 {
+            l
+        } else {
+            -u
+        }
     }
 
     /// `a_k' v`.
@@ -637,7 +646,7 @@ impl ActiveSetSolver {
 
     /// `cx = C x`, block by block (see [`Block`]).
     fn update_cx(&mut self) {
-        for b in &self.blocks {
+        for b in &self.blocks[..self.n_blocks] {
             let first = b.first as usize;
             if b.count == 1 {
                 self.cx[first] = self.general_dot(first, &self.x);
@@ -1029,58 +1038,168 @@ impl ActiveSetSolver {
     /// zeros is cheaper than another run).
     const RUN_GAP: usize = 4;
 
-    /// The nonzero runs of every row of `self.c` into `segments`.
-    fn find_segments(&mut self) {
+    /// Size the row buffers for `n`, `m` (allocates only when the sizes
+    /// change, i.e. in `prepare`).
+    fn size_row_buffers(&mut self) {
         let (n, m) = (self.n, self.m);
-        self.segments.clear();
-        self.segments.reserve(m * Self::MAX_RUNS);
-        self.segment_start.clear();
-        self.segment_start.reserve(m + 1);
-        self.segment_start.push(0);
-        for i in 0..m {
-            let row = &self.c[i * n..(i + 1) * n];
-            let first = self.segments.len();
-            let mut j = 0;
-            while j < n {
-                if row[j] == 0.0 {
-                    j += 1;
-                    continue;
-                }
-                let start = j;
-                while j < n && row[j] != 0.0 {
-                    j += 1;
-                }
-                let count = self.segments.len() - first;
-                match self.segments.last_mut() {
-                    Some(last)
-                        if count > 0
-                            && (start - (last.end as usize) < Self::RUN_GAP
-                                || count == Self::MAX_RUNS) =>
-                    {
-                        last.end = j as u32;
-                    }
-                    _ => self.segments.push(Run {
-                        start: start as u32,
-                        end: j as u32,
-                        offset: 0,
-                    }),
-                }
+        let words = n.div_ceil(64);
+        fn size<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
+            if v.len() != len {
+                v.clear();
+                v.resize(len, T::default());
             }
-            self.segment_start.push(self.segments.len() as u32);
         }
-        // pack the runs' entries (at most m n of them)
-        self.packed.clear();
-        self.packed.reserve(m * n);
-        for i in 0..m {
-            let row = &self.c[i * n..(i + 1) * n];
-            let runs = self.segment_start[i] as usize..self.segment_start[i + 1] as usize;
-            for run in &mut self.segments[runs] {
-                run.offset = self.packed.len() as u32;
-                self.packed
-                    .extend_from_slice(&row[run.start as usize..run.end as usize]);
+        size(&mut self.c, m * n);
+        size(&mut self.masks, m * words);
+        size(&mut self.segments, m * Self::MAX_RUNS);
+        size(&mut self.segment_start, m + 1);
+        size(&mut self.packed, m * n);
+        size(&mut self.blocks, m);
+        size(&mut self.interleaved, 2 * m * n);
+    }
+
+    /// Copy `C` (column-major, as faer stores it) and find its rows'
+    /// nonzero masks: bit `j % 64` of `masks[(j / 64) m + i]` is set when
+    /// `C[i, j] != 0` (NaN included). A copy per column, then one pass over
+    /// the rows per eight columns (a compare per entry, no branches, one
+    /// mask update per row and group).
+    fn copy_and_mask(&mut self, qp: &DenseQp) {
+        let (n, m) = (self.n, self.m);
+        if m == 0 {
+            return;
+        }
+        for (j, dst) in self.c.chunks_exact_mut(m).take(n).enumerate() {
+            dst.copy_from_slice(&qp.constraints.col_as_slice(j)[..m]);
+        }
+        self.masks.fill(0);
+        let mut j = 0;
+        while j < n {
+            // groups of eight start at multiples of 8: one mask word each
+            let word = j / 64;
+            let shift = j % 64;
+            let mask = &mut self.masks[word * m..(word + 1) * m];
+            let width = (n - j).min(8);
+            let group = &self.c[j * m..(j + width) * m];
+            if width == 8 {
+                let col = |t: usize| &group[t * m..(t + 1) * m];
+                let (c0, c1, c2, c3) = (col(0), col(1), col(2), col(3));
+                let (c4, c5, c6, c7) = (col(4), col(5), col(6), col(7));
+                for (i, mk) in mask.iter_mut().enumerate() {
+                    let bits = (c0[i] != 0.0) as u64
+                        | ((c1[i] != 0.0) as u64) << 1
+                        | ((c2[i] != 0.0) as u64) << 2
+                        | ((c3[i] != 0.0) as u64) << 3
+                        | ((c4[i] != 0.0) as u64) << 4
+                        | ((c5[i] != 0.0) as u64) << 5
+                        | ((c6[i] != 0.0) as u64) << 6
+                        | ((c7[i] != 0.0) as u64) << 7;
+                    *mk |= bits << shift;
+                }
+            } else {
+                for (t, column) in group.chunks_exact(m).enumerate() {
+                    let bit = 1u64 << (shift + t);
+                    for (mk, &v) in mask.iter_mut().zip(column) {
+                        *mk |= if v != 0.0 { bit } else { 0 };
+                    }
+                }
             }
+            j += width;
+        }
+    }
+
+    /// First column `>= from` whose bit in row `i`'s mask is `one` (`n` if
+    /// none).
+    #[inline]
+    fn next_bit(&self, i: usize, from: usize, one: bool) -> usize {
+        let (n, m) = (self.n, self.m);
+        let words = n.div_ceil(64);
+        let mut w = from / 64;
+        if w >= words {
+            return n;
+        }
+        let word = |w: usize| {
+            let bits = self.masks[w * m + i];
+            if one {
+                bits
+            } else {
+                !bits
+            }
+        };
+        let mut bits = word(w) & (!0u64 << (from % 64));
+        loop {
+            if bits != 0 {
+                return (w * 64 + bits.trailing_zeros() as usize).min(n);
+            }
+            w += 1;
+            if w >= words {
+                return n;
+            }
+            bits = word(w);
+        }
+    }
+
+    /// The nonzero runs of every row (from the masks) into `segments`, their
+    /// entries packed into `packed`, the row norms; then the blocks. Works on
+    /// runs, not entries, except for the gather of the nonzero entries.
+    ///
+    /// Returns `false` when an entry is not finite.
+    fn find_segments(&mut self) -> bool {
+        let (n, m) = (self.n, self.m);
+        let mut n_runs = 0usize;
+        let mut n_packed = 0usize;
+        self.segment_start[0] = 0;
+        for i in 0..m {
+            let first = n_runs;
+            let first_packed = n_packed;
+            let mut j = self.next_bit(i, 0, true);
+            while j < n {
+                let start = j;
+                let end = self.next_bit(i, start, false);
+                let count = n_runs - first;
+                if count > 0
+                    && (start - (self.segments[n_runs - 1].end as usize) < Self::RUN_GAP
+                        || count == Self::MAX_RUNS)
+                {
+                    self.segments[n_runs - 1].end = end as u32;
+                } else {
+                    self.segments[n_runs] = Run {
+                        start: start as u32,
+                        end: end as u32,
+                        offset: 0,
+                    };
+                    n_runs += 1;
+                }
+                j = self.next_bit(i, end, true);
+            }
+            self.segment_start[i + 1] = n_runs as u32;
+            // gather the runs' entries from the column-major copy
+            let mut sq = 0.0;
+            for run in &mut self.segments[first..n_runs] {
+                let (s, e) = (run.start as usize, run.end as usize);
+                run.offset = n_packed as u32;
+                let dst = &mut self.packed[n_packed..n_packed + e - s];
+                let column = &self.c[s * m..e * m];
+                let mut at = i;
+                for d in dst.iter_mut() {
+                    *d = column[at];
+                    at += m;
+                }
+                sq += dot(dst, dst);
+                n_packed += e - s;
+            }
+            if !sq.is_finite() {
+                // an infinite or NaN entry (zeros are finite: only the
+                // packed entries can be), or an overflowing square
+                let row = &self.packed[first_packed..n_packed];
+                if !row.iter().all(|v| v.is_finite()) {
+                    return false;
+                }
+            }
+            let norm = sq.sqrt();
+            self.inv_norm[n + i] = if norm > 0.0 { 1.0 / norm } else { 1.0 };
         }
         self.find_blocks();
+        true
     }
 
     /// Group consecutive rows with identical runs, four at most, and
@@ -1088,11 +1207,9 @@ impl ActiveSetSolver {
     /// `2 m n` values: a group of `c >= 2` rows stores `4 / c` times its
     /// entries).
     fn find_blocks(&mut self) {
-        let (n, m) = (self.n, self.m);
-        self.blocks.clear();
-        self.blocks.reserve(m);
-        self.interleaved.clear();
-        self.interleaved.reserve(2 * m * n);
+        let m = self.m;
+        let mut n_blocks = 0usize;
+        let mut n_inter = 0usize;
         fn runs_of(s: &ActiveSetSolver, i: usize) -> &[Run] {
             &s.segments[s.segment_start[i] as usize..s.segment_start[i + 1] as usize]
         }
@@ -1110,78 +1227,61 @@ impl ActiveSetSolver {
                 }
                 count += 1;
             }
-            let offset = self.interleaved.len() as u32;
+            let offset = n_inter as u32;
             if count > 1 {
                 let first_runs = self.segment_start[i] as usize..self.segment_start[i + 1] as usize;
-                for r in first_runs {
-                    let run = self.segments[r];
-                    for col in run.start as usize..run.end as usize {
-                        for t in 0..4 {
-                            let v = if t < count {
-                                self.c[(i + t) * n + col]
-                            } else {
-                                0.0
-                            };
-                            self.interleaved.push(v);
+                for (r, run) in first_runs.enumerate() {
+                    let len = (self.segments[run].end - self.segments[run].start) as usize;
+                    let dst = &mut self.interleaved[n_inter..n_inter + 4 * len];
+                    // lane t: row i + t's packed entries of this run
+                    for t in 0..4 {
+                        if t < count {
+                            let seg = self.segments[self.segment_start[i + t] as usize + r];
+                            let o = seg.offset as usize;
+                            for (d, &v) in
+                                dst[t..].iter_mut().step_by(4).zip(&self.packed[o..o + len])
+                            {
+                                *d = v;
+                            }
+                        } else {
+                            for d in dst[t..].iter_mut().step_by(4) {
+                                *d = 0.0;
+                            }
                         }
                     }
+                    n_inter += 4 * len;
                 }
             }
-            self.blocks.push(Block {
+            self.blocks[n_blocks] = Block {
                 first: i as u32,
                 count: count as u32,
                 offset,
-            });
+            };
+            n_blocks += 1;
             i += count;
         }
+        self.n_blocks = n_blocks;
     }
 
     /// Copy `C` and its row norms (needs `j0`, `n`, `m` set); no allocation
-    /// when the buffers already have the capacity.
+    /// when the buffers already have the right sizes.
     ///
     /// `dual_norms`: also recompute the rows' `|J' a|` used to rank violated
     /// constraints (`O(m n^2)`); `update_constraints` keeps the previous ones,
     /// which only steer the choice of the next constraint, never the answer.
     ///
-    /// Returns `false` (and loads nothing further) when `C` has a non-finite
-    /// entry.
+    /// Returns `false` (the row data is then unusable) when `C` has a
+    /// non-finite entry.
     fn load_constraints(&mut self, qp: &DenseQp, dual_norms: bool) -> bool {
         let (n, m) = (self.n, self.m);
-        // every entry is overwritten: no clearing pass
-        if self.c.len() != m * n {
-            self.c.clear();
-            self.c.resize(m * n, 0.0);
+        self.size_row_buffers();
+        if self.inv_norm.len() != n + m {
+            self.inv_norm.clear();
+            self.inv_norm.resize(n + m, 1.0);
         }
-        let mut finite = true;
-        for j in 0..n {
-            let column = qp.constraints.col(j);
-            match column.try_as_col_major() {
-                Some(column) => {
-                    for (i, &v) in column.as_slice()[..m].iter().enumerate() {
-                        finite &= v.is_finite();
-                        self.c[i * n + j] = v;
-                    }
-                }
-                None => {
-                    for i in 0..m {
-                        let v = column[i];
-                        finite &= v.is_finite();
-                        self.c[i * n + j] = v;
-                    }
-                }
-            }
-        }
-        if !finite {
+        self.copy_and_mask(qp);
+        if !self.find_segments() {
             return false;
-        }
-        self.find_segments();
-        self.inv_norm.clear();
-        self.inv_norm.resize(n + m, 1.0);
-        for i in 0..m {
-            let norm = self.general_dot(i, &self.c[i * n..(i + 1) * n]).sqrt();
-            if norm > 0.0 {
-                self.inv_norm[n + i] = 1.0 / norm;
-            }
         }
         if !dual_norms && self.inv_dual_norm.len() == n + m {
             return true;
@@ -1470,6 +1570,123 @@ mod tests {
             for i in 0..n {
                 assert!((every.solution()[i] - never.solution()[i]).abs() < 1e-10);
             }
+        }
+    }
+
+    /// The runs, packed entries, norms and blocks equal those of a plain
+    /// row scan (the previous implementation), for rows over more than one
+    /// mask word, with short gaps (merged), more than `MAX_RUNS` runs, zero
+    /// rows and groups of equal rows; a non-finite entry is refused.
+    #[test]
+    fn row_runs_match_a_plain_row_scan() {
+        let (n, m) = (150, 40);
+        let entry = |i: usize, j: usize| -> f64 {
+            let v = 0.5 + ((i * 7 + j * 13) % 11) as f64;
+            match i % 8 {
+                0 => 0.0, // zero row
+                1 => {
+                    if j % 9 == 0 {
+                        v
+                    } else {
+                        0.0
+                    }
+                } // 17 runs
+                2 => {
+                    if j % 3 == 0 {
+                        v
+                    } else {
+                        0.0
+                    }
+                } // gaps of 2
+                3 | 4 => {
+                    if (60..70).contains(&j) || j > 140 {
+                        1.0 + j as f64
+                    } else {
+                        0.0
+                    }
+                }
+                5 => {
+                    if j == 63 || j == 64 || j == 149 {
+                        v
+                    } else {
+                        0.0
+                    }
+                }
+                6 => v, // dense
+                _ => {
+                    if j <= i {
+                        v
+                    } else {
+                        0.0
+                    }
+                }
+            }
+        };
+        let mut qp = DenseQp::zeros(n, m);
+        qp.hessian = spd(n);
+        qp.constraints = Mat::from_fn(m, n, entry);
+        let mut s = ActiveSetSolver::default();
+        s.prepare(&qp).unwrap();
+        // reference: the previous row scan
+        let mut count_blocks = 0;
+        let mut i = 0;
+        while i < m {
+            let row: Vec<f64> = (0..n).map(|j| entry(i, j)).collect();
+            let mut runs: Vec<(usize, usize)> = Vec::new();
+            let mut j = 0;
+            while j < n {
+                if row[j] == 0.0 {
+                    j += 1;
+                    continue;
+                }
+                let start = j;
+                while j < n && row[j] != 0.0 {
+                    j += 1;
+                }
+                let full = runs.len() == ActiveSetSolver::MAX_RUNS;
+                match runs.last_mut() {
+                    Some(last) if start - last.1 < ActiveSetSolver::RUN_GAP || full => last.1 = j,
+                    _ => runs.push((start, j)),
+                }
+            }
+            let got = &s.segments[s.segment_start[i] as usize..s.segment_start[i + 1] as usize];
+            assert_eq!(got.len(), runs.len(), "row {i}");
+            let mut sq = 0.0;
+            for (run, &(a, b)) in got.iter().zip(&runs) {
+                assert_eq!((run.start as usize, run.end as usize), (a, b), "row {i}");
+                let o = run.offset as usize;
+                assert_eq!(&s.packed[o..o + b - a], &row[a..b], "row {i}");
+                sq += dot(&row[a..b], &row[a..b]);
+            }
+            let inv = if sq > 0.0 { 1.0 / sq.sqrt() } else { 1.0 };
+            assert_eq!(s.inv_norm[n + i], inv, "row {i}");
+            // blocks: rows 3 and 4 of every 8 share their runs
+            let b = s.blocks[count_blocks];
+            assert_eq!(b.first as usize, i);
+            let expect = if i % 8 == 3 { 2 } else { 1 };
+            assert_eq!(b.count as usize, expect, "row {i}");
+            count_blocks += 1;
+            i += expect;
+        }
+        assert_eq!(s.n_blocks, count_blocks);
+        // C x over blocks and runs equals the dense product
+        s.x = (0..n).map(|j| 0.1 * j as f64 - 3.0).collect();
+        s.update_cx();
+        for i in 0..m {
+            let dense: f64 = (0..n).map(|j| entry(i, j) * s.x[j]).sum();
+            assert!(
+                (s.cx[i] - dense).abs() <= 1e-9 * (1.0 + dense.abs()),
+                "row {i}"
+            );
+        }
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut q2 = qp.clone();
+            q2.constraints[(5, 77)] = bad;
+            assert!(matches!(
+                s.update_constraints(&q2),
+                Err(QpError::InvalidData { .. })
+            ));
+            s.prepare(&qp).unwrap();
         }
     }
 
