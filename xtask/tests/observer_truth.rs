@@ -335,13 +335,12 @@ fn the_slope_is_within_0_3_degrees_after_2_s_starting_up_on_a_5_degree_slope() {
 
 // ---------------------------------------------------------------- push
 
-/// Tilt tracking bound, rad: issue 6's 0.5 deg. Measured 0.487 deg (forward
-/// push) and 0.063-0.084 deg (sideways) with the accelerometer compensated by
-/// the odometry's acceleration and the lifted wheel ignored (before: 0.15 and
-/// 0.34 deg; the forward figure rose because two errors no longer cancel: the
-/// simulator's gyro does not integrate to its pose, `docs/observer.md`); the
-/// accelerometer correction also stops while the base rotates fast (before
-/// that, 0.62-0.63 deg).
+/// Tilt tracking bound, rad: issue 6's 0.5 deg. Measured 0.26 deg (forward
+/// push) and 0.084 deg (sideways) with the accelerometer compensated by the
+/// odometry's acceleration, the lifted wheel ignored and the simulator's gyro
+/// differentiating the pose (before: 0.15 and 0.34 deg, two errors partly
+/// cancelling forward; `docs/observer.md`); the accelerometer correction also
+/// stops while the base rotates fast (before that, 0.62-0.63 deg).
 const TILT_BOUND_RAD: f64 = 0.5 * PI / 180.0;
 
 /// Push on flat ground with the controller balancing; while the robot truly

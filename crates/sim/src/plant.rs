@@ -7,7 +7,7 @@ use omnimpc_hw_interface::{CommandFrame, HwError, RobotDriver, SensorFrame};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
-use rapier3d_f64::glamx::EulerRot;
+use rapier3d_f64::glamx::{DRot3, EulerRot};
 use rapier3d_f64::prelude::*;
 
 use crate::robot::{ColliderRole, RobotDesc};
@@ -50,6 +50,9 @@ pub struct PepperSim {
     /// Rotation rate of the ground under the base (the slope changing along
     /// the path as the base moves), ground frame, rad/s.
     ground_rate_rad_s: Vector,
+    /// The base's orientation before the last physics step: the gyroscope
+    /// reads the rotation over that step (see `measure`).
+    base_rotation_before_step: DRot3,
     params: IntegrationParameters,
     pipeline: PhysicsPipeline,
     islands: IslandManager,
@@ -254,6 +257,7 @@ impl PepperSim {
             gravity,
             slope_rad: [pitch_deg.to_radians(), roll_deg.to_radians()],
             ground_rate_rad_s: Vector::ZERO,
+            base_rotation_before_step: DRot3::IDENTITY,
             params,
             pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),
@@ -288,6 +292,7 @@ impl PepperSim {
             rng: ChaCha8Rng::seed_from_u64(seed),
             fallen: false,
         };
+        sim.base_rotation_before_step = sim.base().position().rotation;
         let frame = sim.measure();
         sim.frames.push_back(frame);
         Ok(sim)
@@ -570,6 +575,7 @@ impl PepperSim {
         if !self.settings.slope_ramps.is_empty() {
             self.follow_slope_ramps();
         }
+        self.base_rotation_before_step = self.base().position().rotation;
         self.pipeline.step(
             self.gravity,
             &self.params,
@@ -675,7 +681,13 @@ impl PepperSim {
         self.imu_previous_velocity = imu_velocity;
         let rotation = self.base().position().rotation;
         let specific_force = rotation.inverse() * (acceleration - self.gravity);
-        let gyro = rotation.inverse() * (self.base().angvel() + self.ground_rate_rad_s);
+        // The gyroscope reads the rotation the base really went through over
+        // the last physics step (body frame), not the solver's angular
+        // velocity: rapier's contact position corrections turn the body without
+        // showing in `angvel()`, and a real gyro integrates to the real
+        // attitude (docs/sim.md).
+        let gyro = body_rate_rad_s(self.base_rotation_before_step, rotation, self.params.dt)
+            + rotation.inverse() * self.ground_rate_rad_s;
         let mut frame = SensorFrame {
             timestamp_ns: self.time_ns(),
             ..SensorFrame::default()
@@ -809,12 +821,54 @@ impl RobotDriver for PepperSim {
     }
 }
 
+/// The mean body-frame rotation rate that takes the orientation `before` to
+/// `after` in `dt_s`, rad/s: the rotation vector of `before^-1 after` over `dt_s`
+/// (shortest way round; exact for a constant rate).
+fn body_rate_rad_s(before: DRot3, after: DRot3, dt_s: f64) -> Vector {
+    let mut q = before.inverse() * after;
+    if q.w < 0.0 {
+        q = -q;
+    }
+    let v = Vector::new(q.x, q.y, q.z);
+    let s = v.length();
+    // angle / s = 2 atan2(s, w) / s, which tends to 2 / w as s -> 0.
+    let scale = if s > 1e-12 {
+        2.0 * s.atan2(q.w) / s
+    } else {
+        2.0 / q.w.max(1e-12)
+    };
+    v * (scale / dt_s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::Push;
 
     const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.urdf");
+
+    #[test]
+    fn the_gyro_rate_is_the_rotation_vector_of_the_step() {
+        // A body yawed by 0.7 rad and tilted by 0.2 rad turns at a constant
+        // body rate w for dt: after = before * exp(w dt).
+        let before = DRot3::from_rotation_z(0.7) * DRot3::from_rotation_x(0.2);
+        for w in [
+            Vector::new(0.3, -0.2, 0.1),
+            Vector::new(0.0, 1e-9, 0.0),
+            Vector::new(-4.0, 0.0, 2.0),
+        ] {
+            let dt = 1e-3;
+            let after = before * DRot3::from_scaled_axis(w * dt);
+            let measured = body_rate_rad_s(before, after, dt);
+            assert!(
+                (measured - w).length() < 1e-9 * (1.0 + w.length()),
+                "{measured:?} vs {w:?}"
+            );
+            // The same rotation with the quaternion's other sign.
+            let measured = body_rate_rad_s(before, -after, dt);
+            assert!((measured - w).length() < 1e-9 * (1.0 + w.length()));
+        }
+    }
 
     /// Largest distance between the two bodies' copies of a joint anchor, m.
     fn worst_joint_gap_m(sim: &PepperSim) -> f64 {
