@@ -165,3 +165,93 @@ fn a_push_on_a_heavier_robot_is_recovered() {
     assert_eq!(mode, Mode::Balanced);
     assert!(twist[0].hypot(twist[1]) < 0.05, "still moving: {twist:?}");
 }
+
+#[test]
+fn pushes_from_eight_directions_on_three_robots_with_noise_and_latency_are_recovered() {
+    // 40 N for 0.2 s at 0.9 m (8 N s) from every 45°, on the nominal robot, a
+    // heavier one (upper body +20 %, CoM 2 cm forward, 3 cm up) and a lighter
+    // one (upper body -15 %, CoM 2 cm back, base -20 %), each with the
+    // assumed sensor noise and 20 ms of latency the controller is told of.
+    // Every run must end on three wheels, in balanced mode, standing still.
+    // Measured (2026-12-12): largest true tilt 4.1° (lighter robot, forward);
+    // at 60 N the lighter robot falls forward (98°): 60 N on 15-20 % less
+    // mass is beyond the nominal robot's 80 N forward limit in proportion
+    // (docs/supervisor.md), so it is not asserted.
+    let variants = [
+        ("nominal", PlantVariant::default()),
+        (
+            "heavier",
+            PlantVariant {
+                upper_body_mass_scale: 1.2,
+                upper_body_com_shift_m: [0.02, 0.0, 0.03],
+                ..PlantVariant::default()
+            },
+        ),
+        (
+            "lighter",
+            PlantVariant {
+                upper_body_mass_scale: 0.85,
+                upper_body_com_shift_m: [-0.02, 0.0, 0.0],
+                base_mass_scale: 0.8,
+            },
+        ),
+    ];
+    let config = Config::from_toml_str("[observer]\nsensor_latency_s = 0.02", "latency patch")
+        .expect("config patch");
+    let mut worst_tilt_deg: f64 = 0.0;
+    for (name, variant) in &variants {
+        let urdf = variant.urdf().expect("variant URDF");
+        for k in 0..8u64 {
+            let direction_deg = 45.0 * k as f64;
+            let sim = SimSettings {
+                pushes: vec![Push {
+                    force_n: 40.0,
+                    duration_s: 0.2,
+                    height_m: 0.9,
+                    direction_deg,
+                    start_s: 1.0,
+                    ramp_s: 0.0,
+                }],
+                noise: SensorNoise::assumed_pepper(k + 1),
+                sensor_latency_ns: 20_000_000,
+                ..SimSettings::default()
+            };
+            let mut last = None;
+            let s = run_course_on_plant(
+                &CourseRun {
+                    config: config.clone(),
+                    sim,
+                    course: Course::step(0.0, 0.0, 0.0, 4.0),
+                },
+                &urdf,
+                "variant.urdf",
+                None,
+                |_, controller, truth| {
+                    last = Some((controller.mode(), truth.clone()));
+                },
+            )
+            .expect("closed-loop run");
+            let (mode, truth) = last.expect("at least one cycle");
+            let speed = truth.base_twist_in_heading[0].hypot(truth.base_twist_in_heading[1]);
+            println!(
+                "{name} {direction_deg}°: max tilt {:.2}°, end mode {mode:?}, speed {speed:.3} m/s",
+                s.max_tilt_deg
+            );
+            worst_tilt_deg = worst_tilt_deg.max(s.max_tilt_deg);
+            assert!(!s.fallen, "{name} {direction_deg}°: fell");
+            assert!(
+                truth.wheels_touching.iter().all(|&w| w),
+                "{name} {direction_deg}°: not on three wheels at the end"
+            );
+            assert!(
+                matches!(mode, Mode::Balanced),
+                "{name} {direction_deg}°: ends in {mode:?}"
+            );
+            assert!(
+                speed < 0.05,
+                "{name} {direction_deg}°: still moving at {speed} m/s"
+            );
+        }
+    }
+    println!("largest true tilt {worst_tilt_deg:.2}°");
+}
