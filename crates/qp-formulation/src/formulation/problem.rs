@@ -98,11 +98,9 @@ pub struct MpcProblem {
     period_s: f64,
     control_period_s: f64,
     masses: usize,
-    jerk: JerkPrediction,
     control_step: JerkIntegrator,
     /// One sampling period of the triple integrator (decodes the plan by recurrence).
     sample_step: JerkIntegrator,
-    cop: CopPrediction,
     /// First columns of the Toeplitz `U_p`, `U_v`, `U_a` (`U[(k, t)] = markov[k - t]`).
     markov: [Vec<f64>; 3],
     /// First columns of the CoP's `forced[j]`, per mass.
@@ -139,6 +137,8 @@ pub struct MpcProblem {
     /// the others' by the adjoint recurrence of the triple integrator).
     tilt_objectives: Vec<usize>,
     rows: Vec<Row>,
+    /// Per row, its direction rotated by the yaw plan in use (built with `C`).
+    row_normal: Vec<[f64; 2]>,
     qp: DenseQp,
     // yaw plan in use (built into C): rate and yaw change at samples 1..=N
     plan_rate: Vec<f64>,
@@ -156,7 +156,6 @@ pub struct MpcProblem {
     yaw_rate0_rad_s: f64,
     yaw_acceleration0_rad_s2: f64,
     x0: Vec<[f64; 3]>,
-    cop_states: Vec<[f64; 3]>,
     free: Vec<f64>,
     cop_free: Vec<f64>,
     gravity_h: [f64; 3],
@@ -386,7 +385,6 @@ impl MpcProblem {
             masses,
             control_step: JerkIntegrator::new(config.horizon.control_period_s),
             sample_step: JerkIntegrator::new(period_s),
-            cop,
             markov: [&jerk.position, &jerk.velocity, &jerk.acceleration]
                 .map(|c| (0..steps).map(|m| c.forced[0][(m, 0)]).collect()),
             cop_markov,
@@ -425,6 +423,7 @@ impl MpcProblem {
             objectives,
             objective_weights,
             rows,
+            row_normal: vec![[0.0; 2]; m],
             qp: DenseQp::zeros(n, m),
             plan_rate: vec![0.0; steps],
             plan_yaw: vec![0.0; steps],
@@ -439,14 +438,12 @@ impl MpcProblem {
             yaw_rate0_rad_s: 0.0,
             yaw_acceleration0_rad_s2: 0.0,
             x0: vec![[0.0; 3]; 2 * masses],
-            cop_states: vec![[0.0; 3]; masses],
             free: vec![0.0; 3 * 2 * masses * steps],
             cop_free: vec![0.0; 2 * steps],
             gravity_h: gravity_m_s2,
             lean_m: [0.0; 2],
             scratch: vec![0.0; n],
             reference: Reference::default(),
-            jerk,
         };
         problem.build_objective();
         problem.build_constraints();
@@ -494,14 +491,6 @@ impl MpcProblem {
 
     fn var(&self, mass: usize, axis: usize, t: usize) -> usize {
         (2 * mass + axis) * self.steps + t
-    }
-
-    fn condensed(&self, q: Quantity) -> &omnimpc_predictive_model::Condensed {
-        match q {
-            Quantity::Position => &self.jerk.position,
-            Quantity::Velocity => &self.jerk.velocity,
-            Quantity::Acceleration => &self.jerk.acceleration,
-        }
     }
 
     /// Adds `scale * q(mass, axis, sample k)`'s jerk coefficients to `row`.
@@ -696,6 +685,22 @@ impl MpcProblem {
         }
     }
 
+    /// The direction of row `r`'s bound, rotated by the yaw plan in use.
+    fn row_direction(&self, r: Row) -> [f64; 2] {
+        let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
+        match r {
+            Row::Cop(e, k) => rot(k, self.edge_rows[e].0),
+            Row::Velocity(i, k) | Row::Acceleration(i, k) => rot(k, self.polygon_normals[i]),
+            Row::Wheel(w, _, k) => rot(k, [self.wheel_rows[w][0], self.wheel_rows[w][1]]),
+            Row::Body(_, axis, _, k) => {
+                let mut e = [0.0; 2];
+                e[axis] = 1.0;
+                rot(k, e)
+            }
+            Row::TiltNonNegative(_) | Row::TiltTerminal => [0.0; 2],
+        }
+    }
+
     /// (Re)builds `C` in place for the yaw plan in use. Allocates nothing.
     /// Writes only the entries that can be nonzero (jerks of samples `0..=k`
     /// and the row's slack): the others are zero since construction.
@@ -716,6 +721,7 @@ impl MpcProblem {
                 row[i] = 0.0;
             }
             self.qp.lower[r] = f64::NEG_INFINITY;
+            self.row_normal[r] = self.row_direction(self.rows[r]);
         }
         self.scratch = row;
         self.constraints_changed = true;
@@ -861,40 +867,29 @@ impl MpcProblem {
     }
 
     fn free_responses(&mut self) -> Result<(), FormulationError> {
+        // The free responses (zero jerk) by recurrence of the triple
+        // integrator over the sampling period, and the CoP's from them.
         let n = self.steps;
-        let mut free = std::mem::take(&mut self.free);
-        for (qi, q) in [
-            Quantity::Position,
-            Quantity::Velocity,
-            Quantity::Acceleration,
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            for j in 0..self.masses {
-                for axis in 0..2 {
-                    let start = ((qi * self.masses + j) * 2 + axis) * n;
-                    self.condensed(q).apply_free(
-                        &self.x0[2 * j + axis],
-                        0.0,
-                        &mut free[start..start + n],
-                    )?;
-                }
-            }
-        }
-        self.free = free;
         let gz = -self.gravity_h[2];
         for axis in 0..2 {
-            for j in 0..self.masses {
-                self.cop_states[j] = self.x0[2 * j + axis];
-            }
             let offset = self.sum_mass_height * self.gravity_h[axis] / (self.total_mass_kg * gz);
             self.cop_offset_m[axis] = offset;
-            self.cop.apply_free(
-                &self.cop_states,
-                offset,
-                &mut self.cop_free[axis * n..(axis + 1) * n],
-            )?;
+            self.cop_free[axis * n..(axis + 1) * n]
+                .iter_mut()
+                .for_each(|v| *v = offset);
+        }
+        for j in 0..self.masses {
+            let (weight_p, weight_a) = (self.cop_position[j], self.cop_acceleration[j]);
+            for axis in 0..2 {
+                let mut x = self.x0[2 * j + axis];
+                for k in 0..n {
+                    x = self.sample_step.step(x, 0.0);
+                    for (q, &v) in x.iter().enumerate() {
+                        self.free[((q * self.masses + j) * 2 + axis) * n + k] = v;
+                    }
+                    self.cop_free[axis * n + k] += weight_p * x[0] + weight_a * x[2];
+                }
+            }
         }
         // slope lean of the non-base masses: cancels the CoP offset
         let upper_mass: f64 = self.mass_kg.iter().skip(1).sum();
@@ -1063,17 +1058,16 @@ impl MpcProblem {
 
     fn update_bounds(&mut self) {
         for r in 0..self.rows.len() {
-            self.qp.upper[r] = self.row_upper(self.rows[r]);
+            self.qp.upper[r] = self.row_upper(self.rows[r], self.row_normal[r]);
         }
     }
 
-    /// Right-hand side of row `r`: its bound minus its free response.
-    fn row_upper(&self, r: Row) -> f64 {
-        let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
+    /// Right-hand side of row `r` (rotated direction `n`, see
+    /// [`row_direction`](Self::row_direction)): its bound minus its free response.
+    fn row_upper(&self, r: Row, n: [f64; 2]) -> f64 {
         match r {
             Row::Cop(e, k) => {
-                let (normal, bound) = self.edge_rows[e];
-                let n = rot(k, normal);
+                let bound = self.edge_rows[e].1;
                 let mut free = 0.0;
                 for a in 0..2 {
                     free += n[a]
@@ -1082,8 +1076,7 @@ impl MpcProblem {
                 }
                 bound - free
             }
-            Row::Velocity(i, k) | Row::Acceleration(i, k) => {
-                let n = rot(k, self.polygon_normals[i]);
+            Row::Velocity(_, k) | Row::Acceleration(_, k) => {
                 let (q, limit) = match r {
                     Row::Velocity(..) => (Quantity::Velocity, self.velocity_apothem_m_s),
                     _ => (Quantity::Acceleration, self.acceleration_apothem_m_s2),
@@ -1093,7 +1086,6 @@ impl MpcProblem {
             Row::Wheel(w, sign, k) => {
                 let s = if sign == 0 { 1.0 } else { -1.0 };
                 let row = self.wheel_rows[w];
-                let n = rot(k, [row[0], row[1]]);
                 let r = self.base_mass_offset_m;
                 // wheel speed = K_xy . (v_b - wz z x r_b) + K_z wz
                 let wz = self.plan_rate[k];
@@ -1105,9 +1097,6 @@ impl MpcProblem {
             }
             Row::Body(j, axis, sign, k) => {
                 let s = if sign == 0 { 1.0 } else { -1.0 };
-                let mut e = [0.0; 2];
-                e[axis] = 1.0;
-                let n = rot(k, e);
                 let limit = [self.limits.body_offset_x_m, self.limits.body_offset_y_m][axis];
                 let free: f64 = (0..2)
                     .map(|a| {
