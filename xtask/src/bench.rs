@@ -13,8 +13,8 @@ use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, QpSolver};
 use serde::Serialize;
 use xtask::qp_bench::{
-    bench_active_set, compare, Agreement, BenchError, QpSequence, SequenceRun,
-    ACTIVE_SET_MAX_ITERATIONS,
+    ACTIVE_SET_MAX_ITERATIONS, Agreement, BenchError, QpSequence, SequenceRun, bench_active_set,
+    compare,
 };
 
 use crate::TaskError;
@@ -333,10 +333,12 @@ mod tests {
             parse_scenarios("tilt, ramp,tilt").unwrap(),
             vec![Scenario::Tilt, Scenario::Ramp]
         );
-        assert!(parse_scenarios("ramp,walk")
-            .unwrap_err()
-            .to_string()
-            .contains("walk"));
+        assert!(
+            parse_scenarios("ramp,walk")
+                .unwrap_err()
+                .to_string()
+                .contains("walk")
+        );
         assert!(parse_scenarios(",").is_err());
         assert_eq!(parse_horizons("16,20,30").unwrap(), vec![16, 20, 30]);
         assert!(parse_horizons("16,0").is_err());

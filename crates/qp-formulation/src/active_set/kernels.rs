@@ -174,13 +174,20 @@ impl Givens {
     }
 }
 
-/// Rotate columns `j` and `j + 1` of a column-major matrix with `rows` rows.
+/// Rotate columns `a < b` of a column-major matrix with `rows` rows, over
+/// their first `len` rows only (the caller knows the rest are zero in both).
 #[inline]
-pub(crate) fn rotate_adjacent_columns(data: &mut [f64], rows: usize, j: usize, g: Givens) {
-    let (left, right) = data.split_at_mut((j + 1) * rows);
-    let x = &mut left[j * rows..];
-    let y = &mut right[..rows];
-    g.apply_slices(x, y);
+pub(crate) fn rotate_columns(
+    data: &mut [f64],
+    rows: usize,
+    a: usize,
+    b: usize,
+    len: usize,
+    g: Givens,
+) {
+    debug_assert!(a < b && len <= rows);
+    let (left, right) = data.split_at_mut(b * rows);
+    g.apply_slices(&mut left[a * rows..a * rows + len], &mut right[..len]);
 }
 
 #[cfg(test)]
@@ -257,12 +264,18 @@ mod tests {
         // 2x3 column-major; rotate columns 1 and 2.
         let mut m = vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
         let (g, _) = Givens::new(0.6, 0.8);
-        rotate_adjacent_columns(&mut m, 2, 1, g);
+        rotate_columns(&mut m, 2, 1, 2, 2, g);
         assert_eq!(&m[..2], &[1.0, 2.0]);
         // column norms squared sum per row preserved: 3^2+5^2 = 34
         assert!((m[2] * m[2] + m[4] * m[4] - 34.0).abs() < 1e-12);
         assert!((m[2] - (0.6 * 3.0 + 0.8 * 5.0)).abs() < 1e-12);
         assert!((m[4] - (-0.8 * 3.0 + 0.6 * 5.0)).abs() < 1e-12);
+        // leading rows only, non-adjacent columns
+        let mut m = vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        rotate_columns(&mut m, 2, 0, 2, 1, g);
+        assert_eq!((m[1], m[3], m[5]), (2.0, 4.0, 6.0));
+        assert!((m[0] - (0.6 * 1.0 + 0.8 * 5.0)).abs() < 1e-12);
+        assert!((m[4] - (-0.8 * 1.0 + 0.6 * 5.0)).abs() < 1e-12);
         let mut v = vec![1.0, 2.0];
         axpy(2.0, &[1.0, -1.0], &mut v);
         assert_eq!(v, vec![3.0, 0.0]);

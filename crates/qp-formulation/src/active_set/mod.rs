@@ -73,12 +73,12 @@
 
 mod kernels;
 
-use faer::linalg::solvers::Llt;
 use faer::Side;
+use faer::linalg::solvers::Llt;
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
-use kernels::{axpy, dot, dot4, gemv_columns, interleaved_dot4, rotate_adjacent_columns, Givens};
+use kernels::{Givens, axpy, dot, dot4, gemv_columns, interleaved_dot4, rotate_columns};
 
 const NAME: &str = "active-set";
 
@@ -209,6 +209,12 @@ pub struct ActiveSetSolver {
     j0: Vec<f64>,
     /// `J~ = J Q`, column-major n x n.
     jt: Vec<f64>,
+    /// Row extent of the columns of `J~`: rows `jt_len[j]..n` of column `j`
+    /// are exactly zero. `J` is upper triangular (`j + 1`); a rotation of two
+    /// columns gives both the larger extent. Rotations run over the extent
+    /// only, so additions right after a cold start or a refactorization
+    /// (columns of `J2` still triangular) cost about half.
+    jt_len: Vec<usize>,
     /// `R`, column-major n x n, upper triangle of the leading q x q block.
     r: Vec<f64>,
     /// General rows, column-major m x n (a copy of `C`, read when the runs
@@ -320,11 +326,7 @@ impl ActiveSetSolver {
     #[inline]
     fn rhs(&self, qp: &DenseQp, k: usize, side: f64) -> f64 {
         let (l, u) = self.limits(qp, k);
-        if side > 0.0 {
-            l
-        } else {
-            -u
-        }
+        if side > 0.0 { l } else { -u }
     }
 
     /// `a_k' v`.
@@ -410,19 +412,29 @@ impl ActiveSetSolver {
 
     /// Add the constraint whose `d = J~' n_p` is in `self.d`, with multiplier
     /// `lambda_p`. The caller has checked that it is independent (`q < n`).
+    ///
+    /// `d[q+1..]` is zeroed by rotating each column `j > q` of `J~` against
+    /// column `q`, in increasing `j`, over the columns' row extent: when the
+    /// columns of `J2` are still triangular (after a cold start or a
+    /// refactorization) rotation `j` touches `j + 1` rows and leaves column
+    /// `j` triangular, and the zero entries of `d` (a bound `e_k` has
+    /// `d_j = 0` for `j < k` there) cost nothing.
     fn add_constraint(&mut self, index: usize, side: f64, equality: bool, lambda_p: f64) {
         let (n, q) = (self.n, self.q);
-        for j in (q + 1..n).rev() {
+        for j in q + 1..n {
             let b = self.d[j];
             if b == 0.0 {
                 continue;
             }
-            let (g, r) = Givens::new(self.d[j - 1], b);
-            self.d[j - 1] = r;
+            let (g, r) = Givens::new(self.d[q], b);
+            self.d[q] = r;
             self.d[j] = 0.0;
-            rotate_adjacent_columns(&mut self.jt, n, j - 1, g);
-            let (w0, w1) = g.apply(self.w[j - 1], self.w[j]);
-            self.w[j - 1] = w0;
+            let len = self.jt_len[q].max(self.jt_len[j]);
+            rotate_columns(&mut self.jt, n, q, j, len, g);
+            self.jt_len[q] = len;
+            self.jt_len[j] = len;
+            let (w0, w1) = g.apply(self.w[q], self.w[j]);
+            self.w[q] = w0;
             self.w[j] = w1;
         }
         self.r[q * n..q * n + q + 1].copy_from_slice(&self.d[..q + 1]);
@@ -456,7 +468,10 @@ impl ActiveSetSolver {
                 self.r[col * n + j] = a;
                 self.r[col * n + j + 1] = b;
             }
-            rotate_adjacent_columns(&mut self.jt, n, j, g);
+            let len = self.jt_len[j].max(self.jt_len[j + 1]);
+            rotate_columns(&mut self.jt, n, j, j + 1, len, g);
+            self.jt_len[j] = len;
+            self.jt_len[j + 1] = len;
             let (w0, w1) = g.apply(self.w[j], self.w[j + 1]);
             self.w[j] = w0;
             self.w[j + 1] = w1;
@@ -464,9 +479,17 @@ impl ActiveSetSolver {
         self.q = q - 1;
     }
 
+    /// `J~ = J` (upper triangular: column `j` has `j + 1` rows).
+    fn reset_jt(&mut self) {
+        self.jt.copy_from_slice(&self.j0);
+        for (j, len) in self.jt_len.iter_mut().enumerate() {
+            *len = j + 1;
+        }
+    }
+
     /// Start cold: `J~ = J`, empty working set.
     fn cold(&mut self) {
-        self.jt.copy_from_slice(&self.j0);
+        self.reset_jt();
         for a in &self.active[..self.q] {
             self.state[a.index] = 0;
         }
@@ -479,7 +502,7 @@ impl ActiveSetSolver {
     /// arithmetic).
     fn refactor(&mut self) {
         let q_old = self.q;
-        self.jt.copy_from_slice(&self.j0);
+        self.reset_jt();
         self.q = 0;
         for pos in 0..q_old {
             let entry = self.active[pos];
@@ -886,6 +909,8 @@ impl QpSolver for ActiveSetSolver {
         };
         self.jt.clear();
         self.jt.resize(n * n, 0.0);
+        self.jt_len.clear();
+        self.jt_len.resize(n, n);
         self.r.clear();
         self.r.resize(n * n, 0.0);
         self.active.clear();
@@ -1119,11 +1144,7 @@ impl ActiveSetSolver {
         }
         let word = |w: usize| {
             let bits = self.masks[w * m + i];
-            if one {
-                bits
-            } else {
-                !bits
-            }
+            if one { bits } else { !bits }
         };
         let mut bits = word(w) & (!0u64 << (from % 64));
         loop {
