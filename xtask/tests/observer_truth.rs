@@ -148,14 +148,18 @@ fn default_reset<R: Default>(_: fn(&mut Controller, &R)) -> R {
 /// Stand on the slope for `seconds` with the controller in the loop, starting
 /// the observer from a flat belief (`ObserverReset::slope = Some((0, 0))`): the
 /// slope is learnt only from the IMU, as after driving onto a ramp.
-fn stand_on_slope_from_flat_belief(sim_settings: SimSettings, seconds: f64) -> Vec<Sample> {
+fn stand_on_slope_from_flat_belief(
+    config: Config,
+    sim_settings: SimSettings,
+    seconds: f64,
+) -> Vec<Sample> {
     let mut sim = PepperSim::from_urdf_str(
         omnimpc_model::PEPPER_URDF,
         omnimpc_model::BUILTIN_SOURCE,
         sim_settings,
     )
     .expect("simulator");
-    let mut controller = Controller::new(Config::default()).expect("controller");
+    let mut controller = Controller::new(config).expect("controller");
     let mut reset = default_reset(Controller::reset);
     reset.slope = Some((0.0, 0.0));
     controller.reset(&reset);
@@ -190,16 +194,20 @@ fn heading_error(estimate_rad: f64, truth_rad: f64) -> f64 {
     wrap(estimate_rad - truth_rad).abs()
 }
 
-fn check_slope_from_flat_belief(name: &str, sim_settings: SimSettings, downhill_heading_rad: f64) {
+/// From a flat belief on a constant slope: the robot stands on its three
+/// wheels throughout, the downhill heading is right from 1 s on; returns, per
+/// cycle, the time and the slope estimate's error, and when the estimate
+/// entered 0.3 deg of the truth for good.
+fn slope_from_flat_belief(
+    name: &str,
+    config: Config,
+    sim_settings: SimSettings,
+    downhill_heading_rad: f64,
+) -> (Vec<(f64, f64)>, Option<f64>) {
     let slope = true_slope_rad(&sim_settings);
-    let observer = Config::default().observer;
-    let (tau_a, tau_s) = (
-        observer.accelerometer_time_constant_s,
-        observer.slope_time_constant_s,
-    );
-    let samples = stand_on_slope_from_flat_belief(sim_settings, 10.0);
+    let samples = stand_on_slope_from_flat_belief(config, sim_settings, 10.0);
     let mut converged_at = None;
-    let mut max_law_error: f64 = 0.0;
+    let mut estimates = Vec::new();
     for s in &samples {
         // The robot really stands on its three wheels: all the inclination is
         // slope (contacts exist from the first physics step on).
@@ -221,8 +229,7 @@ fn check_slope_from_flat_belief(name: &str, sim_settings: SimSettings, downhill_
             (false, _) => converged_at = None,
             _ => {}
         }
-        let law = cascade_rad(slope, s.truth.time_s, tau_a, tau_s);
-        max_law_error = max_law_error.max((s.slope_inclination_rad - law).abs());
+        estimates.push((s.truth.time_s, s.slope_inclination_rad));
         if s.truth.time_s >= 1.0 {
             assert!(
                 heading_error(s.slope_heading_rad, downhill_heading_rad) < 1f64.to_radians(),
@@ -235,48 +242,98 @@ fn check_slope_from_flat_belief(name: &str, sim_settings: SimSettings, downhill_
     }
     let at_2s = samples.iter().find(|s| s.truth.time_s >= 2.0).unwrap();
     println!(
-        "{name}: from a flat belief, slope {:.3} deg at 2 s (truth {:.3} deg), within 0.3 deg from {converged_at:?} s; largest deviation from the two-lag law {:.3} deg",
+        "{name}: from a flat belief, slope {:.3} deg at 2 s (truth {:.3} deg), within 0.3 deg from {converged_at:?} s",
         at_2s.slope_inclination_rad.to_degrees(),
         slope.to_degrees(),
-        max_law_error.to_degrees()
     );
-    // The 0.3 degree-in-2-s requirement of issue 6 cannot be met from a flat
-    // belief with the default time constants (0.5 s accelerometer, 3 s slope):
-    // the design itself gives 5 * (1 - 0.612) = 1.94 deg at 2 s and reaches
-    // 0.3 deg only after 8.5 s. Measured: 1.905 deg at 2 s, within 0.3 deg
-    // from 8.8 s (pitch) and 8.9 s (roll). What is checked here is that the
-    // observer learns the true slope exactly as designed (within 0.1 deg of the
-    // two-lag law throughout, so neither faster nor slower), in the right
-    // direction, and is within 0.3 deg before 9.5 s.
-    assert!(
-        max_law_error < 0.1f64.to_radians(),
-        "{name}: {} deg from the two-lag law",
-        max_law_error.to_degrees()
-    );
-    assert!(
-        converged_at.is_some_and(|t| t < 9.5),
-        "{name}: within 0.3 deg from {converged_at:?} s"
-    );
+    (estimates, converged_at)
+}
+
+/// The two ground slopes of these tests: 5 deg rising towards +x (downhill
+/// heading pi) and towards +y (-pi/2).
+fn five_degree_slopes() -> [(&'static str, SimSettings, f64); 2] {
+    [
+        (
+            "pitch 5 (ground rises towards +x)",
+            SimSettings {
+                slope_pitch_deg: 5.0,
+                ..SimSettings::default()
+            },
+            PI,
+        ),
+        (
+            "roll 5 (ground rises towards +y)",
+            SimSettings {
+                slope_roll_deg: 5.0,
+                ..SimSettings::default()
+            },
+            -PI / 2.0,
+        ),
+    ]
 }
 
 #[test]
-fn the_slope_is_learnt_from_a_flat_belief_as_designed() {
-    check_slope_from_flat_belief(
-        "pitch 5 (ground rises towards +x)",
-        SimSettings {
-            slope_pitch_deg: 5.0,
-            ..SimSettings::default()
-        },
-        PI,
+fn the_slope_is_learnt_from_a_flat_belief_within_2_s() {
+    // Issue 6: within 0.3 deg after 2 s on a 5 deg slope, here from the worst
+    // start, a belief of flat ground (as after driving onto a ramp), with the
+    // default settings: the fast slope filter takes over once the gyro has
+    // been quiet for 0.5 s with the model's CoP well inside the triangle.
+    // Measured: within 0.3 deg from 1.66 s (pitch) and 1.65 s (roll).
+    for (name, sim, heading) in five_degree_slopes() {
+        let slope = true_slope_rad(&sim);
+        let (estimates, converged_at) =
+            slope_from_flat_belief(name, Config::default(), sim, heading);
+        assert!(
+            converged_at.is_some_and(|t| t <= 2.0),
+            "{name}: within 0.3 deg from {converged_at:?} s"
+        );
+        // Never beyond the truth by more than the bound on the way (no
+        // overshoot: a first-order cascade approaches from below).
+        for (t, estimate) in estimates {
+            assert!(
+                estimate < slope + 0.3f64.to_radians(),
+                "{name}: {} deg at {t} s",
+                estimate.to_degrees()
+            );
+        }
+    }
+}
+
+#[test]
+fn with_the_fast_slope_filter_off_the_slope_is_learnt_by_the_two_lag_law() {
+    // The slope filter alone (its fast mode disabled): the complementary
+    // filter (tau_a) takes the base's inclination from 0 to s, the slope
+    // low-pass (tau_s) follows that: two first-order lags in cascade. The
+    // design gives 5 * (1 - 0.612) = 1.94 deg at 2 s and 0.3 deg only after
+    // 8.5 s; measured 1.947 deg at 2 s, within 0.3 deg from 8.9 s. Checked:
+    // within 0.1 deg of the law throughout (neither faster nor slower).
+    let mut config = Config::default();
+    config.observer.slope_quiet_rate_rad_s = 0.0;
+    let (tau_a, tau_s) = (
+        config.observer.accelerometer_time_constant_s,
+        config.observer.slope_time_constant_s,
     );
-    check_slope_from_flat_belief(
-        "roll 5 (ground rises towards +y)",
-        SimSettings {
-            slope_roll_deg: 5.0,
-            ..SimSettings::default()
-        },
-        -PI / 2.0,
-    );
+    for (name, sim, heading) in five_degree_slopes() {
+        let slope = true_slope_rad(&sim);
+        let (estimates, converged_at) = slope_from_flat_belief(name, config.clone(), sim, heading);
+        let max_law_error = estimates
+            .iter()
+            .map(|&(t, e)| (e - cascade_rad(slope, t, tau_a, tau_s)).abs())
+            .fold(0.0f64, f64::max);
+        println!(
+            "{name}: largest deviation from the two-lag law {:.3} deg",
+            max_law_error.to_degrees()
+        );
+        assert!(
+            max_law_error < 0.1f64.to_radians(),
+            "{name}: {} deg from the two-lag law",
+            max_law_error.to_degrees()
+        );
+        assert!(
+            converged_at.is_some_and(|t| t < 9.5),
+            "{name}: within 0.3 deg from {converged_at:?} s"
+        );
+    }
 }
 
 /// Starting up on the slope (the default reset: the first accelerometer

@@ -1,9 +1,11 @@
 //! A slope that changes along the path (thesis V.4): the robot drives from
 //! flat ground onto a 5° uphill slope over a 1.5 m ramp (`SimSettings::
-//! slope_ramps`). Judged on the simulator's ground truth; the observer's
-//! slope estimate is compared with the filter it is designed to be (a
-//! first-order lag of the true slope with `slope_time_constant_s`, the
-//! gyroscope carrying the base's rotation onto the ramp).
+//! slope_ramps`). Judged on the simulator's ground truth: the observer's
+//! slope estimate must be within 0.3° of the true slope 2 s after the base
+//! left the ramp (issue 6's figure), and never further from the truth than
+//! the slow slope filter alone would be (a first-order lag of the true slope
+//! with `slope_time_constant_s`; the fast filter only shortens it while the
+//! base stands quietly on three wheels).
 
 use omnimpc_controller::{Config, Course};
 use omnimpc_sim::{SimSettings, SlopeRamp};
@@ -25,7 +27,12 @@ fn driving_from_flat_ground_onto_a_5_degree_slope() {
     let dt_s = sim.control_period_ns as f64 * 1e-9;
     let k = 1.0 - (-dt_s / tau_s).exp();
     let mut lag_rad = 0.0;
+    // Largest excess of the estimate's error over the slow lag's, and when.
     let mut worst = (0.0f64, 0.0f64);
+    // When the base reached the ramp's end (the full 5°), and the largest
+    // error from 2 s after that on.
+    let mut on_slope_since_s: Option<f64> = None;
+    let mut settled_error = 0.0f64;
     let mut final_slope = (0.0, 0.0);
     let mut true_slope_deg = 0.0;
     let sim_for_truth = sim.clone();
@@ -41,19 +48,28 @@ fn driving_from_flat_ground_onto_a_5_degree_slope() {
             true_slope_deg = pitch_deg;
             lag_rad += k * (pitch_deg.to_radians() - lag_rad);
             let estimate = controller.estimate().slope.inclination_rad;
-            let deviation = (estimate - lag_rad).abs();
-            if deviation > worst.0 {
-                worst = (deviation, t);
+            let truth_rad = pitch_deg.to_radians();
+            let excess = (estimate - truth_rad).abs() - (lag_rad - truth_rad).abs();
+            if excess > worst.0 {
+                worst = (excess, t);
+            }
+            if (pitch_deg - 5.0).abs() < 1e-9 {
+                let since = *on_slope_since_s.get_or_insert(t);
+                if t >= since + 2.0 {
+                    settled_error = settled_error.max((estimate - truth_rad).abs());
+                }
             }
             final_slope = (estimate.to_degrees(), pitch_deg);
         },
     )
     .expect("closed-loop run");
     println!(
-        "{summary:#?}\nworst deviation from the first-order lag {:.3} deg at {:.2} s; \
+        "{summary:#?}\nerror beyond the slow lag's at most {:.3} deg (at {:.2} s); on the \
+         full slope from {on_slope_since_s:?} s, error from 2 s later on at most {:.3} deg; \
          final estimate {:.2} deg (truth {:.2} deg)",
         worst.0.to_degrees(),
         worst.1,
+        settled_error.to_degrees(),
         final_slope.0,
         final_slope.1
     );
@@ -78,10 +94,18 @@ fn driving_from_flat_ground_onto_a_5_degree_slope() {
         "tracking RMS {}",
         summary.tracking_rms_m_s
     );
-    // The estimate is the designed slow filter of the true slope.
+    // Never worse than the slow filter alone, and learnt within 2 s of
+    // reaching the slope.
     assert!(
-        worst.0 < 0.3f64.to_radians(),
-        "slope estimate {:.3} deg off the designed lag",
+        worst.0 < 0.1f64.to_radians(),
+        "slope estimate {:.3} deg further from the truth than the slow lag",
         worst.0.to_degrees()
+    );
+    let since = on_slope_since_s.expect("the base reached the full slope");
+    assert!(since < 10.0, "the full slope only at {since} s");
+    assert!(
+        settled_error < 0.3f64.to_radians(),
+        "slope estimate {:.3} deg off 2 s after reaching the slope",
+        settled_error.to_degrees()
     );
 }

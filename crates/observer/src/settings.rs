@@ -104,16 +104,17 @@ pub struct ObserverSettings {
     pub slope_fast_time_constant_s: f64,
     /// The gyroscope counts as quiet while its horizontal rate, low-passed with
     /// the time constant `slope_quiet_time_s`, is below this, rad/s, >= 0 and at
-    /// most `slope_freeze_rate_rad_s`. Default `0.0`: the fast filter is
-    /// **disabled** (the 3 s filter throughout, as before it existed), because in
-    /// closed loop on the simulator it let unmodelled accelerations through to
-    /// the slope (an 80 N push that does not tip moved it 1.7°, driving on a 5°
-    /// slope 0.54°; `docs/observer.md`). `0.01` (0.57°/s; white gyro noise of
-    /// 0.005 rad/s per sample averages to 0.0007 rad/s) enables it: from a flat
-    /// belief on 5° the slope is then within 0.3° after 1.5-1.65 s. A tilt that builds up
-    /// slower than this is absorbed into the slope within about
+    /// most `slope_freeze_rate_rad_s`. Default `0.01` (0.57°/s; white gyro noise
+    /// of 0.005 rad/s per sample averages to 0.0007 rad/s): from a flat belief on
+    /// 5° the slope is within 0.3° after 1.65 s, 2 s after driving onto a 5° ramp
+    /// within 0.005°. It was `0.0` (fast filter disabled) until the
+    /// accelerometer's compensation used the odometry's acceleration: the model's
+    /// lagging estimate let unmodelled accelerations through to the slope (an
+    /// 80 N push that does not tip moved it 1.7°, now 0.15°; driving on a 5°
+    /// slope 0.54°, now 0.01°; `docs/observer.md`). A tilt that builds up slower
+    /// than this is absorbed into the slope within about
     /// `slope_fast_time_constant_s` (the documented failure mode); `0` never
-    /// uses the fast slope filter.
+    /// uses the fast slope filter (the 3 s filter throughout).
     pub slope_quiet_rate_rad_s: f64,
     /// How long the gyroscope must have been quiet before the fast slope filter
     /// is used, and the time constant of the rate's low-pass, s, > 0. Default
@@ -189,7 +190,7 @@ impl Default for ObserverSettings {
             accelerometer_compensation: AccelerometerCompensation::Odometry,
             slope_time_constant_s: 3.0,
             slope_fast_time_constant_s: 0.2,
-            slope_quiet_rate_rad_s: 0.0,
+            slope_quiet_rate_rad_s: 0.01,
             slope_quiet_time_s: 0.5,
             slope_fast_min_cop_margin_m: 0.02,
             slope_freeze_rate_rad_s: 0.05,

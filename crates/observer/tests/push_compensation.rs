@@ -120,7 +120,14 @@ fn a_lifted_wheel_spinning_at_its_command_does_not_corrupt_the_odometry() {
     // The pose is tilted but still: the IMU's gyro reads the turn alone (the
     // tilt is constant), the wheels on the ground read the twist.
     let pose = move |_t: f64| base_pose((0.0, 0.0), [0.0; 2], 0.0, point, edge.normal, psi);
-    let mut observer = Observer::new(&model, ObserverSettings::default()).unwrap();
+    // A tilt held still for a second is physically implausible, and the fast
+    // slope filter would (by design) start taking it for slope after 0.5 s of
+    // quiet gyro: it is switched off, this test is about the odometry.
+    let settings = ObserverSettings {
+        slope_quiet_rate_rad_s: 0.0,
+        ..ObserverSettings::default()
+    };
+    let mut observer = Observer::new(&model, settings).unwrap();
     observer.reset(&ObserverReset {
         slope: Some((0.0, 0.0)),
         ..ObserverReset::default()

@@ -428,16 +428,18 @@ fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         ],
         &rows,
     ));
-    // The slope changing along the path: the designed estimate is the 3 s
-    // low-pass of the true slope under the base (the gyroscope carries the
-    // rotation onto the ramp).
+    // The slope changing along the path: the estimate must be learnt within
+    // 2 s of reaching the slope and never be further from the truth than the
+    // slow (3 s) slope low-pass alone (the gyroscope carries the rotation onto
+    // the ramp; the fast filter shortens the lag once the base stands quietly).
     md.push_str(
         "\n**The slope changing along the path** (`[[slope_ramps]]`: gravity turned \
          where the base is, the gyroscope reading the ground's rotation; \
          `docs/sim.md`): the robot drives at 0.3 m/s from flat ground onto the slope \
-         over a 1.5 m ramp. \"designed lag\" is the slope estimate the observer is \
-         designed to give: the true slope under the base through the \
-         `slope_time_constant_s` low-pass.\n\n",
+         over a 1.5 m ramp. \"3 s low-pass\" is the true slope under the base through \
+         the slow slope filter alone (`slope_time_constant_s`): the estimate must never \
+         be further from the truth than that (+0.1°), and within 0.3° of the truth from \
+         2 s after the base reached the full slope (issue 6).\n\n",
     );
     let tau_s = Config::default().observer.slope_time_constant_s;
     let mut ramp_rows = Vec::new();
@@ -449,19 +451,31 @@ fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         };
         let sim = SimSettings::from_toml_str(&case.sim)?;
         let (truth, lag, estimate) = ramp_series(o, &sim, tau_s);
-        let end_error = estimate.last().map_or(f64::NAN, |p| (p.1 - s).abs());
-        let lag_error = estimate
+        // Excess of the estimate's error over the slow lag's, and the error
+        // from 2 s after the base reached the full slope on.
+        let excess = estimate
             .iter()
             .zip(&lag)
-            .map(|(e, l)| (e.1 - l.1).abs())
+            .zip(&truth)
+            .map(|((e, l), t)| (e.1 - t.1).abs() - (l.1 - t.1).abs())
             .fold(0.0, f64::max);
+        let reached = truth
+            .iter()
+            .find(|p| (p.1 - s).abs() < 1e-9)
+            .map_or(f64::INFINITY, |p| p.0);
+        let settled_error = estimate
+            .iter()
+            .filter(|p| p.0 >= reached + 2.0)
+            .map(|p| (p.1 - s).abs())
+            .fold(f64::NAN, f64::max);
         let sm = &o.summary;
         ramp_rows.push(vec![
             f(s, 0),
             f(sm.tracking_rms_m_s, 4),
             f(sm.min_cop_margin_m, 4),
-            f(end_error, 2),
-            f(lag_error, 2),
+            f(reached, 2),
+            f(settled_error, 3),
+            f(excess, 3),
             sm.wheels_lifted.to_string(),
             yn(sm.fallen),
         ]);
@@ -469,12 +483,14 @@ fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             checks.push(Check::new(
                 format!(
                     "ramp onto {s:.0}°: three wheels throughout, the slope estimate within \
-                     0.3° of its designed lag"
+                     0.3° from 2 s after the ramp, never worse than the 3 s low-pass"
                 ),
-                sm.wheels_lifted == 0 && !sm.fallen && lag_error < 0.3,
+                sm.wheels_lifted == 0 && !sm.fallen && settled_error < 0.3 && excess < 0.1,
                 format!(
-                    "off the designed lag by {} °, min CoP margin {} m",
-                    f(lag_error, 2),
+                    "error {} ° from 2 s after the ramp, {} ° beyond the 3 s low-pass's, \
+                     min CoP margin {} m",
+                    f(settled_error, 3),
+                    f(excess, 3),
                     f(sm.min_cop_margin_m, 4)
                 ),
             ));
@@ -488,13 +504,14 @@ fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
                     x: "time (s)",
                     y: "slope (°)",
                     caption: "Thesis V.4.1, \"pente variable\": the true slope under the \
-                              base, the observer's estimate, and the estimate it is \
-                              designed to give (the 3 s low-pass of the true slope).",
+                              base, the observer's estimate, and the slow slope filter \
+                              alone (the 3 s low-pass of the true slope), which the \
+                              estimate must never be further from the truth than.",
                 },
                 &[
                     Series::line("true slope under the base (°)", truth),
                     Series::line("slope estimate (°)", estimate),
-                    Series::line("designed lag (°)", lag),
+                    Series::line("3 s low-pass (°)", lag),
                 ],
                 true,
             )?);
@@ -505,8 +522,9 @@ fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             "ramp to °",
             "tracking RMS m/s",
             "min CoP margin m",
-            "slope estimate error at 12 s °",
-            "max deviation from the designed lag °",
+            "full slope reached at s",
+            "max error from 2 s later °",
+            "max error beyond the 3 s low-pass's °",
             "wheels lifted",
             "fallen",
         ],
