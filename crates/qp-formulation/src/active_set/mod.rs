@@ -1606,14 +1606,14 @@ mod tests {
             match i % 8 {
                 0 => 0.0, // zero row
                 1 => {
-                    if j % 9 == 0 {
+                    if j.is_multiple_of(9) {
                         v
                     } else {
                         0.0
                     }
                 } // 17 runs
                 2 => {
-                    if j % 3 == 0 {
+                    if j.is_multiple_of(3) {
                         v
                     } else {
                         0.0
