@@ -127,9 +127,7 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
     let mut max_psi: f64 = 0.0;
     let mut last_kind = ProblemKind::Balanced;
     let mut max_body_slack: f64 = 0.0;
-    let mut max_fallback_body_slack: f64 = 0.0;
     let mut max_cop_slack: f64 = 0.0;
-    let mut near_impact_fallbacks = 0;
     let mut last_tilt_rate = 0.0;
     let mut final_speed = f64::NAN;
     run_scenario(Scenario::Tilt, &model, &config, &mut active_set, &mut |c| {
@@ -143,27 +141,17 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
                     c.index
                 );
             } else {
-                // Close to the impact (here below 2°, moving down) the impact
-                // can fall between samples, where no candidate impact time
-                // fits exactly: the least violating plan is used and counted.
-                assert!(
-                    t.angle_rad < 2f64.to_radians() && t.rate_rad_s < 0.0,
-                    "cycle {}: no recovery found for {t:?}",
-                    c.index
-                );
-                near_impact_fallbacks += 1;
+                // Before the first-sample impact kept only psi <= 0, the last
+                // cycles before the impact (below 2°, moving down) had no
+                // impact sample that fitted (the impact fell between samples):
+                // 11 such cycles here, the least violating plan leaving the
+                // body box by up to 8.5 cm. Now every cycle has one.
+                panic!("cycle {}: no recovery found for {t:?}", c.index);
             }
             // the body box is enforced at the samples (the executed state may
             // leave it slightly between them); the CoP after the planned
-            // impact may need its slack: both are softened and reported. In
-            // the last cycles before the impact, where no impact sample fits
-            // (above), the least violating plan also leaves the body box
-            // (measured up to 7.8 cm): only bounded there.
-            if c.recovery_feasible == Some(true) {
-                max_body_slack = max_body_slack.max(sl.body_offset_m);
-            } else {
-                max_fallback_body_slack = max_fallback_body_slack.max(sl.body_offset_m);
-            }
+            // impact may need its slack: both are softened and reported.
+            max_body_slack = max_body_slack.max(sl.body_offset_m);
             max_cop_slack = max_cop_slack.max(sl.support);
         }
         if landed_at.is_none() && c.kind == ProblemKind::Landing {
@@ -174,11 +162,11 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
         }
         if c.kind == ProblemKind::Landing {
             // landing keeps the CoP rows exactly (slack 0) at every sample,
-            // once the state the impact left (the body out of its box after
-            // the fallback plans) is absorbed: within 0.15 s (measured 0.12 s,
-            // CoP slack at most 1.7 cm before)
+            // from its first cycle (before the first-sample impact kept only
+            // psi <= 0, the fallback plans left the body out of its box and
+            // the landing needed up to 1.7 cm of CoP slack for 0.12 s)
             let since = c.time_s - landed_at.unwrap_or(c.time_s);
-            let bound = if since < 0.15 { 0.03 } else { 1e-7 };
+            let bound = 1e-7;
             assert!(
                 c.plan.slacks.support < bound,
                 "cycle {} ({since:.2} s after landing): {:?}",
@@ -192,7 +180,7 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
     })
     .unwrap();
     println!(
-        "tilt: max psi {:.3} deg, landed at {landed_at:?} s with psi' {last_tilt_rate:.3} rad/s, body slack {max_body_slack:.4} m, post-impact CoP slack {max_cop_slack:.4} m, {near_impact_fallbacks} fallback cycles near the impact",
+        "tilt: max psi {:.3} deg, landed at {landed_at:?} s with psi' {last_tilt_rate:.3} rad/s, body slack {max_body_slack:.4} m, post-impact CoP slack {max_cop_slack:.4} m",
         max_psi.to_degrees()
     );
     let landed = landed_at.expect("never landed");
@@ -206,11 +194,6 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
     assert!(
         max_body_slack < 0.005,
         "body box violated by {max_body_slack} m"
-    );
-    println!("near-impact fallback plans: body box slack up to {max_fallback_body_slack:.4} m");
-    assert!(
-        max_fallback_body_slack < 0.1,
-        "near-impact body box slack {max_fallback_body_slack} m"
     );
     assert!(max_psi < 4f64.to_radians(), "tilt grew to {max_psi} rad");
 }

@@ -339,7 +339,14 @@ impl MpcProblem {
         let mut rows = Vec::new();
         for k in 0..steps {
             if tilt.is_some() && k <= impact {
-                rows.push(Row::TiltNonNegative(k));
+                // psi >= 0 up to the impact sample and psi <= 0 at it: psi = 0
+                // there. An impact at the first sample (k = 0) keeps only
+                // psi <= 0: the robot may land anywhere within that first
+                // interval (an impact closer than one sample), which no
+                // sampled impact time fits exactly.
+                if k < impact || impact > 0 {
+                    rows.push(Row::TiltNonNegative(k));
+                }
                 if k == impact {
                     rows.push(Row::TiltTerminal);
                 }
@@ -1492,7 +1499,10 @@ mod tests {
                 );
                 checked += 1;
             }
-            assert_eq!(checked, impact_step + 1);
+            // psi >= 0 before the impact sample and at it, psi <= 0 at it; an
+            // impact at the first sample keeps only psi <= 0.
+            let expected_rows = if impact_step == 1 { 1 } else { impact_step + 1 };
+            assert_eq!(checked, expected_rows);
         }
     }
 }
