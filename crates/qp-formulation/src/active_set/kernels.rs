@@ -117,22 +117,31 @@ pub(crate) fn axpy4(a: [f64; 4], x: [&[f64]; 4], y: &mut [f64]) {
 }
 
 /// `y = sum_j coef(j) * column j` of a column-major matrix with `rows` rows
-/// and `coef.len()` columns (overwrites `y`, length `rows`).
-pub(crate) fn gemv_columns(data: &[f64], rows: usize, coef: &[f64], y: &mut [f64]) {
+/// and `coef.len()` columns (overwrites `y`, length `rows`); rows
+/// `lens[j]..rows` of column `j` are zero and not read (adding their zero
+/// products would not change `y`).
+pub(crate) fn gemv_columns(data: &[f64], rows: usize, lens: &[usize], coef: &[f64], y: &mut [f64]) {
     y[..rows].fill(0.0);
     let cols = coef.len();
     let mut j = 0;
     while j + 4 <= cols {
-        let c = |k: usize| &data[(j + k) * rows..(j + k + 1) * rows];
+        let len = lens[j..j + 4]
+            .iter()
+            .copied()
+            .max()
+            .unwrap_or(rows)
+            .min(rows);
+        let c = |k: usize| &data[(j + k) * rows..(j + k) * rows + len];
         axpy4(
             [coef[j], coef[j + 1], coef[j + 2], coef[j + 3]],
             [c(0), c(1), c(2), c(3)],
-            &mut y[..rows],
+            &mut y[..len],
         );
         j += 4;
     }
     while j < cols {
-        axpy(coef[j], &data[j * rows..(j + 1) * rows], &mut y[..rows]);
+        let len = lens[j].min(rows);
+        axpy(coef[j], &data[j * rows..j * rows + len], &mut y[..len]);
         j += 1;
     }
 }
@@ -241,11 +250,22 @@ mod tests {
             let data: Vec<f64> = (0..rows * cols).map(|i| 0.5 + i as f64).collect();
             let coef: Vec<f64> = (0..cols).map(|j| 1.0 - 0.25 * j as f64).collect();
             let mut y = vec![7.0; rows];
-            gemv_columns(&data, rows, &coef, &mut y);
+            gemv_columns(&data, rows, &vec![rows; cols], &coef, &mut y);
             for (i, yi) in y.iter().enumerate() {
                 let naive: f64 = (0..cols).map(|j| data[j * rows + i] * coef[j]).sum();
                 assert!((yi - naive).abs() < 1e-12, "cols {cols} row {i}");
             }
+            // row extents: column j is zero beyond lens[j]; the result is the
+            // same bit for bit
+            let lens: Vec<usize> = (0..cols).map(|j| (j % 4).min(rows)).collect();
+            let mut tri = data.clone();
+            for j in 0..cols {
+                tri[j * rows + lens[j]..(j + 1) * rows].fill(0.0);
+            }
+            let (mut full, mut short) = (vec![0.0; rows], vec![7.0; rows]);
+            gemv_columns(&tri, rows, &vec![rows; cols], &coef, &mut full);
+            gemv_columns(&tri, rows, &lens, &coef, &mut short);
+            assert_eq!(full, short, "cols {cols}");
         }
     }
 

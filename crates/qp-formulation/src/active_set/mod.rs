@@ -213,7 +213,8 @@ pub struct ActiveSetSolver {
     /// are exactly zero. `J` is upper triangular (`j + 1`); a rotation of two
     /// columns gives both the larger extent. Rotations run over the extent
     /// only, so additions right after a cold start or a refactorization
-    /// (columns of `J2` still triangular) cost about half.
+    /// (columns of `J2` still triangular) cost about half; `J~' g`, `J~ v`
+    /// and `d = J~' a` skip the zero rows too (bit-identical results).
     jt_len: Vec<usize>,
     /// `R`, column-major n x n, upper triangle of the leading q x q block.
     r: Vec<f64>,
@@ -373,9 +374,15 @@ impl ActiveSetSolver {
                     &jt[2 * n..3 * n],
                     &jt[3 * n..4 * n],
                 ];
+                // rows at and beyond the columns' extent are zero in `J~`
+                let len = self.jt_len[col..col + 4].iter().copied().max().unwrap_or(n);
                 let mut acc = [0.0; 4];
                 for run in runs {
-                    let (s, e, o) = (run.start as usize, run.end as usize, run.offset as usize);
+                    let (s, o) = (run.start as usize, run.offset as usize);
+                    let e = (run.end as usize).min(len);
+                    if s >= e {
+                        continue;
+                    }
                     let r = dot4(
                         &self.packed[o..o + e - s],
                         [&c[0][s..e], &c[1][s..e], &c[2][s..e], &c[3][s..e]],
@@ -546,13 +553,14 @@ impl ActiveSetSolver {
                 self.drop_constraint(pos);
             }
         }
-        // w = J~' g, four columns per pass over g
+        // w = J~' g, four columns per pass over g, over their row extent
         let g = &qp.gradient[..n];
         let mut col = 0;
         while col + 4 <= n {
             let jt = &self.jt[col * n..(col + 4) * n];
+            let len = self.jt_len[col..col + 4].iter().copied().max().unwrap_or(n);
             let r = dot4(
-                g,
+                &g[..len],
                 [&jt[..n], &jt[n..2 * n], &jt[2 * n..3 * n], &jt[3 * n..]],
             );
             self.w[col..col + 4].copy_from_slice(&r);
@@ -627,7 +635,7 @@ impl ActiveSetSolver {
         for col in q..n {
             self.z[col] = -self.w[col];
         }
-        gemv_columns(&self.jt, n, &self.z[..n], &mut self.x);
+        gemv_columns(&self.jt, n, &self.jt_len, &self.z[..n], &mut self.x);
         Ok(())
     }
 
