@@ -11,7 +11,7 @@
 
 use crate::description::{JointKind, RobotDescription};
 use crate::error::ModelError;
-use crate::spatial::{add, cross, mat_t_vec, scale, sub, Transform, Vec3};
+use crate::spatial::{Transform, Vec3, add, cross, mat_t_vec, scale, sub};
 
 /// Largest number of movable joints on the path from the root to the ground frame.
 pub const MAX_CHAIN_JOINTS: usize = 6;
@@ -613,10 +613,12 @@ mod tests {
         for k in 0..3 {
             assert!((s[k] - x[k]).abs() < 1e-14);
         }
-        assert!(solve3(
-            [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]],
-            [1.0, 2.0, 3.0]
-        )
-        .is_none());
+        assert!(
+            solve3(
+                [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]],
+                [1.0, 2.0, 3.0]
+            )
+            .is_none()
+        );
     }
 }
