@@ -280,17 +280,23 @@ impl LegKinematics {
     /// the segments `0..end`.
     fn upper_moment(&self, segments: &[Transform; MAX_CHAIN_JOINTS + 1], end: usize) -> Vec3 {
         let mut moment = [0.0; 3];
-        for s in 0..end.min(self.base_first_segment) {
-            let t = &segments[s];
-            moment = add(
-                moment,
-                add(
-                    t.apply_direction(self.upper_segment_moment[s]),
-                    scale(t.translation, self.upper_segment_mass_kg[s]),
-                ),
-            );
+        for (s, t) in segments
+            .iter()
+            .enumerate()
+            .take(end.min(self.base_first_segment))
+        {
+            moment = add(moment, self.segment_moment(s, t));
         }
         moment
+    }
+
+    /// First moment (root frame, kg m) of the upper-body links of segment `s`
+    /// placed by `t`.
+    fn segment_moment(&self, s: usize, t: &Transform) -> Vec3 {
+        add(
+            t.apply_direction(self.upper_segment_moment[s]),
+            scale(t.translation, self.upper_segment_mass_kg[s]),
+        )
     }
 
     /// Centre of mass of each mass group in the ground frame, written to `out`
@@ -398,14 +404,7 @@ impl LegKinematics {
         let mut mass = 0.0;
         for (i, joint) in self.chain.iter().enumerate() {
             if i < self.base_first_segment {
-                let t = &segments[i];
-                moment = add(
-                    moment,
-                    add(
-                        t.apply_direction(self.upper_segment_moment[i]),
-                        scale(t.translation, self.upper_segment_mass_kg[i]),
-                    ),
-                );
+                moment = add(moment, self.segment_moment(i, &segments[i]));
                 mass += self.upper_segment_mass_kg[i];
             }
             let w = axes[i];
