@@ -71,6 +71,7 @@
 //! # Ok::<(), omnimpc_qp_formulation::QpError>(())
 //! ```
 
+mod elastic;
 mod kernels;
 
 use faer::Side;
@@ -117,6 +118,14 @@ pub struct ActiveSetSettings {
     /// Rebuild the factorization of the working set from `J` after this many
     /// warm-started solves (0 = never). Default `1000`.
     pub refactor_interval: usize,
+    /// Solve the hard problem first when the QP has slack variables
+    /// (bound `[0, inf)`, decoupled in `H`): the slacks are removed, rows that
+    /// are exact negatives of each other on the other variables are merged
+    /// into two-sided rows, and the hard solution is used when it is the
+    /// softened problem's optimum (checked through the slacks' multipliers);
+    /// otherwise the full problem is solved. Same answer, less work (see
+    /// docs/solver.md, "Slack elimination"). Default `true`.
+    pub eliminate_slacks: bool,
 }
 
 impl Default for ActiveSetSettings {
@@ -129,6 +138,7 @@ impl Default for ActiveSetSettings {
             infeasibility_tolerance: 1e-6,
             pivot_tolerance: 1e-13,
             refactor_interval: 1000,
+            eliminate_slacks: true,
         }
     }
 }
@@ -265,6 +275,23 @@ pub struct ActiveSetSolver {
     multipliers: Vec<f64>,
     warm: bool,
     warm_solves: usize,
+    /// Set when the prepared QP has slack variables and
+    /// [`ActiveSetSettings::eliminate_slacks`] is on: the solves go through
+    /// it (and the fields above are unused).
+    elastic: Option<Box<elastic::SlackElimination>>,
+}
+
+/// What the slack elimination did (see [`ActiveSetSettings::eliminate_slacks`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SlackEliminationReport {
+    /// Slack variables removed in the hard problem.
+    pub slacks: usize,
+    /// General rows of the hard problem (after merging exact negatives).
+    pub hard_rows: usize,
+    /// Solves answered by the hard problem since `prepare`.
+    pub hard_solves: u64,
+    /// Solves answered by the softened problem since `prepare`.
+    pub soft_solves: u64,
 }
 
 /// How a solve ended inside the iteration (before mapping to [`QpError`]).
@@ -297,7 +324,25 @@ impl ActiveSetSolver {
     /// rows), signed so that `H x + g = y_bounds + C' y_rows`: positive at an
     /// active lower side, negative at an active upper side, zero when inactive.
     pub fn multipliers(&self) -> &[f64] {
-        &self.multipliers
+        match &self.elastic {
+            Some(e) => e.multipliers(),
+            None => &self.multipliers,
+        }
+    }
+
+    /// The slack elimination's sizes and counts, when the prepared QP has
+    /// slack variables and [`ActiveSetSettings::eliminate_slacks`] is on.
+    pub fn slack_elimination(&self) -> Option<SlackEliminationReport> {
+        self.elastic.as_ref().map(|e| {
+            let (slacks, hard_rows) = e.hard_size();
+            let (hard_solves, soft_solves) = e.counts();
+            SlackEliminationReport {
+                slacks,
+                hard_rows,
+                hard_solves,
+                soft_solves,
+            }
+        })
     }
 
     /// Number of violated constraints the last solve left out as numerically
@@ -305,12 +350,18 @@ impl ActiveSetSolver {
     /// [`ActiveSetSettings::infeasibility_tolerance`] (0 in well-conditioned
     /// problems).
     pub fn skipped_constraints(&self) -> usize {
-        self.n_skipped
+        match &self.elastic {
+            Some(e) => e.skipped_constraints(),
+            None => self.n_skipped,
+        }
     }
 
     /// Number of constraints in the working set after the last solve.
     pub fn active_set_size(&self) -> usize {
-        self.q
+        match &self.elastic {
+            Some(e) => e.active_set_size(),
+            None => self.q,
+        }
     }
 
     /// Lower and upper value of constraint `k` in `qp`.
@@ -878,6 +929,17 @@ impl QpSolver for ActiveSetSolver {
                 }
             }
         }
+        self.elastic = None;
+        if self.settings.eliminate_slacks {
+            let slacks = elastic::find_slacks(qp);
+            if !slacks.is_empty() && slacks.len() < n {
+                self.elastic = Some(Box::new(elastic::SlackElimination::new(qp, slacks, self)?));
+                self.n = n;
+                self.m = m;
+                self.prepared = true;
+                return Ok(());
+            }
+        }
         let llt = Llt::new(qp.hessian.as_ref(), Side::Lower).map_err(|e| QpError::NotConvex {
             solver: NAME,
             detail: format!("Cholesky factorization failed: {e:?}"),
@@ -960,6 +1022,13 @@ impl QpSolver for ActiveSetSolver {
         // of `C` are checked while they are copied.
         qp.check_dimensions(NAME)?;
         qp.check_vectors(NAME)?;
+        if let Some(e) = self.elastic.as_mut() {
+            let result = e.update_constraints(qp);
+            if result.is_err() {
+                self.prepared = false;
+            }
+            return result;
+        }
         if !self.load_constraints(qp, false) {
             self.prepared = false;
             self.warm = false;
@@ -1013,6 +1082,33 @@ impl QpSolver for ActiveSetSolver {
                 });
             }
         }
+        let result = match self.elastic.as_mut() {
+            Some(e) => e.solve(qp),
+            None => self.solve_checked(qp),
+        };
+        result.map_err(|stop| self.stop_error(stop))
+    }
+
+    fn solution(&self) -> &[f64] {
+        match &self.elastic {
+            Some(e) => e.solution(),
+            None => &self.x,
+        }
+    }
+
+    fn reset_warm_start(&mut self) {
+        self.warm = false;
+        if let Some(e) = self.elastic.as_mut() {
+            e.reset_warm_start();
+        }
+    }
+}
+
+impl ActiveSetSolver {
+    /// Solve `qp` after `solve`'s checks (dimensions, finite vectors,
+    /// uncrossed limits), keeping the warm start on success. Allocates
+    /// nothing, also on failure.
+    fn solve_checked(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, Stop> {
         match self.run(qp) {
             Ok(info) => {
                 self.warm = true;
@@ -1020,7 +1116,17 @@ impl QpSolver for ActiveSetSolver {
             }
             Err(stop) => {
                 self.warm = false;
-                Err(match stop {
+                Err(stop)
+            }
+        }
+    }
+
+    /// The error for a failed solve (allocates its message).
+    fn stop_error(&self, stop: Stop) -> QpError {
+        let n = self.n;
+        {
+            {
+                match stop {
                     Stop::Infeasible {
                         index,
                         side,
@@ -1048,17 +1154,9 @@ impl QpSolver for ActiveSetSolver {
                         solver: NAME,
                         detail: "non-finite iterate (solution or multiplier)".into(),
                     },
-                })
+                }
             }
         }
-    }
-
-    fn solution(&self) -> &[f64] {
-        &self.x
-    }
-
-    fn reset_warm_start(&mut self) {
-        self.warm = false;
     }
 }
 

@@ -256,12 +256,20 @@ impl MpcProblem {
             _ => None,
         };
         let sides = config.limits.polygon_sides;
-        let polygon_normals = (0..sides)
-            .map(|i| {
+        // With an even number of sides, side `i + sides / 2` is side `i`
+        // negated exactly (not through cos/sin of `a + pi`), so the two rows
+        // of an opposite pair are exact negatives and the active-set solver
+        // merges them into one two-sided row (`ActiveSetSettings::eliminate_slacks`).
+        let mut polygon_normals: Vec<[f64; 2]> = Vec::with_capacity(sides);
+        for i in 0..sides {
+            if sides.is_multiple_of(2) && i >= sides / 2 {
+                let [x, y] = polygon_normals[i - sides / 2];
+                polygon_normals.push([-x, -y]);
+            } else {
                 let a = 2.0 * std::f64::consts::PI * (i as f64 + 0.5) / sides as f64;
-                [a.cos(), a.sin()]
-            })
-            .collect();
+                polygon_normals.push([a.cos(), a.sin()]);
+            }
+        }
         let apothem = (std::f64::consts::PI / sides as f64).cos();
         let jerk_variables = 2 * masses * steps;
         let body_rows = masses > 1;

@@ -1,0 +1,348 @@
+//! Slack elimination: solve the hard problem first.
+//!
+//! A softened QP carries *slack variables*: a variable `s_j` with the bound
+//! `0 <= s_j` (no upper bound) that `H` couples to nothing (`H[i, j] = 0` for
+//! `i != j`), entering rows to relax them. When the hard problem (every
+//! slack at 0) is feasible and the penalty is exact, the softened optimum
+//! has every slack at 0 — in the MPC this is every cycle but the rare ones
+//! after a disturbance. Solving with the slacks removed is cheaper: `n`
+//! shrinks by the number of slacks (the passes over `J~` go as `n^2`), and
+//! rows that differ only in their slack are merged: two rows whose
+//! coefficients on the kept variables are exact negatives of each other
+//! (a two-sided limit written as two one-sided rows, `a x - s <= u`,
+//! `-a x - s <= -l`) become one two-sided row `l <= a x <= u`.
+//!
+//! The hard solution `x*` with its multipliers `y` (signed so that
+//! `H x + g = y_bounds + C' y_rows`) is the softened problem's optimum,
+//! with `s = 0`, exactly when every slack's bound multiplier
+//! `g_j - sum_r C[r, j] y_r` is nonnegative (stationarity in `s_j`; the rest
+//! of the KKT conditions are those of the hard problem). That is checked;
+//! the softened problem is solved instead (warm-started on its own
+//! factorization) when the check fails, when the hard problem is
+//! infeasible or fails, or when a slack's bounds are not `[0, inf)` in that
+//! cycle's data. After a fallback the softened problem is solved directly
+//! until its solution has every slack at 0 again. The answer is always the
+//! softened problem's optimum; only the work differs.
+
+use faer::Mat;
+
+use super::{ActiveSetSolver, Stop};
+use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
+
+/// How many rows ahead of a row its exact negative is looked for (the
+/// formulation writes a two-sided wheel-speed or body limit as two adjacent
+/// rows and a polygon's opposite sides half a polygon apart).
+const TWIN_WINDOW: usize = 16;
+
+/// A row of the hard problem: general row `row` of the softened problem,
+/// merged with row `twin` (its exact negative on the kept variables) when
+/// `twin != NO_TWIN`.
+#[derive(Clone, Copy, Debug)]
+struct HardRow {
+    row: u32,
+    twin: u32,
+}
+
+const NO_TWIN: u32 = u32::MAX;
+
+/// The two problems and their solvers (see the module documentation).
+pub(super) struct SlackElimination {
+    /// The slack variables (indices into the softened problem).
+    slacks: Vec<usize>,
+    /// The kept variables, in order: variable `i` of the hard problem is
+    /// `core[i]`.
+    core: Vec<usize>,
+    /// The hard problem's rows.
+    rows: Vec<HardRow>,
+    /// Per slack `t`, the nonzeros `(row, coefficient)` of its column of `C`:
+    /// `column[column_start[t]..column_start[t + 1]]`.
+    column: Vec<(u32, f64)>,
+    column_start: Vec<usize>,
+    /// The hard problem (its `H` and `C` fixed at prepare /
+    /// `update_constraints`, its vectors written every solve).
+    hard_qp: DenseQp,
+    hard: ActiveSetSolver,
+    soft: ActiveSetSolver,
+    /// Solution and multipliers in the softened problem's layout.
+    solution: Vec<f64>,
+    multipliers: Vec<f64>,
+    /// The last solve's answer came from the softened problem.
+    used_soft: bool,
+    /// Solve the softened problem directly (after a fallback, until its
+    /// solution has every slack at 0 again).
+    soft_first: bool,
+    /// Solves answered by the hard problem / by the softened one.
+    hard_solves: u64,
+    soft_solves: u64,
+}
+
+/// The slack variables of `qp`: bound `[0, inf)`, a positive diagonal
+/// entry of `H` and no off-diagonal one.
+pub(super) fn find_slacks(qp: &DenseQp) -> Vec<usize> {
+    let n = qp.n();
+    (0..n)
+        .filter(|&j| {
+            qp.bounds_lower[j] == 0.0
+                && qp.bounds_upper[j] == f64::INFINITY
+                && qp.hessian[(j, j)] > 0.0
+                && (0..n)
+                    .all(|i| i == j || (qp.hessian[(i, j)] == 0.0 && qp.hessian[(j, i)] == 0.0))
+        })
+        .collect()
+}
+
+impl SlackElimination {
+    /// Set up both problems for `qp` with the slacks `slacks` (nonempty, not
+    /// every variable) and prepare both solvers (`solver` gives their
+    /// settings, with the elimination switched off).
+    pub(super) fn new(
+        qp: &DenseQp,
+        slacks: Vec<usize>,
+        solver: &ActiveSetSolver,
+    ) -> Result<Self, QpError> {
+        let (n, m) = (qp.n(), qp.m());
+        let mut settings = solver.settings.clone();
+        settings.eliminate_slacks = false;
+        let core: Vec<usize> = (0..n).filter(|j| !slacks.contains(j)).collect();
+        let nc = core.len();
+        let mut this = Self {
+            column: Vec::with_capacity(m * slacks.len()),
+            column_start: Vec::with_capacity(slacks.len() + 1),
+            slacks,
+            core,
+            rows: Vec::with_capacity(m),
+            hard_qp: DenseQp::zeros(nc, 0),
+            hard: ActiveSetSolver::new(settings.clone())?,
+            soft: ActiveSetSolver::new(settings)?,
+            solution: vec![0.0; n],
+            multipliers: vec![0.0; n + m],
+            used_soft: false,
+            soft_first: false,
+            hard_solves: 0,
+            soft_solves: 0,
+        };
+        this.hard_qp.hessian =
+            Mat::from_fn(nc, nc, |i, j| qp.hessian[(this.core[i], this.core[j])]);
+        this.load_rows(qp);
+        this.hard.prepare(&this.hard_qp)?;
+        this.soft.prepare(qp)?;
+        Ok(this)
+    }
+
+    /// Pair the rows, fill the hard problem's `C` and the slack columns.
+    /// Allocates only when the number of hard rows changes.
+    fn load_rows(&mut self, qp: &DenseQp) {
+        let m = qp.m();
+        let c = &qp.constraints;
+        let core = &self.core;
+        self.rows.clear();
+        // `twin_of[s]`: row s was taken as the twin of an earlier row
+        // (marked in `multipliers`' row part, reused as scratch: 1.0 = taken).
+        let taken = &mut self.multipliers[self.solution.len()..];
+        taken.fill(0.0);
+        for r in 0..m {
+            if taken[r] != 0.0 {
+                continue;
+            }
+            let nonzero = core.iter().any(|&j| c[(r, j)] != 0.0);
+            let mut twin = NO_TWIN;
+            if nonzero {
+                for s in r + 1..m.min(r + 1 + TWIN_WINDOW) {
+                    if taken[s] == 0.0 && core.iter().all(|&j| c[(s, j)] == -c[(r, j)]) {
+                        twin = s as u32;
+                        taken[s] = 1.0;
+                        break;
+                    }
+                }
+            }
+            self.rows.push(HardRow {
+                row: r as u32,
+                twin,
+            });
+        }
+        taken.fill(0.0);
+        let (nc, mh) = (core.len(), self.rows.len());
+        if self.hard_qp.m() != mh {
+            let hessian = std::mem::replace(&mut self.hard_qp.hessian, Mat::zeros(0, 0));
+            self.hard_qp = DenseQp::zeros(nc, mh);
+            self.hard_qp.hessian = hessian;
+        }
+        for (i, &j) in core.iter().enumerate() {
+            for (h, hr) in self.rows.iter().enumerate() {
+                self.hard_qp.constraints[(h, i)] = c[(hr.row as usize, j)];
+            }
+        }
+        self.column.clear();
+        self.column_start.clear();
+        for &j in &self.slacks {
+            self.column_start.push(self.column.len());
+            for r in 0..m {
+                let v = c[(r, j)];
+                if v != 0.0 {
+                    self.column.push((r as u32, v));
+                }
+            }
+        }
+        self.column_start.push(self.column.len());
+    }
+
+    /// New rows (same dimensions, same `H`): both solvers keep their
+    /// factorization of `H` and their warm start.
+    pub(super) fn update_constraints(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        self.load_rows(qp);
+        self.hard.update_constraints(&self.hard_qp)?;
+        self.soft.update_constraints(qp)
+    }
+
+    /// Forget both warm starts.
+    pub(super) fn reset_warm_start(&mut self) {
+        self.hard.reset_warm_start();
+        self.soft.reset_warm_start();
+        self.soft_first = false;
+    }
+
+    /// Write this cycle's vectors into the hard problem; `false` when it
+    /// cannot stand for the softened one (a slack's bounds are not
+    /// `[0, inf)`) or is trivially infeasible (a merged row's limits cross).
+    fn load_vectors(&mut self, qp: &DenseQp) -> bool {
+        if self
+            .slacks
+            .iter()
+            .any(|&j| qp.bounds_lower[j] != 0.0 || qp.bounds_upper[j] != f64::INFINITY)
+        {
+            return false;
+        }
+        let h = &mut self.hard_qp;
+        for (i, &j) in self.core.iter().enumerate() {
+            h.gradient[i] = qp.gradient[j];
+            h.bounds_lower[i] = qp.bounds_lower[j];
+            h.bounds_upper[i] = qp.bounds_upper[j];
+        }
+        for (i, hr) in self.rows.iter().enumerate() {
+            let r = hr.row as usize;
+            let (mut l, mut u) = (qp.lower[r], qp.upper[r]);
+            if hr.twin != NO_TWIN {
+                let t = hr.twin as usize;
+                l = l.max(-qp.upper[t]);
+                u = u.min(-qp.lower[t]);
+            }
+            if l > u {
+                return false;
+            }
+            h.lower[i] = l;
+            h.upper[i] = u;
+        }
+        true
+    }
+
+    /// The hard solution in the softened layout, if it is the softened
+    /// problem's optimum (every slack's bound multiplier nonnegative).
+    fn accept_hard(&mut self, qp: &DenseQp) -> bool {
+        let (n, nc) = (qp.n(), self.core.len());
+        let hard_y = self.hard.multipliers();
+        self.solution.fill(0.0);
+        self.multipliers.fill(0.0);
+        for (i, &j) in self.core.iter().enumerate() {
+            self.solution[j] = self.hard.x[i];
+            self.multipliers[j] = hard_y[i];
+        }
+        // A merged row's multiplier goes to the row whose limit is the
+        // binding one (the row itself on a tie).
+        for (i, hr) in self.rows.iter().enumerate() {
+            let y = hard_y[nc + i];
+            if y == 0.0 {
+                continue;
+            }
+            let r = hr.row as usize;
+            let own = if hr.twin == NO_TWIN {
+                true
+            } else if y < 0.0 {
+                qp.upper[r] <= -qp.lower[hr.twin as usize]
+            } else {
+                qp.lower[r] >= -qp.upper[hr.twin as usize]
+            };
+            if own {
+                self.multipliers[n + r] = y;
+            } else {
+                self.multipliers[n + hr.twin as usize] = -y;
+            }
+        }
+        let scale = self.multipliers.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        let tolerance = self.hard.settings.dual_tolerance * scale;
+        for (t, &j) in self.slacks.iter().enumerate() {
+            let mut y = qp.gradient[j];
+            for &(r, v) in &self.column[self.column_start[t]..self.column_start[t + 1]] {
+                y -= v * self.multipliers[n + r as usize];
+            }
+            if !(y >= -tolerance) {
+                return false;
+            }
+            self.multipliers[j] = y.max(0.0);
+        }
+        true
+    }
+
+    /// Solve the softened problem `qp` (already checked by the caller).
+    pub(super) fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, Stop> {
+        let mut hard_iterations = 0;
+        if !self.soft_first && self.load_vectors(qp) {
+            match self.hard.solve_checked(&self.hard_qp) {
+                Ok(info) => {
+                    if self.accept_hard(qp) {
+                        self.used_soft = false;
+                        self.hard_solves += 1;
+                        return Ok(info);
+                    }
+                    hard_iterations = info.iterations;
+                }
+                Err(Stop::IterationLimit(iterations)) => hard_iterations = iterations,
+                Err(_) => {}
+            }
+        }
+        let mut info = self.soft.solve_checked(qp)?;
+        info.iterations += hard_iterations;
+        self.used_soft = true;
+        self.soft_solves += 1;
+        self.solution.copy_from_slice(&self.soft.x);
+        self.multipliers.copy_from_slice(self.soft.multipliers());
+        self.soft_first = self.slacks.iter().any(|&j| self.solution[j] != 0.0);
+        Ok(info)
+    }
+
+    pub(super) fn solution(&self) -> &[f64] {
+        &self.solution
+    }
+
+    pub(super) fn multipliers(&self) -> &[f64] {
+        &self.multipliers
+    }
+
+    /// The working set of the solver that gave the last answer, counted in
+    /// the softened problem (a hard answer adds the slacks' bounds).
+    pub(super) fn active_set_size(&self) -> usize {
+        if self.used_soft {
+            self.soft.q
+        } else {
+            self.hard.q + self.slacks.len()
+        }
+    }
+
+    pub(super) fn skipped_constraints(&self) -> usize {
+        if self.used_soft {
+            self.soft.n_skipped
+        } else {
+            self.hard.n_skipped
+        }
+    }
+
+    /// `(slacks, hard rows)`: the hard problem's size is `n - slacks` by
+    /// `hard rows`.
+    pub(super) fn hard_size(&self) -> (usize, usize) {
+        (self.slacks.len(), self.rows.len())
+    }
+
+    /// Solves answered by the hard problem and by the softened one.
+    pub(super) fn counts(&self) -> (u64, u64) {
+        (self.hard_solves, self.soft_solves)
+    }
+}
