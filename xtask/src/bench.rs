@@ -13,8 +13,8 @@ use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, QpSolver};
 use serde::Serialize;
 use xtask::qp_bench::{
-    ACTIVE_SET_MAX_ITERATIONS, Agreement, BenchError, QpSequence, SequenceRun, bench_active_set,
-    compare,
+    ACTIVE_SET_MAX_ITERATIONS, Agreement, BenchError, QpSequence, SequenceRun,
+    bench_active_set_with, compare,
 };
 
 use crate::TaskError;
@@ -50,6 +50,11 @@ pub struct Args {
     /// columns): for profiling the active set, e.g. under callgrind.
     #[arg(long)]
     no_clarabel: bool,
+    /// Time the active-set solver with its slack elimination off
+    /// (`ActiveSetSettings::eliminate_slacks = false`: the softened QP is
+    /// solved as it is), for comparison.
+    #[arg(long)]
+    no_slack_elimination: bool,
 }
 
 /// One output line (`--json`): the first seven keys are the interface. The
@@ -251,7 +256,7 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
             );
             let sequence = QpSequence::generate(scenario, &config, horizon)?;
             let positions: Vec<usize> = (0..sequence.len()).collect();
-            let mut active_set = bench_active_set()?;
+            let mut active_set = bench_active_set_with(!args.no_slack_elimination)?;
             let mut clarabel = ClarabelSolver::new(ClarabelSettings {
                 tolerance: args.clarabel_tolerance,
                 polish: args.clarabel_polish,
@@ -286,6 +291,16 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
                     );
                 }
                 runs.push(run);
+            }
+            if let Some(r) = active_set.slack_elimination() {
+                eprintln!(
+                    "[{done}/{total}] {} N = {horizon}: active set, last pass: the hard problem ({} slacks removed, {} rows) answered {} solves, the softened one {}",
+                    scenario.name(),
+                    r.slacks,
+                    r.hard_rows,
+                    r.hard_solves,
+                    r.soft_solves
+                );
             }
             let no_agreement = Agreement {
                 compared: 0,

@@ -141,8 +141,15 @@ fn same_matrices(a: &DenseQp, b: &DenseQp) -> bool {
 /// An active-set solver with the bench's iteration cap
 /// ([`ACTIVE_SET_MAX_ITERATIONS`]), other settings default.
 pub fn bench_active_set() -> Result<ActiveSetSolver, BenchError> {
+    bench_active_set_with(ActiveSetSettings::default().eliminate_slacks)
+}
+
+/// [`bench_active_set`] with the slack elimination
+/// (`ActiveSetSettings::eliminate_slacks`) on or off.
+pub fn bench_active_set_with(eliminate_slacks: bool) -> Result<ActiveSetSolver, BenchError> {
     ActiveSetSolver::new(ActiveSetSettings {
         max_iterations: ACTIVE_SET_MAX_ITERATIONS,
+        eliminate_slacks,
         ..ActiveSetSettings::default()
     })
     .map_err(BenchError::Settings)

@@ -183,10 +183,11 @@ proptest! {
     }
 }
 
-/// A warm sequence that moves between the three kinds: every solve agrees
-/// with the elimination-off solver, and none allocates.
+/// A warm sequence that moves between the three kinds, with new rows now
+/// and then: every solve agrees with the elimination-off solver, and neither
+/// `solve` nor `update_constraints` allocates.
 #[test]
-fn warm_sequence_through_fallbacks_agrees_and_does_not_allocate() {
+fn warm_sequence_through_fallbacks_and_row_updates_agrees_and_does_not_allocate() {
     let (nc, families) = (10, 4);
     let base = instance(nc, families, 7, Kind::Exact);
     let mut with = solver(true);
@@ -207,6 +208,22 @@ fn warm_sequence_through_fallbacks_agrees_and_does_not_allocate() {
         }
         for j in 0..nc {
             qp.gradient[j] = base.gradient[j] + 0.3 * (t + j as f64).sin();
+        }
+        if cycle % 15 == 10 {
+            // new rows (same structure): family 1's pair turns a little;
+            // the softened solver catches up only when it is next needed
+            for j in 0..nc {
+                let turn = 1.0 + 0.02 * ((cycle + j) as f64).cos();
+                qp.constraints[(2, j)] *= turn;
+                qp.constraints[(3, j)] *= turn;
+            }
+            let (result, allocations) = count_allocations(|| with.update_constraints(&qp));
+            result.unwrap();
+            assert_eq!(
+                allocations, 0,
+                "cycle {cycle}: update_constraints allocated"
+            );
+            without.update_constraints(&qp).unwrap();
         }
         let (result, allocations) = count_allocations(|| with.solve(&qp));
         let a = result.unwrap();

@@ -71,6 +71,9 @@ pub(super) struct SlackElimination {
     /// Solve the softened problem directly (after a fallback, until its
     /// solution has every slack at 0 again).
     soft_first: bool,
+    /// The softened solver has not seen the last `update_constraints` yet
+    /// (it is brought up to date when it is next needed).
+    soft_stale: bool,
     /// Solves answered by the hard problem / by the softened one.
     hard_solves: u64,
     soft_solves: u64,
@@ -118,20 +121,22 @@ impl SlackElimination {
             multipliers: vec![0.0; n + m],
             used_soft: false,
             soft_first: false,
+            soft_stale: false,
             hard_solves: 0,
             soft_solves: 0,
         };
         this.hard_qp.hessian =
             Mat::from_fn(nc, nc, |i, j| qp.hessian[(this.core[i], this.core[j])]);
-        this.load_rows(qp);
+        this.load_rows(qp)?;
         this.hard.prepare(&this.hard_qp)?;
         this.soft.prepare(qp)?;
         Ok(this)
     }
 
     /// Pair the rows, fill the hard problem's `C` and the slack columns.
-    /// Allocates only when the number of hard rows changes.
-    fn load_rows(&mut self, qp: &DenseQp) {
+    /// Allocates only when the number of hard rows changes. Fails on a
+    /// non-finite entry in a slack column (the hard solver checks the rest).
+    fn load_rows(&mut self, qp: &DenseQp) -> Result<(), QpError> {
         let m = qp.m();
         let c = &qp.constraints;
         let core = &self.core;
@@ -178,20 +183,29 @@ impl SlackElimination {
             self.column_start.push(self.column.len());
             for r in 0..m {
                 let v = c[(r, j)];
+                if !v.is_finite() {
+                    return Err(QpError::InvalidData {
+                        solver: super::NAME,
+                        detail: format!("constraints: entry ({r}, {j}) is {v}"),
+                    });
+                }
                 if v != 0.0 {
                     self.column.push((r as u32, v));
                 }
             }
         }
         self.column_start.push(self.column.len());
+        Ok(())
     }
 
     /// New rows (same dimensions, same `H`): both solvers keep their
-    /// factorization of `H` and their warm start.
+    /// factorization of `H` and their warm start. The softened solver is
+    /// updated when it is next needed (its refactorization would be wasted
+    /// while the hard problem answers).
     pub(super) fn update_constraints(&mut self, qp: &DenseQp) -> Result<(), QpError> {
-        self.load_rows(qp);
-        self.hard.update_constraints(&self.hard_qp)?;
-        self.soft.update_constraints(qp)
+        self.load_rows(qp)?;
+        self.soft_stale = true;
+        self.hard.update_constraints(&self.hard_qp)
     }
 
     /// Forget both warm starts.
@@ -283,7 +297,7 @@ impl SlackElimination {
     }
 
     /// Solve the softened problem `qp` (already checked by the caller).
-    pub(super) fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, Stop> {
+    pub(super) fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
         let mut hard_iterations = 0;
         if !self.soft_first && self.load_vectors(qp) {
             match self.hard.solve_checked(&self.hard_qp) {
@@ -299,7 +313,14 @@ impl SlackElimination {
                 Err(_) => {}
             }
         }
-        let mut info = self.soft.solve_checked(qp)?;
+        if self.soft_stale {
+            self.soft.update_constraints(qp)?;
+            self.soft_stale = false;
+        }
+        let mut info = self
+            .soft
+            .solve_checked(qp)
+            .map_err(|stop| self.soft.stop_error(stop))?;
         info.iterations += hard_iterations;
         self.used_soft = true;
         self.soft_solves += 1;

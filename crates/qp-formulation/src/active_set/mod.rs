@@ -1082,11 +1082,10 @@ impl QpSolver for ActiveSetSolver {
                 });
             }
         }
-        let result = match self.elastic.as_mut() {
+        match self.elastic.as_mut() {
             Some(e) => e.solve(qp),
-            None => self.solve_checked(qp),
-        };
-        result.map_err(|stop| self.stop_error(stop))
+            None => self.solve_checked(qp).map_err(|stop| self.stop_error(stop)),
+        }
     }
 
     fn solution(&self) -> &[f64] {
