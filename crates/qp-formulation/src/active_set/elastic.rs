@@ -137,23 +137,55 @@ impl SlackElimination {
     /// Allocates only when the number of hard rows changes. Fails on a
     /// non-finite entry in a slack column (the hard solver checks the rest).
     fn load_rows(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        if !self.pairs_still_hold(qp) {
+            self.pair_rows(qp);
+        }
+        self.copy_rows(qp)
+    }
+
+    /// Whether every merged pair of the last pairing is still a pair of
+    /// exact negatives in `qp` (new rows of the same structure, e.g. turned
+    /// by the planned yaw): then the pairing is kept. A pair that could be
+    /// merged now but was not is only a missed saving.
+    fn pairs_still_hold(&self, qp: &DenseQp) -> bool {
+        let c = &qp.constraints;
+        if self.rows.is_empty() || c.nrows() != self.multipliers.len() - self.solution.len() {
+            return false;
+        }
+        self.core.iter().all(|&j| {
+            let col = c.col_as_slice(j);
+            self.rows
+                .iter()
+                .all(|hr| hr.twin == NO_TWIN || col[hr.twin as usize] == -col[hr.row as usize])
+        })
+    }
+
+    /// Pair each row with the first later row (within [`TWIN_WINDOW`]) that
+    /// is its exact negative on the kept variables.
+    fn pair_rows(&mut self, qp: &DenseQp) {
         let m = qp.m();
         let c = &qp.constraints;
         let core = &self.core;
         self.rows.clear();
-        // `twin_of[s]`: row s was taken as the twin of an earlier row
-        // (marked in `multipliers`' row part, reused as scratch: 1.0 = taken).
+        // Row s already taken as the twin of an earlier row: marked in
+        // `multipliers`' row part, reused as scratch (1.0 = taken).
         let taken = &mut self.multipliers[self.solution.len()..];
         taken.fill(0.0);
+        let columns: &[usize] = core;
         for r in 0..m {
             if taken[r] != 0.0 {
                 continue;
             }
-            let nonzero = core.iter().any(|&j| c[(r, j)] != 0.0);
+            let nonzero = columns.iter().any(|&j| c.col_as_slice(j)[r] != 0.0);
             let mut twin = NO_TWIN;
             if nonzero {
                 for s in r + 1..m.min(r + 1 + TWIN_WINDOW) {
-                    if taken[s] == 0.0 && core.iter().all(|&j| c[(s, j)] == -c[(r, j)]) {
+                    if taken[s] == 0.0
+                        && columns.iter().all(|&j| {
+                            let col = c.col_as_slice(j);
+                            col[s] == -col[r]
+                        })
+                    {
                         twin = s as u32;
                         taken[s] = 1.0;
                         break;
@@ -166,6 +198,13 @@ impl SlackElimination {
             });
         }
         taken.fill(0.0);
+    }
+
+    /// Fill the hard problem's `C` for the pairing and the slack columns.
+    fn copy_rows(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        let m = qp.m();
+        let c = &qp.constraints;
+        let core = &self.core;
         let (nc, mh) = (core.len(), self.rows.len());
         if self.hard_qp.m() != mh {
             let hessian = std::mem::replace(&mut self.hard_qp.hessian, Mat::zeros(0, 0));
@@ -173,23 +212,24 @@ impl SlackElimination {
             self.hard_qp.hessian = hessian;
         }
         for (i, &j) in core.iter().enumerate() {
-            for (h, hr) in self.rows.iter().enumerate() {
-                self.hard_qp.constraints[(h, i)] = c[(hr.row as usize, j)];
+            let src = c.col_as_slice(j);
+            let dst = self.hard_qp.constraints.col_as_slice_mut(i);
+            for (d, hr) in dst.iter_mut().zip(&self.rows) {
+                *d = src[hr.row as usize];
             }
         }
         self.column.clear();
         self.column_start.clear();
         for &j in &self.slacks {
             self.column_start.push(self.column.len());
-            for r in 0..m {
-                let v = c[(r, j)];
-                if !v.is_finite() {
-                    return Err(QpError::InvalidData {
-                        solver: super::NAME,
-                        detail: format!("constraints: entry ({r}, {j}) is {v}"),
-                    });
-                }
+            for (r, &v) in c.col_as_slice(j)[..m].iter().enumerate() {
                 if v != 0.0 {
+                    if !v.is_finite() {
+                        return Err(QpError::InvalidData {
+                            solver: super::NAME,
+                            detail: format!("constraints: entry ({r}, {j}) is {v}"),
+                        });
+                    }
                     self.column.push((r as u32, v));
                 }
             }

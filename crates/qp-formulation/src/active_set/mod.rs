@@ -1071,7 +1071,16 @@ impl QpSolver for ActiveSetSolver {
             });
         }
         qp.check_vectors(NAME)?;
-        for k in 0..n + m {
+        // branch-free scan first (it vectorizes); the index only on failure
+        let crossed = |lower: &[f64], upper: &[f64]| {
+            lower
+                .iter()
+                .zip(upper)
+                .fold(false, |bad, (l, u)| bad | (l > u))
+        };
+        let any_crossed =
+            crossed(&qp.bounds_lower, &qp.bounds_upper) | crossed(&qp.lower, &qp.upper);
+        for k in (0..n + m).filter(|_| any_crossed) {
             let (l, u) = self.limits(qp, k);
             if l > u {
                 let (what, index) = if k < n { ("bound", k) } else { ("row", k - n) };
