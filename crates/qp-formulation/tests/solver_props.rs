@@ -30,32 +30,11 @@ use omnimpc_qp_formulation::{
 };
 use proptest::prelude::*;
 
+mod common;
+use common::Rng;
+
 /// Relative perturbation of the nearly parallel rows.
 const PARALLEL: f64 = 1e-4;
-
-/// splitmix64: a small deterministic generator for the instance data.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [-1, 1).
-    fn sym(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn below(&mut self, k: usize) -> usize {
-        (self.next() % k as u64) as usize
-    }
-}
 
 /// How the instance is made infeasible (or not).
 #[derive(Clone, Copy, Debug)]
