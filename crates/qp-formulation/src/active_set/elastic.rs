@@ -137,27 +137,18 @@ impl SlackElimination {
     /// Allocates only when the number of hard rows changes. Fails on a
     /// non-finite entry in a slack column (the hard solver checks the rest).
     fn load_rows(&mut self, qp: &DenseQp) -> Result<(), QpError> {
-        if !self.pairs_still_hold(qp) {
+        // New rows of the same structure (e.g. turned by the planned yaw)
+        // usually pair as before: copy with the last pairing, checking on the
+        // way that every merged pair is still an exact negative pair; pair
+        // again only if one is not. (A pair that could be merged now but was
+        // not is only a missed saving.)
+        let same_rows = !self.rows.is_empty()
+            && qp.constraints.nrows() == self.multipliers.len() - self.solution.len();
+        if !(same_rows && self.copy_rows(qp, true)) {
             self.pair_rows(qp);
+            self.copy_rows(qp, false);
         }
-        self.copy_rows(qp)
-    }
-
-    /// Whether every merged pair of the last pairing is still a pair of
-    /// exact negatives in `qp` (new rows of the same structure, e.g. turned
-    /// by the planned yaw): then the pairing is kept. A pair that could be
-    /// merged now but was not is only a missed saving.
-    fn pairs_still_hold(&self, qp: &DenseQp) -> bool {
-        let c = &qp.constraints;
-        if self.rows.is_empty() || c.nrows() != self.multipliers.len() - self.solution.len() {
-            return false;
-        }
-        self.core.iter().all(|&j| {
-            let col = c.col_as_slice(j);
-            self.rows
-                .iter()
-                .all(|hr| hr.twin == NO_TWIN || col[hr.twin as usize] == -col[hr.row as usize])
-        })
+        self.load_slack_columns(qp)
     }
 
     /// Pair each row with the first later row (within [`TWIN_WINDOW`]) that
@@ -201,8 +192,9 @@ impl SlackElimination {
     }
 
     /// Fill the hard problem's `C` for the pairing and the slack columns.
-    fn copy_rows(&mut self, qp: &DenseQp) -> Result<(), QpError> {
-        let m = qp.m();
+    /// With `check`, returns whether every merged pair was an exact negative
+    /// pair (the copy is unusable otherwise); without, `true`.
+    fn copy_rows(&mut self, qp: &DenseQp, check: bool) -> bool {
         let c = &qp.constraints;
         let core = &self.core;
         let (nc, mh) = (core.len(), self.rows.len());
@@ -211,13 +203,26 @@ impl SlackElimination {
             self.hard_qp = DenseQp::zeros(nc, mh);
             self.hard_qp.hessian = hessian;
         }
+        let mut paired = true;
         for (i, &j) in core.iter().enumerate() {
             let src = c.col_as_slice(j);
             let dst = self.hard_qp.constraints.col_as_slice_mut(i);
             for (d, hr) in dst.iter_mut().zip(&self.rows) {
-                *d = src[hr.row as usize];
+                let v = src[hr.row as usize];
+                *d = v;
+                if check && hr.twin != NO_TWIN {
+                    paired &= src[hr.twin as usize] == -v;
+                }
             }
         }
+        paired
+    }
+
+    /// The nonzeros of the slack columns; fails on a non-finite one (the
+    /// hard solver checks the other columns).
+    fn load_slack_columns(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        let m = qp.m();
+        let c = &qp.constraints;
         self.column.clear();
         self.column_start.clear();
         for &j in &self.slacks {
