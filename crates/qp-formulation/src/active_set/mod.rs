@@ -53,6 +53,12 @@
 //! All buffers are sized in `prepare`; a successful `solve` allocates nothing
 //! (error messages do allocate their text).
 //!
+//! A QP with slack variables (bound `[0, inf)`, decoupled in `H`) is solved
+//! through its hard problem first: slacks removed, exact-negative row pairs
+//! merged into two-sided rows; the softened QP is solved only when the hard
+//! answer is not its optimum ([`ActiveSetSettings::eliminate_slacks`],
+//! [`ActiveSetSolver::slack_elimination`]).
+//!
 //! ```
 //! use faer::Mat;
 //! use omnimpc_qp_formulation::{ActiveSetSolver, DenseQp, QpSolver};
