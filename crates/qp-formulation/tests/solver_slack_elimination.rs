@@ -11,7 +11,8 @@ use omnimpc_alloc_counter::count_allocations;
 use omnimpc_model::{ControllerConfig, RobotModel};
 use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{
-    ActiveSetSettings, ActiveSetSolver, ClarabelSettings, ClarabelSolver, DenseQp, QpSolver,
+    ActiveSetSettings, ActiveSetSolver, ClarabelSettings, ClarabelSolver, DenseQp, QpError,
+    QpSolver,
 };
 use proptest::prelude::*;
 
@@ -269,4 +270,44 @@ fn formulation_scenarios_match_with_and_without_elimination() {
         assert!(report.hard_rows < sequence[0].m(), "{report:?}");
         assert_eq!(report.hard_solves as usize, sequence.len(), "{report:?}");
     }
+}
+
+/// The cap on add/drop steps holds for the hard attempt and the softened
+/// solve together (the hard attempt gets at most half of it): with every cap
+/// from 1 up, a solve that succeeds reports at most the cap, one that does
+/// not is an iteration-limit error within it, and a large enough cap gives
+/// the elimination-off solver's answer.
+#[test]
+fn iteration_cap_covers_the_hard_attempt_and_the_softened_solve() {
+    let mut checked = 0;
+    for seed in 0..20u64 {
+        let qp = instance(8, 4, seed, Kind::Inexact);
+        let mut reference = solver(false);
+        reference.prepare(&qp).unwrap();
+        let expected = reference.solve(&qp).unwrap();
+        for cap in 1..=60 {
+            let mut with = ActiveSetSolver::new(ActiveSetSettings {
+                max_iterations: cap,
+                ..ActiveSetSettings::default()
+            })
+            .unwrap();
+            with.prepare(&qp).unwrap();
+            match with.solve(&qp) {
+                Ok(info) => {
+                    assert!(info.iterations <= cap, "seed {seed} cap {cap}: {info:?}");
+                    let scale = expected.objective.abs().max(1.0);
+                    assert!((info.objective - expected.objective).abs() <= 1e-9 * scale);
+                    if with.slack_elimination().unwrap().soft_solves == 1 {
+                        checked += 1;
+                    }
+                }
+                Err(QpError::IterationLimit { iterations, .. }) => {
+                    assert!(iterations <= cap, "seed {seed} cap {cap}: {iterations}")
+                }
+                Err(e) => panic!("seed {seed} cap {cap}: {e}"),
+            }
+        }
+    }
+    // the softened solve answered after a hard attempt in many of them
+    assert!(checked > 100, "{checked}");
 }

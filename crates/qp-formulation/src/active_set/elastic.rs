@@ -74,6 +74,9 @@ pub(super) struct SlackElimination {
     /// The softened solver has not seen the last `update_constraints` yet
     /// (it is brought up to date when it is next needed).
     soft_stale: bool,
+    /// The caller's cap on add/drop steps per solve, shared by the hard
+    /// attempt (at most half of it) and the softened solve (the rest).
+    max_iterations: usize,
     /// Solves answered by the hard problem / by the softened one.
     hard_solves: u64,
     soft_solves: u64,
@@ -106,6 +109,9 @@ impl SlackElimination {
         let (n, m) = (qp.n(), qp.m());
         let mut settings = solver.settings.clone();
         settings.eliminate_slacks = false;
+        let max_iterations = settings.max_iterations;
+        let mut hard_settings = settings.clone();
+        hard_settings.max_iterations = (max_iterations / 2).max(1);
         let core: Vec<usize> = (0..n).filter(|j| !slacks.contains(j)).collect();
         let nc = core.len();
         let mut this = Self {
@@ -115,13 +121,14 @@ impl SlackElimination {
             core,
             rows: Vec::with_capacity(m),
             hard_qp: DenseQp::zeros(nc, 0),
-            hard: ActiveSetSolver::new(settings.clone())?,
+            hard: ActiveSetSolver::new(hard_settings)?,
             soft: ActiveSetSolver::new(settings)?,
             solution: vec![0.0; n],
             multipliers: vec![0.0; n + m],
             used_soft: false,
             soft_first: false,
             soft_stale: false,
+            max_iterations,
             hard_solves: 0,
             soft_solves: 0,
         };
@@ -345,27 +352,35 @@ impl SlackElimination {
     pub(super) fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
         let mut hard_iterations = 0;
         if !self.soft_first && self.load_vectors(qp) {
-            match self.hard.solve_checked(&self.hard_qp) {
-                Ok(info) => {
-                    if self.accept_hard(qp) {
-                        self.used_soft = false;
-                        self.hard_solves += 1;
-                        return Ok(info);
-                    }
-                    hard_iterations = info.iterations;
-                }
-                Err(Stop::IterationLimit(iterations)) => hard_iterations = iterations,
-                Err(_) => {}
+            let result = self.hard.solve_checked(&self.hard_qp);
+            hard_iterations = match result {
+                Err(Stop::IterationLimit(k)) => k,
+                _ => self.hard.last_iterations,
+            };
+            if result.is_ok() && self.accept_hard(qp) {
+                self.used_soft = false;
+                self.hard_solves += 1;
+                return result.map_err(|stop| self.hard.stop_error(stop));
             }
         }
+        // the softened solve gets what the hard attempt left of the cap
+        let remaining = self.max_iterations.saturating_sub(hard_iterations);
+        if remaining == 0 {
+            self.soft_first = true;
+            return Err(self.soft.stop_error(Stop::IterationLimit(hard_iterations)));
+        }
+        self.soft.settings.max_iterations = remaining;
         if self.soft_stale {
             self.soft.update_constraints(qp)?;
             self.soft_stale = false;
         }
-        let mut info = self
-            .soft
-            .solve_checked(qp)
-            .map_err(|stop| self.soft.stop_error(stop))?;
+        let mut info = self.soft.solve_checked(qp).map_err(|stop| {
+            let stop = match stop {
+                Stop::IterationLimit(k) => Stop::IterationLimit(k + hard_iterations),
+                other => other,
+            };
+            self.soft.stop_error(stop)
+        })?;
         info.iterations += hard_iterations;
         self.used_soft = true;
         self.soft_solves += 1;

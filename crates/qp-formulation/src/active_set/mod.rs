@@ -281,6 +281,8 @@ pub struct ActiveSetSolver {
     multipliers: Vec<f64>,
     warm: bool,
     warm_solves: usize,
+    /// Add/drop steps of the last solve, also when it failed.
+    last_iterations: usize,
     /// Set when the prepared QP has slack variables and
     /// [`ActiveSetSettings::eliminate_slacks`] is on: the solves go through
     /// it (and the fields above are unused).
@@ -896,10 +898,12 @@ impl ActiveSetSolver {
         } else {
             self.cold();
         }
-        self.warm_start(qp, &mut iterations)?;
-        self.iterate(qp, &mut iterations)?;
-        let objective = self.finish(qp)?;
-        Ok(QpSolveInfo {
+        let result = self.warm_start(qp, &mut iterations).and_then(|()| {
+            self.iterate(qp, &mut iterations)?;
+            self.finish(qp)
+        });
+        self.last_iterations = iterations;
+        result.map(|objective| QpSolveInfo {
             iterations,
             objective,
         })
