@@ -26,7 +26,7 @@
 
 use faer::Mat;
 
-use super::{ActiveSetSolver, Stop};
+use super::{ActiveSetSolver, SlackEliminationReport, Stop};
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
 
 /// How many rows ahead of a row its exact negative is looked for (the
@@ -54,6 +54,8 @@ pub(super) struct SlackElimination {
     core: Vec<usize>,
     /// The hard problem's rows.
     rows: Vec<HardRow>,
+    /// Scratch of the pairing, per softened row: already taken as a twin.
+    taken: Vec<bool>,
     /// Per slack `t`, the nonzeros `(row, coefficient)` of its column of `C`:
     /// `column[column_start[t]..column_start[t + 1]]`.
     column: Vec<(u32, f64)>,
@@ -120,6 +122,7 @@ impl SlackElimination {
             slacks,
             core,
             rows: Vec::with_capacity(m),
+            taken: vec![false; m],
             hard_qp: DenseQp::zeros(nc, 0),
             hard: ActiveSetSolver::new(hard_settings)?,
             soft: ActiveSetSolver::new(settings)?,
@@ -149,9 +152,8 @@ impl SlackElimination {
         // way that every merged pair is still an exact negative pair; pair
         // again only if one is not. (A pair that could be merged now but was
         // not is only a missed saving.)
-        let same_rows = !self.rows.is_empty()
-            && qp.constraints.nrows() == self.multipliers.len() - self.solution.len();
-        if !(same_rows && self.copy_rows(qp, true)) {
+        // (`update_constraints` is only called with the prepared dimensions.)
+        if self.rows.is_empty() || !self.copy_rows(qp, true) {
             self.pair_rows(qp);
             self.copy_rows(qp, false);
         }
@@ -163,29 +165,26 @@ impl SlackElimination {
     fn pair_rows(&mut self, qp: &DenseQp) {
         let m = qp.m();
         let c = &qp.constraints;
-        let core = &self.core;
+        let columns = &self.core;
+        let taken = &mut self.taken;
         self.rows.clear();
-        // Row s already taken as the twin of an earlier row: marked in
-        // `multipliers`' row part, reused as scratch (1.0 = taken).
-        let taken = &mut self.multipliers[self.solution.len()..];
-        taken.fill(0.0);
-        let columns: &[usize] = core;
+        taken.fill(false);
         for r in 0..m {
-            if taken[r] != 0.0 {
+            if taken[r] {
                 continue;
             }
             let nonzero = columns.iter().any(|&j| c.col_as_slice(j)[r] != 0.0);
             let mut twin = NO_TWIN;
             if nonzero {
                 for s in r + 1..m.min(r + 1 + TWIN_WINDOW) {
-                    if taken[s] == 0.0
+                    if !taken[s]
                         && columns.iter().all(|&j| {
                             let col = c.col_as_slice(j);
                             col[s] == -col[r]
                         })
                     {
                         twin = s as u32;
-                        taken[s] = 1.0;
+                        taken[s] = true;
                         break;
                     }
                 }
@@ -195,11 +194,9 @@ impl SlackElimination {
                 twin,
             });
         }
-        taken.fill(0.0);
     }
 
-    /// Fill the hard problem's `C` for the pairing and the slack columns.
-    /// With `check`, returns whether every merged pair was an exact negative
+    /// Fill the hard problem's `C` for the pairing. With `check`, returns whether every merged pair was an exact negative
     /// pair (the copy is unusable otherwise); without, `true`.
     fn copy_rows(&mut self, qp: &DenseQp, check: bool) -> bool {
         let c = &qp.constraints;
@@ -352,15 +349,14 @@ impl SlackElimination {
     pub(super) fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
         let mut hard_iterations = 0;
         if !self.soft_first && self.load_vectors(qp) {
-            let result = self.hard.solve_checked(&self.hard_qp);
-            hard_iterations = match result {
-                Err(Stop::IterationLimit(k)) => k,
-                _ => self.hard.last_iterations,
-            };
-            if result.is_ok() && self.accept_hard(qp) {
-                self.used_soft = false;
-                self.hard_solves += 1;
-                return result.map_err(|stop| self.hard.stop_error(stop));
+            match self.hard.solve_checked(&self.hard_qp) {
+                Ok(info) if self.accept_hard(qp) => {
+                    self.used_soft = false;
+                    self.hard_solves += 1;
+                    return Ok(info);
+                }
+                Err(Stop::IterationLimit(k)) => hard_iterations = k,
+                _ => hard_iterations = self.hard.last_iterations,
             }
         }
         // the softened solve gets what the hard attempt left of the cap
@@ -416,14 +412,13 @@ impl SlackElimination {
         }
     }
 
-    /// `(slacks, hard rows)`: the hard problem's size is `n - slacks` by
-    /// `hard rows`.
-    pub(super) fn hard_size(&self) -> (usize, usize) {
-        (self.slacks.len(), self.rows.len())
-    }
-
-    /// Solves answered by the hard problem and by the softened one.
-    pub(super) fn counts(&self) -> (u64, u64) {
-        (self.hard_solves, self.soft_solves)
+    /// Sizes and counts (see [`SlackEliminationReport`]).
+    pub(super) fn report(&self) -> SlackEliminationReport {
+        SlackEliminationReport {
+            slacks: self.slacks.len(),
+            hard_rows: self.rows.len(),
+            hard_solves: self.hard_solves,
+            soft_solves: self.soft_solves,
+        }
     }
 }

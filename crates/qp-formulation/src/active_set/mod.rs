@@ -341,16 +341,7 @@ impl ActiveSetSolver {
     /// The slack elimination's sizes and counts, when the prepared QP has
     /// slack variables and [`ActiveSetSettings::eliminate_slacks`] is on.
     pub fn slack_elimination(&self) -> Option<SlackEliminationReport> {
-        self.elastic.as_ref().map(|e| {
-            let (slacks, hard_rows) = e.hard_size();
-            let (hard_solves, soft_solves) = e.counts();
-            SlackEliminationReport {
-                slacks,
-                hard_rows,
-                hard_solves,
-                soft_solves,
-            }
-        })
+        self.elastic.as_ref().map(|e| e.report())
     }
 
     /// Number of violated constraints the last solve left out as numerically
@@ -1142,38 +1133,34 @@ impl ActiveSetSolver {
     /// The error for a failed solve (allocates its message).
     fn stop_error(&self, stop: Stop) -> QpError {
         let n = self.n;
-        {
-            {
-                match stop {
-                    Stop::Infeasible {
-                        index,
-                        side,
-                        violation,
-                    } => {
-                        let (what, i) = if index < n {
-                            ("bound", index)
-                        } else {
-                            ("row", index - n)
-                        };
-                        QpError::Infeasible {
-                            solver: NAME,
-                            detail: format!(
-                                "{what} {i} ({} side) is violated by {violation:.3e} and its \
+        match stop {
+            Stop::Infeasible {
+                index,
+                side,
+                violation,
+            } => {
+                let (what, i) = if index < n {
+                    ("bound", index)
+                } else {
+                    ("row", index - n)
+                };
+                QpError::Infeasible {
+                    solver: NAME,
+                    detail: format!(
+                        "{what} {i} ({} side) is violated by {violation:.3e} and its \
                                  normal is a nonnegative combination of the active constraints",
-                                if side > 0.0 { "lower" } else { "upper" }
-                            ),
-                        }
-                    }
-                    Stop::IterationLimit(iterations) => QpError::IterationLimit {
-                        solver: NAME,
-                        iterations,
-                    },
-                    Stop::NotFinite => QpError::Numerical {
-                        solver: NAME,
-                        detail: "non-finite iterate (solution or multiplier)".into(),
-                    },
+                        if side > 0.0 { "lower" } else { "upper" }
+                    ),
                 }
             }
+            Stop::IterationLimit(iterations) => QpError::IterationLimit {
+                solver: NAME,
+                iterations,
+            },
+            Stop::NotFinite => QpError::Numerical {
+                solver: NAME,
+                detail: "non-finite iterate (solution or multiplier)".into(),
+            },
         }
     }
 }
