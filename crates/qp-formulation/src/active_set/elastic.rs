@@ -60,6 +60,14 @@ pub(super) struct SlackElimination {
     /// `column[column_start[t]..column_start[t + 1]]`.
     column: Vec<(u32, f64)>,
     column_start: Vec<usize>,
+    /// The same nonzeros by row: `(slack t, coefficient)` of row `r` at
+    /// `row_slacks[row_slack_start[r]..row_slack_start[r + 1]]`, and a
+    /// cursor per row to build it.
+    row_slacks: Vec<(u32, f64)>,
+    row_slack_start: Vec<usize>,
+    row_cursor: Vec<usize>,
+    /// Per slack, its bound multiplier in the check of a hard answer.
+    slack_y: Vec<f64>,
     /// The hard problem (its `H` and `C` fixed at prepare /
     /// `update_constraints`, its vectors written every solve).
     hard_qp: DenseQp,
@@ -68,6 +76,11 @@ pub(super) struct SlackElimination {
     /// Solution and multipliers in the softened problem's layout.
     solution: Vec<f64>,
     multipliers: Vec<f64>,
+    /// The entries of `multipliers` a hard answer set (the rest are zero),
+    /// cleared before the next one; capacity `n + m`.
+    written: Vec<usize>,
+    /// `multipliers` holds a softened answer (any entry may be nonzero).
+    dense_multipliers: bool,
     /// The last solve's answer came from the softened problem.
     used_soft: bool,
     /// Solve the softened problem directly (after a fallback, until its
@@ -119,6 +132,10 @@ impl SlackElimination {
         let mut this = Self {
             column: Vec::with_capacity(m * slacks.len()),
             column_start: Vec::with_capacity(slacks.len() + 1),
+            row_slacks: Vec::with_capacity(m * slacks.len()),
+            row_slack_start: Vec::with_capacity(m + 1),
+            row_cursor: Vec::with_capacity(m),
+            slack_y: vec![0.0; slacks.len()],
             slacks,
             core,
             rows: Vec::with_capacity(m),
@@ -128,6 +145,8 @@ impl SlackElimination {
             soft: ActiveSetSolver::new(settings)?,
             solution: vec![0.0; n],
             multipliers: vec![0.0; n + m],
+            written: Vec::with_capacity(n + m),
+            dense_multipliers: false,
             used_soft: false,
             soft_first: false,
             soft_stale: false,
@@ -244,6 +263,27 @@ impl SlackElimination {
             }
         }
         self.column_start.push(self.column.len());
+        // by row (counting sort; the capacities were reserved in `new`)
+        self.row_slack_start.clear();
+        self.row_slack_start.resize(m + 1, 0);
+        for &(r, _) in &self.column {
+            self.row_slack_start[r as usize + 1] += 1;
+        }
+        for r in 0..m {
+            self.row_slack_start[r + 1] += self.row_slack_start[r];
+        }
+        self.row_cursor.clear();
+        self.row_cursor
+            .extend_from_slice(&self.row_slack_start[..m]);
+        self.row_slacks.clear();
+        self.row_slacks.resize(self.column.len(), (0, 0.0));
+        for t in 0..self.slacks.len() {
+            for &(r, v) in &self.column[self.column_start[t]..self.column_start[t + 1]] {
+                let pos = &mut self.row_cursor[r as usize];
+                self.row_slacks[*pos] = (t as u32, v);
+                *pos += 1;
+            }
+        }
         Ok(())
     }
 
@@ -301,46 +341,76 @@ impl SlackElimination {
     /// The hard solution in the softened layout, if it is the softened
     /// problem's optimum (every slack's bound multiplier nonnegative).
     fn accept_hard(&mut self, qp: &DenseQp) -> bool {
-        let (n, nc) = (qp.n(), self.core.len());
-        let hard_y = self.hard.multipliers();
-        self.solution.fill(0.0);
-        self.multipliers.fill(0.0);
+        let n = qp.n();
+        let nc = self.core.len();
+        // clear what the last answer left (only the entries a hard answer set)
+        if self.dense_multipliers {
+            self.multipliers.fill(0.0);
+            self.dense_multipliers = false;
+        } else {
+            for &k in &self.written {
+                self.multipliers[k] = 0.0;
+            }
+        }
+        self.written.clear();
+        for &j in &self.slacks {
+            self.solution[j] = 0.0;
+        }
         for (i, &j) in self.core.iter().enumerate() {
             self.solution[j] = self.hard.x[i];
-            self.multipliers[j] = hard_y[i];
         }
-        // A merged row's multiplier goes to the row whose limit is the
-        // binding one (the row itself on a tie).
-        for (i, hr) in self.rows.iter().enumerate() {
-            let y = hard_y[nc + i];
+        // The nonzero multipliers are those of the hard working set
+        // (`hard.multipliers()[index] = side * lambda`). A merged row's goes
+        // to the row whose limit is the binding one (the row itself on a tie).
+        let mut scale = 1.0f64;
+        for pos in 0..self.hard.q {
+            let entry = self.hard.active[pos];
+            let y = entry.side * self.hard.lambda[pos];
             if y == 0.0 {
                 continue;
             }
-            let r = hr.row as usize;
-            let own = if hr.twin == NO_TWIN {
-                true
-            } else if y < 0.0 {
-                qp.upper[r] <= -qp.lower[hr.twin as usize]
+            let (k, signed) = if entry.index < nc {
+                (self.core[entry.index], y)
             } else {
-                qp.lower[r] >= -qp.upper[hr.twin as usize]
+                let hr = self.rows[entry.index - nc];
+                let r = hr.row as usize;
+                let own = if hr.twin == NO_TWIN {
+                    true
+                } else if y < 0.0 {
+                    qp.upper[r] <= -qp.lower[hr.twin as usize]
+                } else {
+                    qp.lower[r] >= -qp.upper[hr.twin as usize]
+                };
+                if own {
+                    (n + r, y)
+                } else {
+                    (n + hr.twin as usize, -y)
+                }
             };
-            if own {
-                self.multipliers[n + r] = y;
-            } else {
-                self.multipliers[n + hr.twin as usize] = -y;
+            self.multipliers[k] = signed;
+            self.written.push(k);
+            scale = scale.max(y.abs());
+        }
+        let tolerance = self.hard.settings.dual_tolerance * scale;
+        // slack t's bound multiplier g_t - sum_r C[r, t] y_r, over the
+        // nonzero row multipliers only
+        for (y, &j) in self.slack_y.iter_mut().zip(&self.slacks) {
+            *y = qp.gradient[j];
+        }
+        for &k in self.written.iter().filter(|&&k| k >= n) {
+            let y_row = self.multipliers[k];
+            let r = k - n;
+            for &(t, v) in &self.row_slacks[self.row_slack_start[r]..self.row_slack_start[r + 1]] {
+                self.slack_y[t as usize] -= v * y_row;
             }
         }
-        let scale = self.multipliers.iter().fold(1.0f64, |a, v| a.max(v.abs()));
-        let tolerance = self.hard.settings.dual_tolerance * scale;
         for (t, &j) in self.slacks.iter().enumerate() {
-            let mut y = qp.gradient[j];
-            for &(r, v) in &self.column[self.column_start[t]..self.column_start[t + 1]] {
-                y -= v * self.multipliers[n + r as usize];
-            }
+            let y = self.slack_y[t];
             if !(y >= -tolerance) {
                 return false;
             }
             self.multipliers[j] = y.max(0.0);
+            self.written.push(j);
         }
         true
     }
@@ -382,6 +452,7 @@ impl SlackElimination {
         self.soft_solves += 1;
         self.solution.copy_from_slice(&self.soft.x);
         self.multipliers.copy_from_slice(self.soft.multipliers());
+        self.dense_multipliers = true;
         self.soft_first = self.slacks.iter().any(|&j| self.solution[j] != 0.0);
         Ok(info)
     }

@@ -85,9 +85,19 @@ use faer::linalg::solvers::Llt;
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
-use kernels::{Givens, axpy, dot, dot4, gemv_columns, interleaved_dot4, rotate_columns};
+use kernels::{
+    Givens, axpy, dot, dot4, gemv_columns, interleaved_dot4, rank1_columns, rotate_columns,
+};
 
 const NAME: &str = "active-set";
+
+/// Relative safety of the row screening in `most_violated` against rounding in
+/// the path length and the products.
+const SCREEN_SAFETY: f64 = 1.0 + 1e-9;
+
+/// Every this many scans `most_violated` recomputes every row product (and
+/// restarts the path length, which bounds its rounding).
+const FULL_SCAN_INTERVAL: u32 = 256;
 
 /// Settings of the active-set solver.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -132,6 +142,13 @@ pub struct ActiveSetSettings {
     /// otherwise the full problem is solved. Same answer, less work (see
     /// docs/solver.md, "Slack elimination"). Default `true`.
     pub eliminate_slacks: bool,
+    /// Screen the rows before recomputing `C x` in the search for a violated
+    /// constraint: a row whose distance to its limits exceeds what the moves
+    /// of `x` since its last product can have changed (Cauchy–Schwarz) is
+    /// skipped. Same choices, fewer products (see docs/solver.md, "Row
+    /// screening"); `false` recomputes every product at every scan.
+    /// Default `true`.
+    pub screen_rows: bool,
 }
 
 impl Default for ActiveSetSettings {
@@ -145,6 +162,7 @@ impl Default for ActiveSetSettings {
             pivot_tolerance: 1e-13,
             refactor_interval: 1000,
             eliminate_slacks: true,
+            screen_rows: true,
         }
     }
 }
@@ -201,6 +219,41 @@ struct Block {
     first: u32,
     count: u32,
     offset: u32,
+}
+
+/// The running choice of the most violated constraint (see
+/// `ActiveSetSolver::most_violated`).
+struct Choice {
+    tolerance: f64,
+    score: f64,
+    best: Option<(usize, f64, f64)>,
+}
+
+impl Choice {
+    fn new(tolerance: f64) -> Self {
+        Self {
+            tolerance,
+            score: 0.0,
+            best: None,
+        }
+    }
+
+    /// Constraint `k` with value `v` in `[l, u]`, `1 / |a|` = `s`,
+    /// `1 / |J' a|` = `w`; the lower side first, a strictly larger score
+    /// replaces the choice.
+    #[inline]
+    fn consider(&mut self, k: usize, v: f64, l: f64, u: f64, s: f64, w: f64) {
+        let low = l - v;
+        if low * s > self.tolerance && low * w > self.score {
+            self.score = low * w;
+            self.best = Some((k, 1.0, low * s));
+        }
+        let up = v - u;
+        if up * s > self.tolerance && up * w > self.score {
+            self.score = up * w;
+            self.best = Some((k, -1.0, up * s));
+        }
+    }
 }
 
 /// One working-set entry.
@@ -272,12 +325,28 @@ pub struct ActiveSetSolver {
     n_skipped: usize,
     x: Vec<f64>,
     cx: Vec<f64>,
+    /// Screening of the row products (see `most_violated`): `x` at the last
+    /// scan, the path length of `x` over the scans since the last full one,
+    /// whether `cx` belongs to the current rows, the scans since the last
+    /// full one, and per row the path length at its last exact product and
+    /// `||c_i||`.
+    scan_x: Vec<f64>,
+    scan_path: f64,
+    scan_valid: bool,
+    scans_since_full: u32,
+    row_path: Vec<f64>,
+    row_norm: Vec<f64>,
+    /// Per row, scratch of a scan: its product must be recomputed.
+    row_open: Vec<bool>,
     d: Vec<f64>,
     z: Vec<f64>,
     rv: Vec<f64>,
     w: Vec<f64>,
     y: Vec<f64>,
     b_a: Vec<f64>,
+    /// Householder vector `v` and `J2 v` of an addition (see `reflect`).
+    house_v: Vec<f64>,
+    house_s: Vec<f64>,
     multipliers: Vec<f64>,
     warm: bool,
     warm_solves: usize,
@@ -470,14 +539,57 @@ impl ActiveSetSolver {
     /// Add the constraint whose `d = J~' n_p` is in `self.d`, with multiplier
     /// `lambda_p`. The caller has checked that it is independent (`q < n`).
     ///
-    /// `d[q+1..]` is zeroed by rotating each column `j > q` of `J~` against
-    /// column `q`, in increasing `j`, over the columns' row extent: when the
-    /// columns of `J2` are still triangular (after a cold start or a
-    /// refactorization) rotation `j` touches `j + 1` rows and leaves column
-    /// `j` triangular, and the zero entries of `d` (a bound `e_k` has
-    /// `d_j = 0` for `j < k` there) cost nothing.
+    /// `d[q+1..]` is zeroed either by rotating each column `j > q` of `J~`
+    /// against column `q`, in increasing `j`, over the columns' row extent
+    /// (when the columns of `J2` are still triangular, after a cold start or
+    /// a refactorization, rotation `j` touches `j + 1` rows and leaves column
+    /// `j` triangular, and the zero entries of `d` — a bound `e_k` has
+    /// `d_j = 0` for `j < k` there — cost nothing), or by one Householder
+    /// reflection of `J2` when that is cheaper (see `reflection_pays`).
     fn add_constraint(&mut self, index: usize, side: f64, equality: bool, lambda_p: f64) {
         let (n, q) = (self.n, self.q);
+        if self.reflection_pays(q) {
+            self.reflect(q);
+        } else {
+            self.rotate_into(q);
+        }
+        self.r[q * n..q * n + q + 1].copy_from_slice(&self.d[..q + 1]);
+        self.active[q] = Active {
+            index,
+            side,
+            equality,
+        };
+        self.lambda[q] = lambda_p;
+        self.state[index] = if side > 0.0 { 1 } else { -1 };
+        self.q = q + 1;
+    }
+
+    /// Whether one Householder reflection of `J2` is cheaper than the
+    /// Givens rotations for zeroing `d[q+1..]`, from the row extents:
+    /// rotation `j` costs about 6 flops per row of its (running) extent, the
+    /// reflection 4 per row of the involved columns' largest extent and per
+    /// involved column (`J2 v`, then `J2 - beta (J2 v) v'`), and fills those
+    /// columns. Rotations win right after a cold start or a refactorization
+    /// (triangular `J2`, zeros in `d`), the reflection in warm solves.
+    fn reflection_pays(&self, q: usize) -> bool {
+        let n = self.n;
+        let (mut extent, mut max_len, mut columns, mut givens) =
+            (self.jt_len[q], self.jt_len[q], 1, 0);
+        for j in q + 1..n {
+            if self.d[j] != 0.0 {
+                extent = extent.max(self.jt_len[j]);
+                max_len = max_len.max(self.jt_len[j]);
+                columns += 1;
+                givens += 6 * extent;
+            }
+        }
+        columns > 1 && 4 * max_len * columns < givens
+    }
+
+    /// Zero `d[q+1..]` with Givens rotations of each column `j > q` of `J~`
+    /// against column `q`, in increasing `j`, over the columns' row extent.
+    fn rotate_into(&mut self, q: usize) {
+        let n = self.n;
         for j in q + 1..n {
             let b = self.d[j];
             if b == 0.0 {
@@ -494,15 +606,64 @@ impl ActiveSetSolver {
             self.w[q] = w0;
             self.w[j] = w1;
         }
-        self.r[q * n..q * n + q + 1].copy_from_slice(&self.d[..q + 1]);
-        self.active[q] = Active {
-            index,
-            side,
-            equality,
-        };
-        self.lambda[q] = lambda_p;
-        self.state[index] = if side > 0.0 { 1 } else { -1 };
-        self.q = q + 1;
+    }
+
+    /// Zero `d[q+1..]` with one Householder reflection `P = I - beta v v'`
+    /// of `J2 = J~[:, q..]` (`P d2 = alpha e_1`, `v = d2 - alpha e_1`,
+    /// `alpha = -sign(d2[0]) |d2|` so that `v[0]` does not cancel): `J2 <-
+    /// J2 - beta (J2 v) v'` over the columns with `v_j != 0`, `w2 <- P w2`;
+    /// then column `q` is negated if `alpha < 0`, so that `R` keeps a
+    /// positive diagonal as with the rotations.
+    fn reflect(&mut self, q: usize) {
+        let n = self.n;
+        let norm = dot(&self.d[q..n], &self.d[q..n]).sqrt();
+        let d0 = self.d[q];
+        let alpha = if d0 > 0.0 { -norm } else { norm };
+        let m2 = n - q;
+        let v = &mut self.house_v[..m2];
+        v.copy_from_slice(&self.d[q..n]);
+        v[0] = d0 - alpha;
+        // v'v = 2 |d2| (|d2| + |d2[0]|)
+        let beta = 1.0 / (norm * (norm + d0.abs()));
+        let len = (q..n)
+            .filter(|&j| self.house_v[j - q] != 0.0)
+            .map(|j| self.jt_len[j])
+            .max()
+            .unwrap_or(n);
+        // s = J2 v (rows `..len`), then J2 -= beta s v'
+        gemv_columns(
+            &self.jt[q * n..],
+            n,
+            &self.jt_len[q..],
+            &self.house_v[..m2],
+            &mut self.house_s[..n],
+        );
+        rank1_columns(
+            &mut self.jt[q * n..],
+            n,
+            len,
+            -beta,
+            &self.house_v[..m2],
+            &self.house_s[..len],
+        );
+        for j in q..n {
+            if self.house_v[j - q] != 0.0 {
+                self.jt_len[j] = len;
+            }
+        }
+        // w2 = P w2
+        let vw = dot(&self.house_v[..m2], &self.w[q..n]);
+        axpy(-beta * vw, &self.house_v[..m2], &mut self.w[q..n]);
+        self.d[q + 1..n].fill(0.0);
+        if alpha < 0.0 {
+            self.d[q] = -alpha;
+            self.w[q] = -self.w[q];
+            for e in &mut self.jt[q * n..q * n + len] {
+                *e = -*e;
+            }
+        } else {
+            self.d[q] = alpha;
+        }
     }
 
     /// Remove the working-set entry at position `k`.
@@ -689,7 +850,8 @@ impl ActiveSetSolver {
         Ok(())
     }
 
-    /// The most violated inactive constraint: `(index, side, scaled violation)`.
+    /// The most violated inactive constraint: `(index, side, scaled violation)`,
+    /// with `cx = C x` brought up to date first.
     ///
     /// A constraint counts as violated when its violation divided by `|a|`
     /// exceeds `primal_tolerance`; among those the one with the largest
@@ -697,59 +859,107 @@ impl ActiveSetSolver {
     /// largest increase of the dual objective for a full step from an empty
     /// working set), which keeps the iteration count low when `H` is badly
     /// scaled (heavily weighted slack variables next to lightly weighted
-    /// jerks).
-    fn most_violated(&self, qp: &DenseQp) -> Option<(usize, f64, f64)> {
-        let tol = self.settings.primal_tolerance;
-        let mut best: Option<(usize, f64, f64)> = None;
-        let mut best_score = 0.0;
+    /// jerks). Ties go to the lowest index.
+    ///
+    /// The row products are screened: `|c_i' x - c_i' x_old| <= ||c_i||
+    /// ||x - x_old||` (Cauchy–Schwarz), so with `v_i = c_i' x_old` from the
+    /// row's last exact product, a row with `min(v_i - l_i, u_i - v_i)`
+    /// (the current limits) above `||c_i||` times the path length of `x`
+    /// since that product cannot be violated now: its product is not
+    /// recomputed and it is not examined. The path length is summed over
+    /// the scans, across solves (a warm solve's new `g`, `l`, `u` move `x`
+    /// and the limits, both accounted for); new rows (`prepare`,
+    /// `update_constraints`) and every [`FULL_SCAN_INTERVAL`]-th scan
+    /// recompute every product. The choice is the same as with every
+    /// product recomputed.
+    fn most_violated(&mut self, qp: &DenseQp) -> Option<(usize, f64, f64)> {
         let n = self.n;
-        for k in 0..n + self.m {
-            if self.state[k] != 0 || self.skipped[k] {
-                continue;
-            }
-            let (l, u) = self.limits(qp, k);
-            let v = if k < n { self.x[k] } else { self.cx[k - n] };
-            let s = self.inv_norm[k];
-            let w = self.inv_dual_norm[k];
-            let low = l - v;
-            if low * s > tol && low * w > best_score {
-                best_score = low * w;
-                best = Some((k, 1.0, low * s));
-            }
-            let up = v - u;
-            if up * s > tol && up * w > best_score {
-                best_score = up * w;
-                best = Some((k, -1.0, up * s));
+        let full = !self.settings.screen_rows
+            || !self.scan_valid
+            || self.scans_since_full >= FULL_SCAN_INTERVAL;
+        if full {
+            self.scan_path = 0.0;
+            self.scan_valid = true;
+            self.scans_since_full = 0;
+        } else {
+            self.scans_since_full += 1;
+            let step: f64 = self.x[..n]
+                .iter()
+                .zip(&self.scan_x)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum();
+            self.scan_path += step.sqrt();
+        }
+        self.scan_x.copy_from_slice(&self.x[..n]);
+        let path = self.scan_path;
+        let mut best = Choice::new(self.settings.primal_tolerance);
+        for k in 0..n {
+            if self.state[k] == 0 && !self.skipped[k] {
+                best.consider(
+                    k,
+                    self.x[k],
+                    qp.bounds_lower[k],
+                    qp.bounds_upper[k],
+                    self.inv_norm[k],
+                    self.inv_dual_norm[k],
+                );
             }
         }
-        best
+        if !full {
+            // one branch-free pass: which rows may be violated now
+            let m = self.m;
+            let rows = self.cx[..m]
+                .iter()
+                .zip(&qp.lower[..m])
+                .zip(&qp.upper[..m])
+                .zip(self.row_path[..m].iter().zip(&self.row_norm[..m]));
+            for (open, (((&v, &l), &u), (&p, &norm))) in self.row_open[..m].iter_mut().zip(rows) {
+                *open = !((v - l).min(u - v) > (path - p) * norm * SCREEN_SAFETY);
+            }
+        }
+        for bi in 0..self.n_blocks {
+            let b = self.blocks[bi];
+            let first = b.first as usize;
+            let count = b.count as usize;
+            if !full && !self.row_open[first..first + count].iter().any(|&o| o) {
+                continue;
+            }
+            if count == 1 {
+                self.cx[first] = self.general_dot(first, &self.x);
+            } else {
+                self.block_dot(b);
+            }
+            for i in first..first + count {
+                self.row_path[i] = path;
+                let k = n + i;
+                if self.state[k] == 0 && !self.skipped[k] {
+                    let (v, l, u) = (self.cx[i], qp.lower[i], qp.upper[i]);
+                    best.consider(k, v, l, u, self.inv_norm[k], self.inv_dual_norm[k]);
+                }
+            }
+        }
+        best.best
     }
 
-    /// `cx = C x`, block by block (see [`Block`]).
-    fn update_cx(&mut self) {
-        for b in &self.blocks[..self.n_blocks] {
-            let first = b.first as usize;
-            if b.count == 1 {
-                self.cx[first] = self.general_dot(first, &self.x);
-                continue;
+    /// `cx` of a block of two to four rows.
+    #[inline]
+    fn block_dot(&mut self, b: Block) {
+        let first = b.first as usize;
+        let runs = &self.segments
+            [self.segment_start[first] as usize..self.segment_start[first + 1] as usize];
+        let mut acc = [0.0; 4];
+        let mut offset = b.offset as usize;
+        for run in runs {
+            let (s, e) = (run.start as usize, run.end as usize);
+            let len = e - s;
+            let r = interleaved_dot4(&self.interleaved[offset..offset + 4 * len], &self.x[s..e]);
+            for t in 0..4 {
+                acc[t] += r[t];
             }
-            let runs = &self.segments
-                [self.segment_start[first] as usize..self.segment_start[first + 1] as usize];
-            let mut acc = [0.0; 4];
-            let mut offset = b.offset as usize;
-            for run in runs {
-                let (s, e) = (run.start as usize, run.end as usize);
-                let len = e - s;
-                let r =
-                    interleaved_dot4(&self.interleaved[offset..offset + 4 * len], &self.x[s..e]);
-                for t in 0..4 {
-                    acc[t] += r[t];
-                }
-                offset += 4 * len;
-            }
-            let count = b.count as usize;
-            self.cx[first..first + count].copy_from_slice(&acc[..count]);
+            offset += 4 * len;
         }
+        let count = b.count as usize;
+        self.cx[first..first + count].copy_from_slice(&acc[..count]);
     }
 
     /// The dual iterations of Goldfarb–Idnani from the current dual feasible
@@ -761,7 +971,6 @@ impl ActiveSetSolver {
             if self.x.iter().any(|v| !v.is_finite()) {
                 return Err(Stop::NotFinite);
             }
-            self.update_cx();
             let Some((p, side, _)) = self.most_violated(qp) else {
                 return Ok(());
             };
@@ -995,11 +1204,14 @@ impl QpSolver for ActiveSetSolver {
             &mut self.w,
             &mut self.y,
             &mut self.b_a,
+            &mut self.house_v,
+            &mut self.house_s,
         ] {
             vec_n(v);
         }
         self.cx.clear();
         self.cx.resize(m, 0.0);
+        vec_n(&mut self.scan_x);
         self.multipliers.clear();
         self.multipliers.resize(n + m, 0.0);
         self.state.clear();
@@ -1192,6 +1404,9 @@ impl ActiveSetSolver {
         size(&mut self.packed, m * n);
         size(&mut self.blocks, m);
         size(&mut self.interleaved, 2 * m * n);
+        size(&mut self.row_path, m);
+        size(&mut self.row_norm, m);
+        size(&mut self.row_open, m);
     }
 
     /// Copy `C` (column-major, as faer stores it) and find its rows'
@@ -1329,6 +1544,7 @@ impl ActiveSetSolver {
             }
             let norm = sq.sqrt();
             self.inv_norm[n + i] = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+            self.row_norm[i] = norm;
         }
         self.find_blocks();
         true
@@ -1406,6 +1622,8 @@ impl ActiveSetSolver {
     /// non-finite entry.
     fn load_constraints(&mut self, qp: &DenseQp, dual_norms: bool) -> bool {
         let (n, m) = (self.n, self.m);
+        // new rows: the next scan recomputes every product
+        self.scan_valid = false;
         self.size_row_buffers();
         if self.inv_norm.len() != n + m {
             self.inv_norm.clear();
@@ -1705,6 +1923,78 @@ mod tests {
         }
     }
 
+    /// The Householder reflection and the Givens rotations of an addition
+    /// give the same new column `q` of `J~` (the unit vector of `span J2`
+    /// along `d2`, in the metric of `H`) and the same `d`, `w[q]`; after
+    /// either, `J~' H J~ = I` and the new `J2` is orthogonal to the added
+    /// normal. Checked after one solve (partly triangular `J2` columns) and
+    /// after four.
+    #[test]
+    fn reflection_and_rotations_agree() {
+        let n = 9;
+        let m = 7;
+        let mut qp = DenseQp::zeros(n, m);
+        qp.hessian = spd(n);
+        qp.gradient = (0..n).map(|i| -2.0 + 0.45 * i as f64).collect();
+        qp.constraints = Mat::from_fn(m, n, |i, j| ((i * 7 + j * 3) % 5) as f64 * 0.3 - 0.5);
+        qp.upper = (0..m).map(|i| 0.1 + 0.02 * i as f64).collect();
+        qp.bounds_lower = vec![-0.8; n];
+        let normal: Vec<f64> = (0..n).map(|j| 0.2 + ((j * 5) % 7) as f64 * 0.1).collect();
+        for warm_solves in [1, 4] {
+            let mut solvers = [ActiveSetSolver::default(), ActiveSetSolver::default()];
+            for s in &mut solvers {
+                s.prepare(&qp).unwrap();
+                for step in 0..warm_solves {
+                    qp.gradient[step] += 0.1;
+                    s.solve(&qp).unwrap();
+                    qp.gradient[step] -= 0.1;
+                }
+                // d = J~' a for the extra normal
+                for col in 0..n {
+                    s.d[col] = dot(&s.jt[col * n..(col + 1) * n], &normal);
+                }
+            }
+            let q = solvers[0].q;
+            assert!(q + 2 < n, "q = {q}");
+            let [a, b] = &mut solvers;
+            a.reflect(q);
+            b.rotate_into(q);
+            let tol = 1e-12;
+            assert!(
+                (a.d[q] - b.d[q]).abs() <= tol && a.d[q] > 0.0,
+                "d[q] {} vs {} (q {q}, warm {warm_solves})",
+                a.d[q],
+                b.d[q]
+            );
+            assert!(
+                (a.w[q] - b.w[q]).abs() <= tol * (1.0 + b.w[q].abs()),
+                "w[q]"
+            );
+            for i in 0..n {
+                let (x, y) = (a.jt[q * n + i], b.jt[q * n + i]);
+                assert!((x - y).abs() <= tol, "column q row {i}: {x} vs {y}");
+            }
+            for s in [&*a, &*b] {
+                assert!(s.d[q + 1..].iter().all(|&v| v == 0.0));
+                for c1 in 0..n {
+                    for c2 in 0..n {
+                        let col = |c: usize| &s.jt[c * n..(c + 1) * n];
+                        let hc2: Vec<f64> = (0..n)
+                            .map(|i| (0..n).map(|k| qp.hessian[(i, k)] * col(c2)[k]).sum())
+                            .collect();
+                        let e = dot(col(c1), &hc2);
+                        let expect = if c1 == c2 { 1.0 } else { 0.0 };
+                        assert!((e - expect).abs() <= 1e-12, "J~'HJ~ [{c1}, {c2}] = {e}");
+                    }
+                }
+                for c in q + 1..n {
+                    let v = dot(&s.jt[c * n..(c + 1) * n], &normal);
+                    assert!(v.abs() <= 1e-12, "J2 column {c} . a = {v}");
+                }
+            }
+        }
+    }
+
     /// The runs, packed entries, norms and blocks equal those of a plain
     /// row scan (the previous implementation), for rows over more than one
     /// mask word, with short gaps (merged), more than `MAX_RUNS` runs, zero
@@ -1803,7 +2093,8 @@ mod tests {
         assert_eq!(s.n_blocks, count_blocks);
         // C x over blocks and runs equals the dense product
         s.x = (0..n).map(|j| 0.1 * j as f64 - 3.0).collect();
-        s.update_cx();
+        s.scan_valid = false;
+        s.most_violated(&qp);
         for i in 0..m {
             let dense: f64 = (0..n).map(|j| entry(i, j) * s.x[j]).sum();
             assert!(
