@@ -54,6 +54,8 @@ pub(super) struct SlackElimination {
     core: Vec<usize>,
     /// The hard problem's rows.
     rows: Vec<HardRow>,
+    /// The merged pairs `(row, twin)` of `rows` (capacity `m`).
+    twins: Vec<(u32, u32)>,
     /// Scratch of the pairing, per softened row: already taken as a twin.
     taken: Vec<bool>,
     /// Per slack `t`, the nonzeros `(row, coefficient)` of its column of `C`:
@@ -89,6 +91,9 @@ pub(super) struct SlackElimination {
     /// The softened solver has not seen the last `update_constraints` yet
     /// (it is brought up to date when it is next needed).
     soft_stale: bool,
+    /// The same for the hard problem and its solver (an `update_constraints`
+    /// while the softened problem is solved directly).
+    hard_stale: bool,
     /// The caller's cap on add/drop steps per solve, shared by the hard
     /// attempt (at most half of it) and the softened solve (the rest).
     max_iterations: usize,
@@ -139,6 +144,7 @@ impl SlackElimination {
             slacks,
             core,
             rows: Vec::with_capacity(m),
+            twins: Vec::with_capacity(m),
             taken: vec![false; m],
             hard_qp: DenseQp::zeros(nc, 0),
             hard: ActiveSetSolver::new(hard_settings)?,
@@ -150,6 +156,7 @@ impl SlackElimination {
             used_soft: false,
             soft_first: false,
             soft_stale: false,
+            hard_stale: false,
             max_iterations,
             hard_solves: 0,
             soft_solves: 0,
@@ -213,6 +220,13 @@ impl SlackElimination {
                 twin,
             });
         }
+        self.twins.clear();
+        self.twins.extend(
+            self.rows
+                .iter()
+                .filter(|hr| hr.twin != NO_TWIN)
+                .map(|hr| (hr.row, hr.twin)),
+        );
     }
 
     /// Fill the hard problem's `C` for the pairing. With `check`, returns whether every merged pair was an exact negative
@@ -231,11 +245,13 @@ impl SlackElimination {
             let src = c.col_as_slice(j);
             let dst = self.hard_qp.constraints.col_as_slice_mut(i);
             for (d, hr) in dst.iter_mut().zip(&self.rows) {
-                let v = src[hr.row as usize];
-                *d = v;
-                if check && hr.twin != NO_TWIN {
-                    paired &= src[hr.twin as usize] == -v;
-                }
+                *d = src[hr.row as usize];
+            }
+            if check {
+                // branch-free over the merged pairs only
+                paired &= self.twins.iter().fold(true, |ok, &(r, t)| {
+                    ok & (src[t as usize] == -src[r as usize])
+                });
             }
         }
         paired
@@ -292,8 +308,18 @@ impl SlackElimination {
     /// updated when it is next needed (its refactorization would be wasted
     /// while the hard problem answers).
     pub(super) fn update_constraints(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        if self.soft_first {
+            // The next solve goes to the softened problem: bring that one up
+            // to date now (this also checks every entry of `C`), the hard one
+            // when it is next needed.
+            self.soft.update_constraints(qp)?;
+            self.soft_stale = false;
+            self.hard_stale = true;
+            return Ok(());
+        }
         self.load_rows(qp)?;
         self.soft_stale = true;
+        self.hard_stale = false;
         self.hard.update_constraints(&self.hard_qp)
     }
 
@@ -418,6 +444,11 @@ impl SlackElimination {
     /// Solve the softened problem `qp` (already checked by the caller).
     pub(super) fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
         let mut hard_iterations = 0;
+        if !self.soft_first && self.hard_stale {
+            self.load_rows(qp)?;
+            self.hard.update_constraints(&self.hard_qp)?;
+            self.hard_stale = false;
+        }
         if !self.soft_first && self.load_vectors(qp) {
             match self.hard.solve_checked(&self.hard_qp) {
                 Ok(info) if self.accept_hard(qp) => {
