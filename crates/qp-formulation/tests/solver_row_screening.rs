@@ -5,14 +5,13 @@
 //! sequences (warm, with `update_constraints` when the rows turn) and over
 //! warm sequences of random QPs whose data drift from solve to solve.
 
-use faer::Mat;
 use omnimpc_model::{ControllerConfig, RobotModel};
 use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{ActiveSetSettings, ActiveSetSolver, DenseQp, QpSolver};
 use proptest::prelude::*;
 
 mod common;
-use common::Rng;
+use common::{Rng, random_spd};
 
 fn solver(screen_rows: bool, eliminate_slacks: bool) -> ActiveSetSolver {
     ActiveSetSolver::new(ActiveSetSettings {
@@ -96,7 +95,10 @@ fn screening_changes_nothing_on_the_formulation_scenarios() {
     ] {
         let qps = sequence(scenario, 16);
         for eliminate_slacks in [true, false] {
-            let what = format!("{} N = 16, eliminate_slacks {eliminate_slacks}", scenario.name());
+            let what = format!(
+                "{} N = 16, eliminate_slacks {eliminate_slacks}",
+                scenario.name()
+            );
             let solves = compare(&qps, eliminate_slacks, &what);
             assert!(solves > 100, "{what}: only {solves} cycles");
         }
@@ -109,12 +111,8 @@ fn screening_changes_nothing_on_the_formulation_scenarios() {
 fn drifting_qp(n: usize, m: usize, seed: u64) -> (DenseQp, Vec<f64>, Vec<f64>) {
     let mut rng = Rng(seed);
     let mut qp = DenseQp::zeros(n, m);
-    let a = Mat::from_fn(n, n, |_, _| rng.sym());
+    qp.hessian = random_spd(&mut rng, n, 0.05);
     for i in 0..n {
-        for j in 0..n {
-            let v: f64 = (0..n).map(|k| a[(k, i)] * a[(k, j)]).sum();
-            qp.hessian[(i, j)] = v + if i == j { 0.05 } else { 0.0 };
-        }
         qp.gradient[i] = 4.0 * rng.sym();
         qp.bounds_lower[i] = -1.5;
         qp.bounds_upper[i] = 1.5;

@@ -6,7 +6,6 @@
 //! softened path answers); on the formulation's scenarios; and without
 //! allocating in `solve`, fallbacks included.
 
-use faer::Mat;
 use omnimpc_alloc_counter::count_allocations;
 use omnimpc_model::{ControllerConfig, RobotModel};
 use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
@@ -17,7 +16,7 @@ use omnimpc_qp_formulation::{
 use proptest::prelude::*;
 
 mod common;
-use common::Rng;
+use common::{Rng, random_spd};
 
 omnimpc_alloc_counter::install!();
 
@@ -40,11 +39,10 @@ fn instance(nc: usize, families: usize, seed: u64, kind: Kind) -> DenseQp {
     let n = nc + families;
     let m = 2 * families + 1;
     let mut qp = DenseQp::zeros(n, m);
-    let a = Mat::from_fn(nc, nc, |_, _| rng.sym());
+    let h = random_spd(&mut rng, nc, 0.1);
     for i in 0..nc {
         for j in 0..nc {
-            let v: f64 = (0..nc).map(|k| a[(k, i)] * a[(k, j)]).sum();
-            qp.hessian[(i, j)] = v + if i == j { 0.1 } else { 0.0 };
+            qp.hessian[(i, j)] = h[(i, j)];
         }
         qp.gradient[i] = 3.0 * rng.sym();
         qp.bounds_lower[i] = -2.0;

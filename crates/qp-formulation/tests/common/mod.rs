@@ -2,6 +2,7 @@
 
 #![allow(dead_code)]
 
+use faer::Mat;
 use omnimpc_model::{ControllerConfig, RobotModel};
 use omnimpc_qp_formulation::{ActiveSetSolver, MpcProblem, Plan, ProblemKind};
 
@@ -43,4 +44,14 @@ impl Rng {
     pub fn below(&mut self, k: usize) -> usize {
         (self.next() % k as u64) as usize
     }
+}
+
+/// A random symmetric positive definite `n x n` matrix `A'A + shift I`
+/// (`A` uniform in [-1, 1), drawn column after column from `rng`).
+pub fn random_spd(rng: &mut Rng, n: usize, shift: f64) -> Mat<f64> {
+    let a = Mat::from_fn(n, n, |_, _| rng.sym());
+    Mat::from_fn(n, n, |i, j| {
+        let v: f64 = (0..n).map(|k| a[(k, i)] * a[(k, j)]).sum();
+        v + if i == j { shift } else { 0.0 }
+    })
 }
