@@ -147,57 +147,6 @@ pub(crate) fn gemv_columns(data: &[f64], rows: usize, lens: &[usize], coef: &[f6
 }
 
 /// A plane rotation `[c s; -s c]` mapping `(a, b)` to `(r, 0)`.
-/// `A[..len, j] += alpha coef[j] s` for every column `j` of the column-major
-/// `A` (`rows` rows, `coef.len()` columns) with `coef[j] != 0`, four columns
-/// per pass over `s`.
-pub(crate) fn rank1_columns(
-    data: &mut [f64],
-    rows: usize,
-    len: usize,
-    alpha: f64,
-    coef: &[f64],
-    s: &[f64],
-) {
-    let s = &s[..len];
-    let cols = coef.len();
-    let mut j = 0;
-    while j + 4 <= cols {
-        let a = [
-            alpha * coef[j],
-            alpha * coef[j + 1],
-            alpha * coef[j + 2],
-            alpha * coef[j + 3],
-        ];
-        let block = &mut data[j * rows..(j + 4) * rows];
-        let (c0, rest) = block.split_at_mut(rows);
-        let (c1, rest) = rest.split_at_mut(rows);
-        let (c2, c3) = rest.split_at_mut(rows);
-        let (c0, c1, c2, c3) = (
-            &mut c0[..len],
-            &mut c1[..len],
-            &mut c2[..len],
-            &mut c3[..len],
-        );
-        let columns = c0
-            .iter_mut()
-            .zip(c1.iter_mut())
-            .zip(c2.iter_mut().zip(c3.iter_mut()));
-        for (((x0, x1), (x2, x3)), &si) in columns.zip(s) {
-            *x0 += a[0] * si;
-            *x1 += a[1] * si;
-            *x2 += a[2] * si;
-            *x3 += a[3] * si;
-        }
-        j += 4;
-    }
-    while j < cols {
-        if coef[j] != 0.0 {
-            axpy(alpha * coef[j], s, &mut data[j * rows..j * rows + len]);
-        }
-        j += 1;
-    }
-}
-
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Givens {
     pub(crate) c: f64,

@@ -85,9 +85,7 @@ use faer::linalg::solvers::Llt;
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
-use kernels::{
-    Givens, axpy, dot, dot4, gemv_columns, interleaved_dot4, rank1_columns, rotate_columns,
-};
+use kernels::{Givens, axpy, dot, dot4, gemv_columns, interleaved_dot4, rotate_columns};
 
 const NAME: &str = "active-set";
 
@@ -344,9 +342,9 @@ pub struct ActiveSetSolver {
     w: Vec<f64>,
     y: Vec<f64>,
     b_a: Vec<f64>,
-    /// Householder vector `v` and `J2 v` of an addition (see `reflect`).
-    house_v: Vec<f64>,
-    house_s: Vec<f64>,
+    /// `x` was stepped (`x += t z`) since it was last computed from the
+    /// factorization.
+    x_moved: bool,
     multipliers: Vec<f64>,
     warm: bool,
     warm_solves: usize,
@@ -539,20 +537,15 @@ impl ActiveSetSolver {
     /// Add the constraint whose `d = J~' n_p` is in `self.d`, with multiplier
     /// `lambda_p`. The caller has checked that it is independent (`q < n`).
     ///
-    /// `d[q+1..]` is zeroed either by rotating each column `j > q` of `J~`
-    /// against column `q`, in increasing `j`, over the columns' row extent
-    /// (when the columns of `J2` are still triangular, after a cold start or
-    /// a refactorization, rotation `j` touches `j + 1` rows and leaves column
-    /// `j` triangular, and the zero entries of `d` — a bound `e_k` has
-    /// `d_j = 0` for `j < k` there — cost nothing), or by one Householder
-    /// reflection of `J2` when that is cheaper (see `reflection_pays`).
+    /// `d[q+1..]` is zeroed by rotating each column `j > q` of `J~` against
+    /// column `q`, in increasing `j`, over the columns' row extent: when the
+    /// columns of `J2` are still triangular (after a cold start or a
+    /// refactorization) rotation `j` touches `j + 1` rows and leaves column
+    /// `j` triangular, and the zero entries of `d` (a bound `e_k` has
+    /// `d_j = 0` for `j < k` there) cost nothing.
     fn add_constraint(&mut self, index: usize, side: f64, equality: bool, lambda_p: f64) {
         let (n, q) = (self.n, self.q);
-        if self.reflection_pays(q) {
-            self.reflect(q);
-        } else {
-            self.rotate_into(q);
-        }
+        self.rotate_into(q);
         self.r[q * n..q * n + q + 1].copy_from_slice(&self.d[..q + 1]);
         self.active[q] = Active {
             index,
@@ -562,28 +555,6 @@ impl ActiveSetSolver {
         self.lambda[q] = lambda_p;
         self.state[index] = if side > 0.0 { 1 } else { -1 };
         self.q = q + 1;
-    }
-
-    /// Whether one Householder reflection of `J2` is cheaper than the
-    /// Givens rotations for zeroing `d[q+1..]`, from the row extents:
-    /// rotation `j` costs about 6 flops per row of its (running) extent, the
-    /// reflection 4 per row of the involved columns' largest extent and per
-    /// involved column (`J2 v`, then `J2 - beta (J2 v) v'`), and fills those
-    /// columns. Rotations win right after a cold start or a refactorization
-    /// (triangular `J2`, zeros in `d`), the reflection in warm solves.
-    fn reflection_pays(&self, q: usize) -> bool {
-        let n = self.n;
-        let (mut extent, mut max_len, mut columns, mut givens) =
-            (self.jt_len[q], self.jt_len[q], 1, 0);
-        for j in q + 1..n {
-            if self.d[j] != 0.0 {
-                extent = extent.max(self.jt_len[j]);
-                max_len = max_len.max(self.jt_len[j]);
-                columns += 1;
-                givens += 6 * extent;
-            }
-        }
-        columns > 1 && 4 * max_len * columns < givens
     }
 
     /// Zero `d[q+1..]` with Givens rotations of each column `j > q` of `J~`
@@ -605,64 +576,6 @@ impl ActiveSetSolver {
             let (w0, w1) = g.apply(self.w[q], self.w[j]);
             self.w[q] = w0;
             self.w[j] = w1;
-        }
-    }
-
-    /// Zero `d[q+1..]` with one Householder reflection `P = I - beta v v'`
-    /// of `J2 = J~[:, q..]` (`P d2 = alpha e_1`, `v = d2 - alpha e_1`,
-    /// `alpha = -sign(d2[0]) |d2|` so that `v[0]` does not cancel): `J2 <-
-    /// J2 - beta (J2 v) v'` over the columns with `v_j != 0`, `w2 <- P w2`;
-    /// then column `q` is negated if `alpha < 0`, so that `R` keeps a
-    /// positive diagonal as with the rotations.
-    fn reflect(&mut self, q: usize) {
-        let n = self.n;
-        let norm = dot(&self.d[q..n], &self.d[q..n]).sqrt();
-        let d0 = self.d[q];
-        let alpha = if d0 > 0.0 { -norm } else { norm };
-        let m2 = n - q;
-        let v = &mut self.house_v[..m2];
-        v.copy_from_slice(&self.d[q..n]);
-        v[0] = d0 - alpha;
-        // v'v = 2 |d2| (|d2| + |d2[0]|)
-        let beta = 1.0 / (norm * (norm + d0.abs()));
-        let len = (q..n)
-            .filter(|&j| self.house_v[j - q] != 0.0)
-            .map(|j| self.jt_len[j])
-            .max()
-            .unwrap_or(n);
-        // s = J2 v (rows `..len`), then J2 -= beta s v'
-        gemv_columns(
-            &self.jt[q * n..],
-            n,
-            &self.jt_len[q..],
-            &self.house_v[..m2],
-            &mut self.house_s[..n],
-        );
-        rank1_columns(
-            &mut self.jt[q * n..],
-            n,
-            len,
-            -beta,
-            &self.house_v[..m2],
-            &self.house_s[..len],
-        );
-        for j in q..n {
-            if self.house_v[j - q] != 0.0 {
-                self.jt_len[j] = len;
-            }
-        }
-        // w2 = P w2
-        let vw = dot(&self.house_v[..m2], &self.w[q..n]);
-        axpy(-beta * vw, &self.house_v[..m2], &mut self.w[q..n]);
-        self.d[q + 1..n].fill(0.0);
-        if alpha < 0.0 {
-            self.d[q] = -alpha;
-            self.w[q] = -self.w[q];
-            for e in &mut self.jt[q * n..q * n + len] {
-                *e = -*e;
-            }
-        } else {
-            self.d[q] = alpha;
         }
     }
 
@@ -791,7 +704,19 @@ impl ActiveSetSolver {
     /// updating keeps the active constraints satisfied to rounding even when
     /// the multipliers are large (nearly parallel active rows).
     fn settle(&mut self, qp: &DenseQp, iterations: &mut usize) -> Result<(), Stop> {
+        self.settle_multipliers(qp, iterations)?;
+        self.settle_x();
+        Ok(())
+    }
+
+    /// The multiplier part of [`settle`](Self::settle): the multipliers of
+    /// the working set for the data of `qp`, after dropping (one at a time,
+    /// most negative first) inequality entries below `-dual_tolerance`
+    /// (relative); leaves `y1 = R^{-T} b_A` in `y` for [`settle_x`](Self::settle_x).
+    /// Returns whether it dropped an entry.
+    fn settle_multipliers(&mut self, qp: &DenseQp, iterations: &mut usize) -> Result<bool, Stop> {
         let n = self.n;
+        let mut dropped = false;
         loop {
             let q = self.q;
             for pos in 0..q {
@@ -828,6 +753,7 @@ impl ActiveSetSolver {
                         return Err(Stop::IterationLimit(*iterations - 1));
                     }
                     self.drop_constraint(pos);
+                    dropped = true;
                 }
                 None => break,
             }
@@ -841,13 +767,20 @@ impl ActiveSetSolver {
                 v.max(0.0)
             };
         }
+        Ok(dropped)
+    }
+
+    /// `x` from the factorization: the minimiser on the working set, with
+    /// `y1` from [`settle_multipliers`](Self::settle_multipliers).
+    fn settle_x(&mut self) {
+        let (n, q) = (self.n, self.q);
+        self.x_moved = false;
         // x = J~ (y1, -w2) = J1 y1 - J2 w2 (the coefficients in `z`)
         self.z[..q].copy_from_slice(&self.y[..q]);
         for col in q..n {
             self.z[col] = -self.w[col];
         }
         gemv_columns(&self.jt, n, &self.jt_len, &self.z[..n], &mut self.x);
-        Ok(())
     }
 
     /// The most violated inactive constraint: `(index, side, scaled violation)`,
@@ -972,6 +905,13 @@ impl ActiveSetSolver {
                 return Err(Stop::NotFinite);
             }
             let Some((p, side, _)) = self.most_violated(qp) else {
+                if self.x_moved {
+                    // x was stepped since its last computation from the
+                    // factorization: compute it afresh and look again, so
+                    // that the answer is as accurate as the factorization
+                    self.settle(qp, iterations)?;
+                    continue;
+                }
                 return Ok(());
             };
             let (l, u) = self.limits(qp, p);
@@ -1026,17 +966,26 @@ impl ActiveSetSolver {
                         self.settle(qp, iterations)?;
                         break;
                     }
-                    // Full step: x moves onto constraint p, which joins; `settle`
-                    // recomputes x on the new working set, so the primal step
-                    // `x += t z` is not needed here.
+                    // Full step: x moves onto constraint p, which joins.
                     let t = t2;
                     for pos in 0..q {
                         self.lambda[pos] -= t * self.rv[pos];
                     }
                     lambda_p += t;
                     self.add_constraint(p, side, equality, lambda_p);
-                    // x and lambda afresh from the factorization.
-                    self.settle(qp, iterations)?;
+                    // The multipliers afresh from the factorization. Unless
+                    // that dropped an entry, x takes the primal step
+                    // `x += t z`, `z = J2 d2` of the old `J2`, which is
+                    // `d[q] J~[:, q]` of the new one: O(n) instead of the
+                    // O(n^2) of `settle_x` (the answer is settled from the
+                    // factorization at the end, see above).
+                    if self.settle_multipliers(qp, iterations)? {
+                        self.settle_x();
+                    } else {
+                        let coef = t * self.d[q];
+                        axpy(coef, &self.jt[q * n..(q + 1) * n], &mut self.x);
+                        self.x_moved = true;
+                    }
                     break;
                 };
                 // Partial step (primal + dual, or dual only when dependent):
@@ -1052,6 +1001,7 @@ impl ActiveSetSolver {
                         }
                     }
                     axpy(t, &self.z, &mut self.x);
+                    self.x_moved = true;
                 }
                 for pos in 0..q {
                     self.lambda[pos] -= t * self.rv[pos];
@@ -1204,8 +1154,6 @@ impl QpSolver for ActiveSetSolver {
             &mut self.w,
             &mut self.y,
             &mut self.b_a,
-            &mut self.house_v,
-            &mut self.house_s,
         ] {
             vec_n(v);
         }
@@ -1919,78 +1867,6 @@ mod tests {
             never.solve(&qp).unwrap();
             for i in 0..n {
                 assert!((every.solution()[i] - never.solution()[i]).abs() < 1e-10);
-            }
-        }
-    }
-
-    /// The Householder reflection and the Givens rotations of an addition
-    /// give the same new column `q` of `J~` (the unit vector of `span J2`
-    /// along `d2`, in the metric of `H`) and the same `d`, `w[q]`; after
-    /// either, `J~' H J~ = I` and the new `J2` is orthogonal to the added
-    /// normal. Checked after one solve (partly triangular `J2` columns) and
-    /// after four.
-    #[test]
-    fn reflection_and_rotations_agree() {
-        let n = 9;
-        let m = 7;
-        let mut qp = DenseQp::zeros(n, m);
-        qp.hessian = spd(n);
-        qp.gradient = (0..n).map(|i| -2.0 + 0.45 * i as f64).collect();
-        qp.constraints = Mat::from_fn(m, n, |i, j| ((i * 7 + j * 3) % 5) as f64 * 0.3 - 0.5);
-        qp.upper = (0..m).map(|i| 0.1 + 0.02 * i as f64).collect();
-        qp.bounds_lower = vec![-0.8; n];
-        let normal: Vec<f64> = (0..n).map(|j| 0.2 + ((j * 5) % 7) as f64 * 0.1).collect();
-        for warm_solves in [1, 4] {
-            let mut solvers = [ActiveSetSolver::default(), ActiveSetSolver::default()];
-            for s in &mut solvers {
-                s.prepare(&qp).unwrap();
-                for step in 0..warm_solves {
-                    qp.gradient[step] += 0.1;
-                    s.solve(&qp).unwrap();
-                    qp.gradient[step] -= 0.1;
-                }
-                // d = J~' a for the extra normal
-                for col in 0..n {
-                    s.d[col] = dot(&s.jt[col * n..(col + 1) * n], &normal);
-                }
-            }
-            let q = solvers[0].q;
-            assert!(q + 2 < n, "q = {q}");
-            let [a, b] = &mut solvers;
-            a.reflect(q);
-            b.rotate_into(q);
-            let tol = 1e-12;
-            assert!(
-                (a.d[q] - b.d[q]).abs() <= tol && a.d[q] > 0.0,
-                "d[q] {} vs {} (q {q}, warm {warm_solves})",
-                a.d[q],
-                b.d[q]
-            );
-            assert!(
-                (a.w[q] - b.w[q]).abs() <= tol * (1.0 + b.w[q].abs()),
-                "w[q]"
-            );
-            for i in 0..n {
-                let (x, y) = (a.jt[q * n + i], b.jt[q * n + i]);
-                assert!((x - y).abs() <= tol, "column q row {i}: {x} vs {y}");
-            }
-            for s in [&*a, &*b] {
-                assert!(s.d[q + 1..].iter().all(|&v| v == 0.0));
-                for c1 in 0..n {
-                    for c2 in 0..n {
-                        let col = |c: usize| &s.jt[c * n..(c + 1) * n];
-                        let hc2: Vec<f64> = (0..n)
-                            .map(|i| (0..n).map(|k| qp.hessian[(i, k)] * col(c2)[k]).sum())
-                            .collect();
-                        let e = dot(col(c1), &hc2);
-                        let expect = if c1 == c2 { 1.0 } else { 0.0 };
-                        assert!((e - expect).abs() <= 1e-12, "J~'HJ~ [{c1}, {c2}] = {e}");
-                    }
-                }
-                for c in q + 1..n {
-                    let v = dot(&s.jt[c * n..(c + 1) * n], &normal);
-                    assert!(v.abs() <= 1e-12, "J2 column {c} . a = {v}");
-                }
             }
         }
     }
