@@ -229,8 +229,9 @@ impl SlackElimination {
         );
     }
 
-    /// Fill the hard problem's `C` for the pairing. With `check`, returns whether every merged pair was an exact negative
-    /// pair (the copy is unusable otherwise); without, `true`.
+    /// Fill the hard problem's `C` for the pairing. With `check`, returns
+    /// whether every merged pair was an exact negative pair (the copy is
+    /// unusable otherwise); without, `true`.
     fn copy_rows(&mut self, qp: &DenseQp, check: bool) -> bool {
         let c = &qp.constraints;
         let core = &self.core;
@@ -304,9 +305,9 @@ impl SlackElimination {
     }
 
     /// New rows (same dimensions, same `H`): both solvers keep their
-    /// factorization of `H` and their warm start. The softened solver is
-    /// updated when it is next needed (its refactorization would be wasted
-    /// while the hard problem answers).
+    /// factorization of `H` and their warm start. The solver that the next
+    /// solve does not go to first is updated when it is next needed (its
+    /// refactorization would be wasted while the other problem answers).
     pub(super) fn update_constraints(&mut self, qp: &DenseQp) -> Result<(), QpError> {
         if self.soft_first {
             // The next solve goes to the softened problem: bring that one up

@@ -326,14 +326,13 @@ pub struct ActiveSetSolver {
     /// Screening of the row products (see `most_violated`): `x` at the last
     /// scan, the path length of `x` over the scans since the last full one,
     /// whether `cx` belongs to the current rows, the scans since the last
-    /// full one, and per row the path length at its last exact product and
-    /// `||c_i||`.
+    /// full one, and per row the path length at its last exact product
+    /// (`||c_i||` is `1 / inv_norm`).
     scan_x: Vec<f64>,
     scan_path: f64,
     scan_valid: bool,
     scans_since_full: u32,
     row_path: Vec<f64>,
-    row_norm: Vec<f64>,
     /// Per row, scratch of a scan: its product must be recomputed.
     row_open: Vec<bool>,
     d: Vec<f64>,
@@ -545,22 +544,6 @@ impl ActiveSetSolver {
     /// `d_j = 0` for `j < k` there) cost nothing.
     fn add_constraint(&mut self, index: usize, side: f64, equality: bool, lambda_p: f64) {
         let (n, q) = (self.n, self.q);
-        self.rotate_into(q);
-        self.r[q * n..q * n + q + 1].copy_from_slice(&self.d[..q + 1]);
-        self.active[q] = Active {
-            index,
-            side,
-            equality,
-        };
-        self.lambda[q] = lambda_p;
-        self.state[index] = if side > 0.0 { 1 } else { -1 };
-        self.q = q + 1;
-    }
-
-    /// Zero `d[q+1..]` with Givens rotations of each column `j > q` of `J~`
-    /// against column `q`, in increasing `j`, over the columns' row extent.
-    fn rotate_into(&mut self, q: usize) {
-        let n = self.n;
         for j in q + 1..n {
             let b = self.d[j];
             if b == 0.0 {
@@ -577,6 +560,15 @@ impl ActiveSetSolver {
             self.w[q] = w0;
             self.w[j] = w1;
         }
+        self.r[q * n..q * n + q + 1].copy_from_slice(&self.d[..q + 1]);
+        self.active[q] = Active {
+            index,
+            side,
+            equality,
+        };
+        self.lambda[q] = lambda_p;
+        self.state[index] = if side > 0.0 { 1 } else { -1 };
+        self.q = q + 1;
     }
 
     /// Remove the working-set entry at position `k`.
@@ -845,9 +837,11 @@ impl ActiveSetSolver {
                 .iter()
                 .zip(&qp.lower[..m])
                 .zip(&qp.upper[..m])
-                .zip(self.row_path[..m].iter().zip(&self.row_norm[..m]));
-            for (open, (((&v, &l), &u), (&p, &norm))) in self.row_open[..m].iter_mut().zip(rows) {
-                *open = !((v - l).min(u - v) > (path - p) * norm * SCREEN_SAFETY);
+                .zip(self.row_path[..m].iter().zip(&self.inv_norm[n..n + m]));
+            // margin / ||c_i|| against the path length (a zero row, with
+            // `inv_norm` 1, is only recomputed more often than needed)
+            for (open, (((&v, &l), &u), (&p, &inv))) in self.row_open[..m].iter_mut().zip(rows) {
+                *open = !((v - l).min(u - v) * inv > (path - p) * SCREEN_SAFETY);
             }
         }
         for bi in 0..self.n_blocks {
@@ -1353,7 +1347,6 @@ impl ActiveSetSolver {
         size(&mut self.blocks, m);
         size(&mut self.interleaved, 2 * m * n);
         size(&mut self.row_path, m);
-        size(&mut self.row_norm, m);
         size(&mut self.row_open, m);
     }
 
@@ -1492,7 +1485,6 @@ impl ActiveSetSolver {
             }
             let norm = sq.sqrt();
             self.inv_norm[n + i] = if norm > 0.0 { 1.0 / norm } else { 1.0 };
-            self.row_norm[i] = norm;
         }
         self.find_blocks();
         true
