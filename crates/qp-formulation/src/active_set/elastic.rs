@@ -70,6 +70,10 @@ pub(super) struct SlackElimination {
     row_cursor: Vec<usize>,
     /// Per slack, its bound multiplier in the check of a hard answer.
     slack_y: Vec<f64>,
+    /// Scratch of a switch to the softened problem: the hard working set in
+    /// the softened problem's indices `(constraint, side)`, then every
+    /// slack's bound (capacity `n`).
+    start_entries: Vec<(usize, f64)>,
     /// The hard problem (its `H` and `C` fixed at prepare /
     /// `update_constraints`, its vectors written every solve).
     hard_qp: DenseQp,
@@ -141,6 +145,7 @@ impl SlackElimination {
             row_slack_start: Vec::with_capacity(m + 1),
             row_cursor: Vec::with_capacity(m),
             slack_y: vec![0.0; slacks.len()],
+            start_entries: Vec::with_capacity(n + slacks.len()),
             slacks,
             core,
             rows: Vec::with_capacity(m),
@@ -442,9 +447,46 @@ impl SlackElimination {
         true
     }
 
+    /// The hard solver's working set in the softened problem's indices
+    /// into `start_entries`, followed by every slack's bound `s >= 0`: a
+    /// merged row stands for the original row whose limit is the merged one
+    /// at the active side (the row's own on a tie).
+    fn map_hard_working_set(&mut self, qp: &DenseQp) {
+        let (nh, ns) = (self.hard.n, qp.n());
+        self.start_entries.clear();
+        for pos in 0..self.hard.q {
+            let e = self.hard.active[pos];
+            let entry = if e.index < nh {
+                (self.core[e.index], e.side)
+            } else {
+                let hr = self.rows[e.index - nh];
+                let (r, t) = (hr.row as usize, hr.twin as usize);
+                if hr.twin == NO_TWIN {
+                    (ns + r, e.side)
+                } else if e.side > 0.0 {
+                    // lower side: max(l_r, -u_t)
+                    if qp.lower[r] >= -qp.upper[t] {
+                        (ns + r, 1.0)
+                    } else {
+                        (ns + t, -1.0)
+                    }
+                } else if qp.upper[r] <= -qp.lower[t] {
+                    (ns + r, -1.0)
+                } else {
+                    (ns + t, 1.0)
+                }
+            };
+            self.start_entries.push(entry);
+        }
+        for &j in &self.slacks {
+            self.start_entries.push((j, 1.0));
+        }
+    }
+
     /// Solve the softened problem `qp` (already checked by the caller).
     pub(super) fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
         let mut hard_iterations = 0;
+        let switching = !self.soft_first;
         if !self.soft_first && self.hard_stale {
             self.load_rows(qp)?;
             self.hard.update_constraints(&self.hard_qp)?;
@@ -468,7 +510,19 @@ impl SlackElimination {
             return Err(self.soft.stop_error(Stop::IterationLimit(hard_iterations)));
         }
         self.soft.settings.max_iterations = remaining;
-        if self.soft_stale {
+        if switching {
+            // From the hard problem to the softened one: start the latter
+            // from the hard working set with every slack at 0 (its own warm
+            // start is from its last use, possibly long ago). Its rows are
+            // brought up to date without refactoring the old working set.
+            if self.soft_stale {
+                self.soft.warm = false;
+                self.soft.update_constraints(qp)?;
+                self.soft_stale = false;
+            }
+            self.map_hard_working_set(qp);
+            self.soft.start_from(qp, &self.start_entries);
+        } else if self.soft_stale {
             self.soft.update_constraints(qp)?;
             self.soft_stale = false;
         }

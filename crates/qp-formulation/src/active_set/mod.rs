@@ -285,11 +285,8 @@ pub struct ActiveSetSolver {
     jt_len: Vec<usize>,
     /// `R`, column-major n x n, upper triangle of the leading q x q block.
     r: Vec<f64>,
-    /// General rows, column-major m x n (a copy of `C`, read when the runs
-    /// are packed).
-    c: Vec<f64>,
     /// Nonzero masks of the rows, `ceil(n / 64)` words per row, word-major
-    /// (see `copy_and_mask`).
+    /// (see `mask_rows`).
     masks: Vec<u64>,
     /// Nonzero runs of the rows: row `i` is zero outside the column ranges
     /// `segments[segment_start[i]..segment_start[i + 1]]`. The formulation's
@@ -645,6 +642,38 @@ impl ActiveSetSolver {
             }
         }
         self.warm_solves = 0;
+    }
+
+    /// Make the next solve warm from the working set `entries`
+    /// (`(constraint, side)`, side `+1` lower, `-1` upper) for the current
+    /// rows: factored from `J` in order, leaving out entries whose side is
+    /// infinite in `qp`, repeated ones and ones dependent on those before
+    /// them. Allocates nothing.
+    fn start_from(&mut self, qp: &DenseQp, entries: &[(usize, f64)]) {
+        self.cold();
+        let dep_tol2 = self.settings.dependency_tolerance * self.settings.dependency_tolerance;
+        for &(k, side) in entries {
+            if self.q >= self.n {
+                break;
+            }
+            let (l, u) = self.limits(qp, k);
+            let finite = if side > 0.0 {
+                l.is_finite()
+            } else {
+                u.is_finite()
+            };
+            if !finite || self.state[k] != 0 {
+                continue;
+            }
+            let q = self.q;
+            self.compute_d(k, side);
+            let total = dot(&self.d, &self.d);
+            let outside = dot(&self.d[q..], &self.d[q..]);
+            if outside > dep_tol2 * total && total > 0.0 {
+                self.add_constraint(k, side, l == u, 0.0);
+            }
+        }
+        self.warm = true;
     }
 
     /// Warm start for the data of `qp`: keep the factorization, recompute `x`
@@ -1339,7 +1368,6 @@ impl ActiveSetSolver {
                 v.resize(len, T::default());
             }
         }
-        size(&mut self.c, m * n);
         size(&mut self.masks, m * words);
         size(&mut self.segments, m * Self::MAX_RUNS);
         size(&mut self.segment_start, m + 1);
@@ -1350,19 +1378,17 @@ impl ActiveSetSolver {
         size(&mut self.row_open, m);
     }
 
-    /// Copy `C` (column-major, as faer stores it) and find its rows'
-    /// nonzero masks: bit `j % 64` of `masks[(j / 64) m + i]` is set when
-    /// `C[i, j] != 0` (NaN included). A copy per column, then one pass over
-    /// the rows per eight columns (a compare per entry, no branches, one
-    /// mask update per row and group).
-    fn copy_and_mask(&mut self, qp: &DenseQp) {
+    /// Find the rows' nonzero masks of `C` (column-major, as faer stores
+    /// it): bit `j % 64` of `masks[(j / 64) m + i]` is set when
+    /// `C[i, j] != 0` (NaN included). One pass over the rows per eight
+    /// columns (a compare per entry, no branches, one mask update per row
+    /// and group); `C` itself is not copied (the runs are packed from it).
+    fn mask_rows(&mut self, qp: &DenseQp) {
         let (n, m) = (self.n, self.m);
         if m == 0 {
             return;
         }
-        for (j, dst) in self.c.chunks_exact_mut(m).take(n).enumerate() {
-            dst.copy_from_slice(&qp.constraints.col_as_slice(j)[..m]);
-        }
+        let c = &qp.constraints;
         self.masks.fill(0);
         let mut j = 0;
         while j < n {
@@ -1371,9 +1397,8 @@ impl ActiveSetSolver {
             let shift = j % 64;
             let mask = &mut self.masks[word * m..(word + 1) * m];
             let width = (n - j).min(8);
-            let group = &self.c[j * m..(j + width) * m];
             if width == 8 {
-                let col = |t: usize| &group[t * m..(t + 1) * m];
+                let col = |t: usize| &c.col_as_slice(j + t)[..m];
                 let (c0, c1, c2, c3) = (col(0), col(1), col(2), col(3));
                 let (c4, c5, c6, c7) = (col(4), col(5), col(6), col(7));
                 for (i, mk) in mask.iter_mut().enumerate() {
@@ -1388,7 +1413,8 @@ impl ActiveSetSolver {
                     *mk |= bits << shift;
                 }
             } else {
-                for (t, column) in group.chunks_exact(m).enumerate() {
+                for t in 0..width {
+                    let column = &c.col_as_slice(j + t)[..m];
                     let bit = 1u64 << (shift + t);
                     for (mk, &v) in mask.iter_mut().zip(column) {
                         *mk |= if v != 0.0 { bit } else { 0 };
@@ -1431,7 +1457,7 @@ impl ActiveSetSolver {
     /// runs, not entries, except for the gather of the nonzero entries.
     ///
     /// Returns `false` when an entry is not finite.
-    fn find_segments(&mut self) -> bool {
+    fn find_segments(&mut self, qp: &DenseQp) -> bool {
         let (n, m) = (self.n, self.m);
         let mut n_runs = 0usize;
         let mut n_packed = 0usize;
@@ -1460,17 +1486,14 @@ impl ActiveSetSolver {
                 j = self.next_bit(i, end, true);
             }
             self.segment_start[i + 1] = n_runs as u32;
-            // gather the runs' entries from the column-major copy
+            // gather the runs' entries from the columns of `C`
             let mut sq = 0.0;
             for run in &mut self.segments[first..n_runs] {
                 let (s, e) = (run.start as usize, run.end as usize);
                 run.offset = n_packed as u32;
                 let dst = &mut self.packed[n_packed..n_packed + e - s];
-                let column = &self.c[s * m..e * m];
-                let mut at = i;
-                for d in dst.iter_mut() {
-                    *d = column[at];
-                    at += m;
+                for (d, col) in dst.iter_mut().zip(s..e) {
+                    *d = qp.constraints.col_as_slice(col)[i];
                 }
                 sq += dot(dst, dst);
                 n_packed += e - s;
@@ -1569,8 +1592,8 @@ impl ActiveSetSolver {
             self.inv_norm.clear();
             self.inv_norm.resize(n + m, 1.0);
         }
-        self.copy_and_mask(qp);
-        if !self.find_segments() {
+        self.mask_rows(qp);
+        if !self.find_segments(qp) {
             return false;
         }
         if !dual_norms && self.inv_dual_norm.len() == n + m {
