@@ -172,8 +172,15 @@ pub struct MpcProblem {
     target_velocity: Vec<[f64; 2]>,
     target_position: Vec<[f64; 2]>,
     scratch: Vec<f64>,
+    /// [`ROW_GROUP`] dense rows, row after row: the rows of `C` are built
+    /// here a group at a time.
+    row_scratch: Vec<f64>,
     reference: Reference,
 }
+
+/// Rows of `C` built together: written column by column, one cache line of
+/// the column-major `C` per column and group instead of one per entry.
+const ROW_GROUP: usize = 8;
 
 /// `row[t] += scale * markov[k - t]` for `t = 0..=k` (row `k` of a lower
 /// triangular Toeplitz matrix with first column `markov`).
@@ -458,6 +465,7 @@ impl MpcProblem {
             gravity_h: gravity_m_s2,
             lean_m: [0.0; 2],
             scratch: vec![0.0; n],
+            row_scratch: vec![0.0; ROW_GROUP * n],
             reference: Reference::default(),
         };
         problem.build_objective();
@@ -718,27 +726,48 @@ impl MpcProblem {
 
     /// (Re)builds `C` in place for the yaw plan in use. Allocates nothing.
     /// Writes only the entries that can be nonzero (jerks of samples `0..=k`
-    /// and the row's slack): the others are zero since construction.
+    /// and the row's slack; in a group of [`ROW_GROUP`] rows, the jerks up
+    /// to the group's largest `k`, zeros included): the others are zero
+    /// since construction.
     fn build_constraints(&mut self) {
-        let mut row = std::mem::take(&mut self.scratch);
-        row.iter_mut().for_each(|v| *v = 0.0);
-        for r in 0..self.rows.len() {
-            let (k, slack) = self.constraint_row(self.rows[r], &mut row);
+        let n = self.qp.n();
+        let mut rows = std::mem::take(&mut self.row_scratch);
+        rows.iter_mut().for_each(|v| *v = 0.0);
+        let m = self.rows.len();
+        let mut first = 0;
+        while first < m {
+            let count = (m - first).min(ROW_GROUP);
+            let mut k_max = 0;
+            let mut slacks = [None; ROW_GROUP];
+            for t in 0..count {
+                let r = first + t;
+                let (k, slack) = self.constraint_row(self.rows[r], &mut rows[t * n..(t + 1) * n]);
+                k_max = k_max.max(k);
+                slacks[t] = slack;
+                self.qp.lower[r] = f64::NEG_INFINITY;
+                self.row_normal[r] = self.row_direction(self.rows[r]);
+            }
             for block in 0..2 * self.masses {
                 let start = block * self.steps;
-                for (i, v) in row[start..=start + k].iter_mut().enumerate() {
-                    self.qp.constraints[(r, start + i)] = *v;
+                for col in start..=start + k_max {
+                    let dst = &mut self.qp.constraints.col_as_slice_mut(col)[first..first + count];
+                    for (t, d) in dst.iter_mut().enumerate() {
+                        let v = &mut rows[t * n + col];
+                        *d = *v;
+                        *v = 0.0;
+                    }
+                }
+            }
+            for (t, slack) in slacks[..count].iter().enumerate() {
+                if let Some(i) = *slack {
+                    let v = &mut rows[t * n + i];
+                    self.qp.constraints[(first + t, i)] = *v;
                     *v = 0.0;
                 }
             }
-            if let Some(i) = slack {
-                self.qp.constraints[(r, i)] = row[i];
-                row[i] = 0.0;
-            }
-            self.qp.lower[r] = f64::NEG_INFINITY;
-            self.row_normal[r] = self.row_direction(self.rows[r]);
+            first += count;
         }
-        self.scratch = row;
+        self.row_scratch = rows;
         self.constraints_changed = true;
     }
 
