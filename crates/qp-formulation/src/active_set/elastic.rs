@@ -486,13 +486,15 @@ impl SlackElimination {
     /// Solve the softened problem `qp` (already checked by the caller).
     pub(super) fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
         let mut hard_iterations = 0;
+        // the hard problem is tried first; if it does not answer, this
+        // solve switches to the softened one
         let switching = !self.soft_first;
-        if !self.soft_first && self.hard_stale {
+        if switching && self.hard_stale {
             self.load_rows(qp)?;
             self.hard.update_constraints(&self.hard_qp)?;
             self.hard_stale = false;
         }
-        if !self.soft_first && self.load_vectors(qp) {
+        if switching && self.load_vectors(qp) {
             match self.hard.solve_checked(&self.hard_qp) {
                 Ok(info) if self.accept_hard(qp) => {
                     self.used_soft = false;

@@ -631,17 +631,25 @@ impl ActiveSetSolver {
             if self.q >= self.n {
                 continue;
             }
-            self.compute_d(entry.index, entry.side);
-            let total: f64 = dot(&self.d, &self.d);
-            let outside: f64 = dot(&self.d[self.q..], &self.d[self.q..]);
-            let tol = self.settings.dependency_tolerance;
-            if outside > tol * tol * total && total > 0.0 {
-                // `add_constraint` writes position self.q <= pos: entries
-                // after pos are read later, so nothing is overwritten early.
-                self.add_constraint(entry.index, entry.side, entry.equality, lambda);
-            }
+            // `add_constraint` writes position self.q <= pos: entries after
+            // pos are read later, so nothing is overwritten early.
+            self.add_if_independent(entry.index, entry.side, entry.equality, lambda);
         }
         self.warm_solves = 0;
+    }
+
+    /// Add constraint `k` at `side` (multiplier `lambda`) to the working set
+    /// unless its normal is numerically in the span of the working set's
+    /// (`|d2| <= dependency_tolerance |d|`, or zero); `q < n`.
+    fn add_if_independent(&mut self, k: usize, side: f64, equality: bool, lambda: f64) {
+        let q = self.q;
+        self.compute_d(k, side);
+        let total = dot(&self.d, &self.d);
+        let outside = dot(&self.d[q..], &self.d[q..]);
+        let tol = self.settings.dependency_tolerance;
+        if outside > tol * tol * total && total > 0.0 {
+            self.add_constraint(k, side, equality, lambda);
+        }
     }
 
     /// Make the next solve warm from the working set `entries`
@@ -651,7 +659,6 @@ impl ActiveSetSolver {
     /// them. Allocates nothing.
     fn start_from(&mut self, qp: &DenseQp, entries: &[(usize, f64)]) {
         self.cold();
-        let dep_tol2 = self.settings.dependency_tolerance * self.settings.dependency_tolerance;
         for &(k, side) in entries {
             if self.q >= self.n {
                 break;
@@ -662,15 +669,8 @@ impl ActiveSetSolver {
             } else {
                 u.is_finite()
             };
-            if !finite || self.state[k] != 0 {
-                continue;
-            }
-            let q = self.q;
-            self.compute_d(k, side);
-            let total = dot(&self.d, &self.d);
-            let outside = dot(&self.d[q..], &self.d[q..]);
-            if outside > dep_tol2 * total && total > 0.0 {
-                self.add_constraint(k, side, l == u, 0.0);
+            if finite && self.state[k] == 0 {
+                self.add_if_independent(k, side, l == u, 0.0);
             }
         }
         self.warm = true;
