@@ -46,6 +46,7 @@ struct HardRow {
 const NO_TWIN: u32 = u32::MAX;
 
 /// The two problems and their solvers (see the module documentation).
+#[derive(Clone)]
 pub(super) struct SlackElimination {
     /// The slack variables (indices into the softened problem).
     slacks: Vec<usize>,

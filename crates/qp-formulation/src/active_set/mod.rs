@@ -266,7 +266,7 @@ struct Active {
 }
 
 /// The dense dual active-set solver (see the module documentation).
-#[derive(Default)]
+#[derive(Clone, Default)]
 pub struct ActiveSetSolver {
     settings: ActiveSetSettings,
     prepared: bool,
@@ -285,6 +285,9 @@ pub struct ActiveSetSolver {
     jt_len: Vec<usize>,
     /// `R`, column-major n x n, upper triangle of the leading q x q block.
     r: Vec<f64>,
+    /// `1 / R[j, j]` for `j < q`: the substitutions multiply instead of
+    /// dividing (a division's latency is on their dependency chain).
+    r_inv_diag: Vec<f64>,
     /// Nonzero masks of the rows, `ceil(n / 64)` words per row, word-major
     /// (see `mask_rows`).
     masks: Vec<u64>,
@@ -524,7 +527,7 @@ impl ActiveSetSolver {
         }
         for j in (0..q).rev() {
             let col = &self.r[j * n..j * n + j + 1];
-            let v = self.rv[j] / col[j];
+            let v = self.rv[j] * self.r_inv_diag[j];
             self.rv[j] = v;
             axpy(-v, &col[..j], &mut self.rv[..j]);
         }
@@ -558,6 +561,7 @@ impl ActiveSetSolver {
             self.w[j] = w1;
         }
         self.r[q * n..q * n + q + 1].copy_from_slice(&self.d[..q + 1]);
+        self.r_inv_diag[q] = 1.0 / self.d[q];
         self.active[q] = Active {
             index,
             side,
@@ -582,6 +586,7 @@ impl ActiveSetSolver {
         for j in k..q - 1 {
             let (g, rr) = Givens::new(self.r[j * n + j], self.r[j * n + j + 1]);
             self.r[j * n + j] = rr;
+            self.r_inv_diag[j] = 1.0 / rr;
             self.r[j * n + j + 1] = 0.0;
             for col in j + 1..q - 1 {
                 let (a, b) = g.apply(self.r[col * n + j], self.r[col * n + j + 1]);
@@ -747,7 +752,7 @@ impl ActiveSetSolver {
             // y1 = R^{-T} b_A (forward substitution, R' lower triangular)
             for i in 0..q {
                 let col = &self.r[i * n..i * n + i + 1];
-                self.y[i] = (self.b_a[i] - dot(&col[..i], &self.y[..i])) / col[i];
+                self.y[i] = (self.b_a[i] - dot(&col[..i], &self.y[..i])) * self.r_inv_diag[i];
             }
             // lambda = R^{-1} (y1 + w1)
             for i in 0..q {
@@ -996,19 +1001,16 @@ impl ActiveSetSolver {
                     }
                     lambda_p += t;
                     self.add_constraint(p, side, equality, lambda_p);
-                    // The multipliers afresh from the factorization. Unless
-                    // that dropped an entry, x takes the primal step
-                    // `x += t z`, `z = J2 d2` of the old `J2`, which is
-                    // `d[q] J~[:, q]` of the new one: O(n) instead of the
-                    // O(n^2) of `settle_x` (the answer is settled from the
-                    // factorization at the end, see above).
-                    if self.settle_multipliers(qp, iterations)? {
-                        self.settle_x();
-                    } else {
-                        let coef = t * self.d[q];
-                        axpy(coef, &self.jt[q * n..(q + 1) * n], &mut self.x);
-                        self.x_moved = true;
-                    }
+                    // The primal step `x += t z`, `z = J2 d2` of the old
+                    // `J2`, which is `d[q] J~[:, q]` of the new one: O(n)
+                    // instead of the O(n^2) of `settle_x`; the multipliers
+                    // keep their dual step (O(q) instead of the O(q^2) of
+                    // `settle_multipliers`). Both are settled from the
+                    // factorization when no violated constraint is left
+                    // (see above).
+                    let coef = t * self.d[q];
+                    axpy(coef, &self.jt[q * n..(q + 1) * n], &mut self.x);
+                    self.x_moved = true;
                     break;
                 };
                 // Partial step (primal + dual, or dual only when dependent):
@@ -1177,6 +1179,7 @@ impl QpSolver for ActiveSetSolver {
             &mut self.w,
             &mut self.y,
             &mut self.b_a,
+            &mut self.r_inv_diag,
         ] {
             vec_n(v);
         }
