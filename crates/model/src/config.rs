@@ -90,7 +90,12 @@ pub struct HorizonSettings {
     pub control_period_s: f64,
     /// The planned yaw along the horizon is re-planned (and the QP's constraint
     /// matrix rebuilt) only when the new plan differs from the one in use by more
-    /// than this at some sample, rad. Default 1e-3.
+    /// than this at some sample, rad. Default 5e-3 (0.29°): a row built for a
+    /// yaw off by `delta` moves a support-triangle edge by at most `r delta`
+    /// (`r` the farthest vertex from the base mass, about 0.25 m on Pepper:
+    /// 1.3 mm against the 20 mm edge margins) and changes a planned wheel speed
+    /// by at most `delta` relative; the difference is largest at the far
+    /// samples, where the yaw prediction itself is less certain than that.
     pub yaw_replan_tolerance_rad: f64,
 }
 
@@ -100,7 +105,7 @@ impl Default for HorizonSettings {
             sampling_period_s: 0.1,
             steps: 16,
             control_period_s: 0.01,
-            yaw_replan_tolerance_rad: 1e-3,
+            yaw_replan_tolerance_rad: 5e-3,
         }
     }
 }
