@@ -40,10 +40,11 @@
 //! [`ActiveSetSettings::infeasibility_tolerance`]; a smaller violation of a
 //! dependent constraint is rounding error of an ill-conditioned working set
 //! (nearly parallel active rows) and that constraint is left out for the rest
-//! of the solve ([`ActiveSetSolver::skipped_constraints`]). After each
-//! addition `x` and the multipliers are recomputed from the factorization
-//! rather than updated, so active constraints stay satisfied to rounding even
-//! with large multipliers. Ties in the ratio test go to the lowest
+//! of the solve ([`ActiveSetSolver::skipped_constraints`]). Between
+//! additions `x` and the multipliers take their primal and dual steps; when
+//! no violated constraint is left they are recomputed from the factorization
+//! and the search runs once more, so active constraints stay satisfied to
+//! rounding even with large multipliers. Ties in the ratio test go to the lowest
 //! working-set position, ties in the choice of the violated constraint to the
 //! lowest index, so solves are deterministic. Every add/drop step counts
 //! against [`ActiveSetSettings::max_iterations`]
