@@ -5,85 +5,12 @@
 //! sequences (warm, with `update_constraints` when the rows turn) and over
 //! warm sequences of random QPs whose data drift from solve to solve.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
-use omnimpc_qp_formulation::{ActiveSetSettings, ActiveSetSolver, DenseQp, QpSolver};
+use omnimpc_qp_formulation::scenario::Scenario;
+use omnimpc_qp_formulation::{ActiveSetSettings, DenseQp};
 use proptest::prelude::*;
 
 mod common;
-use common::{Rng, random_spd};
-
-fn solver(screen_rows: bool, eliminate_slacks: bool) -> ActiveSetSolver {
-    ActiveSetSolver::new(ActiveSetSettings {
-        screen_rows,
-        eliminate_slacks,
-        ..ActiveSetSettings::default()
-    })
-    .unwrap()
-}
-
-/// The QP of every cycle of `scenario` at horizon `steps`, with its mode.
-fn sequence(scenario: Scenario, steps: usize) -> Vec<(&'static str, DenseQp)> {
-    let mut config = ControllerConfig::default();
-    config.horizon.steps = steps;
-    let model = RobotModel::from_config(&config).unwrap();
-    let mut make = || -> Box<dyn QpSolver> { Box::new(ActiveSetSolver::default()) };
-    let mut qps = Vec::new();
-    run_scenario(scenario, &model, &config, &mut make, &mut |c| {
-        qps.push((c.kind.name(), c.qp.clone()))
-    })
-    .unwrap();
-    qps
-}
-
-/// Solve `qps` warm with both solvers (one pair per mode), calling
-/// `update_constraints` when a mode's rows change; compare every solve.
-/// Returns the number of solves compared.
-fn compare(qps: &[(&'static str, DenseQp)], eliminate_slacks: bool, what: &str) -> usize {
-    let mut pairs: Vec<(&str, ActiveSetSolver, ActiveSetSolver, DenseQp)> = Vec::new();
-    for (cycle, (mode, qp)) in qps.iter().enumerate() {
-        let slot = match pairs.iter().position(|p| p.0 == *mode) {
-            Some(i) => {
-                let p = &mut pairs[i];
-                if p.3.constraints != qp.constraints {
-                    p.1.update_constraints(qp).unwrap();
-                    p.2.update_constraints(qp).unwrap();
-                    p.3 = qp.clone();
-                }
-                i
-            }
-            None => {
-                let mut on = solver(true, eliminate_slacks);
-                let mut off = solver(false, eliminate_slacks);
-                on.prepare(qp).unwrap();
-                off.prepare(qp).unwrap();
-                pairs.push((mode, on, off, qp.clone()));
-                pairs.len() - 1
-            }
-        };
-        let (_, on, off, _) = &mut pairs[slot];
-        let a = on.solve(qp);
-        let b = off.solve(qp);
-        match (a, b) {
-            (Ok(a), Ok(b)) => {
-                assert_eq!(
-                    a.iterations, b.iterations,
-                    "{what} cycle {cycle} ({mode}): iterations"
-                );
-                for (j, (x, y)) in on.solution().iter().zip(off.solution()).enumerate() {
-                    assert_eq!(
-                        x.to_bits(),
-                        y.to_bits(),
-                        "{what} cycle {cycle} ({mode}): x[{j}] = {x} vs {y}"
-                    );
-                }
-            }
-            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{what} cycle {cycle}"),
-            (a, b) => panic!("{what} cycle {cycle} ({mode}): {a:?} vs {b:?}"),
-        }
-    }
-    qps.len()
-}
+use common::{Rng, compare_solvers, random_spd, scenario_sequence};
 
 #[test]
 fn screening_changes_nothing_on_the_formulation_scenarios() {
@@ -93,13 +20,18 @@ fn screening_changes_nothing_on_the_formulation_scenarios() {
         Scenario::Infeasible,
         Scenario::Tilt,
     ] {
-        let qps = sequence(scenario, 16);
+        let qps = scenario_sequence(scenario, 16);
         for eliminate_slacks in [true, false] {
             let what = format!(
                 "{} N = 16, eliminate_slacks {eliminate_slacks}",
                 scenario.name()
             );
-            let solves = compare(&qps, eliminate_slacks, &what);
+            let settings = |screen_rows| ActiveSetSettings {
+                screen_rows,
+                eliminate_slacks,
+                ..ActiveSetSettings::default()
+            };
+            let solves = compare_solvers(&qps, &settings(true), &settings(false), &what);
             assert!(solves > 100, "{what}: only {solves} cycles");
         }
     }
@@ -164,6 +96,7 @@ proptest! {
             }
             qps.push(("random", qp));
         }
-        compare(&qps, true, &format!("n {n} m {m} seed {seed}"));
+        let off = ActiveSetSettings { screen_rows: false, ..ActiveSetSettings::default() };
+        compare_solvers(&qps, &ActiveSetSettings::default(), &off, &format!("n {n} m {m} seed {seed}"));
     }
 }

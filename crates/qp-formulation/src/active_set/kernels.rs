@@ -1,9 +1,39 @@
 //! Small dense kernels of the active-set solver: dot products, axpy and Givens
 //! rotations on contiguous slices. Written as plain loops (four independent
-//! accumulators so the compiler can vectorise); they never allocate.
+//! accumulators so the compiler can vectorise); they never allocate. They
+//! are `#[inline(always)]`: the solver's hot methods are compiled twice, for
+//! the baseline and for AVX2 ([`Isa`]), and the kernels must be compiled
+//! into each.
+
+/// The vector instructions the solver's hot methods run with. Both builds
+/// compute the same IEEE operations in the same order (Rust never contracts
+/// `a * b + c` into a fused multiply-add and never reassociates
+/// floating-point sums), so their results are bit-identical: only the width
+/// of the vector registers differs (test `solver_vector_extensions.rs`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) enum Isa {
+    /// The target's baseline (SSE2 on x86_64).
+    #[default]
+    Baseline,
+    /// AVX2 (x86_64 only, detected at run time).
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Isa {
+    /// AVX2 when `enabled` and the CPU has it, the baseline otherwise.
+    pub(crate) fn detect(enabled: bool) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if enabled && std::arch::is_x86_feature_detected!("avx2") {
+            return Isa::Avx2;
+        }
+        let _ = enabled;
+        Isa::Baseline
+    }
+}
 
 /// `a . b` over the common length.
-#[inline]
+#[inline(always)]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let len = a.len().min(b.len());
     let (a, b) = (&a[..len], &b[..len]);
@@ -26,7 +56,7 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// `[c0 . a, c1 . a, c2 . a, c3 . a]` over `a.len()` (every `c` at least
 /// that long): one pass over `a` for four columns, two accumulators per
 /// column (even and odd entries) so eight independent sums are in flight.
-#[inline]
+#[inline(always)]
 pub(crate) fn dot4(a: &[f64], c: [&[f64]; 4]) -> [f64; 4] {
     let len = a.len();
     let (c0, c1, c2, c3) = (&c[0][..len], &c[1][..len], &c[2][..len], &c[3][..len]);
@@ -64,7 +94,7 @@ pub(crate) fn dot4(a: &[f64], c: [&[f64]; 4]) -> [f64; 4] {
 /// Four rows at once, stored interleaved: `values[4 j + t]` is entry `j` of
 /// row `t`; returns `[row_t . x]` over `x.len()` columns (`values` at least
 /// `4 x.len()` long). Two accumulators per row (even and odd columns).
-#[inline]
+#[inline(always)]
 pub(crate) fn interleaved_dot4(values: &[f64], x: &[f64]) -> [f64; 4] {
     let len = x.len();
     let values = &values[..4 * len];
@@ -98,7 +128,7 @@ pub(crate) fn interleaved_dot4(values: &[f64], x: &[f64]) -> [f64; 4] {
 }
 
 /// `y += alpha x` over the common length.
-#[inline]
+#[inline(always)]
 pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += alpha * xi;
@@ -107,7 +137,7 @@ pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
 
 /// `y += a[0] x0 + a[1] x1 + a[2] x2 + a[3] x3` over the common length (one
 /// pass over `y` for four columns).
-#[inline]
+#[inline(always)]
 pub(crate) fn axpy4(a: [f64; 4], x: [&[f64]; 4], y: &mut [f64]) {
     let len = y.len().min(x.iter().map(|c| c.len()).min().unwrap_or(0));
     let (x0, x1, x2, x3) = (&x[0][..len], &x[1][..len], &x[2][..len], &x[3][..len]);
@@ -120,6 +150,7 @@ pub(crate) fn axpy4(a: [f64; 4], x: [&[f64]; 4], y: &mut [f64]) {
 /// and `coef.len()` columns (overwrites `y`, length `rows`); rows
 /// `lens[j]..rows` of column `j` are zero and not read (adding their zero
 /// products would not change `y`).
+#[inline(always)]
 pub(crate) fn gemv_columns(data: &[f64], rows: usize, lens: &[usize], coef: &[f64], y: &mut [f64]) {
     y[..rows].fill(0.0);
     let cols = coef.len();
@@ -159,7 +190,7 @@ impl Givens {
     /// `sqrt(a^2 + b^2)` where the squares can neither overflow nor lose
     /// precision to underflow (the common case; a libm `hypot` call costs
     /// several times more), `f64::hypot` otherwise.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn new(a: f64, b: f64) -> (Self, f64) {
         let big = a.abs().max(b.abs());
         let r = if big > 1e-150 && big < 1e150 {
@@ -175,13 +206,13 @@ impl Givens {
     }
 
     /// Apply to a pair of values.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn apply(self, a: f64, b: f64) -> (f64, f64) {
         (self.c * a + self.s * b, -self.s * a + self.c * b)
     }
 
     /// Apply to two vectors element-wise: `x <- c x + s y`, `y <- -s x + c y`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn apply_slices(self, x: &mut [f64], y: &mut [f64]) {
         let (c, s) = (self.c, self.s);
         for (xi, yi) in x.iter_mut().zip(y.iter_mut()) {
@@ -194,7 +225,7 @@ impl Givens {
 
 /// Rotate columns `a < b` of a column-major matrix with `rows` rows, over
 /// their first `len` rows only (the caller knows the rest are zero in both).
-#[inline]
+#[inline(always)]
 pub(crate) fn rotate_columns(
     data: &mut [f64],
     rows: usize,

@@ -86,7 +86,7 @@ use faer::linalg::solvers::Llt;
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
-use kernels::{Givens, axpy, dot, dot4, gemv_columns, interleaved_dot4, rotate_columns};
+use kernels::{Givens, Isa, axpy, dot, dot4, gemv_columns, interleaved_dot4, rotate_columns};
 
 const NAME: &str = "active-set";
 
@@ -109,8 +109,8 @@ pub struct ActiveSetSettings {
     /// `(a'x - u) / ||a||`) exceeds this. Default `1e-9`.
     pub primal_tolerance: f64,
     /// A working-set multiplier below `-dual_tolerance * max(1, max |lambda|)`
-    /// is dropped when the working set is settled (warm start, after each
-    /// addition); above that and below 0 it is set to 0. Default `1e-13`:
+    /// is dropped when the working set is settled (warm start, and when no
+    /// violated constraint is left); above that and below 0 it is set to 0. Default `1e-13`:
     /// zeroing a multiplier `-t` leaves `t` in the stationarity, and along the
     /// lightly weighted jerks (`H` eigenvalues near 1e-4) next to slack
     /// multipliers of 1e3..1e5 the former default 1e-10 moved the solution by
@@ -148,6 +148,13 @@ pub struct ActiveSetSettings {
     /// screening"); `false` recomputes every product at every scan.
     /// Default `true`.
     pub screen_rows: bool,
+    /// Let the dense kernels (the rotations of `J~`, its products with
+    /// vectors, `C x`) use AVX2 when the CPU has it (x86_64, detected at
+    /// `prepare`). The results are bit-identical either way (the same IEEE
+    /// operations in the same order, no fused multiply-add), so a log replays
+    /// bit for bit on any x86_64; `false` forces the baseline code.
+    /// Default `true`.
+    pub vector_extensions: bool,
 }
 
 impl Default for ActiveSetSettings {
@@ -162,6 +169,7 @@ impl Default for ActiveSetSettings {
             refactor_interval: 1000,
             eliminate_slacks: true,
             screen_rows: true,
+            vector_extensions: true,
         }
     }
 }
@@ -286,6 +294,9 @@ pub struct ActiveSetSolver {
     jt_len: Vec<usize>,
     /// `R`, column-major n x n, upper triangle of the leading q x q block.
     r: Vec<f64>,
+    /// The vector instructions of the dense kernels (from
+    /// [`ActiveSetSettings::vector_extensions`] and the CPU, at `prepare`).
+    isa: Isa,
     /// `1 / R[j, j]` for `j < q`: the substitutions multiply instead of
     /// dividing (a division's latency is on their dependency chain).
     r_inv_diag: Vec<f64>,
@@ -380,6 +391,32 @@ enum Stop {
     NotFinite,
 }
 
+/// Defines the method `$name(&mut self, ..)` that runs `$body` compiled for
+/// the target's baseline or, when `self.isa` is [`Isa::Avx2`], for AVX2 (as
+/// `$avx2`). `$body` is `#[inline(always)]`, and so are the kernels it calls,
+/// so each build holds its own copy of the whole loop nest.
+macro_rules! isa_dispatch {
+    ($(#[$doc:meta])* fn $name:ident => $body:ident, $avx2:ident (&mut self $(, $arg:ident: $ty:ty)*) $(-> $ret:ty)?) => {
+        $(#[$doc])*
+        #[inline]
+        fn $name(&mut self $(, $arg: $ty)*) $(-> $ret)? {
+            match self.isa {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `Isa::Avx2` is only made by `Isa::detect`, after
+                // `is_x86_feature_detected!("avx2")` returned true.
+                Isa::Avx2 => unsafe { self.$avx2($($arg),*) },
+                Isa::Baseline => self.$body($($arg),*),
+            }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx2(&mut self $(, $arg: $ty)*) $(-> $ret)? {
+            self.$body($($arg),*)
+        }
+    };
+}
+
 impl ActiveSetSolver {
     /// A solver with `settings` (checked).
     pub fn new(settings: ActiveSetSettings) -> Result<Self, QpError> {
@@ -393,6 +430,13 @@ impl ActiveSetSolver {
     /// The settings in use.
     pub fn settings(&self) -> &ActiveSetSettings {
         &self.settings
+    }
+
+    /// Whether the last `prepare` chose the AVX2 build of the hot methods
+    /// ([`ActiveSetSettings::vector_extensions`] on and a CPU that has
+    /// AVX2). The results do not depend on it.
+    pub fn uses_avx2(&self) -> bool {
+        self.isa != Isa::Baseline
     }
 
     /// Multipliers of the last solve, length `n + m` (bounds first, then
@@ -448,7 +492,7 @@ impl ActiveSetSolver {
     }
 
     /// `a_k' v`.
-    #[inline]
+    #[inline(always)]
     fn row_dot(&self, k: usize, v: &[f64]) -> f64 {
         let n = self.n;
         if k < n {
@@ -459,7 +503,7 @@ impl ActiveSetSolver {
     }
 
     /// `c_i' v` for general row `i`, over its nonzero runs.
-    #[inline]
+    #[inline(always)]
     fn general_dot(&self, i: usize, v: &[f64]) -> f64 {
         let runs =
             &self.segments[self.segment_start[i] as usize..self.segment_start[i + 1] as usize];
@@ -471,8 +515,14 @@ impl ActiveSetSolver {
         sum
     }
 
+    isa_dispatch!(
+        /// See [`compute_d_body`](Self::compute_d_body).
+        fn compute_d => compute_d_body, compute_d_avx2(&mut self, k: usize, side: f64)
+    );
+
     /// `d = J~' (side a_k)`.
-    fn compute_d(&mut self, k: usize, side: f64) {
+    #[inline(always)]
+    fn compute_d_body(&mut self, k: usize, side: f64) {
         let n = self.n;
         if k < n {
             for col in 0..n {
@@ -534,6 +584,11 @@ impl ActiveSetSolver {
         }
     }
 
+    isa_dispatch!(
+        /// See [`add_constraint_body`](Self::add_constraint_body).
+        fn add_constraint => add_constraint_body, add_constraint_avx2(&mut self, index: usize, side: f64, equality: bool, lambda_p: f64)
+    );
+
     /// Add the constraint whose `d = J~' n_p` is in `self.d`, with multiplier
     /// `lambda_p`. The caller has checked that it is independent (`q < n`).
     ///
@@ -543,7 +598,8 @@ impl ActiveSetSolver {
     /// refactorization) rotation `j` touches `j + 1` rows and leaves column
     /// `j` triangular, and the zero entries of `d` (a bound `e_k` has
     /// `d_j = 0` for `j < k` there) cost nothing.
-    fn add_constraint(&mut self, index: usize, side: f64, equality: bool, lambda_p: f64) {
+    #[inline(always)]
+    fn add_constraint_body(&mut self, index: usize, side: f64, equality: bool, lambda_p: f64) {
         let (n, q) = (self.n, self.q);
         for j in q + 1..n {
             let b = self.d[j];
@@ -573,8 +629,14 @@ impl ActiveSetSolver {
         self.q = q + 1;
     }
 
+    isa_dispatch!(
+        /// See [`drop_constraint_body`](Self::drop_constraint_body).
+        fn drop_constraint => drop_constraint_body, drop_constraint_avx2(&mut self, k: usize)
+    );
+
     /// Remove the working-set entry at position `k`.
-    fn drop_constraint(&mut self, k: usize) {
+    #[inline(always)]
+    fn drop_constraint_body(&mut self, k: usize) {
         let (n, q) = (self.n, self.q);
         self.state[self.active[k].index] = 0;
         for pos in k..q - 1 {
@@ -685,7 +747,6 @@ impl ActiveSetSolver {
     /// Warm start for the data of `qp`: keep the factorization, recompute `x`
     /// and the multipliers, drop what is no longer consistent.
     fn warm_start(&mut self, qp: &DenseQp, iterations: &mut usize) -> Result<(), Stop> {
-        let n = self.n;
         // Entries whose side became infinite no longer exist; refresh the
         // equality flags.
         let mut pos = 0;
@@ -704,7 +765,19 @@ impl ActiveSetSolver {
                 self.drop_constraint(pos);
             }
         }
-        // w = J~' g, four columns per pass over g, over their row extent
+        self.gradient_coordinates(qp);
+        self.settle(qp, iterations)
+    }
+
+    isa_dispatch!(
+        /// See [`gradient_coordinates_body`](Self::gradient_coordinates_body).
+        fn gradient_coordinates => gradient_coordinates_body, gradient_coordinates_avx2(&mut self, qp: &DenseQp)
+    );
+
+    /// `w = J~' g`, four columns per pass over `g`, over their row extent.
+    #[inline(always)]
+    fn gradient_coordinates_body(&mut self, qp: &DenseQp) {
+        let n = self.n;
         let g = &qp.gradient[..n];
         let mut col = 0;
         while col + 4 <= n {
@@ -721,7 +794,6 @@ impl ActiveSetSolver {
             self.w[col] = dot(&self.jt[col * n..(col + 1) * n], g);
             col += 1;
         }
-        self.settle(qp, iterations)
     }
 
     /// With `w = J~' g` current: compute the multipliers of the working set
@@ -797,9 +869,15 @@ impl ActiveSetSolver {
         Ok(dropped)
     }
 
+    isa_dispatch!(
+        /// See [`settle_x_body`](Self::settle_x_body).
+        fn settle_x => settle_x_body, settle_x_avx2(&mut self)
+    );
+
     /// `x` from the factorization: the minimiser on the working set, with
     /// `y1` from [`settle_multipliers`](Self::settle_multipliers).
-    fn settle_x(&mut self) {
+    #[inline(always)]
+    fn settle_x_body(&mut self) {
         let (n, q) = (self.n, self.q);
         self.x_moved = false;
         // x = J~ (y1, -w2) = J1 y1 - J2 w2 (the coefficients in `z`)
@@ -809,6 +887,11 @@ impl ActiveSetSolver {
         }
         gemv_columns(&self.jt, n, &self.jt_len, &self.z[..n], &mut self.x);
     }
+
+    isa_dispatch!(
+        /// See [`most_violated_body`](Self::most_violated_body).
+        fn most_violated => most_violated_body, most_violated_avx2(&mut self, qp: &DenseQp) -> Option<(usize, f64, f64)>
+    );
 
     /// The most violated inactive constraint: `(index, side, scaled violation)`,
     /// with `cx = C x` brought up to date first.
@@ -832,7 +915,8 @@ impl ActiveSetSolver {
     /// `update_constraints`) and every [`FULL_SCAN_INTERVAL`]-th scan
     /// recompute every product. The choice is the same as with every
     /// product recomputed.
-    fn most_violated(&mut self, qp: &DenseQp) -> Option<(usize, f64, f64)> {
+    #[inline(always)]
+    fn most_violated_body(&mut self, qp: &DenseQp) -> Option<(usize, f64, f64)> {
         let n = self.n;
         let full = !self.settings.screen_rows
             || !self.scan_valid
@@ -904,7 +988,7 @@ impl ActiveSetSolver {
     }
 
     /// `cx` of a block of two to four rows.
-    #[inline]
+    #[inline(always)]
     fn block_dot(&mut self, b: Block) {
         let first = b.first as usize;
         let runs = &self.segments
@@ -1094,6 +1178,7 @@ impl QpSolver for ActiveSetSolver {
     fn prepare(&mut self, qp: &DenseQp) -> Result<(), QpError> {
         self.prepared = false;
         self.warm = false;
+        self.isa = Isa::detect(self.settings.vector_extensions);
         qp.check(NAME)?;
         let (n, m) = (qp.n(), qp.m());
         // H must be symmetric to 1e-10 of its largest entry; the Cholesky

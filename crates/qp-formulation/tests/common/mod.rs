@@ -4,7 +4,10 @@
 
 use faer::Mat;
 use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::{ActiveSetSolver, MpcProblem, Plan, ProblemKind};
+use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
+use omnimpc_qp_formulation::{
+    ActiveSetSettings, ActiveSetSolver, DenseQp, MpcProblem, Plan, ProblemKind, QpSolver,
+};
 
 /// The balanced problem of the built-in Pepper on flat ground with the default
 /// configuration: the model, the problem, a fresh active-set solver and an
@@ -54,4 +57,74 @@ pub fn random_spd(rng: &mut Rng, n: usize, shift: f64) -> Mat<f64> {
         let v: f64 = (0..n).map(|k| a[(k, i)] * a[(k, j)]).sum();
         v + if i == j { shift } else { 0.0 }
     })
+}
+
+/// The QP of every cycle of `scenario` at horizon `steps`, with its mode.
+pub fn scenario_sequence(scenario: Scenario, steps: usize) -> Vec<(&'static str, DenseQp)> {
+    let mut config = ControllerConfig::default();
+    config.horizon.steps = steps;
+    let model = RobotModel::from_config(&config).unwrap();
+    let mut make = || -> Box<dyn QpSolver> { Box::new(ActiveSetSolver::default()) };
+    let mut qps = Vec::new();
+    run_scenario(scenario, &model, &config, &mut make, &mut |c| {
+        qps.push((c.kind.name(), c.qp.clone()))
+    })
+    .unwrap();
+    qps
+}
+
+/// Solve `qps` warm with a solver of settings `a` and one of settings `b`
+/// (one pair per mode), calling `update_constraints` when a mode's rows
+/// change; every solve must give the same iteration count and a
+/// bit-identical solution (or the same error). Returns the number of solves
+/// compared.
+pub fn compare_solvers(
+    qps: &[(&'static str, DenseQp)],
+    a: &ActiveSetSettings,
+    b: &ActiveSetSettings,
+    what: &str,
+) -> usize {
+    let mut pairs: Vec<(&str, ActiveSetSolver, ActiveSetSolver, DenseQp)> = Vec::new();
+    for (cycle, (mode, qp)) in qps.iter().enumerate() {
+        let slot = match pairs.iter().position(|p| p.0 == *mode) {
+            Some(i) => {
+                let p = &mut pairs[i];
+                if p.3.constraints != qp.constraints {
+                    p.1.update_constraints(qp).unwrap();
+                    p.2.update_constraints(qp).unwrap();
+                    p.3 = qp.clone();
+                }
+                i
+            }
+            None => {
+                let mut on = ActiveSetSolver::new(a.clone()).unwrap();
+                let mut off = ActiveSetSolver::new(b.clone()).unwrap();
+                on.prepare(qp).unwrap();
+                off.prepare(qp).unwrap();
+                pairs.push((mode, on, off, qp.clone()));
+                pairs.len() - 1
+            }
+        };
+        let (_, on, off, _) = &mut pairs[slot];
+        let a = on.solve(qp);
+        let b = off.solve(qp);
+        match (a, b) {
+            (Ok(a), Ok(b)) => {
+                assert_eq!(
+                    a.iterations, b.iterations,
+                    "{what} cycle {cycle} ({mode}): iterations"
+                );
+                for (j, (x, y)) in on.solution().iter().zip(off.solution()).enumerate() {
+                    assert_eq!(
+                        x.to_bits(),
+                        y.to_bits(),
+                        "{what} cycle {cycle} ({mode}): x[{j}] = {x} vs {y}"
+                    );
+                }
+            }
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{what} cycle {cycle}"),
+            (a, b) => panic!("{what} cycle {cycle} ({mode}): {a:?} vs {b:?}"),
+        }
+    }
+    qps.len()
 }
