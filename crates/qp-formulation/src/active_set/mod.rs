@@ -956,11 +956,19 @@ impl ActiveSetSolver {
                 .iter()
                 .zip(&qp.lower[..m])
                 .zip(&qp.upper[..m])
-                .zip(self.row_path[..m].iter().zip(&self.inv_norm[n..n + m]));
+                .zip(self.row_path[..m].iter().zip(&self.inv_norm[n..n + m]))
+                .zip(&self.state[n..n + m]);
             // margin / ||c_i|| against the path length (a zero row, with
-            // `inv_norm` 1, is only recomputed more often than needed)
-            for (open, (((&v, &l), &u), (&p, &inv))) in self.row_open[..m].iter_mut().zip(rows) {
-                *open = !((v - l).min(u - v) * inv > (path - p) * SCREEN_SAFETY);
+            // `inv_norm` 1, is only recomputed more often than needed). A
+            // row in the working set is not a candidate: its product waits
+            // (its margin is about 0, so it would be recomputed at every
+            // scan); the bound above stays valid for it, since the path
+            // length counts every move since its last product.
+            for (open, ((((&v, &l), &u), (&p, &inv)), &state)) in
+                self.row_open[..m].iter_mut().zip(rows)
+            {
+                let may_move = !((v - l).min(u - v) * inv > (path - p) * SCREEN_SAFETY);
+                *open = (state == 0) & may_move;
             }
         }
         for bi in 0..self.n_blocks {
