@@ -84,6 +84,11 @@ struct Row<'a> {
     max_us: f64,
     warm_median_us: f64,
     warm_p99_us: f64,
+    /// Median and p99 of each cycle's fastest warm solve over the passes
+    /// (`SequenceRun::warm_times_min_over_passes`; with `--repeat 1` the same
+    /// as the warm figures).
+    warm_min_median_us: f64,
+    warm_min_p99_us: f64,
     active_set_max_iterations: usize,
 }
 
@@ -141,6 +146,7 @@ fn row<'a>(
 ) -> Row<'a> {
     let all = run.all_times();
     let warm = run.warm_times();
+    let warm_min = run.warm_times_min_over_passes();
     let (n, m) = sequence.size();
     Row {
         scenario: run.scenario,
@@ -165,6 +171,8 @@ fn row<'a>(
         max_us: all.max_us,
         warm_median_us: warm.median_us,
         warm_p99_us: warm.p99_us,
+        warm_min_median_us: warm_min.median_us,
+        warm_min_p99_us: warm_min.p99_us,
         active_set_max_iterations: ACTIVE_SET_MAX_ITERATIONS,
     }
 }
@@ -176,11 +184,11 @@ fn print_table_header(out: &mut impl Write, repeat: usize) -> std::io::Result<()
     )?;
     writeln!(
         out,
-        "# times: the solve call alone (wall clock), all successful solves / warm = solves not right after a prepare; fail = failed solves (not timed, not compared; see stderr); diffs: active set vs clarabel, |f_as - f_cl| / max(1, |f_cl|) and max |x_as - x_cl|"
+        "# times: the solve call alone (wall clock), all successful solves / warm = solves not right after a prepare / min_p99 = p99 of each cycle's fastest warm solve over the passes (robust to the machine's stalls; use --repeat 10 or more); fail = failed solves (not timed, not compared; see stderr); diffs: active set vs clarabel, |f_as - f_cl| / max(1, |f_cl|) and max |x_as - x_cl|"
     )?;
     writeln!(
         out,
-        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10} {:>10} {:>10} {:>10} {:>10} {:>6} {:>9} {:>9}",
+        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8} {:>6} {:>9} {:>9}",
         "scenario",
         "N",
         "n",
@@ -195,6 +203,7 @@ fn print_table_header(out: &mut impl Write, repeat: usize) -> std::io::Result<()
         "max_us",
         "warm_med",
         "warm_p99",
+        "min_p99",
         "it_max",
         "rel_obj",
         "max_dx"
@@ -204,7 +213,7 @@ fn print_table_header(out: &mut impl Write, repeat: usize) -> std::io::Result<()
 fn print_table_row(out: &mut impl Write, r: &Row<'_>) -> std::io::Result<()> {
     writeln!(
         out,
-        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>6} {:>9.1e} {:>9.1e}",
+        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>8.1} {:>6} {:>9.1e} {:>9.1e}",
         r.scenario,
         r.horizon,
         r.n,
@@ -219,6 +228,7 @@ fn print_table_row(out: &mut impl Write, r: &Row<'_>) -> std::io::Result<()> {
         r.max_us,
         r.warm_median_us,
         r.warm_p99_us,
+        r.warm_min_p99_us,
         r.iterations_max,
         r.max_rel_objective_diff,
         r.max_solution_diff

@@ -489,6 +489,28 @@ impl SequenceRun {
         TimeStats::from_ns(&t)
     }
 
+    /// Timing of each cycle's fastest warm solve over the passes: per
+    /// position, the minimum over the passes of the warm solves' times (a
+    /// position never solved warm is left out). On a shared machine single
+    /// solves are stalled now and then (by milliseconds, on this VM); the
+    /// minimum over several passes of the same cycle removes those stalls
+    /// while keeping the cycle's own cost, so these statistics repeat where
+    /// the plain ones do not. With one pass they equal [`warm_times`](Self::warm_times).
+    pub fn warm_times_min_over_passes(&self) -> TimeStats {
+        let len = self
+            .solves
+            .iter()
+            .map(|s| s.position + 1)
+            .max()
+            .unwrap_or(0);
+        let mut best = vec![u64::MAX; len];
+        for s in self.solves.iter().filter(|s| !s.after_prepare) {
+            best[s.position] = best[s.position].min(s.solve_ns);
+        }
+        let t: Vec<u64> = best.into_iter().filter(|&v| v != u64::MAX).collect();
+        TimeStats::from_ns(&t)
+    }
+
     /// Largest iteration count of any solve.
     pub fn iterations_max(&self) -> usize {
         self.solves.iter().map(|s| s.iterations).max().unwrap_or(0)
@@ -598,6 +620,33 @@ mod tests {
         assert_eq!(s.p99_us, 198.0);
         assert_eq!(s.max_us, 200.0);
         let one = TimeStats::from_ns(&[5000]);
+        // per-cycle minima over passes: a stall in one pass is ignored, cold
+        // solves are left out
+        let record = |position, pass, after_prepare, solve_ns| SolveRecord {
+            position,
+            pass,
+            after_prepare,
+            solve_ns,
+            iterations: 0,
+        };
+        let run = SequenceRun {
+            backend: "b",
+            scenario: "s",
+            horizon: 1,
+            solves: vec![
+                record(0, 0, true, 900_000),
+                record(1, 0, false, 50_000),
+                record(2, 0, false, 3_000),
+                record(0, 1, true, 800_000),
+                record(1, 1, false, 4_000),
+                record(2, 1, false, 7_000),
+            ],
+            solutions: Vec::new(),
+            failures: Vec::new(),
+        };
+        let m = run.warm_times_min_over_passes();
+        assert_eq!((m.count, m.median_us, m.max_us), (2, 3.0, 4.0));
+        assert_eq!(run.warm_times().max_us, 50.0);
         assert_eq!((one.median_us, one.p99_us), (5.0, 5.0));
         assert_eq!(TimeStats::from_ns(&[]), TimeStats::default());
     }
