@@ -620,8 +620,12 @@ mod tests {
         assert_eq!(s.p99_us, 198.0);
         assert_eq!(s.max_us, 200.0);
         let one = TimeStats::from_ns(&[5000]);
-        // per-cycle minima over passes: a stall in one pass is ignored, cold
-        // solves are left out
+        assert_eq!((one.median_us, one.p99_us), (5.0, 5.0));
+        assert_eq!(TimeStats::from_ns(&[]), TimeStats::default());
+    }
+
+    #[test]
+    fn per_cycle_minima_ignore_a_stall_in_one_pass_and_the_cold_solves() {
         let record = |position, pass, after_prepare, solve_ns| SolveRecord {
             position,
             pass,
@@ -647,7 +651,5 @@ mod tests {
         let m = run.warm_times_min_over_passes();
         assert_eq!((m.count, m.median_us, m.max_us), (2, 3.0, 4.0));
         assert_eq!(run.warm_times().max_us, 50.0);
-        assert_eq!((one.median_us, one.p99_us), (5.0, 5.0));
-        assert_eq!(TimeStats::from_ns(&[]), TimeStats::default());
     }
 }

@@ -122,6 +122,21 @@ pub(super) fn find_slacks(qp: &DenseQp) -> Vec<usize> {
         .collect()
 }
 
+/// Whether merged row `hr`, active at the side of `sign` (`> 0` lower,
+/// `< 0` upper), binds at its own row's limit rather than at its twin's:
+/// the merged limit is `max(l_r, -u_t)` below and `min(u_r, -l_t)` above;
+/// a tie goes to the row itself, and so does an unmerged row.
+fn binds_own_limit(qp: &DenseQp, hr: HardRow, sign: f64) -> bool {
+    let (r, t) = (hr.row as usize, hr.twin as usize);
+    if hr.twin == NO_TWIN {
+        true
+    } else if sign < 0.0 {
+        qp.upper[r] <= -qp.lower[t]
+    } else {
+        qp.lower[r] >= -qp.upper[t]
+    }
+}
+
 impl SlackElimination {
     /// Set up both problems for `qp` with the slacks `slacks` (nonempty, not
     /// every variable) and prepare both solvers (`solver` gives their
@@ -406,16 +421,8 @@ impl SlackElimination {
                 (self.core[entry.index], y)
             } else {
                 let hr = self.rows[entry.index - nc];
-                let r = hr.row as usize;
-                let own = if hr.twin == NO_TWIN {
-                    true
-                } else if y < 0.0 {
-                    qp.upper[r] <= -qp.lower[hr.twin as usize]
-                } else {
-                    qp.lower[r] >= -qp.upper[hr.twin as usize]
-                };
-                if own {
-                    (n + r, y)
+                if binds_own_limit(qp, hr, y) {
+                    (n + hr.row as usize, y)
                 } else {
                     (n + hr.twin as usize, -y)
                 }
@@ -461,20 +468,10 @@ impl SlackElimination {
                 (self.core[e.index], e.side)
             } else {
                 let hr = self.rows[e.index - nh];
-                let (r, t) = (hr.row as usize, hr.twin as usize);
-                if hr.twin == NO_TWIN {
-                    (ns + r, e.side)
-                } else if e.side > 0.0 {
-                    // lower side: max(l_r, -u_t)
-                    if qp.lower[r] >= -qp.upper[t] {
-                        (ns + r, 1.0)
-                    } else {
-                        (ns + t, -1.0)
-                    }
-                } else if qp.upper[r] <= -qp.lower[t] {
-                    (ns + r, -1.0)
+                if binds_own_limit(qp, hr, e.side) {
+                    (ns + hr.row as usize, e.side)
                 } else {
-                    (ns + t, 1.0)
+                    (ns + hr.twin as usize, -e.side)
                 }
             };
             self.start_entries.push(entry);

@@ -391,6 +391,15 @@ enum Stop {
     NotFinite,
 }
 
+/// Whether the limit of `[l, u]` at `side` (`+1` lower, `-1` upper) exists.
+fn side_is_finite(l: f64, u: f64, side: f64) -> bool {
+    if side > 0.0 {
+        l.is_finite()
+    } else {
+        u.is_finite()
+    }
+}
+
 /// Defines the method `$name(&mut self, ..)` that runs `$body` compiled for
 /// the target's baseline or, when `self.isa` is [`Isa::Avx2`], for AVX2 (as
 /// `$avx2`). `$body` is `#[inline(always)]`, and so are the kernels it calls,
@@ -732,12 +741,7 @@ impl ActiveSetSolver {
                 break;
             }
             let (l, u) = self.limits(qp, k);
-            let finite = if side > 0.0 {
-                l.is_finite()
-            } else {
-                u.is_finite()
-            };
-            if finite && self.state[k] == 0 {
+            if side_is_finite(l, u, side) && self.state[k] == 0 {
                 self.add_if_independent(k, side, l == u, 0.0);
             }
         }
@@ -753,12 +757,7 @@ impl ActiveSetSolver {
         while pos < self.q {
             let entry = self.active[pos];
             let (l, u) = self.limits(qp, entry.index);
-            let finite = if entry.side > 0.0 {
-                l.is_finite()
-            } else {
-                u.is_finite()
-            };
-            if finite {
+            if side_is_finite(l, u, entry.side) {
                 self.active[pos].equality = l == u;
                 pos += 1;
             } else {
