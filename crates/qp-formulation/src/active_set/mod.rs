@@ -643,7 +643,8 @@ impl ActiveSetSolver {
         fn drop_constraint => drop_constraint_body, drop_constraint_avx2(&mut self, k: usize)
     );
 
-    /// Remove the working-set entry at position `k`.
+    /// Remove the working-set entry at position `k`; `d` (the `J~' a` of the
+    /// constraint being added, if any) is rotated with the columns of `J~`.
     #[inline(always)]
     fn drop_constraint_body(&mut self, k: usize) {
         let (n, q) = (self.n, self.q);
@@ -672,6 +673,10 @@ impl ActiveSetSolver {
             let (w0, w1) = g.apply(self.w[j], self.w[j + 1]);
             self.w[j] = w0;
             self.w[j + 1] = w1;
+            // `d = J~' a` follows the columns it was computed from
+            let (d0, d1) = g.apply(self.d[j], self.d[j + 1]);
+            self.d[j] = d0;
+            self.d[j + 1] = d1;
         }
         self.q = q - 1;
     }
@@ -1038,13 +1043,18 @@ impl ActiveSetSolver {
             let equality = l == u;
             let b_p = if side > 0.0 { l } else { -u };
             let mut lambda_p = 0.0;
+            // `d = J~' a_p`: computed once; a drop below rotates it with the
+            // columns of `J~` (O(q) instead of the O(n^2) of `compute_d`).
+            self.compute_d(p, side);
+            // `z = J2 d2`, the primal direction, once a partial step has
+            // computed it
+            let mut z_current = false;
             loop {
                 *iterations += 1;
                 if *iterations > self.settings.max_iterations {
                     return Err(Stop::IterationLimit(*iterations - 1));
                 }
                 let q = self.q;
-                self.compute_d(p, side);
                 let total = dot(&self.d, &self.d);
                 let outside = dot(&self.d[q..], &self.d[q..]);
                 let dependent = q >= n || outside <= dep_tol2 * total;
@@ -1110,11 +1120,13 @@ impl ActiveSetSolver {
                 let t = t1;
                 if !dependent {
                     // x += t z with z = J2 d2
-                    self.z.fill(0.0);
-                    for col in q..n {
-                        let coef = self.d[col];
-                        if coef != 0.0 {
-                            axpy(coef, &self.jt[col * n..(col + 1) * n], &mut self.z);
+                    if !z_current {
+                        self.z.fill(0.0);
+                        for col in q..n {
+                            let coef = self.d[col];
+                            if coef != 0.0 {
+                                axpy(coef, &self.jt[col * n..(col + 1) * n], &mut self.z);
+                            }
                         }
                     }
                     axpy(t, &self.z, &mut self.x);
@@ -1126,6 +1138,18 @@ impl ActiveSetSolver {
                 lambda_p += t;
                 self.lambda[k] = 0.0;
                 self.drop_constraint(k);
+                // The drop rotated only columns `k..q` of `J~` (and `d`
+                // with them): the new `J2` is the old one with column `q - 1`
+                // in front, so `z = J2 d2` gains one term (O(n)).
+                let q = self.q;
+                if !z_current && dependent {
+                    continue;
+                }
+                let coef = self.d[q];
+                if coef != 0.0 {
+                    axpy(coef, &self.jt[q * n..(q + 1) * n], &mut self.z);
+                }
+                z_current = true;
             }
         }
     }
