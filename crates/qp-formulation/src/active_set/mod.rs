@@ -345,8 +345,11 @@ pub struct ActiveSetSolver {
     scan_valid: bool,
     scans_since_full: u32,
     row_path: Vec<f64>,
-    /// Per row, scratch of a scan: its product must be recomputed.
-    row_open: Vec<bool>,
+    /// Scratch of a scan, one bit per row (`i % 64` of word `i / 64`): its
+    /// product must be recomputed.
+    open_rows: Vec<u64>,
+    /// Per row, the index of its block in `blocks`.
+    block_of_row: Vec<u32>,
     d: Vec<f64>,
     z: Vec<f64>,
     rv: Vec<f64>,
@@ -365,6 +368,27 @@ pub struct ActiveSetSolver {
     /// [`ActiveSetSettings::eliminate_slacks`] is on: the solves go through
     /// it (and the fields above are unused).
     elastic: Option<Box<elastic::SlackElimination>>,
+}
+
+/// The first row `>= from` whose bit is set in `words` (`64 * words.len()`
+/// or more if none; the caller compares with `m`).
+#[inline(always)]
+fn next_open_row(words: &[u64], from: usize) -> usize {
+    let mut w = from / 64;
+    if w >= words.len() {
+        return usize::MAX;
+    }
+    let mut bits = words[w] & (!0u64 << (from % 64));
+    loop {
+        if bits != 0 {
+            return w * 64 + bits.trailing_zeros() as usize;
+        }
+        w += 1;
+        if w >= words.len() {
+            return usize::MAX;
+        }
+        bits = words[w];
+    }
 }
 
 /// What the slack elimination did (see [`ActiveSetSettings::eliminate_slacks`]).
@@ -953,35 +977,46 @@ impl ActiveSetSolver {
                 );
             }
         }
-        if !full {
-            // one branch-free pass: which rows may be violated now
-            let m = self.m;
-            let rows = self.cx[..m]
-                .iter()
-                .zip(&qp.lower[..m])
-                .zip(&qp.upper[..m])
-                .zip(self.row_path[..m].iter().zip(&self.inv_norm[n..n + m]))
-                .zip(&self.state[n..n + m]);
+        let m = self.m;
+        let words = m.div_ceil(64);
+        if full {
+            self.open_rows[..words].fill(!0);
+        } else {
+            // one branch-free pass: which rows may be violated now, 64 per
+            // word.
+            //
             // margin / ||c_i|| against the path length (a zero row, with
             // `inv_norm` 1, is only recomputed more often than needed). A
             // row in the working set is not a candidate: its product waits
             // (its margin is about 0, so it would be recomputed at every
             // scan); the bound above stays valid for it, since the path
             // length counts every move since its last product.
-            for (open, ((((&v, &l), &u), (&p, &inv)), &state)) in
-                self.row_open[..m].iter_mut().zip(rows)
-            {
-                let may_move = !((v - l).min(u - v) * inv > (path - p) * SCREEN_SAFETY);
-                *open = (state == 0) & may_move;
+            for (w, word) in self.open_rows[..words].iter_mut().enumerate() {
+                let (start, end) = (w * 64, (w * 64 + 64).min(m));
+                let rows = self.cx[start..end]
+                    .iter()
+                    .zip(&qp.lower[start..end])
+                    .zip(&qp.upper[start..end])
+                    .zip(
+                        self.row_path[start..end]
+                            .iter()
+                            .zip(&self.inv_norm[n + start..n + end]),
+                    )
+                    .zip(&self.state[n + start..n + end]);
+                let mut bits = 0u64;
+                for (t, ((((&v, &l), &u), (&p, &inv)), &state)) in rows.enumerate() {
+                    let may_move = !((v - l).min(u - v) * inv > (path - p) * SCREEN_SAFETY);
+                    bits |= (((state == 0) & may_move) as u64) << t;
+                }
+                *word = bits;
             }
         }
-        for bi in 0..self.n_blocks {
-            let b = self.blocks[bi];
+        // the blocks with an open row, in order
+        let mut i = next_open_row(&self.open_rows[..words], 0);
+        while i < m {
+            let b = self.blocks[self.block_of_row[i] as usize];
             let first = b.first as usize;
             let count = b.count as usize;
-            if !full && !self.row_open[first..first + count].iter().any(|&o| o) {
-                continue;
-            }
             if count == 1 {
                 self.cx[first] = self.general_dot(first, &self.x);
             } else {
@@ -995,6 +1030,7 @@ impl ActiveSetSolver {
                     best.consider(k, v, l, u, self.inv_norm[k], self.inv_dual_norm[k]);
                 }
             }
+            i = next_open_row(&self.open_rows[..words], first + count);
         }
         best.best
     }
@@ -1495,7 +1531,8 @@ impl ActiveSetSolver {
         size(&mut self.blocks, m);
         size(&mut self.interleaved, 2 * m * n);
         size(&mut self.row_path, m);
-        size(&mut self.row_open, m);
+        size(&mut self.open_rows, m.div_ceil(64));
+        size(&mut self.block_of_row, m);
     }
 
     /// Find the rows' nonzero masks of `C` (column-major, as faer stores
@@ -1688,6 +1725,7 @@ impl ActiveSetSolver {
                 count: count as u32,
                 offset,
             };
+            self.block_of_row[i..i + count].fill(n_blocks as u32);
             n_blocks += 1;
             i += count;
         }
@@ -2011,6 +2049,18 @@ mod tests {
     /// mask word, with short gaps (merged), more than `MAX_RUNS` runs, zero
     /// rows and groups of equal rows; a non-finite entry is refused.
     #[test]
+    fn next_open_row_matches_a_plain_search() {
+        // words with bits at word edges, an empty word and a full one
+        let words = [1u64 << 63 | 1, 0, !0, 1 << 17];
+        let set = |i: usize| words[i / 64] >> (i % 64) & 1 == 1;
+        for from in 0..4 * 64 + 3 {
+            let expect = (from..4 * 64).find(|&i| set(i)).unwrap_or(usize::MAX);
+            assert_eq!(next_open_row(&words, from), expect, "from {from}");
+        }
+        assert_eq!(next_open_row(&[], 0), usize::MAX);
+    }
+
+    #[test]
     fn row_runs_match_a_plain_row_scan() {
         let (n, m) = (150, 40);
         let entry = |i: usize, j: usize| -> f64 {
@@ -2098,6 +2148,9 @@ mod tests {
             assert_eq!(b.first as usize, i);
             let expect = if i % 8 == 3 { 2 } else { 1 };
             assert_eq!(b.count as usize, expect, "row {i}");
+            for r in i..i + expect {
+                assert_eq!(s.block_of_row[r] as usize, count_blocks, "row {r}");
+            }
             count_blocks += 1;
             i += expect;
         }
