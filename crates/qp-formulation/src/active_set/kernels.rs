@@ -54,76 +54,64 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// `[c0 . a, c1 . a, c2 . a, c3 . a]` over `a.len()` (every `c` at least
-/// that long): one pass over `a` for four columns, two accumulators per
-/// column (even and odd entries) so eight independent sums are in flight.
+/// that long): one pass over `a` for four columns, each summed in four lanes
+/// (entries `i = l mod 4` in lane `l`, as [`dot`] does), so that a column's
+/// four lanes are one vector register and sixteen sums are in flight.
 #[inline(always)]
 pub(crate) fn dot4(a: &[f64], c: [&[f64]; 4]) -> [f64; 4] {
     let len = a.len();
-    let (c0, c1, c2, c3) = (&c[0][..len], &c[1][..len], &c[2][..len], &c[3][..len]);
-    let mut even = [0.0f64; 4];
-    let mut odd = [0.0f64; 4];
-    let pairs = len / 2;
-    for k in 0..pairs {
-        let (i, j) = (2 * k, 2 * k + 1);
-        let (ai, aj) = (a[i], a[j]);
-        even[0] += c0[i] * ai;
-        odd[0] += c0[j] * aj;
-        even[1] += c1[i] * ai;
-        odd[1] += c1[j] * aj;
-        even[2] += c2[i] * ai;
-        odd[2] += c2[j] * aj;
-        even[3] += c3[i] * ai;
-        odd[3] += c3[j] * aj;
+    let body = len - len % 4;
+    let cols = [&c[0][..len], &c[1][..len], &c[2][..len], &c[3][..len]];
+    let mut acc = [[0.0f64; 4]; 4];
+    for i in (0..body).step_by(4) {
+        let x = &a[i..i + 4];
+        for (acc_t, col) in acc.iter_mut().zip(&cols) {
+            let y = &col[i..i + 4];
+            for l in 0..4 {
+                acc_t[l] += y[l] * x[l];
+            }
+        }
     }
-    if len % 2 == 1 {
-        let i = len - 1;
-        let ai = a[i];
-        even[0] += c0[i] * ai;
-        even[1] += c1[i] * ai;
-        even[2] += c2[i] * ai;
-        even[3] += c3[i] * ai;
+    let mut out = [0.0f64; 4];
+    for ((o, acc_t), col) in out.iter_mut().zip(&acc).zip(&cols) {
+        let mut tail = 0.0;
+        for (x, y) in a[body..].iter().zip(&col[body..]) {
+            tail += y * x;
+        }
+        *o = (acc_t[0] + acc_t[2]) + (acc_t[1] + acc_t[3]) + tail;
     }
-    [
-        even[0] + odd[0],
-        even[1] + odd[1],
-        even[2] + odd[2],
-        even[3] + odd[3],
-    ]
+    out
 }
 
 /// Four rows at once, stored interleaved: `values[4 j + t]` is entry `j` of
 /// row `t`; returns `[row_t . x]` over `x.len()` columns (`values` at least
-/// `4 x.len()` long). Two accumulators per row (even and odd columns).
+/// `4 x.len()` long). Four accumulators per row (columns `j = c mod 4` in
+/// accumulator `c`), each a vector register over the four rows.
 #[inline(always)]
 pub(crate) fn interleaved_dot4(values: &[f64], x: &[f64]) -> [f64; 4] {
     let len = x.len();
     let values = &values[..4 * len];
-    let mut even = [0.0f64; 4];
-    let mut odd = [0.0f64; 4];
-    let mut cols = values.chunks_exact(8);
-    let mut xs = x.chunks_exact(2);
+    let mut acc = [[0.0f64; 4]; 4];
+    let mut cols = values.chunks_exact(16);
+    let mut xs = x.chunks_exact(4);
     for (v, xx) in (&mut cols).zip(&mut xs) {
-        let (x0, x1) = (xx[0], xx[1]);
-        even[0] += v[0] * x0;
-        even[1] += v[1] * x0;
-        even[2] += v[2] * x0;
-        even[3] += v[3] * x0;
-        odd[0] += v[4] * x1;
-        odd[1] += v[5] * x1;
-        odd[2] += v[6] * x1;
-        odd[3] += v[7] * x1;
+        for (c, a) in acc.iter_mut().enumerate() {
+            let xc = xx[c];
+            for t in 0..4 {
+                a[t] += v[4 * c + t] * xc;
+            }
+        }
     }
-    if let (Some(&x0), [v0, v1, v2, v3, ..]) = (xs.remainder().first(), cols.remainder()) {
-        even[0] += v0 * x0;
-        even[1] += v1 * x0;
-        even[2] += v2 * x0;
-        even[3] += v3 * x0;
+    for (v, &xc) in cols.remainder().chunks_exact(4).zip(xs.remainder()) {
+        for t in 0..4 {
+            acc[0][t] += v[t] * xc;
+        }
     }
     [
-        even[0] + odd[0],
-        even[1] + odd[1],
-        even[2] + odd[2],
-        even[3] + odd[3],
+        (acc[0][0] + acc[1][0]) + (acc[2][0] + acc[3][0]),
+        (acc[0][1] + acc[1][1]) + (acc[2][1] + acc[3][1]),
+        (acc[0][2] + acc[1][2]) + (acc[2][2] + acc[3][2]),
+        (acc[0][3] + acc[1][3]) + (acc[2][3] + acc[3][3]),
     ]
 }
 
@@ -255,7 +243,8 @@ mod tests {
 
     #[test]
     fn four_column_and_interleaved_dots_match_naive_sums() {
-        for len in 0..9 {
+        // every remainder of the four-entry and four-column chunks
+        for len in 0..19 {
             let a: Vec<f64> = (0..len).map(|i| 1.0 + i as f64).collect();
             let cols: Vec<Vec<f64>> = (0..4)
                 .map(|t| {
