@@ -54,31 +54,44 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// `[c0 . a, c1 . a, c2 . a, c3 . a]` over `a.len()` (every `c` at least
-/// that long): one pass over `a` for four columns, each summed in four lanes
-/// (entries `i = l mod 4` in lane `l`, as [`dot`] does), so that a column's
-/// four lanes are one vector register and sixteen sums are in flight.
+/// that long): one pass over `a` for four columns, each summed in four
+/// lanes (entry `i` in lane `i mod 4`, as [`dot`] does), the lanes added in
+/// a fixed order at the end: every build (baseline or AVX2) gives the same
+/// bits.
+///
+/// The lanes pass through [`std::hint::black_box`] before they are added:
+/// an identity, but it keeps LLVM's SLP vectorizer from pairing lanes for
+/// that final sum, which otherwise makes it split the loop into two-wide
+/// vectors (seen with `objdump` on the AVX2 build: `xmm` instead of one
+/// `ymm` register per column). Only speed depends on it, never the result.
 #[inline(always)]
 pub(crate) fn dot4(a: &[f64], c: [&[f64]; 4]) -> [f64; 4] {
     let len = a.len();
     let body = len - len % 4;
     let cols = [&c[0][..len], &c[1][..len], &c[2][..len], &c[3][..len]];
     let mut acc = [[0.0f64; 4]; 4];
-    for i in (0..body).step_by(4) {
-        let x = &a[i..i + 4];
-        for (acc_t, col) in acc.iter_mut().zip(&cols) {
-            let y = &col[i..i + 4];
-            for l in 0..4 {
-                acc_t[l] += y[l] * x[l];
-            }
+    let chunks = a[..body]
+        .chunks_exact(4)
+        .zip(cols[0][..body].chunks_exact(4))
+        .zip(cols[1][..body].chunks_exact(4))
+        .zip(cols[2][..body].chunks_exact(4))
+        .zip(cols[3][..body].chunks_exact(4));
+    for ((((x, y0), y1), y2), y3) in chunks {
+        for l in 0..4 {
+            acc[0][l] += y0[l] * x[l];
+            acc[1][l] += y1[l] * x[l];
+            acc[2][l] += y2[l] * x[l];
+            acc[3][l] += y3[l] * x[l];
         }
     }
+    let acc = std::hint::black_box(acc);
     let mut out = [0.0f64; 4];
-    for ((o, acc_t), col) in out.iter_mut().zip(&acc).zip(&cols) {
+    for ((o, lanes), col) in out.iter_mut().zip(&acc).zip(&cols) {
         let mut tail = 0.0;
         for (x, y) in a[body..].iter().zip(&col[body..]) {
             tail += y * x;
         }
-        *o = (acc_t[0] + acc_t[2]) + (acc_t[1] + acc_t[3]) + tail;
+        *o = (lanes[0] + lanes[2]) + (lanes[1] + lanes[3]) + tail;
     }
     out
 }
