@@ -364,26 +364,35 @@ impl SlackElimination {
             return false;
         }
         let h = &mut self.hard_qp;
-        for (i, &j) in self.core.iter().enumerate() {
-            h.gradient[i] = qp.gradient[j];
-            h.bounds_lower[i] = qp.bounds_lower[j];
-            h.bounds_upper[i] = qp.bounds_upper[j];
+        let core = h
+            .gradient
+            .iter_mut()
+            .zip(&mut h.bounds_lower)
+            .zip(&mut h.bounds_upper)
+            .zip(&self.core);
+        for (((g, bl), bu), &j) in core {
+            *g = qp.gradient[j];
+            *bl = qp.bounds_lower[j];
+            *bu = qp.bounds_upper[j];
         }
-        for (i, hr) in self.rows.iter().enumerate() {
+        // (no NaN here: the caller checked the vectors, so plain comparisons
+        // stand for `max` and `min`)
+        let (lower, upper) = (&qp.lower[..], &qp.upper[..]);
+        let mut crossed = false;
+        for ((hl, hu), hr) in h.lower.iter_mut().zip(&mut h.upper).zip(&self.rows) {
             let r = hr.row as usize;
-            let (mut l, mut u) = (qp.lower[r], qp.upper[r]);
+            let (mut l, mut u) = (lower[r], upper[r]);
             if hr.twin != NO_TWIN {
                 let t = hr.twin as usize;
-                l = l.max(-qp.upper[t]);
-                u = u.min(-qp.lower[t]);
+                let (tl, tu) = (-upper[t], -lower[t]);
+                l = if tl > l { tl } else { l };
+                u = if tu < u { tu } else { u };
             }
-            if l > u {
-                return false;
-            }
-            h.lower[i] = l;
-            h.upper[i] = u;
+            crossed |= l > u;
+            *hl = l;
+            *hu = u;
         }
-        true
+        !crossed
     }
 
     /// The hard solution in the softened layout, if it is the softened
