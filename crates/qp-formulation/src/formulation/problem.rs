@@ -139,6 +139,12 @@ pub struct MpcProblem {
     rows: Vec<Row>,
     /// Per row, its direction rotated by the yaw plan in use (built with `C`).
     row_normal: Vec<[f64; 2]>,
+    /// Per row, its right-hand side as a linear function of this cycle's
+    /// free responses (built with `C`, see [`BoundRecipe`]).
+    bound_recipes: Vec<BoundRecipe>,
+    /// This cycle's free responses in one vector (the layout of
+    /// [`BoundRecipe`]).
+    free_all: Vec<f64>,
     qp: DenseQp,
     // yaw plan in use (built into C): rate and yaw change at samples 1..=N
     plan_rate: Vec<f64>,
@@ -203,6 +209,19 @@ fn finite2(field: &'static str, v: [f64; 2]) -> Result<(), FormulationError> {
             detail: format!("{v:?} is not finite"),
         })
     }
+}
+
+/// A row's right-hand side as `constant - sum_t weight[t] * f[index[t]]`
+/// over the free responses `f` of the cycle ([`MpcProblem::free_all`]:
+/// positions, velocities, accelerations of the masses as in `free`, then the
+/// CoP's free response per axis, the planned yaw rates and the tilt angle's
+/// free response), at most four terms (unused ones have weight 0 at index
+/// 0). Built with `C`, since the weights carry the rows' rotated directions.
+#[derive(Clone, Copy, Debug, Default)]
+struct BoundRecipe {
+    constant: f64,
+    index: [u32; 4],
+    weight: [f64; 4],
 }
 
 impl MpcProblem {
@@ -446,6 +465,8 @@ impl MpcProblem {
             objective_weights,
             rows,
             row_normal: vec![[0.0; 2]; m],
+            bound_recipes: vec![BoundRecipe::default(); m],
+            free_all: vec![0.0; (3 * 2 * masses + 4) * steps],
             qp: DenseQp::zeros(n, m),
             plan_rate: vec![0.0; steps],
             plan_yaw: vec![0.0; steps],
@@ -746,6 +767,7 @@ impl MpcProblem {
                 slacks[t] = slack;
                 self.qp.lower[r] = f64::NEG_INFINITY;
                 self.row_normal[r] = self.row_direction(self.rows[r]);
+                self.bound_recipes[r] = self.bound_recipe(self.rows[r], self.row_normal[r]);
             }
             for block in 0..2 * self.masses {
                 let start = block * self.steps;
@@ -1100,14 +1122,96 @@ impl MpcProblem {
         }
     }
 
+    /// The rows' right-hand sides from their recipes (`O(1)` per row).
     fn update_bounds(&mut self) {
-        for r in 0..self.rows.len() {
-            self.qp.upper[r] = self.row_upper(self.rows[r], self.row_normal[r]);
+        let steps = self.steps;
+        let (free, rest) = self.free_all.split_at_mut(self.free.len());
+        let (cop, rest) = rest.split_at_mut(2 * steps);
+        let (rate, angle) = rest.split_at_mut(steps);
+        free.copy_from_slice(&self.free);
+        cop.copy_from_slice(&self.cop_free);
+        rate.copy_from_slice(&self.plan_rate);
+        if let Some(t) = &self.tilt {
+            angle.copy_from_slice(&t.angle_free);
+        }
+        let f = &self.free_all;
+        for (u, recipe) in self.qp.upper.iter_mut().zip(&self.bound_recipes) {
+            let [i0, i1, i2, i3] = recipe.index.map(|i| i as usize);
+            let w = recipe.weight;
+            *u = recipe.constant - ((w[0] * f[i0] + w[1] * f[i1]) + (w[2] * f[i2] + w[3] * f[i3]));
+        }
+    }
+
+    /// The recipe of row `r` (rotated direction `n`): the terms of
+    /// [`row_upper`](Self::row_upper) on the free responses, with the
+    /// indices of [`free_all`](Self::free_all).
+    fn bound_recipe(&self, r: Row, n: [f64; 2]) -> BoundRecipe {
+        let steps = self.steps;
+        let fi = |q: Quantity, mass: usize, axis: usize, k: usize| {
+            self.free_index(q, mass, axis, k) as u32
+        };
+        let cop = |axis: usize, k: usize| (self.free.len() + axis * steps + k) as u32;
+        let rate = |k: usize| (self.free.len() + 2 * steps + k) as u32;
+        let angle = |k: usize| (self.free.len() + 3 * steps + k) as u32;
+        let pos = Quantity::Position;
+        let (constant, index, weight) = match r {
+            Row::Cop(e, k) => (
+                self.edge_rows[e].1,
+                [cop(0, k), cop(1, k), fi(pos, 0, 0, k), fi(pos, 0, 1, k)],
+                [n[0], n[1], -n[0], -n[1]],
+            ),
+            Row::Velocity(_, k) | Row::Acceleration(_, k) => {
+                let (q, limit) = match r {
+                    Row::Velocity(..) => (Quantity::Velocity, self.velocity_apothem_m_s),
+                    _ => (Quantity::Acceleration, self.acceleration_apothem_m_s2),
+                };
+                (
+                    limit,
+                    [fi(q, 0, 0, k), fi(q, 0, 1, k), 0, 0],
+                    [n[0], n[1], 0.0, 0.0],
+                )
+            }
+            Row::Wheel(w, sign, k) => {
+                let s = if sign == 0 { 1.0 } else { -1.0 };
+                let row = self.wheel_rows[w];
+                let r = self.base_mass_offset_m;
+                let yaw = row[0] * r[1] - row[1] * r[0] + row[2];
+                let vel = Quantity::Velocity;
+                (
+                    self.limits.wheel_speed_rad_s,
+                    [fi(vel, 0, 0, k), fi(vel, 0, 1, k), rate(k), 0],
+                    [s * n[0], s * n[1], s * yaw, 0.0],
+                )
+            }
+            Row::Body(j, axis, sign, k) => {
+                let s = if sign == 0 { 1.0 } else { -1.0 };
+                let limit = [self.limits.body_offset_x_m, self.limits.body_offset_y_m][axis];
+                (
+                    limit + s * self.reference_offsets_m[j][axis],
+                    [
+                        fi(pos, j, 0, k),
+                        fi(pos, j, 1, k),
+                        fi(pos, 0, 0, k),
+                        fi(pos, 0, 1, k),
+                    ],
+                    [s * n[0], s * n[1], -s * n[0], -s * n[1]],
+                )
+            }
+            Row::TiltNonNegative(k) => (0.0, [angle(k), 0, 0, 0], [-1.0, 0.0, 0.0, 0.0]),
+            Row::TiltTerminal => (0.0, [angle(self.impact), 0, 0, 0], [1.0, 0.0, 0.0, 0.0]),
+        };
+        BoundRecipe {
+            constant,
+            index,
+            weight,
         }
     }
 
     /// Right-hand side of row `r` (rotated direction `n`, see
-    /// [`row_direction`](Self::row_direction)): its bound minus its free response.
+    /// [`row_direction`](Self::row_direction)): its bound minus its free
+    /// response. The reference for [`bound_recipe`](Self::bound_recipe)
+    /// (a unit test compares them).
+    #[cfg(test)]
     fn row_upper(&self, r: Row, n: [f64; 2]) -> f64 {
         match r {
             Row::Cop(e, k) => {
@@ -1484,6 +1588,56 @@ mod tests {
     /// The tilt rows, evaluated at an arbitrary decision vector, are the
     /// decoded plan's tilt: `-psi_k - s_k` for `psi_k >= 0` (bound 0) and
     /// `psi_k* - s_term` at the impact sample (bound 0), for every impact sample.
+    #[test]
+    fn bound_recipes_give_the_rows_right_hand_sides() {
+        // every row kind (balanced, landing, tilt recovery), a moving and
+        // turning state on a slope, a yaw plan that rotates the rows
+        let model = RobotModel::pepper().unwrap();
+        let config = ControllerConfig::default();
+        let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
+        state.masses[0].velocity_m_s = [0.3, 0.1];
+        state.masses[1].acceleration_m_s2 = [0.5, -0.3];
+        state.yaw_rate_rad_s = 0.3;
+        state.gravity_m_s2 = [0.4, -0.2, -9.78];
+        let reference = Reference {
+            velocity_m_s: [0.4, -0.1],
+            yaw_rate_rad_s: 0.6,
+            position_m: None,
+        };
+        let kinds = [
+            ProblemKind::Balanced,
+            ProblemKind::Landing,
+            ProblemKind::TiltRecovery {
+                lifted_wheel: 1,
+                impact_step: 5,
+            },
+        ];
+        for kind in kinds {
+            let mut p = MpcProblem::new(&model, &config, kind, state.gravity_m_s2).unwrap();
+            state.tilt = matches!(kind, ProblemKind::TiltRecovery { .. }).then_some(TiltState {
+                lifted_wheel: 1,
+                angle_rad: 0.05,
+                rate_rad_s: 0.4,
+            });
+            for _ in 0..3 {
+                p.update(&state, &reference).unwrap();
+                if kind == ProblemKind::Balanced {
+                    assert!(p.plan_rate.iter().any(|&w| w != 0.0));
+                }
+                for (r, row) in p.rows.iter().enumerate() {
+                    let expect = p.row_upper(*row, p.row_normal[r]);
+                    let got = p.qp.upper[r];
+                    assert!(
+                        (got - expect).abs() <= 1e-12 * expect.abs().max(1.0),
+                        "{kind:?} row {r} {row:?}: {got} vs {expect}"
+                    );
+                }
+                state.yaw_rad += 0.2;
+                state.masses[0].velocity_m_s[1] += 0.05;
+            }
+        }
+    }
+
     #[test]
     fn tilt_rows_are_the_decoded_tilt_at_their_samples() {
         let model = RobotModel::pepper().unwrap();
