@@ -1157,13 +1157,13 @@ impl ActiveSetSolver {
                 if !dependent {
                     // x += t z with z = J2 d2
                     if !z_current {
-                        self.z.fill(0.0);
-                        for col in q..n {
-                            let coef = self.d[col];
-                            if coef != 0.0 {
-                                axpy(coef, &self.jt[col * n..(col + 1) * n], &mut self.z);
-                            }
-                        }
+                        gemv_columns(
+                            &self.jt[q * n..],
+                            n,
+                            &self.jt_len[q..n],
+                            &self.d[q..n],
+                            &mut self.z,
+                        );
                     }
                     axpy(t, &self.z, &mut self.x);
                     self.x_moved = true;
