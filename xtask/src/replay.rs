@@ -29,8 +29,14 @@ pub struct ReplaySummary {
     pub qp_time_median_us: f64,
     /// 99th percentile QP solve time, µs.
     pub qp_time_p99_us: f64,
-    /// Log duration divided by the replay's wall time.
+    /// Log duration divided by the wall time of the replay loop (reading
+    /// each frame, stepping the controller, comparing and writing); the
+    /// set-up before it is [`setup_s`](Self::setup_s).
     pub realtime_factor: f64,
+    /// Wall time before the replay loop, s: reading and checking the log,
+    /// building the controller (its solvers, the tilt-recovery candidates and
+    /// their first solves). Not in [`realtime_factor`](Self::realtime_factor).
+    pub setup_s: f64,
     /// Where the configuration came from.
     pub config_source: String,
     /// Damage found in the log (replay stopped before it), if any.
@@ -52,6 +58,7 @@ pub fn replay(
     config: Option<Config>,
     out: Option<&Path>,
 ) -> Result<ReplaySummary, RunError> {
+    let setup = Instant::now();
     let mut replay = McapReplay::open(log)?;
     let recorded_log = replay.log().clone();
     let (config, config_source) = match config {
@@ -118,6 +125,7 @@ pub fn replay(
     let mut identical = true;
     let mut next_reference = 0;
     let mut index = 0usize;
+    let setup_s = setup.elapsed().as_secs_f64();
     let wall = Instant::now();
     loop {
         let frame = match replay.read_sensors() {
@@ -197,6 +205,7 @@ pub fn replay(
         } else {
             f64::INFINITY
         },
+        setup_s,
         config_source,
         damage: replay.damage().map(|d| d.to_string()),
     })

@@ -53,7 +53,10 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         "  QP time median / p99  {:.1} / {:.1} µs",
         s.qp_time_median_us, s.qp_time_p99_us
     );
-    println!("  real-time factor      {:.0}x", s.realtime_factor);
+    println!(
+        "  real-time factor      {:.0}x (the replay loop; set-up before it {:.2} s)",
+        s.realtime_factor, s.setup_s
+    );
     println!("  configuration         {}", s.config_source);
     if let Some(d) = &s.damage {
         println!("  log damage            {d}");

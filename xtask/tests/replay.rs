@@ -33,6 +33,10 @@ fn replaying_a_recorded_run_reproduces_its_commands_bit_for_bit() {
     assert!(same.bit_identical, "max diff {:?}", same.max_command_diff);
     assert_eq!(same.max_command_diff, Some(0.0));
     assert_eq!(same.modes, vec!["balanced".to_string()]);
+    // the set-up (reading the log, building the controller) is timed apart
+    // from the loop the real-time factor is over
+    assert!(same.setup_s > 0.0 && same.setup_s.is_finite());
+    assert!(same.realtime_factor > 0.0 && same.realtime_factor.is_finite());
     // The comparison can fail: another configuration gives other commands.
     let mut other = Config::default();
     other.weights.cop_centering *= 10.0;
