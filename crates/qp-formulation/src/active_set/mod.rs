@@ -370,25 +370,33 @@ pub struct ActiveSetSolver {
     elastic: Option<Box<elastic::SlackElimination>>,
 }
 
-/// The first row `>= from` whose bit is set in `words` (`64 * words.len()`
-/// or more if none; the caller compares with `m`).
+/// The first bit `>= from` set in a bit set of `words` words of 64 bits
+/// (`word(w)` is word `w`, bit `i % 64` of word `i / 64` stands for `i`);
+/// `usize::MAX` if none.
 #[inline(always)]
-fn next_open_row(words: &[u64], from: usize) -> usize {
+fn first_set_bit(words: usize, word: impl Fn(usize) -> u64, from: usize) -> usize {
     let mut w = from / 64;
-    if w >= words.len() {
+    if w >= words {
         return usize::MAX;
     }
-    let mut bits = words[w] & (!0u64 << (from % 64));
+    let mut bits = word(w) & (!0u64 << (from % 64));
     loop {
         if bits != 0 {
             return w * 64 + bits.trailing_zeros() as usize;
         }
         w += 1;
-        if w >= words.len() {
+        if w >= words {
             return usize::MAX;
         }
-        bits = words[w];
+        bits = word(w);
     }
+}
+
+/// The first row `>= from` whose bit is set in `words` (`usize::MAX` if
+/// none; the caller compares with `m`).
+#[inline(always)]
+fn next_open_row(words: &[u64], from: usize) -> usize {
+    first_set_bit(words.len(), |w| words[w], from)
 }
 
 /// What the slack elimination did (see [`ActiveSetSettings::eliminate_slacks`]).
@@ -1587,26 +1595,11 @@ impl ActiveSetSolver {
     #[inline]
     fn next_bit(&self, i: usize, from: usize, one: bool) -> usize {
         let (n, m) = (self.n, self.m);
-        let words = n.div_ceil(64);
-        let mut w = from / 64;
-        if w >= words {
-            return n;
-        }
         let word = |w: usize| {
             let bits = self.masks[w * m + i];
             if one { bits } else { !bits }
         };
-        let mut bits = word(w) & (!0u64 << (from % 64));
-        loop {
-            if bits != 0 {
-                return (w * 64 + bits.trailing_zeros() as usize).min(n);
-            }
-            w += 1;
-            if w >= words {
-                return n;
-            }
-            bits = word(w);
-        }
+        first_set_bit(n.div_ceil(64), word, from).min(n)
     }
 
     /// The nonzero runs of every row (from the masks) into `segments`, their
@@ -2044,10 +2037,6 @@ mod tests {
         }
     }
 
-    /// The runs, packed entries, norms and blocks equal those of a plain
-    /// row scan (the previous implementation), for rows over more than one
-    /// mask word, with short gaps (merged), more than `MAX_RUNS` runs, zero
-    /// rows and groups of equal rows; a non-finite entry is refused.
     #[test]
     fn next_open_row_matches_a_plain_search() {
         // words with bits at word edges, an empty word and a full one
@@ -2060,6 +2049,10 @@ mod tests {
         assert_eq!(next_open_row(&[], 0), usize::MAX);
     }
 
+    /// The runs, packed entries, norms and blocks equal those of a plain
+    /// row scan (the previous implementation), for rows over more than one
+    /// mask word, with short gaps (merged), more than `MAX_RUNS` runs, zero
+    /// rows and groups of equal rows; a non-finite entry is refused.
     #[test]
     fn row_runs_match_a_plain_row_scan() {
         let (n, m) = (150, 40);

@@ -1585,9 +1585,6 @@ mod tests {
         assert_eq!(p.qp().m(), 4 + 1 + 12 * 3 + 16 * per_sample_limits);
     }
 
-    /// The tilt rows, evaluated at an arbitrary decision vector, are the
-    /// decoded plan's tilt: `-psi_k - s_k` for `psi_k >= 0` (bound 0) and
-    /// `psi_k* - s_term` at the impact sample (bound 0), for every impact sample.
     #[test]
     fn bound_recipes_give_the_rows_right_hand_sides() {
         // every row kind (balanced, landing, tilt recovery), a moving and
@@ -1638,6 +1635,9 @@ mod tests {
         }
     }
 
+    /// The tilt rows, evaluated at an arbitrary decision vector, are the
+    /// decoded plan's tilt: `-psi_k - s_k` for `psi_k >= 0` (bound 0) and
+    /// `psi_k* - s_term` at the impact sample (bound 0), for every impact sample.
     #[test]
     fn tilt_rows_are_the_decoded_tilt_at_their_samples() {
         let model = RobotModel::pepper().unwrap();
