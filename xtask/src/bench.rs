@@ -9,8 +9,8 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use omnimpc_model::ControllerConfig;
-use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, QpSolver};
+use omnimpc_supervisor::scenario::Scenario;
 use serde::Serialize;
 use xtask::qp_bench::{
     ACTIVE_SET_MAX_ITERATIONS, Agreement, BenchError, QpSequence, SequenceRun,

@@ -14,10 +14,8 @@
 use std::time::Instant;
 
 use omnimpc_model::{ControllerConfig, ModelError, RobotModel};
-use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
-use omnimpc_qp_formulation::{
-    ActiveSetSettings, ActiveSetSolver, DenseQp, FormulationError, QpError, QpSolver,
-};
+use omnimpc_qp_formulation::{ActiveSetSettings, ActiveSetSolver, DenseQp, QpError, QpSolver};
+use omnimpc_supervisor::scenario::{Scenario, ScenarioError, run_scenario};
 
 /// Iteration cap of the active-set solver used by the bench and to generate
 /// the sequences: high enough for the cold first solve of every structure
@@ -41,8 +39,8 @@ pub enum BenchError {
         scenario: &'static str,
         /// Horizon steps.
         horizon: usize,
-        /// The formulation's error.
-        source: FormulationError,
+        /// The scenario run's error.
+        source: ScenarioError,
     },
     /// `prepare` failed at a structure change.
     #[error(
@@ -175,7 +173,7 @@ impl QpSequence {
         let model = RobotModel::from_config(&config)?;
         // fail here on invalid settings rather than fall back in the closure
         bench_active_set()?;
-        let mut make_solver = || -> Box<dyn QpSolver> {
+        let mut make_solver = || -> Box<dyn QpSolver + Send> {
             match bench_active_set() {
                 Ok(s) => Box::new(s),
                 Err(_) => Box::new(ActiveSetSolver::default()),

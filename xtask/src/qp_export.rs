@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 
 use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{ActiveSetSolver, ClarabelSolver, QpRecord, QpSolver};
+use omnimpc_supervisor::scenario::{Scenario, run_scenario};
 
 use crate::TaskError;
 
@@ -51,7 +51,7 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
         return Err("--every must be at least 1".into());
     }
     let solver_name = args.solver.clone();
-    let mut make_solver = || -> Box<dyn QpSolver> {
+    let mut make_solver = || -> Box<dyn QpSolver + Send> {
         match solver_name.as_str() {
             "clarabel" => match ClarabelSolver::new(Default::default()) {
                 Ok(s) => Box::new(s),

@@ -31,8 +31,8 @@
 //! The measured figures are printed with `--nocapture`.
 
 use omnimpc_model::ControllerConfig;
-use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, DenseQp, QpSolver};
+use omnimpc_supervisor::scenario::Scenario;
 use xtask::qp_bench::{QpSequence, bench_active_set, compare};
 
 /// Evenly spread clarabel solves per scenario (plus the structure starts).

@@ -10,14 +10,15 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{
     ActiveSetSolver, ClarabelSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
 };
+use omnimpc_supervisor::SendSolver;
+use omnimpc_supervisor::scenario::{Scenario, run_scenario};
 
 fn states(model: &RobotModel, config: &ControllerConfig) -> Vec<(MpcState, Reference)> {
     let mut out = Vec::new();
-    let mut make = || Box::new(ActiveSetSolver::default()) as Box<dyn QpSolver>;
+    let mut make = || Box::new(ActiveSetSolver::default()) as SendSolver;
     if let Err(e) = run_scenario(Scenario::Ramp, model, config, &mut make, &mut |c| {
         out.push((c.state.clone(), *c.reference));
     }) {

@@ -1,19 +1,17 @@
 //! Objectives and constraints of the balanced, tilt-recovery and landing modes
-//! as dense QPs (MATH.md section 7), the solver interface, a real-time dense
-//! dual active-set solver and a clarabel backend.
+//! as dense QPs (MATH.md section 7). The QPs, the solver interface and the
+//! solvers are those of `omnimpc-qp`, re-exported here.
 
-pub mod active_set;
-pub mod clarabel_backend;
-pub mod export;
 pub mod formulation;
-pub mod qp;
-pub mod scenario;
 
-pub use active_set::{ActiveSetSettings, ActiveSetSolver};
-pub use clarabel_backend::{ClarabelSettings, ClarabelSolver};
-pub use export::QpRecord;
+// The QP stack now lives in `omnimpc-qp`; re-exported so that the paths
+// through this crate keep working.
 pub use formulation::{
-    FormulationError, MassState, MpcProblem, MpcState, Plan, PlanSample, ProblemKind,
-    RecoverySearch, Reference, SlackReport, TiltState,
+    FormulationError, MassState, MpcProblem, MpcState, Plan, PlanSample, ProblemKind, Reference,
+    SlackReport, TiltState,
 };
-pub use qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
+pub use omnimpc_qp::{
+    ActiveSetSettings, ActiveSetSolver, ClarabelSettings, ClarabelSolver, DenseQp, QpError,
+    QpRecord, QpSolveInfo, QpSolver,
+};
+pub use omnimpc_qp::{active_set, clarabel_backend, export, qp};

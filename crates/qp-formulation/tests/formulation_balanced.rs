@@ -6,10 +6,11 @@ mod common;
 
 use common::balanced_with;
 use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::scenario::{Cycle, Scenario, run_scenario};
 use omnimpc_qp_formulation::{ActiveSetSolver, MpcState, Plan, PlanSample, QpSolver, Reference};
+use omnimpc_supervisor::SendSolver;
+use omnimpc_supervisor::scenario::{Cycle, Scenario, run_scenario};
 
-fn active_set() -> Box<dyn QpSolver> {
+fn active_set() -> SendSolver {
     Box::new(ActiveSetSolver::default())
 }
 

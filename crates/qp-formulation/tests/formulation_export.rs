@@ -2,8 +2,9 @@
 //! same objective, and the exported solution is feasible for the exported rows.
 
 use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{ActiveSetSolver, ClarabelSolver, QpRecord, QpSolver};
+use omnimpc_supervisor::SendSolver;
+use omnimpc_supervisor::scenario::{Scenario, run_scenario};
 
 #[test]
 fn exported_records_solve_to_the_same_objective_with_the_other_solver() {
@@ -11,7 +12,7 @@ fn exported_records_solve_to_the_same_objective_with_the_other_solver() {
     let config = ControllerConfig::default();
     let mut records = Vec::new();
     for scenario in Scenario::ALL {
-        let mut make = || Box::new(ActiveSetSolver::default()) as Box<dyn QpSolver>;
+        let mut make = || Box::new(ActiveSetSolver::default()) as SendSolver;
         run_scenario(scenario, &model, &config, &mut make, &mut |c| {
             if c.index % 40 == 0 {
                 let text = QpRecord::to_json_string(c.qp, c.solution, c.kind.name()).unwrap();

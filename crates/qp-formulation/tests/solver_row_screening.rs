@@ -5,8 +5,8 @@
 //! sequences (warm, with `update_constraints` when the rows turn) and over
 //! warm sequences of random QPs whose data drift from solve to solve.
 
-use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ActiveSetSettings, DenseQp};
+use omnimpc_supervisor::scenario::Scenario;
 use proptest::prelude::*;
 
 mod common;

@@ -6,8 +6,8 @@
 //! with `update_constraints` when the rows turn). On a CPU without AVX2 both
 //! solvers run the baseline code and the test compares it with itself.
 
-use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ActiveSetSettings, ActiveSetSolver, QpSolver};
+use omnimpc_supervisor::scenario::Scenario;
 
 mod common;
 use common::{compare_solvers, scenario_sequence};

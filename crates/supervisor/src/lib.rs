@@ -3,7 +3,9 @@
 //! `SafeStop`), its settings (`[supervisor]`, [`SupervisorSettings`]) and the
 //! impact search over the tilt-recovery QPs ([`ImpactSearch`]: the unified
 //! treatment, exhaustive on a thread pool or searched, and the thesis's
-//! supervisor schedule).
+//! supervisor schedule). [`scenario`] runs scripted closed loops of the MPC
+//! problems on the reduced model (the QP sequences of `cargo xtask qp-export`
+//! and of the solver tests).
 //!
 //! ```
 //! use omnimpc_supervisor::{MachineInput, Mode, ModeMachine, SupervisorSettings, TiltObservation};
@@ -17,6 +19,7 @@
 
 pub mod error;
 pub mod machine;
+pub mod scenario;
 pub mod search;
 pub mod settings;
 

@@ -22,7 +22,8 @@
 //! solver again. At a constant commanded yaw rate `C` is constant.
 //!
 //! Tilt recovery is one problem per planned impact sample (MATH.md section 8);
-//! [`RecoverySearch`] solves all of them and keeps the cheapest feasible one.
+//! `omnimpc_supervisor::ImpactSearch` solves them and keeps the cheapest
+//! feasible one.
 //!
 //! See `docs/formulation.md` for every objective and constraint.
 //!
@@ -45,11 +46,9 @@
 //! ```
 
 mod problem;
-mod search;
 mod types;
 
 pub use problem::MpcProblem;
-pub use search::RecoverySearch;
 pub use types::{
     FormulationError, MassState, MpcState, Plan, PlanSample, ProblemKind, Reference, SlackReport,
     TiltState,

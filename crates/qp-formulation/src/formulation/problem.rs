@@ -10,7 +10,7 @@ use omnimpc_predictive_model::{
 use super::types::{
     FormulationError, MassState, MpcState, Plan, PlanSample, ProblemKind, Reference, SlackReport,
 };
-use crate::qp::DenseQp;
+use omnimpc_qp::DenseQp;
 
 /// Which kinematic quantity of a mass.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -3,7 +3,7 @@
 use omnimpc_model::ModelError;
 use omnimpc_predictive_model::PredictionError;
 
-use crate::qp::QpError;
+use omnimpc_qp::QpError;
 
 /// Which of the three problems of MATH.md section 7.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

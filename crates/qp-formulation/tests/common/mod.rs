@@ -2,12 +2,12 @@
 
 #![allow(dead_code)]
 
-use faer::Mat;
 use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{
     ActiveSetSettings, ActiveSetSolver, DenseQp, MpcProblem, Plan, ProblemKind, QpSolver,
 };
+use omnimpc_supervisor::SendSolver;
+use omnimpc_supervisor::scenario::{Scenario, run_scenario};
 
 /// The balanced problem of the built-in Pepper on flat ground with the default
 /// configuration: the model, the problem, a fresh active-set solver and an
@@ -25,46 +25,18 @@ pub fn balanced_with(config: &ControllerConfig) -> (RobotModel, MpcProblem, Acti
     (model, problem, ActiveSetSolver::default(), plan)
 }
 
-/// splitmix64: a small deterministic generator for the instance data.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [-1, 1).
-    pub fn sym(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub fn below(&mut self, k: usize) -> usize {
-        (self.next() % k as u64) as usize
-    }
-}
-
-/// A random symmetric positive definite `n x n` matrix `A'A + shift I`
-/// (`A` uniform in [-1, 1), drawn column after column from `rng`).
-pub fn random_spd(rng: &mut Rng, n: usize, shift: f64) -> Mat<f64> {
-    let a = Mat::from_fn(n, n, |_, _| rng.sym());
-    Mat::from_fn(n, n, |i, j| {
-        let v: f64 = (0..n).map(|k| a[(k, i)] * a[(k, j)]).sum();
-        v + if i == j { shift } else { 0.0 }
-    })
-}
+// The random instances of the solver tests (splitmix64 `Rng`, `random_spd`).
+#[path = "../../../qp/tests/common/mod.rs"]
+mod solver;
+#[allow(unused_imports)]
+pub use solver::{Rng, random_spd};
 
 /// The QP of every cycle of `scenario` at horizon `steps`, with its mode.
 pub fn scenario_sequence(scenario: Scenario, steps: usize) -> Vec<(&'static str, DenseQp)> {
     let mut config = ControllerConfig::default();
     config.horizon.steps = steps;
     let model = RobotModel::from_config(&config).unwrap();
-    let mut make = || -> Box<dyn QpSolver> { Box::new(ActiveSetSolver::default()) };
+    let mut make = || -> SendSolver { Box::new(ActiveSetSolver::default()) };
     let mut qps = Vec::new();
     run_scenario(scenario, &model, &config, &mut make, &mut |c| {
         qps.push((c.kind.name(), c.qp.clone()))

@@ -3,13 +3,12 @@
 //! same solver with the elimination off and against clarabel, on random
 //! softened QPs where the hard problem is feasible with an exact penalty (the
 //! hard path answers), feasible with an inexact penalty and infeasible (the
-//! softened path answers); on the formulation's scenarios; and without
-//! allocating in `solve`, fallbacks included.
+//! softened path answers); and without allocating in `solve`, fallbacks
+//! included. The formulation's scenarios are checked in
+//! `crates/qp-formulation/tests/solver_slack_elimination_scenarios.rs`.
 
 use omnimpc_alloc_counter::count_allocations;
-use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
-use omnimpc_qp_formulation::{
+use omnimpc_qp::{
     ActiveSetSettings, ActiveSetSolver, ClarabelSettings, ClarabelSolver, DenseQp, QpError,
     QpSolver,
 };
@@ -230,44 +229,6 @@ fn warm_sequence_through_fallbacks_and_row_updates_agrees_and_does_not_allocate(
         "{report:?}"
     );
     assert_eq!(report.hard_solves + report.soft_solves, 60);
-}
-
-/// The formulation's balanced scenarios at N = 16: the hard path answers
-/// every cycle (no slack is ever positive there), with the solutions of the
-/// elimination-off solver to 1e-8; the tilt scenario's landing phase too.
-#[test]
-fn formulation_scenarios_match_with_and_without_elimination() {
-    let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
-    for scenario in [Scenario::Ramp, Scenario::Infeasible, Scenario::Slope] {
-        let mut sequence: Vec<DenseQp> = Vec::new();
-        let mut make = || Box::new(solver(false)) as Box<dyn QpSolver>;
-        run_scenario(scenario, &model, &config, &mut make, &mut |c| {
-            sequence.push(c.qp.clone())
-        })
-        .unwrap();
-        let mut with = solver(true);
-        let mut without = solver(false);
-        with.prepare(&sequence[0]).unwrap();
-        without.prepare(&sequence[0]).unwrap();
-        let mut worst = 0.0f64;
-        for qp in &sequence {
-            with.solve(qp).unwrap();
-            without.solve(qp).unwrap();
-            worst = worst.max(max_abs_diff(with.solution(), without.solution()));
-        }
-        assert!(
-            worst <= 1e-8,
-            "{}: solutions differ by {worst:e}",
-            scenario.name()
-        );
-        let report = with.slack_elimination().unwrap();
-        // 4 N jerks kept, 4 + N slacks removed; the wheel, body and polygon
-        // pairs merged
-        assert_eq!(report.slacks, 16 + 4, "{}", scenario.name());
-        assert!(report.hard_rows < sequence[0].m(), "{report:?}");
-        assert_eq!(report.hard_solves as usize, sequence.len(), "{report:?}");
-    }
 }
 
 /// The cap on add/drop steps holds for the hard attempt and the softened

@@ -3,13 +3,14 @@
 //! loop lands and hands over to the landing problem.
 
 use omnimpc_model::{ControllerConfig, RobotModel};
-use omnimpc_qp_formulation::scenario::{
+use omnimpc_qp_formulation::{
+    ActiveSetSolver, ClarabelSolver, FormulationError, MpcProblem, MpcState, Plan, ProblemKind,
+    QpError, TiltState,
+};
+use omnimpc_supervisor::scenario::{
     RECOVERY_TOLERANCE_RAD, Scenario, TILT_LIFTED_WHEEL, run_scenario,
 };
-use omnimpc_qp_formulation::{
-    ActiveSetSolver, ClarabelSolver, FormulationError, MpcState, ProblemKind, QpSolver,
-    RecoverySearch, TiltState,
-};
+use omnimpc_supervisor::{ImpactSearch, RecoveryStrategy, SearchResult, SendSolver};
 
 fn tilted_state(model: &RobotModel, angle_deg: f64, rate: f64) -> MpcState {
     let mut state = MpcState::at_rest(model, [0.3, -0.2], 0.4);
@@ -21,28 +22,43 @@ fn tilted_state(model: &RobotModel, angle_deg: f64, rate: f64) -> MpcState {
     state
 }
 
-fn active_set() -> Box<dyn QpSolver> {
+fn active_set() -> SendSolver {
     Box::new(ActiveSetSolver::default())
 }
 
-fn clarabel() -> Box<dyn QpSolver> {
+fn clarabel() -> SendSolver {
     Box::new(ClarabelSolver::new(Default::default()).unwrap())
 }
 
-fn search(
-    model: &RobotModel,
-    config: &ControllerConfig,
-    make: fn() -> Box<dyn QpSolver>,
-) -> RecoverySearch {
-    RecoverySearch::new(
+/// The exhaustive search (sequential, no hysteresis) with the scenario's
+/// tolerance, as the tilt scenario runs it.
+fn search(model: &RobotModel, config: &ControllerConfig, make: fn() -> SendSolver) -> ImpactSearch {
+    ImpactSearch::new(
         model,
         config,
-        TILT_LIFTED_WHEEL,
         model.flat_gravity(),
-        &mut || make(),
+        RecoveryStrategy::Unified,
+        1,
         RECOVERY_TOLERANCE_RAD,
+        0.1,
+        0.0,
+        &mut || Ok::<_, QpError>(make()),
     )
     .unwrap()
+}
+
+/// The chosen candidate's plan.
+fn chosen_plan(search: &ImpactSearch, config: &ControllerConfig, result: &SearchResult) -> Plan {
+    let model = RobotModel::pepper().unwrap();
+    let kind = ProblemKind::TiltRecovery {
+        lifted_wheel: result.lifted_wheel,
+        impact_step: result.impact_step,
+    };
+    let mut plan = MpcProblem::new(&model, config, kind, model.flat_gravity())
+        .unwrap()
+        .new_plan();
+    assert!(search.copy_plan(result.lifted_wheel, result.index, &mut plan));
+    plan
 }
 
 #[test]
@@ -52,16 +68,20 @@ fn recovery_from_three_degrees_returns_to_zero_without_going_negative() {
     let state = tilted_state(&model, 3.0, 0.2);
     let mut chosen_objectives = Vec::new();
     for (name, make) in [
-        ("active-set", active_set as fn() -> Box<dyn QpSolver>),
+        ("active-set", active_set as fn() -> SendSolver),
         ("clarabel", clarabel),
     ] {
         let mut search = search(&model, &config, make);
-        let chosen = search.solve(&state).unwrap();
-        let plan = search.plan(chosen).unwrap();
+        let result = search.solve(&state);
+        assert!(result.feasible, "{name}: {result:?}");
+        assert_eq!(result.lifted_wheel, TILT_LIFTED_WHEEL);
+        let chosen = result.index;
+        let plan = chosen_plan(&search, &config, &result);
         let ProblemKind::TiltRecovery { impact_step, .. } = plan.kind else {
             panic!("not a tilt plan: {:?}", plan.kind)
         };
         assert_eq!(impact_step, chosen + 1);
+        assert_eq!(impact_step, result.impact_step);
         let psi: Vec<f64> = plan.samples.iter().map(|s| s.tilt_angle_rad).collect();
         println!(
             "{name}: impact at sample {impact_step} ({:.1} s), psi (deg) {:?}, impact rate {:.3} rad/s",
@@ -88,7 +108,7 @@ fn recovery_from_three_degrees_returns_to_zero_without_going_negative() {
             "{name}: {:?}",
             plan.slacks
         );
-        chosen_objectives.push(search.objective(chosen));
+        chosen_objectives.push(result.objective);
     }
     let (a, b) = (chosen_objectives[0], chosen_objectives[1]);
     assert!(
@@ -107,8 +127,18 @@ fn too_short_a_horizon_is_reported() {
         config.horizon.steps = steps;
         let mut search = search(&model, &config, clarabel);
         let result = search.solve(&state);
-        println!("N = {steps}: {result:?}");
-        outcome.push((steps, result));
+        // the chosen (least violating when none recovers) plan, checked by
+        // its problem
+        let plan = chosen_plan(&search, &config, &result);
+        let kind = ProblemKind::TiltRecovery {
+            lifted_wheel: result.lifted_wheel,
+            impact_step: result.impact_step,
+        };
+        let problem = MpcProblem::new(&model, &config, kind, model.flat_gravity()).unwrap();
+        let check = problem.check_recovery(&plan, RECOVERY_TOLERANCE_RAD);
+        println!("N = {steps}: {result:?}: {check:?}");
+        assert_eq!(check.is_ok(), result.feasible, "N = {steps}");
+        outcome.push((steps, check));
     }
     for (steps, result) in &outcome[..2] {
         assert!(
@@ -133,6 +163,14 @@ fn closed_loop_tilt_lands_and_hands_over_to_landing() {
     run_scenario(Scenario::Tilt, &model, &config, &mut active_set, &mut |c| {
         if let Some(t) = c.state.tilt {
             max_psi = max_psi.max(t.angle_rad);
+            // the QP handed over is the one the chosen candidate solved
+            let full = c.qp.objective(c.solution) + c.problem.objective_constant();
+            assert!(
+                (full - c.info.objective).abs() <= 1e-9 * full.abs().max(1.0),
+                "cycle {}: objective {full} of the QP handed over, {} solved",
+                c.index,
+                c.info.objective
+            );
             let sl = c.plan.slacks;
             if c.recovery_feasible == Some(true) {
                 assert!(

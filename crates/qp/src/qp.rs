@@ -160,13 +160,13 @@ impl DenseQp {
     /// simple bounds: they come back infinite.
     ///
     /// ```
-    /// use omnimpc_qp_formulation::DenseQp;
+    /// use omnimpc_qp::DenseQp;
     /// let qp = DenseQp::from_json_str(
     ///     r#"{"n":1,"m":1,"H":[2.0],"g":[-1.0],"C":[1.0],"l":[null],"u":[0.25]}"#,
     /// )?;
     /// assert_eq!(qp.upper, vec![0.25]);
     /// assert!(qp.lower[0].is_infinite());
-    /// # Ok::<(), omnimpc_qp_formulation::QpError>(())
+    /// # Ok::<(), omnimpc_qp::QpError>(())
     /// ```
     pub fn from_json_str(text: &str) -> Result<Self, QpError> {
         let raw: QpJson = serde_json::from_str(text).map_err(|e| QpError::Json {

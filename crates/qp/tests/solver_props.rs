@@ -25,9 +25,7 @@
 //! in the objective (1e-5, 1e-6) and up to 6e-3 (1e-7); the tests use 1e-4.
 
 use faer::Mat;
-use omnimpc_qp_formulation::{
-    ActiveSetSolver, ClarabelSettings, ClarabelSolver, DenseQp, QpError, QpSolver,
-};
+use omnimpc_qp::{ActiveSetSolver, ClarabelSettings, ClarabelSolver, DenseQp, QpError, QpSolver};
 use proptest::prelude::*;
 
 mod common;

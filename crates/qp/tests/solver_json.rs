@@ -6,7 +6,7 @@
 #[allow(clippy::duplicate_mod)]
 mod mpc_like;
 
-use omnimpc_qp_formulation::{ActiveSetSolver, ClarabelSolver, DenseQp, QpSolver};
+use omnimpc_qp::{ActiveSetSolver, ClarabelSolver, DenseQp, QpSolver};
 
 #[test]
 fn exported_qp_solves_like_the_original() {

@@ -8,7 +8,7 @@
 mod mpc_like;
 
 use omnimpc_alloc_counter::count_allocations;
-use omnimpc_qp_formulation::{ActiveSetSettings, ActiveSetSolver, QpSolver};
+use omnimpc_qp::{ActiveSetSettings, ActiveSetSolver, QpSolver};
 
 omnimpc_alloc_counter::install!();
 

@@ -8,7 +8,7 @@
 mod mpc_like;
 
 use faer::Mat;
-use omnimpc_qp_formulation::{ActiveSetSolver, ClarabelSolver, DenseQp, QpSolver};
+use omnimpc_qp::{ActiveSetSolver, ClarabelSolver, DenseQp, QpSolver};
 
 /// Relative objective agreement with an absolute floor of 1e-9.
 fn same_objective(a: f64, b: f64) -> bool {

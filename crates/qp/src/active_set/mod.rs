@@ -62,7 +62,7 @@
 //!
 //! ```
 //! use faer::Mat;
-//! use omnimpc_qp_formulation::{ActiveSetSolver, DenseQp, QpSolver};
+//! use omnimpc_qp::{ActiveSetSolver, DenseQp, QpSolver};
 //! // min x0^2 + x1^2 - 2 x0 - 2 x1  s.t.  x0 + x1 <= 1   ->  x = (0.5, 0.5)
 //! let mut qp = DenseQp::zeros(2, 1);
 //! qp.hessian = Mat::from_fn(2, 2, |i, j| if i == j { 2.0 } else { 0.0 });
@@ -75,7 +75,7 @@
 //! assert!((solver.solution()[0] - 0.5).abs() < 1e-12);
 //! // multiplier of the row, negative at an upper side: H x + g = C' y
 //! assert!((solver.multipliers()[2] + 1.0).abs() < 1e-12);
-//! # Ok::<(), omnimpc_qp_formulation::QpError>(())
+//! # Ok::<(), omnimpc_qp::QpError>(())
 //! ```
 
 mod elastic;

@@ -10,7 +10,7 @@
 //! active-set solver (median, p99, max over 5 passes of the sequence) timed
 //! one solve at a time.
 //!
-//! Run: `cargo bench -p omnimpc-qp-formulation --bench solver -- --measurement-time 3 --warm-up-time 1`
+//! Run: `cargo bench -p omnimpc-qp --bench solver -- --measurement-time 3 --warm-up-time 1`
 
 #[path = "../tests/solver_mpc_like.rs"]
 #[allow(clippy::duplicate_mod)]
@@ -20,7 +20,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use omnimpc_qp_formulation::{ActiveSetSolver, ClarabelSolver, DenseQp, QpSolver};
+use omnimpc_qp::{ActiveSetSolver, ClarabelSolver, DenseQp, QpSolver};
 
 const CYCLES: usize = 300;
 

@@ -15,7 +15,7 @@
 #![allow(dead_code)]
 
 use faer::Mat;
-use omnimpc_qp_formulation::{ActiveSetSolver, DenseQp, QpError, QpSolver};
+use omnimpc_qp::{ActiveSetSolver, DenseQp, QpError, QpSolver};
 
 const T: f64 = 0.1;
 const DT: f64 = 0.01;
