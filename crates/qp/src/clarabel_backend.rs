@@ -30,8 +30,8 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
-    ZeroConeT,
+    DefaultSettings, DefaultSolution, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+    SupportedConeT, ZeroConeT,
 };
 use faer::linalg::solvers::Solve;
 use serde::{Deserialize, Serialize};
@@ -469,6 +469,132 @@ impl ClarabelSolver {
     }
 }
 
+impl ClarabelSolver {
+    /// `solve`'s checks of `qp` against the prepared one: dimensions, finite
+    /// vectors, uncrossed limits.
+    fn check_data(&self, qp: &DenseQp) -> Result<(), QpError> {
+        if !self.prepared {
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: "solve called before a successful prepare".into(),
+            });
+        }
+        if qp.n() != self.n
+            || qp.m() != self.m
+            || qp.bounds_lower.len() != self.n
+            || qp.bounds_upper.len() != self.n
+            || qp.upper.len() != self.m
+        {
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: format!(
+                    "QP has n = {}, m = {}, prepared for n = {}, m = {}",
+                    qp.n(),
+                    qp.m(),
+                    self.n,
+                    self.m
+                ),
+            });
+        }
+        qp.check_vectors(NAME)?;
+        for k in 0..self.n + self.m {
+            let (l, u, what) = if k < self.n {
+                (qp.bounds_lower[k], qp.bounds_upper[k], "bound")
+            } else {
+                (qp.lower[k - self.n], qp.upper[k - self.n], "row")
+            };
+            if l > u {
+                let index = if k < self.n { k } else { k - self.n };
+                return Err(QpError::Infeasible {
+                    solver: NAME,
+                    detail: format!("{what} {index}: lower {l} > upper {u}"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Hand `g` and the limits of `qp` to clarabel: updated in place when
+    /// the pattern of finite sides is the prepared one, rebuilt otherwise.
+    fn load_data(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        let same_pattern = self
+            .pattern
+            .iter()
+            .enumerate()
+            .all(|(k, s)| *s == Self::pattern_of(qp, k));
+        let updated = same_pattern && {
+            self.q.clear();
+            self.q.extend_from_slice(&qp.gradient);
+            self.fill_b(qp);
+            match self.solver.as_mut() {
+                Some(solver) => {
+                    solver.update_q(&self.q).is_ok() && solver.update_b(&self.b).is_ok()
+                }
+                None => false,
+            }
+        };
+        if !updated {
+            self.build(qp)?;
+        }
+        Ok(())
+    }
+}
+
+/// The residuals of clarabel's last solve, for error messages.
+fn residuals(sol: &DefaultSolution<f64>) -> String {
+    format!(
+        "status {:?} after {} iterations, primal residual {:.3e}, dual residual {:.3e}",
+        sol.status, sol.iterations, sol.r_prim, sol.r_dual
+    )
+}
+
+/// The error for clarabel's status after a solve (`Ok` when the solution is
+/// accepted: solved, or almost solved when `accept_almost_solved`).
+fn check_status(sol: &DefaultSolution<f64>, accept_almost_solved: bool) -> Result<(), QpError> {
+    let iterations = sol.iterations as usize;
+    let residuals = || residuals(sol);
+    let accept = match sol.status {
+        SolverStatus::Solved => true,
+        SolverStatus::AlmostSolved if accept_almost_solved => true,
+        SolverStatus::AlmostSolved => {
+            return Err(QpError::Inaccurate {
+                solver: NAME,
+                detail: residuals(),
+            });
+        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            return Err(QpError::Infeasible {
+                solver: NAME,
+                detail: residuals(),
+            });
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+            return Err(QpError::NotConvex {
+                solver: NAME,
+                detail: format!("unbounded (dual infeasible): {}", residuals()),
+            });
+        }
+        SolverStatus::MaxIterations => {
+            return Err(QpError::IterationLimit {
+                solver: NAME,
+                iterations,
+            });
+        }
+        SolverStatus::NumericalError
+        | SolverStatus::InsufficientProgress
+        | SolverStatus::MaxTime
+        | SolverStatus::CallbackTerminated
+        | SolverStatus::Unsolved => {
+            return Err(QpError::Numerical {
+                solver: NAME,
+                detail: residuals(),
+            });
+        }
+    };
+    debug_assert!(accept);
+    Ok(())
+}
+
 impl QpSolver for ClarabelSolver {
     fn name(&self) -> &'static str {
         NAME
@@ -509,63 +635,8 @@ impl QpSolver for ClarabelSolver {
     }
 
     fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
-        if !self.prepared {
-            return Err(QpError::InvalidData {
-                solver: NAME,
-                detail: "solve called before a successful prepare".into(),
-            });
-        }
-        if qp.n() != self.n
-            || qp.m() != self.m
-            || qp.bounds_lower.len() != self.n
-            || qp.bounds_upper.len() != self.n
-            || qp.upper.len() != self.m
-        {
-            return Err(QpError::InvalidData {
-                solver: NAME,
-                detail: format!(
-                    "QP has n = {}, m = {}, prepared for n = {}, m = {}",
-                    qp.n(),
-                    qp.m(),
-                    self.n,
-                    self.m
-                ),
-            });
-        }
-        qp.check_vectors(NAME)?;
-        for k in 0..self.n + self.m {
-            let (l, u, what) = if k < self.n {
-                (qp.bounds_lower[k], qp.bounds_upper[k], "bound")
-            } else {
-                (qp.lower[k - self.n], qp.upper[k - self.n], "row")
-            };
-            if l > u {
-                let index = if k < self.n { k } else { k - self.n };
-                return Err(QpError::Infeasible {
-                    solver: NAME,
-                    detail: format!("{what} {index}: lower {l} > upper {u}"),
-                });
-            }
-        }
-        let same_pattern = self
-            .pattern
-            .iter()
-            .enumerate()
-            .all(|(k, s)| *s == Self::pattern_of(qp, k));
-        let updated = same_pattern && {
-            self.q.clear();
-            self.q.extend_from_slice(&qp.gradient);
-            self.fill_b(qp);
-            match self.solver.as_mut() {
-                Some(solver) => {
-                    solver.update_q(&self.q).is_ok() && solver.update_b(&self.b).is_ok()
-                }
-                None => false,
-            }
-        };
-        if !updated {
-            self.build(qp)?;
-        }
+        self.check_data(qp)?;
+        self.load_data(qp)?;
         let Some(solver) = self.solver.as_mut() else {
             return Err(QpError::Numerical {
                 solver: NAME,
@@ -575,55 +646,11 @@ impl QpSolver for ClarabelSolver {
         solver.solve();
         let sol = &solver.solution;
         let iterations = sol.iterations as usize;
-        let residuals = || {
-            format!(
-                "status {:?} after {} iterations, primal residual {:.3e}, dual residual {:.3e}",
-                sol.status, sol.iterations, sol.r_prim, sol.r_dual
-            )
-        };
-        let accept = match sol.status {
-            SolverStatus::Solved => true,
-            SolverStatus::AlmostSolved if self.settings.accept_almost_solved => true,
-            SolverStatus::AlmostSolved => {
-                return Err(QpError::Inaccurate {
-                    solver: NAME,
-                    detail: residuals(),
-                });
-            }
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                return Err(QpError::Infeasible {
-                    solver: NAME,
-                    detail: residuals(),
-                });
-            }
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                return Err(QpError::NotConvex {
-                    solver: NAME,
-                    detail: format!("unbounded (dual infeasible): {}", residuals()),
-                });
-            }
-            SolverStatus::MaxIterations => {
-                return Err(QpError::IterationLimit {
-                    solver: NAME,
-                    iterations,
-                });
-            }
-            SolverStatus::NumericalError
-            | SolverStatus::InsufficientProgress
-            | SolverStatus::MaxTime
-            | SolverStatus::CallbackTerminated
-            | SolverStatus::Unsolved => {
-                return Err(QpError::Numerical {
-                    solver: NAME,
-                    detail: residuals(),
-                });
-            }
-        };
-        debug_assert!(accept);
+        check_status(sol, self.settings.accept_almost_solved)?;
         if sol.x.len() != self.n || sol.x.iter().any(|v| !v.is_finite()) {
             return Err(QpError::Numerical {
                 solver: NAME,
-                detail: format!("non-finite solution ({})", residuals()),
+                detail: format!("non-finite solution ({})", residuals(sol)),
             });
         }
         self.x.copy_from_slice(&sol.x);

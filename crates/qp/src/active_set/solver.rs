@@ -1,0 +1,277 @@
+//! [`QpSolver`] for [`ActiveSetSolver`]: `prepare` (the Cholesky factor of
+//! `H`, `J = L^{-T}`, the rows, the buffers), `update_constraints`, `solve`
+//! and the mapping of how a solve stopped to [`QpError`].
+
+use faer::Side;
+use faer::linalg::solvers::Llt;
+
+use super::kernels::Isa;
+use super::{Active, ActiveSetSolver, NAME, Stop, elastic};
+use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
+
+impl QpSolver for ActiveSetSolver {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn prepare(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        self.prepared = false;
+        self.warm = false;
+        self.isa = Isa::detect(self.settings.vector_extensions);
+        qp.check(NAME)?;
+        let (n, m) = (qp.n(), qp.m());
+        // H must be symmetric to 1e-10 of its largest entry; the Cholesky
+        // factorization reads the lower triangle.
+        let mut h_max = 0.0f64;
+        for j in 0..n {
+            for i in 0..n {
+                h_max = h_max.max(qp.hessian[(i, j)].abs());
+            }
+        }
+        for i in 0..n {
+            for j in 0..i {
+                let (a, b) = (qp.hessian[(i, j)], qp.hessian[(j, i)]);
+                if (a - b).abs() > 1e-10 * h_max {
+                    return Err(QpError::InvalidData {
+                        solver: NAME,
+                        detail: format!("hessian is not symmetric at ({i}, {j}): {a} vs {b}"),
+                    });
+                }
+            }
+        }
+        self.elastic = None;
+        if self.settings.eliminate_slacks {
+            let slacks = elastic::find_slacks(qp);
+            if !slacks.is_empty() && slacks.len() < n {
+                self.elastic = Some(Box::new(elastic::SlackElimination::new(qp, slacks, self)?));
+                self.n = n;
+                self.m = m;
+                self.prepared = true;
+                return Ok(());
+            }
+        }
+        let llt = Llt::new(qp.hessian.as_ref(), Side::Lower).map_err(|e| QpError::NotConvex {
+            solver: NAME,
+            detail: format!("Cholesky factorization failed: {e:?}"),
+        })?;
+        let l = llt.L();
+        // J = L^{-T}: solve L' J = I column by column (J upper triangular).
+        self.j0.clear();
+        self.j0.resize(n * n, 0.0);
+        for col in 0..n {
+            // back substitution: L' is upper triangular with (L')[i][k] = L[k][i]
+            for i in (0..=col).rev() {
+                let mut s = if i == col { 1.0 } else { 0.0 };
+                for k in i + 1..=col {
+                    s -= l[(k, i)] * self.j0[col * n + k];
+                }
+                self.j0[col * n + i] = s / l[(i, i)];
+            }
+        }
+        if self.j0.iter().any(|v| !v.is_finite()) {
+            return Err(QpError::NotConvex {
+                solver: NAME,
+                detail: "inverse Cholesky factor is not finite".into(),
+            });
+        }
+        self.n = n;
+        self.m = m;
+        if !self.load_constraints(qp, true) {
+            // `qp.check` above rejected non-finite entries already
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: "constraints are not finite".into(),
+            });
+        }
+        let vec_n = |v: &mut Vec<f64>| {
+            v.clear();
+            v.resize(n, 0.0);
+        };
+        self.jt.clear();
+        self.jt.resize(n * n, 0.0);
+        self.jt_len.clear();
+        self.jt_len.resize(n, n);
+        self.r.clear();
+        self.r.resize(n * n, 0.0);
+        self.active.clear();
+        self.active.resize(n, Active::default());
+        for v in [
+            &mut self.lambda,
+            &mut self.x,
+            &mut self.d,
+            &mut self.z,
+            &mut self.rv,
+            &mut self.w,
+            &mut self.y,
+            &mut self.b_a,
+            &mut self.r_inv_diag,
+        ] {
+            vec_n(v);
+        }
+        self.cx.clear();
+        self.cx.resize(m, 0.0);
+        vec_n(&mut self.scan_x);
+        self.multipliers.clear();
+        self.multipliers.resize(n + m, 0.0);
+        self.state.clear();
+        self.state.resize(n + m, 0);
+        self.skipped.clear();
+        self.skipped.resize(n + m, false);
+        self.n_skipped = 0;
+        self.q = 0;
+        self.warm_solves = 0;
+        self.prepared = true;
+        Ok(())
+    }
+
+    /// Keeps the Cholesky factor of `H` and the warm start (the working set
+    /// is refactored for the new rows); allocates nothing.
+    fn update_constraints(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        if !self.prepared || qp.n() != self.n || qp.m() != self.m {
+            return self.prepare(qp);
+        }
+        // `H` is not read (its factor is kept): check the rest; the entries
+        // of `C` are checked while they are copied.
+        qp.check_dimensions(NAME)?;
+        qp.check_vectors(NAME)?;
+        if let Some(e) = self.elastic.as_mut() {
+            let result = e.update_constraints(qp);
+            if result.is_err() {
+                self.prepared = false;
+            }
+            return result;
+        }
+        if !self.load_constraints(qp, false) {
+            self.prepared = false;
+            self.warm = false;
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: "constraints have a non-finite entry".into(),
+            });
+        }
+        if self.warm {
+            // Keep the working set: rebuild its factorization for the new
+            // normals (the same path as the periodic refactorization).
+            self.refactor();
+        } else {
+            self.cold();
+        }
+        Ok(())
+    }
+
+    fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
+        if !self.prepared {
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: "solve called before a successful prepare".into(),
+            });
+        }
+        let (n, m) = (self.n, self.m);
+        if qp.gradient.len() != n
+            || qp.bounds_lower.len() != n
+            || qp.bounds_upper.len() != n
+            || qp.lower.len() != m
+            || qp.upper.len() != m
+        {
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: format!(
+                    "QP has n = {}, m = {}, prepared for n = {n}, m = {m}",
+                    qp.n(),
+                    qp.m()
+                ),
+            });
+        }
+        qp.check_vectors(NAME)?;
+        // branch-free scan first (it vectorizes); the index only on failure
+        let crossed = |lower: &[f64], upper: &[f64]| {
+            lower
+                .iter()
+                .zip(upper)
+                .fold(false, |bad, (l, u)| bad | (l > u))
+        };
+        let any_crossed =
+            crossed(&qp.bounds_lower, &qp.bounds_upper) | crossed(&qp.lower, &qp.upper);
+        for k in (0..n + m).filter(|_| any_crossed) {
+            let (l, u) = self.limits(qp, k);
+            if l > u {
+                let (what, index) = if k < n { ("bound", k) } else { ("row", k - n) };
+                self.warm = false;
+                return Err(QpError::Infeasible {
+                    solver: NAME,
+                    detail: format!("{what} {index}: lower {l} > upper {u}"),
+                });
+            }
+        }
+        match self.elastic.as_mut() {
+            Some(e) => e.solve(qp),
+            None => self.solve_checked(qp).map_err(|stop| self.stop_error(stop)),
+        }
+    }
+
+    fn solution(&self) -> &[f64] {
+        match &self.elastic {
+            Some(e) => e.solution(),
+            None => &self.x,
+        }
+    }
+
+    fn reset_warm_start(&mut self) {
+        self.warm = false;
+        if let Some(e) = self.elastic.as_mut() {
+            e.reset_warm_start();
+        }
+    }
+}
+
+impl ActiveSetSolver {
+    /// Solve `qp` after `solve`'s checks (dimensions, finite vectors,
+    /// uncrossed limits), keeping the warm start on success. Allocates
+    /// nothing, also on failure.
+    pub(super) fn solve_checked(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, Stop> {
+        match self.run(qp) {
+            Ok(info) => {
+                self.warm = true;
+                Ok(info)
+            }
+            Err(stop) => {
+                self.warm = false;
+                Err(stop)
+            }
+        }
+    }
+
+    /// The error for a failed solve (allocates its message).
+    pub(super) fn stop_error(&self, stop: Stop) -> QpError {
+        let n = self.n;
+        match stop {
+            Stop::Infeasible {
+                index,
+                side,
+                violation,
+            } => {
+                let (what, i) = if index < n {
+                    ("bound", index)
+                } else {
+                    ("row", index - n)
+                };
+                QpError::Infeasible {
+                    solver: NAME,
+                    detail: format!(
+                        "{what} {i} ({} side) is violated by {violation:.3e} and its \
+                                 normal is a nonnegative combination of the active constraints",
+                        if side > 0.0 { "lower" } else { "upper" }
+                    ),
+                }
+            }
+            Stop::IterationLimit(iterations) => QpError::IterationLimit {
+                solver: NAME,
+                iterations,
+            },
+            Stop::NotFinite => QpError::Numerical {
+                solver: NAME,
+                detail: "non-finite iterate (solution or multiplier)".into(),
+            },
+        }
+    }
+}
