@@ -1,0 +1,329 @@
+//! Construction of a problem: the layout of the decision vector, the
+//! objective and constraint rows of each kind, `H` and `C`.
+
+use faer::Mat;
+use omnimpc_model::{ControllerConfig, RobotModel, WeightSettings};
+use omnimpc_predictive_model::{
+    CopPrediction, JerkIntegrator, JerkPrediction, TiltDiscretization, TiltPrediction,
+};
+use omnimpc_qp::DenseQp;
+
+use super::super::types::{FormulationError, ProblemKind, Reference};
+use super::{BoundRecipe, MpcProblem, Objective, ROW_GROUP, Row, Slacks, TiltPart};
+
+impl MpcProblem {
+    /// The problem `kind` for `model` and `config`, with the CoP map built for
+    /// `gravity_m_s2` (ground frame; pass `model.flat_gravity()` on flat ground).
+    /// Builds the prediction matrices, `H` and `C` (for a constant-yaw plan;
+    /// the first [`update`](Self::update) may rebuild `C`).
+    pub fn new(
+        model: &RobotModel,
+        config: &ControllerConfig,
+        kind: ProblemKind,
+        gravity_m_s2: [f64; 3],
+    ) -> Result<Self, FormulationError> {
+        config.validate()?;
+        if !(gravity_m_s2.iter().all(|g| g.is_finite()) && gravity_m_s2[2] < 0.0) {
+            return Err(FormulationError::InvalidInput {
+                field: "gravity_m_s2",
+                detail: format!("{gravity_m_s2:?}: must be finite with gz < 0"),
+            });
+        }
+        let steps = config.horizon.steps;
+        let period_s = config.horizon.sampling_period_s;
+        let masses = model.reduced.len();
+        let jerk = JerkPrediction::new(period_s, steps)?;
+        let coefficients = model.reduced.cop_coefficients(gravity_m_s2);
+        let cop = CopPrediction::new(&jerk, &coefficients)?;
+        let triangle = model.support_triangle();
+        let edge_rows = [0, 1, 2].map(|e| triangle.edges()[e].inside_row());
+        let tilt = tilt_part(model, config, kind, gravity_m_s2)?;
+        let sides = config.limits.polygon_sides;
+        let polygon_normals = polygon_normals(sides);
+        let apothem = (std::f64::consts::PI / sides as f64).cos();
+        let jerk_variables = 2 * masses * steps;
+        let (slacks, n) = slack_layout(jerk_variables, steps, tilt.is_some());
+
+        // 0-based sample of the impact (tilt recovery), past the horizon otherwise
+        let impact = match kind {
+            ProblemKind::TiltRecovery { impact_step, .. } => impact_step - 1,
+            _ => usize::MAX,
+        };
+        let (objectives, objective_weights) =
+            objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
+        let rows = row_list(steps, masses, sides, impact, tilt.is_some());
+        let m = rows.len();
+        let base = model.base_mass_position_m();
+        let cop_markov = cop
+            .forced
+            .iter()
+            .map(|u| (0..steps).map(|m| u[(m, 0)]).collect())
+            .collect();
+        let mut problem = Self {
+            kind,
+            steps,
+            impact,
+            period_s,
+            control_period_s: config.horizon.control_period_s,
+            masses,
+            control_step: JerkIntegrator::new(config.horizon.control_period_s),
+            sample_step: JerkIntegrator::new(period_s),
+            markov: [&jerk.position, &jerk.velocity, &jerk.acceleration]
+                .map(|c| (0..steps).map(|m| c.forced[0][(m, 0)]).collect()),
+            cop_markov,
+            cop_position: coefficients.position.clone(),
+            cop_acceleration: coefficients.acceleration.clone(),
+            cop_offset_m: [0.0; 2],
+            tilt,
+            mass_kg: model.reduced.masses.iter().map(|p| p.mass_kg).collect(),
+            total_mass_kg: model.reduced.total_mass_kg(),
+            sum_mass_height: model.reduced.sum_mass_height(),
+            reference_offsets_m: model.reference_offsets_m(),
+            edge_rows,
+            incentre_m: triangle.incircle().0,
+            wheel_rows: model.omniwheel.twist_to_wheels,
+            base_mass_offset_m: base,
+            weights: config.weights.clone(),
+            limits: config.limits.clone(),
+            yaw_tolerance_rad: config.horizon.yaw_replan_tolerance_rad,
+            polygon_normals,
+            velocity_apothem_m_s: config.limits.base_velocity_m_s * apothem,
+            acceleration_apothem_m_s2: config.limits.base_acceleration_m_s2 * apothem,
+            jerk_variables,
+            slacks,
+            objective_rows: Mat::zeros(objectives.len(), n),
+            tilt_objectives: objectives
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| matches!(o, Objective::TiltAngle(_) | Objective::TiltRate(_)))
+                .map(|(r, _)| r)
+                .collect(),
+            residual: vec![0.0; objectives.len()],
+            raw_residual: vec![0.0; objectives.len()],
+            adjoint: vec![[0.0; 3]; jerk_variables],
+            target_velocity: vec![[0.0; 2]; steps],
+            target_position: vec![[0.0; 2]; steps],
+            objectives,
+            objective_weights,
+            rows,
+            row_normal: vec![[0.0; 2]; m],
+            bound_recipes: vec![BoundRecipe::default(); m],
+            free_all: vec![0.0; (3 * 2 * masses + 4) * steps],
+            qp: DenseQp::zeros(n, m),
+            plan_rate: vec![0.0; steps],
+            plan_yaw: vec![0.0; steps],
+            plan_cos: vec![1.0; steps],
+            plan_sin: vec![0.0; steps],
+            candidate_rate: vec![0.0; steps],
+            candidate_yaw: vec![0.0; steps],
+            constraints_changed: true,
+            updated_once: false,
+            origin_m: [0.0; 2],
+            yaw0_rad: 0.0,
+            yaw_rate0_rad_s: 0.0,
+            yaw_acceleration0_rad_s2: 0.0,
+            x0: vec![[0.0; 3]; 2 * masses],
+            free: vec![0.0; 3 * 2 * masses * steps],
+            cop_free: vec![0.0; 2 * steps],
+            gravity_h: gravity_m_s2,
+            lean_m: [0.0; 2],
+            scratch: vec![0.0; n],
+            row_scratch: vec![0.0; ROW_GROUP * n],
+            reference: Reference::default(),
+        };
+        problem.build_objective();
+        problem.build_constraints();
+        Ok(problem)
+    }
+}
+
+/// The tilt part of a tilt-recovery problem `kind` (`None` for the others).
+fn tilt_part(
+    model: &RobotModel,
+    config: &ControllerConfig,
+    kind: ProblemKind,
+    gravity_m_s2: [f64; 3],
+) -> Result<Option<TiltPart>, FormulationError> {
+    let steps = config.horizon.steps;
+    let period_s = config.horizon.sampling_period_s;
+    let triangle = model.support_triangle();
+    let tilt = match kind {
+        ProblemKind::TiltRecovery {
+            lifted_wheel,
+            impact_step,
+        } => {
+            if impact_step == 0 || impact_step > steps {
+                return Err(FormulationError::ImpactStep { impact_step, steps });
+            }
+            let edge = *triangle
+                .edge_lifting(lifted_wheel)
+                .ok_or(FormulationError::UnknownEdge(lifted_wheel))?;
+            let tilt_model = model
+                .tilt_model(lifted_wheel, gravity_m_s2)
+                .ok_or(FormulationError::UnknownEdge(lifted_wheel))?;
+            let prediction = TiltPrediction::new(&tilt_model, period_s, steps)?;
+            let control_step =
+                TiltDiscretization::new(&tilt_model, config.horizon.control_period_s)?;
+            let s = control_step.state_dimension();
+            Some(TiltPart {
+                delta_m: edge.normal[0] * edge.start_m[0] + edge.normal[1] * edge.start_m[1],
+                model: tilt_model,
+                prediction,
+                control_step,
+                x0: vec![0.0; s],
+                angle_free: vec![0.0; steps],
+                rate_free: vec![0.0; steps],
+                constant: 0.0,
+            })
+        }
+        _ => None,
+    };
+    Ok(tilt)
+}
+
+/// The outward normals of the velocity and acceleration polygons' sides.
+fn polygon_normals(sides: usize) -> Vec<[f64; 2]> {
+    // With an even number of sides, side `i + sides / 2` is side `i`
+    // negated exactly (not through cos/sin of `a + pi`), so the two rows
+    // of an opposite pair are exact negatives and the active-set solver
+    // merges them into one two-sided row (`ActiveSetSettings::eliminate_slacks`).
+    let mut polygon_normals: Vec<[f64; 2]> = Vec::with_capacity(sides);
+    for i in 0..sides {
+        if sides.is_multiple_of(2) && i >= sides / 2 {
+            let [x, y] = polygon_normals[i - sides / 2];
+            polygon_normals.push([-x, -y]);
+        } else {
+            let a = 2.0 * std::f64::consts::PI * (i as f64 + 0.5) / sides as f64;
+            polygon_normals.push([a.cos(), a.sin()]);
+        }
+    }
+    polygon_normals
+}
+
+/// The slack variables after the `jerk_variables` jerks, and the number of
+/// variables.
+fn slack_layout(jerk_variables: usize, steps: usize, tilt: bool) -> (Slacks, usize) {
+    let mut count = jerk_variables;
+    let support = count;
+    count += steps;
+    let (velocity, acceleration, wheel, body) = (count, count + 1, count + 2, count + 3);
+    count += 4;
+    let terminal = if tilt {
+        count += 1;
+        Some(count - 1)
+    } else {
+        None
+    };
+    let slacks = Slacks {
+        support,
+        velocity,
+        acceleration,
+        wheel,
+        body,
+        terminal,
+    };
+    let n = count;
+    (slacks, n)
+}
+
+/// The objective rows of `kind` and their weights (rows of weight 0 left
+/// out); `impact` is the 0-based impact sample of a tilt recovery.
+fn objective_list(
+    kind: ProblemKind,
+    w: &WeightSettings,
+    steps: usize,
+    masses: usize,
+    impact: usize,
+    tilt: bool,
+) -> (Vec<Objective>, Vec<f64>) {
+    let mut objectives = Vec::new();
+    let mut objective_weights = Vec::new();
+    let mut push = |o: Objective, weight: f64| {
+        if weight > 0.0 {
+            objectives.push(o);
+            objective_weights.push(weight);
+        }
+    };
+    for k in 0..steps {
+        for a in 0..2 {
+            match kind {
+                ProblemKind::Balanced | ProblemKind::Landing => {
+                    let velocity_weight = if kind == ProblemKind::Balanced {
+                        w.velocity_tracking
+                    } else {
+                        w.landing_velocity
+                    };
+                    push(Objective::BaseVelocity(a, k), velocity_weight);
+                    if kind == ProblemKind::Balanced {
+                        push(Objective::BasePosition(a, k), w.position_tracking);
+                    }
+                    push(Objective::CopCentering(a, k), w.cop_centering);
+                    for j in 1..masses {
+                        push(Objective::Posture(j, a, k), w.posture);
+                    }
+                }
+                ProblemKind::TiltRecovery { .. } if k > impact => {
+                    // three wheels again: the landing objectives
+                    push(Objective::BaseVelocity(a, k), w.landing_velocity);
+                    push(Objective::CopCentering(a, k), w.cop_centering);
+                    for j in 1..masses {
+                        push(Objective::Posture(j, a, k), w.posture);
+                    }
+                }
+                ProblemKind::TiltRecovery { .. } => {}
+            }
+        }
+        if tilt && k <= impact {
+            push(Objective::TiltAngle(k), w.tilt_angle);
+            push(Objective::TiltRate(k), w.tilt_rate);
+        }
+    }
+    (objectives, objective_weights)
+}
+
+/// The constraint rows of the problem, sample after sample; `impact` is the
+/// 0-based impact sample of a tilt recovery.
+fn row_list(steps: usize, masses: usize, sides: usize, impact: usize, tilt: bool) -> Vec<Row> {
+    let body_rows = masses > 1;
+    let mut rows = Vec::new();
+    for k in 0..steps {
+        if tilt && k <= impact {
+            // psi >= 0 up to the impact sample and psi <= 0 at it: psi = 0
+            // there. An impact at the first sample (k = 0) keeps only
+            // psi <= 0: the robot may land anywhere within that first
+            // interval (an impact closer than one sample), which no
+            // sampled impact time fits exactly.
+            if k < impact || impact > 0 {
+                rows.push(Row::TiltNonNegative(k));
+            }
+            if k == impact {
+                rows.push(Row::TiltTerminal);
+            }
+        } else {
+            for e in 0..3 {
+                rows.push(Row::Cop(e, k));
+            }
+        }
+        for i in 0..sides {
+            rows.push(Row::Velocity(i, k));
+        }
+        for i in 0..sides {
+            rows.push(Row::Acceleration(i, k));
+        }
+        for wheel_index in 0..3 {
+            for sign in 0..2 {
+                rows.push(Row::Wheel(wheel_index, sign, k));
+            }
+        }
+        if body_rows {
+            for j in 1..masses {
+                for a in 0..2 {
+                    for sign in 0..2 {
+                        rows.push(Row::Body(j, a, sign, k));
+                    }
+                }
+            }
+        }
+    }
+    rows
+}

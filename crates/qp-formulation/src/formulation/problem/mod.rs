@@ -1,0 +1,264 @@
+//! The MPC problems as dense QPs (see the module documentation of
+//! [`crate::formulation`]).
+
+use faer::Mat;
+use omnimpc_model::TiltModel;
+use omnimpc_predictive_model::{JerkIntegrator, TiltDiscretization, TiltPrediction};
+use omnimpc_qp::DenseQp;
+
+use super::types::{FormulationError, ProblemKind, Reference};
+use bounds::BoundRecipe;
+
+mod bounds;
+mod build;
+mod constraints;
+mod decode;
+mod objective;
+mod update;
+
+#[cfg(test)]
+mod tests;
+
+/// Which kinematic quantity of a mass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Quantity {
+    Position,
+    Velocity,
+    Acceleration,
+}
+
+/// One objective row `w/2 (a.J + free - target)^2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Objective {
+    /// Base mass velocity, axis, sample.
+    BaseVelocity(usize, usize),
+    /// Base mass position, axis, sample.
+    BasePosition(usize, usize),
+    /// `D - B` to the incentre, axis, sample.
+    CopCentering(usize, usize),
+    /// `p_j - b` to its reference: mass, axis, sample.
+    Posture(usize, usize, usize),
+    /// Tilt angle at a sample.
+    TiltAngle(usize),
+    /// Tilt rate at a sample.
+    TiltRate(usize),
+}
+
+/// One constraint row `a.J - slack <= upper` (every row is one-sided).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Row {
+    /// Edge, sample.
+    Cop(usize, usize),
+    /// Polygon side, sample.
+    Velocity(usize, usize),
+    /// Polygon side, sample.
+    Acceleration(usize, usize),
+    /// Wheel, sign (0: +, 1: -), sample.
+    Wheel(usize, usize, usize),
+    /// Mass, axis, sign, sample.
+    Body(usize, usize, usize, usize),
+    /// `-psi_k <= 0` at a sample.
+    TiltNonNegative(usize),
+    /// `psi_N <= 0`.
+    TiltTerminal,
+}
+
+/// Indices of the slack variables.
+#[derive(Clone, Copy, Debug)]
+struct Slacks {
+    /// First of the `N` per-sample support slacks.
+    support: usize,
+    velocity: usize,
+    acceleration: usize,
+    wheel: usize,
+    body: usize,
+    /// Tilt recovery only.
+    terminal: Option<usize>,
+}
+
+/// The tilt part of a tilt-recovery problem.
+#[derive(Clone, Debug)]
+struct TiltPart {
+    model: TiltModel,
+    prediction: TiltPrediction,
+    control_step: TiltDiscretization,
+    /// `delta = n . (edge - b)`, m.
+    delta_m: f64,
+    /// Augmented initial state buffer.
+    x0: Vec<f64>,
+    /// Free responses (N each).
+    angle_free: Vec<f64>,
+    rate_free: Vec<f64>,
+    /// Current constant term, rad/s².
+    constant: f64,
+}
+
+/// One MPC problem (balanced, tilt recovery or landing) as a dense QP whose
+/// `H` and `C` are built at construction and whose `g`, bounds, `lower`,
+/// `upper` are updated in place by [`update`](Self::update).
+#[derive(Clone, Debug)]
+pub struct MpcProblem {
+    kind: ProblemKind,
+    steps: usize,
+    /// 0-based impact sample (tilt recovery; `usize::MAX` otherwise).
+    impact: usize,
+    period_s: f64,
+    control_period_s: f64,
+    masses: usize,
+    control_step: JerkIntegrator,
+    /// One sampling period of the triple integrator (decodes the plan by recurrence).
+    sample_step: JerkIntegrator,
+    /// First columns of the Toeplitz `U_p`, `U_v`, `U_a` (`U[(k, t)] = markov[k - t]`).
+    markov: [Vec<f64>; 3],
+    /// First columns of the CoP's `forced[j]`, per mass.
+    cop_markov: Vec<Vec<f64>>,
+    /// Per mass, the CoP map's position and acceleration weights.
+    cop_position: Vec<f64>,
+    cop_acceleration: Vec<f64>,
+    /// This cycle's slope offset of the CoP (horizon frame), m.
+    cop_offset_m: [f64; 2],
+    tilt: Option<TiltPart>,
+    // model data (base yaw frame, relative to the base mass)
+    mass_kg: Vec<f64>,
+    total_mass_kg: f64,
+    sum_mass_height: f64,
+    reference_offsets_m: Vec<[f64; 2]>,
+    edge_rows: [([f64; 2], f64); 3],
+    incentre_m: [f64; 2],
+    wheel_rows: [[f64; 3]; 3],
+    base_mass_offset_m: [f64; 2],
+    // settings
+    weights: omnimpc_model::WeightSettings,
+    limits: omnimpc_model::LimitSettings,
+    yaw_tolerance_rad: f64,
+    polygon_normals: Vec<[f64; 2]>,
+    velocity_apothem_m_s: f64,
+    acceleration_apothem_m_s2: f64,
+    // layout
+    jerk_variables: usize,
+    slacks: Slacks,
+    objectives: Vec<Objective>,
+    objective_weights: Vec<f64>,
+    objective_rows: Mat<f64>,
+    /// The tilt objective rows (their gradient is taken from `objective_rows`;
+    /// the others' by the adjoint recurrence of the triple integrator).
+    tilt_objectives: Vec<usize>,
+    rows: Vec<Row>,
+    /// Per row, its direction rotated by the yaw plan in use (built with `C`).
+    row_normal: Vec<[f64; 2]>,
+    /// Per row, its right-hand side as a linear function of this cycle's
+    /// free responses (built with `C`, see [`BoundRecipe`]).
+    bound_recipes: Vec<BoundRecipe>,
+    /// This cycle's free responses in one vector (the layout of
+    /// [`BoundRecipe`]).
+    free_all: Vec<f64>,
+    qp: DenseQp,
+    // yaw plan in use (built into C): rate and yaw change at samples 1..=N
+    plan_rate: Vec<f64>,
+    plan_yaw: Vec<f64>,
+    plan_cos: Vec<f64>,
+    plan_sin: Vec<f64>,
+    candidate_rate: Vec<f64>,
+    candidate_yaw: Vec<f64>,
+    constraints_changed: bool,
+    updated_once: bool,
+    // per-cycle buffers (horizon frame: ground frame rotated by the current yaw,
+    // origin at the current base mass)
+    origin_m: [f64; 2],
+    yaw0_rad: f64,
+    yaw_rate0_rad_s: f64,
+    yaw_acceleration0_rad_s2: f64,
+    x0: Vec<[f64; 3]>,
+    free: Vec<f64>,
+    cop_free: Vec<f64>,
+    gravity_h: [f64; 3],
+    lean_m: [f64; 2],
+    /// Weighted residual `w_r (free_r - target_r)` per objective row.
+    residual: Vec<f64>,
+    /// Residual `free_r - target_r` per objective row.
+    raw_residual: Vec<f64>,
+    /// Per mass, axis and sample: the weighted residuals on its
+    /// (position, velocity, acceleration) (the adjoint's inputs).
+    adjoint: Vec<[f64; 3]>,
+    /// This cycle's velocity and position targets of the base mass per sample
+    /// (horizon frame).
+    target_velocity: Vec<[f64; 2]>,
+    target_position: Vec<[f64; 2]>,
+    scratch: Vec<f64>,
+    /// [`ROW_GROUP`] dense rows, row after row: the rows of `C` are built
+    /// here a group at a time.
+    row_scratch: Vec<f64>,
+    reference: Reference,
+}
+
+/// Rows of `C` built together: written column by column, one cache line of
+/// the column-major `C` per column and group instead of one per entry.
+const ROW_GROUP: usize = 8;
+
+/// `row[t] += scale * markov[k - t]` for `t = 0..=k` (row `k` of a lower
+/// triangular Toeplitz matrix with first column `markov`).
+fn add_toeplitz(row: &mut [f64], markov: &[f64], k: usize, scale: f64) {
+    for (v, &u) in row[..=k].iter_mut().zip(markov[..=k].iter().rev()) {
+        *v += scale * u;
+    }
+}
+
+fn rotate(c: f64, s: f64, v: [f64; 2]) -> [f64; 2] {
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+fn finite2(field: &'static str, v: [f64; 2]) -> Result<(), FormulationError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(FormulationError::InvalidInput {
+            field,
+            detail: format!("{v:?} is not finite"),
+        })
+    }
+}
+
+impl MpcProblem {
+    /// The problem kind.
+    pub fn kind(&self) -> ProblemKind {
+        self.kind
+    }
+
+    /// Horizon steps `N`.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The QP (valid after [`update`](Self::update)).
+    pub fn qp(&self) -> &DenseQp {
+        &self.qp
+    }
+
+    /// Whether the last [`update`](Self::update) rebuilt `C` (the yaw plan
+    /// changed by more than `horizon.yaw_replan_tolerance_rad`, or this is the
+    /// first update): the solver must then be [`prepare`](crate::QpSolver::prepare)d
+    /// again before solving. Always `true` before the first update.
+    pub fn constraints_changed(&self) -> bool {
+        self.constraints_changed
+    }
+
+    /// Index of the jerk of `mass` along `axis` (0 = x, 1 = y of the horizon
+    /// frame) at step `step` in the decision vector.
+    pub fn jerk_index(&self, mass: usize, axis: usize, step: usize) -> usize {
+        (2 * mass + axis) * self.steps + step
+    }
+
+    /// Number of jerk variables `2 n N` (the slacks follow them).
+    pub fn jerk_variables(&self) -> usize {
+        self.jerk_variables
+    }
+
+    /// The yaw changes `phi_k - phi_0` at samples `1..=N` the constraint rows are built for, rad.
+    pub fn planned_yaw_change_rad(&self) -> &[f64] {
+        &self.plan_yaw
+    }
+
+    fn var(&self, mass: usize, axis: usize, t: usize) -> usize {
+        (2 * mass + axis) * self.steps + t
+    }
+}

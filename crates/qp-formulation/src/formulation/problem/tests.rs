@@ -1,0 +1,229 @@
+//! Unit tests of the problems (layout, inputs, tilt rows, bound recipes).
+
+use super::*;
+use crate::formulation::types::{MpcState, TiltState};
+use omnimpc_model::{ControllerConfig, RobotModel};
+
+fn setup(kind: ProblemKind) -> (RobotModel, MpcProblem) {
+    let model = RobotModel::pepper().unwrap();
+    let problem = MpcProblem::new(
+        &model,
+        &ControllerConfig::default(),
+        kind,
+        model.flat_gravity(),
+    )
+    .unwrap();
+    (model, problem)
+}
+
+#[test]
+fn dimensions_follow_the_layout() {
+    let (_, p) = setup(ProblemKind::Balanced);
+    let n = 16;
+    assert_eq!(p.jerk_variables(), 4 * n);
+    // 4N jerks + N support slacks + 4 shared slacks
+    assert_eq!(p.qp().n(), 4 * n + n + 4);
+    // per sample: 3 CoP + 8 + 8 polygon sides + 6 wheel + 4 body rows
+    assert_eq!(p.qp().m(), n * (3 + 8 + 8 + 6 + 4));
+    assert_eq!(p.jerk_index(1, 1, 3), 3 * n + 3);
+    let h = &p.qp().hessian;
+    for i in 0..h.nrows() {
+        assert!(h[(i, i)] > 0.0);
+        for j in 0..i {
+            assert_eq!(h[(i, j)], h[(j, i)]);
+        }
+    }
+}
+
+#[test]
+fn bad_inputs_are_typed_errors() {
+    let (model, mut p) = setup(ProblemKind::Balanced);
+    let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+    let reference = Reference::default();
+    state.masses[1].velocity_m_s[0] = f64::NAN;
+    assert!(matches!(
+        p.update(&state, &reference),
+        Err(FormulationError::InvalidInput { .. })
+    ));
+    let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+    state.gravity_m_s2 = [0.0, 0.0, 9.81];
+    assert!(matches!(
+        p.update(&state, &reference),
+        Err(FormulationError::InvalidInput { .. })
+    ));
+    let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+    state.masses.pop();
+    assert!(matches!(
+        p.update(&state, &reference),
+        Err(FormulationError::InvalidInput { .. })
+    ));
+    let state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+    p.update(&state, &reference).unwrap();
+    let mut plan = p.new_plan();
+    assert!(matches!(
+        p.decode(&[0.0; 3], &state, &mut plan),
+        Err(FormulationError::SolutionLength { .. })
+    ));
+}
+
+#[test]
+fn tilt_problems_check_edge_impact_and_state() {
+    let model = RobotModel::pepper().unwrap();
+    let config = ControllerConfig::default();
+    let g = model.flat_gravity();
+    let kind = |lifted_wheel, impact_step| ProblemKind::TiltRecovery {
+        lifted_wheel,
+        impact_step,
+    };
+    assert!(matches!(
+        MpcProblem::new(&model, &config, kind(0, 0), g),
+        Err(FormulationError::ImpactStep { .. })
+    ));
+    assert!(matches!(
+        MpcProblem::new(&model, &config, kind(0, 17), g),
+        Err(FormulationError::ImpactStep { .. })
+    ));
+    assert!(matches!(
+        MpcProblem::new(&model, &config, kind(5, 3), g),
+        Err(FormulationError::UnknownEdge(5))
+    ));
+    let mut p = MpcProblem::new(&model, &config, kind(1, 4), g).unwrap();
+    let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
+    assert!(matches!(
+        p.update(&state, &Reference::default()),
+        Err(FormulationError::TiltStateMismatch {
+            expected: 1,
+            got: None
+        })
+    ));
+    state.tilt = Some(TiltState {
+        lifted_wheel: 2,
+        angle_rad: 0.01,
+        rate_rad_s: 0.0,
+    });
+    assert!(matches!(
+        p.update(&state, &Reference::default()),
+        Err(FormulationError::TiltStateMismatch { .. })
+    ));
+    state.tilt = Some(TiltState {
+        lifted_wheel: 1,
+        angle_rad: 0.01,
+        rate_rad_s: 0.0,
+    });
+    p.update(&state, &Reference::default()).unwrap();
+    // rows: 4 x (psi >= 0) + 1 terminal + 12 x 3 CoP, plus the limits
+    let per_sample_limits = 8 + 8 + 6 + 4;
+    assert_eq!(p.qp().m(), 4 + 1 + 12 * 3 + 16 * per_sample_limits);
+}
+
+#[test]
+fn bound_recipes_give_the_rows_right_hand_sides() {
+    // every row kind (balanced, landing, tilt recovery), a moving and
+    // turning state on a slope, a yaw plan that rotates the rows
+    let model = RobotModel::pepper().unwrap();
+    let config = ControllerConfig::default();
+    let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
+    state.masses[0].velocity_m_s = [0.3, 0.1];
+    state.masses[1].acceleration_m_s2 = [0.5, -0.3];
+    state.yaw_rate_rad_s = 0.3;
+    state.gravity_m_s2 = [0.4, -0.2, -9.78];
+    let reference = Reference {
+        velocity_m_s: [0.4, -0.1],
+        yaw_rate_rad_s: 0.6,
+        position_m: None,
+    };
+    let kinds = [
+        ProblemKind::Balanced,
+        ProblemKind::Landing,
+        ProblemKind::TiltRecovery {
+            lifted_wheel: 1,
+            impact_step: 5,
+        },
+    ];
+    for kind in kinds {
+        let mut p = MpcProblem::new(&model, &config, kind, state.gravity_m_s2).unwrap();
+        state.tilt = matches!(kind, ProblemKind::TiltRecovery { .. }).then_some(TiltState {
+            lifted_wheel: 1,
+            angle_rad: 0.05,
+            rate_rad_s: 0.4,
+        });
+        for _ in 0..3 {
+            p.update(&state, &reference).unwrap();
+            if kind == ProblemKind::Balanced {
+                assert!(p.plan_rate.iter().any(|&w| w != 0.0));
+            }
+            for (r, row) in p.rows.iter().enumerate() {
+                let expect = p.row_upper(*row, p.row_normal[r]);
+                let got = p.qp.upper[r];
+                assert!(
+                    (got - expect).abs() <= 1e-12 * expect.abs().max(1.0),
+                    "{kind:?} row {r} {row:?}: {got} vs {expect}"
+                );
+            }
+            state.yaw_rad += 0.2;
+            state.masses[0].velocity_m_s[1] += 0.05;
+        }
+    }
+}
+
+/// The tilt rows, evaluated at an arbitrary decision vector, are the
+/// decoded plan's tilt: `-psi_k - s_k` for `psi_k >= 0` (bound 0) and
+/// `psi_k* - s_term` at the impact sample (bound 0), for every impact sample.
+#[test]
+fn tilt_rows_are_the_decoded_tilt_at_their_samples() {
+    let model = RobotModel::pepper().unwrap();
+    let config = ControllerConfig::default();
+    let steps = config.horizon.steps;
+    let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
+    state.masses[0].velocity_m_s = [0.2, 0.1];
+    state.masses[1].acceleration_m_s2 = [0.5, -0.3];
+    for impact_step in [1, 3, 8, steps - 1, steps] {
+        let kind = ProblemKind::TiltRecovery {
+            lifted_wheel: 0,
+            impact_step,
+        };
+        let mut p = MpcProblem::new(&model, &config, kind, model.flat_gravity()).unwrap();
+        state.tilt = Some(TiltState {
+            lifted_wheel: 0,
+            angle_rad: 0.05,
+            rate_rad_s: 0.4,
+        });
+        p.update(&state, &Reference::default()).unwrap();
+        let n = p.qp().n();
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                if i < p.jerk_variables() {
+                    ((i * 7 % 11) as f64 - 5.0) * 0.3
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut plan = p.new_plan();
+        p.decode(&x, &state, &mut plan).unwrap();
+        let value = |r: usize| -> f64 {
+            (0..n)
+                .map(|i| p.qp().constraints[(r, i)] * x[i])
+                .sum::<f64>()
+                - p.qp().upper[r]
+        };
+        let mut checked = 0;
+        for (r, row) in p.rows.iter().enumerate() {
+            let expected = match *row {
+                Row::TiltNonNegative(k) => -plan.samples[k].tilt_angle_rad,
+                Row::TiltTerminal => plan.samples[impact_step - 1].tilt_angle_rad,
+                _ => continue,
+            };
+            let got = value(r);
+            assert!(
+                (got - expected).abs() <= 1e-9 * expected.abs().max(1.0),
+                "impact {impact_step}, {row:?}: row value {got}, decoded tilt {expected}"
+            );
+            checked += 1;
+        }
+        // psi >= 0 before the impact sample and at it, psi <= 0 at it; an
+        // impact at the first sample keeps only psi <= 0.
+        let expected_rows = if impact_step == 1 { 1 } else { impact_step + 1 };
+        assert_eq!(checked, expected_rows);
+    }
+}

@@ -1,0 +1,218 @@
+//! One cycle's update from the state and reference: the horizon frame, the
+//! yaw plan (rebuilding `C` when it moved), the free responses, then `g` and
+//! the bounds.
+
+use super::super::types::{FormulationError, MpcState, ProblemKind, Reference};
+use super::{MpcProblem, finite2, rotate};
+
+impl MpcProblem {
+    /// The yaw plan for this cycle into the candidate buffers.
+    pub(super) fn plan_yaw(&mut self, state: &MpcState, reference: &Reference) {
+        let limit = self.limits.yaw_rate_rad_s;
+        let target = match self.kind {
+            ProblemKind::Balanced => reference.yaw_rate_rad_s.clamp(-limit, limit),
+            ProblemKind::Landing => 0.0,
+            ProblemKind::TiltRecovery { .. } => {
+                // the tilt model is time-invariant only at constant yaw
+                self.candidate_rate.iter_mut().for_each(|v| *v = 0.0);
+                self.candidate_yaw.iter_mut().for_each(|v| *v = 0.0);
+                self.yaw_acceleration0_rad_s2 = 0.0;
+                return;
+            }
+        };
+        let step = self.limits.yaw_acceleration_rad_s2 * self.period_s;
+        let mut rate = state.yaw_rate_rad_s;
+        let mut yaw = 0.0;
+        for k in 0..self.steps {
+            let next = rate + (target - rate).clamp(-step, step);
+            if k == 0 {
+                self.yaw_acceleration0_rad_s2 = (next - rate) / self.period_s;
+            }
+            yaw += 0.5 * (rate + next) * self.period_s;
+            rate = next;
+            self.candidate_rate[k] = rate;
+            self.candidate_yaw[k] = yaw;
+        }
+    }
+
+    /// Update `g`, the bounds, `lower` and `upper` from `state` and
+    /// `reference` (ignored outside the balanced problem). Allocates nothing.
+    /// When the yaw plan changed (see [`constraints_changed`](Self::constraints_changed)),
+    /// `C` is rebuilt in place and the solver must be prepared again.
+    pub fn update(
+        &mut self,
+        state: &MpcState,
+        reference: &Reference,
+    ) -> Result<(), FormulationError> {
+        self.check_input(state, reference)?;
+        self.constraints_changed = false;
+        self.reference = *reference;
+        // horizon frame
+        let (s0, c0) = state.yaw_rad.sin_cos();
+        self.yaw0_rad = state.yaw_rad;
+        self.yaw_rate0_rad_s = state.yaw_rate_rad_s;
+        self.origin_m = state.masses[0].position_m;
+        for (j, m) in state.masses.iter().enumerate() {
+            let p = rotate(
+                c0,
+                -s0,
+                [
+                    m.position_m[0] - self.origin_m[0],
+                    m.position_m[1] - self.origin_m[1],
+                ],
+            );
+            let v = rotate(c0, -s0, m.velocity_m_s);
+            let a = rotate(c0, -s0, m.acceleration_m_s2);
+            for axis in 0..2 {
+                self.x0[2 * j + axis] = [p[axis], v[axis], a[axis]];
+            }
+        }
+        let g = rotate(c0, -s0, [state.gravity_m_s2[0], state.gravity_m_s2[1]]);
+        self.gravity_h = [g[0], g[1], state.gravity_m_s2[2]];
+        // yaw plan
+        self.plan_yaw(state, reference);
+        let moved = self
+            .candidate_yaw
+            .iter()
+            .zip(&self.plan_yaw)
+            .any(|(a, b)| (a - b).abs() > self.yaw_tolerance_rad);
+        if moved || !self.updated_once {
+            self.updated_once = true;
+            self.plan_yaw.copy_from_slice(&self.candidate_yaw);
+            for k in 0..self.steps {
+                let (s, c) = self.plan_yaw[k].sin_cos();
+                self.plan_sin[k] = s;
+                self.plan_cos[k] = c;
+            }
+            self.build_constraints();
+        }
+        // the yaw rates are not in C: use this cycle's plan for the wheel bounds
+        self.plan_rate.copy_from_slice(&self.candidate_rate);
+        self.free_responses()?;
+        if let Some(t) = state.tilt.filter(|_| self.tilt.is_some()) {
+            self.tilt_initial(t.angle_rad, t.rate_rad_s)?;
+        }
+        self.update_gradient();
+        self.update_bounds();
+        Ok(())
+    }
+
+    pub(super) fn check_input(
+        &self,
+        state: &MpcState,
+        reference: &Reference,
+    ) -> Result<(), FormulationError> {
+        if state.masses.len() != self.masses {
+            return Err(FormulationError::InvalidInput {
+                field: "state.masses",
+                detail: format!(
+                    "{} masses, the model has {}",
+                    state.masses.len(),
+                    self.masses
+                ),
+            });
+        }
+        for m in &state.masses {
+            finite2("state.masses[..].position_m", m.position_m)?;
+            finite2("state.masses[..].velocity_m_s", m.velocity_m_s)?;
+            finite2("state.masses[..].acceleration_m_s2", m.acceleration_m_s2)?;
+        }
+        finite2(
+            "state.yaw_rad/yaw_rate_rad_s",
+            [state.yaw_rad, state.yaw_rate_rad_s],
+        )?;
+        let g = state.gravity_m_s2;
+        if !(g.iter().all(|v| v.is_finite()) && g[2] < 0.0) {
+            return Err(FormulationError::InvalidInput {
+                field: "state.gravity_m_s2",
+                detail: format!("{g:?}: must be finite with gz < 0"),
+            });
+        }
+        finite2("reference.velocity_m_s", reference.velocity_m_s)?;
+        finite2("reference.yaw_rate_rad_s", [reference.yaw_rate_rad_s, 0.0])?;
+        if let Some(p) = reference.position_m {
+            finite2("reference.position_m", p)?;
+        }
+        if let ProblemKind::TiltRecovery { lifted_wheel, .. } = self.kind {
+            match state.tilt {
+                Some(t) if t.lifted_wheel == lifted_wheel => {
+                    finite2("state.tilt", [t.angle_rad, t.rate_rad_s])?;
+                }
+                other => {
+                    return Err(FormulationError::TiltStateMismatch {
+                        expected: lifted_wheel,
+                        got: other,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub(super) fn free_responses(&mut self) -> Result<(), FormulationError> {
+        // The free responses (zero jerk) by recurrence of the triple
+        // integrator over the sampling period, and the CoP's from them.
+        let n = self.steps;
+        let gz = -self.gravity_h[2];
+        for axis in 0..2 {
+            let offset = self.sum_mass_height * self.gravity_h[axis] / (self.total_mass_kg * gz);
+            self.cop_offset_m[axis] = offset;
+            self.cop_free[axis * n..(axis + 1) * n]
+                .iter_mut()
+                .for_each(|v| *v = offset);
+        }
+        for j in 0..self.masses {
+            let (weight_p, weight_a) = (self.cop_position[j], self.cop_acceleration[j]);
+            for axis in 0..2 {
+                let mut x = self.x0[2 * j + axis];
+                for k in 0..n {
+                    x = self.sample_step.step(x, 0.0);
+                    for (q, &v) in x.iter().enumerate() {
+                        self.free[((q * self.masses + j) * 2 + axis) * n + k] = v;
+                    }
+                    self.cop_free[axis * n + k] += weight_p * x[0] + weight_a * x[2];
+                }
+            }
+        }
+        // slope lean of the non-base masses: cancels the CoP offset
+        let upper_mass: f64 = self.mass_kg.iter().skip(1).sum();
+        self.lean_m = [0.0; 2];
+        if upper_mass > 0.0 {
+            let limits = [self.limits.body_offset_x_m, self.limits.body_offset_y_m];
+            for axis in 0..2 {
+                let offset =
+                    self.sum_mass_height * self.gravity_h[axis] / (self.total_mass_kg * gz);
+                self.lean_m[axis] =
+                    (-offset * self.total_mass_kg / upper_mass).clamp(-limits[axis], limits[axis]);
+            }
+        }
+        if let Some(tilt) = &mut self.tilt {
+            let normal = tilt.model.edge.normal;
+            for j in 0..self.masses {
+                for q in 0..3 {
+                    tilt.x0[3 * j + q] =
+                        normal[0] * self.x0[2 * j][q] + normal[1] * self.x0[2 * j + 1][q];
+                }
+            }
+            let g_n = normal[0] * self.gravity_h[0] + normal[1] * self.gravity_h[1];
+            tilt.constant = (self.sum_mass_height * g_n - gz * self.total_mass_kg * tilt.delta_m)
+                / tilt.model.inertia_kg_m2;
+        }
+        Ok(())
+    }
+
+    pub(super) fn tilt_initial(&mut self, angle: f64, rate: f64) -> Result<(), FormulationError> {
+        if let Some(tilt) = &mut self.tilt {
+            let s = 3 * self.masses;
+            tilt.x0[s] = angle;
+            tilt.x0[s + 1] = rate;
+            tilt.prediction
+                .angle
+                .apply_free(&tilt.x0, tilt.constant, &mut tilt.angle_free)?;
+            tilt.prediction
+                .rate
+                .apply_free(&tilt.x0, tilt.constant, &mut tilt.rate_free)?;
+        }
+        Ok(())
+    }
+}
