@@ -9,7 +9,7 @@
 //! free sign and they are never dropped.
 //!
 //! With the Cholesky factor `H = L L'` (faer, once in
-//! [`prepare`](QpSolver::prepare)) and `J = L^{-T}` (so `J' H J = I`), the
+//! [`prepare`](crate::QpSolver::prepare)) and `J = L^{-T}` (so `J' H J = I`), the
 //! solver keeps `J~ = J Q` and an upper triangular `R` with
 //! `J~' N_A = [R; 0]` for the normals `N_A` of the `q` working-set
 //! constraints. Then, with `J~ = [J1 J2]`,
