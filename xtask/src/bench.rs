@@ -8,7 +8,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use omnimpc_model::ControllerConfig;
+use omnimpc_controller::Config;
 use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, QpSolver};
 use serde::Serialize;
@@ -243,8 +243,8 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
         return Err(BenchError::Argument("--repeat must be at least 1".into()).into());
     }
     let config = match &args.config {
-        Some(path) => ControllerConfig::from_toml_file(path).map_err(BenchError::Model)?,
-        None => ControllerConfig::default(),
+        Some(path) => Config::from_toml_file(path).map_err(BenchError::Config)?,
+        None => Config::default(),
     };
     let stdout = std::io::stdout();
     let mut out = stdout.lock();

@@ -200,7 +200,7 @@ fn drive<D: SimulatedDriver>(
 ) -> Result<CourseSummary, RunError> {
     let dt = driver.cycle_period_ns() as f64 * 1e-9;
     let cycles = (run.course.duration_s / dt).round() as u64;
-    let limits = &run.config.limits;
+    let limits = &run.config.mpc.limits;
     let leg = controller.model().leg.clone();
     let mut limited = RateLimitedReference::default();
     let mut summary = CourseSummary {

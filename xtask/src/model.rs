@@ -1,7 +1,8 @@
 //! `cargo xtask model [--urdf PATH] [--config FILE] [--json]`: print the reduced
 //! model derived from the URDF.
 
-use omnimpc_model::{ControllerConfig, RobotModel, TiltModel};
+use omnimpc_controller::Config;
+use omnimpc_model::{RobotModel, TiltModel};
 use serde::Serialize;
 
 /// Arguments of `cargo xtask model`.
@@ -66,13 +67,13 @@ struct ModelOut {
 /// Run the task.
 pub fn run(args: &Args) -> Result<(), crate::TaskError> {
     let mut config = match &args.config {
-        Some(path) => ControllerConfig::from_toml_file(path)?,
-        None => ControllerConfig::default(),
+        Some(path) => Config::from_toml_file(path)?,
+        None => Config::default(),
     };
     if let Some(urdf) = &args.urdf {
         config.robot.urdf = Some(urdf.clone());
     }
-    let model = RobotModel::from_config(&config)?;
+    let model = RobotModel::new(&config.robot, &config.support)?;
     let out = describe(&model);
     if args.json {
         println!("{}", serde_json::to_string(&out)?);

@@ -229,18 +229,19 @@ pub fn run_push_observed(
         }
         if let Some(c) = controller.as_ref() {
             let d = c.diagnostics();
-            if !summary.modes.iter().any(|m| m == d.mode) {
-                summary.modes.push(d.mode.to_string());
+            let mode = d.mode_name();
+            if !summary.modes.iter().any(|m| m == mode) {
+                summary.modes.push(mode.to_string());
             }
             summary.mode_transitions = d.mode_transitions;
-            if summary.final_mode != d.mode {
-                summary.final_mode = d.mode.to_string();
+            if summary.final_mode != mode {
+                summary.final_mode = mode.to_string();
             }
-            if d.mode == "landing" && !landing_seen {
+            if mode == "landing" && !landing_seen {
                 landing_seen = true;
                 transitions_at_landing = d.mode_transitions;
             }
-            if d.mode == "tilting" {
+            if mode == "tilting" {
                 if summary.tilting_cycles == 0 {
                     summary.detection_delay_s = t - push_start;
                     summary.first_impact_step = d.impact_step;

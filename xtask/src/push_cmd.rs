@@ -92,7 +92,7 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
             return Err(format!("--wheel-speed-limit {limit}: must be > 0").into());
         }
         run.sim.wheel_speed_limit_rad_s = limit;
-        run.config.limits.wheel_speed_rad_s = limit;
+        run.config.mpc.limits.wheel_speed_rad_s = limit;
     }
     if args.trace {
         eprintln!(
@@ -118,8 +118,8 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
                     truth.tilt_rad.to_degrees(),
                     d.tilt_angle_rad.to_degrees(),
                     c.estimate().tilt.map_or(0.0, |t| t.rate_rad_s),
-                    d.tilt_lifted_wheel,
-                    d.mode,
+                    omnimpc_model::WheelId::index_or_minus_one(d.tilt_lifted_wheel),
+                    d.mode_name(),
                     d.impact_step,
                     d.recovery_feasible,
                     d.qp_count,

@@ -13,7 +13,8 @@
 
 use std::time::Instant;
 
-use omnimpc_model::{ControllerConfig, ModelError, RobotModel};
+use omnimpc_controller::{Config, ControllerError};
+use omnimpc_model::{ModelError, RobotModel};
 use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{
     ActiveSetSettings, ActiveSetSolver, DenseQp, FormulationError, QpError, QpSolver,
@@ -31,6 +32,9 @@ pub enum BenchError {
     /// The robot model could not be built from the configuration.
     #[error("robot model: {0}")]
     Model(#[from] ModelError),
+    /// The configuration could not be read.
+    #[error("configuration: {0}")]
+    Config(#[from] ControllerError),
     /// A solver setting was rejected.
     #[error("solver settings: {0}")]
     Settings(QpError),
@@ -162,7 +166,7 @@ impl QpSequence {
     /// `cargo xtask qp-export --solver active-set` does.
     pub fn generate(
         scenario: Scenario,
-        config: &ControllerConfig,
+        config: &Config,
         horizon: usize,
     ) -> Result<Self, BenchError> {
         if horizon == 0 {
@@ -170,9 +174,9 @@ impl QpSequence {
                 "the horizon must be at least 1".into(),
             ));
         }
-        let mut config = config.clone();
-        config.horizon.steps = horizon;
-        let model = RobotModel::from_config(&config)?;
+        let mut settings = config.mpc.clone();
+        settings.horizon.steps = horizon;
+        let model = RobotModel::new(&config.robot, &config.support)?;
         // fail here on invalid settings rather than fall back in the closure
         bench_active_set()?;
         let mut make_solver = || -> Box<dyn QpSolver> {
@@ -183,7 +187,7 @@ impl QpSequence {
         };
         let mut structures: Vec<DenseQp> = Vec::new();
         let mut cycles = Vec::new();
-        run_scenario(scenario, &model, &config, &mut make_solver, &mut |c| {
+        run_scenario(scenario, &model, &settings, &mut make_solver, &mut |c| {
             let qp = c.qp;
             let structure = match structures.last() {
                 Some(last) if same_matrices(last, qp) => structures.len() - 1,

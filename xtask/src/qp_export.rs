@@ -4,7 +4,8 @@
 
 use std::path::PathBuf;
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_controller::Config;
+use omnimpc_model::RobotModel;
 use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{ActiveSetSolver, ClarabelSolver, QpRecord, QpSolver};
 
@@ -33,10 +34,10 @@ pub struct Args {
 /// Run the export.
 pub fn run(args: &Args) -> Result<(), TaskError> {
     let config = match &args.config {
-        Some(path) => ControllerConfig::from_toml_file(path)?,
-        None => ControllerConfig::default(),
+        Some(path) => Config::from_toml_file(path)?,
+        None => Config::default(),
     };
-    let model = RobotModel::from_config(&config)?;
+    let model = RobotModel::new(&config.robot, &config.support)?;
     let scenarios: Vec<Scenario> = if args.scenario == "all" {
         Scenario::ALL.to_vec()
     } else {
@@ -73,7 +74,7 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
         let mut written = 0usize;
         let mut failure: Option<TaskError> = None;
         let mut sizes = (0usize, 0usize);
-        let cycles = run_scenario(scenario, &model, &config, &mut make_solver, &mut |c| {
+        let cycles = run_scenario(scenario, &model, &config.mpc, &mut make_solver, &mut |c| {
             if failure.is_some() || c.index % args.every != 0 {
                 return;
             }

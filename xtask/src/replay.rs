@@ -144,8 +144,8 @@ pub fn replay(
         replay.write_commands(&commands)?;
         let diagnostics = *controller.diagnostics();
         qp_times.push(diagnostics.qp_time_us);
-        if !modes.iter().any(|m| m == diagnostics.mode) {
-            modes.push(diagnostics.mode.to_string());
+        if !modes.iter().any(|m| m == diagnostics.mode_name()) {
+            modes.push(diagnostics.mode_name().to_string());
         }
         if let Some(recorded) = recorded_log.command_frames.get(index) {
             let pairs = commands

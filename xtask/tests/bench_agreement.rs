@@ -30,7 +30,7 @@
 //!
 //! The measured figures are printed with `--nocapture`.
 
-use omnimpc_model::ControllerConfig;
+use omnimpc_controller::Config;
 use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, DenseQp, QpSolver};
 use xtask::qp_bench::{QpSequence, bench_active_set, compare};
@@ -83,7 +83,7 @@ fn kkt(qp: &DenseQp, x: &[f64], y: &[f64]) -> (f64, f64, f64) {
 
 #[test]
 fn backends_agree_on_every_export_scenario_at_n16() {
-    let config = ControllerConfig::default();
+    let config = Config::default();
     let mut modes = std::collections::BTreeSet::new();
     for scenario in Scenario::ALL {
         let name = scenario.name();

@@ -89,7 +89,7 @@ fn infeasible_two_metres_per_second_is_followed_at_the_limits() {
     assert_eq!(s.wheels_lifted, 0, "{:?}", s.wheels_lifted_names);
     assert!(s.min_cop_margin_m > 0.0);
     // Saturated at the wheel speed limit (6.28319 rad/s = 0.50 m/s forward).
-    let wheel_limited = config.limits.wheel_speed_rad_s * 0.07 / (12.5667 * 0.07);
+    let wheel_limited = config.mpc.limits.wheel_speed_rad_s * 0.07 / (12.5667 * 0.07);
     assert!(
         s.max_forward_speed_m_s > 0.95 * wheel_limited,
         "{}",
@@ -101,7 +101,7 @@ fn infeasible_two_metres_per_second_is_followed_at_the_limits() {
         s.max_forward_speed_m_s
     );
     // And it got there at about the limited acceleration, not faster.
-    assert!(s.max_forward_acceleration_m_s2 < 2.0 * config.limits.base_acceleration_m_s2);
+    assert!(s.max_forward_acceleration_m_s2 < 2.0 * config.mpc.limits.base_acceleration_m_s2);
     assert_eq!(s.fault_cycles, 0);
 }
 

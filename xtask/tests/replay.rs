@@ -39,7 +39,7 @@ fn replaying_a_recorded_run_reproduces_its_commands_bit_for_bit() {
     assert!(same.realtime_factor > 0.0 && same.realtime_factor.is_finite());
     // The comparison can fail: another configuration gives other commands.
     let mut other = Config::default();
-    other.weights.cop_centering *= 10.0;
+    other.mpc.weights.cop_centering *= 10.0;
     let different = replay(&log, Some(other), None).expect("replay with another config");
     assert!(!different.bit_identical);
     assert!(different.max_command_diff.is_some_and(|d| d > 1e-6));

@@ -120,19 +120,20 @@ pub enum CapiError {
     },
     /// The configuration could not be used.
     #[error("invalid configuration: {0}")]
-    Config(ControllerError),
+    Config(#[source] ControllerError),
     /// The URDF could not be used.
     #[error("invalid URDF: {0}")]
-    Urdf(ControllerError),
+    Urdf(#[source] ControllerError),
     /// The controller refused an argument for another reason.
     #[error("controller: {0}")]
-    Controller(ControllerError),
+    Controller(#[source] ControllerError),
     /// Sensor values outside the hw-interface's default limits.
     #[error(
         "sensor frame rejected: {first}; rejected groups ({groups}) were held at the observer's prediction, the commands are finite"
     )]
     SensorRejected {
         /// The first offending value, with its field and device.
+        #[source]
         first: FrameError,
         /// Every rejected group.
         groups: SensorGroups,

@@ -1,8 +1,10 @@
 //! The `#[repr(C)]` types of the ABI and their conversions from and to the
 //! controller's frames and diagnostics.
 
-use omnimpc_controller::{CycleFault, Diagnostics};
+use omnimpc_controller::{CycleFault, Diagnostics, FallbackState};
 use omnimpc_hw_interface::{CommandFrame, SensorFrame};
+use omnimpc_model::WheelId;
+use omnimpc_supervisor::Mode;
 
 /// Version of this ABI; bumped whenever a type or function signature changes.
 pub const OMNIMPC_ABI_VERSION: u32 = 1;
@@ -118,16 +120,15 @@ pub enum OmnimpcMode {
     Other = 99,
 }
 
-impl OmnimpcMode {
-    /// The mode of the controller's diagnostics name.
-    pub fn from_name(name: &str) -> Self {
-        match name {
-            "" => Self::None,
-            "balanced" => Self::Balanced,
-            "tilt_recovery" | "tilting" => Self::TiltRecovery,
-            "landing" => Self::Landing,
-            "safe_stop" | "safe-stop" => Self::SafeStop,
-            _ => Self::Other,
+impl From<Option<Mode>> for OmnimpcMode {
+    /// The mode of the controller's diagnostics (`None` before the first cycle).
+    fn from(mode: Option<Mode>) -> Self {
+        match mode {
+            None => Self::None,
+            Some(Mode::Balanced) => Self::Balanced,
+            Some(Mode::Tilting { .. }) => Self::TiltRecovery,
+            Some(Mode::Landing) => Self::Landing,
+            Some(Mode::SafeStop) => Self::SafeStop,
         }
     }
 }
@@ -174,16 +175,14 @@ pub enum OmnimpcFallback {
     Other = 99,
 }
 
-impl OmnimpcFallback {
-    /// The fallback state of the controller's diagnostics name.
-    pub fn from_name(name: &str) -> Self {
-        match name {
-            // Before the first cycle the diagnostics name is empty; the
-            // controller starts nominal.
-            "" | "nominal" => Self::Nominal,
-            "holding" => Self::Holding,
-            "stopping" => Self::Stopping,
-            _ => Self::Other,
+impl From<Option<FallbackState>> for OmnimpcFallback {
+    /// The fallback state of the controller's diagnostics; before the first
+    /// cycle (`None`) the controller is nominal.
+    fn from(fallback: Option<FallbackState>) -> Self {
+        match fallback {
+            None | Some(FallbackState::Nominal) => Self::Nominal,
+            Some(FallbackState::Holding(_)) => Self::Holding,
+            Some(FallbackState::Stopping) => Self::Stopping,
         }
     }
 }
@@ -325,10 +324,10 @@ impl From<&Diagnostics> for OmnimpcDiagnostics {
             wheel_scale: d.wheel_scale,
             qp_iterations: d.qp_iterations,
             fallback_cycles: d.fallback_cycles,
-            mode: OmnimpcMode::from_name(d.mode),
+            mode: d.mode.into(),
             fault: d.fault.into(),
-            fallback: OmnimpcFallback::from_name(d.fallback),
-            tilt_lifted_wheel: d.tilt_lifted_wheel,
+            fallback: d.fallback.into(),
+            tilt_lifted_wheel: WheelId::index_or_minus_one(d.tilt_lifted_wheel),
             sensor_rejected: d.sensor_rejected,
             leg_ik_failed: d.leg_ik_failed,
         }
@@ -339,7 +338,6 @@ impl From<&Diagnostics> for OmnimpcDiagnostics {
 mod tests {
     use super::*;
     use omnimpc_hw_interface::{LEG_JOINT_NAMES, WHEEL_NAMES};
-    use omnimpc_qp_formulation::ProblemKind;
 
     #[test]
     fn status_codes_are_distinct_and_named() {
@@ -353,45 +351,34 @@ mod tests {
     }
 
     #[test]
-    fn every_problem_kind_name_is_a_known_mode() {
-        let kinds = [
-            ProblemKind::Balanced,
-            ProblemKind::TiltRecovery {
-                lifted_wheel: 1,
-                impact_step: 3,
-            },
-            ProblemKind::Landing,
+    fn every_mode_maps_to_its_abi_value() {
+        let modes = [
+            None,
+            Some(Mode::Balanced),
+            Some(Mode::Tilting { lifted_wheel: 1 }),
+            Some(Mode::Landing),
+            Some(Mode::SafeStop),
         ];
-        let modes: Vec<OmnimpcMode> = kinds
-            .iter()
-            .map(|k| OmnimpcMode::from_name(k.name()))
+        let abi: Vec<i32> = modes
+            .into_iter()
+            .map(|m| OmnimpcMode::from(m) as i32)
             .collect();
-        assert_eq!(
-            modes,
-            [
-                OmnimpcMode::Balanced,
-                OmnimpcMode::TiltRecovery,
-                OmnimpcMode::Landing
-            ]
-        );
-        assert_eq!(OmnimpcMode::from_name("something new"), OmnimpcMode::Other);
+        assert_eq!(abi, [0, 1, 2, 3, 4]);
     }
 
     #[test]
-    fn fallback_names_map() {
-        assert_eq!(
-            OmnimpcFallback::from_name("nominal"),
-            OmnimpcFallback::Nominal
-        );
-        assert_eq!(
-            OmnimpcFallback::from_name("holding"),
-            OmnimpcFallback::Holding
-        );
-        assert_eq!(
-            OmnimpcFallback::from_name("stopping"),
-            OmnimpcFallback::Stopping
-        );
-        assert_eq!(OmnimpcFallback::from_name("flying"), OmnimpcFallback::Other);
+    fn every_fallback_state_maps_to_its_abi_value() {
+        let states = [
+            None,
+            Some(FallbackState::Nominal),
+            Some(FallbackState::Holding(3)),
+            Some(FallbackState::Stopping),
+        ];
+        let abi: Vec<i32> = states
+            .into_iter()
+            .map(|f| OmnimpcFallback::from(f) as i32)
+            .collect();
+        assert_eq!(abi, [0, 0, 1, 2]);
     }
 
     #[test]
@@ -439,14 +426,14 @@ mod tests {
     fn diagnostics_convert_field_by_field() {
         let d = Diagnostics {
             timestamp_ns: 11,
-            mode: "balanced",
+            mode: Some(Mode::Balanced),
             fault: CycleFault::SolverFailed,
-            fallback: "holding",
+            fallback: Some(FallbackState::Holding(3)),
             fallback_cycles: 3,
             sensor_rejected: true,
             cop_m: [0.01, -0.02],
             tilt_angle_rad: 0.05,
-            tilt_lifted_wheel: 2,
+            tilt_lifted_wheel: Some(WheelId::Back),
             slope_rad: 0.1,
             qp_iterations: 12,
             qp_time_us: 85.5,

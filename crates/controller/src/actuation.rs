@@ -1,7 +1,11 @@
 //! From the plan's first sample to actuator targets: base twist -> wheel speeds,
 //! body offset `c - b` -> leg joint targets (MATH.md section 12).
 
+use omnimpc_hw_interface::{CommandFrame, SensorFrame};
 use omnimpc_model::{BaseTwist, LegAngles, ModelError, RobotModel};
+use omnimpc_observer::AppliedCommand;
+
+use crate::safety::MotionSample;
 
 /// What the actuation stage had to do to the requested motion.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -114,6 +118,97 @@ impl Actuation {
             };
             self.last_leg_targets_rad[k] = v.clamp(lower[k], upper[k]);
         }
+    }
+}
+
+/// Stage 5 of the cycle: the motion to wheel and joint targets, and the
+/// command the observer is told was applied.
+pub(crate) struct Actuator {
+    actuation: Actuation,
+    applied: AppliedCommand,
+    started: bool,
+}
+
+/// What the actuation stage commanded this cycle.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Actuated {
+    /// The targets sent.
+    pub command: CommandFrame,
+    /// The base twist commanded.
+    pub twist: BaseTwist,
+    /// How the wheel limit and the leg IK changed the motion.
+    pub report: ActuationReport,
+}
+
+impl Actuator {
+    /// For `model`, with the wheel speed limit `wheel_speed_limit_rad_s` (rad/s).
+    pub fn new(model: RobotModel, wheel_speed_limit_rad_s: f64) -> Self {
+        Self {
+            actuation: Actuation::new(model, wheel_speed_limit_rad_s),
+            applied: AppliedCommand::default(),
+            started: false,
+        }
+    }
+
+    /// The robot model used.
+    pub fn model(&self) -> &RobotModel {
+        self.actuation.model()
+    }
+
+    /// The command applied since the last frame (the observer's input).
+    pub fn applied(&self) -> &AppliedCommand {
+        &self.applied
+    }
+
+    /// On the first frame (after a reset): the leg IK starts from the measured joints.
+    pub fn begin(&mut self, sensors: &SensorFrame) {
+        if !self.started {
+            self.actuation.reset_leg(sensors.leg_joint_positions_rad);
+            self.started = true;
+        }
+    }
+
+    /// Command `motion`; `jerks` are the fresh plan's first jerks (base,
+    /// upper body), `None` in the fallback (the observer is then told zero jerk).
+    pub fn actuate(
+        &mut self,
+        timestamp_ns: u64,
+        motion: &MotionSample,
+        jerks: Option<[[f64; 2]; 2]>,
+    ) -> Actuated {
+        let twist = self.actuation.base_twist(
+            motion.base_velocity_m_s,
+            motion.yaw_rad,
+            motion.yaw_rate_rad_s,
+        );
+        let (wheels, wheel_scale) = self.actuation.wheel_speeds(&twist);
+        let (legs, ik_error) = self
+            .actuation
+            .leg_targets(motion.body_offset_m, motion.yaw_rad);
+        let [base_jerk, upper_body_jerk] = jerks.unwrap_or([[0.0; 2]; 2]);
+        self.applied = AppliedCommand {
+            base_jerk_m_s3: base_jerk,
+            upper_body_jerk_m_s3: upper_body_jerk,
+            base_twist: twist,
+        };
+        Actuated {
+            command: CommandFrame {
+                timestamp_ns,
+                wheel_speed_targets_rad_s: wheels,
+                leg_joint_targets_rad: legs,
+            },
+            twist,
+            report: ActuationReport {
+                wheel_scale,
+                leg_ik_failed: ik_error.is_some(),
+            },
+        }
+    }
+
+    /// Forget the applied command; the next frame restarts the leg IK.
+    pub fn reset(&mut self) {
+        self.applied = AppliedCommand::default();
+        self.started = false;
     }
 }
 

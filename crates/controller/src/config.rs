@@ -1,16 +1,18 @@
 //! The whole configuration of the closed loop, read from one TOML file.
 //!
-//! It holds the model's sections (`[robot]`, `[horizon]`, `[limits]`,
-//! `[weights]`, `[support]`, see `omnimpc_model::ControllerConfig`) and those
-//! of the crates above it (`[observer]`, `[solver]`, `[safety]`).
-//! `data/pepper.toml` writes every default out.
+//! Each crate owns the settings it uses: the model's `[robot]` and
+//! `[support]`, the MPC's `[horizon]`, `[limits]` and `[weights]`
+//! (`omnimpc_qp_formulation::MpcSettings`), the observer's, the supervisor's,
+//! and this crate's `[solver]` and `[safety]`. [`Config`] composes them; the
+//! file keeps one table per section, in the order of `data/pepper.toml`, which
+//! writes every default out. Unknown keys are errors.
 
-use omnimpc_model::{
-    ControllerConfig, HorizonSettings, LimitSettings, RobotSettings, SupportSettings,
+use omnimpc_model::{RobotSettings, SupportSettings};
+use omnimpc_observer::ObserverSettings;
+use omnimpc_qp_formulation::{
+    ActiveSetSettings, ClarabelSettings, HorizonSettings, LimitSettings, MpcSettings,
     WeightSettings,
 };
-use omnimpc_observer::ObserverSettings;
-use omnimpc_qp_formulation::{ActiveSetSettings, ClarabelSettings};
 use omnimpc_supervisor::SupervisorSettings;
 use serde::{Deserialize, Serialize};
 
@@ -26,6 +28,17 @@ pub enum SolverBackend {
     ActiveSet,
     /// clarabel's interior-point method (the reference; milliseconds per solve).
     Clarabel,
+}
+
+impl SolverBackend {
+    /// Short name (`"active-set"`, `"clarabel"`): the TOML value, and the
+    /// solver's `QpSolver::name`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::ActiveSet => "active-set",
+            Self::Clarabel => "clarabel",
+        }
+    }
 }
 
 /// `[solver]`.
@@ -60,19 +73,19 @@ impl Default for SolverSettings {
 }
 
 /// The whole configuration.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+///
+/// In TOML the MPC's settings are the three top-level tables `[horizon]`,
+/// `[limits]` and `[weights]` (not a `[mpc]` table), so that every existing
+/// file parses unchanged; unknown keys and tables are rejected.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(from = "ConfigFile")]
 pub struct Config {
     /// `[robot]`: URDF and its reduction.
     pub robot: RobotSettings,
-    /// `[horizon]`: MPC time grid.
-    pub horizon: HorizonSettings,
-    /// `[limits]`: motion limits.
-    pub limits: LimitSettings,
-    /// `[weights]`: objective weights.
-    pub weights: WeightSettings,
     /// `[support]`: support polygon margins.
     pub support: SupportSettings,
+    /// `[horizon]`, `[limits]`, `[weights]`: the MPC problems' settings.
+    pub mpc: MpcSettings,
     /// `[observer]`: state estimation.
     pub observer: ObserverSettings,
     /// `[solver]`: QP backend.
@@ -83,47 +96,96 @@ pub struct Config {
     pub supervisor: SupervisorSettings,
 }
 
-impl Config {
-    /// The model's part of the configuration.
-    pub fn model_config(&self) -> ControllerConfig {
-        ControllerConfig {
-            robot: self.robot.clone(),
-            horizon: self.horizon.clone(),
-            limits: self.limits.clone(),
-            weights: self.weights.clone(),
-            support: self.support.clone(),
+/// The file's layout: one table per section (`serde`'s `flatten` does not
+/// combine with `deny_unknown_fields`, so the MPC's three tables are spelled
+/// out here and gathered into [`MpcSettings`]).
+#[derive(Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct ConfigFile {
+    robot: RobotSettings,
+    horizon: HorizonSettings,
+    limits: LimitSettings,
+    weights: WeightSettings,
+    support: SupportSettings,
+    observer: ObserverSettings,
+    solver: SolverSettings,
+    safety: SafetySettings,
+    supervisor: SupervisorSettings,
+}
+
+/// [`ConfigFile`] borrowed from a [`Config`], for writing it out.
+#[derive(Serialize)]
+struct ConfigFileRef<'a> {
+    robot: &'a RobotSettings,
+    horizon: &'a HorizonSettings,
+    limits: &'a LimitSettings,
+    weights: &'a WeightSettings,
+    support: &'a SupportSettings,
+    observer: &'a ObserverSettings,
+    solver: &'a SolverSettings,
+    safety: &'a SafetySettings,
+    supervisor: &'a SupervisorSettings,
+}
+
+impl From<ConfigFile> for Config {
+    fn from(file: ConfigFile) -> Self {
+        Self {
+            robot: file.robot,
+            support: file.support,
+            mpc: MpcSettings {
+                horizon: file.horizon,
+                limits: file.limits,
+                weights: file.weights,
+            },
+            observer: file.observer,
+            solver: file.solver,
+            safety: file.safety,
+            supervisor: file.supervisor,
         }
     }
+}
 
+impl Serialize for Config {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        ConfigFileRef {
+            robot: &self.robot,
+            horizon: &self.mpc.horizon,
+            limits: &self.mpc.limits,
+            weights: &self.mpc.weights,
+            support: &self.support,
+            observer: &self.observer,
+            solver: &self.solver,
+            safety: &self.safety,
+            supervisor: &self.supervisor,
+        }
+        .serialize(serializer)
+    }
+}
+
+impl Config {
     /// Check every section.
     pub fn validate(&self) -> Result<(), ControllerError> {
-        self.model_config().validate()?;
-        self.observer
+        self.robot.validate()?;
+        self.mpc
             .validate()
-            .map_err(|e| ControllerError::Config {
-                key: "observer".into(),
-                problem: e.to_string(),
-            })?;
+            .map_err(ControllerError::InvalidSettings)?;
+        self.support.validate()?;
+        self.observer.validate()?;
         self.solver
             .active_set
             .validate()
-            .map_err(|e| ControllerError::Config {
-                key: "solver.active_set".into(),
-                problem: e.to_string(),
+            .map_err(|source| ControllerError::Solver {
+                key: "solver.active_set",
+                source,
             })?;
         self.solver
             .clarabel
             .validate()
-            .map_err(|e| ControllerError::Config {
-                key: "solver.clarabel".into(),
-                problem: e.to_string(),
+            .map_err(|source| ControllerError::Solver {
+                key: "solver.clarabel",
+                source,
             })?;
-        self.supervisor
-            .validate()
-            .map_err(|e| ControllerError::Config {
-                key: "supervisor".into(),
-                problem: e.to_string(),
-            })?;
+        self.supervisor.validate()?;
         self.safety.validate()
     }
 
@@ -140,9 +202,9 @@ impl Config {
     /// Read, parse and validate a TOML file.
     pub fn from_toml_file(path: impl AsRef<std::path::Path>) -> Result<Self, ControllerError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ControllerError::ConfigParse {
-            source_name: path.display().to_string(),
-            reason: e.to_string(),
+        let text = std::fs::read_to_string(path).map_err(|source| ControllerError::Io {
+            path: path.display().to_string(),
+            source,
         })?;
         Self::from_toml_str(&text, &path.display().to_string())
     }

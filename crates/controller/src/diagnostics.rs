@@ -1,6 +1,11 @@
 //! What the controller reports about each cycle (recorded to MCAP as `/diagnostics`).
 
-use serde::{Deserialize, Serialize};
+use omnimpc_model::WheelId;
+use omnimpc_supervisor::{Mode, RecoveryStrategy};
+use serde::{Deserialize, Serialize, Serializer};
+
+use crate::config::SolverBackend;
+use crate::safety::FallbackState;
 
 /// Why the cycle did not use a fresh plan, if it did not.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -24,13 +29,19 @@ pub enum CycleFault {
 pub struct Diagnostics {
     /// Sensor frame timestamp, ns.
     pub timestamp_ns: u64,
-    /// Mode the plan was computed in: `"balanced"`, `"tilting"`, `"landing"`
-    /// or `"safe_stop"` (the supervisor's `Mode::name`).
-    pub mode: &'static str,
-    /// Recovery strategy in use (`[supervisor] strategy`).
-    pub strategy: &'static str,
-    /// While tilting: the lifted wheel the mode was entered for (-1 otherwise).
-    pub mode_lifted_wheel: i32,
+    /// Mode the plan was computed in; written as its name (`"balanced"`,
+    /// `"tilting"`, `"landing"` or `"safe_stop"`, the supervisor's
+    /// `Mode::name`), `""` before the first cycle (`None`).
+    #[serde(serialize_with = "name_or_empty")]
+    pub mode: Option<Mode>,
+    /// Recovery strategy in use (`[supervisor] strategy`), written as its
+    /// name; `""` before the first cycle.
+    #[serde(serialize_with = "name_or_empty")]
+    pub strategy: Option<RecoveryStrategy>,
+    /// While tilting: the lifted wheel the mode was entered for (written as
+    /// its driver index, -1 for none).
+    #[serde(serialize_with = "wheel_or_minus_one")]
+    pub mode_lifted_wheel: Option<WheelId>,
     /// While tilting: the planned impact sample `k*` (1..=N; 0 otherwise).
     pub impact_step: u32,
     /// While tilting: predicted time to the impact, s (0 otherwise).
@@ -45,8 +56,10 @@ pub struct Diagnostics {
     pub mode_transitions: u64,
     /// What went wrong this cycle.
     pub fault: CycleFault,
-    /// Where the safe fallback is: `"nominal"`, `"holding"` or `"stopping"`.
-    pub fallback: &'static str,
+    /// Where the safe fallback is, written as `"nominal"`, `"holding"` or
+    /// `"stopping"` ([`FallbackState::name`]); `""` before the first cycle.
+    #[serde(serialize_with = "name_or_empty")]
+    pub fallback: Option<FallbackState>,
     /// Cycles since the last fresh plan (0 when nominal).
     pub fallback_cycles: u32,
     /// Whether any sensor group was rejected by the observer this cycle.
@@ -65,16 +78,20 @@ pub struct Diagnostics {
     pub slope_heading_rad: f64,
     /// Estimated tilt angle about an edge (0 on three wheels), rad.
     pub tilt_angle_rad: f64,
-    /// Lifted wheel of the estimated tilt (-1 on three wheels).
-    pub tilt_lifted_wheel: i32,
+    /// Lifted wheel of the estimated tilt (written as its driver index, -1
+    /// on three wheels).
+    #[serde(serialize_with = "wheel_or_minus_one")]
+    pub tilt_lifted_wheel: Option<WheelId>,
     /// CoP of the model at the current state (world), m.
     pub cop_m: [f64; 2],
     /// Smallest distance of the planned CoP from the (unshrunk) triangle's edges over the horizon, m.
     pub min_planned_cop_margin_m: f64,
     /// Largest slack of the softened constraints, SI units of the constraint.
     pub max_slack: f64,
-    /// QP solver used (`"active-set"` or `"clarabel"`).
-    pub solver: &'static str,
+    /// QP solver used, written as `"active-set"` or `"clarabel"`
+    /// ([`SolverBackend::name`]); `""` before the first cycle.
+    #[serde(serialize_with = "name_or_empty")]
+    pub solver: Option<SolverBackend>,
     /// Solver iterations.
     pub qp_iterations: u32,
     /// Time of this cycle's QP solves, µs (measured by the injected clock; 0 without one).
@@ -85,6 +102,50 @@ pub struct Diagnostics {
     pub wheel_scale: f64,
     /// The leg IK failed and the previous joint targets were held.
     pub leg_ik_failed: bool,
+}
+
+impl Diagnostics {
+    /// The mode's name as written to the JSON (`""` before the first cycle).
+    pub fn mode_name(&self) -> &'static str {
+        self.mode.map_or("", |m| m.name())
+    }
+}
+
+/// What the diagnostics write for an enum: its short name.
+trait Named {
+    fn name(&self) -> &'static str;
+}
+
+impl Named for Mode {
+    fn name(&self) -> &'static str {
+        Mode::name(self)
+    }
+}
+
+impl Named for RecoveryStrategy {
+    fn name(&self) -> &'static str {
+        RecoveryStrategy::name(self)
+    }
+}
+
+impl Named for FallbackState {
+    fn name(&self) -> &'static str {
+        FallbackState::name(self)
+    }
+}
+
+impl Named for SolverBackend {
+    fn name(&self) -> &'static str {
+        SolverBackend::name(self)
+    }
+}
+
+fn name_or_empty<T: Named, S: Serializer>(value: &Option<T>, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(value.as_ref().map_or("", |v| v.name()))
+}
+
+fn wheel_or_minus_one<S: Serializer>(wheel: &Option<WheelId>, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_i32(WheelId::index_or_minus_one(*wheel))
 }
 
 /// The JSON schema of [`Diagnostics`] for the MCAP `/diagnostics` channel
@@ -136,4 +197,108 @@ pub fn diagnostics_json_schema() -> String {
         "{{\"title\":\"{DIAGNOSTICS_SCHEMA_NAME}\",\"type\":\"object\",\"properties\":{{{}}}}}",
         body.join(",")
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::Value;
+
+    fn sample() -> Diagnostics {
+        Diagnostics {
+            timestamp_ns: 7,
+            mode: Some(Mode::Tilting { lifted_wheel: 2 }),
+            strategy: Some(RecoveryStrategy::UnifiedSearch),
+            mode_lifted_wheel: Some(WheelId::Back),
+            impact_step: 4,
+            qp_count: 16,
+            fault: CycleFault::SolverFailed,
+            fallback: Some(FallbackState::Holding(3)),
+            fallback_cycles: 3,
+            tilt_lifted_wheel: None,
+            solver: Some(SolverBackend::ActiveSet),
+            wheel_scale: 1.0,
+            ..Diagnostics::default()
+        }
+    }
+
+    /// The keys of `json` (one flat object) in the order they are written.
+    fn keys_in_order(json: &str) -> Vec<String> {
+        let object: serde_json::Map<String, Value> = serde_json::from_str(json).expect("object");
+        let mut keys: Vec<(usize, String)> = object
+            .keys()
+            .map(|k| (json.find(&format!("\"{k}\":")).expect("key"), k.clone()))
+            .collect();
+        keys.sort();
+        keys.into_iter().map(|(_, k)| k).collect()
+    }
+
+    #[test]
+    fn enums_are_written_as_the_names_and_indices_of_the_v2_schema() {
+        let v = serde_json::to_value(sample()).expect("json");
+        assert_eq!(v["mode"], "tilting");
+        assert_eq!(v["strategy"], "unified_search");
+        assert_eq!(v["mode_lifted_wheel"], 2);
+        assert_eq!(v["fault"], "solver_failed");
+        assert_eq!(v["fallback"], "holding");
+        assert_eq!(v["tilt_lifted_wheel"], -1);
+        assert_eq!(v["solver"], "active-set");
+        let names = |d: &Diagnostics| {
+            let v = serde_json::to_value(d).expect("json");
+            [
+                v["mode"].clone(),
+                v["fallback"].clone(),
+                v["solver"].clone(),
+            ]
+        };
+        // Before the first cycle: empty names.
+        assert_eq!(names(&Diagnostics::default()), ["", "", ""]);
+        let d = Diagnostics {
+            mode: Some(Mode::SafeStop),
+            fallback: Some(FallbackState::Stopping),
+            solver: Some(SolverBackend::Clarabel),
+            ..Diagnostics::default()
+        };
+        assert_eq!(names(&d), ["safe_stop", "stopping", "clarabel"]);
+    }
+
+    #[test]
+    fn the_schema_lists_exactly_the_written_keys_in_order_with_their_types() {
+        let json = serde_json::to_string(&sample()).expect("json");
+        let written = keys_in_order(&json);
+        let schema_text = diagnostics_json_schema();
+        let schema: Value = serde_json::from_str(&schema_text).expect("schema is JSON");
+        assert_eq!(schema["title"], DIAGNOSTICS_SCHEMA_NAME);
+        let properties_at = schema_text.find("\"properties\":").expect("properties");
+        let properties = &schema_text[properties_at + "\"properties\":".len()..];
+        let documented = keys_in_order(&properties[..properties.len() - 1]);
+        assert_eq!(written, documented);
+        let values: Value = serde_json::from_str(&json).expect("json");
+        for key in &written {
+            let value = &values[key.as_str()];
+            let kind = &schema["properties"][key.as_str()];
+            let ok = match kind["type"].as_str() {
+                Some("integer") => value.is_i64() || value.is_u64(),
+                Some("number") => value.is_number(),
+                Some("string") => value.is_string(),
+                Some("boolean") => value.is_boolean(),
+                Some("array") => value
+                    .as_array()
+                    .is_some_and(|a| Some(a.len() as u64) == kind["minItems"].as_u64()),
+                _ => false,
+            };
+            assert!(ok, "{key}: {value} does not match the schema's {kind}");
+        }
+    }
+
+    #[test]
+    fn solver_names_are_the_solvers_own() {
+        use omnimpc_qp_formulation::{ActiveSetSolver, ClarabelSolver, QpSolver};
+        assert_eq!(
+            SolverBackend::ActiveSet.name(),
+            ActiveSetSolver::default().name()
+        );
+        let clarabel = ClarabelSolver::new(Default::default()).expect("clarabel");
+        assert_eq!(SolverBackend::Clarabel.name(), clarabel.name());
+    }
 }

@@ -10,8 +10,11 @@ mod actuation;
 mod config;
 mod controller;
 mod course;
+mod cycle;
 mod diagnostics;
 mod error;
+mod estimation;
+mod planner;
 mod runtime;
 mod safety;
 

@@ -2,8 +2,10 @@
 //! Safe-stop; issue: "hold the last good plan for a few cycles, then decelerate
 //! the base within its limits to a stop, body upright").
 
+use omnimpc_qp_formulation::{MassState, Plan};
 use serde::{Deserialize, Serialize};
 
+use crate::diagnostics::CycleFault;
 use crate::error::ControllerError;
 
 /// One instant of commanded motion: what the actuation stage needs.
@@ -20,6 +22,20 @@ pub struct MotionSample {
 }
 
 impl MotionSample {
+    /// The motion of the masses `masses` (base first, upper body second) at
+    /// yaw `yaw_rad` and yaw rate `yaw_rate_rad_s`.
+    pub fn at(masses: &[MassState], yaw_rad: f64, yaw_rate_rad_s: f64) -> Self {
+        Self {
+            base_velocity_m_s: masses[0].velocity_m_s,
+            body_offset_m: [
+                masses[1].position_m[0] - masses[0].position_m[0],
+                masses[1].position_m[1] - masses[0].position_m[1],
+            ],
+            yaw_rad,
+            yaw_rate_rad_s,
+        }
+    }
+
     /// Whether every field is finite.
     pub fn is_finite(&self) -> bool {
         self.base_velocity_m_s
@@ -88,6 +104,142 @@ pub enum FallbackState {
     Holding(u32),
     /// Decelerating to a stop with the body returning upright.
     Stopping,
+}
+
+impl FallbackState {
+    /// Short name (`"nominal"`, `"holding"`, `"stopping"`), as in the diagnostics.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Nominal => "nominal",
+            Self::Holding(_) => "holding",
+            Self::Stopping => "stopping",
+        }
+    }
+}
+
+/// Stage 4 of the cycle: the motion to command, the fresh plan's or the
+/// fallback's.
+pub(crate) struct Safety {
+    settings: SafetySettings,
+    control_period_s: f64,
+    state: FallbackState,
+    last_sample: MotionSample,
+}
+
+impl Safety {
+    /// Nominal, with the fallback of `settings` at the control period `control_period_s`.
+    pub fn new(settings: SafetySettings, control_period_s: f64) -> Self {
+        Self {
+            settings,
+            control_period_s,
+            state: FallbackState::Nominal,
+            last_sample: MotionSample::default(),
+        }
+    }
+
+    /// Where the fallback is (after the last cycle).
+    pub fn state(&self) -> FallbackState {
+        self.state
+    }
+
+    /// Cycles since the last fresh plan: 0 when nominal, `hold_cycles + 1` when stopping.
+    pub fn cycles(&self) -> u32 {
+        match self.state {
+            FallbackState::Nominal => 0,
+            FallbackState::Holding(n) => n,
+            FallbackState::Stopping => self.settings.hold_cycles + 1,
+        }
+    }
+
+    /// Back to nominal.
+    pub fn reset(&mut self) {
+        self.state = FallbackState::Nominal;
+    }
+
+    /// The motion of this cycle: the planner's when it produced one,
+    /// otherwise the fallback's (`good_plan` the last good plan, if any);
+    /// never a non-finite one. Returns the fault of the cycle.
+    pub fn motion(
+        &mut self,
+        planned: Result<MotionSample, CycleFault>,
+        good_plan: Option<&Plan>,
+    ) -> (MotionSample, CycleFault) {
+        let (sample, fault) = match planned {
+            Ok(sample) => {
+                self.state = FallbackState::Nominal;
+                (sample, CycleFault::None)
+            }
+            Err(fault) => (self.fallback_motion(good_plan), fault),
+        };
+        if sample.is_finite() {
+            (sample, fault)
+        } else {
+            (decelerate(&sample, &self.settings, 0.0), fault)
+        }
+    }
+
+    /// The motion when no fresh plan is available: follow the last good plan
+    /// for `safety.hold_cycles`, then decelerate to a stop with the body upright.
+    fn fallback_motion(&mut self, good_plan: Option<&Plan>) -> MotionSample {
+        let dt = self.control_period_s;
+        let hold = self.settings.hold_cycles;
+        let next_state = match self.state {
+            FallbackState::Nominal => FallbackState::Holding(1),
+            FallbackState::Holding(n) if n < hold => FallbackState::Holding(n + 1),
+            FallbackState::Holding(_) | FallbackState::Stopping => FallbackState::Stopping,
+        };
+        self.state = if good_plan.is_some() {
+            next_state
+        } else {
+            FallbackState::Stopping
+        };
+        let sample = match (self.state, good_plan) {
+            (FallbackState::Holding(n), Some(plan)) => {
+                sample_plan(plan, n as f64 * dt + dt, self.control_period_s)
+            }
+            _ => decelerate(&self.last_sample, &self.settings, dt),
+        };
+        self.last_sample = sample;
+        sample
+    }
+}
+
+/// `plan`'s motion at `time_s` after it was computed (linear interpolation
+/// between its samples; its state after one control period at `control_period_s`).
+fn sample_plan(plan: &Plan, time_s: f64, control_period_s: f64) -> MotionSample {
+    let first = MotionSample::at(
+        &plan.next_state.masses,
+        plan.next_state.yaw_rad,
+        plan.next_state.yaw_rate_rad_s,
+    );
+    let mut previous = (control_period_s, first);
+    for s in &plan.samples {
+        let here = MotionSample::at(&s.masses, s.yaw_rad, s.yaw_rate_rad_s);
+        if time_s <= s.time_s {
+            let span = s.time_s - previous.0;
+            let w = if span > 0.0 {
+                ((time_s - previous.0) / span).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            let mix = |a: f64, b: f64| a + w * (b - a);
+            let p = previous.1;
+            return MotionSample {
+                base_velocity_m_s: [
+                    mix(p.base_velocity_m_s[0], here.base_velocity_m_s[0]),
+                    mix(p.base_velocity_m_s[1], here.base_velocity_m_s[1]),
+                ],
+                body_offset_m: [
+                    mix(p.body_offset_m[0], here.body_offset_m[0]),
+                    mix(p.body_offset_m[1], here.body_offset_m[1]),
+                ],
+                yaw_rad: mix(p.yaw_rad, here.yaw_rad),
+                yaw_rate_rad_s: mix(p.yaw_rate_rad_s, here.yaw_rate_rad_s),
+            };
+        }
+        previous = (s.time_s, here);
+    }
+    previous.1
 }
 
 /// Steps a [`MotionSample`] towards rest within the settings' limits.

@@ -34,3 +34,107 @@ fn unknown_keys_and_bad_values_name_the_key() {
     .expect_err("range");
     assert!(e.to_string().contains("observer"), "{e}");
 }
+
+#[test]
+fn the_model_and_mpc_tables_reject_typos_and_wrong_types() {
+    let e = Config::from_toml_str("[horizon]\nstepz = 16\n", "typo.toml").expect_err("typo");
+    assert!(matches!(e, ControllerError::ConfigParse { .. }));
+    let text = e.to_string();
+    assert!(
+        text.contains("typo.toml") && text.contains("stepz"),
+        "{text}"
+    );
+    let e =
+        Config::from_toml_str("[horizon]\nsteps = \"sixteen\"\n", "type.toml").expect_err("type");
+    let text = e.to_string();
+    assert!(
+        text.contains("type.toml") && text.contains("steps"),
+        "{text}"
+    );
+    // A negative horizon length is not even a valid unsigned integer: a parse error naming the key.
+    let e = Config::from_toml_str("[horizon]\nsteps = -3\n", "negative.toml").expect_err("neg");
+    assert!(
+        e.to_string().contains("steps") && e.to_string().contains("negative.toml"),
+        "{e}"
+    );
+    // No `[mpc]` table: the MPC's settings are the three top-level tables.
+    assert!(Config::from_toml_str("[mpc]\n", "mpc.toml").is_err());
+}
+
+#[test]
+fn values_out_of_range_name_the_key_and_keep_the_layer_error() {
+    use omnimpc_model::ModelError;
+    use omnimpc_qp_formulation::FormulationError;
+    for (text, key) in [
+        (
+            "[horizon]\nsampling_period_s = -0.1\n",
+            "horizon.sampling_period_s",
+        ),
+        ("[horizon]\nsteps = 0\n", "horizon.steps"),
+        (
+            "[limits]\nbase_velocity_m_s = -1.0\n",
+            "limits.base_velocity_m_s",
+        ),
+        ("[weights]\njerk = 0.0\n", "weights.jerk"),
+    ] {
+        let e = Config::from_toml_str(text, "range.toml").expect_err(text);
+        match &e {
+            ControllerError::InvalidSettings(FormulationError::Setting { key: k, .. }) => {
+                assert_eq!(k, key, "{text}")
+            }
+            other => panic!("{text}: expected a formulation setting error, got {other:?}"),
+        }
+        assert!(e.to_string().starts_with(&format!("config key `{key}` = ")));
+    }
+    for (text, key) in [
+        (
+            "[support]\nedge_margins_m = [0.02, -0.01, 0.02]\n",
+            "support.edge_margins_m[1]",
+        ),
+        ("[robot]\nwheel_radius_m = nan\n", "robot.wheel_radius_m"),
+    ] {
+        let e = Config::from_toml_str(text, "range.toml").expect_err(text);
+        match &e {
+            ControllerError::Model(ModelError::ConfigValue { key: k, .. }) => {
+                assert_eq!(k, key, "{text}")
+            }
+            other => panic!("{text}: expected a model setting error, got {other:?}"),
+        }
+    }
+    let e = Config::from_toml_str(
+        "[observer]\nupper_body_position_feedback = 0.0\n",
+        "obs.toml",
+    )
+    .expect_err("range");
+    assert!(matches!(e, ControllerError::Observer(_)), "{e:?}");
+    assert!(std::error::Error::source(&e).is_some());
+}
+
+#[test]
+fn defaults_round_trip_through_toml() {
+    let config = Config::default();
+    let text = toml::to_string(&config).expect("serialize");
+    let tables: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with('[') && !l.contains('.'))
+        .collect();
+    assert_eq!(
+        tables,
+        [
+            "[robot]",
+            "[horizon]",
+            "[limits]",
+            "[weights]",
+            "[support]",
+            "[observer]",
+            "[solver]",
+            "[safety]",
+            "[supervisor]"
+        ]
+    );
+    let back = Config::from_toml_str(&text, "<round trip>").expect("parse");
+    assert_eq!(back, config);
+    let partial = Config::from_toml_str("[horizon]\nsteps = 20\n", "n20.toml").expect("partial");
+    assert_eq!(partial.mpc.horizon.steps, 20);
+    assert_eq!(partial.mpc.horizon.sampling_period_s, 0.1);
+}

@@ -12,7 +12,7 @@ fn sim() -> PepperSim {
 }
 
 fn finite_within_limits(controller: &Controller, commands: &omnimpc_hw_interface::CommandFrame) {
-    let limit = controller.config().limits.wheel_speed_rad_s;
+    let limit = controller.config().mpc.limits.wheel_speed_rad_s;
     for w in commands.wheel_speed_targets_rad_s {
         assert!(w.is_finite() && w.abs() <= limit + 1e-9, "wheel {w}");
     }
@@ -91,7 +91,7 @@ fn a_rejected_frame_stream_holds_then_stops_within_the_limits() {
         finite_within_limits(&controller, &commands);
         let d = controller.diagnostics();
         assert_eq!(d.fault, CycleFault::ObserverRejected);
-        states.push(d.fallback);
+        states.push(d.fallback.map(|f| f.name()));
         let vx = d.commanded_twist[0];
         // Never faster than the stop's deceleration (plus the held plan's own change).
         assert!(
@@ -103,11 +103,11 @@ fn a_rejected_frame_stream_holds_then_stops_within_the_limits() {
     }
     let hold = config.safety.hold_cycles as usize;
     assert!(
-        states[..hold].iter().all(|s| *s == "holding"),
+        states[..hold].iter().all(|s| *s == Some("holding")),
         "{:?}",
         &states[..hold + 1]
     );
-    assert!(states[hold..].iter().all(|s| *s == "stopping"));
+    assert!(states[hold..].iter().all(|s| *s == Some("stopping")));
     // 0.3 m/s at 0.5 m/s^2: stopped well within the 1.4 s that followed.
     assert_eq!(controller.diagnostics().commanded_twist[0], 0.0);
     let truth = sim.ground_truth();

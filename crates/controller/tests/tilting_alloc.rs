@@ -70,7 +70,7 @@ fn step_allocates_nothing_while_tilting_and_landing_on_any_thread() {
         let commands = controller.step(&frame);
         COUNTING.store(false, Ordering::SeqCst);
         let n = ALLOCATIONS.load(Ordering::SeqCst);
-        let mode = controller.diagnostics().mode;
+        let mode = controller.diagnostics().mode_name();
         if n > 0 {
             allocating.push((k, mode, n));
         }

@@ -1,4 +1,6 @@
-//! The controller's configuration, loaded from TOML.
+//! The model's settings: the `[robot]` and `[support]` sections of the
+//! controller's TOML configuration (the controller's `Config` composes them
+//! with the sections of the crates above).
 //!
 //! Every section and field has a default that reproduces Pepper;
 //! `data/pepper.toml` writes all of them out. Unknown keys are errors.
@@ -78,123 +80,6 @@ impl Default for RobotSettings {
     }
 }
 
-/// The MPC's time grid.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct HorizonSettings {
-    /// MPC sampling period `T`, s. Default 0.1.
-    pub sampling_period_s: f64,
-    /// Number of samples `N` in the horizon. Default 16.
-    pub steps: usize,
-    /// Control cycle period (the QP is re-solved every cycle), s. Default 0.01.
-    pub control_period_s: f64,
-    /// The planned yaw along the horizon is re-planned (and the QP's constraint
-    /// matrix rebuilt) only when the new plan differs from the one in use by more
-    /// than this at some sample, rad. Default 5e-3 (0.29°): a row built for a
-    /// yaw off by `delta` moves a support-triangle edge by at most `r delta`
-    /// (`r` the farthest vertex from the base mass, about 0.25 m on Pepper:
-    /// 1.3 mm against the 20 mm edge margins) and changes a planned wheel speed
-    /// by at most `delta` relative; the difference is largest at the far
-    /// samples, where the yaw prediction itself is less certain than that.
-    pub yaw_replan_tolerance_rad: f64,
-}
-
-impl Default for HorizonSettings {
-    fn default() -> Self {
-        Self {
-            sampling_period_s: 0.1,
-            steps: 16,
-            control_period_s: 0.01,
-            yaw_replan_tolerance_rad: 5e-3,
-        }
-    }
-}
-
-/// Motion limits of the base and the body (PEPPER.md "Motion limits").
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct LimitSettings {
-    /// Largest horizontal base speed, m/s (Aldebaran's MaxVelXY maximum). Default 0.55.
-    pub base_velocity_m_s: f64,
-    /// Largest horizontal base acceleration, m/s² (MaxAccXY maximum). Default 0.55.
-    pub base_acceleration_m_s2: f64,
-    /// Largest base jerk, m/s³ (MaxJerkXY maximum). Default 5.0.
-    pub base_jerk_m_s3: f64,
-    /// Largest yaw rate, rad/s (MaxVelTheta maximum). Default 2.0.
-    pub yaw_rate_rad_s: f64,
-    /// Largest yaw acceleration, rad/s² (MaxAccTheta maximum). Default 3.0.
-    pub yaw_acceleration_rad_s2: f64,
-    /// Largest wheel speed, rad/s (URDF; *unverified* on the robot). Default 6.28319.
-    pub wheel_speed_rad_s: f64,
-    /// Largest forward/backward offset `|c - b|_x` of the upper body from the base, m. Default 0.08.
-    pub body_offset_x_m: f64,
-    /// Largest lateral offset `|c - b|_y`, m. Default 0.04.
-    pub body_offset_y_m: f64,
-    /// Sides of the polygon that approximates the speed and acceleration disks from inside. Default 8.
-    pub polygon_sides: usize,
-}
-
-impl Default for LimitSettings {
-    fn default() -> Self {
-        Self {
-            base_velocity_m_s: 0.55,
-            base_acceleration_m_s2: 0.55,
-            base_jerk_m_s3: 5.0,
-            yaw_rate_rad_s: 2.0,
-            yaw_acceleration_rad_s2: 3.0,
-            wheel_speed_rad_s: 6.28319,
-            body_offset_x_m: 0.08,
-            body_offset_y_m: 0.04,
-            polygon_sides: 8,
-        }
-    }
-}
-
-/// Weights of the MPC objectives (MATH.md section 7); all dimensionless multipliers
-/// of squared SI errors.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct WeightSettings {
-    /// Base velocity tracking. Default 1.0.
-    pub velocity_tracking: f64,
-    /// Base position tracking (when a position target is set). Default 0.0.
-    pub position_tracking: f64,
-    /// CoP to the centre of the support triangle. Default 0.1.
-    pub cop_centering: f64,
-    /// Posture `c - b` to its reference. Default 1.0.
-    pub posture: f64,
-    /// Jerk of every mass. Default 1e-4.
-    pub jerk: f64,
-    /// Tilt angle in recovery. Default 100.0.
-    pub tilt_angle: f64,
-    /// Tilt rate in recovery. Default 10.0.
-    pub tilt_rate: f64,
-    /// Base velocity to zero in landing. Default 1.0.
-    pub landing_velocity: f64,
-    /// Slack of the softened constraints (quadratic weight). Default 1e5.
-    pub slack: f64,
-    /// Linear weight of the slacks (makes the penalty exact: a slack stays 0
-    /// whenever the hard problem is feasible and this exceeds the row's multiplier). Default 1e3.
-    pub slack_linear: f64,
-}
-
-impl Default for WeightSettings {
-    fn default() -> Self {
-        Self {
-            velocity_tracking: 1.0,
-            position_tracking: 0.0,
-            cop_centering: 0.1,
-            posture: 1.0,
-            jerk: 1e-4,
-            tilt_angle: 100.0,
-            tilt_rate: 10.0,
-            landing_velocity: 1.0,
-            slack: 1e5,
-            slack_linear: 1e3,
-        }
-    }
-}
-
 /// The support polygon's safety margins.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -211,22 +96,6 @@ impl Default for SupportSettings {
             edge_margins_m: [0.02; 3],
         }
     }
-}
-
-/// The whole controller configuration.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ControllerConfig {
-    /// `[robot]`: description and reduction.
-    pub robot: RobotSettings,
-    /// `[horizon]`: MPC time grid.
-    pub horizon: HorizonSettings,
-    /// `[limits]`: motion limits.
-    pub limits: LimitSettings,
-    /// `[weights]`: objective weights.
-    pub weights: WeightSettings,
-    /// `[support]`: support polygon margins.
-    pub support: SupportSettings,
 }
 
 fn check(key: &str, value: f64, ok: bool, problem: &str) -> Result<(), ModelError> {
@@ -284,96 +153,6 @@ impl RobotSettings {
     }
 }
 
-impl HorizonSettings {
-    /// Check ranges.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        check(
-            "horizon.sampling_period_s",
-            self.sampling_period_s,
-            self.sampling_period_s > 0.0 && self.sampling_period_s <= 1.0,
-            "must be in (0, 1] s",
-        )?;
-        if self.steps == 0 || self.steps > 200 {
-            return Err(ModelError::ConfigValue {
-                key: "horizon.steps".into(),
-                value: self.steps.to_string(),
-                problem: "must be in 1..=200".into(),
-            });
-        }
-        check(
-            "horizon.control_period_s",
-            self.control_period_s,
-            self.control_period_s > 0.0 && self.control_period_s <= self.sampling_period_s,
-            "must be in (0, sampling_period_s] s",
-        )?;
-        check(
-            "horizon.yaw_replan_tolerance_rad",
-            self.yaw_replan_tolerance_rad,
-            (0.0..0.1).contains(&self.yaw_replan_tolerance_rad),
-            "must be in [0, 0.1) rad",
-        )
-    }
-}
-
-impl LimitSettings {
-    /// Check ranges.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        for (key, v) in [
-            ("limits.base_velocity_m_s", self.base_velocity_m_s),
-            ("limits.base_acceleration_m_s2", self.base_acceleration_m_s2),
-            ("limits.base_jerk_m_s3", self.base_jerk_m_s3),
-            ("limits.yaw_rate_rad_s", self.yaw_rate_rad_s),
-            (
-                "limits.yaw_acceleration_rad_s2",
-                self.yaw_acceleration_rad_s2,
-            ),
-            ("limits.wheel_speed_rad_s", self.wheel_speed_rad_s),
-            ("limits.body_offset_x_m", self.body_offset_x_m),
-            ("limits.body_offset_y_m", self.body_offset_y_m),
-        ] {
-            check(key, v, v > 0.0, "must be > 0")?;
-        }
-        if !(3..=64).contains(&self.polygon_sides) {
-            return Err(ModelError::ConfigValue {
-                key: "limits.polygon_sides".into(),
-                value: self.polygon_sides.to_string(),
-                problem: "must be in 3..=64".into(),
-            });
-        }
-        Ok(())
-    }
-}
-
-impl WeightSettings {
-    /// Check ranges.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        for (key, v) in [
-            ("weights.velocity_tracking", self.velocity_tracking),
-            ("weights.position_tracking", self.position_tracking),
-            ("weights.cop_centering", self.cop_centering),
-            ("weights.posture", self.posture),
-            ("weights.tilt_angle", self.tilt_angle),
-            ("weights.tilt_rate", self.tilt_rate),
-            ("weights.landing_velocity", self.landing_velocity),
-        ] {
-            check(key, v, v >= 0.0, "must be >= 0")?;
-        }
-        check(
-            "weights.jerk",
-            self.jerk,
-            self.jerk > 0.0,
-            "must be > 0 (keeps the QP strictly convex)",
-        )?;
-        check("weights.slack", self.slack, self.slack > 0.0, "must be > 0")?;
-        check(
-            "weights.slack_linear",
-            self.slack_linear,
-            self.slack_linear >= 0.0,
-            "must be >= 0",
-        )
-    }
-}
-
 impl SupportSettings {
     /// Check ranges (the margins are also checked against the triangle's size
     /// when the robot model is built).
@@ -387,44 +166,5 @@ impl SupportSettings {
             )?;
         }
         Ok(())
-    }
-}
-
-impl ControllerConfig {
-    /// Check every section.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        self.robot.validate()?;
-        self.horizon.validate()?;
-        self.limits.validate()?;
-        self.weights.validate()?;
-        self.support.validate()
-    }
-
-    /// Parse TOML text (`source_name` names it in errors) and validate it.
-    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ModelError> {
-        let config: Self = toml::from_str(text).map_err(|e| ModelError::ConfigParse {
-            source_name: source_name.to_string(),
-            reason: e.to_string().trim_end().to_string(),
-        })?;
-        config.validate()?;
-        Ok(config)
-    }
-
-    /// Read, parse and validate a TOML file.
-    pub fn from_toml_file(path: impl AsRef<std::path::Path>) -> Result<Self, ModelError> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        })?;
-        Self::from_toml_str(&text, &path.display().to_string())
-    }
-
-    /// The configuration as TOML text.
-    pub fn to_toml_string(&self) -> Result<String, ModelError> {
-        toml::to_string(self).map_err(|e| ModelError::ConfigParse {
-            source_name: "<serialize>".into(),
-            reason: e.to_string(),
-        })
     }
 }

@@ -44,18 +44,10 @@ pub enum ModelError {
         /// Which setting asked for it.
         needed_for: String,
     },
-    /// The TOML configuration is not valid TOML, has an unknown key or a value of the wrong type.
-    #[error("{source_name}: {reason}")]
-    ConfigParse {
-        /// File name, or `<string>`.
-        source_name: String,
-        /// The TOML parser's message (names the key, line and column).
-        reason: String,
-    },
     /// A configuration value is out of its valid range.
     #[error("config key `{key}` = {value}: {problem}")]
     ConfigValue {
-        /// Dotted key, e.g. `horizon.steps`.
+        /// Dotted key, e.g. `robot.gravity_m_s2`.
         key: String,
         /// The offending value, as text.
         value: String,

@@ -6,7 +6,7 @@
 //!   omniwheel map ([`OmniwheelKinematics`]), the support triangle ([`SupportTriangle`]);
 //! - the centre of pressure with a general gravity vector ([`ReducedModel::cop`]),
 //!   the tilt dynamics about an edge ([`TiltModel`]);
-//! - the controller configuration loaded from TOML ([`ControllerConfig`]).
+//! - the `[robot]` and `[support]` settings ([`RobotSettings`], [`SupportSettings`]).
 //!
 //! Frames and signs are those of `docs/model.md` (MATH.md section 1): ground frame
 //! `x` forward, `y` left, `z` up; joint signs of the URDF.
@@ -30,11 +30,9 @@ mod robot;
 pub mod spatial;
 mod support;
 mod tilt;
+mod wheel_id;
 
-pub use config::{
-    ControllerConfig, HorizonSettings, LimitSettings, MassGroup, MassModel, RobotSettings,
-    SupportSettings, WeightSettings,
-};
+pub use config::{MassGroup, MassModel, RobotSettings, SupportSettings};
 pub use description::{
     BUILTIN_SOURCE, JointInfo, JointKind, LinkInfo, PEPPER_URDF, RobotDescription,
 };
@@ -45,3 +43,4 @@ pub use reduced::{CopCoefficients, PointMass, ReducedModel, gravity_on_slope};
 pub use robot::RobotModel;
 pub use support::{SupportTriangle, TriangleEdge};
 pub use tilt::{TiltInertia, TiltModel};
+pub use wheel_id::WheelId;

@@ -1,6 +1,6 @@
 //! The robot model: everything derived from the URDF and the `[robot]` settings.
 
-use crate::config::{ControllerConfig, MassModel, RobotSettings, SupportSettings};
+use crate::config::{MassModel, RobotSettings, SupportSettings};
 use crate::description::RobotDescription;
 use crate::error::ModelError;
 use crate::kinematics::LegKinematics;
@@ -41,11 +41,6 @@ impl RobotModel {
     /// Pepper with the default settings and the built-in URDF.
     pub fn pepper() -> Result<Self, ModelError> {
         Self::new(&RobotSettings::default(), &SupportSettings::default())
-    }
-
-    /// From a whole controller configuration.
-    pub fn from_config(config: &ControllerConfig) -> Result<Self, ModelError> {
-        Self::new(&config.robot, &config.support)
     }
 
     /// Load the URDF the settings name (or the built-in one) and derive the model.

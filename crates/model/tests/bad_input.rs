@@ -1,8 +1,7 @@
 //! Bad input gives a typed error naming the file and what is wrong, never a panic.
 
 use omnimpc_model::{
-    ControllerConfig, ModelError, PEPPER_URDF, RobotDescription, RobotModel, RobotSettings,
-    SupportSettings,
+    ModelError, PEPPER_URDF, RobotDescription, RobotModel, RobotSettings, SupportSettings,
 };
 
 fn model_from(urdf: &str, name: &str) -> Result<RobotModel, ModelError> {
@@ -73,70 +72,34 @@ fn joint_pointing_at_a_missing_link() {
 }
 
 #[test]
-fn toml_with_an_unknown_key() {
-    let e = ControllerConfig::from_toml_str("[horizon]\nstepz = 16\n", "typo.toml")
-        .expect_err("must fail");
-    let text = e.to_string();
-    assert!(matches!(e, ModelError::ConfigParse { .. }));
-    assert!(
-        text.contains("typo.toml") && text.contains("stepz"),
-        "{text}"
-    );
-}
-
-#[test]
-fn toml_with_a_value_of_the_wrong_type() {
-    let e = ControllerConfig::from_toml_str("[horizon]\nsteps = \"sixteen\"\n", "type.toml")
-        .expect_err("must fail");
-    let text = e.to_string();
-    assert!(
-        text.contains("type.toml") && text.contains("steps"),
-        "{text}"
-    );
-}
-
-#[test]
-fn toml_with_values_out_of_range() {
-    for (text, key) in [
-        (
-            "[horizon]\nsampling_period_s = -0.1\n",
-            "horizon.sampling_period_s",
-        ),
-        ("[horizon]\nsteps = 0\n", "horizon.steps"),
-        (
-            "[limits]\nbase_velocity_m_s = -1.0\n",
-            "limits.base_velocity_m_s",
-        ),
-        ("[weights]\njerk = 0.0\n", "weights.jerk"),
-        (
-            "[support]\nedge_margins_m = [0.02, -0.01, 0.02]\n",
-            "support.edge_margins_m[1]",
-        ),
-        ("[robot]\nwheel_radius_m = nan\n", "robot.wheel_radius_m"),
+fn settings_out_of_range_name_the_key() {
+    // The TOML-level checks (unknown keys, wrong types) are the controller's
+    // (`omnimpc_controller::Config`, crates/controller/tests/config.rs).
+    let support = SupportSettings {
+        edge_margins_m: [0.02, -0.01, 0.02],
+    };
+    let robot = RobotSettings {
+        wheel_radius_m: Some(f64::NAN),
+        ..RobotSettings::default()
+    };
+    for (e, key) in [
+        (support.validate(), "support.edge_margins_m[1]"),
+        (robot.validate(), "robot.wheel_radius_m"),
     ] {
-        let e = ControllerConfig::from_toml_str(text, "range.toml").expect_err(text);
-        match &e {
-            ModelError::ConfigValue { key: k, .. } => assert_eq!(k, key, "{text}"),
-            other => panic!("{text}: expected ConfigValue, got {other:?}"),
+        match e {
+            Err(ModelError::ConfigValue { key: k, .. }) => assert_eq!(k, key),
+            other => panic!("{key}: expected ConfigValue, got {other:?}"),
         }
     }
-    // A negative horizon length is not even a valid unsigned integer: a parse error naming the key.
-    let e = ControllerConfig::from_toml_str("[horizon]\nsteps = -3\n", "negative.toml")
-        .expect_err("must fail");
-    assert!(
-        e.to_string().contains("steps") && e.to_string().contains("negative.toml"),
-        "{e}"
-    );
 }
 
 #[test]
 fn margins_larger_than_the_triangle_are_rejected_when_the_model_is_built() {
-    let config = ControllerConfig::from_toml_str(
-        "[support]\nedge_margins_m = [0.15, 0.15, 0.15]\n",
-        "big.toml",
-    )
-    .expect("in the per-key range");
-    let e = RobotModel::from_config(&config).expect_err("no room left");
+    let support = SupportSettings {
+        edge_margins_m: [0.15, 0.15, 0.15],
+    };
+    support.validate().expect("in the per-key range");
+    let e = RobotModel::new(&RobotSettings::default(), &support).expect_err("no room left");
     assert!(e.to_string().contains("support.edge_margins_m"), "{e}");
 }
 

@@ -9,13 +9,14 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{
     ActiveSetSolver, ClarabelSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
 };
 
-fn states(model: &RobotModel, config: &ControllerConfig) -> Vec<(MpcState, Reference)> {
+fn states(model: &RobotModel, config: &MpcSettings) -> Vec<(MpcState, Reference)> {
     let mut out = Vec::new();
     let mut make = || Box::new(ActiveSetSolver::default()) as Box<dyn QpSolver>;
     if let Err(e) = run_scenario(Scenario::Ramp, model, config, &mut make, &mut |c| {
@@ -33,7 +34,7 @@ fn cycle(c: &mut Criterion) {
     };
     let mut group = c.benchmark_group("balanced_cycle");
     for steps in [16usize, 20] {
-        let mut config = ControllerConfig::default();
+        let mut config = MpcSettings::default();
         config.horizon.steps = steps;
         let sequence = states(&model, &config);
         let solvers: [(&str, Box<dyn QpSolver>); 2] = [

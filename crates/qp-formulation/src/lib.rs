@@ -8,6 +8,7 @@ pub mod export;
 pub mod formulation;
 pub mod qp;
 pub mod scenario;
+pub mod settings;
 
 pub use active_set::{ActiveSetSettings, ActiveSetSolver};
 pub use clarabel_backend::{ClarabelSettings, ClarabelSolver};
@@ -17,3 +18,4 @@ pub use formulation::{
     RecoverySearch, Reference, SlackReport, TiltState,
 };
 pub use qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
+pub use settings::{HorizonSettings, LimitSettings, MpcSettings, WeightSettings};

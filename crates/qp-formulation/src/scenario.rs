@@ -3,12 +3,13 @@
 //! and the plan's state after one control period becomes the next state.
 //! Used by `cargo xtask qp-export` and by the formulation tests.
 
-use omnimpc_model::{ControllerConfig, RobotModel, gravity_on_slope};
+use omnimpc_model::{RobotModel, gravity_on_slope};
 
 use crate::formulation::{
     FormulationError, MpcProblem, MpcState, Plan, ProblemKind, RecoverySearch, Reference, TiltState,
 };
 use crate::qp::{DenseQp, QpSolveInfo, QpSolver};
+use crate::settings::MpcSettings;
 
 /// The scripted scenarios.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -124,7 +125,7 @@ pub struct Cycle<'a> {
 pub fn run_scenario(
     scenario: Scenario,
     model: &RobotModel,
-    config: &ControllerConfig,
+    config: &MpcSettings,
     make_solver: &mut dyn FnMut() -> Box<dyn QpSolver>,
     observe: &mut dyn FnMut(&Cycle<'_>),
 ) -> Result<usize, FormulationError> {

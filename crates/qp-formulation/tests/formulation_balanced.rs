@@ -5,7 +5,8 @@
 mod common;
 
 use common::balanced_with;
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::scenario::{Cycle, Scenario, run_scenario};
 use omnimpc_qp_formulation::{ActiveSetSolver, MpcState, Plan, PlanSample, QpSolver, Reference};
 
@@ -57,11 +58,11 @@ fn cop_margin(
 
 /// The planned wheel speeds (model's omniwheel map of the base frame
 /// origin's twist) stay within the limit at every sample.
-fn assert_wheel_speeds(model: &RobotModel, config: &ControllerConfig, cycle: &Cycle<'_>) {
+fn assert_wheel_speeds(model: &RobotModel, config: &MpcSettings, cycle: &Cycle<'_>) {
     wheel_speeds_within(model, config, cycle.plan, cycle.index);
 }
 
-fn wheel_speeds_within(model: &RobotModel, config: &ControllerConfig, plan: &Plan, index: usize) {
+fn wheel_speeds_within(model: &RobotModel, config: &MpcSettings, plan: &Plan, index: usize) {
     let r = model.base_mass_position_m();
     for (k, s) in plan.samples.iter().enumerate() {
         let v = s.masses[0].velocity_m_s;
@@ -91,7 +92,7 @@ fn cop_of(model: &RobotModel, s: &PlanSample, gravity: [f64; 3]) -> [f64; 2] {
 #[test]
 fn ramp_reaches_half_a_metre_per_second_with_the_cop_inside() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let mut reached_at = None;
     let mut final_speed = f64::NAN;
     let mut max_speed: f64 = 0.0;
@@ -127,7 +128,7 @@ fn ramp_reaches_half_a_metre_per_second_with_the_cop_inside() {
 #[test]
 fn unreachable_velocity_step_degrades_gracefully_at_the_acceleration_limit() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let a_max = config.limits.base_acceleration_m_s2;
     let mut speeds = Vec::new();
     let mut max_accel: f64 = 0.0;
@@ -179,7 +180,7 @@ fn unreachable_velocity_step_degrades_gracefully_at_the_acceleration_limit() {
 #[test]
 fn five_degree_slope_leans_the_upper_body_uphill() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let reference_offset = model.reference_offsets_m()[1];
     let mut lean_at_rest = f64::NAN;
     let mut last_cop_x = f64::NAN;
@@ -227,7 +228,7 @@ fn five_degree_slope_leans_the_upper_body_uphill() {
 #[test]
 fn clarabel_and_active_set_agree_on_the_ramp_qps() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let mut clarabel = omnimpc_qp_formulation::ClarabelSolver::new(Default::default()).unwrap();
     let mut compared = 0;
     run_scenario(Scenario::Ramp, &model, &config, &mut active_set, &mut |c| {
@@ -249,7 +250,7 @@ fn clarabel_and_active_set_agree_on_the_ramp_qps() {
 
 #[test]
 fn turning_rotates_the_rows_with_the_planned_yaw() {
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let (model, mut problem, mut solver, mut plan) = balanced_with(&config);
     let mut state = MpcState::at_rest(&model, [1.0, 2.0], 0.7);
     let reference = Reference {
@@ -299,7 +300,7 @@ fn turning_rotates_the_rows_with_the_planned_yaw() {
 
 #[test]
 fn position_tracking_brings_the_base_to_the_target() {
-    let mut config = ControllerConfig::default();
+    let mut config = MpcSettings::default();
     config.weights.position_tracking = 1.0;
     let (model, mut problem, mut solver, mut plan) = balanced_with(&config);
     let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.5);

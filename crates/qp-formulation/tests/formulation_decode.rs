@@ -2,8 +2,9 @@
 //! against the dense condensed prediction `S x0 + U J` of every mass, axis and
 //! sample, and the CoP from the model's formula, on a slope, turning.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
 use omnimpc_predictive_model::JerkPrediction;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{MpcProblem, MpcState, ProblemKind, Reference};
 
 fn rotate(c: f64, s: f64, v: [f64; 2]) -> [f64; 2] {
@@ -13,7 +14,7 @@ fn rotate(c: f64, s: f64, v: [f64; 2]) -> [f64; 2] {
 #[test]
 fn decoded_plan_is_the_dense_prediction() {
     let model = RobotModel::pepper().expect("model");
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let steps = config.horizon.steps;
     let period = config.horizon.sampling_period_s;
     let gravity = [0.4, -0.25, -9.79];

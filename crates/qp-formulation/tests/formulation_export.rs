@@ -1,14 +1,15 @@
 //! Exported QPs (JSON records) read back and solved independently give the
 //! same objective, and the exported solution is feasible for the exported rows.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{ActiveSetSolver, ClarabelSolver, QpRecord, QpSolver};
 
 #[test]
 fn exported_records_solve_to_the_same_objective_with_the_other_solver() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let mut records = Vec::new();
     for scenario in Scenario::ALL {
         let mut make = || Box::new(ActiveSetSolver::default()) as Box<dyn QpSolver>;

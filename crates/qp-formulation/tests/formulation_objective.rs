@@ -2,15 +2,16 @@
 //! two jerk sequences equal differences of the cost computed directly from a
 //! step-by-step simulation of those jerks (CoP from the model's formula).
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
 use omnimpc_predictive_model::JerkIntegrator;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{MassState, MpcProblem, MpcState, ProblemKind, Reference};
 use proptest::prelude::*;
 
 /// Direct cost (without slacks): velocity tracking, CoP centering, posture, jerk.
 fn direct_cost(
     model: &RobotModel,
-    config: &ControllerConfig,
+    config: &MpcSettings,
     state: &MpcState,
     reference: &Reference,
     jerks: &[f64],
@@ -70,7 +71,7 @@ proptest! {
         offset in -0.03f64..0.03,
     ) {
         let model = RobotModel::pepper().unwrap();
-        let config = ControllerConfig::default();
+        let config = MpcSettings::default();
         let steps = config.horizon.steps;
         let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
         let mut state = MpcState::at_rest(&model, [0.4, -0.1], 0.0);

@@ -5,7 +5,8 @@
 mod common;
 
 use common::balanced;
-use omnimpc_model::{ControllerConfig, RobotModel, gravity_on_slope};
+use omnimpc_model::{RobotModel, gravity_on_slope};
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{
     ActiveSetSettings, ActiveSetSolver, ClarabelSolver, MassState, MpcProblem, MpcState,
     ProblemKind, QpSolver, Reference,
@@ -29,7 +30,7 @@ proptest! {
         landing in any::<bool>(),
     ) {
         let model = RobotModel::pepper().unwrap();
-        let config = ControllerConfig::default();
+        let config = MpcSettings::default();
         let gravity = gravity_on_slope(9.81, slope_deg.to_radians(), 1.0);
         let kind = if landing { ProblemKind::Landing } else { ProblemKind::Balanced };
         let mut problem = MpcProblem::new(&model, &config, kind, gravity).unwrap();

@@ -2,7 +2,8 @@
 //! going negative; a horizon too short to recover is reported; the closed
 //! loop lands and hands over to the landing problem.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::scenario::{
     RECOVERY_TOLERANCE_RAD, Scenario, TILT_LIFTED_WHEEL, run_scenario,
 };
@@ -31,7 +32,7 @@ fn clarabel() -> Box<dyn QpSolver> {
 
 fn search(
     model: &RobotModel,
-    config: &ControllerConfig,
+    config: &MpcSettings,
     make: fn() -> Box<dyn QpSolver>,
 ) -> RecoverySearch {
     RecoverySearch::new(
@@ -48,7 +49,7 @@ fn search(
 #[test]
 fn recovery_from_three_degrees_returns_to_zero_without_going_negative() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let state = tilted_state(&model, 3.0, 0.2);
     let mut chosen_objectives = Vec::new();
     for (name, make) in [
@@ -103,7 +104,7 @@ fn too_short_a_horizon_is_reported() {
     let state = tilted_state(&model, 6.0, 0.5);
     let mut outcome = Vec::new();
     for steps in [2usize, 4, 16] {
-        let mut config = ControllerConfig::default();
+        let mut config = MpcSettings::default();
         config.horizon.steps = steps;
         let mut search = search(&model, &config, clarabel);
         let result = search.solve(&state);
@@ -122,7 +123,7 @@ fn too_short_a_horizon_is_reported() {
 #[test]
 fn closed_loop_tilt_lands_and_hands_over_to_landing() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let mut landed_at = None;
     let mut max_psi: f64 = 0.0;
     let mut last_kind = ProblemKind::Balanced;

@@ -4,7 +4,8 @@
 //! while the planned yaw rotates the CoP rows, under the counting allocator.
 
 use omnimpc_alloc_counter::count_allocations;
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{
     ActiveSetSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
 };
@@ -14,7 +15,7 @@ omnimpc_alloc_counter::install!();
 #[test]
 fn update_constraints_allocates_nothing_after_prepare() {
     let model = RobotModel::pepper().expect("model");
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity())
         .expect("problem");
     let mut solver = ActiveSetSolver::default();

@@ -7,7 +7,8 @@
 //! allocating in `solve`, fallbacks included.
 
 use omnimpc_alloc_counter::count_allocations;
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{
     ActiveSetSettings, ActiveSetSolver, ClarabelSettings, ClarabelSolver, DenseQp, QpError,
@@ -238,7 +239,7 @@ fn warm_sequence_through_fallbacks_and_row_updates_agrees_and_does_not_allocate(
 #[test]
 fn formulation_scenarios_match_with_and_without_elimination() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     for scenario in [Scenario::Ramp, Scenario::Infeasible, Scenario::Slope] {
         let mut sequence: Vec<DenseQp> = Vec::new();
         let mut make = || Box::new(solver(false)) as Box<dyn QpSolver>;

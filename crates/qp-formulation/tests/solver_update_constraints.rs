@@ -2,7 +2,8 @@
 //! same answer as a fresh `prepare`, on the balanced MPC while the planned yaw
 //! rotates the CoP rows.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{
     ActiveSetSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
 };
@@ -10,7 +11,7 @@ use omnimpc_qp_formulation::{
 #[test]
 fn warm_update_of_the_rows_matches_a_fresh_prepare() {
     let model = RobotModel::pepper().expect("model");
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity())
         .expect("problem");
     let mut warm = ActiveSetSolver::default();

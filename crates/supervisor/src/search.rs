@@ -20,9 +20,9 @@
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
 use omnimpc_qp_formulation::{
-    MpcProblem, MpcState, Plan, ProblemKind, QpSolver, Reference, TiltState,
+    MpcProblem, MpcSettings, MpcState, Plan, ProblemKind, QpSolver, Reference, TiltState,
 };
 
 use crate::error::SupervisorError;
@@ -262,7 +262,7 @@ struct EdgeDynamics {
 }
 
 impl EdgeDynamics {
-    fn new(model: &RobotModel, config: &ControllerConfig, lifted_wheel: usize) -> Option<Self> {
+    fn new(model: &RobotModel, config: &MpcSettings, lifted_wheel: usize) -> Option<Self> {
         let tilt = model.tilt_model(lifted_wheel, model.flat_gravity())?;
         let normal = tilt.edge.normal;
         let k = &model.omniwheel.twist_to_wheels;
@@ -520,7 +520,7 @@ impl ImpactSearch {
     /// `threads - 1` workers (only for [`RecoveryStrategy::Unified`]).
     pub fn new(
         model: &RobotModel,
-        config: &ControllerConfig,
+        config: &MpcSettings,
         gravity_m_s2: [f64; 3],
         strategy: RecoveryStrategy,
         threads: usize,
@@ -981,8 +981,7 @@ mod tests {
     #[test]
     fn earliest_return_is_finite_and_ordered() {
         let model = RobotModel::pepper().unwrap();
-        let config = crate::SupervisorSettings::default()
-            .recovery_config(&omnimpc_model::ControllerConfig::default());
+        let config = crate::SupervisorSettings::default().recovery_config(&MpcSettings::default());
         let mut state = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
         for lifted_wheel in 0..3 {
             let edge = EdgeDynamics::new(&model, &config, lifted_wheel).unwrap();

@@ -148,12 +148,12 @@ impl Default for SupervisorSettings {
 }
 
 impl SupervisorSettings {
-    /// The model configuration of the tilt-recovery QPs:
+    /// The MPC settings of the tilt-recovery QPs:
     /// `base` with the recovery acceleration and jerk limits.
     pub fn recovery_config(
         &self,
-        base: &omnimpc_model::ControllerConfig,
-    ) -> omnimpc_model::ControllerConfig {
+        base: &omnimpc_qp_formulation::MpcSettings,
+    ) -> omnimpc_qp_formulation::MpcSettings {
         let mut config = base.clone();
         config.limits.base_acceleration_m_s2 = self.recovery_base_acceleration_m_s2;
         config.limits.base_jerk_m_s3 = self.recovery_base_jerk_m_s3;

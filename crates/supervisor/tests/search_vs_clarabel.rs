@@ -1,7 +1,8 @@
 //! The impact search's candidates against clarabel, and the search's choice
 //! against an independent exhaustive evaluation, on tilted states.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{
     ActiveSetSettings, ActiveSetSolver, ClarabelSettings, ClarabelSolver, MpcProblem, MpcState,
     ProblemKind, QpSolver, Reference, TiltState,
@@ -18,12 +19,12 @@ fn tilted_state(model: &RobotModel, lifted_wheel: usize, angle: f64, rate: f64) 
     s
 }
 
-fn recovery_config() -> ControllerConfig {
-    SupervisorSettings::default().recovery_config(&ControllerConfig::default())
+fn recovery_config() -> MpcSettings {
+    SupervisorSettings::default().recovery_config(&MpcSettings::default())
 }
 
 /// Full cost of every impact sample, solved cold by clarabel (the reference).
-fn clarabel_costs(model: &RobotModel, config: &ControllerConfig, state: &MpcState) -> Vec<f64> {
+fn clarabel_costs(model: &RobotModel, config: &MpcSettings, state: &MpcState) -> Vec<f64> {
     let lifted_wheel = state.tilt.unwrap().lifted_wheel;
     (1..=config.horizon.steps)
         .map(|impact_step| {

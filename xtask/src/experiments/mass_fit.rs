@@ -393,7 +393,7 @@ fn run(params: &Value) -> Result<Value, ExpError> {
         MassCase::Motion { course, .. } => Ok(serde_json::to_value(record_motion(&course)?)?),
         MassCase::Closed { model, course } => {
             let config = Config::default();
-            let mut robot = RobotModel::from_config(&config.model_config())?;
+            let mut robot = RobotModel::new(&config.robot, &config.support)?;
             let total = robot.total_mass_kg;
             let fit = match model.as_str() {
                 "two-urdf" => urdf_models()?.remove(0),

@@ -237,7 +237,7 @@ impl Meter {
             }
             self.extra.final_slope_estimate_rad = d.slope_rad;
             slope_est = d.slope_rad;
-            tilt_est = if d.tilt_lifted_wheel >= 0 {
+            tilt_est = if d.tilt_lifted_wheel.is_some() {
                 d.tilt_angle_rad
             } else {
                 0.0
@@ -318,8 +318,8 @@ pub fn closed_loop(
     let mu = sim.wheel_friction_mu;
     let dt = sim.control_period_ns as f64 * 1e-9;
     let acc = (
-        config.limits.base_acceleration_m_s2,
-        config.limits.yaw_acceleration_rad_s2,
+        config.mpc.limits.base_acceleration_m_s2,
+        config.mpc.limits.yaw_acceleration_rad_s2,
     );
     let run = CourseRun {
         config,
@@ -354,7 +354,7 @@ pub fn closed_loop_custom(
     trace_every: Option<usize>,
     mut hook: Option<SensorHook>,
 ) -> Result<Outcome, ExpError> {
-    let limits = controller.config().limits.clone();
+    let limits = controller.config().mpc.limits.clone();
     let acc = (
         limits.base_acceleration_m_s2,
         limits.yaw_acceleration_rad_s2,

@@ -27,10 +27,10 @@
 //! See `docs/formulation.md` for every objective and constraint.
 //!
 //! ```
-//! use omnimpc_model::{ControllerConfig, RobotModel};
-//! use omnimpc_qp_formulation::{ClarabelSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference};
+//! use omnimpc_model::RobotModel;
+//! use omnimpc_qp_formulation::{ClarabelSolver, MpcProblem, MpcSettings, MpcState, ProblemKind, QpSolver, Reference};
 //! let model = RobotModel::pepper()?;
-//! let config = ControllerConfig::default();
+//! let config = MpcSettings::default();
 //! let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, model.flat_gravity())?;
 //! let state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
 //! let reference = Reference { velocity_m_s: [0.3, 0.0], ..Reference::default() };

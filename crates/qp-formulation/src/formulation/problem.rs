@@ -2,7 +2,7 @@
 //! [`crate::formulation`]).
 
 use faer::Mat;
-use omnimpc_model::{ControllerConfig, RobotModel, TiltModel};
+use omnimpc_model::{RobotModel, TiltModel};
 use omnimpc_predictive_model::{
     CopPrediction, JerkIntegrator, JerkPrediction, TiltDiscretization, TiltPrediction,
 };
@@ -11,6 +11,7 @@ use super::types::{
     FormulationError, MassState, MpcState, Plan, PlanSample, ProblemKind, Reference, SlackReport,
 };
 use crate::qp::DenseQp;
+use crate::settings::MpcSettings;
 
 /// Which kinematic quantity of a mass.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -121,8 +122,8 @@ pub struct MpcProblem {
     wheel_rows: [[f64; 3]; 3],
     base_mass_offset_m: [f64; 2],
     // settings
-    weights: omnimpc_model::WeightSettings,
-    limits: omnimpc_model::LimitSettings,
+    weights: crate::settings::WeightSettings,
+    limits: crate::settings::LimitSettings,
     yaw_tolerance_rad: f64,
     polygon_normals: Vec<[f64; 2]>,
     velocity_apothem_m_s: f64,
@@ -231,7 +232,7 @@ impl MpcProblem {
     /// the first [`update`](Self::update) may rebuild `C`).
     pub fn new(
         model: &RobotModel,
-        config: &ControllerConfig,
+        config: &MpcSettings,
         kind: ProblemKind,
         gravity_m_s2: [f64; 3],
     ) -> Result<Self, FormulationError> {
@@ -1475,13 +1476,8 @@ mod tests {
 
     fn setup(kind: ProblemKind) -> (RobotModel, MpcProblem) {
         let model = RobotModel::pepper().unwrap();
-        let problem = MpcProblem::new(
-            &model,
-            &ControllerConfig::default(),
-            kind,
-            model.flat_gravity(),
-        )
-        .unwrap();
+        let problem =
+            MpcProblem::new(&model, &MpcSettings::default(), kind, model.flat_gravity()).unwrap();
         (model, problem)
     }
 
@@ -1538,7 +1534,7 @@ mod tests {
     #[test]
     fn tilt_problems_check_edge_impact_and_state() {
         let model = RobotModel::pepper().unwrap();
-        let config = ControllerConfig::default();
+        let config = MpcSettings::default();
         let g = model.flat_gravity();
         let kind = |lifted_wheel, impact_step| ProblemKind::TiltRecovery {
             lifted_wheel,
@@ -1590,7 +1586,7 @@ mod tests {
         // every row kind (balanced, landing, tilt recovery), a moving and
         // turning state on a slope, a yaw plan that rotates the rows
         let model = RobotModel::pepper().unwrap();
-        let config = ControllerConfig::default();
+        let config = MpcSettings::default();
         let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
         state.masses[0].velocity_m_s = [0.3, 0.1];
         state.masses[1].acceleration_m_s2 = [0.5, -0.3];
@@ -1641,7 +1637,7 @@ mod tests {
     #[test]
     fn tilt_rows_are_the_decoded_tilt_at_their_samples() {
         let model = RobotModel::pepper().unwrap();
-        let config = ControllerConfig::default();
+        let config = MpcSettings::default();
         let steps = config.horizon.steps;
         let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
         state.masses[0].velocity_m_s = [0.2, 0.1];

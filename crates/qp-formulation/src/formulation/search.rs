@@ -3,11 +3,12 @@
 //! solver (so each keeps its factorization and warm start); every cycle all
 //! are solved and the cheapest feasible one is kept.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
 
 use super::problem::MpcProblem;
 use super::types::{FormulationError, MpcState, Plan, ProblemKind, Reference};
 use crate::qp::QpSolver;
+use crate::settings::MpcSettings;
 
 /// The `N` tilt-recovery problems of one edge and their solvers.
 pub struct RecoverySearch {
@@ -27,7 +28,7 @@ impl RecoverySearch {
     /// [`MpcProblem::check_recovery`]).
     pub fn new(
         model: &RobotModel,
-        config: &ControllerConfig,
+        config: &MpcSettings,
         lifted_wheel: usize,
         gravity_m_s2: [f64; 3],
         make_solver: &mut dyn FnMut() -> Box<dyn QpSolver>,

@@ -243,6 +243,16 @@ pub enum FormulationError {
     /// The robot model or configuration is unusable.
     #[error("model/config: {0}")]
     Model(#[from] ModelError),
+    /// A setting of `[horizon]`, `[limits]` or `[weights]` is out of its valid range.
+    #[error("config key `{key}` = {value}: {problem}")]
+    Setting {
+        /// Dotted key, e.g. `horizon.steps`.
+        key: String,
+        /// The offending value, as text.
+        value: String,
+        /// What is wrong and what is expected.
+        problem: String,
+    },
     /// The prediction matrices could not be built.
     #[error("prediction: {0}")]
     Prediction(#[from] PredictionError),

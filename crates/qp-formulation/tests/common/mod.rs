@@ -3,7 +3,8 @@
 #![allow(dead_code)]
 
 use faer::Mat;
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::scenario::{Scenario, run_scenario};
 use omnimpc_qp_formulation::{
     ActiveSetSettings, ActiveSetSolver, DenseQp, MpcProblem, Plan, ProblemKind, QpSolver,
@@ -13,11 +14,11 @@ use omnimpc_qp_formulation::{
 /// configuration: the model, the problem, a fresh active-set solver and an
 /// empty plan.
 pub fn balanced() -> (RobotModel, MpcProblem, ActiveSetSolver, Plan) {
-    balanced_with(&ControllerConfig::default())
+    balanced_with(&MpcSettings::default())
 }
 
 /// [`balanced`] with `config`.
-pub fn balanced_with(config: &ControllerConfig) -> (RobotModel, MpcProblem, ActiveSetSolver, Plan) {
+pub fn balanced_with(config: &MpcSettings) -> (RobotModel, MpcProblem, ActiveSetSolver, Plan) {
     let model = RobotModel::pepper().unwrap();
     let problem =
         MpcProblem::new(&model, config, ProblemKind::Balanced, model.flat_gravity()).unwrap();
@@ -61,9 +62,9 @@ pub fn random_spd(rng: &mut Rng, n: usize, shift: f64) -> Mat<f64> {
 
 /// The QP of every cycle of `scenario` at horizon `steps`, with its mode.
 pub fn scenario_sequence(scenario: Scenario, steps: usize) -> Vec<(&'static str, DenseQp)> {
-    let mut config = ControllerConfig::default();
+    let mut config = MpcSettings::default();
     config.horizon.steps = steps;
-    let model = RobotModel::from_config(&config).unwrap();
+    let model = RobotModel::pepper().unwrap();
     let mut make = || -> Box<dyn QpSolver> { Box::new(ActiveSetSolver::default()) };
     let mut qps = Vec::new();
     run_scenario(scenario, &model, &config, &mut make, &mut |c| {
