@@ -355,7 +355,9 @@ mod tests {
         let modes = [
             None,
             Some(Mode::Balanced),
-            Some(Mode::Tilting { lifted_wheel: 1 }),
+            Some(Mode::Tilting {
+                lifted_wheel: WheelId::FrontRight,
+            }),
             Some(Mode::Landing),
             Some(Mode::SafeStop),
         ];

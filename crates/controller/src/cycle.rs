@@ -53,10 +53,7 @@ impl Cycle {
             timestamp_ns,
             mode: Some(after.mode),
             strategy: Some(after.strategy),
-            mode_lifted_wheel: self
-                .decision
-                .and_then(|m| m.mode.lifted_wheel())
-                .and_then(WheelId::from_index),
+            mode_lifted_wheel: self.decision.and_then(|m| m.mode.lifted_wheel()),
             impact_step: plan.impact_step,
             impact_time_s: plan.impact_time_s,
             impact_rate_rad_s: plan.impact_rate_rad_s,

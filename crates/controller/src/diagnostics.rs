@@ -207,7 +207,9 @@ mod tests {
     fn sample() -> Diagnostics {
         Diagnostics {
             timestamp_ns: 7,
-            mode: Some(Mode::Tilting { lifted_wheel: 2 }),
+            mode: Some(Mode::Tilting {
+                lifted_wheel: WheelId::Back,
+            }),
             strategy: Some(RecoveryStrategy::UnifiedSearch),
             mode_lifted_wheel: Some(WheelId::Back),
             impact_step: 4,

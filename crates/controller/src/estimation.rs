@@ -2,7 +2,7 @@
 //! choose the mode (the supervisor's machine).
 
 use omnimpc_hw_interface::SensorFrame;
-use omnimpc_model::RobotModel;
+use omnimpc_model::{RobotModel, WheelId};
 use omnimpc_observer::{AppliedCommand, EstimatedState, Observer, ObserverReset, ObserverSettings};
 use omnimpc_supervisor::{MachineInput, Mode, ModeMachine, SupervisorSettings, TiltObservation};
 
@@ -25,12 +25,15 @@ pub(crate) struct CycleEstimate {
 }
 
 impl CycleEstimate {
-    /// The estimated tilt as the mode machine and the recovery see it.
+    /// The estimated tilt as the mode machine and the recovery see it (the
+    /// observer names the wheel by its driver index, always 0, 1 or 2).
     pub fn tilt(&self) -> Option<TiltObservation> {
-        self.state.tilt.map(|t| TiltObservation {
-            lifted_wheel: t.lifted_wheel,
-            angle_rad: t.angle_rad,
-            rate_rad_s: t.rate_rad_s,
+        self.state.tilt.and_then(|t| {
+            Some(TiltObservation {
+                lifted_wheel: WheelId::from_index(t.lifted_wheel)?,
+                angle_rad: t.angle_rad,
+                rate_rad_s: t.rate_rad_s,
+            })
         })
     }
 }

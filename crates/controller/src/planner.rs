@@ -2,7 +2,7 @@
 //! the chosen mode (balanced, tilt recovery through the impact search,
 //! landing), the solution is decoded and checked, and becomes the good plan.
 
-use omnimpc_model::RobotModel;
+use omnimpc_model::{RobotModel, WheelId};
 use omnimpc_observer::EstimatedState;
 use omnimpc_qp_formulation::{
     ActiveSetSolver, ClarabelSolver, MpcProblem, MpcState, Plan, ProblemKind, QpError, QpSolver,
@@ -243,7 +243,7 @@ impl Planner {
                 if decision.entered
                     && let Some(search) = self.search.as_mut()
                 {
-                    search.start_episode(lifted_wheel);
+                    search.start_episode(lifted_wheel.index());
                 }
                 self.plan_tilting(lifted_wheel, report)
             }
@@ -369,7 +369,7 @@ impl Planner {
     /// state's tilt is the mode's edge's).
     fn plan_tilting(
         &mut self,
-        lifted_wheel: usize,
+        lifted_wheel: WheelId,
         report: &mut PlanReport,
     ) -> Result<(), CycleFault> {
         let Some(search) = self.search.as_mut() else {
@@ -385,7 +385,7 @@ impl Planner {
         report.impact_time_s = result.impact_time_s;
         report.impact_rate_rad_s = result.impact_rate_rad_s;
         report.recovery_feasible = result.feasible;
-        if search.copy_plan(lifted_wheel, result.index, &mut self.plan) {
+        if search.copy_plan(lifted_wheel.index(), result.index, &mut self.plan) {
             Ok(())
         } else {
             Err(CycleFault::PlanInvalid)
@@ -394,12 +394,12 @@ impl Planner {
 }
 
 /// The tilt about the edge of `lifted_wheel`; another edge's (or none) reads as psi = 0.
-fn tilt_of_edge(lifted_wheel: usize, tilt: Option<TiltObservation>) -> TiltState {
+fn tilt_of_edge(lifted_wheel: WheelId, tilt: Option<TiltObservation>) -> TiltState {
     let (angle, rate) = tilt
         .filter(|t| t.lifted_wheel == lifted_wheel)
         .map_or((0.0, 0.0), |t| (t.angle_rad.max(0.0), t.rate_rad_s));
     TiltState {
-        lifted_wheel,
+        lifted_wheel: lifted_wheel.index(),
         angle_rad: angle,
         rate_rad_s: rate,
     }

@@ -6,13 +6,14 @@
 //! supervisor schedule).
 //!
 //! ```
+//! use omnimpc_model::WheelId;
 //! use omnimpc_supervisor::{MachineInput, Mode, ModeMachine, SupervisorSettings, TiltObservation};
 //! let mut machine = ModeMachine::new(SupervisorSettings::default());
-//! let tilt = Some(TiltObservation { lifted_wheel: 2, angle_rad: 0.03, rate_rad_s: 0.3 });
+//! let tilt = Some(TiltObservation { lifted_wheel: WheelId::Back, angle_rad: 0.03, rate_rad_s: 0.3 });
 //! for k in 0..2 {
 //!     machine.update(&MachineInput { time_s: k as f64 * 0.01, tilt, planning_ok: true, ..MachineInput::default() });
 //! }
-//! assert_eq!(machine.mode(), Mode::Tilting { lifted_wheel: 2 });
+//! assert_eq!(machine.mode(), Mode::Tilting { lifted_wheel: WheelId::Back });
 //! ```
 
 pub mod error;

@@ -3,6 +3,7 @@
 //!
 //! Pure: time and every observation are inputs, nothing is read from a clock.
 
+use omnimpc_model::WheelId;
 use serde::{Deserialize, Serialize};
 
 use crate::settings::{RecoveryStrategy, SupervisorSettings};
@@ -16,8 +17,8 @@ pub enum Mode {
     Balanced,
     /// On two wheels, `lifted_wheel` in the air: the tilt-recovery QPs (MATH 7.2, 8).
     Tilting {
-        /// Driver index of the wheel in the air (0 WheelFL, 1 WheelFR, 2 WheelB).
-        lifted_wheel: usize,
+        /// The wheel in the air (serialized as its driver index).
+        lifted_wheel: WheelId,
     },
     /// Just back on three wheels: the landing QP (MATH 7.3).
     Landing,
@@ -37,7 +38,7 @@ impl Mode {
     }
 
     /// The lifted wheel while tilting, `None` otherwise.
-    pub fn lifted_wheel(&self) -> Option<usize> {
+    pub fn lifted_wheel(&self) -> Option<WheelId> {
         match self {
             Self::Tilting { lifted_wheel } => Some(*lifted_wheel),
             _ => None,
@@ -57,10 +58,10 @@ impl Mode {
 }
 
 /// The observer's tilt about one edge, as the machine sees it.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TiltObservation {
-    /// Driver index of the wheel that lifts.
-    pub lifted_wheel: usize,
+    /// The wheel that lifts.
+    pub lifted_wheel: WheelId,
     /// Tilt angle, rad (>= 0).
     pub angle_rad: f64,
     /// Tilt rate, rad/s (positive: tilting further).
@@ -101,7 +102,7 @@ pub struct ModeMachine {
     mode: Mode,
     entered_s: f64,
     started: bool,
-    confirm_edge: Option<usize>,
+    confirm_edge: Option<WheelId>,
     confirm_cycles: u32,
     transitions: u64,
     last_transition: Option<Transition>,
@@ -169,7 +170,7 @@ impl ModeMachine {
 
     /// Whether `tilt` is a tilt to react to (angle threshold scaled by
     /// `factor`), counted over consecutive cycles on one edge.
-    fn tilt_confirmed(&mut self, tilt: Option<TiltObservation>, factor: f64) -> Option<usize> {
+    fn tilt_confirmed(&mut self, tilt: Option<TiltObservation>, factor: f64) -> Option<WheelId> {
         let s = &self.settings;
         let candidate = tilt.filter(|t| {
             t.angle_rad >= s.tilt_enter_angle_rad * factor
@@ -288,7 +289,7 @@ mod tests {
         MachineInput {
             time_s,
             tilt: tilt.map(|(w, a, r)| TiltObservation {
-                lifted_wheel: w,
+                lifted_wheel: WheelId::ALL[w],
                 angle_rad: a,
                 rate_rad_s: r,
             }),
@@ -307,7 +308,9 @@ mod tests {
         );
         assert_eq!(
             m.update(&input(0.01, Some((2, 0.016, 0.1)), 0.0)),
-            Mode::Tilting { lifted_wheel: 2 }
+            Mode::Tilting {
+                lifted_wheel: WheelId::Back
+            }
         );
     }
 
@@ -334,12 +337,16 @@ mod tests {
         m.update(&input(0.0, Some((0, 0.03, 0.2)), 0.0));
         assert_eq!(
             m.update(&input(0.01, Some((0, 0.03, 0.2)), 0.0)),
-            Mode::Tilting { lifted_wheel: 0 }
+            Mode::Tilting {
+                lifted_wheel: WheelId::FrontLeft
+            }
         );
         // the tilt vanishes at once: Tilting is held for its dwell
         assert_eq!(
             m.update(&input(0.02, None, 0.3)),
-            Mode::Tilting { lifted_wheel: 0 }
+            Mode::Tilting {
+                lifted_wheel: WheelId::FrontLeft
+            }
         );
         assert_eq!(
             m.update(&input(0.01 + s.min_tilting_dwell_s, None, 0.3)),
@@ -397,7 +404,9 @@ mod tests {
         m.update(&input(0.27, Some((2, a, 0.1)), 0.2));
         assert_eq!(
             m.update(&input(0.28, Some((2, a, 0.1)), 0.2)),
-            Mode::Tilting { lifted_wheel: 2 }
+            Mode::Tilting {
+                lifted_wheel: WheelId::Back
+            }
         );
     }
 
