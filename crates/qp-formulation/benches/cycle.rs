@@ -9,14 +9,15 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{
     ActiveSetSolver, ClarabelSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
 };
 use omnimpc_supervisor::SendSolver;
 use omnimpc_supervisor::scenario::{Scenario, run_scenario};
 
-fn states(model: &RobotModel, config: &ControllerConfig) -> Vec<(MpcState, Reference)> {
+fn states(model: &RobotModel, config: &MpcSettings) -> Vec<(MpcState, Reference)> {
     let mut out = Vec::new();
     let mut make = || Box::new(ActiveSetSolver::default()) as SendSolver;
     if let Err(e) = run_scenario(Scenario::Ramp, model, config, &mut make, &mut |c| {
@@ -34,7 +35,7 @@ fn cycle(c: &mut Criterion) {
     };
     let mut group = c.benchmark_group("balanced_cycle");
     for steps in [16usize, 20] {
-        let mut config = ControllerConfig::default();
+        let mut config = MpcSettings::default();
         config.horizon.steps = steps;
         let sequence = states(&model, &config);
         let solvers: [(&str, Box<dyn QpSolver>); 2] = [

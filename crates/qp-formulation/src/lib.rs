@@ -3,6 +3,7 @@
 //! solvers are those of `omnimpc-qp`, re-exported here.
 
 pub mod formulation;
+pub mod settings;
 
 // The QP stack now lives in `omnimpc-qp`; re-exported so that the paths
 // through this crate keep working.
@@ -15,3 +16,4 @@ pub use omnimpc_qp::{
     QpRecord, QpSolveInfo, QpSolver,
 };
 pub use omnimpc_qp::{active_set, clarabel_backend, export, qp};
+pub use settings::{HorizonSettings, LimitSettings, MpcSettings, WeightSettings};

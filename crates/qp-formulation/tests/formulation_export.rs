@@ -1,7 +1,8 @@
 //! Exported QPs (JSON records) read back and solved independently give the
 //! same objective, and the exported solution is feasible for the exported rows.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{ActiveSetSolver, ClarabelSolver, QpRecord, QpSolver};
 use omnimpc_supervisor::SendSolver;
 use omnimpc_supervisor::scenario::{Scenario, run_scenario};
@@ -9,7 +10,7 @@ use omnimpc_supervisor::scenario::{Scenario, run_scenario};
 #[test]
 fn exported_records_solve_to_the_same_objective_with_the_other_solver() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let mut records = Vec::new();
     for scenario in Scenario::ALL {
         let mut make = || Box::new(ActiveSetSolver::default()) as SendSolver;

@@ -1,7 +1,8 @@
 //! Slack elimination (`ActiveSetSettings::eliminate_slacks`) on the
 //! formulation's scenarios: the same solutions as the elimination-off solver.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{ActiveSetSettings, ActiveSetSolver, DenseQp, QpSolver};
 use omnimpc_supervisor::SendSolver;
 use omnimpc_supervisor::scenario::{Scenario, run_scenario};
@@ -26,7 +27,7 @@ fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn formulation_scenarios_match_with_and_without_elimination() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     for scenario in [Scenario::Ramp, Scenario::Infeasible, Scenario::Slope] {
         let mut sequence: Vec<DenseQp> = Vec::new();
         let mut make = || Box::new(solver(false)) as SendSolver;

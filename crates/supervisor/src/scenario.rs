@@ -5,7 +5,8 @@
 //! sequential). Used by `cargo xtask qp-export`, `cargo xtask bench` and by
 //! the formulation and solver tests.
 
-use omnimpc_model::{ControllerConfig, RobotModel, gravity_on_slope};
+use omnimpc_model::{RobotModel, gravity_on_slope};
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{
     DenseQp, FormulationError, MpcProblem, MpcState, Plan, ProblemKind, QpError, QpSolveInfo,
     Reference, TiltState,
@@ -159,7 +160,7 @@ impl Recovery {
     /// sequential, no hysteresis: the feasible candidate of least cost).
     fn new(
         model: &RobotModel,
-        config: &ControllerConfig,
+        config: &MpcSettings,
         gravity: [f64; 3],
         make_solver: &mut dyn FnMut() -> SendSolver,
     ) -> Result<Self, ScenarioError> {
@@ -258,7 +259,7 @@ struct Stage {
 impl Stage {
     fn new(
         model: &RobotModel,
-        config: &ControllerConfig,
+        config: &MpcSettings,
         kind: ProblemKind,
         gravity: [f64; 3],
         make_solver: &mut dyn FnMut() -> SendSolver,
@@ -318,7 +319,7 @@ impl Stage {
 pub fn run_scenario(
     scenario: Scenario,
     model: &RobotModel,
-    config: &ControllerConfig,
+    config: &MpcSettings,
     make_solver: &mut dyn FnMut() -> SendSolver,
     observe: &mut dyn FnMut(&Cycle<'_>),
 ) -> Result<usize, ScenarioError> {

@@ -2,7 +2,8 @@
 //! going negative; a horizon too short to recover is reported; the closed
 //! loop lands and hands over to the landing problem.
 
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::{
     ActiveSetSolver, ClarabelSolver, FormulationError, MpcProblem, MpcState, Plan, ProblemKind,
     QpError, TiltState,
@@ -32,7 +33,7 @@ fn clarabel() -> SendSolver {
 
 /// The exhaustive search (sequential, no hysteresis) with the scenario's
 /// tolerance, as the tilt scenario runs it.
-fn search(model: &RobotModel, config: &ControllerConfig, make: fn() -> SendSolver) -> ImpactSearch {
+fn search(model: &RobotModel, config: &MpcSettings, make: fn() -> SendSolver) -> ImpactSearch {
     ImpactSearch::new(
         model,
         config,
@@ -48,7 +49,7 @@ fn search(model: &RobotModel, config: &ControllerConfig, make: fn() -> SendSolve
 }
 
 /// The chosen candidate's plan.
-fn chosen_plan(search: &ImpactSearch, config: &ControllerConfig, result: &SearchResult) -> Plan {
+fn chosen_plan(search: &ImpactSearch, config: &MpcSettings, result: &SearchResult) -> Plan {
     let model = RobotModel::pepper().unwrap();
     let kind = ProblemKind::TiltRecovery {
         lifted_wheel: result.lifted_wheel,
@@ -64,7 +65,7 @@ fn chosen_plan(search: &ImpactSearch, config: &ControllerConfig, result: &Search
 #[test]
 fn recovery_from_three_degrees_returns_to_zero_without_going_negative() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let state = tilted_state(&model, 3.0, 0.2);
     let mut chosen_objectives = Vec::new();
     for (name, make) in [
@@ -123,7 +124,7 @@ fn too_short_a_horizon_is_reported() {
     let state = tilted_state(&model, 6.0, 0.5);
     let mut outcome = Vec::new();
     for steps in [2usize, 4, 16] {
-        let mut config = ControllerConfig::default();
+        let mut config = MpcSettings::default();
         config.horizon.steps = steps;
         let mut search = search(&model, &config, clarabel);
         let result = search.solve(&state);
@@ -152,7 +153,7 @@ fn too_short_a_horizon_is_reported() {
 #[test]
 fn closed_loop_tilt_lands_and_hands_over_to_landing() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let mut landed_at = None;
     let mut max_psi: f64 = 0.0;
     let mut last_kind = ProblemKind::Balanced;

@@ -2,7 +2,9 @@
 //! objective and constraint rows of each kind, `H` and `C`.
 
 use faer::Mat;
-use omnimpc_model::{ControllerConfig, RobotModel, WeightSettings};
+use omnimpc_model::RobotModel;
+
+use crate::settings::{MpcSettings, WeightSettings};
 use omnimpc_predictive_model::{
     CopPrediction, JerkIntegrator, JerkPrediction, TiltDiscretization, TiltPrediction,
 };
@@ -18,7 +20,7 @@ impl MpcProblem {
     /// the first [`update`](Self::update) may rebuild `C`).
     pub fn new(
         model: &RobotModel,
-        config: &ControllerConfig,
+        config: &MpcSettings,
         kind: ProblemKind,
         gravity_m_s2: [f64; 3],
     ) -> Result<Self, FormulationError> {
@@ -140,7 +142,7 @@ impl MpcProblem {
 /// The tilt part of a tilt-recovery problem `kind` (`None` for the others).
 fn tilt_part(
     model: &RobotModel,
-    config: &ControllerConfig,
+    config: &MpcSettings,
     kind: ProblemKind,
     gravity_m_s2: [f64; 3],
 ) -> Result<Option<TiltPart>, FormulationError> {

@@ -128,8 +128,8 @@ pub struct MpcProblem {
     wheel_rows: [[f64; 3]; 3],
     base_mass_offset_m: [f64; 2],
     // settings
-    weights: omnimpc_model::WeightSettings,
-    limits: omnimpc_model::LimitSettings,
+    weights: crate::settings::WeightSettings,
+    limits: crate::settings::LimitSettings,
     yaw_tolerance_rad: f64,
     polygon_normals: Vec<[f64; 2]>,
     velocity_apothem_m_s: f64,

@@ -2,13 +2,15 @@
 
 use super::*;
 use crate::formulation::types::{MpcState, TiltState};
-use omnimpc_model::{ControllerConfig, RobotModel};
+use omnimpc_model::RobotModel;
+
+use crate::settings::MpcSettings;
 
 fn setup(kind: ProblemKind) -> (RobotModel, MpcProblem) {
     let model = RobotModel::pepper().unwrap();
     let problem = MpcProblem::new(
         &model,
-        &ControllerConfig::default(),
+        &MpcSettings::default(),
         kind,
         model.flat_gravity(),
     )
@@ -69,7 +71,7 @@ fn bad_inputs_are_typed_errors() {
 #[test]
 fn tilt_problems_check_edge_impact_and_state() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let g = model.flat_gravity();
     let kind = |lifted_wheel, impact_step| ProblemKind::TiltRecovery {
         lifted_wheel,
@@ -121,7 +123,7 @@ fn bound_recipes_give_the_rows_right_hand_sides() {
     // every row kind (balanced, landing, tilt recovery), a moving and
     // turning state on a slope, a yaw plan that rotates the rows
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
     state.masses[0].velocity_m_s = [0.3, 0.1];
     state.masses[1].acceleration_m_s2 = [0.5, -0.3];
@@ -172,7 +174,7 @@ fn bound_recipes_give_the_rows_right_hand_sides() {
 #[test]
 fn tilt_rows_are_the_decoded_tilt_at_their_samples() {
     let model = RobotModel::pepper().unwrap();
-    let config = ControllerConfig::default();
+    let config = MpcSettings::default();
     let steps = config.horizon.steps;
     let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
     state.masses[0].velocity_m_s = [0.2, 0.1];
