@@ -25,6 +25,20 @@ fn mass_state(axes: &MassAxes) -> MassState {
     }
 }
 
+/// One frame's accepted readings (a rejected reading is `None`).
+#[derive(Clone, Copy, Debug)]
+struct Readings {
+    /// The base twist the wheel speeds measure.
+    measured_twist: Option<BaseTwist>,
+    /// The measured twist, or the applied command's when the wheels are rejected.
+    twist: BaseTwist,
+    /// The upper body's offset from the base (base frame, m) and its height, m,
+    /// from the leg joints.
+    posture: Option<([f64; 2], f64)>,
+    accelerometer: Option<[f64; 3]>,
+    gyroscope: Option<[f64; 3]>,
+}
+
 fn all_finite(values: &[f64]) -> bool {
     values.iter().all(|v| v.is_finite())
 }
@@ -264,6 +278,12 @@ impl Observer {
     /// between the previous frame and this one (the previous cycle's first plan
     /// sample; all zeros on the first frame).
     ///
+    /// The stages, in order: the frame interval, the sensor screening, then
+    /// either a re-initialisation from the measurements (first frame, after a
+    /// reset or a gap) or the tracking stages (odometry, base, upper body,
+    /// inclination), the sanitizing of the state, and the estimate at
+    /// measurement time + latency (delay compensation).
+    ///
     /// Errors (the state is then unchanged): the timestamp is not after the
     /// previous frame's, or less than the minimum frame interval after it;
     /// `applied` holds a non-finite value. Bad sensor values
@@ -274,225 +294,42 @@ impl Observer {
         applied: &AppliedCommand,
     ) -> Result<EstimatedState, ObserverError> {
         Self::check_command(applied)?;
-        let dt_s = match self.last_timestamp_ns {
-            None => None,
-            Some(previous_ns) if frame.timestamp_ns <= previous_ns => {
-                return Err(ObserverError::NonIncreasingTimestamp {
-                    previous_ns,
-                    current_ns: frame.timestamp_ns,
-                });
-            }
-            Some(previous_ns) => {
-                let interval_ns = frame.timestamp_ns - previous_ns;
-                let dt = interval_ns as f64 * 1e-9;
-                if dt < self.settings.min_frame_interval_s {
-                    return Err(ObserverError::FrameIntervalTooShort {
-                        interval_ns,
-                        minimum_ns: (self.settings.min_frame_interval_s * 1e9).round() as u64,
-                    });
-                }
-                (dt <= self.settings.max_frame_interval_s).then_some(dt)
-            }
-        };
+        let dt_s = self.frame_interval_s(frame.timestamp_ns)?;
         self.last_timestamp_ns = Some(frame.timestamp_ns);
 
-        let mut flags = ObserverFlags {
-            wheel_speeds_rejected: !self.wheels_ok(frame),
-            leg_joints_rejected: !self.legs_ok(frame),
-            accelerometer_rejected: !self.accelerometer_ok(frame),
-            gyroscope_rejected: !self.gyroscope_ok(frame),
-            ..ObserverFlags::default()
-        };
-        let measured_twist = (!flags.wheel_speeds_rejected).then(|| {
-            let mut speeds = frame.wheel_speeds_rad_s;
-            // A wheel off the ground spins at its motor's command and says
-            // nothing of the base's motion: while the last estimate has the robot
-            // tilted onto an edge, the lifted wheel's reading is replaced by the
-            // one the two wheels on the ground and the gyro's yaw rate imply.
-            if let (Some(tilt), false) = (self.last.tilt, flags.gyroscope_rejected) {
-                let m = &self.omniwheel.wheels_to_twist;
-                let lifted = tilt.lifted_wheel.min(2);
-                if m[2][lifted].abs() > 1e-12 {
-                    let others: f64 = (0..3)
-                        .filter(|&j| j != lifted)
-                        .map(|j| m[2][j] * speeds[j])
-                        .sum();
-                    let implied = (frame.imu_gyroscope_rad_s[2] - others) / m[2][lifted];
-                    if implied.is_finite() {
-                        speeds[lifted] = implied;
-                    }
-                }
-            }
-            self.omniwheel.twist(&speeds)
-        });
-        let twist = measured_twist.unwrap_or(applied.base_twist);
-        let posture = (!flags.leg_joints_rejected)
-            .then(|| self.leg.body_offset(&frame.leg_joint_positions_rad));
-        let accelerometer = (!flags.accelerometer_rejected).then_some(frame.imu_accelerometer_m_s2);
-        let gyroscope = (!flags.gyroscope_rejected).then_some(frame.imu_gyroscope_rad_s);
-
+        let mut flags = self.screen(frame);
+        let readings = self.readings(frame, &flags, applied);
         let mut diagnostics = ObserverDiagnostics {
-            odometry_twist: twist,
+            odometry_twist: readings.twist,
             ..ObserverDiagnostics::default()
         };
-        let inclination: InclinationOutput;
-        match dt_s {
+        let inclination = match dt_s {
             None => {
-                // (Re)initialise: pose held, everything else from the measurements.
                 flags.reinitialized = true;
-                self.twist = twist;
-                let (b, vb) = self.base_measurement(&self.pose, &twist);
-                let vb = if measured_twist.is_some() {
-                    vb
-                } else {
-                    [0.0; 2]
-                };
-                if let Some((offset, height)) = posture {
-                    self.measured_offset_m = offset;
-                    self.upper_body_height_m = height;
-                }
-                self.held_offset_m = self.measured_offset_m;
-                let r = rotate(self.measured_offset_m, self.pose.yaw_rad);
-                // A posture held fixed in the base frame turns with the yaw rate.
-                let wz = if measured_twist.is_some() {
-                    twist.wz_rad_s
-                } else {
-                    0.0
-                };
-                let vr = [-wz * r[1], wz * r[0]];
-                for k in 0..2 {
-                    self.base[k] = [b[k], vb[k], 0.0];
-                    self.body_offset[k] = [r[k], vr[k], 0.0];
-                }
-                self.last_odometry_velocity_m_s = measured_twist.is_some().then_some(vb);
-                // A slope given by `reset` also gives the attitude (three wheels
-                // on the ground); after a gap the slope learnt so far is kept and
-                // the attitude comes from the accelerometer.
-                let known = self.pending_slope_lean.take();
-                let attitude_from_slope = known.is_some();
-                let slope =
-                    known.or_else(|| self.started.then(|| self.inclination.slope_lean_world()));
-                self.started = true;
-                self.inclination.initialize(
-                    accelerometer,
-                    gyroscope,
-                    slope,
-                    attitude_from_slope,
-                    self.pose.yaw_rad,
-                    &self.inclination_settings,
-                );
-                inclination = self.inclination.current(self.pose.yaw_rad);
+                self.reinitialize(&readings)
             }
             Some(dt) => {
                 diagnostics.frame_interval_s = dt;
-                // Odometry: mean of the previous and current twist over the interval.
-                let mean = mean_twist(&self.twist, &twist);
-                self.pose = self.pose.advanced(&mean, dt);
-                self.twist = twist;
+                self.advance_pose(&readings.twist, dt);
                 let integrator = JerkIntegrator::new(dt);
-                // Base: prediction, corrected by the odometry.
-                let mut base_predicted = self.base;
-                for k in 0..2 {
-                    base_predicted[k] =
-                        predict(&integrator, self.base[k], applied.base_jerk_m_s3[k]);
-                }
-                let (b_measured, vb_measured) = self.base_measurement(&self.pose, &twist);
-                // The base's acceleration as the wheels saw it over the interval.
-                let odometry_acceleration = match (measured_twist, self.last_odometry_velocity_m_s)
-                {
-                    (Some(_), Some(last)) => Some([
-                        (vb_measured[0] - last[0]) / dt,
-                        (vb_measured[1] - last[1]) / dt,
-                    ]),
-                    _ => None,
-                };
-                self.last_odometry_velocity_m_s = measured_twist.is_some().then_some(vb_measured);
-                for k in 0..2 {
-                    self.base[k] = if measured_twist.is_some() {
-                        correct_position_velocity(
-                            base_predicted[k],
-                            b_measured[k],
-                            self.settings.base_position_feedback,
-                            vb_measured[k],
-                            &self.base_gains,
-                            dt,
-                        )
-                    } else {
-                        base_predicted[k]
-                    };
-                }
-                // Upper body relative to the base: prediction under j_c - j_b,
-                // corrected by the forward kinematics through the backlash dead band.
-                let mut r_predicted = self.body_offset;
-                for k in 0..2 {
-                    let relative_jerk = applied.upper_body_jerk_m_s3[k] - applied.base_jerk_m_s3[k];
-                    r_predicted[k] = predict(&integrator, self.body_offset[k], relative_jerk);
-                }
-                self.body_offset = r_predicted;
-                if let Some((offset, height)) = posture {
-                    self.measured_offset_m = offset;
-                    self.upper_body_height_m = height;
-                    let yaw = self.pose.yaw_rad;
-                    let predicted_offset = rotate([r_predicted[0][0], r_predicted[1][0]], -yaw);
-                    for k in 0..2 {
-                        diagnostics.body_offset_deviation_m[k] = offset[k] - predicted_offset[k];
-                        // Backlash play operator: the held value moves only when the
-                        // reading is pushed farther than the band from it.
-                        let band = self.settings.dead_band_m[k];
-                        let held = self.held_offset_m[k];
-                        if (offset[k] - held).abs() <= band {
-                            flags.dead_band_active[k] = true;
-                        } else {
-                            self.held_offset_m[k] = held.clamp(offset[k] - band, offset[k] + band);
-                        }
-                    }
-                    let used = self.held_offset_m;
-                    let used_world = rotate(used, yaw);
-                    for k in 0..2 {
-                        self.body_offset[k] = correct_position(
-                            r_predicted[k],
-                            used_world[k],
-                            &self.upper_body_gains,
-                            dt,
-                        );
-                    }
-                }
-                // Inclination, with the base's own acceleration removed from the
-                // accelerometer (ground-plane acceleration in the base frame).
-                let model_acceleration = [self.base[0][2], self.base[1][2]];
-                let acceleration_world = match self.settings.accelerometer_compensation {
-                    AccelerometerCompensation::Odometry => {
-                        odometry_acceleration.unwrap_or(model_acceleration)
-                    }
-                    AccelerometerCompensation::Model => model_acceleration,
-                };
-                let acceleration_base = rotate(acceleration_world, -self.pose.yaw_rad);
-                let compensated = accelerometer.map(|f| {
-                    [
-                        f[0] - acceleration_base[0],
-                        f[1] - acceleration_base[1],
-                        f[2],
-                    ]
-                });
-                if let Some(f) = compensated {
-                    diagnostics.compensated_specific_force_m_s2 = f;
-                }
-                let cop_margin = self.model_cop_margin_m();
-                diagnostics.cop_margin_m = cop_margin.unwrap_or(0.0);
-                inclination = self.inclination.update(
-                    &self.inclination_settings,
+                let odometry_acceleration = self.track_base(&integrator, dt, applied, &readings);
+                self.track_body_offset(
+                    &integrator,
                     dt,
-                    compensated,
-                    gyroscope,
-                    self.pose.yaw_rad,
-                    cop_margin,
+                    applied,
+                    readings.posture,
+                    &mut flags,
+                    &mut diagnostics,
                 );
-                flags.accelerometer_gated = inclination.accelerometer_gated;
-                flags.slope_frozen = inclination.slope_frozen;
-                flags.slope_fast = inclination.slope_fast;
-                diagnostics.filtered_gyro_rate_rad_s = inclination.filtered_rate_rad_s;
+                self.track_inclination(
+                    dt,
+                    odometry_acceleration,
+                    &readings,
+                    &mut flags,
+                    &mut diagnostics,
+                )
             }
-        }
+        };
         self.sanitize();
         diagnostics.inclination_lean_rad = inclination.inclination_lean_world;
         diagnostics.tilt_lean_rad = inclination.tilt_lean_base;
@@ -508,6 +345,269 @@ impl Observer {
         );
         self.last = state;
         Ok(state)
+    }
+
+    /// The interval since the previous frame, s: `None` on the first frame
+    /// (after a reset) and after a gap longer than the maximum interval.
+    /// Errors on a timestamp not after the previous one or too close to it.
+    fn frame_interval_s(&self, timestamp_ns: u64) -> Result<Option<f64>, ObserverError> {
+        match self.last_timestamp_ns {
+            None => Ok(None),
+            Some(previous_ns) if timestamp_ns <= previous_ns => {
+                Err(ObserverError::NonIncreasingTimestamp {
+                    previous_ns,
+                    current_ns: timestamp_ns,
+                })
+            }
+            Some(previous_ns) => {
+                let interval_ns = timestamp_ns - previous_ns;
+                let dt = interval_ns as f64 * 1e-9;
+                if dt < self.settings.min_frame_interval_s {
+                    return Err(ObserverError::FrameIntervalTooShort {
+                        interval_ns,
+                        minimum_ns: (self.settings.min_frame_interval_s * 1e9).round() as u64,
+                    });
+                }
+                Ok((dt <= self.settings.max_frame_interval_s).then_some(dt))
+            }
+        }
+    }
+
+    /// Sensor screening: which of the frame's readings are rejected.
+    fn screen(&self, frame: &SensorFrame) -> ObserverFlags {
+        ObserverFlags {
+            wheel_speeds_rejected: !self.wheels_ok(frame),
+            leg_joints_rejected: !self.legs_ok(frame),
+            accelerometer_rejected: !self.accelerometer_ok(frame),
+            gyroscope_rejected: !self.gyroscope_ok(frame),
+            ..ObserverFlags::default()
+        }
+    }
+
+    /// The accepted readings of `frame` (per `flags`), with the wheels'
+    /// readings turned into the base twist and the leg joints' into the
+    /// posture.
+    fn readings(
+        &self,
+        frame: &SensorFrame,
+        flags: &ObserverFlags,
+        applied: &AppliedCommand,
+    ) -> Readings {
+        let measured_twist = (!flags.wheel_speeds_rejected)
+            .then(|| self.wheel_odometry(frame, flags.gyroscope_rejected));
+        Readings {
+            measured_twist,
+            twist: measured_twist.unwrap_or(applied.base_twist),
+            posture: (!flags.leg_joints_rejected)
+                .then(|| self.leg.body_offset(&frame.leg_joint_positions_rad)),
+            accelerometer: (!flags.accelerometer_rejected).then_some(frame.imu_accelerometer_m_s2),
+            gyroscope: (!flags.gyroscope_rejected).then_some(frame.imu_gyroscope_rad_s),
+        }
+    }
+
+    /// The base twist the wheel speeds of `frame` measure.
+    fn wheel_odometry(&self, frame: &SensorFrame, gyroscope_rejected: bool) -> BaseTwist {
+        let mut speeds = frame.wheel_speeds_rad_s;
+        // A wheel off the ground spins at its motor's command and says
+        // nothing of the base's motion: while the last estimate has the robot
+        // tilted onto an edge, the lifted wheel's reading is replaced by the
+        // one the two wheels on the ground and the gyro's yaw rate imply.
+        if let (Some(tilt), false) = (self.last.tilt, gyroscope_rejected) {
+            let m = &self.omniwheel.wheels_to_twist;
+            let lifted = tilt.lifted_wheel.min(2);
+            if m[2][lifted].abs() > 1e-12 {
+                let others: f64 = (0..3)
+                    .filter(|&j| j != lifted)
+                    .map(|j| m[2][j] * speeds[j])
+                    .sum();
+                let implied = (frame.imu_gyroscope_rad_s[2] - others) / m[2][lifted];
+                if implied.is_finite() {
+                    speeds[lifted] = implied;
+                }
+            }
+        }
+        self.omniwheel.twist(&speeds)
+    }
+
+    /// (Re)initialisation: pose held, everything else from the measurements.
+    fn reinitialize(&mut self, readings: &Readings) -> InclinationOutput {
+        let twist = readings.twist;
+        let measured = readings.measured_twist.is_some();
+        self.twist = twist;
+        let (b, vb) = self.base_measurement(&self.pose, &twist);
+        let vb = if measured { vb } else { [0.0; 2] };
+        if let Some((offset, height)) = readings.posture {
+            self.measured_offset_m = offset;
+            self.upper_body_height_m = height;
+        }
+        self.held_offset_m = self.measured_offset_m;
+        let r = rotate(self.measured_offset_m, self.pose.yaw_rad);
+        // A posture held fixed in the base frame turns with the yaw rate.
+        let wz = if measured { twist.wz_rad_s } else { 0.0 };
+        let vr = [-wz * r[1], wz * r[0]];
+        for k in 0..2 {
+            self.base[k] = [b[k], vb[k], 0.0];
+            self.body_offset[k] = [r[k], vr[k], 0.0];
+        }
+        self.last_odometry_velocity_m_s = measured.then_some(vb);
+        // A slope given by `reset` also gives the attitude (three wheels
+        // on the ground); after a gap the slope learnt so far is kept and
+        // the attitude comes from the accelerometer.
+        let known = self.pending_slope_lean.take();
+        let attitude_from_slope = known.is_some();
+        let slope = known.or_else(|| self.started.then(|| self.inclination.slope_lean_world()));
+        self.started = true;
+        self.inclination.initialize(
+            readings.accelerometer,
+            readings.gyroscope,
+            slope,
+            attitude_from_slope,
+            self.pose.yaw_rad,
+            &self.inclination_settings,
+        );
+        self.inclination.current(self.pose.yaw_rad)
+    }
+
+    /// Odometry: the pose advanced over `dt` by the mean of the previous and
+    /// the current twist.
+    fn advance_pose(&mut self, twist: &BaseTwist, dt: f64) {
+        let mean = mean_twist(&self.twist, twist);
+        self.pose = self.pose.advanced(&mean, dt);
+        self.twist = *twist;
+    }
+
+    /// The base mass: prediction under the applied jerk, corrected by the
+    /// odometry. Returns the base's acceleration as the wheels saw it over
+    /// the interval (world frame, m/s²), when this frame's and the previous
+    /// frame's wheel speeds were both accepted.
+    fn track_base(
+        &mut self,
+        integrator: &JerkIntegrator,
+        dt: f64,
+        applied: &AppliedCommand,
+        readings: &Readings,
+    ) -> Option<[f64; 2]> {
+        let mut base_predicted = self.base;
+        for k in 0..2 {
+            base_predicted[k] = predict(integrator, self.base[k], applied.base_jerk_m_s3[k]);
+        }
+        let (b_measured, vb_measured) = self.base_measurement(&self.pose, &readings.twist);
+        let odometry_acceleration = match (readings.measured_twist, self.last_odometry_velocity_m_s)
+        {
+            (Some(_), Some(last)) => Some([
+                (vb_measured[0] - last[0]) / dt,
+                (vb_measured[1] - last[1]) / dt,
+            ]),
+            _ => None,
+        };
+        let measured = readings.measured_twist.is_some();
+        self.last_odometry_velocity_m_s = measured.then_some(vb_measured);
+        for k in 0..2 {
+            self.base[k] = if measured {
+                correct_position_velocity(
+                    base_predicted[k],
+                    b_measured[k],
+                    self.settings.base_position_feedback,
+                    vb_measured[k],
+                    &self.base_gains,
+                    dt,
+                )
+            } else {
+                base_predicted[k]
+            };
+        }
+        odometry_acceleration
+    }
+
+    /// The upper body relative to the base: prediction under `j_c - j_b`,
+    /// corrected by the forward kinematics (`posture`) through the backlash
+    /// dead band.
+    fn track_body_offset(
+        &mut self,
+        integrator: &JerkIntegrator,
+        dt: f64,
+        applied: &AppliedCommand,
+        posture: Option<([f64; 2], f64)>,
+        flags: &mut ObserverFlags,
+        diagnostics: &mut ObserverDiagnostics,
+    ) {
+        let mut r_predicted = self.body_offset;
+        for k in 0..2 {
+            let relative_jerk = applied.upper_body_jerk_m_s3[k] - applied.base_jerk_m_s3[k];
+            r_predicted[k] = predict(integrator, self.body_offset[k], relative_jerk);
+        }
+        self.body_offset = r_predicted;
+        let Some((offset, height)) = posture else {
+            return;
+        };
+        self.measured_offset_m = offset;
+        self.upper_body_height_m = height;
+        let yaw = self.pose.yaw_rad;
+        let predicted_offset = rotate([r_predicted[0][0], r_predicted[1][0]], -yaw);
+        for k in 0..2 {
+            diagnostics.body_offset_deviation_m[k] = offset[k] - predicted_offset[k];
+            // Backlash play operator: the held value moves only when the
+            // reading is pushed farther than the band from it.
+            let band = self.settings.dead_band_m[k];
+            let held = self.held_offset_m[k];
+            if (offset[k] - held).abs() <= band {
+                flags.dead_band_active[k] = true;
+            } else {
+                self.held_offset_m[k] = held.clamp(offset[k] - band, offset[k] + band);
+            }
+        }
+        let used = self.held_offset_m;
+        let used_world = rotate(used, yaw);
+        for k in 0..2 {
+            self.body_offset[k] =
+                correct_position(r_predicted[k], used_world[k], &self.upper_body_gains, dt);
+        }
+    }
+
+    /// Inclination (tilt and slope), with the base's own acceleration
+    /// (`odometry_acceleration` or the model's, per the settings) removed
+    /// from the accelerometer (ground-plane acceleration in the base frame).
+    fn track_inclination(
+        &mut self,
+        dt: f64,
+        odometry_acceleration: Option<[f64; 2]>,
+        readings: &Readings,
+        flags: &mut ObserverFlags,
+        diagnostics: &mut ObserverDiagnostics,
+    ) -> InclinationOutput {
+        let model_acceleration = [self.base[0][2], self.base[1][2]];
+        let acceleration_world = match self.settings.accelerometer_compensation {
+            AccelerometerCompensation::Odometry => {
+                odometry_acceleration.unwrap_or(model_acceleration)
+            }
+            AccelerometerCompensation::Model => model_acceleration,
+        };
+        let acceleration_base = rotate(acceleration_world, -self.pose.yaw_rad);
+        let compensated = readings.accelerometer.map(|f| {
+            [
+                f[0] - acceleration_base[0],
+                f[1] - acceleration_base[1],
+                f[2],
+            ]
+        });
+        if let Some(f) = compensated {
+            diagnostics.compensated_specific_force_m_s2 = f;
+        }
+        let cop_margin = self.model_cop_margin_m();
+        diagnostics.cop_margin_m = cop_margin.unwrap_or(0.0);
+        let inclination = self.inclination.update(
+            &self.inclination_settings,
+            dt,
+            compensated,
+            readings.gyroscope,
+            self.pose.yaw_rad,
+            cop_margin,
+        );
+        flags.accelerometer_gated = inclination.accelerometer_gated;
+        flags.slope_frozen = inclination.slope_frozen;
+        flags.slope_fast = inclination.slope_fast;
+        diagnostics.filtered_gyro_rate_rad_s = inclination.filtered_rate_rad_s;
+        inclination
     }
 
     /// The margin of the two-mass model's CoP inside the (unshrunk) support
