@@ -82,6 +82,180 @@ pub struct RobotDescription {
     pub topological_order: Vec<usize>,
 }
 
+/// An error in the content of the URDF `source_name`.
+fn content_error(source_name: &str, element: String, problem: String) -> ModelError {
+    ModelError::UrdfContent {
+        source_name: source_name.to_string(),
+        element,
+        problem,
+    }
+}
+
+/// One link and its inertial properties, checked: mass, centre of mass and
+/// inertia finite, mass and diagonal of the inertia non-negative.
+fn read_link(link: &urdf_rs::Link, source_name: &str) -> Result<LinkInfo, ModelError> {
+    let err = |element: String, problem: String| content_error(source_name, element, problem);
+    let element = format!("link '{}'", link.name);
+    let mass = link.inertial.mass.value;
+    if !mass.is_finite() || mass < 0.0 {
+        return Err(err(
+            element,
+            format!("mass {mass} kg is negative or not finite"),
+        ));
+    }
+    let com = link.inertial.origin.xyz.0;
+    if com.iter().any(|v| !v.is_finite()) {
+        return Err(err(element, "inertial origin is not finite".into()));
+    }
+    let i = &link.inertial.inertia;
+    let inertia = [i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz];
+    if inertia.iter().any(|v| !v.is_finite()) || i.ixx < 0.0 || i.iyy < 0.0 || i.izz < 0.0 {
+        return Err(err(
+            element,
+            "inertia has a negative or non-finite diagonal".into(),
+        ));
+    }
+    let collision_radius_m = link.collision.iter().find_map(|c| match c.geometry {
+        urdf_rs::Geometry::Sphere { radius } | urdf_rs::Geometry::Cylinder { radius, .. } => {
+            Some(radius)
+        }
+        _ => None,
+    });
+    Ok(LinkInfo {
+        name: link.name.clone(),
+        mass_kg: mass,
+        com_m: com,
+        inertia_kg_m2: inertia,
+        collision_radius_m,
+    })
+}
+
+/// Joint number `index`, checked: a supported type, links that exist, a child
+/// without another parent joint (recorded in `parent_joint`), a finite
+/// origin, a non-zero axis, ordered limits.
+fn read_joint(
+    joint: &urdf_rs::Joint,
+    index: usize,
+    links: &[LinkInfo],
+    parent_joint: &mut [Option<usize>],
+    source_name: &str,
+) -> Result<JointInfo, ModelError> {
+    let err = |element: String, problem: String| content_error(source_name, element, problem);
+    let link_index = |name: &str| links.iter().position(|l| l.name == name);
+    let element = format!("joint '{}'", joint.name);
+    let kind = match joint.joint_type {
+        urdf_rs::JointType::Fixed => JointKind::Fixed,
+        urdf_rs::JointType::Revolute => JointKind::Revolute,
+        urdf_rs::JointType::Continuous => JointKind::Continuous,
+        ref other => {
+            return Err(err(
+                element,
+                format!("joint type {other:?} is not supported (fixed, revolute, continuous)"),
+            ));
+        }
+    };
+    let parent = link_index(&joint.parent.link).ok_or_else(|| {
+        err(
+            element.clone(),
+            format!("parent link '{}' does not exist", joint.parent.link),
+        )
+    })?;
+    let child = link_index(&joint.child.link).ok_or_else(|| {
+        err(
+            element.clone(),
+            format!("child link '{}' does not exist", joint.child.link),
+        )
+    })?;
+    if parent_joint[child].is_some() {
+        return Err(err(
+            element,
+            format!("link '{}' has two parent joints", joint.child.link),
+        ));
+    }
+    parent_joint[child] = Some(index);
+    let xyz = joint.origin.xyz.0;
+    let rpy = joint.origin.rpy.0;
+    if xyz.iter().chain(rpy.iter()).any(|v| !v.is_finite()) {
+        return Err(err(element, "origin is not finite".into()));
+    }
+    let axis_raw = joint.axis.xyz.0;
+    let axis_norm = norm(axis_raw);
+    let axis = if kind == JointKind::Fixed {
+        [1.0, 0.0, 0.0]
+    } else if axis_norm.is_finite() && axis_norm > 1e-9 {
+        scale(axis_raw, 1.0 / axis_norm)
+    } else {
+        return Err(err(element, format!("axis {axis_raw:?} has zero length")));
+    };
+    let (lower, upper) = match kind {
+        JointKind::Revolute => (joint.limit.lower, joint.limit.upper),
+        _ => (f64::NEG_INFINITY, f64::INFINITY),
+    };
+    if kind == JointKind::Revolute && !(lower <= upper) {
+        return Err(err(
+            element,
+            format!("limits lower {lower} > upper {upper}"),
+        ));
+    }
+    Ok(JointInfo {
+        name: joint.name.clone(),
+        kind,
+        parent,
+        child,
+        origin: Transform::from_xyz_rpy(xyz, rpy),
+        axis,
+        lower_rad: lower,
+        upper_rad: upper,
+        velocity_rad_s: joint.limit.velocity,
+        effort_n_m: joint.limit.effort,
+    })
+}
+
+/// The root link (the tree must have exactly one) and an order of the
+/// links with every parent before its children (checked: no cycle, no
+/// disconnected link).
+fn tree_order(
+    links: &[LinkInfo],
+    joints: &[JointInfo],
+    parent_joint: &[Option<usize>],
+    source_name: &str,
+) -> Result<(usize, Vec<usize>), ModelError> {
+    let err = |element: String, problem: String| content_error(source_name, element, problem);
+    let roots: Vec<usize> = (0..links.len())
+        .filter(|&l| parent_joint[l].is_none())
+        .collect();
+    if roots.len() != 1 {
+        let names: Vec<&str> = roots.iter().map(|&r| links[r].name.as_str()).collect();
+        return Err(err(
+            "robot".into(),
+            format!("must be one tree with one root link; roots: {names:?}"),
+        ));
+    }
+    let root = roots[0];
+    // Parents before children; a cycle leaves links unreached.
+    let mut topological_order = vec![root];
+    let mut k = 0;
+    while k < topological_order.len() {
+        let parent = topological_order[k];
+        for j in joints {
+            if j.parent == parent {
+                topological_order.push(j.child);
+            }
+        }
+        k += 1;
+        if topological_order.len() > links.len() {
+            break;
+        }
+    }
+    if topological_order.len() != links.len() {
+        return Err(err(
+            "robot".into(),
+            "joints form a cycle or leave links disconnected".into(),
+        ));
+    }
+    Ok((root, topological_order))
+}
+
 impl RobotDescription {
     /// The embedded Pepper description.
     pub fn pepper() -> Result<Self, ModelError> {
@@ -131,160 +305,26 @@ impl RobotDescription {
 
     /// Build from an already parsed urdf-rs robot.
     pub fn from_urdf(robot: &urdf_rs::Robot, source_name: &str) -> Result<Self, ModelError> {
-        let err = |element: String, problem: String| ModelError::UrdfContent {
-            source_name: source_name.to_string(),
-            element,
-            problem,
-        };
+        let err = |element: String, problem: String| content_error(source_name, element, problem);
         if robot.links.is_empty() {
             return Err(err("robot".into(), "has no links".into()));
         }
         let mut links = Vec::with_capacity(robot.links.len());
         for link in &robot.links {
-            let element = format!("link '{}'", link.name);
-            let mass = link.inertial.mass.value;
-            if !mass.is_finite() || mass < 0.0 {
-                return Err(err(
-                    element,
-                    format!("mass {mass} kg is negative or not finite"),
-                ));
-            }
-            let com = link.inertial.origin.xyz.0;
-            if com.iter().any(|v| !v.is_finite()) {
-                return Err(err(element, "inertial origin is not finite".into()));
-            }
-            let i = &link.inertial.inertia;
-            let inertia = [i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz];
-            if inertia.iter().any(|v| !v.is_finite()) || i.ixx < 0.0 || i.iyy < 0.0 || i.izz < 0.0 {
-                return Err(err(
-                    element,
-                    "inertia has a negative or non-finite diagonal".into(),
-                ));
-            }
-            let collision_radius_m = link.collision.iter().find_map(|c| match c.geometry {
-                urdf_rs::Geometry::Sphere { radius }
-                | urdf_rs::Geometry::Cylinder { radius, .. } => Some(radius),
-                _ => None,
-            });
-            links.push(LinkInfo {
-                name: link.name.clone(),
-                mass_kg: mass,
-                com_m: com,
-                inertia_kg_m2: inertia,
-                collision_radius_m,
-            });
+            links.push(read_link(link, source_name)?);
         }
         for (i, a) in links.iter().enumerate() {
             if links[..i].iter().any(|b| b.name == a.name) {
                 return Err(err(format!("link '{}'", a.name), "is defined twice".into()));
             }
         }
-        let link_index = |name: &str| links.iter().position(|l| l.name == name);
         let mut joints = Vec::with_capacity(robot.joints.len());
         let mut parent_joint: Vec<Option<usize>> = vec![None; links.len()];
         for joint in &robot.joints {
-            let element = format!("joint '{}'", joint.name);
-            let kind = match joint.joint_type {
-                urdf_rs::JointType::Fixed => JointKind::Fixed,
-                urdf_rs::JointType::Revolute => JointKind::Revolute,
-                urdf_rs::JointType::Continuous => JointKind::Continuous,
-                ref other => {
-                    return Err(err(
-                        element,
-                        format!(
-                            "joint type {other:?} is not supported (fixed, revolute, continuous)"
-                        ),
-                    ));
-                }
-            };
-            let parent = link_index(&joint.parent.link).ok_or_else(|| {
-                err(
-                    element.clone(),
-                    format!("parent link '{}' does not exist", joint.parent.link),
-                )
-            })?;
-            let child = link_index(&joint.child.link).ok_or_else(|| {
-                err(
-                    element.clone(),
-                    format!("child link '{}' does not exist", joint.child.link),
-                )
-            })?;
-            if parent_joint[child].is_some() {
-                return Err(err(
-                    element,
-                    format!("link '{}' has two parent joints", joint.child.link),
-                ));
-            }
-            parent_joint[child] = Some(joints.len());
-            let xyz = joint.origin.xyz.0;
-            let rpy = joint.origin.rpy.0;
-            if xyz.iter().chain(rpy.iter()).any(|v| !v.is_finite()) {
-                return Err(err(element, "origin is not finite".into()));
-            }
-            let axis_raw = joint.axis.xyz.0;
-            let axis_norm = norm(axis_raw);
-            let axis = if kind == JointKind::Fixed {
-                [1.0, 0.0, 0.0]
-            } else if axis_norm.is_finite() && axis_norm > 1e-9 {
-                scale(axis_raw, 1.0 / axis_norm)
-            } else {
-                return Err(err(element, format!("axis {axis_raw:?} has zero length")));
-            };
-            let (lower, upper) = match kind {
-                JointKind::Revolute => (joint.limit.lower, joint.limit.upper),
-                _ => (f64::NEG_INFINITY, f64::INFINITY),
-            };
-            if kind == JointKind::Revolute && !(lower <= upper) {
-                return Err(err(
-                    element,
-                    format!("limits lower {lower} > upper {upper}"),
-                ));
-            }
-            joints.push(JointInfo {
-                name: joint.name.clone(),
-                kind,
-                parent,
-                child,
-                origin: Transform::from_xyz_rpy(xyz, rpy),
-                axis,
-                lower_rad: lower,
-                upper_rad: upper,
-                velocity_rad_s: joint.limit.velocity,
-                effort_n_m: joint.limit.effort,
-            });
+            let info = read_joint(joint, joints.len(), &links, &mut parent_joint, source_name)?;
+            joints.push(info);
         }
-        let roots: Vec<usize> = (0..links.len())
-            .filter(|&l| parent_joint[l].is_none())
-            .collect();
-        if roots.len() != 1 {
-            let names: Vec<&str> = roots.iter().map(|&r| links[r].name.as_str()).collect();
-            return Err(err(
-                "robot".into(),
-                format!("must be one tree with one root link; roots: {names:?}"),
-            ));
-        }
-        let root = roots[0];
-        // Parents before children; a cycle leaves links unreached.
-        let mut topological_order = vec![root];
-        let mut k = 0;
-        while k < topological_order.len() {
-            let parent = topological_order[k];
-            for j in &joints {
-                if j.parent == parent {
-                    topological_order.push(j.child);
-                }
-            }
-            k += 1;
-            if topological_order.len() > links.len() {
-                break;
-            }
-        }
-        if topological_order.len() != links.len() {
-            return Err(err(
-                "robot".into(),
-                "joints form a cycle or leave links disconnected".into(),
-            ));
-        }
+        let (root, topological_order) = tree_order(&links, &joints, &parent_joint, source_name)?;
         Ok(Self {
             source_name: source_name.to_string(),
             robot_name: robot.name.clone(),

@@ -77,101 +77,137 @@ struct Evaluation {
     height_m: f64,
 }
 
-impl LegKinematics {
-    /// Reduce `description` to the leg chain.
-    ///
-    /// - `ground_frame`: the link that is the ground frame (on Pepper `base_footprint`);
-    /// - `leg_joints`: the leg joints in driver order; they must be exactly the movable
-    ///   joints on the path from the root link to the ground frame;
-    /// - `base_joint`: the leg joint below which every link belongs to the base;
-    /// - `link_group`: group index of each link for [`group_coms`](Self::group_coms)
-    ///   (`None`: group 0 for base links, 1 for the rest).
-    pub fn new(
-        description: &RobotDescription,
-        ground_frame: &str,
-        leg_joints: &[String; 3],
-        base_joint: &str,
-        link_group: Option<&[usize]>,
-    ) -> Result<Self, ModelError> {
-        let ground = description.link(ground_frame, "robot.ground_frame")?;
-        let mut leg_joint_index = [0usize; 3];
-        for (k, name) in leg_joints.iter().enumerate() {
-            leg_joint_index[k] = description.joint(name, &format!("robot.leg_joints[{k}]"))?;
-        }
-        let base_joint_index = description.joint(base_joint, "robot.base_joint")?;
-        // Movable joints on the path ground -> root, then reversed to root-first.
-        let mut path: Vec<usize> = description
-            .joints_to_root(ground)
-            .into_iter()
-            .filter(|&j| description.joints[j].kind != JointKind::Fixed)
-            .collect();
-        path.reverse();
-        if path.len() > MAX_CHAIN_JOINTS {
+/// The movable joints on the path from the root link to the ground frame,
+/// root first, checked against the leg joints: at most
+/// [`MAX_CHAIN_JOINTS`], every one a leg joint, every leg joint on it and
+/// revolute.
+fn leg_path(
+    description: &RobotDescription,
+    ground: usize,
+    ground_frame: &str,
+    leg_joints: &[String; 3],
+    leg_joint_index: &[usize; 3],
+) -> Result<Vec<usize>, ModelError> {
+    // Movable joints on the path ground -> root, then reversed to root-first.
+    let mut path: Vec<usize> = description
+        .joints_to_root(ground)
+        .into_iter()
+        .filter(|&j| description.joints[j].kind != JointKind::Fixed)
+        .collect();
+    path.reverse();
+    if path.len() > MAX_CHAIN_JOINTS {
+        return Err(description.error(
+            format!("link '{ground_frame}'"),
+            format!(
+                "more than {MAX_CHAIN_JOINTS} movable joints between the root and the ground frame"
+            ),
+        ));
+    }
+    for &j in &path {
+        if !leg_joint_index.contains(&j) {
             return Err(description.error(
-                format!("link '{ground_frame}'"),
-                format!("more than {MAX_CHAIN_JOINTS} movable joints between the root and the ground frame"),
+                format!("joint '{}'", description.joints[j].name),
+                "moves the upper body relative to the ground frame but is not listed in robot.leg_joints",
             ));
         }
-        for &j in &path {
-            if !leg_joint_index.contains(&j) {
-                return Err(description.error(
-                    format!("joint '{}'", description.joints[j].name),
-                    "moves the upper body relative to the ground frame but is not listed in robot.leg_joints",
-                ));
-            }
-        }
-        for (k, &j) in leg_joint_index.iter().enumerate() {
-            if !path.contains(&j) {
-                return Err(description.error(
-                    format!("joint '{}'", leg_joints[k]),
-                    format!("robot.leg_joints[{k}] is not on the path from the root link to '{ground_frame}'"),
-                ));
-            }
-            if description.joints[j].kind != JointKind::Revolute {
-                return Err(description.error(
-                    format!("joint '{}'", leg_joints[k]),
-                    "a leg joint must be revolute",
-                ));
-            }
-        }
-        let base_position = path
-            .iter()
-            .position(|&j| j == base_joint_index)
-            .ok_or_else(|| {
-                description.error(
-                    format!("joint '{base_joint}'"),
-                    format!(
-                        "robot.base_joint is not on the path from the root link to '{ground_frame}'"
-                    ),
-                )
-            })?;
-        if base_position + 1 != path.len() {
+    }
+    for (k, &j) in leg_joint_index.iter().enumerate() {
+        if !path.contains(&j) {
             return Err(description.error(
+                format!("joint '{}'", leg_joints[k]),
+                format!("robot.leg_joints[{k}] is not on the path from the root link to '{ground_frame}'"),
+            ));
+        }
+        if description.joints[j].kind != JointKind::Revolute {
+            return Err(description.error(
+                format!("joint '{}'", leg_joints[k]),
+                "a leg joint must be revolute",
+            ));
+        }
+    }
+    Ok(path)
+}
+
+/// The base joint must be the last joint of `path` (the base is rigid with
+/// the ground frame).
+fn check_base_joint(
+    description: &RobotDescription,
+    path: &[usize],
+    base_joint_index: usize,
+    base_joint: &str,
+    ground_frame: &str,
+) -> Result<(), ModelError> {
+    let base_position = path
+        .iter()
+        .position(|&j| j == base_joint_index)
+        .ok_or_else(|| {
+            description.error(
                 format!("joint '{base_joint}'"),
-                "robot.base_joint must be the last leg joint above the ground frame (the base must be rigid)",
-            ));
-        }
-        let zero = description.link_poses(|_| 0.0);
-        // Segment frames at zero: root, then each chain joint's child link.
-        let mut segment_frames = vec![Transform::IDENTITY];
-        let mut chain = Vec::with_capacity(path.len());
-        for &j in &path {
-            let joint = &description.joints[j];
-            let previous = segment_frames[segment_frames.len() - 1];
-            let fixed_before = previous
-                .inverse()
-                .compose(&zero[joint.parent])
-                .compose(&joint.origin);
-            let leg_index = leg_joint_index.iter().position(|&x| x == j).unwrap_or(0);
-            chain.push(ChainJoint {
-                fixed_before,
-                axis: joint.axis,
-                leg_index,
-            });
-            segment_frames.push(zero[joint.child]);
-        }
-        let last = segment_frames[segment_frames.len() - 1];
-        let ground_fixed = last.inverse().compose(&zero[ground]);
+                format!(
+                    "robot.base_joint is not on the path from the root link to '{ground_frame}'"
+                ),
+            )
+        })?;
+    if base_position + 1 != path.len() {
+        return Err(description.error(
+            format!("joint '{base_joint}'"),
+            "robot.base_joint must be the last leg joint above the ground frame (the base must be rigid)",
+        ));
+    }
+    Ok(())
+}
+
+/// The chain's joints along `path`, and the segment frames at the zero
+/// posture (root frame): the root, then each chain joint's child link.
+fn chain_joints(
+    description: &RobotDescription,
+    path: &[usize],
+    leg_joint_index: &[usize; 3],
+    zero: &[Transform],
+) -> (Vec<ChainJoint>, Vec<Transform>) {
+    let mut segment_frames = vec![Transform::IDENTITY];
+    let mut chain = Vec::with_capacity(path.len());
+    for &j in path {
+        let joint = &description.joints[j];
+        let previous = segment_frames[segment_frames.len() - 1];
+        let fixed_before = previous
+            .inverse()
+            .compose(&zero[joint.parent])
+            .compose(&joint.origin);
+        let leg_index = leg_joint_index.iter().position(|&x| x == j).unwrap_or(0);
+        chain.push(ChainJoint {
+            fixed_before,
+            axis: joint.axis,
+            leg_index,
+        });
+        segment_frames.push(zero[joint.child]);
+    }
+    (chain, segment_frames)
+}
+
+/// The links' masses placed on the chain's segments and split between the
+/// base (the segment below the base joint) and the upper body.
+struct MassSplit {
+    masses: Vec<SegmentMass>,
+    group_mass_kg: Vec<f64>,
+    base_mass_kg: f64,
+    upper_mass_kg: f64,
+    /// The base links' first moment in the ground frame, kg m.
+    base_moment: Vec3,
+}
+
+impl MassSplit {
+    /// Every link with mass, on the segment it rides on (`segment_frames`
+    /// and the link poses `zero` at the zero posture), in its group of
+    /// `link_group` (`None`: 0 for the base, 1 for the upper body).
+    fn new(
+        description: &RobotDescription,
+        path: &[usize],
+        segment_frames: &[Transform],
+        zero: &[Transform],
+        ground: usize,
+        link_group: Option<&[usize]>,
+    ) -> Self {
         let base_first_segment = path.len();
         let mut masses = Vec::new();
         let mut group_count = 2usize;
@@ -217,6 +253,66 @@ impl LegKinematics {
                 group,
             });
         }
+        Self {
+            masses,
+            group_mass_kg,
+            base_mass_kg: base_mass,
+            upper_mass_kg: upper_mass,
+            base_moment,
+        }
+    }
+}
+
+impl LegKinematics {
+    /// Reduce `description` to the leg chain.
+    ///
+    /// - `ground_frame`: the link that is the ground frame (on Pepper `base_footprint`);
+    /// - `leg_joints`: the leg joints in driver order; they must be exactly the movable
+    ///   joints on the path from the root link to the ground frame;
+    /// - `base_joint`: the leg joint below which every link belongs to the base;
+    /// - `link_group`: group index of each link for [`group_coms`](Self::group_coms)
+    ///   (`None`: group 0 for base links, 1 for the rest).
+    pub fn new(
+        description: &RobotDescription,
+        ground_frame: &str,
+        leg_joints: &[String; 3],
+        base_joint: &str,
+        link_group: Option<&[usize]>,
+    ) -> Result<Self, ModelError> {
+        let ground = description.link(ground_frame, "robot.ground_frame")?;
+        let mut leg_joint_index = [0usize; 3];
+        for (k, name) in leg_joints.iter().enumerate() {
+            leg_joint_index[k] = description.joint(name, &format!("robot.leg_joints[{k}]"))?;
+        }
+        let base_joint_index = description.joint(base_joint, "robot.base_joint")?;
+        let path = leg_path(
+            description,
+            ground,
+            ground_frame,
+            leg_joints,
+            &leg_joint_index,
+        )?;
+        check_base_joint(
+            description,
+            &path,
+            base_joint_index,
+            base_joint,
+            ground_frame,
+        )?;
+        let zero = description.link_poses(|_| 0.0);
+        let (chain, segment_frames) = chain_joints(description, &path, &leg_joint_index, &zero);
+        let last = segment_frames[segment_frames.len() - 1];
+        let ground_fixed = last.inverse().compose(&zero[ground]);
+        let base_first_segment = path.len();
+        let split = MassSplit::new(
+            description,
+            &path,
+            &segment_frames,
+            &zero,
+            ground,
+            link_group,
+        );
+        let (base_mass, upper_mass) = (split.base_mass_kg, split.upper_mass_kg);
         if base_mass <= 0.0 || upper_mass <= 0.0 {
             return Err(description.error(
                 format!("joint '{base_joint}'"),
@@ -231,7 +327,11 @@ impl LegKinematics {
         }
         let mut upper_segment_mass_kg = [0.0; MAX_CHAIN_JOINTS + 1];
         let mut upper_segment_moment = [[0.0; 3]; MAX_CHAIN_JOINTS + 1];
-        for m in masses.iter().filter(|m| m.segment < base_first_segment) {
+        for m in split
+            .masses
+            .iter()
+            .filter(|m| m.segment < base_first_segment)
+        {
             upper_segment_mass_kg[m.segment] += m.mass_kg;
             upper_segment_moment[m.segment] = add(
                 upper_segment_moment[m.segment],
@@ -241,13 +341,13 @@ impl LegKinematics {
         Ok(Self {
             chain,
             ground_fixed,
-            masses,
-            group_mass_kg,
+            masses: split.masses,
+            group_mass_kg: split.group_mass_kg,
             base_first_segment,
             joint_names: leg_joints.clone(),
             lower_rad,
             upper_rad,
-            base_com_m: scale(base_moment, 1.0 / base_mass),
+            base_com_m: scale(split.base_moment, 1.0 / base_mass),
             base_mass_kg: base_mass,
             upper_mass_kg: upper_mass,
             upper_segment_mass_kg,

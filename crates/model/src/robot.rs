@@ -70,26 +70,7 @@ impl RobotModel {
         let ground = description.link(&settings.ground_frame, "robot.ground_frame")?;
         let base_joint = description.joint(&settings.base_joint, "robot.base_joint")?;
         let base_root = description.joints[base_joint].child;
-        let is_base = |l: usize| description.is_ancestor(base_root, l);
-
-        // Link groups: 0 base, 1 upper body, 2.. custom groups.
-        let mut link_group: Vec<usize> = (0..description.links.len())
-            .map(|l| usize::from(!is_base(l)))
-            .collect();
-        if settings.mass_model == MassModel::Custom {
-            for (g, group) in settings.mass_groups.iter().enumerate() {
-                for name in &group.links {
-                    let l = description.link(name, &format!("robot.mass_groups[{g}].links"))?;
-                    if is_base(l) {
-                        return Err(description.error(
-                            format!("link '{name}'"),
-                            format!("robot.mass_groups[{g}] may only take upper-body links; this one is part of the base"),
-                        ));
-                    }
-                    link_group[l] = g + 2;
-                }
-            }
-        }
+        let link_group = link_groups(&description, settings, base_root)?;
         let leg = LegKinematics::new(
             &description,
             &settings.ground_frame,
@@ -97,108 +78,8 @@ impl RobotModel {
             &settings.base_joint,
             Some(&link_group),
         )?;
-        let zero_angles = [0.0; 3];
-        let group_count = leg.group_masses_kg().len();
-        let mut group_com = vec![[0.0; 3]; group_count];
-        leg.group_coms(&zero_angles, &mut group_com);
-        let group_mass = leg.group_masses_kg().to_vec();
-        let total_mass_kg: f64 = group_mass.iter().sum();
-        let mut moment = [0.0; 3];
-        for (c, m) in group_com.iter().zip(&group_mass) {
-            moment = add(moment, scale(*c, *m));
-        }
-        let com_m = scale(moment, 1.0 / total_mass_kg);
-        let point = |name: &str, mass: f64, c: Vec3| PointMass {
-            name: name.to_string(),
-            mass_kg: mass,
-            height_m: c[2],
-            reference_position_m: [c[0], c[1]],
-        };
-        let masses = match settings.mass_model {
-            MassModel::One => vec![point("robot", total_mass_kg, com_m)],
-            MassModel::Two => vec![
-                point("base", leg.base_mass_kg(), leg.base_com()),
-                point(
-                    "upper_body",
-                    leg.upper_body_mass_kg(),
-                    leg.upper_body_com(&zero_angles),
-                ),
-            ],
-            MassModel::Custom => {
-                let mut v = vec![point("base", group_mass[0], group_com[0])];
-                v.push(point("upper_body", group_mass[1], group_com[1]));
-                for (g, group) in settings.mass_groups.iter().enumerate() {
-                    let k = g + 2;
-                    if group_mass.get(k).copied().unwrap_or(0.0) <= 0.0 {
-                        return Err(description.error(
-                            format!("robot.mass_groups[{g}] '{}'", group.name),
-                            "the group's links have no mass",
-                        ));
-                    }
-                    v.push(point(&group.name, group_mass[k], group_com[k]));
-                }
-                v
-            }
-        };
-        for m in &masses {
-            if !(m.mass_kg > 0.0) || !(m.height_m > 0.0) {
-                return Err(description.error(
-                    format!("point mass '{}'", m.name),
-                    format!(
-                        "mass {} kg at height {} m: both must be > 0",
-                        m.mass_kg, m.height_m
-                    ),
-                ));
-            }
-        }
-        let reduced = ReducedModel { masses };
-
-        // Wheels.
-        let zero = description.link_poses(|_| 0.0);
-        let ground_pose = zero[ground];
-        let mut wheels = Vec::with_capacity(3);
-        for (k, name) in settings.wheel_joints.iter().enumerate() {
-            let j = description.joint(name, &format!("robot.wheel_joints[{k}]"))?;
-            let joint = &description.joints[j];
-            if !is_base(joint.child) {
-                return Err(description.error(
-                    format!("joint '{name}'"),
-                    format!(
-                        "robot.wheel_joints[{k}] is not part of the base (below '{}')",
-                        settings.base_joint
-                    ),
-                ));
-            }
-            let centre = ground_pose.apply_inverse(zero[joint.child].translation);
-            let axis_root = zero[joint.child].apply_direction(joint.axis);
-            let axis = crate::spatial::mat_t_vec(&ground_pose.rotation, axis_root);
-            let horizontal = (axis[0] * axis[0] + axis[1] * axis[1]).sqrt();
-            if horizontal < 1e-6 {
-                return Err(
-                    description.error(format!("joint '{name}'"), "wheel spin axis is vertical")
-                );
-            }
-            if !(centre[2] > 0.0) {
-                return Err(description.error(
-                    format!("joint '{name}'"),
-                    format!(
-                        "wheel centre height {} m is not above the ground frame",
-                        centre[2]
-                    ),
-                ));
-            }
-            let a = [axis[0] / horizontal, axis[1] / horizontal];
-            wheels.push(Wheel {
-                name: name.clone(),
-                contact_m: [centre[0], centre[1]],
-                centre_height_m: centre[2],
-                axle_yaw_rad: a[1].atan2(a[0]),
-                drive_direction: [a[1], -a[0]],
-                contact_angle_rad: centre[1].atan2(centre[0]),
-                contact_distance_m: (centre[0] * centre[0] + centre[1] * centre[1]).sqrt(),
-            });
-        }
-        let wheels: [Wheel; 3] = [wheels[0].clone(), wheels[1].clone(), wheels[2].clone()];
+        let (reduced, total_mass_kg, com_m) = point_masses(&description, settings, &leg)?;
+        let wheels = read_wheels(&description, settings, ground, base_root)?;
         let radius = settings
             .wheel_radius_m
             .unwrap_or_else(|| wheels.iter().map(|w| w.centre_height_m).sum::<f64>() / 3.0);
@@ -279,4 +160,152 @@ impl RobotModel {
             self.tilt_inertia,
         ))
     }
+}
+
+/// The mass group of each link: 0 for the base (the links below
+/// `base_root`), 1 for the upper body, `2 + g` for the links of
+/// `robot.mass_groups[g]` with the custom mass model (upper-body links only).
+fn link_groups(
+    description: &RobotDescription,
+    settings: &RobotSettings,
+    base_root: usize,
+) -> Result<Vec<usize>, ModelError> {
+    let is_base = |l: usize| description.is_ancestor(base_root, l);
+    let mut link_group: Vec<usize> = (0..description.links.len())
+        .map(|l| usize::from(!is_base(l)))
+        .collect();
+    if settings.mass_model == MassModel::Custom {
+        for (g, group) in settings.mass_groups.iter().enumerate() {
+            for name in &group.links {
+                let l = description.link(name, &format!("robot.mass_groups[{g}].links"))?;
+                if is_base(l) {
+                    return Err(description.error(
+                        format!("link '{name}'"),
+                        format!("robot.mass_groups[{g}] may only take upper-body links; this one is part of the base"),
+                    ));
+                }
+                link_group[l] = g + 2;
+            }
+        }
+    }
+    Ok(link_group)
+}
+
+/// The reduced model's point masses for the mass model of `settings`, at
+/// the zero leg posture, with the total mass, kg, and the whole robot's CoM
+/// (ground frame, m). Every point mass must have a positive mass and height.
+fn point_masses(
+    description: &RobotDescription,
+    settings: &RobotSettings,
+    leg: &LegKinematics,
+) -> Result<(ReducedModel, f64, Vec3), ModelError> {
+    let zero_angles = [0.0; 3];
+    let group_count = leg.group_masses_kg().len();
+    let mut group_com = vec![[0.0; 3]; group_count];
+    leg.group_coms(&zero_angles, &mut group_com);
+    let group_mass = leg.group_masses_kg().to_vec();
+    let total_mass_kg: f64 = group_mass.iter().sum();
+    let mut moment = [0.0; 3];
+    for (c, m) in group_com.iter().zip(&group_mass) {
+        moment = add(moment, scale(*c, *m));
+    }
+    let com_m = scale(moment, 1.0 / total_mass_kg);
+    let point = |name: &str, mass: f64, c: Vec3| PointMass {
+        name: name.to_string(),
+        mass_kg: mass,
+        height_m: c[2],
+        reference_position_m: [c[0], c[1]],
+    };
+    let masses = match settings.mass_model {
+        MassModel::One => vec![point("robot", total_mass_kg, com_m)],
+        MassModel::Two => vec![
+            point("base", leg.base_mass_kg(), leg.base_com()),
+            point(
+                "upper_body",
+                leg.upper_body_mass_kg(),
+                leg.upper_body_com(&zero_angles),
+            ),
+        ],
+        MassModel::Custom => {
+            let mut v = vec![point("base", group_mass[0], group_com[0])];
+            v.push(point("upper_body", group_mass[1], group_com[1]));
+            for (g, group) in settings.mass_groups.iter().enumerate() {
+                let k = g + 2;
+                if group_mass.get(k).copied().unwrap_or(0.0) <= 0.0 {
+                    return Err(description.error(
+                        format!("robot.mass_groups[{g}] '{}'", group.name),
+                        "the group's links have no mass",
+                    ));
+                }
+                v.push(point(&group.name, group_mass[k], group_com[k]));
+            }
+            v
+        }
+    };
+    for m in &masses {
+        if !(m.mass_kg > 0.0) || !(m.height_m > 0.0) {
+            return Err(description.error(
+                format!("point mass '{}'", m.name),
+                format!(
+                    "mass {} kg at height {} m: both must be > 0",
+                    m.mass_kg, m.height_m
+                ),
+            ));
+        }
+    }
+    Ok((ReducedModel { masses }, total_mass_kg, com_m))
+}
+
+/// The three wheels of `robot.wheel_joints`, in the ground frame at the
+/// zero posture: each on the base (below `base_root`), with a spin axis not
+/// vertical and its centre above the ground frame.
+fn read_wheels(
+    description: &RobotDescription,
+    settings: &RobotSettings,
+    ground: usize,
+    base_root: usize,
+) -> Result<[Wheel; 3], ModelError> {
+    let zero = description.link_poses(|_| 0.0);
+    let ground_pose = zero[ground];
+    let mut wheels = Vec::with_capacity(3);
+    for (k, name) in settings.wheel_joints.iter().enumerate() {
+        let j = description.joint(name, &format!("robot.wheel_joints[{k}]"))?;
+        let joint = &description.joints[j];
+        if !description.is_ancestor(base_root, joint.child) {
+            return Err(description.error(
+                format!("joint '{name}'"),
+                format!(
+                    "robot.wheel_joints[{k}] is not part of the base (below '{}')",
+                    settings.base_joint
+                ),
+            ));
+        }
+        let centre = ground_pose.apply_inverse(zero[joint.child].translation);
+        let axis_root = zero[joint.child].apply_direction(joint.axis);
+        let axis = crate::spatial::mat_t_vec(&ground_pose.rotation, axis_root);
+        let horizontal = (axis[0] * axis[0] + axis[1] * axis[1]).sqrt();
+        if horizontal < 1e-6 {
+            return Err(description.error(format!("joint '{name}'"), "wheel spin axis is vertical"));
+        }
+        if !(centre[2] > 0.0) {
+            return Err(description.error(
+                format!("joint '{name}'"),
+                format!(
+                    "wheel centre height {} m is not above the ground frame",
+                    centre[2]
+                ),
+            ));
+        }
+        let a = [axis[0] / horizontal, axis[1] / horizontal];
+        wheels.push(Wheel {
+            name: name.clone(),
+            contact_m: [centre[0], centre[1]],
+            centre_height_m: centre[2],
+            axle_yaw_rad: a[1].atan2(a[0]),
+            drive_direction: [a[1], -a[0]],
+            contact_angle_rad: centre[1].atan2(centre[0]),
+            contact_distance_m: (centre[0] * centre[0] + centre[1] * centre[1]).sqrt(),
+        });
+    }
+    Ok([wheels[0].clone(), wheels[1].clone(), wheels[2].clone()])
 }
