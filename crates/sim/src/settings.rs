@@ -285,6 +285,15 @@ impl SimSettings {
 
     /// Check every field; the error names the first invalid one.
     pub fn validate(&self) -> Result<(), SimError> {
+        self.validate_timing()?;
+        self.validate_ground()?;
+        self.validate_pushes()?;
+        self.validate_sensors()?;
+        self.validate_drives()
+    }
+
+    /// The control period and the physics step.
+    fn validate_timing(&self) -> Result<(), SimError> {
         if self.control_period_ns == 0 || self.control_period_ns > 1_000_000_000 {
             return Err(invalid(
                 "control_period_ns",
@@ -306,6 +315,11 @@ impl SimSettings {
                 &format!("must divide control_period_ns = {}", self.control_period_ns),
             ));
         }
+        Ok(())
+    }
+
+    /// The slope, gravity and the slope ramps.
+    fn validate_ground(&self) -> Result<(), SimError> {
         check_finite_range("slope_pitch_deg", self.slope_pitch_deg, -30.0, 30.0)?;
         check_finite_range("slope_roll_deg", self.slope_roll_deg, -30.0, 30.0)?;
         check_finite_range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)?;
@@ -347,6 +361,11 @@ impl SimSettings {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The scripted pushes.
+    fn validate_pushes(&self) -> Result<(), SimError> {
         for (i, push) in self.pushes.iter().enumerate() {
             check_finite_range(&format!("pushes[{i}].force_n"), push.force_n, 0.0, 1e4)?;
             check_finite_range(
@@ -365,6 +384,11 @@ impl SimSettings {
             check_finite_range(&format!("pushes[{i}].start_s"), push.start_s, 0.0, 1e6)?;
             check_finite_range(&format!("pushes[{i}].ramp_s"), push.ramp_s, 0.0, 1e6)?;
         }
+        Ok(())
+    }
+
+    /// The sensor noise and latency.
+    fn validate_sensors(&self) -> Result<(), SimError> {
         check_finite_range(
             "noise.wheel_speed_rad_s",
             self.noise.wheel_speed_rad_s,
@@ -391,6 +415,11 @@ impl SimSettings {
                 "must be at most 1e10 ns (10 s)",
             ));
         }
+        Ok(())
+    }
+
+    /// The leg backlash, the wheel and leg servos, the initial posture and the fall threshold.
+    fn validate_drives(&self) -> Result<(), SimError> {
         check_finite_range("leg_backlash_rad", self.leg_backlash_rad, 0.0, 0.2)?;
         check_finite_range("wheel_friction_mu", self.wheel_friction_mu, 0.0, 5.0)?;
         check_finite_range(
