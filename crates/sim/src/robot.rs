@@ -132,162 +132,13 @@ impl RobotDesc {
     }
 
     fn from_robot(robot: &urdf_rs::Robot, path: &str) -> Result<Self, SimError> {
-        let content = |what: String| SimError::UrdfContent {
-            path: path.to_owned(),
-            what,
-        };
-        let links: BTreeMap<&str, &urdf_rs::Link> =
-            robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
-        let mut children: BTreeMap<&str, Vec<&urdf_rs::Joint>> = BTreeMap::new();
-        for joint in &robot.joints {
-            if !links.contains_key(joint.parent.link.as_str()) {
-                return Err(content(format!(
-                    "joint `{}` names unknown parent link `{}`",
-                    joint.name, joint.parent.link
-                )));
-            }
-            if !links.contains_key(joint.child.link.as_str()) {
-                return Err(content(format!(
-                    "joint `{}` names unknown child link `{}`",
-                    joint.name, joint.child.link
-                )));
-            }
-            children
-                .entry(joint.parent.link.as_str())
-                .or_default()
-                .push(joint);
-        }
-        let roots: Vec<&str> = robot
-            .links
-            .iter()
-            .map(|l| l.name.as_str())
-            .filter(|name| !robot.joints.iter().any(|j| j.child.link == *name))
-            .collect();
-        let [root] = roots.as_slice() else {
-            return Err(content(format!(
-                "expected exactly one root link, found {roots:?}"
-            )));
-        };
-
-        let mut bodies: Vec<BodyDesc> = Vec::new();
-        let mut masses: Vec<Vec<MassProperties>> = Vec::new();
-        // (link name, body index, link pose in that body)
-        let mut link_body: BTreeMap<&str, (usize, Pose)> = BTreeMap::new();
-        let mut wheel_joint_info: [Option<(usize, Pose, Vector, f64)>; 3] = [None; 3];
-        let mut leg_joint_bodies: [Option<usize>; 3] = [None; 3];
-
-        bodies.push(BodyDesc {
-            name: (*root).to_owned(),
-            mass: MassProperties::default(),
-            colliders: Vec::new(),
-            parent: None,
-            pose_in_root: Pose::IDENTITY,
-        });
-        masses.push(Vec::new());
-        let mut queue: Vec<(&str, usize, Pose)> = vec![(root, 0, Pose::IDENTITY)];
-        while let Some((link_name, body, pose_in_body)) = queue.pop() {
-            if link_body.insert(link_name, (body, pose_in_body)).is_some() {
-                return Err(content(format!("link `{link_name}` is reached twice")));
-            }
-            let Some(link) = links.get(link_name) else {
-                return Err(content(format!("unknown link `{link_name}`")));
-            };
-            if let Some(mass) = link_mass(link, &pose_in_body) {
-                masses[body].push(mass);
-            }
-            for collision in &link.collision {
-                let local = pose_in_body * urdf_pose(&collision.origin);
-                let (shape, pose) = match &collision.geometry {
-                    urdf_rs::Geometry::Sphere { radius } => (SharedShape::ball(*radius), local),
-                    urdf_rs::Geometry::Box { size } => (
-                        SharedShape::cuboid(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0),
-                        local,
-                    ),
-                    // URDF cylinders run along z, the engine's along y.
-                    urdf_rs::Geometry::Cylinder { radius, length } => (
-                        SharedShape::cylinder(length / 2.0, *radius),
-                        local * Pose::rotation(Vector::X * std::f64::consts::FRAC_PI_2),
-                    ),
-                    urdf_rs::Geometry::Capsule { radius, length } => {
-                        (SharedShape::capsule_z(length / 2.0, *radius), local)
-                    }
-                    urdf_rs::Geometry::Mesh { filename, .. } => {
-                        return Err(content(format!(
-                            "link `{link_name}`: mesh collider `{filename}` is not supported (use primitives)"
-                        )));
-                    }
-                };
-                bodies[body].colliders.push(ColliderDesc {
-                    shape,
-                    pose,
-                    role: ColliderRole::Hull,
-                });
-            }
-            for joint in children.get(link_name).map(Vec::as_slice).unwrap_or(&[]) {
-                let origin = pose_in_body * urdf_pose(&joint.origin);
-                let axis = Vector::new(joint.axis.xyz[0], joint.axis.xyz[1], joint.axis.xyz[2]);
-                let wheel = WHEEL_NAMES.iter().position(|w| *w == joint.name);
-                let leg = LEG_JOINT_NAMES.iter().position(|w| *w == joint.name);
-                match (&joint.joint_type, wheel, leg) {
-                    (urdf_rs::JointType::Continuous, Some(w), _) => {
-                        if axis.length() < 1e-9 {
-                            return Err(content(format!(
-                                "wheel joint `{}` has a zero axis",
-                                joint.name
-                            )));
-                        }
-                        let spin = origin.rotation * axis.normalize();
-                        wheel_joint_info[w] = Some((body, origin, spin, joint.limit.effort));
-                        queue.push((joint.child.link.as_str(), body, origin));
-                    }
-                    (urdf_rs::JointType::Fixed, None, None) => {
-                        queue.push((joint.child.link.as_str(), body, origin));
-                    }
-                    (urdf_rs::JointType::Revolute, None, Some(l)) => {
-                        if axis.length() < 1e-9 {
-                            return Err(content(format!("joint `{}` has a zero axis", joint.name)));
-                        }
-                        let lim = &joint.limit;
-                        if !(lim.lower < lim.upper) || lim.effort <= 0.0 || lim.velocity <= 0.0 {
-                            return Err(content(format!(
-                                "joint `{}`: limits need lower < upper, effort > 0, velocity > 0 (got {}, {}, {}, {})",
-                                joint.name, lim.lower, lim.upper, lim.effort, lim.velocity
-                            )));
-                        }
-                        let index = bodies.len();
-                        let pose_in_root = bodies[body].pose_in_root * origin;
-                        bodies.push(BodyDesc {
-                            name: joint.child.link.clone(),
-                            mass: MassProperties::default(),
-                            colliders: Vec::new(),
-                            parent: Some((
-                                body,
-                                JointDesc {
-                                    origin,
-                                    origin_in_child: Pose::IDENTITY,
-                                    axis: axis.normalize(),
-                                    lower_rad: lim.lower,
-                                    upper_rad: lim.upper,
-                                    effort_n_m: lim.effort,
-                                    velocity_rad_s: lim.velocity,
-                                },
-                            )),
-                            pose_in_root,
-                        });
-                        masses.push(Vec::new());
-                        leg_joint_bodies[l] = Some(index);
-                        queue.push((joint.child.link.as_str(), index, Pose::IDENTITY));
-                    }
-                    (kind, _, _) => {
-                        return Err(content(format!(
-                            "joint `{}` of type {kind:?} is not supported here (wheels {WHEEL_NAMES:?} must be continuous, leg joints {LEG_JOINT_NAMES:?} revolute, others fixed)",
-                            joint.name
-                        )));
-                    }
-                }
-            }
-        }
-        for (body, list) in bodies.iter_mut().zip(masses) {
+        let content = |what: String| content_error(path, what);
+        let tree = LinkTree::new(robot, path)?;
+        let merge = BodyMerge::walk(&tree, path)?;
+        let link_body = merge.link_body;
+        let wheel_joint_info = merge.wheel_joints;
+        let mut bodies = merge.bodies;
+        for (body, list) in bodies.iter_mut().zip(merge.masses) {
             body.mass = list.into_iter().sum();
             if body.mass.mass() <= 0.0 {
                 return Err(content(format!(
@@ -297,70 +148,12 @@ impl RobotDesc {
             }
         }
         let mut leg = [0usize; 3];
-        for (i, slot) in leg_joint_bodies.iter().enumerate() {
+        for (i, slot) in merge.leg_joint_bodies.iter().enumerate() {
             leg[i] = slot.ok_or_else(|| {
                 content(format!("missing revolute joint `{}`", LEG_JOINT_NAMES[i]))
             })?;
         }
-        let mut wheels = [WheelDesc {
-            centre_in_base: Vector::ZERO,
-            spin_axis_in_base: Vector::X,
-            radius_m: 0.0,
-            torque_limit_n_m: 0.0,
-        }; 3];
-        let mut base_body = None;
-        for (i, info) in wheel_joint_info.iter().enumerate() {
-            let Some((body, origin, spin, effort)) = info else {
-                return Err(content(format!(
-                    "missing continuous joint `{}`",
-                    WHEEL_NAMES[i]
-                )));
-            };
-            if *base_body.get_or_insert(*body) != *body {
-                return Err(content(format!(
-                    "wheel joint `{}` is not on the same body as the other wheels",
-                    WHEEL_NAMES[i]
-                )));
-            }
-            // The wheel link's sphere collider gives the radius and centre.
-            let wheel_link = robot
-                .joints
-                .iter()
-                .find(|j| j.name == WHEEL_NAMES[i])
-                .map(|j| j.child.link.as_str())
-                .unwrap_or_default();
-            let pos = bodies[*body].colliders.iter().position(|c| {
-                c.role == ColliderRole::Hull
-                    && c.shape.as_ball().is_some()
-                    && (c.pose.translation - origin.translation).length() < 0.05
-            });
-            let Some(pos) = pos else {
-                return Err(content(format!(
-                    "wheel link `{wheel_link}` needs a sphere collider at its origin"
-                )));
-            };
-            let collider = &mut bodies[*body].colliders[pos];
-            collider.role = ColliderRole::Wheel(i);
-            let radius = collider.shape.as_ball().map(|b| b.radius).unwrap_or(0.0);
-            if !(radius > 0.0 && radius.is_finite()) {
-                return Err(content(format!(
-                    "wheel link `{wheel_link}` needs a sphere of positive radius (got {radius})"
-                )));
-            }
-            if effort <= &0.0 {
-                return Err(content(format!(
-                    "wheel joint `{}` needs a positive effort limit",
-                    WHEEL_NAMES[i]
-                )));
-            }
-            wheels[i] = WheelDesc {
-                centre_in_base: collider.pose.translation,
-                spin_axis_in_base: *spin,
-                radius_m: radius,
-                torque_limit_n_m: *effort,
-            };
-        }
-        let base_body = base_body.unwrap_or(0);
+        let (wheels, base_body) = find_wheels(robot, &mut bodies, &wheel_joint_info, path)?;
         let footprint_in_base = match link_body.get("base_footprint") {
             Some((body, pose)) if *body == base_body => *pose,
             _ => {
@@ -412,6 +205,312 @@ impl RobotDesc {
     pub fn total_mass_kg(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass.mass()).sum()
     }
+}
+
+/// An error in the content of the URDF `path`.
+fn content_error(path: &str, what: String) -> SimError {
+    SimError::UrdfContent {
+        path: path.to_owned(),
+        what,
+    }
+}
+
+/// The URDF's links by name, the joints under each link, and its root link
+/// (checked: every joint names existing links, exactly one root).
+struct LinkTree<'a> {
+    links: BTreeMap<&'a str, &'a urdf_rs::Link>,
+    children: BTreeMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+    root: &'a str,
+}
+
+impl<'a> LinkTree<'a> {
+    fn new(robot: &'a urdf_rs::Robot, path: &str) -> Result<Self, SimError> {
+        let content = |what: String| content_error(path, what);
+        let links: BTreeMap<&str, &urdf_rs::Link> =
+            robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let mut children: BTreeMap<&str, Vec<&urdf_rs::Joint>> = BTreeMap::new();
+        for joint in &robot.joints {
+            if !links.contains_key(joint.parent.link.as_str()) {
+                return Err(content(format!(
+                    "joint `{}` names unknown parent link `{}`",
+                    joint.name, joint.parent.link
+                )));
+            }
+            if !links.contains_key(joint.child.link.as_str()) {
+                return Err(content(format!(
+                    "joint `{}` names unknown child link `{}`",
+                    joint.name, joint.child.link
+                )));
+            }
+            children
+                .entry(joint.parent.link.as_str())
+                .or_default()
+                .push(joint);
+        }
+        let roots: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|name| !robot.joints.iter().any(|j| j.child.link == *name))
+            .collect();
+        let [root] = roots.as_slice() else {
+            return Err(content(format!(
+                "expected exactly one root link, found {roots:?}"
+            )));
+        };
+        Ok(Self {
+            links,
+            children,
+            root,
+        })
+    }
+}
+
+/// The merge of the URDF's links into the plant's bodies: a walk from the
+/// root that starts a new body at each leg joint and merges every other
+/// link into its parent's body.
+struct BodyMerge<'a> {
+    bodies: Vec<BodyDesc>,
+    /// The mass properties of each body's links, in the body frame.
+    masses: Vec<Vec<MassProperties>>,
+    /// For each link: its body index and its pose in that body.
+    link_body: BTreeMap<&'a str, (usize, Pose)>,
+    /// For each wheel (order [`WHEEL_NAMES`]): its body, joint frame in that
+    /// body, spin axis in that body and effort limit.
+    wheel_joints: [Option<(usize, Pose, Vector, f64)>; 3],
+    /// Body index whose parent joint is each leg joint, order [`LEG_JOINT_NAMES`].
+    leg_joint_bodies: [Option<usize>; 3],
+}
+
+impl<'a> BodyMerge<'a> {
+    fn walk(tree: &LinkTree<'a>, path: &str) -> Result<Self, SimError> {
+        let content = |what: String| content_error(path, what);
+        let mut merge = Self {
+            bodies: vec![BodyDesc {
+                name: tree.root.to_owned(),
+                mass: MassProperties::default(),
+                colliders: Vec::new(),
+                parent: None,
+                pose_in_root: Pose::IDENTITY,
+            }],
+            masses: vec![Vec::new()],
+            link_body: BTreeMap::new(),
+            wheel_joints: [None; 3],
+            leg_joint_bodies: [None; 3],
+        };
+        let mut queue: Vec<(&str, usize, Pose)> = vec![(tree.root, 0, Pose::IDENTITY)];
+        while let Some((link_name, body, pose_in_body)) = queue.pop() {
+            if merge
+                .link_body
+                .insert(link_name, (body, pose_in_body))
+                .is_some()
+            {
+                return Err(content(format!("link `{link_name}` is reached twice")));
+            }
+            let Some(link) = tree.links.get(link_name) else {
+                return Err(content(format!("unknown link `{link_name}`")));
+            };
+            if let Some(mass) = link_mass(link, &pose_in_body) {
+                merge.masses[body].push(mass);
+            }
+            for collision in &link.collision {
+                let (shape, pose) = collider_shape(collision, &pose_in_body, link_name, path)?;
+                merge.bodies[body].colliders.push(ColliderDesc {
+                    shape,
+                    pose,
+                    role: ColliderRole::Hull,
+                });
+            }
+            for joint in tree
+                .children
+                .get(link_name)
+                .map(Vec::as_slice)
+                .unwrap_or(&[])
+            {
+                let next = merge.follow(joint, body, &pose_in_body, path)?;
+                queue.push(next);
+            }
+        }
+        Ok(merge)
+    }
+
+    /// The child of `joint` (under `body`, the link at `pose_in_body`) to
+    /// visit next: its body (a new one for a leg joint) and its pose there.
+    fn follow(
+        &mut self,
+        joint: &'a urdf_rs::Joint,
+        body: usize,
+        pose_in_body: &Pose,
+        path: &str,
+    ) -> Result<(&'a str, usize, Pose), SimError> {
+        let content = |what: String| content_error(path, what);
+        let origin = *pose_in_body * urdf_pose(&joint.origin);
+        let axis = Vector::new(joint.axis.xyz[0], joint.axis.xyz[1], joint.axis.xyz[2]);
+        let wheel = WHEEL_NAMES.iter().position(|w| *w == joint.name);
+        let leg = LEG_JOINT_NAMES.iter().position(|w| *w == joint.name);
+        match (&joint.joint_type, wheel, leg) {
+            (urdf_rs::JointType::Continuous, Some(w), _) => {
+                if axis.length() < 1e-9 {
+                    return Err(content(format!(
+                        "wheel joint `{}` has a zero axis",
+                        joint.name
+                    )));
+                }
+                let spin = origin.rotation * axis.normalize();
+                self.wheel_joints[w] = Some((body, origin, spin, joint.limit.effort));
+                Ok((joint.child.link.as_str(), body, origin))
+            }
+            (urdf_rs::JointType::Fixed, None, None) => {
+                Ok((joint.child.link.as_str(), body, origin))
+            }
+            (urdf_rs::JointType::Revolute, None, Some(l)) => {
+                if axis.length() < 1e-9 {
+                    return Err(content(format!("joint `{}` has a zero axis", joint.name)));
+                }
+                let lim = &joint.limit;
+                if !(lim.lower < lim.upper) || lim.effort <= 0.0 || lim.velocity <= 0.0 {
+                    return Err(content(format!(
+                        "joint `{}`: limits need lower < upper, effort > 0, velocity > 0 (got {}, {}, {}, {})",
+                        joint.name, lim.lower, lim.upper, lim.effort, lim.velocity
+                    )));
+                }
+                let index = self.bodies.len();
+                let pose_in_root = self.bodies[body].pose_in_root * origin;
+                self.bodies.push(BodyDesc {
+                    name: joint.child.link.clone(),
+                    mass: MassProperties::default(),
+                    colliders: Vec::new(),
+                    parent: Some((
+                        body,
+                        JointDesc {
+                            origin,
+                            origin_in_child: Pose::IDENTITY,
+                            axis: axis.normalize(),
+                            lower_rad: lim.lower,
+                            upper_rad: lim.upper,
+                            effort_n_m: lim.effort,
+                            velocity_rad_s: lim.velocity,
+                        },
+                    )),
+                    pose_in_root,
+                });
+                self.masses.push(Vec::new());
+                self.leg_joint_bodies[l] = Some(index);
+                Ok((joint.child.link.as_str(), index, Pose::IDENTITY))
+            }
+            (kind, _, _) => Err(content(format!(
+                "joint `{}` of type {kind:?} is not supported here (wheels {WHEEL_NAMES:?} must be continuous, leg joints {LEG_JOINT_NAMES:?} revolute, others fixed)",
+                joint.name
+            ))),
+        }
+    }
+}
+
+/// The engine's shape of one collision element of link `link_name` and its
+/// pose in the body (`pose_in_body`: the link's pose there); meshes are
+/// refused.
+fn collider_shape(
+    collision: &urdf_rs::Collision,
+    pose_in_body: &Pose,
+    link_name: &str,
+    path: &str,
+) -> Result<(SharedShape, Pose), SimError> {
+    let local = *pose_in_body * urdf_pose(&collision.origin);
+    Ok(match &collision.geometry {
+        urdf_rs::Geometry::Sphere { radius } => (SharedShape::ball(*radius), local),
+        urdf_rs::Geometry::Box { size } => (
+            SharedShape::cuboid(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0),
+            local,
+        ),
+        // URDF cylinders run along z, the engine's along y.
+        urdf_rs::Geometry::Cylinder { radius, length } => (
+            SharedShape::cylinder(length / 2.0, *radius),
+            local * Pose::rotation(Vector::X * std::f64::consts::FRAC_PI_2),
+        ),
+        urdf_rs::Geometry::Capsule { radius, length } => {
+            (SharedShape::capsule_z(length / 2.0, *radius), local)
+        }
+        urdf_rs::Geometry::Mesh { filename, .. } => {
+            return Err(content_error(
+                path,
+                format!(
+                    "link `{link_name}`: mesh collider `{filename}` is not supported (use primitives)"
+                ),
+            ));
+        }
+    })
+}
+
+/// The three wheels, in the frame of the body carrying them (all on the
+/// same body, returned too): each wheel link's sphere collider at its
+/// origin (marked as the wheel's) gives its centre and radius, the joint
+/// its spin axis and torque limit.
+fn find_wheels(
+    robot: &urdf_rs::Robot,
+    bodies: &mut [BodyDesc],
+    wheel_joint_info: &[Option<(usize, Pose, Vector, f64)>; 3],
+    path: &str,
+) -> Result<([WheelDesc; 3], usize), SimError> {
+    let content = |what: String| content_error(path, what);
+    let mut wheels = [WheelDesc {
+        centre_in_base: Vector::ZERO,
+        spin_axis_in_base: Vector::X,
+        radius_m: 0.0,
+        torque_limit_n_m: 0.0,
+    }; 3];
+    let mut base_body = None;
+    for (i, info) in wheel_joint_info.iter().enumerate() {
+        let Some((body, origin, spin, effort)) = info else {
+            return Err(content(format!(
+                "missing continuous joint `{}`",
+                WHEEL_NAMES[i]
+            )));
+        };
+        if *base_body.get_or_insert(*body) != *body {
+            return Err(content(format!(
+                "wheel joint `{}` is not on the same body as the other wheels",
+                WHEEL_NAMES[i]
+            )));
+        }
+        // The wheel link's sphere collider gives the radius and centre.
+        let wheel_link = robot
+            .joints
+            .iter()
+            .find(|j| j.name == WHEEL_NAMES[i])
+            .map(|j| j.child.link.as_str())
+            .unwrap_or_default();
+        let pos = bodies[*body].colliders.iter().position(|c| {
+            c.role == ColliderRole::Hull
+                && c.shape.as_ball().is_some()
+                && (c.pose.translation - origin.translation).length() < 0.05
+        });
+        let Some(pos) = pos else {
+            return Err(content(format!(
+                "wheel link `{wheel_link}` needs a sphere collider at its origin"
+            )));
+        };
+        let collider = &mut bodies[*body].colliders[pos];
+        collider.role = ColliderRole::Wheel(i);
+        let radius = collider.shape.as_ball().map(|b| b.radius).unwrap_or(0.0);
+        if !(radius > 0.0 && radius.is_finite()) {
+            return Err(content(format!(
+                "wheel link `{wheel_link}` needs a sphere of positive radius (got {radius})"
+            )));
+        }
+        if effort <= &0.0 {
+            return Err(content(format!(
+                "wheel joint `{}` needs a positive effort limit",
+                WHEEL_NAMES[i]
+            )));
+        }
+        wheels[i] = WheelDesc {
+            centre_in_base: collider.pose.translation,
+            spin_axis_in_base: *spin,
+            radius_m: radius,
+            torque_limit_n_m: *effort,
+        };
+    }
+    Ok((wheels, base_body.unwrap_or(0)))
 }
 
 #[cfg(test)]
