@@ -223,7 +223,8 @@ impl ImpactSearch {
         let mut count = 0u32;
         let chosen = match self.strategy {
             RecoveryStrategy::Unified | RecoveryStrategy::BalancedOnly => {
-                self.choose_exhaustive(edge, state, &episode, &mut count)
+                count = self.steps as u32;
+                self.choose_exhaustive(edge, state, episode.previous_index)
             }
             RecoveryStrategy::UnifiedSearch => {
                 self.choose_by_descent(edge, state, &episode, &mut count)

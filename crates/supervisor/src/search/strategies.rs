@@ -8,17 +8,15 @@ use super::{Episode, ImpactSearch};
 
 impl ImpactSearch {
     /// Exhaustive (the unified treatment): every candidate of `edge`, the
-    /// best one (with hysteresis on the previous choice).
+    /// best one (with hysteresis on the `previous` choice).
     pub(super) fn choose_exhaustive(
         &mut self,
         edge: usize,
         state: &MpcState,
-        episode: &Episode,
-        count: &mut u32,
+        previous: Option<usize>,
     ) -> usize {
         let n = self.steps;
         self.solve_all(edge, state);
-        *count = n as u32;
         let best = (0..n).fold(0, |best, i| {
             if self
                 .outcome_of(edge, i)
@@ -29,7 +27,7 @@ impl ImpactSearch {
                 best
             }
         });
-        self.keep_previous(edge, episode.previous_index, best)
+        self.keep_previous(edge, previous, best)
     }
 
     /// Searched: a coarse scan, then a local descent over the impact sample.
