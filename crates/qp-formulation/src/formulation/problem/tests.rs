@@ -8,13 +8,8 @@ use crate::settings::MpcSettings;
 
 fn setup(kind: ProblemKind) -> (RobotModel, MpcProblem) {
     let model = RobotModel::pepper().unwrap();
-    let problem = MpcProblem::new(
-        &model,
-        &MpcSettings::default(),
-        kind,
-        model.flat_gravity(),
-    )
-    .unwrap();
+    let problem =
+        MpcProblem::new(&model, &MpcSettings::default(), kind, model.flat_gravity()).unwrap();
     (model, problem)
 }
 
