@@ -2,7 +2,7 @@
 //! several horizons, warm-started with the active-set solver and with
 //! clarabel, and report per (scenario, N, backend) the solve-time median and
 //! p99, the largest iteration count and how far the two backends are apart.
-//! The sequences are generated in process (`xtask::qp_bench`), not read from
+//! The sequences are generated in process (`omnimpc_testbench::qp_bench`), not read from
 //! exported files.
 
 use std::io::Write;
@@ -11,11 +11,11 @@ use std::path::PathBuf;
 use omnimpc_model::ControllerConfig;
 use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, QpSolver};
-use serde::Serialize;
-use xtask::qp_bench::{
+use omnimpc_testbench::qp_bench::{
     ACTIVE_SET_MAX_ITERATIONS, Agreement, BenchError, QpSequence, SequenceRun,
     bench_active_set_with, compare,
 };
+use serde::Serialize;
 
 use crate::TaskError;
 

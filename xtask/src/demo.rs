@@ -8,8 +8,8 @@ use std::time::Instant;
 
 use omnimpc_controller::{Config, Course};
 use omnimpc_sim::SimSettings;
+use omnimpc_testbench::closed_loop::{CourseRun, CourseSummary, run_course};
 use serde::Serialize;
-use xtask::closed_loop::{CourseRun, CourseSummary, run_course};
 
 /// Arguments of `cargo xtask demo`.
 #[derive(clap::Args, Debug)]

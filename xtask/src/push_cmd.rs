@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use omnimpc_controller::Config;
 use omnimpc_supervisor::RecoveryStrategy;
-use xtask::push::{PushRun, run_push, run_push_observed};
+use omnimpc_testbench::push::{PushRun, run_push, run_push_observed};
 
 /// Arguments of `cargo xtask push`.
 #[derive(clap::Args, Debug)]

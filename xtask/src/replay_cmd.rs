@@ -2,10 +2,11 @@
 //! feed a recorded log's sensor frames through the full pipeline and compare
 //! the recomputed commands with the recorded ones.
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use omnimpc_controller::Config;
-use xtask::replay::replay;
+use omnimpc_testbench::replay::replay_observed;
 
 /// Arguments of `cargo xtask replay`.
 #[derive(clap::Args, Debug)]
@@ -29,7 +30,27 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         Some(path) => Some(Config::from_toml_file(path)?),
         None => None,
     };
-    let s = replay(&args.log, config, args.out.as_deref())?;
+    let mut progress: Option<indicatif::ProgressBar> = None;
+    let terminal = std::io::stderr().is_terminal();
+    let s = replay_observed(&args.log, config, args.out.as_deref(), |done, total| {
+        if !terminal {
+            return;
+        }
+        let bar = progress.get_or_insert_with(|| {
+            let bar = indicatif::ProgressBar::new(total);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "replay {bar:40} {pos}/{len} frames {elapsed} (eta {eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar
+        });
+        bar.set_position(done);
+    })?;
+    if let Some(bar) = progress {
+        bar.finish_and_clear();
+    }
     if args.json {
         println!("{}", serde_json::to_string(&s)?);
         return Ok(());

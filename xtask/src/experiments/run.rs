@@ -1,5 +1,5 @@
 //! Running one case on the plant: the closed loop (through
-//! [`xtask::closed_loop::run_course_observed`]) or the plant alone with its
+//! [`omnimpc_testbench::closed_loop::run_course_observed`]) or the plant alone with its
 //! posture held, with the extra ground-truth figures the experiments need and
 //! a down-sampled time series for the plots.
 
@@ -10,8 +10,8 @@ use omnimpc_controller::{Config, Controller, Course, CourseLeg};
 use omnimpc_hw_interface::{CommandFrame, RobotDriver, SensorFrame};
 use omnimpc_model::SupportTriangle;
 use omnimpc_sim::{GroundTruth, PepperSim, SimSettings};
+use omnimpc_testbench::closed_loop::{CourseRun, CourseSummary, run_course_observed};
 use serde::{Deserialize, Serialize};
-use xtask::closed_loop::{CourseRun, CourseSummary, run_course_observed};
 
 use super::{Check, ExpError};
 
@@ -345,7 +345,7 @@ pub fn closed_loop(
 
 /// The closed loop with a given controller (e.g. built on a modified model)
 /// and the sensor frames optionally altered by `hook(time, frame)`; its own
-/// loop, because [`xtask::closed_loop`] builds the controller and reads the
+/// loop, because [`omnimpc_testbench::closed_loop`] builds the controller and reads the
 /// plant itself. Tracking is measured as there.
 pub fn closed_loop_custom(
     mut controller: Controller,

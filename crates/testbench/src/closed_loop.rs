@@ -14,7 +14,7 @@ use omnimpc_sim::{GroundTruth, PepperSim, SimSettings};
 use serde::Serialize;
 
 /// The error type of the runner.
-pub type RunError = Box<dyn std::error::Error + Send + Sync + 'static>;
+pub type RunError = crate::TestbenchError;
 
 /// What a closed-loop run did, from the simulator's ground truth.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
@@ -158,8 +158,8 @@ pub fn run_course_on_plant(
                     wz_rad_s: r.yaw_rate_rad_s,
                 };
                 rec.write_message(reference_channel, stamp, &reference)?;
-                rec.write_message(channel, stamp, c.diagnostics())
-                    .map_err(|e| e.into())
+                rec.write_message(channel, stamp, c.diagnostics())?;
+                Ok(())
             })?;
             recorder.finish()?;
             Ok(summary)

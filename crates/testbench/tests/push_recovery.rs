@@ -2,7 +2,7 @@
 //! supervisor's tilt recovery against the plant's ground truth.
 
 use omnimpc_supervisor::RecoveryStrategy;
-use xtask::push::{PushRun, PushSummary, run_push};
+use omnimpc_testbench::push::{PushRun, PushSummary, run_push};
 
 /// Run `runs` on two threads (the cases are independent and deterministic).
 fn run_all(runs: Vec<PushRun>) -> Vec<PushSummary> {

@@ -4,8 +4,8 @@
 
 use omnimpc_controller::{Config, Course};
 use omnimpc_sim::SimSettings;
-use xtask::closed_loop::{CourseRun, run_course};
-use xtask::replay::replay;
+use omnimpc_testbench::closed_loop::{CourseRun, run_course};
+use omnimpc_testbench::replay::replay;
 
 fn temp_path(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("omnimpc-replay-test-{}", std::process::id()));

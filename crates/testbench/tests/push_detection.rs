@@ -3,7 +3,7 @@
 
 use omnimpc_sim::{Push, SensorNoise};
 use omnimpc_supervisor::RecoveryStrategy;
-use xtask::push::{PushRun, run_push_observed};
+use omnimpc_testbench::push::{PushRun, run_push_observed};
 
 #[test]
 fn a_bump_in_sensor_noise_does_not_trigger_tilting() {

@@ -13,7 +13,7 @@ use std::f64::consts::PI;
 use omnimpc_controller::{Config, Controller, Course};
 use omnimpc_hw_interface::RobotDriver;
 use omnimpc_sim::{GroundTruth, PepperSim, Push, SimSettings};
-use xtask::closed_loop::{CourseRun, CourseSummary, run_course_observed};
+use omnimpc_testbench::closed_loop::{CourseRun, CourseSummary, run_course_observed};
 
 /// Wrap an angle to (-pi, pi].
 fn wrap(a: f64) -> f64 {

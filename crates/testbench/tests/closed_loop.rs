@@ -4,7 +4,7 @@
 
 use omnimpc_controller::{Config, Course};
 use omnimpc_sim::{SensorNoise, SimSettings};
-use xtask::closed_loop::{CourseRun, CourseSummary, run_course};
+use omnimpc_testbench::closed_loop::{CourseRun, CourseSummary, run_course};
 
 fn run(config: Config, sim: SimSettings, course: Course) -> CourseSummary {
     let summary = run_course(

@@ -7,8 +7,8 @@
 use omnimpc_controller::{Config, Course};
 use omnimpc_sim::{Push, SensorNoise, SimSettings};
 use omnimpc_supervisor::Mode;
-use xtask::closed_loop::{CourseRun, CourseSummary, run_course_on_plant};
-use xtask::plant_variant::PlantVariant;
+use omnimpc_testbench::closed_loop::{CourseRun, CourseSummary, run_course_on_plant};
+use omnimpc_testbench::plant_variant::PlantVariant;
 
 fn run(variant: PlantVariant, config: Config, sim: SimSettings, course: Course) -> CourseSummary {
     let urdf = variant.urdf().expect("variant URDF");

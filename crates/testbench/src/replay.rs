@@ -1,6 +1,5 @@
 //! Replay a recorded MCAP log through the full controller pipeline.
 
-use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 
@@ -58,6 +57,17 @@ pub fn replay(
     config: Option<Config>,
     out: Option<&Path>,
 ) -> Result<ReplaySummary, RunError> {
+    replay_observed(log, config, out, |_, _| {})
+}
+
+/// [`replay`], calling `on_frame(replayed, total)` after every frame (a
+/// progress display).
+pub fn replay_observed(
+    log: &Path,
+    config: Option<Config>,
+    out: Option<&Path>,
+    mut on_frame: impl FnMut(u64, u64),
+) -> Result<ReplaySummary, RunError> {
     let setup = Instant::now();
     let mut replay = McapReplay::open(log)?;
     let recorded_log = replay.log().clone();
@@ -80,14 +90,14 @@ pub fn replay(
     };
     let mut references: Vec<ReferenceMessage> = Vec::new();
     for message in recorded_log.messages_on(REFERENCE_TOPIC) {
-        let r: ReferenceMessage = serde_json::from_slice(&message.data).map_err(|e| {
-            format!(
-                "{}: {REFERENCE_TOPIC} message {} at offset {}: {e}",
-                log.display(),
-                message.sequence,
-                message.offset
-            )
-        })?;
+        let r: ReferenceMessage =
+            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
+                log: log.to_path_buf(),
+                topic: REFERENCE_TOPIC,
+                sequence: message.sequence,
+                offset: message.offset,
+                source,
+            })?;
         references.push(r);
     }
     references.sort_by_key(|r| r.timestamp_ns);
@@ -107,18 +117,6 @@ pub fn replay(
         None => None,
     };
     let frames = recorded_log.sensor_frames.len() as u64;
-    let progress = if std::io::stderr().is_terminal() {
-        let bar = indicatif::ProgressBar::new(frames);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "replay {bar:40} {pos}/{len} frames {elapsed} (eta {eta})",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        Some(bar)
-    } else {
-        None
-    };
     let mut qp_times = Vec::with_capacity(frames as usize);
     let mut modes: Vec<String> = Vec::new();
     let mut max_diff: Option<f64> = None;
@@ -172,15 +170,10 @@ pub fn replay(
             w.write_command_frame(&commands)?;
             w.write_message(*channel, frame.timestamp_ns, &diagnostics)?;
         }
-        if let Some(bar) = &progress {
-            bar.inc(1);
-        }
         index += 1;
+        on_frame(index as u64, frames);
     }
     let wall_s = wall.elapsed().as_secs_f64();
-    if let Some(bar) = progress {
-        bar.finish_and_clear();
-    }
     if let Some((w, _)) = writer {
         w.finish()?;
     }

@@ -1,6 +1,6 @@
 //! The QP sequences of the export scenarios, generated in process, and their
 //! solution by a [`QpSolver`] backend: shared by `cargo xtask bench` and
-//! `xtask/tests/bench_agreement.rs`.
+//! `tests/bench_agreement.rs`.
 //!
 //! A sequence is what `cargo xtask qp-export --every 1` would write for one
 //! scenario (the same [`run_scenario`] run, the same QPs: for `tilt` the

@@ -9,7 +9,7 @@
 
 use omnimpc_controller::{Config, Course};
 use omnimpc_sim::{SimSettings, SlopeRamp};
-use xtask::closed_loop::{CourseRun, run_course_observed};
+use omnimpc_testbench::closed_loop::{CourseRun, run_course_observed};
 
 #[test]
 fn driving_from_flat_ground_onto_a_5_degree_slope() {

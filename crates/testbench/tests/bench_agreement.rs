@@ -33,7 +33,7 @@
 use omnimpc_model::ControllerConfig;
 use omnimpc_qp_formulation::scenario::Scenario;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, DenseQp, QpSolver};
-use xtask::qp_bench::{QpSequence, bench_active_set, compare};
+use omnimpc_testbench::qp_bench::{QpSequence, bench_active_set, compare};
 
 /// Evenly spread clarabel solves per scenario (plus the structure starts).
 const MAX_CLARABEL_SOLVES: usize = 50;
