@@ -5,9 +5,16 @@
 
 pub mod closed_loop;
 mod error;
+pub mod meters;
 pub mod plant_variant;
 pub mod push;
 pub mod qp_bench;
+pub mod recording;
 pub mod replay;
+pub mod run_loop;
+pub mod script;
+pub mod stats;
 
 pub use error::TestbenchError;
+pub use run_loop::{Cycle, HoldPosture, Meter, Pilot, Plant, run};
+pub use script::{References, Script};

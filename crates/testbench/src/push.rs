@@ -2,12 +2,14 @@
 //! ground truth (`cargo xtask push`, the push tests, the recovery-limit table).
 
 use omnimpc_controller::{Config, Controller};
-use omnimpc_hw_interface::RobotDriver;
 use omnimpc_sim::{PepperSim, Push, SimSettings};
 use omnimpc_supervisor::RecoveryStrategy;
 use serde::Serialize;
 
 use crate::closed_loop::RunError;
+use crate::meters::PushMeter;
+use crate::run_loop::{Cycle, HoldPosture, Meter, Observer};
+use crate::script::{References, Script};
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -119,14 +121,8 @@ pub struct PushSummary {
     pub fault_cycles: u64,
 }
 
-/// Percentile (nearest rank) of a sorted slice.
-pub fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
-}
+/// Percentile of a sorted slice: [`crate::stats::percentile`] (nearest rank).
+pub use crate::stats::percentile;
 
 /// Run one push.
 pub fn run_push(run: &PushRun) -> Result<PushSummary, RunError> {
@@ -138,14 +134,26 @@ pub fn run_push_observed(
     run: &PushRun,
     mut on_cycle: impl FnMut(Option<&Controller>, &omnimpc_sim::GroundTruth),
 ) -> Result<PushSummary, RunError> {
-    let mut sim_settings = run.sim.clone();
-    sim_settings.pushes.push(run.push.clone());
+    let push_start = run.push.start_s;
+    let script = Script {
+        references: References::None,
+        pushes: vec![run.push.clone()],
+        duration_s: Some(push_start + run.push.duration_s + run.after_s),
+    };
     let mut sim = PepperSim::from_urdf_str(
         omnimpc_model::PEPPER_URDF,
         omnimpc_model::BUILTIN_SOURCE,
-        sim_settings,
+        script.plant_settings(&run.sim),
     )?;
-    let mut controller = match run.strategy {
+    let strategy = run.strategy.map_or("none", |s| s.name());
+    let mut meter = PushMeter::new(&run.push, run.sim.slope_pitch_deg, strategy);
+    let mut observer = Observer(|cycle: &Cycle<'_>| {
+        if let Some(truth) = cycle.truth {
+            on_cycle(cycle.controller, truth);
+        }
+    });
+    let meters: &mut [&mut dyn Meter] = &mut [&mut observer, &mut meter];
+    match run.strategy {
         Some(strategy) => {
             let mut config = run.config.clone();
             config.supervisor.strategy = strategy;
@@ -154,121 +162,14 @@ pub fn run_push_observed(
                 let origin = std::time::Instant::now();
                 c.set_clock(Box::new(move || origin.elapsed().as_nanos() as u64));
             }
-            Some(c)
+            crate::run(&mut c, &mut sim, &script, meters)?;
         }
-        None => None,
-    };
-    let dt = sim.cycle_period_ns() as f64 * 1e-9;
-    let push_start = run.push.start_s;
-    let end_s = push_start + run.push.duration_s + run.after_s;
-    let cycles = (end_s / dt).round() as u64;
-    let mut summary = PushSummary {
-        strategy: run.strategy.map_or("none", |s| s.name()).to_string(),
-        force_n: run.push.force_n,
-        duration_s: run.push.duration_s,
-        direction_deg: run.push.direction_deg,
-        slope_deg: run.sim.slope_pitch_deg,
-        impulse_n_s: run.push.force_n * run.push.duration_s,
-        detection_delay_s: -1.0,
-        ..PushSummary::default()
-    };
-    let hold = omnimpc_hw_interface::CommandFrame {
-        timestamp_ns: 0,
-        wheel_speed_targets_rad_s: [0.0; 3],
-        leg_joint_targets_rad: run.sim.initial_leg_joint_positions_rad,
-    };
-    let (dx, dy) = {
-        let a = run.push.direction_deg.to_radians();
-        (a.cos(), a.sin())
-    };
-    let mut start_position = None;
-    let mut min_along = 0.0f64;
-    let mut previous_tilt = 0.0;
-    let mut previous_touching = [true; 3];
-    let mut landing_seen = false;
-    let mut transitions_at_landing = 0;
-    let mut tilting_times = Vec::new();
-    let mut last_speed = 0.0;
-    for _ in 0..cycles {
-        let sensors = sim.read_sensors()?;
-        let commands = match controller.as_mut() {
-            Some(c) => c.step(&sensors),
-            None => omnimpc_hw_interface::CommandFrame {
-                timestamp_ns: sensors.timestamp_ns,
-                ..hold
-            },
-        };
-        sim.write_commands(&commands)?;
-        let truth = sim.ground_truth();
-        on_cycle(controller.as_ref(), &truth);
-        let t = truth.time_s;
-        if t >= push_start && start_position.is_none() {
-            start_position = Some(truth.base_position_m);
-        }
-        let touching = truth.wheels_touching;
-        let all_down = touching.iter().all(|&w| w);
-        if !all_down {
-            summary.time_on_two_wheels_s += dt;
-            if t >= push_start {
-                summary.last_lift_after_push_s = t - push_start;
-            }
-        }
-        if all_down && previous_touching.iter().any(|&w| !w) {
-            summary.impact_velocity_rad_s = ((previous_tilt - truth.tilt_rad) / dt).max(0.0);
-        }
-        previous_touching = touching;
-        previous_tilt = truth.tilt_rad;
-        summary.max_tilt_deg = summary.max_tilt_deg.max(truth.tilt_rad.to_degrees());
-        summary.fallen |= truth.fallen;
-        let v = truth.base_velocity_m_s;
-        last_speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
-        summary.max_base_speed_m_s = summary.max_base_speed_m_s.max(last_speed);
-        if let Some(p0) = start_position {
-            let p = truth.base_position_m;
-            min_along = min_along.min((p[0] - p0[0]) * dx + (p[1] - p0[1]) * dy);
-        }
-        if let Some(c) = controller.as_ref() {
-            let d = c.diagnostics();
-            if !summary.modes.iter().any(|m| m == d.mode) {
-                summary.modes.push(d.mode.to_string());
-            }
-            summary.mode_transitions = d.mode_transitions;
-            if summary.final_mode != d.mode {
-                summary.final_mode = d.mode.to_string();
-            }
-            if d.mode == "landing" && !landing_seen {
-                landing_seen = true;
-                transitions_at_landing = d.mode_transitions;
-            }
-            if d.mode == "tilting" {
-                if summary.tilting_cycles == 0 {
-                    summary.detection_delay_s = t - push_start;
-                    summary.first_impact_step = d.impact_step;
-                }
-                summary.tilting_cycles += 1;
-                tilting_times.push(d.qp_time_us);
-            }
-            summary.max_qp_count = summary.max_qp_count.max(d.qp_count);
-            if d.fault != omnimpc_controller::CycleFault::None {
-                summary.fault_cycles += 1;
-            }
+        None => {
+            let mut hold = HoldPosture {
+                leg_joint_targets_rad: run.sim.initial_leg_joint_positions_rad,
+            };
+            crate::run(&mut hold, &mut sim, &script, meters)?;
         }
     }
-    if landing_seen {
-        summary.transitions_after_landing = summary.mode_transitions - transitions_at_landing;
-    }
-    let end = sim.ground_truth();
-    if let Some(p0) = start_position {
-        let p = end.base_position_m;
-        summary.base_travel_m = ((p[0] - p0[0]).powi(2) + (p[1] - p0[1]).powi(2)).sqrt();
-    }
-    summary.backed_up = min_along < -0.02;
-    tilting_times.sort_by(f64::total_cmp);
-    summary.tilting_time_median_us = percentile(&tilting_times, 50.0);
-    summary.tilting_time_p99_us = percentile(&tilting_times, 99.0);
-    summary.recovered = !summary.fallen
-        && end.wheels_touching.iter().all(|&w| w)
-        && last_speed < 0.05
-        && summary.last_lift_after_push_s <= 3.0;
-    Ok(summary)
+    Ok(meter.into_summary())
 }

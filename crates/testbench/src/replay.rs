@@ -3,12 +3,19 @@
 use std::path::Path;
 use std::time::Instant;
 
-use omnimpc_controller::{Config, Controller, DIAGNOSTICS_SCHEMA_NAME, diagnostics_json_schema};
-use omnimpc_hw_interface::RobotDriver;
-use omnimpc_hw_interface::log::{McapLogWriter, McapReplay};
+use omnimpc_controller::{Config, Controller};
+use omnimpc_hw_interface::log::{McapReplay, RecordedLog};
+use omnimpc_hw_interface::{CommandFrame, RobotDriver};
 use serde::Serialize;
 
-use crate::closed_loop::{CONFIG_METADATA_NAME, REFERENCE_TOPIC, ReferenceMessage, RunError};
+use crate::closed_loop::RunError;
+use crate::meters::TimingMeter;
+use crate::recording::{
+    CONFIG_METADATA_NAME, CONFIG_TOML_KEY, REFERENCE_TOPIC, Recording, RecordingContent,
+    ReferenceMessage,
+};
+use crate::run_loop::{Cycle, Meter, Observer};
+use crate::script::{References, Script};
 
 /// What a replay did.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -42,12 +49,94 @@ pub struct ReplaySummary {
     pub damage: Option<String>,
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
+/// Compares each cycle's commands with the recorded ones and notes the modes.
+struct CommandComparison<'a> {
+    recorded: &'a [CommandFrame],
+    modes: Vec<String>,
+    max_diff: Option<f64>,
+    identical: bool,
+    frames: usize,
+}
+
+impl Meter for CommandComparison<'_> {
+    fn cycle(&mut self, cycle: &Cycle<'_>) -> Result<(), RunError> {
+        if let Some(c) = cycle.controller {
+            let mode = c.diagnostics().mode;
+            if !self.modes.iter().any(|m| m == mode) {
+                self.modes.push(mode.to_string());
+            }
+        }
+        let commands = cycle.commands;
+        if let Some(recorded) = self.recorded.get(self.frames) {
+            let pairs = commands
+                .wheel_speed_targets_rad_s
+                .iter()
+                .zip(&recorded.wheel_speed_targets_rad_s)
+                .chain(
+                    commands
+                        .leg_joint_targets_rad
+                        .iter()
+                        .zip(&recorded.leg_joint_targets_rad),
+                );
+            for (a, b) in pairs {
+                self.identical &= a.to_bits() == b.to_bits();
+                let d = (a - b).abs();
+                self.max_diff = Some(self.max_diff.map_or(d, |m: f64| m.max(d)));
+            }
+            self.identical &= commands.timestamp_ns == recorded.timestamp_ns;
+        } else {
+            self.identical = false;
+        }
+        self.frames += 1;
+        Ok(())
     }
-    let rank = ((sorted.len() - 1) as f64 * p).round() as usize;
-    sorted[rank.min(sorted.len() - 1)]
+}
+
+/// The configuration to replay with and where it came from: `config` if
+/// given, else the one recorded in the log, else the defaults.
+fn replay_config(
+    log: &Path,
+    recorded: &RecordedLog,
+    config: Option<Config>,
+) -> Result<(Config, String), RunError> {
+    Ok(match config {
+        Some(c) => (c, "--config".to_string()),
+        None => match recorded
+            .metadata
+            .get(CONFIG_METADATA_NAME)
+            .and_then(|m| m.get(CONFIG_TOML_KEY))
+        {
+            Some(text) => (
+                Config::from_toml_str(
+                    text,
+                    &format!("{} metadata {CONFIG_METADATA_NAME}", log.display()),
+                )?,
+                "log metadata".to_string(),
+            ),
+            None => (Config::default(), "defaults".to_string()),
+        },
+    })
+}
+
+/// The recorded references of `recorded`, by timestamp.
+fn recorded_references(
+    log: &Path,
+    recorded: &RecordedLog,
+) -> Result<Vec<ReferenceMessage>, RunError> {
+    let mut references: Vec<ReferenceMessage> = Vec::new();
+    for message in recorded.messages_on(REFERENCE_TOPIC) {
+        let r: ReferenceMessage =
+            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
+                log: log.to_path_buf(),
+                topic: REFERENCE_TOPIC,
+                sequence: message.sequence,
+                offset: message.offset,
+                source,
+            })?;
+        references.push(r);
+    }
+    references.sort_by_key(|r| r.timestamp_ns);
+    Ok(references)
 }
 
 /// Replay `log` with `config` (`None`: the configuration recorded in the log,
@@ -71,112 +160,43 @@ pub fn replay_observed(
     let setup = Instant::now();
     let mut replay = McapReplay::open(log)?;
     let recorded_log = replay.log().clone();
-    let (config, config_source) = match config {
-        Some(c) => (c, "--config".to_string()),
-        None => match recorded_log
-            .metadata
-            .get(CONFIG_METADATA_NAME)
-            .and_then(|m| m.get("toml"))
-        {
-            Some(text) => (
-                Config::from_toml_str(
-                    text,
-                    &format!("{} metadata {CONFIG_METADATA_NAME}", log.display()),
-                )?,
-                "log metadata".to_string(),
-            ),
-            None => (Config::default(), "defaults".to_string()),
-        },
+    let (config, config_source) = replay_config(log, &recorded_log, config)?;
+    let script = Script {
+        references: References::Recorded(recorded_references(log, &recorded_log)?),
+        ..Script::default()
     };
-    let mut references: Vec<ReferenceMessage> = Vec::new();
-    for message in recorded_log.messages_on(REFERENCE_TOPIC) {
-        let r: ReferenceMessage =
-            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
-                log: log.to_path_buf(),
-                topic: REFERENCE_TOPIC,
-                sequence: message.sequence,
-                offset: message.offset,
-                source,
-            })?;
-        references.push(r);
-    }
-    references.sort_by_key(|r| r.timestamp_ns);
     let mut controller = Controller::new(config)?;
     let start = Instant::now();
     controller.set_clock(Box::new(move || start.elapsed().as_nanos() as u64));
-    let mut writer = match out {
-        Some(path) => {
-            let mut w = McapLogWriter::create(path, Some(replay.cycle_period_ns()))?;
-            let channel = w.register_channel(
-                "/diagnostics",
-                DIAGNOSTICS_SCHEMA_NAME,
-                &diagnostics_json_schema(),
-            )?;
-            Some((w, channel))
-        }
+    let mut recording = match out {
+        Some(path) => Some(Recording::create(
+            path,
+            replay.cycle_period_ns(),
+            RecordingContent::default(),
+        )?),
         None => None,
     };
     let frames = recorded_log.sensor_frames.len() as u64;
-    let mut qp_times = Vec::with_capacity(frames as usize);
-    let mut modes: Vec<String> = Vec::new();
-    let mut max_diff: Option<f64> = None;
-    let mut identical = true;
-    let mut next_reference = 0;
-    let mut index = 0usize;
+    let mut timing = TimingMeter::all().with_capacity(frames as usize);
+    let mut comparison = CommandComparison {
+        recorded: &recorded_log.command_frames,
+        modes: Vec::new(),
+        max_diff: None,
+        identical: true,
+        frames: 0,
+    };
+    let mut progress = Observer(|cycle: &Cycle<'_>| on_frame(cycle.index + 1, frames));
     let setup_s = setup.elapsed().as_secs_f64();
     let wall = Instant::now();
-    loop {
-        let frame = match replay.read_sensors() {
-            Ok(f) => f,
-            Err(omnimpc_hw_interface::HwError::EndOfData(_)) => break,
-            Err(e) => return Err(e.into()),
-        };
-        while next_reference < references.len()
-            && references[next_reference].timestamp_ns <= frame.timestamp_ns
-        {
-            let r = references[next_reference];
-            controller.set_velocity_reference(r.vx_m_s, r.vy_m_s, r.wz_rad_s)?;
-            next_reference += 1;
+    {
+        let mut meters: Vec<&mut dyn Meter> = vec![&mut timing, &mut comparison];
+        if let Some(r) = recording.as_mut() {
+            meters.push(r);
         }
-        let commands = controller.step(&frame);
-        replay.write_commands(&commands)?;
-        let diagnostics = *controller.diagnostics();
-        qp_times.push(diagnostics.qp_time_us);
-        if !modes.iter().any(|m| m == diagnostics.mode) {
-            modes.push(diagnostics.mode.to_string());
-        }
-        if let Some(recorded) = recorded_log.command_frames.get(index) {
-            let pairs = commands
-                .wheel_speed_targets_rad_s
-                .iter()
-                .zip(&recorded.wheel_speed_targets_rad_s)
-                .chain(
-                    commands
-                        .leg_joint_targets_rad
-                        .iter()
-                        .zip(&recorded.leg_joint_targets_rad),
-                );
-            for (a, b) in pairs {
-                identical &= a.to_bits() == b.to_bits();
-                let d = (a - b).abs();
-                max_diff = Some(max_diff.map_or(d, |m: f64| m.max(d)));
-            }
-            identical &= commands.timestamp_ns == recorded.timestamp_ns;
-        } else {
-            identical = false;
-        }
-        if let Some((w, channel)) = writer.as_mut() {
-            w.write_sensor_frame(&frame)?;
-            w.write_command_frame(&commands)?;
-            w.write_message(*channel, frame.timestamp_ns, &diagnostics)?;
-        }
-        index += 1;
-        on_frame(index as u64, frames);
+        meters.push(&mut progress);
+        crate::run(&mut controller, &mut replay, &script, &mut meters)?;
     }
     let wall_s = wall.elapsed().as_secs_f64();
-    if let Some((w, _)) = writer {
-        w.finish()?;
-    }
     let sensor = &recorded_log.sensor_frames;
     let duration_s = match (sensor.first(), sensor.last()) {
         (Some(a), Some(b)) => {
@@ -184,15 +204,15 @@ pub fn replay_observed(
         }
         _ => 0.0,
     };
-    qp_times.sort_by(f64::total_cmp);
+    let index = comparison.frames;
     Ok(ReplaySummary {
         frames: index as u64,
         duration_s,
-        modes,
-        max_command_diff: max_diff,
-        bit_identical: identical && recorded_log.command_frames.len() == index,
-        qp_time_median_us: percentile(&qp_times, 0.5),
-        qp_time_p99_us: percentile(&qp_times, 0.99),
+        modes: comparison.modes,
+        max_command_diff: comparison.max_diff,
+        bit_identical: comparison.identical && recorded_log.command_frames.len() == index,
+        qp_time_median_us: timing.median_us(),
+        qp_time_p99_us: timing.p99_us(),
         realtime_factor: if wall_s > 0.0 {
             duration_s / wall_s
         } else {

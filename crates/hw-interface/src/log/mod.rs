@@ -1,7 +1,9 @@
 //! MCAP recording and replay of the frames (format: `docs/log-format.md`).
 //!
 //! - [`McapLogWriter`] writes a log: `/sensors` and `/commands` frames plus
-//!   extra channels registered by the controller (diagnostics).
+//!   extra channels registered by the controller (diagnostics) and the
+//!   run's velocity references ([`REFERENCE_TOPIC`], [`ReferenceMessage`]);
+//!   a recorded run holds its configuration in [`CONFIG_METADATA_NAME`].
 //! - [`McapRecorder`] wraps any [`RobotDriver`](crate::RobotDriver) and records
 //!   every frame that passes through it.
 //! - [`read_log_bytes`] / [`read_log_file`] read a log, keeping every complete
@@ -22,9 +24,11 @@ pub use error::LogError;
 pub use reader::{LogRead, LoggedMessage, RecordedLog, read_log_bytes, read_log_file};
 pub use replay::McapReplay;
 pub use schema::{
-    COMMAND_FRAME_JSON_SCHEMA, COMMAND_FRAME_SCHEMA_NAME, COMMANDS_TOPIC, CYCLE_PERIOD_KEY,
-    FORMAT_VERSION, FORMAT_VERSION_KEY, LOG_METADATA_NAME, MESSAGE_ENCODING, PROFILE,
-    SCHEMA_ENCODING, SENSOR_FRAME_JSON_SCHEMA, SENSOR_FRAME_SCHEMA_NAME, SENSORS_TOPIC, TimeJson,
-    command_frame_json, parse_command_frame_json, parse_sensor_frame_json, sensor_frame_json,
+    COMMAND_FRAME_JSON_SCHEMA, COMMAND_FRAME_SCHEMA_NAME, COMMANDS_TOPIC, CONFIG_METADATA_NAME,
+    CONFIG_TOML_KEY, CYCLE_PERIOD_KEY, DIAGNOSTICS_TOPIC, FORMAT_VERSION, FORMAT_VERSION_KEY,
+    LOG_METADATA_NAME, MESSAGE_ENCODING, PROFILE, REFERENCE_JSON_SCHEMA, REFERENCE_SCHEMA_NAME,
+    REFERENCE_TOPIC, ReferenceMessage, SCHEMA_ENCODING, SENSOR_FRAME_JSON_SCHEMA,
+    SENSOR_FRAME_SCHEMA_NAME, SENSORS_TOPIC, TimeJson, command_frame_json,
+    parse_command_frame_json, parse_sensor_frame_json, sensor_frame_json,
 };
 pub use writer::{ChannelHandle, LIBRARY, McapLogWriter, McapRecorder};

@@ -31,6 +31,33 @@ pub const CYCLE_PERIOD_KEY: &str = "cycle_period_ns";
 /// MCAP profile string written in the header.
 pub const PROFILE: &str = "omnimpc";
 
+/// Topic of the controller's per-cycle diagnostics (schema defined by the
+/// controller: `omnimpc.Diagnostics.v2`).
+pub const DIAGNOSTICS_TOPIC: &str = "/diagnostics";
+/// Topic of the velocity reference in effect for each cycle (needed to replay a run).
+pub const REFERENCE_TOPIC: &str = "/reference";
+/// Schema name of [`ReferenceMessage`].
+pub const REFERENCE_SCHEMA_NAME: &str = "omnimpc.Reference.v1";
+/// JSON schema of [`ReferenceMessage`] (flat).
+pub const REFERENCE_JSON_SCHEMA: &str = r#"{"title":"omnimpc.Reference.v1","type":"object","properties":{"timestamp_ns":{"type":"integer"},"vx_m_s":{"type":"number"},"vy_m_s":{"type":"number"},"wz_rad_s":{"type":"number"}},"required":["timestamp_ns","vx_m_s","vy_m_s","wz_rad_s"]}"#;
+/// Metadata record holding the controller configuration of a recorded run.
+pub const CONFIG_METADATA_NAME: &str = "omnimpc.config";
+/// Key of the configuration (TOML text) in the [`CONFIG_METADATA_NAME`] record.
+pub const CONFIG_TOML_KEY: &str = "toml";
+
+/// The velocity reference of one cycle, as recorded on [`REFERENCE_TOPIC`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceMessage {
+    /// The sensor frame's timestamp the reference applied to, ns.
+    pub timestamp_ns: u64,
+    /// Forward velocity, base frame, m/s.
+    pub vx_m_s: f64,
+    /// Leftward velocity, base frame, m/s.
+    pub vy_m_s: f64,
+    /// Yaw rate, rad/s.
+    pub wz_rad_s: f64,
+}
+
 /// The `timestamp` property of the frame schemas (a string literal, for `concat!`).
 macro_rules! timestamp_property {
     () => {

@@ -1,0 +1,121 @@
+//! Recording a run to MCAP: the frames, the controller's diagnostics, the
+//! velocity references and the configuration (format: `docs/log-format.md`;
+//! the topics and records are defined in [`omnimpc_hw_interface::log`], the
+//! diagnostics schema by the controller).
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+use omnimpc_controller::{Config, DIAGNOSTICS_SCHEMA_NAME, diagnostics_json_schema};
+pub use omnimpc_hw_interface::log::{
+    CONFIG_METADATA_NAME, CONFIG_TOML_KEY, DIAGNOSTICS_TOPIC, REFERENCE_JSON_SCHEMA,
+    REFERENCE_SCHEMA_NAME, REFERENCE_TOPIC, ReferenceMessage,
+};
+use omnimpc_hw_interface::log::{ChannelHandle, McapLogWriter};
+
+use crate::TestbenchError;
+use crate::run_loop::{Boundary, Cycle, Meter};
+
+/// What a recording holds besides the frames and the diagnostics.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RecordingContent<'a> {
+    /// Record each cycle's velocity reference on [`REFERENCE_TOPIC`] (needed
+    /// to replay the run).
+    pub references: bool,
+    /// Write this configuration in the [`CONFIG_METADATA_NAME`] record.
+    pub config: Option<&'a Config>,
+}
+
+/// A meter that records every cycle: the sensor frame, the command frame,
+/// the reference (if asked) and the controller's diagnostics on
+/// [`DIAGNOSTICS_TOPIC`]. The log is finished when the run finishes.
+pub struct Recording<W: Write + Seek> {
+    log: Option<McapLogWriter<W>>,
+    sink: Option<W>,
+    diagnostics: ChannelHandle,
+    reference: Option<ChannelHandle>,
+}
+
+impl Recording<BufWriter<File>> {
+    /// A recording into a new file at `path`, of cycles of `cycle_period_ns`.
+    pub fn create(
+        path: &Path,
+        cycle_period_ns: u64,
+        content: RecordingContent<'_>,
+    ) -> Result<Self, TestbenchError> {
+        Self::new(McapLogWriter::create(path, Some(cycle_period_ns))?, content)
+    }
+}
+
+impl<W: Write + Seek> Recording<W> {
+    /// A recording into `log` (channels and metadata written now).
+    pub fn new(
+        mut log: McapLogWriter<W>,
+        content: RecordingContent<'_>,
+    ) -> Result<Self, TestbenchError> {
+        let diagnostics = log.register_channel(
+            DIAGNOSTICS_TOPIC,
+            DIAGNOSTICS_SCHEMA_NAME,
+            &diagnostics_json_schema(),
+        )?;
+        let reference = if content.references {
+            Some(log.register_channel(
+                REFERENCE_TOPIC,
+                REFERENCE_SCHEMA_NAME,
+                REFERENCE_JSON_SCHEMA,
+            )?)
+        } else {
+            None
+        };
+        if let Some(config) = content.config {
+            let mut entry = BTreeMap::new();
+            entry.insert(CONFIG_TOML_KEY.to_string(), toml::to_string(config)?);
+            log.write_metadata(CONFIG_METADATA_NAME, &entry)?;
+        }
+        Ok(Self {
+            log: Some(log),
+            sink: None,
+            diagnostics,
+            reference,
+        })
+    }
+
+    /// The sink of the finished log (`None` before the run has finished).
+    pub fn into_sink(self) -> Option<W> {
+        self.sink
+    }
+}
+
+impl<W: Write + Seek> Meter for Recording<W> {
+    fn cycle(&mut self, cycle: &Cycle<'_>) -> Result<(), TestbenchError> {
+        let Some(log) = self.log.as_mut() else {
+            return Ok(());
+        };
+        log.write_sensor_frame(cycle.sensors)?;
+        log.write_command_frame(cycle.commands)?;
+        if let Some(c) = cycle.controller {
+            let stamp = c.diagnostics().timestamp_ns;
+            if let Some(channel) = self.reference {
+                let r = c.reference();
+                let reference = ReferenceMessage {
+                    timestamp_ns: stamp,
+                    vx_m_s: r.velocity_m_s[0],
+                    vy_m_s: r.velocity_m_s[1],
+                    wz_rad_s: r.yaw_rate_rad_s,
+                };
+                log.write_message(channel, stamp, &reference)?;
+            }
+            log.write_message(self.diagnostics, stamp, c.diagnostics())?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, _end: &Boundary<'_>) -> Result<(), TestbenchError> {
+        if let Some(log) = self.log.take() {
+            self.sink = Some(log.finish()?);
+        }
+        Ok(())
+    }
+}
