@@ -3,7 +3,7 @@
 //! joint targets, with a defined fallback whenever something inside fails.
 //!
 //! - [`Controller`]: the pure algorithm, `step(&SensorFrame) -> CommandFrame`;
-//! - [`run`]: drives it against any [`omnimpc_hw_interface::RobotDriver`];
+//! - the closed loop against a driver is `omnimpc_testbench::run`;
 //! - [`Config`]: the whole TOML configuration (`data/pepper.toml`).
 
 mod actuation;
@@ -12,7 +12,6 @@ mod controller;
 mod course;
 mod diagnostics;
 mod error;
-mod runtime;
 mod safety;
 
 pub use actuation::{Actuation, ActuationReport};
@@ -21,5 +20,4 @@ pub use controller::{Clock, Controller};
 pub use course::{Course, CourseLeg, RateLimitedReference};
 pub use diagnostics::{CycleFault, DIAGNOSTICS_SCHEMA_NAME, Diagnostics, diagnostics_json_schema};
 pub use error::ControllerError;
-pub use runtime::{CycleRecord, run};
 pub use safety::{FallbackState, MotionSample, SafetySettings, decelerate};

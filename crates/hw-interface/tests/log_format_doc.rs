@@ -3,8 +3,11 @@
 //! reads and writes back identically.
 
 use omnimpc_hw_interface::log::{
-    COMMAND_FRAME_JSON_SCHEMA, SENSOR_FRAME_JSON_SCHEMA, command_frame_json,
-    parse_command_frame_json, parse_sensor_frame_json, sensor_frame_json,
+    COMMAND_FRAME_JSON_SCHEMA, COMMAND_FRAME_SCHEMA_NAME, COMMANDS_TOPIC, CONFIG_METADATA_NAME,
+    CONFIG_TOML_KEY, DIAGNOSTICS_TOPIC, LOG_METADATA_NAME, REFERENCE_JSON_SCHEMA,
+    REFERENCE_SCHEMA_NAME, REFERENCE_TOPIC, ReferenceMessage, SENSOR_FRAME_JSON_SCHEMA,
+    SENSOR_FRAME_SCHEMA_NAME, SENSORS_TOPIC, command_frame_json, parse_command_frame_json,
+    parse_sensor_frame_json, sensor_frame_json,
 };
 use serde_json::Value;
 
@@ -32,7 +35,11 @@ fn documented_schemas_are_the_written_schemas() {
         .iter()
         .map(|b| serde_json::from_str(b).unwrap())
         .collect();
-    for schema in [SENSOR_FRAME_JSON_SCHEMA, COMMAND_FRAME_JSON_SCHEMA] {
+    for schema in [
+        SENSOR_FRAME_JSON_SCHEMA,
+        COMMAND_FRAME_JSON_SCHEMA,
+        REFERENCE_JSON_SCHEMA,
+    ] {
         let v: Value = serde_json::from_str(schema).unwrap();
         assert!(
             blocks.contains(&v),
@@ -66,4 +73,45 @@ fn documented_examples_parse_and_reencode_identically() {
     let c = parse_command_frame_json(commands[0]).unwrap();
     assert_eq!(c.timestamp_ns, 12_000_000_000);
     assert_eq!(&command_frame_json(&c), commands[0]);
+}
+
+#[test]
+fn every_topic_schema_and_metadata_record_is_documented() {
+    let text = doc();
+    for (topic, schema) in [
+        (SENSORS_TOPIC, SENSOR_FRAME_SCHEMA_NAME),
+        (COMMANDS_TOPIC, COMMAND_FRAME_SCHEMA_NAME),
+        (REFERENCE_TOPIC, REFERENCE_SCHEMA_NAME),
+    ] {
+        let row = format!("| `{topic}` | `{schema}` |");
+        assert!(
+            text.contains(&row),
+            "no channel row {row:?} in docs/log-format.md"
+        );
+        assert!(
+            text.contains(&format!("### `{schema}`")),
+            "no schema section for {schema}"
+        );
+    }
+    assert!(text.contains(&format!("| `{DIAGNOSTICS_TOPIC}` |")));
+    for name in [LOG_METADATA_NAME, CONFIG_METADATA_NAME] {
+        assert!(
+            text.contains(&format!("`{name}`")),
+            "metadata {name} undocumented"
+        );
+    }
+    assert!(text.contains(&format!("| `{CONFIG_TOML_KEY}` |")));
+}
+
+#[test]
+fn documented_reference_example_is_a_reference_message() {
+    let blocks = json_blocks(&doc());
+    let examples: Vec<&String> = blocks
+        .iter()
+        .filter(|b| !b.contains("$schema") && !b.contains("\"title\"") && b.contains("\"vx_m_s\":"))
+        .collect();
+    assert_eq!(examples.len(), 1);
+    let r: ReferenceMessage = serde_json::from_str(examples[0]).unwrap();
+    assert_eq!(r.timestamp_ns, 12_000_000_000);
+    assert_eq!(&serde_json::to_string(&r).unwrap(), examples[0]);
 }

@@ -445,7 +445,7 @@ pub struct TimeStats {
     pub count: usize,
     /// Median (the lower middle element for an even count), µs.
     pub median_us: f64,
-    /// 99th percentile (nearest rank: element `ceil(0.99 count)`), µs.
+    /// 99th percentile ([`crate::stats::percentile`], nearest rank), µs.
     pub p99_us: f64,
     /// Largest, µs.
     pub max_us: f64,
@@ -457,16 +457,12 @@ impl TimeStats {
         if times_ns.is_empty() {
             return Self::default();
         }
-        let mut sorted = times_ns.to_vec();
-        sorted.sort_unstable();
-        let len = sorted.len();
-        let us = |v: u64| v as f64 * 1e-3;
-        let rank = (len * 99).div_ceil(100).clamp(1, len);
+        let us = crate::stats::sorted(times_ns.iter().map(|&v| v as f64 * 1e-3).collect());
         Self {
-            count: len,
-            median_us: us(sorted[(len - 1) / 2]),
-            p99_us: us(sorted[rank - 1]),
-            max_us: us(sorted[len - 1]),
+            count: us.len(),
+            median_us: crate::stats::median(&us),
+            p99_us: crate::stats::percentile(&us, 99.0),
+            max_us: us[us.len() - 1],
         }
     }
 }
