@@ -19,12 +19,18 @@ use serde::Serialize;
 
 use crate::TaskError;
 
+mod markdown;
+
 /// Arguments of `bench`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// One JSON object per line instead of the table.
     #[arg(long)]
     json: bool,
+    /// The benchmark page in Markdown (the machine, the settings and one
+    /// table): `cargo xtask bench --markdown > docs/benchmarks.md`.
+    #[arg(long, conflicts_with = "json")]
+    markdown: bool,
     /// Comma-separated scenarios (ramp, infeasible, slope, tilt) or all.
     #[arg(long, default_value = "all")]
     scenarios: String,
@@ -235,6 +241,82 @@ fn print_table_row(out: &mut impl Write, r: &Row<'_>) -> std::io::Result<()> {
     )
 }
 
+/// The solver runs of one (scenario, horizon): the sequence, one run per
+/// backend, and their agreement.
+fn bench_case(
+    args: &Args,
+    config: &ControllerConfig,
+    scenario: Scenario,
+    horizon: usize,
+    progress: &str,
+) -> Result<(QpSequence, Vec<SequenceRun>, Agreement), TaskError> {
+    let name = scenario.name();
+    eprintln!("{progress} {name} N = {horizon}: generating the QP sequence");
+    let sequence = QpSequence::generate(scenario, config, horizon)?;
+    let positions: Vec<usize> = (0..sequence.len()).collect();
+    let mut active_set = bench_active_set_with(!args.no_slack_elimination)?;
+    let mut clarabel = ClarabelSolver::new(ClarabelSettings {
+        tolerance: args.clarabel_tolerance,
+        polish: args.clarabel_polish,
+        ..ClarabelSettings::default()
+    })
+    .map_err(BenchError::Settings)?;
+    let mut runs = Vec::with_capacity(2);
+    let solvers: Vec<&mut dyn QpSolver> = if args.no_clarabel {
+        vec![&mut active_set]
+    } else {
+        vec![&mut active_set, &mut clarabel]
+    };
+    for solver in solvers {
+        eprintln!(
+            "{progress} {name} N = {horizon}: {} cycles ({} structures), {} x {}",
+            sequence.len(),
+            sequence.structure_count(),
+            args.repeat,
+            solver.name()
+        );
+        let run = sequence.solve_with(solver, &positions, args.repeat)?;
+        for failure in run.failures.iter().take(3) {
+            eprintln!("warning: {failure}");
+        }
+        if run.failures.len() > 3 {
+            eprintln!(
+                "warning: {} more failed {} solves in {name} N = {horizon}",
+                run.failures.len() - 3,
+                solver.name(),
+            );
+        }
+        runs.push(run);
+    }
+    if let Some(r) = active_set.slack_elimination() {
+        eprintln!(
+            "{progress} {name} N = {horizon}: active set, last pass: the hard problem ({} slacks removed, {} rows) answered {} solves, the softened one {}",
+            r.slacks, r.hard_rows, r.hard_solves, r.soft_solves
+        );
+    }
+    let no_agreement = Agreement {
+        compared: 0,
+        max_rel_objective_diff: f64::NAN,
+        objective_cycle: 0,
+        max_solution_diff: f64::NAN,
+        solution_cycle: 0,
+        solution_variable: 0,
+    };
+    let agreement = match runs.as_slice() {
+        [a, b] => match compare(&sequence, a, b) {
+            Ok(a) => a,
+            Err(e) => {
+                // no cycle solved by both: report the timings, no diffs
+                eprintln!("warning: {e}");
+                no_agreement
+            }
+        },
+        // --no-clarabel: noted once before the first scenario
+        _ => no_agreement,
+    };
+    Ok((sequence, runs, agreement))
+}
+
 /// Run the benchmark.
 pub fn run(args: &Args) -> Result<(), TaskError> {
     let scenarios = parse_scenarios(&args.scenarios)?;
@@ -248,10 +330,12 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
     };
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    if !args.json {
+    if args.markdown {
+        markdown::print_header(&mut out, args)?;
+    } else if !args.json {
         print_table_header(&mut out, args.repeat)?;
-        out.flush()?;
     }
+    out.flush()?;
     if args.no_clarabel {
         eprintln!("# clarabel not run (--no-clarabel): agreement columns are NaN");
     }
@@ -260,81 +344,14 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
     for &scenario in &scenarios {
         for &horizon in &horizons {
             done += 1;
-            eprintln!(
-                "[{done}/{total}] {} N = {horizon}: generating the QP sequence",
-                scenario.name()
-            );
-            let sequence = QpSequence::generate(scenario, &config, horizon)?;
-            let positions: Vec<usize> = (0..sequence.len()).collect();
-            let mut active_set = bench_active_set_with(!args.no_slack_elimination)?;
-            let mut clarabel = ClarabelSolver::new(ClarabelSettings {
-                tolerance: args.clarabel_tolerance,
-                polish: args.clarabel_polish,
-                ..ClarabelSettings::default()
-            })
-            .map_err(BenchError::Settings)?;
-            let mut runs = Vec::with_capacity(2);
-            let solvers: Vec<&mut dyn QpSolver> = if args.no_clarabel {
-                vec![&mut active_set]
-            } else {
-                vec![&mut active_set, &mut clarabel]
-            };
-            for solver in solvers {
-                eprintln!(
-                    "[{done}/{total}] {} N = {horizon}: {} cycles ({} structures), {} x {}",
-                    scenario.name(),
-                    sequence.len(),
-                    sequence.structure_count(),
-                    args.repeat,
-                    solver.name()
-                );
-                let run = sequence.solve_with(solver, &positions, args.repeat)?;
-                for failure in run.failures.iter().take(3) {
-                    eprintln!("warning: {failure}");
-                }
-                if run.failures.len() > 3 {
-                    eprintln!(
-                        "warning: {} more failed {} solves in {} N = {horizon}",
-                        run.failures.len() - 3,
-                        solver.name(),
-                        scenario.name()
-                    );
-                }
-                runs.push(run);
-            }
-            if let Some(r) = active_set.slack_elimination() {
-                eprintln!(
-                    "[{done}/{total}] {} N = {horizon}: active set, last pass: the hard problem ({} slacks removed, {} rows) answered {} solves, the softened one {}",
-                    scenario.name(),
-                    r.slacks,
-                    r.hard_rows,
-                    r.hard_solves,
-                    r.soft_solves
-                );
-            }
-            let no_agreement = Agreement {
-                compared: 0,
-                max_rel_objective_diff: f64::NAN,
-                objective_cycle: 0,
-                max_solution_diff: f64::NAN,
-                solution_cycle: 0,
-                solution_variable: 0,
-            };
-            let agreement = match runs.as_slice() {
-                [a, b] => match compare(&sequence, a, b) {
-                    Ok(a) => a,
-                    Err(e) => {
-                        // no cycle solved by both: report the timings, no diffs
-                        eprintln!("warning: {e}");
-                        no_agreement
-                    }
-                },
-                // --no-clarabel: noted once before the first scenario
-                _ => no_agreement,
-            };
+            let progress = format!("[{done}/{total}]");
+            let (sequence, runs, agreement) =
+                bench_case(args, &config, scenario, horizon, &progress)?;
             for run in &runs {
                 let r = row(&sequence, run, &agreement, args.clarabel_tolerance);
-                if args.json {
+                if args.markdown {
+                    markdown::print_row(&mut out, &r)?;
+                } else if args.json {
                     serde_json::to_writer(&mut out, &r)?;
                     writeln!(out)?;
                 } else {
@@ -343,6 +360,9 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
             }
             out.flush()?;
         }
+    }
+    if args.markdown {
+        markdown::print_footer(&mut out)?;
     }
     Ok(())
 }

@@ -5,8 +5,10 @@
 use std::path::PathBuf;
 
 use omnimpc_controller::Config;
+use omnimpc_controller::Controller;
+use omnimpc_sim::GroundTruth;
 use omnimpc_supervisor::RecoveryStrategy;
-use omnimpc_testbench::push::{PushRun, run_push, run_push_observed};
+use omnimpc_testbench::push::{PushRun, PushSummary, largest_recovered_impulse, run_push_observed};
 
 /// Arguments of `cargo xtask push`.
 #[derive(clap::Args, Debug)]
@@ -50,13 +52,9 @@ pub struct Args {
     trace: bool,
 }
 
-/// Run the task.
-pub fn run(args: &Args) -> Result<(), crate::TaskError> {
-    let config = match &args.config {
-        Some(path) => Config::from_toml_file(path)?,
-        None => Config::default(),
-    };
-    let strategy = match args.strategy.as_deref() {
+/// The strategy `--strategy` names (`None`: no controller).
+fn strategy(config: &Config, args: &Args) -> Result<Option<RecoveryStrategy>, crate::TaskError> {
+    Ok(match args.strategy.as_deref() {
         None => Some(config.supervisor.strategy),
         Some("none") => None,
         Some(name) => Some(RecoveryStrategy::from_name(name).ok_or_else(|| {
@@ -64,7 +62,10 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
                 "--strategy {name}: unknown; use none, balanced_only, supervisor, unified or unified_search"
             )
         })?),
-    };
+    })
+}
+
+fn check_ranges(args: &Args) -> Result<(), crate::TaskError> {
     for (name, v, ok) in [
         ("--force", args.force, args.force >= 0.0),
         ("--duration", args.duration, args.duration > 0.0),
@@ -75,6 +76,17 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
             return Err(format!("{name} {v}: out of range").into());
         }
     }
+    Ok(())
+}
+
+/// Run the task.
+pub fn run(args: &Args) -> Result<(), crate::TaskError> {
+    let config = match &args.config {
+        Some(path) => Config::from_toml_file(path)?,
+        None => Config::default(),
+    };
+    let strategy = strategy(&config, args)?;
+    check_ranges(args)?;
     if args.sweep {
         return sweep(&config, args);
     }
@@ -95,73 +107,86 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         run.config.limits.wheel_speed_rad_s = limit;
     }
     if args.trace {
-        eprintln!(
-            "time_s,true_tilt_deg,wheels_touching,est_tilt_deg,est_tilt_rate_rad_s,est_lifted_wheel,mode,impact_step,feasible,qp_count,qp_iterations,plan_time_us,fault,vx_cmd_m_s,vy_cmd_m_s,base_vx_m_s,base_vy_m_s"
-        );
+        eprintln!("{TRACE_HEADER}");
     }
     let trace = args.trace;
     let s = run_push_observed(&run, |controller, truth| {
-        if !trace {
-            return;
-        }
-        let touching: String = truth
-            .wheels_touching
-            .iter()
-            .map(|&w| if w { '1' } else { '0' })
-            .collect();
-        match controller {
-            Some(c) => {
-                let d = c.diagnostics();
-                eprintln!(
-                    "{:.3},{:.3},{touching},{:.3},{:.3},{},{},{},{},{},{},{:.0},{:?},{:.3},{:.3},{:.3},{:.3}",
-                    truth.time_s,
-                    truth.tilt_rad.to_degrees(),
-                    d.tilt_angle_rad.to_degrees(),
-                    c.estimate().tilt.map_or(0.0, |t| t.rate_rad_s),
-                    d.tilt_lifted_wheel,
-                    d.mode,
-                    d.impact_step,
-                    d.recovery_feasible,
-                    d.qp_count,
-                    d.qp_iterations,
-                    d.qp_time_us,
-                    d.fault,
-                    d.commanded_twist[0],
-                    d.commanded_twist[1],
-                    truth.base_velocity_m_s[0],
-                    truth.base_velocity_m_s[1],
-                );
-            }
-            None => eprintln!(
-                "{:.3},{:.3},{touching},,,,,,,,,,,,,{:.3},{:.3}",
-                truth.time_s,
-                truth.tilt_rad.to_degrees(),
-                truth.base_velocity_m_s[0],
-                truth.base_velocity_m_s[1]
-            ),
+        if trace {
+            eprintln!("{}", trace_line(controller, truth));
         }
     })?;
     if args.json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "max_tilt_deg": s.max_tilt_deg,
-                "time_on_two_wheels_s": s.time_on_two_wheels_s,
-                "impact_velocity_rad_s": s.impact_velocity_rad_s,
-                "base_travel_m": s.base_travel_m,
-                "recovered": s.recovered,
-                "fallen": s.fallen,
-                "strategy": s.strategy,
-                "impulse_n_s": s.impulse_n_s,
-                "detection_delay_s": s.detection_delay_s,
-                "modes": s.modes,
-                "mode_transitions": s.mode_transitions,
-                "tilting_time_median_us": s.tilting_time_median_us,
-                "tilting_time_p99_us": s.tilting_time_p99_us,
-            })
-        );
-        return Ok(());
+        println!("{}", summary_json(&s));
+    } else {
+        print_summary(&s);
     }
+    Ok(())
+}
+
+/// The columns of `--trace`.
+const TRACE_HEADER: &str = "time_s,true_tilt_deg,wheels_touching,est_tilt_deg,est_tilt_rate_rad_s,est_lifted_wheel,mode,impact_step,feasible,qp_count,qp_iterations,plan_time_us,fault,vx_cmd_m_s,vy_cmd_m_s,base_vx_m_s,base_vy_m_s";
+
+/// One `--trace` line.
+fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
+    let touching: String = truth
+        .wheels_touching
+        .iter()
+        .map(|&w| if w { '1' } else { '0' })
+        .collect();
+    match controller {
+        Some(c) => {
+            let d = c.diagnostics();
+            format!(
+                "{:.3},{:.3},{touching},{:.3},{:.3},{},{},{},{},{},{},{:.0},{:?},{:.3},{:.3},{:.3},{:.3}",
+                truth.time_s,
+                truth.tilt_rad.to_degrees(),
+                d.tilt_angle_rad.to_degrees(),
+                c.estimate().tilt.map_or(0.0, |t| t.rate_rad_s),
+                d.tilt_lifted_wheel,
+                d.mode,
+                d.impact_step,
+                d.recovery_feasible,
+                d.qp_count,
+                d.qp_iterations,
+                d.qp_time_us,
+                d.fault,
+                d.commanded_twist[0],
+                d.commanded_twist[1],
+                truth.base_velocity_m_s[0],
+                truth.base_velocity_m_s[1],
+            )
+        }
+        None => format!(
+            "{:.3},{:.3},{touching},,,,,,,,,,,,,{:.3},{:.3}",
+            truth.time_s,
+            truth.tilt_rad.to_degrees(),
+            truth.base_velocity_m_s[0],
+            truth.base_velocity_m_s[1]
+        ),
+    }
+}
+
+/// The `--json` object.
+fn summary_json(s: &PushSummary) -> serde_json::Value {
+    serde_json::json!({
+        "max_tilt_deg": s.max_tilt_deg,
+        "time_on_two_wheels_s": s.time_on_two_wheels_s,
+        "impact_velocity_rad_s": s.impact_velocity_rad_s,
+        "base_travel_m": s.base_travel_m,
+        "recovered": s.recovered,
+        "fallen": s.fallen,
+        "strategy": s.strategy,
+        "impulse_n_s": s.impulse_n_s,
+        "detection_delay_s": s.detection_delay_s,
+        "modes": s.modes,
+        "mode_transitions": s.mode_transitions,
+        "tilting_time_median_us": s.tilting_time_median_us,
+        "tilting_time_p99_us": s.tilting_time_p99_us,
+    })
+}
+
+/// The summary as text.
+fn print_summary(s: &PushSummary) {
     println!(
         "push {:.0} N for {:.2} s ({:.1} N s) at 0.9 m towards {:.0} deg, slope {:.1} deg, strategy {}",
         s.force_n, s.duration_s, s.impulse_n_s, s.direction_deg, s.slope_deg, s.strategy
@@ -205,7 +230,6 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
             "standing but not settled"
         }
     );
-    Ok(())
 }
 
 /// The recovery-limit sweep (`--sweep`).
@@ -238,34 +262,22 @@ fn sweep(config: &Config, args: &Args) -> Result<(), crate::TaskError> {
                 loop {
                     let j = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                     let Some(&(s, d)) = jobs.get(j) else { break };
-                    let mut best = 0.0;
-                    let mut note = String::new();
-                    for &force in &forces {
-                        let mut run = PushRun::new(
-                            force,
-                            args.duration,
-                            directions[d],
-                            args.slope,
-                            strategies[s],
-                        );
-                        run.config = config.clone();
-                        match run_push(&run) {
-                            Ok(summary) if summary.recovered => best = force * args.duration,
-                            Ok(summary) => {
-                                note = if summary.fallen {
-                                    format!("falls at {force:.0} N")
-                                } else {
-                                    format!("unsettled at {force:.0} N")
-                                };
-                                break;
-                            }
-                            Err(e) => {
-                                *failure.lock().unwrap_or_else(|p| p.into_inner()) =
-                                    Some(e.to_string());
-                                break;
-                            }
+                    let scan = largest_recovered_impulse(
+                        config,
+                        strategies[s],
+                        directions[d],
+                        args.duration,
+                        args.slope,
+                        &forces,
+                    );
+                    let (best, note) = match scan {
+                        Ok(limit) => (limit.impulse_n_s, limit.first_failure),
+                        Err(e) => {
+                            *failure.lock().unwrap_or_else(|p| p.into_inner()) =
+                                Some(e.to_string());
+                            (0.0, String::new())
                         }
-                    }
+                    };
                     results.lock().unwrap_or_else(|p| p.into_inner())[j] = (best, note);
                     bar.inc(1);
                 }

@@ -173,3 +173,44 @@ pub fn run_push_observed(
     }
     Ok(meter.into_summary())
 }
+
+/// The recovery limit of one strategy in one direction: see
+/// [`largest_recovered_impulse`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct RecoveryLimit {
+    /// The largest recovered impulse `F t` before the first failure, N s (0 if none).
+    pub impulse_n_s: f64,
+    /// The first failure, e.g. `"falls at 80 N"` or `"unsettled at 80 N"`
+    /// (empty if every force was recovered).
+    pub first_failure: String,
+}
+
+/// Pushes of `duration_s` towards `direction_deg` on `slope_deg` with
+/// `strategy` ([`PushRun::new`], `config`), at each of `forces` (N, ascending)
+/// until the first one not recovered.
+pub fn largest_recovered_impulse(
+    config: &Config,
+    strategy: Option<RecoveryStrategy>,
+    direction_deg: f64,
+    duration_s: f64,
+    slope_deg: f64,
+    forces: &[f64],
+) -> Result<RecoveryLimit, RunError> {
+    let mut limit = RecoveryLimit::default();
+    for &force in forces {
+        let mut run = PushRun::new(force, duration_s, direction_deg, slope_deg, strategy);
+        run.config = config.clone();
+        let summary = run_push(&run)?;
+        if summary.recovered {
+            limit.impulse_n_s = force * duration_s;
+            continue;
+        }
+        limit.first_failure = if summary.fallen {
+            format!("falls at {force:.0} N")
+        } else {
+            format!("unsettled at {force:.0} N")
+        };
+        break;
+    }
+    Ok(limit)
+}
