@@ -1,7 +1,4 @@
-//! The closed loop of omnimpc on the simulated Pepper: the course runner, the
-//! push runner, plants that differ from the model, the log replay and the QP
-//! sequences of the solver bench. Used by `cargo xtask` and by the acceptance
-//! tests under `tests/`.
+#![doc = include_str!("../README.md")]
 
 pub mod closed_loop;
 mod error;
