@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use omnimpc_controller::{Config, Course};
 use omnimpc_sim::SimSettings;
-use omnimpc_testbench::closed_loop::{CourseRun, CourseSummary, run_course};
+use omnimpc_testbench::closed_loop::{CourseRun, CourseSummary, Overall, run_course};
 use serde::Serialize;
 
 /// Arguments of `cargo xtask demo`.
@@ -37,11 +37,8 @@ struct Part {
 
 #[derive(Serialize)]
 struct DemoOut {
-    tracking_rms_m_s: f64,
-    min_cop_margin_m: f64,
-    wheels_lifted: usize,
-    fallen: bool,
-    duration_s: f64,
+    #[serde(flatten)]
+    overall: Overall,
     wall_time_s: f64,
     parts: Vec<Part>,
 }
@@ -87,24 +84,9 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
             summary,
         });
     }
-    let cycles: u64 = parts.iter().map(|p| p.summary.cycles).sum();
-    let weighted: f64 = parts
-        .iter()
-        .map(|p| p.summary.tracking_rms_m_s.powi(2) * p.summary.cycles as f64)
-        .sum();
+    let summaries: Vec<&CourseSummary> = parts.iter().map(|p| &p.summary).collect();
     let out = DemoOut {
-        tracking_rms_m_s: (weighted / cycles.max(1) as f64).sqrt(),
-        min_cop_margin_m: parts
-            .iter()
-            .map(|p| p.summary.min_cop_margin_m)
-            .fold(f64::INFINITY, f64::min),
-        wheels_lifted: parts
-            .iter()
-            .map(|p| p.summary.wheels_lifted)
-            .max()
-            .unwrap_or(0),
-        fallen: parts.iter().any(|p| p.summary.fallen),
-        duration_s: parts.iter().map(|p| p.summary.duration_s).sum(),
+        overall: Overall::of(&summaries),
         wall_time_s: wall.elapsed().as_secs_f64(),
         parts,
     };
@@ -139,11 +121,11 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
     }
     println!(
         "overall: tracking RMS {:.4} m/s, smallest true-CoP margin {:.4} m, wheels lifted {}, fallen {}, {:.0} s simulated in {:.1} s",
-        out.tracking_rms_m_s,
-        out.min_cop_margin_m,
-        out.wheels_lifted,
-        if out.fallen { "yes" } else { "no" },
-        out.duration_s,
+        out.overall.tracking_rms_m_s,
+        out.overall.min_cop_margin_m,
+        out.overall.wheels_lifted,
+        if out.overall.fallen { "yes" } else { "no" },
+        out.overall.duration_s,
         out.wall_time_s
     );
     if let Some(path) = &args.out {

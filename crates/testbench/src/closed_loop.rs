@@ -61,6 +61,43 @@ pub use crate::recording::{
     ReferenceMessage,
 };
 
+/// Several runs taken together (the demo's flat and slope runs).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct Overall {
+    /// RMS tracking error over every cycle of the runs, m/s (each run's RMS
+    /// weighted by its cycles).
+    pub tracking_rms_m_s: f64,
+    /// Smallest true CoP margin of the runs, m.
+    pub min_cop_margin_m: f64,
+    /// Largest number of wheels lifted in one run.
+    pub wheels_lifted: usize,
+    /// Whether the robot fell in any run.
+    pub fallen: bool,
+    /// Simulated time of the runs, s.
+    pub duration_s: f64,
+}
+
+impl Overall {
+    /// The runs `parts` taken together.
+    pub fn of(parts: &[&CourseSummary]) -> Self {
+        let cycles: u64 = parts.iter().map(|p| p.cycles).sum();
+        let weighted: f64 = parts
+            .iter()
+            .map(|p| p.tracking_rms_m_s.powi(2) * p.cycles as f64)
+            .sum();
+        Self {
+            tracking_rms_m_s: (weighted / cycles.max(1) as f64).sqrt(),
+            min_cop_margin_m: parts
+                .iter()
+                .map(|p| p.min_cop_margin_m)
+                .fold(f64::INFINITY, f64::min),
+            wheels_lifted: parts.iter().map(|p| p.wheels_lifted).max().unwrap_or(0),
+            fallen: parts.iter().any(|p| p.fallen),
+            duration_s: parts.iter().map(|p| p.duration_s).sum(),
+        }
+    }
+}
+
 /// Options of a run.
 #[derive(Clone, Debug, Default)]
 pub struct CourseRun {
