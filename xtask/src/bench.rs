@@ -183,6 +183,69 @@ fn row<'a>(
     }
 }
 
+/// The table's columns: name, width, left-aligned.
+const COLUMNS: [(&str, usize, bool); 18] = [
+    ("scenario", 10, true),
+    ("N", 3, false),
+    ("n", 4, false),
+    ("m", 4, false),
+    ("cycles", 6, false),
+    ("backend", 10, true),
+    ("solves", 6, false),
+    ("prep", 4, false),
+    ("fail", 4, false),
+    ("median_us", 10, false),
+    ("p99_us", 10, false),
+    ("max_us", 10, false),
+    ("warm_med", 10, false),
+    ("warm_p99", 10, false),
+    ("min_p99", 8, false),
+    ("it_max", 6, false),
+    ("rel_obj", 9, false),
+    ("max_dx", 9, false),
+];
+
+/// The cells of a row, in the order of [`COLUMNS`].
+fn cells(r: &Row<'_>) -> [String; 18] {
+    let us = |v: f64| format!("{v:.1}");
+    let diff = |v: f64| format!("{v:.1e}");
+    [
+        r.scenario.to_string(),
+        r.horizon.to_string(),
+        r.n.to_string(),
+        r.m.to_string(),
+        r.cycles.to_string(),
+        r.backend.to_string(),
+        r.solves.to_string(),
+        r.prepares.to_string(),
+        r.failed_solves.to_string(),
+        us(r.median_us),
+        us(r.p99_us),
+        us(r.max_us),
+        us(r.warm_median_us),
+        us(r.warm_p99_us),
+        us(r.warm_min_p99_us),
+        r.iterations_max.to_string(),
+        diff(r.max_rel_objective_diff),
+        diff(r.max_solution_diff),
+    ]
+}
+
+/// `texts` padded to the columns' widths, separated by a space.
+fn aligned<'a>(texts: impl Iterator<Item = &'a str>) -> String {
+    let padded: Vec<String> = texts
+        .zip(COLUMNS)
+        .map(|(t, (_, width, left))| {
+            if left {
+                format!("{t:<width$}")
+            } else {
+                format!("{t:>width$}")
+            }
+        })
+        .collect();
+    padded.join(" ")
+}
+
 fn print_table_header(out: &mut impl Write, repeat: usize) -> std::io::Result<()> {
     writeln!(
         out,
@@ -192,53 +255,12 @@ fn print_table_header(out: &mut impl Write, repeat: usize) -> std::io::Result<()
         out,
         "# times: the solve call alone (wall clock), all successful solves / warm = solves not right after a prepare / min_p99 = p99 of each cycle's fastest warm solve over the passes (robust to the machine's stalls; use --repeat 10 or more); fail = failed solves (not timed, not compared; see stderr); diffs: active set vs clarabel, |f_as - f_cl| / max(1, |f_cl|) and max |x_as - x_cl|"
     )?;
-    writeln!(
-        out,
-        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8} {:>6} {:>9} {:>9}",
-        "scenario",
-        "N",
-        "n",
-        "m",
-        "cycles",
-        "backend",
-        "solves",
-        "prep",
-        "fail",
-        "median_us",
-        "p99_us",
-        "max_us",
-        "warm_med",
-        "warm_p99",
-        "min_p99",
-        "it_max",
-        "rel_obj",
-        "max_dx"
-    )
+    writeln!(out, "{}", aligned(COLUMNS.iter().map(|c| c.0)))
 }
 
 fn print_table_row(out: &mut impl Write, r: &Row<'_>) -> std::io::Result<()> {
-    writeln!(
-        out,
-        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>8.1} {:>6} {:>9.1e} {:>9.1e}",
-        r.scenario,
-        r.horizon,
-        r.n,
-        r.m,
-        r.cycles,
-        r.backend,
-        r.solves,
-        r.prepares,
-        r.failed_solves,
-        r.median_us,
-        r.p99_us,
-        r.max_us,
-        r.warm_median_us,
-        r.warm_p99_us,
-        r.warm_min_p99_us,
-        r.iterations_max,
-        r.max_rel_objective_diff,
-        r.max_solution_diff
-    )
+    let cells = cells(r);
+    writeln!(out, "{}", aligned(cells.iter().map(String::as_str)))
 }
 
 /// The solver runs of one (scenario, horizon): the sequence, one run per

@@ -2,7 +2,7 @@
 
 use std::io::Write;
 
-use super::{Args, Row};
+use super::{Args, COLUMNS, Row, cells};
 use omnimpc_testbench::qp_bench::ACTIVE_SET_MAX_ITERATIONS;
 
 /// The CPU model (`model name` in `/proc/cpuinfo`; `unknown` elsewhere).
@@ -47,14 +47,13 @@ pub fn print_header(out: &mut impl Write, args: &Args) -> std::io::Result<()> {
     writeln!(out)?;
     writeln!(out, "Machine: {}, {} cores.", cpu_model(), cores())?;
     writeln!(out)?;
-    writeln!(
-        out,
-        "| scenario | N | n | m | cycles | backend | median | p99 | max | warm median | warm p99 | iterations max | failed | rel. objective diff | max solution diff |"
-    )?;
-    writeln!(
-        out,
-        "|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
-    )
+    let names: Vec<&str> = COLUMNS.iter().map(|c| c.0).collect();
+    writeln!(out, "| {} |", names.join(" | "))?;
+    let rule: Vec<&str> = COLUMNS
+        .iter()
+        .map(|c| if c.2 { "---" } else { "---:" })
+        .collect();
+    writeln!(out, "|{}|", rule.join("|"))
 }
 
 /// The non-default arguments, as given on the command line.
@@ -74,25 +73,7 @@ fn arguments(args: &Args) -> String {
 
 /// One table row.
 pub fn print_row(out: &mut impl Write, r: &Row<'_>) -> std::io::Result<()> {
-    writeln!(
-        out,
-        "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {:.1e} | {:.1e} |",
-        r.scenario,
-        r.horizon,
-        r.n,
-        r.m,
-        r.cycles,
-        r.backend,
-        r.median_us,
-        r.p99_us,
-        r.max_us,
-        r.warm_median_us,
-        r.warm_p99_us,
-        r.iterations_max,
-        r.failed_solves,
-        r.max_rel_objective_diff,
-        r.max_solution_diff
-    )
+    writeln!(out, "| {} |", cells(r).join(" | "))
 }
 
 /// What the columns mean.
@@ -100,6 +81,6 @@ pub fn print_footer(out: &mut impl Write) -> std::io::Result<()> {
     writeln!(out)?;
     writeln!(
         out,
-        "N: horizon steps; n, m: variables and constraint rows; warm: the solves not right after a structure change (`prepare`); diffs: active set against clarabel, `|f_as - f_cl| / max(1, |f_cl|)` and `max |x_as - x_cl|` over the cycles both solved (the same on both rows)."
+        "N: horizon steps; n, m: variables and constraint rows; solves, prep, fail: successful solves, structure changes (`prepare`), failed solves; times in µs over all successful solves; warm: the solves not right after a `prepare`; min_p99: p99 of each cycle's fastest warm solve over the passes; it_max: largest iteration count; rel_obj, max_dx: active set against clarabel, `|f_as - f_cl| / max(1, |f_cl|)` and `max |x_as - x_cl|` over the cycles both solved (the same on both rows)."
     )
 }
