@@ -1,6 +1,6 @@
 //! Record a short closed-loop run to an MCAP file, then replay the log
 //! through the whole pipeline and tell whether the recomputed commands are
-//! bit for bit the recorded ones.
+//! bit for bit the recorded ones (the exit status says so too).
 //!
 //! `cargo run --release -p omnimpc-testbench --example replay_log`
 
@@ -10,7 +10,7 @@ use omnimpc_testbench::TestbenchError;
 use omnimpc_testbench::closed_loop::{CourseRun, run_course};
 use omnimpc_testbench::replay::replay;
 
-fn main() -> Result<(), TestbenchError> {
+fn main() -> Result<std::process::ExitCode, TestbenchError> {
     let path = std::env::temp_dir().join(format!("omnimpc-replay-{}.mcap", std::process::id()));
     let run = CourseRun {
         config: Config::default(),
@@ -31,5 +31,9 @@ fn main() -> Result<(), TestbenchError> {
         if summary.bit_identical { "yes" } else { "no" },
         summary.max_command_diff
     );
-    Ok(())
+    Ok(if summary.bit_identical {
+        std::process::ExitCode::SUCCESS
+    } else {
+        std::process::ExitCode::FAILURE
+    })
 }

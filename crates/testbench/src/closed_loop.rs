@@ -31,7 +31,8 @@ pub struct CourseSummary {
     /// RMS yaw-rate error against the rate-limited reference, rad/s.
     pub yaw_rate_rms_rad_s: f64,
     /// Smallest distance of the true CoP (from the contact forces) inside the
-    /// triangle of the true wheel contacts, over the run, m (negative: outside).
+    /// triangle of the true wheel contacts, over the run, m (negative: outside;
+    /// `-inf` if some cycle had no support: [`crate::meters::true_cop_margin`]).
     pub min_cop_margin_m: f64,
     /// Number of wheels that lost contact at some point.
     pub wheels_lifted: usize,

@@ -139,7 +139,7 @@ fn odometry_drifts_less_than_1_percent_of_the_distance_driving_sideways() {
 
 // ---------------------------------------------------------------- slope
 
-/// An `ObserverReset` value (xtask does not depend on `omnimpc-observer`, so the
+/// An `ObserverReset` value (the testbench does not depend on `omnimpc-observer`, so the
 /// type is reached through the signature of `Controller::reset`).
 fn default_reset<R: Default>(_: fn(&mut Controller, &R)) -> R {
     R::default()
