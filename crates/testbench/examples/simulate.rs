@@ -18,12 +18,7 @@ fn main() -> Result<(), TestbenchError> {
     )?;
     // 0.4 m/s forward from 0.5 s on, for 3 s in all.
     let course = Course::step(0.4, 0.0, 0.5, 3.0);
-    let limits = &controller.config().limits;
-    let mut meter = CourseMeter::new(
-        limits.base_acceleration_m_s2,
-        limits.yaw_acceleration_rad_s2,
-        controller.model().leg.clone(),
-    );
+    let mut meter = CourseMeter::for_controller(&controller);
     let cycles = run(
         &mut controller,
         &mut robot,

@@ -145,12 +145,7 @@ pub fn run_course_on_plant(
     let mut sim = PepperSim::from_urdf_str(plant_urdf, plant_source, run.sim.clone())?;
     let mut controller = Controller::new(run.config.clone())?;
     let script = Script::course(&run.course);
-    let limits = &run.config.limits;
-    let mut course = CourseMeter::new(
-        limits.base_acceleration_m_s2,
-        limits.yaw_acceleration_rad_s2,
-        controller.model().leg.clone(),
-    );
+    let mut course = CourseMeter::for_controller(&controller);
     let mut observer = Observer(|cycle: &Cycle<'_>| {
         if let (Some(c), Some(truth)) = (cycle.controller, cycle.truth) {
             on_cycle(cycle.end_s, c, truth);

@@ -1,7 +1,7 @@
 //! The course meter: how well a run tracked its reference and how safe it
 //! was, from the ground truth.
 
-use omnimpc_controller::{CycleFault, RateLimitedReference};
+use omnimpc_controller::{Controller, CycleFault, RateLimitedReference};
 use omnimpc_model::LegKinematics;
 
 use super::true_cop_margin;
@@ -52,6 +52,16 @@ impl CourseMeter {
             start: [0.0; 3],
             previous_vx: 0.0,
         }
+    }
+
+    /// A meter with `controller`'s acceleration limits and leg kinematics.
+    pub fn for_controller(controller: &Controller) -> Self {
+        let limits = &controller.config().limits;
+        Self::new(
+            limits.base_acceleration_m_s2,
+            limits.yaw_acceleration_rad_s2,
+            controller.model().leg.clone(),
+        )
     }
 
     /// The summary (complete once the run has finished).
