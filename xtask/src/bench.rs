@@ -2,7 +2,7 @@
 //! several horizons, warm-started with the active-set solver and with
 //! clarabel, and report per (scenario, N, backend) the solve-time median and
 //! p99, the largest iteration count and how far the two backends are apart.
-//! The sequences are generated in process (`xtask::qp_bench`), not read from
+//! The sequences are generated in process (`omnimpc_testbench::qp_bench`), not read from
 //! exported files.
 
 use std::io::Write;
@@ -11,13 +11,15 @@ use std::path::PathBuf;
 use omnimpc_controller::Config;
 use omnimpc_qp_formulation::{ClarabelSettings, ClarabelSolver, QpSolver};
 use omnimpc_supervisor::scenario::Scenario;
-use serde::Serialize;
-use xtask::qp_bench::{
+use omnimpc_testbench::qp_bench::{
     ACTIVE_SET_MAX_ITERATIONS, Agreement, BenchError, QpSequence, SequenceRun,
     bench_active_set_with, compare,
 };
+use serde::Serialize;
 
 use crate::TaskError;
+
+mod markdown;
 
 /// Arguments of `bench`.
 #[derive(clap::Args, Debug)]
@@ -25,6 +27,10 @@ pub struct Args {
     /// One JSON object per line instead of the table.
     #[arg(long)]
     json: bool,
+    /// The benchmark page in Markdown (the machine, the settings and one
+    /// table): `cargo xtask bench --markdown > docs/benchmarks.md`.
+    #[arg(long, conflicts_with = "json")]
+    markdown: bool,
     /// Comma-separated scenarios (ramp, infeasible, slope, tilt) or all.
     #[arg(long, default_value = "all")]
     scenarios: String,
@@ -177,6 +183,69 @@ fn row<'a>(
     }
 }
 
+/// The table's columns: name, width, left-aligned.
+const COLUMNS: [(&str, usize, bool); 18] = [
+    ("scenario", 10, true),
+    ("N", 3, false),
+    ("n", 4, false),
+    ("m", 4, false),
+    ("cycles", 6, false),
+    ("backend", 10, true),
+    ("solves", 6, false),
+    ("prep", 4, false),
+    ("fail", 4, false),
+    ("median_us", 10, false),
+    ("p99_us", 10, false),
+    ("max_us", 10, false),
+    ("warm_med", 10, false),
+    ("warm_p99", 10, false),
+    ("min_p99", 8, false),
+    ("it_max", 6, false),
+    ("rel_obj", 9, false),
+    ("max_dx", 9, false),
+];
+
+/// The cells of a row, in the order of [`COLUMNS`].
+fn cells(r: &Row<'_>) -> [String; 18] {
+    let us = |v: f64| format!("{v:.1}");
+    let diff = |v: f64| format!("{v:.1e}");
+    [
+        r.scenario.to_string(),
+        r.horizon.to_string(),
+        r.n.to_string(),
+        r.m.to_string(),
+        r.cycles.to_string(),
+        r.backend.to_string(),
+        r.solves.to_string(),
+        r.prepares.to_string(),
+        r.failed_solves.to_string(),
+        us(r.median_us),
+        us(r.p99_us),
+        us(r.max_us),
+        us(r.warm_median_us),
+        us(r.warm_p99_us),
+        us(r.warm_min_p99_us),
+        r.iterations_max.to_string(),
+        diff(r.max_rel_objective_diff),
+        diff(r.max_solution_diff),
+    ]
+}
+
+/// `texts` padded to the columns' widths, separated by a space.
+fn aligned<'a>(texts: impl Iterator<Item = &'a str>) -> String {
+    let padded: Vec<String> = texts
+        .zip(COLUMNS)
+        .map(|(t, (_, width, left))| {
+            if left {
+                format!("{t:<width$}")
+            } else {
+                format!("{t:>width$}")
+            }
+        })
+        .collect();
+    padded.join(" ")
+}
+
 fn print_table_header(out: &mut impl Write, repeat: usize) -> std::io::Result<()> {
     writeln!(
         out,
@@ -186,53 +255,88 @@ fn print_table_header(out: &mut impl Write, repeat: usize) -> std::io::Result<()
         out,
         "# times: the solve call alone (wall clock), all successful solves / warm = solves not right after a prepare / min_p99 = p99 of each cycle's fastest warm solve over the passes (robust to the machine's stalls; use --repeat 10 or more); fail = failed solves (not timed, not compared; see stderr); diffs: active set vs clarabel, |f_as - f_cl| / max(1, |f_cl|) and max |x_as - x_cl|"
     )?;
-    writeln!(
-        out,
-        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8} {:>6} {:>9} {:>9}",
-        "scenario",
-        "N",
-        "n",
-        "m",
-        "cycles",
-        "backend",
-        "solves",
-        "prep",
-        "fail",
-        "median_us",
-        "p99_us",
-        "max_us",
-        "warm_med",
-        "warm_p99",
-        "min_p99",
-        "it_max",
-        "rel_obj",
-        "max_dx"
-    )
+    writeln!(out, "{}", aligned(COLUMNS.iter().map(|c| c.0)))
 }
 
 fn print_table_row(out: &mut impl Write, r: &Row<'_>) -> std::io::Result<()> {
-    writeln!(
-        out,
-        "{:<10} {:>3} {:>4} {:>4} {:>6} {:<10} {:>6} {:>4} {:>4} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>8.1} {:>6} {:>9.1e} {:>9.1e}",
-        r.scenario,
-        r.horizon,
-        r.n,
-        r.m,
-        r.cycles,
-        r.backend,
-        r.solves,
-        r.prepares,
-        r.failed_solves,
-        r.median_us,
-        r.p99_us,
-        r.max_us,
-        r.warm_median_us,
-        r.warm_p99_us,
-        r.warm_min_p99_us,
-        r.iterations_max,
-        r.max_rel_objective_diff,
-        r.max_solution_diff
-    )
+    let cells = cells(r);
+    writeln!(out, "{}", aligned(cells.iter().map(String::as_str)))
+}
+
+/// The solver runs of one (scenario, horizon): the sequence, one run per
+/// backend, and their agreement.
+fn bench_case(
+    args: &Args,
+    config: &Config,
+    scenario: Scenario,
+    horizon: usize,
+    progress: &str,
+) -> Result<(QpSequence, Vec<SequenceRun>, Agreement), TaskError> {
+    let name = scenario.name();
+    eprintln!("{progress} {name} N = {horizon}: generating the QP sequence");
+    let sequence = QpSequence::generate(scenario, config, horizon)?;
+    let positions: Vec<usize> = (0..sequence.len()).collect();
+    let mut active_set = bench_active_set_with(!args.no_slack_elimination)?;
+    let mut clarabel = ClarabelSolver::new(ClarabelSettings {
+        tolerance: args.clarabel_tolerance,
+        polish: args.clarabel_polish,
+        ..ClarabelSettings::default()
+    })
+    .map_err(BenchError::Settings)?;
+    let mut runs = Vec::with_capacity(2);
+    let solvers: Vec<&mut dyn QpSolver> = if args.no_clarabel {
+        vec![&mut active_set]
+    } else {
+        vec![&mut active_set, &mut clarabel]
+    };
+    for solver in solvers {
+        eprintln!(
+            "{progress} {name} N = {horizon}: {} cycles ({} structures), {} x {}",
+            sequence.len(),
+            sequence.structure_count(),
+            args.repeat,
+            solver.name()
+        );
+        let run = sequence.solve_with(solver, &positions, args.repeat)?;
+        for failure in run.failures.iter().take(3) {
+            eprintln!("warning: {failure}");
+        }
+        if run.failures.len() > 3 {
+            eprintln!(
+                "warning: {} more failed {} solves in {name} N = {horizon}",
+                run.failures.len() - 3,
+                solver.name(),
+            );
+        }
+        runs.push(run);
+    }
+    if let Some(r) = active_set.slack_elimination() {
+        eprintln!(
+            "{progress} {name} N = {horizon}: active set, last pass: the hard problem ({} slacks removed, {} rows) answered {} solves, the softened one {}",
+            r.slacks, r.hard_rows, r.hard_solves, r.soft_solves
+        );
+    }
+    let no_agreement = Agreement {
+        compared: 0,
+        max_rel_objective_diff: f64::NAN,
+        objective_cycle: 0,
+        max_solution_diff: f64::NAN,
+        solution_cycle: 0,
+        solution_variable: 0,
+    };
+    let agreement = match runs.as_slice() {
+        [a, b] => match compare(&sequence, a, b) {
+            Ok(a) => a,
+            Err(e) => {
+                // no cycle solved by both: report the timings, no diffs
+                eprintln!("warning: {e}");
+                no_agreement
+            }
+        },
+        // --no-clarabel: noted once before the first scenario
+        _ => no_agreement,
+    };
+    Ok((sequence, runs, agreement))
 }
 
 /// Run the benchmark.
@@ -248,10 +352,12 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
     };
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    if !args.json {
+    if args.markdown {
+        markdown::print_header(&mut out, args)?;
+    } else if !args.json {
         print_table_header(&mut out, args.repeat)?;
-        out.flush()?;
     }
+    out.flush()?;
     if args.no_clarabel {
         eprintln!("# clarabel not run (--no-clarabel): agreement columns are NaN");
     }
@@ -260,81 +366,14 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
     for &scenario in &scenarios {
         for &horizon in &horizons {
             done += 1;
-            eprintln!(
-                "[{done}/{total}] {} N = {horizon}: generating the QP sequence",
-                scenario.name()
-            );
-            let sequence = QpSequence::generate(scenario, &config, horizon)?;
-            let positions: Vec<usize> = (0..sequence.len()).collect();
-            let mut active_set = bench_active_set_with(!args.no_slack_elimination)?;
-            let mut clarabel = ClarabelSolver::new(ClarabelSettings {
-                tolerance: args.clarabel_tolerance,
-                polish: args.clarabel_polish,
-                ..ClarabelSettings::default()
-            })
-            .map_err(BenchError::Settings)?;
-            let mut runs = Vec::with_capacity(2);
-            let solvers: Vec<&mut dyn QpSolver> = if args.no_clarabel {
-                vec![&mut active_set]
-            } else {
-                vec![&mut active_set, &mut clarabel]
-            };
-            for solver in solvers {
-                eprintln!(
-                    "[{done}/{total}] {} N = {horizon}: {} cycles ({} structures), {} x {}",
-                    scenario.name(),
-                    sequence.len(),
-                    sequence.structure_count(),
-                    args.repeat,
-                    solver.name()
-                );
-                let run = sequence.solve_with(solver, &positions, args.repeat)?;
-                for failure in run.failures.iter().take(3) {
-                    eprintln!("warning: {failure}");
-                }
-                if run.failures.len() > 3 {
-                    eprintln!(
-                        "warning: {} more failed {} solves in {} N = {horizon}",
-                        run.failures.len() - 3,
-                        solver.name(),
-                        scenario.name()
-                    );
-                }
-                runs.push(run);
-            }
-            if let Some(r) = active_set.slack_elimination() {
-                eprintln!(
-                    "[{done}/{total}] {} N = {horizon}: active set, last pass: the hard problem ({} slacks removed, {} rows) answered {} solves, the softened one {}",
-                    scenario.name(),
-                    r.slacks,
-                    r.hard_rows,
-                    r.hard_solves,
-                    r.soft_solves
-                );
-            }
-            let no_agreement = Agreement {
-                compared: 0,
-                max_rel_objective_diff: f64::NAN,
-                objective_cycle: 0,
-                max_solution_diff: f64::NAN,
-                solution_cycle: 0,
-                solution_variable: 0,
-            };
-            let agreement = match runs.as_slice() {
-                [a, b] => match compare(&sequence, a, b) {
-                    Ok(a) => a,
-                    Err(e) => {
-                        // no cycle solved by both: report the timings, no diffs
-                        eprintln!("warning: {e}");
-                        no_agreement
-                    }
-                },
-                // --no-clarabel: noted once before the first scenario
-                _ => no_agreement,
-            };
+            let progress = format!("[{done}/{total}]");
+            let (sequence, runs, agreement) =
+                bench_case(args, &config, scenario, horizon, &progress)?;
             for run in &runs {
                 let r = row(&sequence, run, &agreement, args.clarabel_tolerance);
-                if args.json {
+                if args.markdown {
+                    markdown::print_row(&mut out, &r)?;
+                } else if args.json {
                     serde_json::to_writer(&mut out, &r)?;
                     writeln!(out)?;
                 } else {
@@ -343,6 +382,9 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
             }
             out.flush()?;
         }
+    }
+    if args.markdown {
+        markdown::print_footer(&mut out)?;
     }
     Ok(())
 }

@@ -13,7 +13,7 @@ use std::f64::consts::PI;
 use omnimpc_controller::{Config, Controller, Course};
 use omnimpc_hw_interface::RobotDriver;
 use omnimpc_sim::{GroundTruth, PepperSim, Push, SimSettings};
-use xtask::closed_loop::{CourseRun, CourseSummary, run_course_observed};
+use omnimpc_testbench::closed_loop::{CourseRun, CourseSummary, run_course_observed};
 
 /// Wrap an angle to (-pi, pi].
 fn wrap(a: f64) -> f64 {
@@ -139,7 +139,7 @@ fn odometry_drifts_less_than_1_percent_of_the_distance_driving_sideways() {
 
 // ---------------------------------------------------------------- slope
 
-/// An `ObserverReset` value (xtask does not depend on `omnimpc-observer`, so the
+/// An `ObserverReset` value (the testbench does not depend on `omnimpc-observer`, so the
 /// type is reached through the signature of `Controller::reset`).
 fn default_reset<R: Default>(_: fn(&mut Controller, &R)) -> R {
     R::default()

@@ -1,0 +1,225 @@
+//! Replay a recorded MCAP log through the full controller pipeline.
+
+use std::path::Path;
+use std::time::Instant;
+
+use omnimpc_controller::{Config, Controller};
+use omnimpc_hw_interface::log::{McapReplay, RecordedLog};
+use omnimpc_hw_interface::{CommandFrame, RobotDriver};
+use serde::Serialize;
+
+use crate::closed_loop::RunError;
+use crate::meters::TimingMeter;
+use crate::recording::{
+    CONFIG_METADATA_NAME, CONFIG_TOML_KEY, REFERENCE_TOPIC, Recording, RecordingContent,
+    ReferenceMessage,
+};
+use crate::run_loop::{Cycle, Meter, Observer};
+use crate::script::{References, Script};
+
+/// What a replay did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct ReplaySummary {
+    /// Sensor frames replayed.
+    pub frames: u64,
+    /// Time span of the log, s.
+    pub duration_s: f64,
+    /// Modes the controller was in.
+    pub modes: Vec<String>,
+    /// Largest |recomputed - recorded| over every command field (rad/s or rad);
+    /// 0 means bit-for-bit identical values; `null` in JSON when the log holds no commands.
+    pub max_command_diff: Option<f64>,
+    /// Whether every recomputed command equals the recorded one bit for bit.
+    pub bit_identical: bool,
+    /// Median QP solve time, µs (wall clock).
+    pub qp_time_median_us: f64,
+    /// 99th percentile QP solve time, µs.
+    pub qp_time_p99_us: f64,
+    /// Log duration divided by the wall time of the replay loop (reading
+    /// each frame, stepping the controller, comparing and writing); the
+    /// set-up before it is [`setup_s`](Self::setup_s).
+    pub realtime_factor: f64,
+    /// Wall time before the replay loop, s: reading and checking the log,
+    /// building the controller (its solvers, the tilt-recovery candidates and
+    /// their first solves). Not in [`realtime_factor`](Self::realtime_factor).
+    pub setup_s: f64,
+    /// Where the configuration came from.
+    pub config_source: String,
+    /// Damage found in the log (replay stopped before it), if any.
+    pub damage: Option<String>,
+}
+
+/// Compares each cycle's commands with the recorded ones and notes the modes.
+struct CommandComparison<'a> {
+    recorded: &'a [CommandFrame],
+    modes: Vec<String>,
+    max_diff: Option<f64>,
+    identical: bool,
+    frames: usize,
+}
+
+impl Meter for CommandComparison<'_> {
+    fn cycle(&mut self, cycle: &Cycle<'_>) -> Result<(), RunError> {
+        if let Some(c) = cycle.controller {
+            let mode = c.diagnostics().mode_name();
+            if !self.modes.iter().any(|m| m == mode) {
+                self.modes.push(mode.to_string());
+            }
+        }
+        let commands = cycle.commands;
+        if let Some(recorded) = self.recorded.get(self.frames) {
+            let pairs = commands
+                .wheel_speed_targets_rad_s
+                .iter()
+                .zip(&recorded.wheel_speed_targets_rad_s)
+                .chain(
+                    commands
+                        .leg_joint_targets_rad
+                        .iter()
+                        .zip(&recorded.leg_joint_targets_rad),
+                );
+            for (a, b) in pairs {
+                self.identical &= a.to_bits() == b.to_bits();
+                let d = (a - b).abs();
+                self.max_diff = Some(self.max_diff.map_or(d, |m: f64| m.max(d)));
+            }
+            self.identical &= commands.timestamp_ns == recorded.timestamp_ns;
+        } else {
+            self.identical = false;
+        }
+        self.frames += 1;
+        Ok(())
+    }
+}
+
+/// The configuration to replay with and where it came from: `config` if
+/// given, else the one recorded in the log, else the defaults.
+fn replay_config(
+    log: &Path,
+    recorded: &RecordedLog,
+    config: Option<Config>,
+) -> Result<(Config, String), RunError> {
+    Ok(match config {
+        Some(c) => (c, "--config".to_string()),
+        None => match recorded
+            .metadata
+            .get(CONFIG_METADATA_NAME)
+            .and_then(|m| m.get(CONFIG_TOML_KEY))
+        {
+            Some(text) => (
+                Config::from_toml_str(
+                    text,
+                    &format!("{} metadata {CONFIG_METADATA_NAME}", log.display()),
+                )?,
+                "log metadata".to_string(),
+            ),
+            None => (Config::default(), "defaults".to_string()),
+        },
+    })
+}
+
+/// The recorded references of `recorded`, by timestamp.
+fn recorded_references(
+    log: &Path,
+    recorded: &RecordedLog,
+) -> Result<Vec<ReferenceMessage>, RunError> {
+    let mut references: Vec<ReferenceMessage> = Vec::new();
+    for message in recorded.messages_on(REFERENCE_TOPIC) {
+        let r: ReferenceMessage =
+            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
+                log: log.to_path_buf(),
+                topic: REFERENCE_TOPIC,
+                sequence: message.sequence,
+                offset: message.offset,
+                source,
+            })?;
+        references.push(r);
+    }
+    references.sort_by_key(|r| r.timestamp_ns);
+    Ok(references)
+}
+
+/// Replay `log` with `config` (`None`: the configuration recorded in the log,
+/// else the defaults), writing recomputed commands and diagnostics to `out`.
+pub fn replay(
+    log: &Path,
+    config: Option<Config>,
+    out: Option<&Path>,
+) -> Result<ReplaySummary, RunError> {
+    replay_observed(log, config, out, |_, _| {})
+}
+
+/// [`replay`], calling `on_frame(replayed, total)` after every frame (a
+/// progress display).
+pub fn replay_observed(
+    log: &Path,
+    config: Option<Config>,
+    out: Option<&Path>,
+    mut on_frame: impl FnMut(u64, u64),
+) -> Result<ReplaySummary, RunError> {
+    let setup = Instant::now();
+    let mut replay = McapReplay::open(log)?;
+    let recorded_log = replay.log().clone();
+    let (config, config_source) = replay_config(log, &recorded_log, config)?;
+    let script = Script {
+        references: References::Recorded(recorded_references(log, &recorded_log)?),
+        ..Script::default()
+    };
+    let mut controller = Controller::new(config)?;
+    let start = Instant::now();
+    controller.set_clock(Box::new(move || start.elapsed().as_nanos() as u64));
+    let mut recording = match out {
+        Some(path) => Some(Recording::create(
+            path,
+            replay.cycle_period_ns(),
+            RecordingContent::default(),
+        )?),
+        None => None,
+    };
+    let frames = recorded_log.sensor_frames.len() as u64;
+    let mut timing = TimingMeter::all().with_capacity(frames as usize);
+    let mut comparison = CommandComparison {
+        recorded: &recorded_log.command_frames,
+        modes: Vec::new(),
+        max_diff: None,
+        identical: true,
+        frames: 0,
+    };
+    let mut progress = Observer(|cycle: &Cycle<'_>| on_frame(cycle.index + 1, frames));
+    let setup_s = setup.elapsed().as_secs_f64();
+    let wall = Instant::now();
+    {
+        let mut meters: Vec<&mut dyn Meter> = vec![&mut timing, &mut comparison];
+        if let Some(r) = recording.as_mut() {
+            meters.push(r);
+        }
+        meters.push(&mut progress);
+        crate::run(&mut controller, &mut replay, &script, &mut meters)?;
+    }
+    let wall_s = wall.elapsed().as_secs_f64();
+    let sensor = &recorded_log.sensor_frames;
+    let duration_s = match (sensor.first(), sensor.last()) {
+        (Some(a), Some(b)) => {
+            (b.timestamp_ns - a.timestamp_ns) as f64 * 1e-9 + replay.cycle_period_ns() as f64 * 1e-9
+        }
+        _ => 0.0,
+    };
+    let index = comparison.frames;
+    Ok(ReplaySummary {
+        frames: index as u64,
+        duration_s,
+        modes: comparison.modes,
+        max_command_diff: comparison.max_diff,
+        bit_identical: comparison.identical && recorded_log.command_frames.len() == index,
+        qp_time_median_us: timing.median_us(),
+        qp_time_p99_us: timing.p99_us(),
+        realtime_factor: if wall_s > 0.0 {
+            duration_s / wall_s
+        } else {
+            f64::INFINITY
+        },
+        setup_s,
+        config_source,
+        damage: replay.damage().map(|d| d.to_string()),
+    })
+}
