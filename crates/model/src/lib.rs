@@ -25,6 +25,7 @@ mod description;
 mod error;
 mod kinematics;
 mod omniwheel;
+mod recovery_limit;
 mod reduced;
 mod robot;
 pub mod spatial;
@@ -41,6 +42,10 @@ pub use description::{
 pub use error::ModelError;
 pub use kinematics::{LegAngles, LegKinematics, LegSolution, MAX_CHAIN_JOINTS};
 pub use omniwheel::{BaseTwist, OmniwheelKinematics, Wheel};
+pub use recovery_limit::{
+    BaseMotion, DirectionLimit, LegShift, PivotKind, RecoveryLimit, RecoveryLimitSettings, TiltRun,
+    TipAxis, table_directions_deg,
+};
 pub use reduced::{CopCoefficients, PointMass, ReducedModel, gravity_on_slope};
 pub use robot::RobotModel;
 pub use support::{SupportTriangle, TriangleEdge};

@@ -1,0 +1,61 @@
+//! Print the physical recovery limit of Pepper per push direction (0.15 s at
+//! 0.9 m): passive (closed form and integrated), with the extreme base motion,
+//! and with the base and a leg shift, at 3.25 N·m (the URDF's wheel torque)
+//! and 6 N·m at the wheel.
+//!
+//! `cargo run --release -p omnimpc-model --example recovery_limit`
+
+use omnimpc_model::{
+    PivotKind, RecoveryLimit, RecoveryLimitSettings, RobotModel, table_directions_deg,
+};
+
+fn main() -> Result<(), omnimpc_model::ModelError> {
+    let robot = RobotModel::pepper()?;
+    let defaults = RecoveryLimitSettings::default();
+    println!(
+        "push {} s at {} m, base acceleration <= {} m/s², wheel speed <= {} rad/s, fall at {:.1}°, leg reach x {} / y {} m in {} s",
+        defaults.push_duration_s,
+        defaults.push_height_m,
+        defaults.base_acceleration_m_s2,
+        defaults.wheel_speed_rad_s,
+        defaults.fall_tilt_rad.to_degrees(),
+        defaults.body_offset_x_m,
+        defaults.body_offset_y_m,
+        defaults.body_shift_time_s,
+    );
+    for torque in [3.25, 6.0] {
+        let settings = RecoveryLimitSettings {
+            wheel_torque_n_m: torque,
+            ..defaults.clone()
+        };
+        let limit = RecoveryLimit::new(&robot, &settings)?;
+        println!();
+        println!("wheel torque {torque} N·m (impulses in N·s)");
+        println!(
+            "| direction | pivot | traction N | speed m/s | passive, closed form | passive | base motion | base + leg |"
+        );
+        println!("|---|---|---|---|---|---|---|---|");
+        for direction in table_directions_deg() {
+            let d = limit.direction_limit(direction)?;
+            let pivot = match d.axis.kind {
+                PivotKind::Edge { lifted_wheel } => format!("edge, lifts {}", wheel(lifted_wheel)),
+                PivotKind::Vertex { wheel: w } => format!("over {}", wheel(w)),
+            };
+            println!(
+                "| {:>5.0}° | {pivot} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+                direction,
+                d.axis.traction_limit_n,
+                d.axis.speed_limit_m_s,
+                d.passive_closed_form_n_s,
+                d.passive_n_s,
+                d.base_motion_n_s,
+                d.base_and_leg_n_s,
+            );
+        }
+    }
+    Ok(())
+}
+
+fn wheel(index: usize) -> &'static str {
+    ["WheelFL", "WheelFR", "WheelB"].get(index).copied().unwrap_or("?")
+}

@@ -1,0 +1,195 @@
+//! The limits: one push, the bisection on the impulse, the closed form, the table.
+
+use super::dynamics::{Plant, Run};
+use super::{
+    BaseMotion, DirectionLimit, LegShift, PlanarMass, RecoveryLimit, TiltRun, TipAxis, finite,
+    sums,
+};
+use crate::error::ModelError;
+
+/// The eight push directions of the tables, degrees (0 = +x forward, 45° apart).
+pub fn table_directions_deg() -> [f64; 8] {
+    [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0]
+}
+
+/// Start times of the leg shifts tried, s after the reaction delay.
+const LEG_STARTS_S: [f64; 5] = [0.0, 0.05, 0.1, 0.2, 0.3];
+/// Final shifts tried, as fractions of the reach along `n`.
+const LEG_FRACTIONS: [f64; 4] = [-1.0, -0.5, 0.5, 1.0];
+
+impl RecoveryLimit {
+    /// One push of `impulse_n_s` about `axis` with `motion` and an optional leg shift.
+    pub fn simulate_axis(
+        &self,
+        axis: &TipAxis,
+        impulse_n_s: f64,
+        motion: BaseMotion,
+        leg: Option<LegShift>,
+    ) -> Result<TiltRun, ModelError> {
+        finite("recovery limit: push impulse (N s)", impulse_n_s)?;
+        let (masses, push_u_m) = self.planar(axis);
+        Ok(self.run(&masses, push_u_m, axis, impulse_n_s, motion, leg))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &self,
+        masses: &[PlanarMass],
+        push_u_m: f64,
+        axis: &TipAxis,
+        impulse_n_s: f64,
+        motion: BaseMotion,
+        leg: Option<LegShift>,
+    ) -> TiltRun {
+        let s = &self.settings;
+        Run {
+            plant: Plant {
+                masses,
+                push_u_m,
+                push_height_m: s.push_height_m,
+                gravity_m_s2: self.gravity_m_s2,
+                total_mass_kg: masses.iter().map(|m| m.mass_kg).sum(),
+            },
+            axis: *axis,
+            push_n: impulse_n_s / s.push_duration_s * axis.push_fraction,
+            push_duration_s: s.push_duration_s,
+            motion,
+            leg,
+            acceleration_limit_m_s2: s.base_acceleration_m_s2,
+            reaction_delay_s: s.reaction_delay_s,
+            fall_tilt_rad: s.fall_tilt_rad,
+            horizon_s: s.horizon_s,
+            step_s: s.step_s,
+        }
+        .integrate()
+    }
+
+    /// The leg shifts [`BaseMotion::ExtremeWithLeg`] tries (none if the reach is 0).
+    pub fn leg_shifts(&self, axis: &TipAxis) -> Vec<LegShift> {
+        if axis.reach_m <= 0.0 {
+            return Vec::new();
+        }
+        let mut out = Vec::with_capacity(LEG_STARTS_S.len() * LEG_FRACTIONS.len());
+        for start in LEG_STARTS_S {
+            for fraction in LEG_FRACTIONS {
+                out.push(LegShift {
+                    shift_m: fraction * axis.reach_m,
+                    start_s: self.settings.reaction_delay_s + start,
+                    duration_s: self.settings.body_shift_time_s,
+                });
+            }
+        }
+        out
+    }
+
+    /// One push towards `direction_deg` of `impulse_n_s`: for
+    /// [`BaseMotion::ExtremeWithLeg`] the first recovering run over the leg
+    /// shifts (the run without a shift first), otherwise the single run.
+    pub fn simulate(
+        &self,
+        direction_deg: f64,
+        impulse_n_s: f64,
+        motion: BaseMotion,
+    ) -> Result<TiltRun, ModelError> {
+        let axis = self.tip_axis(direction_deg)?;
+        finite("recovery limit: push impulse (N s)", impulse_n_s)?;
+        let (masses, push_u_m) = self.planar(&axis);
+        Ok(self.best_run(&masses, push_u_m, &axis, impulse_n_s, motion))
+    }
+
+    fn best_run(
+        &self,
+        masses: &[PlanarMass],
+        push_u_m: f64,
+        axis: &TipAxis,
+        impulse_n_s: f64,
+        motion: BaseMotion,
+    ) -> TiltRun {
+        let first = self.run(masses, push_u_m, axis, impulse_n_s, motion, None);
+        if first.recovered || motion != BaseMotion::ExtremeWithLeg {
+            return first;
+        }
+        for leg in self.leg_shifts(axis) {
+            let r = self.run(masses, push_u_m, axis, impulse_n_s, motion, Some(leg));
+            if r.recovered {
+                return r;
+            }
+        }
+        first
+    }
+
+    /// The largest impulse (N·s) towards `direction_deg` from which `motion`
+    /// recovers, by bisection to `impulse_tolerance_n_s` (the lower end of the
+    /// final bracket); `max_impulse_n_s` if even that recovers.
+    pub fn limit_n_s(&self, direction_deg: f64, motion: BaseMotion) -> Result<f64, ModelError> {
+        let axis = self.tip_axis(direction_deg)?;
+        let (masses, push_u_m) = self.planar(&axis);
+        Ok(self.bisect(|j| {
+            self.best_run(&masses, push_u_m, &axis, j, motion)
+                .recovered
+        }))
+    }
+
+    fn bisect(&self, recovered: impl Fn(f64) -> bool) -> f64 {
+        let (mut lo, mut hi) = (0.0, self.settings.max_impulse_n_s);
+        if recovered(hi) {
+            return hi;
+        }
+        while hi - lo > self.settings.impulse_tolerance_n_s {
+            let mid = 0.5 * (lo + hi);
+            if recovered(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+
+    /// The passive limit (pivot fixed, no motion) from the energy balance of
+    /// the module documentation: the linearised push phase in closed form,
+    /// then "the kinetic energy reaches the potential energy of the CoM over
+    /// the pivot (or at the fall angle)", solved for `J` by bisection, N·s.
+    pub fn passive_limit_closed_form(&self, direction_deg: f64) -> Result<f64, ModelError> {
+        let axis = self.tip_axis(direction_deg)?;
+        let (masses, push_u_m) = self.planar(&axis);
+        let (u, s, i, _) = sums(&masses);
+        let g = self.gravity_m_s2;
+        let st = &self.settings;
+        let t = st.push_duration_s;
+        let critical = (-u).atan2(s).min(st.fall_tilt_rad);
+        let height_energy = |psi: f64| g * (-u * psi.sin() + s * psi.cos());
+        let falls = |j: f64| {
+            let f_n = j / t * axis.push_fraction;
+            let kappa = (g * u + f_n * st.push_height_m) / i;
+            if kappa <= 0.0 {
+                return false;
+            }
+            let lambda = (g * s - f_n * push_u_m) / i;
+            let (psi_t, rate_t) = if lambda > 1e-12 {
+                let r = lambda.sqrt();
+                (
+                    kappa * ((r * t).cosh() - 1.0) / lambda,
+                    kappa * (r * t).sinh() / r,
+                )
+            } else {
+                (0.5 * kappa * t * t, kappa * t)
+            };
+            psi_t >= critical
+                || 0.5 * i * rate_t * rate_t >= height_energy(critical) - height_energy(psi_t)
+        };
+        Ok(self.bisect(|j| !falls(j)))
+    }
+
+    /// Every limit of one direction.
+    pub fn direction_limit(&self, direction_deg: f64) -> Result<DirectionLimit, ModelError> {
+        Ok(DirectionLimit {
+            direction_deg,
+            axis: self.tip_axis(direction_deg)?,
+            passive_closed_form_n_s: self.passive_limit_closed_form(direction_deg)?,
+            passive_n_s: self.limit_n_s(direction_deg, BaseMotion::Held)?,
+            base_motion_n_s: self.limit_n_s(direction_deg, BaseMotion::Extreme)?,
+            base_and_leg_n_s: self.limit_n_s(direction_deg, BaseMotion::ExtremeWithLeg)?,
+        })
+    }
+}
