@@ -13,7 +13,7 @@ fn main() -> Result<(), omnimpc_model::ModelError> {
     let robot = RobotModel::pepper()?;
     let defaults = RecoveryLimitSettings::default();
     println!(
-        "push {} s at {} m, base acceleration <= {} m/s², wheel speed <= {} rad/s, fall at {:.1}°, leg reach x {} / y {} m in {} s",
+        "push {} s at {} m, base acceleration <= {} m/s², wheel speed <= {} rad/s, fall at {:.1}°, leg reach x {} / y {} m at <= {} m/s²",
         defaults.push_duration_s,
         defaults.push_height_m,
         defaults.base_acceleration_m_s2,
@@ -21,7 +21,7 @@ fn main() -> Result<(), omnimpc_model::ModelError> {
         defaults.fall_tilt_rad.to_degrees(),
         defaults.body_offset_x_m,
         defaults.body_offset_y_m,
-        defaults.body_shift_time_s,
+        defaults.body_acceleration_m_s2,
     );
     for torque in [3.25, 6.0] {
         let settings = RecoveryLimitSettings {
@@ -57,5 +57,8 @@ fn main() -> Result<(), omnimpc_model::ModelError> {
 }
 
 fn wheel(index: usize) -> &'static str {
-    ["WheelFL", "WheelFR", "WheelB"].get(index).copied().unwrap_or("?")
+    ["WheelFL", "WheelFR", "WheelB"]
+        .get(index)
+        .copied()
+        .unwrap_or("?")
 }

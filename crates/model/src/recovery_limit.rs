@@ -84,8 +84,9 @@
 //!   (no motion along the edge).
 //! - Leg: the upper body shifts by `s(t)` along `n`, a minimum-jerk move of
 //!   `s_f` (`|s_f|` at most the offset box's extent along `n`,
-//!   `body_offset_x_m |n_x| + body_offset_y_m |n_y|`) lasting
-//!   `body_shift_time_s`, starting at `t₀`; `(s_f, t₀)` on a small grid.
+//!   `body_offset_x_m |n_x| + body_offset_y_m |n_y|`) whose peak acceleration
+//!   `5.77 |s_f| / T²` is `body_acceleration_m_s2` (the knee's torque), starting
+//!   at `t₀`; `(s_f, t₀)` on a small grid.
 //! - Reaction: no base or leg motion before `reaction_delay_s` (default 0: the
 //!   limit is physical, not a detector's).
 //!
@@ -164,10 +165,12 @@ pub struct RecoveryLimitSettings {
     pub body_offset_x_m: f64,
     /// Largest lateral shift, m (`limits.body_offset_y_m`). Default 0.04.
     pub body_offset_y_m: f64,
-    /// Duration of a leg shift (minimum-jerk), s; 0.2 s for 8 cm peaks at
-    /// 0.75 m/s at the upper body, about the hip and knee speed limits
-    /// (2.9 rad/s) times the thigh. Default 0.2.
-    pub body_shift_time_s: f64,
+    /// Largest acceleration of the upper body relative to the base during a
+    /// leg shift, m/s²: the knee's 27.7 N·m effort, less the 9.7 N·m that
+    /// gravity takes at an 8 cm lean, over the upper body's 12.3 kg at 0.46 m
+    /// above the knee gives 3.1. A minimum-jerk shift of `s` then lasts
+    /// `sqrt(5.77 |s| / this)` (0.39 s for 8 cm). Default 3.0.
+    pub body_acceleration_m_s2: f64,
     /// Tilt at which the robot counts as fallen, rad (the simulator's
     /// `fall_tilt_deg` 25°). Default 0.436332.
     pub fall_tilt_rad: f64,
@@ -195,7 +198,7 @@ impl Default for RecoveryLimitSettings {
             base_acceleration_m_s2: 4.0,
             body_offset_x_m: 0.08,
             body_offset_y_m: 0.04,
-            body_shift_time_s: 0.2,
+            body_acceleration_m_s2: 3.0,
             fall_tilt_rad: 0.436332,
             reaction_delay_s: 0.0,
             horizon_s: 3.0,
@@ -226,7 +229,7 @@ impl RecoveryLimitSettings {
             ("push_height_m", self.push_height_m),
             ("push_duration_s", self.push_duration_s),
             ("wheel_speed_rad_s", self.wheel_speed_rad_s),
-            ("body_shift_time_s", self.body_shift_time_s),
+            ("body_acceleration_m_s2", self.body_acceleration_m_s2),
             ("fall_tilt_rad", self.fall_tilt_rad),
             ("horizon_s", self.horizon_s),
             ("step_s", self.step_s),
@@ -375,6 +378,8 @@ pub struct TiltRun {
     pub peak_traction_n: f64,
     /// Largest base speed along `n`, m/s.
     pub peak_speed_m_s: f64,
+    /// The leg shift of the run, if any.
+    pub leg: Option<LegShift>,
 }
 
 /// The limits of one push direction.
@@ -594,3 +599,5 @@ mod search;
 
 pub use search::table_directions_deg;
 
+#[cfg(test)]
+mod tests;

@@ -119,11 +119,13 @@ impl Run<'_> {
             landing_rate_rad_s: 0.0,
             peak_traction_n: 0.0,
             peak_speed_m_s: 0.0,
+            leg: self.leg,
         };
         let push_steps = (self.push_duration_s / self.step_s - 1e-9).ceil().max(1.0) as u64;
         let push_step_s = self.push_duration_s / push_steps as f64;
-        let free_steps =
-            ((self.horizon_s - self.push_duration_s) / self.step_s).ceil().max(0.0) as u64;
+        let free_steps = ((self.horizon_s - self.push_duration_s) / self.step_s)
+            .ceil()
+            .max(0.0) as u64;
         let (mut psi, mut dpsi, mut v, mut t) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for k in 0..push_steps + free_steps {
             let (h, f_n) = if k < push_steps {

@@ -2,8 +2,7 @@
 
 use super::dynamics::{Plant, Run};
 use super::{
-    BaseMotion, DirectionLimit, LegShift, PlanarMass, RecoveryLimit, TiltRun, TipAxis, finite,
-    sums,
+    BaseMotion, DirectionLimit, LegShift, PlanarMass, RecoveryLimit, TiltRun, TipAxis, finite, sums,
 };
 use crate::error::ModelError;
 
@@ -16,6 +15,8 @@ pub fn table_directions_deg() -> [f64; 8] {
 const LEG_STARTS_S: [f64; 5] = [0.0, 0.05, 0.1, 0.2, 0.3];
 /// Final shifts tried, as fractions of the reach along `n`.
 const LEG_FRACTIONS: [f64; 4] = [-1.0, -0.5, 0.5, 1.0];
+/// Peak acceleration of a minimum-jerk move of 1 m in 1 s, `10 / sqrt(3)`, m/s².
+const MIN_JERK_PEAK: f64 = 5.773502691896258;
 
 impl RecoveryLimit {
     /// One push of `impulse_n_s` about `axis` with `motion` and an optional leg shift.
@@ -72,10 +73,13 @@ impl RecoveryLimit {
         let mut out = Vec::with_capacity(LEG_STARTS_S.len() * LEG_FRACTIONS.len());
         for start in LEG_STARTS_S {
             for fraction in LEG_FRACTIONS {
+                let shift_m = fraction * axis.reach_m;
                 out.push(LegShift {
-                    shift_m: fraction * axis.reach_m,
+                    shift_m,
                     start_s: self.settings.reaction_delay_s + start,
-                    duration_s: self.settings.body_shift_time_s,
+                    duration_s: (MIN_JERK_PEAK * shift_m.abs()
+                        / self.settings.body_acceleration_m_s2)
+                        .sqrt(),
                 });
             }
         }
@@ -124,10 +128,7 @@ impl RecoveryLimit {
     pub fn limit_n_s(&self, direction_deg: f64, motion: BaseMotion) -> Result<f64, ModelError> {
         let axis = self.tip_axis(direction_deg)?;
         let (masses, push_u_m) = self.planar(&axis);
-        Ok(self.bisect(|j| {
-            self.best_run(&masses, push_u_m, &axis, j, motion)
-                .recovered
-        }))
+        Ok(self.bisect(|j| self.best_run(&masses, push_u_m, &axis, j, motion).recovered))
     }
 
     fn bisect(&self, recovered: impl Fn(f64) -> bool) -> f64 {
