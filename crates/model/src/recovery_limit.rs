@@ -186,6 +186,12 @@ pub struct RecoveryLimitSettings {
     pub impulse_tolerance_n_s: f64,
     /// A ray from the CoM passing this close to a wheel tips over that wheel, m. Default 0.005.
     pub vertex_tolerance_m: f64,
+    /// Radius on which the wheels roll when the robot tips, m: 0 for a sharp
+    /// contact (the pivot fixed at the contact points, the support triangle's
+    /// own definition), the wheel radius 0.07 for round wheels that roll
+    /// without slipping about the pivot line (the simulator's spheres).
+    /// Default 0.
+    pub wheel_rolling_radius_m: f64,
 }
 
 impl Default for RecoveryLimitSettings {
@@ -206,6 +212,7 @@ impl Default for RecoveryLimitSettings {
             max_impulse_n_s: 100.0,
             impulse_tolerance_n_s: 0.001,
             vertex_tolerance_m: 0.005,
+            wheel_rolling_radius_m: 0.0,
         }
     }
 }
@@ -246,6 +253,7 @@ impl RecoveryLimitSettings {
             ("body_offset_y_m", self.body_offset_y_m),
             ("reaction_delay_s", self.reaction_delay_s),
             ("vertex_tolerance_m", self.vertex_tolerance_m),
+            ("wheel_rolling_radius_m", self.wheel_rolling_radius_m),
         ];
         for (key, value) in non_negative {
             check(key, value, value >= 0.0, "must be >= 0")?;
@@ -255,6 +263,12 @@ impl RecoveryLimitSettings {
             self.push_height_m,
             self.push_height_m < 3.0,
             "must be below 3 m",
+        )?;
+        check(
+            "wheel_rolling_radius_m",
+            self.wheel_rolling_radius_m,
+            self.wheel_rolling_radius_m < 0.3,
+            "must be in [0, 0.3) m",
         )?;
         check(
             "fall_tilt_rad",
@@ -582,13 +596,15 @@ impl RecoveryLimit {
     }
 }
 
-/// `(U, S, I, M)`: `Σ m u`, `Σ m h`, `Σ m (u² + h²)`, `Σ m` of planar masses.
-fn sums(masses: &[PlanarMass]) -> (f64, f64, f64, f64) {
+/// `(U, S, I, M)`: `Σ m u`, `Σ m h`, `Σ m (u² + h²)`, `Σ m` of planar
+/// masses, heights `h` taken above the rolling centre at `rolling_radius_m`.
+fn sums(masses: &[PlanarMass], rolling_radius_m: f64) -> (f64, f64, f64, f64) {
     masses.iter().fold((0.0, 0.0, 0.0, 0.0), |(u, s, i, m), p| {
+        let h = p.height_m - rolling_radius_m;
         (
             u + p.mass_kg * p.u_m,
-            s + p.mass_kg * p.height_m,
-            i + p.mass_kg * (p.u_m * p.u_m + p.height_m * p.height_m),
+            s + p.mass_kg * h,
+            i + p.mass_kg * (p.u_m * p.u_m + h * h),
             m + p.mass_kg,
         )
     })

@@ -10,9 +10,11 @@ pub(super) struct Plant<'a> {
     pub push_height_m: f64,
     pub gravity_m_s2: f64,
     pub total_mass_kg: f64,
+    /// Rolling radius of the wheels about the pivot line, m (0: a sharp contact).
+    pub rolling_radius_m: f64,
 }
 
-/// `ψ''` as `q / i - a b / i`, and the traction `F_t = slope a + intercept`.
+/// `ψ'' = (q - a b) / iw`, and the traction `F_t = slope a + intercept`.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Terms {
     q: f64,
@@ -42,8 +44,11 @@ impl Terms {
 
 impl Plant<'_> {
     /// The terms of the tilt equation at tilt `psi`, rate `dpsi`, push
-    /// component `f_n` and leg shift `leg = (s, s', s'')`.
+    /// component `f_n` and leg shift `leg = (s, s', s'')`. Distances are taken
+    /// from the wheels' rolling centre `O` (height `r`), moments about the
+    /// contact point `C` below it (see the module documentation).
     pub fn terms(&self, psi: f64, dpsi: f64, f_n: f64, leg: [f64; 3]) -> Terms {
+        let r = self.rolling_radius_m;
         let (sn, cs) = psi.sin_cos();
         let (mut iw, mut b, mut c, mut d, mut e) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for m in self.masses {
@@ -52,21 +57,24 @@ impl Plant<'_> {
             } else {
                 (m.u_m, 0.0, 0.0)
             };
-            let h = m.height_m;
+            let h = m.height_m - r;
             iw += m.mass_kg * (w * w + h * h);
             b += m.mass_kg * (-w * sn + h * cs);
             c += m.mass_kg * (w * cs + h * sn);
             d += m.mass_kg * (2.0 * w * wd * dpsi + h * wdd);
             e += m.mass_kg * (wdd * cs - 2.0 * wd * dpsi * sn);
         }
-        let push_lever = -(self.push_u_m + leg[0]) * sn + self.push_height_m * cs;
-        let q = self.gravity_m_s2 * c + f_n * push_lever - d;
+        let total = self.total_mass_kg;
+        let push_lever = -(self.push_u_m + leg[0]) * sn + (self.push_height_m - r) * cs + r;
+        let lever = b + total * r;
+        let q = self.gravity_m_s2 * c + f_n * push_lever - d - r * (e - c * dpsi * dpsi);
+        let inertia = iw + 2.0 * r * b + total * r * r;
         Terms {
             q,
-            b,
-            iw,
-            slope: self.total_mass_kg - b * b / iw,
-            intercept: b * q / iw + e - c * dpsi * dpsi - f_n,
+            b: lever,
+            iw: inertia,
+            slope: total - lever * lever / inertia,
+            intercept: lever * q / inertia + e - c * dpsi * dpsi - f_n,
         }
     }
 }

@@ -50,6 +50,7 @@ impl RecoveryLimit {
                 push_height_m: s.push_height_m,
                 gravity_m_s2: self.gravity_m_s2,
                 total_mass_kg: masses.iter().map(|m| m.mass_kg).sum(),
+                rolling_radius_m: s.wheel_rolling_radius_m,
             },
             axis: *axis,
             push_n: impulse_n_s / s.push_duration_s * axis.push_fraction,
@@ -154,30 +155,34 @@ impl RecoveryLimit {
     pub fn passive_limit_closed_form(&self, direction_deg: f64) -> Result<f64, ModelError> {
         let axis = self.tip_axis(direction_deg)?;
         let (masses, push_u_m) = self.planar(&axis);
-        let (u, s, i, _) = sums(&masses);
-        let g = self.gravity_m_s2;
         let st = &self.settings;
+        let r = st.wheel_rolling_radius_m;
+        let (u, s, i, m) = sums(&masses, r);
+        let g = self.gravity_m_s2;
         let t = st.push_duration_s;
         let critical = (-u).atan2(s).min(st.fall_tilt_rad);
         let height_energy = |psi: f64| g * (-u * psi.sin() + s * psi.cos());
+        // About the contact point below the rolling centre.
+        let inertia = |psi: f64| i + 2.0 * r * (-u * psi.sin() + s * psi.cos()) + m * r * r;
         let falls = |j: f64| {
             let f_n = j / t * axis.push_fraction;
-            let kappa = (g * u + f_n * st.push_height_m) / i;
+            let kappa = (g * u + f_n * st.push_height_m) / inertia(0.0);
             if kappa <= 0.0 {
                 return false;
             }
-            let lambda = (g * s - f_n * push_u_m) / i;
+            let lambda = (g * s - f_n * push_u_m) / inertia(0.0);
             let (psi_t, rate_t) = if lambda > 1e-12 {
-                let r = lambda.sqrt();
+                let root = lambda.sqrt();
                 (
-                    kappa * ((r * t).cosh() - 1.0) / lambda,
-                    kappa * (r * t).sinh() / r,
+                    kappa * ((root * t).cosh() - 1.0) / lambda,
+                    kappa * (root * t).sinh() / root,
                 )
             } else {
                 (0.5 * kappa * t * t, kappa * t)
             };
             psi_t >= critical
-                || 0.5 * i * rate_t * rate_t >= height_energy(critical) - height_energy(psi_t)
+                || 0.5 * inertia(psi_t) * rate_t * rate_t
+                    >= height_energy(critical) - height_energy(psi_t)
         };
         Ok(self.bisect(|j| !falls(j)))
     }

@@ -41,6 +41,29 @@ fn the_passive_closed_form_agrees_with_the_integrator_within_one_percent() {
 }
 
 #[test]
+fn the_closed_form_agrees_with_the_integrator_on_rolling_wheels_too() {
+    let limit = pepper(&RecoveryLimitSettings {
+        wheel_rolling_radius_m: 0.07,
+        ..RecoveryLimitSettings::default()
+    });
+    let sharp = pepper(&RecoveryLimitSettings::default());
+    for direction in [0.0, 90.0, 135.0, 180.0] {
+        let closed = limit.passive_limit_closed_form(direction).unwrap();
+        let integrated = limit.limit_n_s(direction, BaseMotion::Pinned).unwrap();
+        assert!(
+            (closed - integrated).abs() < 0.01 * integrated,
+            "{direction}°: closed form {closed} N s, integrator {integrated} N s"
+        );
+        // Rolling on round wheels moves the contact outwards: more stable.
+        let sharp_limit = sharp.limit_n_s(direction, BaseMotion::Pinned).unwrap();
+        assert!(
+            integrated > sharp_limit,
+            "{direction}°: {integrated} vs {sharp_limit}"
+        );
+    }
+}
+
+#[test]
 fn held_wheels_hold_the_pivot_on_the_edges() {
     // The traction the held wheels need stays below their limit: Held = Pinned.
     let limit = pepper(&RecoveryLimitSettings::default());
