@@ -6,7 +6,7 @@
 //! `cargo run --release -p omnimpc-model --example recovery_limit`
 
 use omnimpc_model::{
-    PivotKind, RecoveryLimit, RecoveryLimitSettings, RobotModel, table_directions_deg,
+    BaseMotion, PivotKind, RecoveryLimit, RecoveryLimitSettings, RobotModel, table_directions_deg,
 };
 
 fn main() -> Result<(), omnimpc_model::ModelError> {
@@ -31,10 +31,17 @@ fn main() -> Result<(), omnimpc_model::ModelError> {
         let limit = RecoveryLimit::new(&robot, &settings)?;
         println!();
         println!("wheel torque {torque} N·m (impulses in N·s)");
+        let sharp = RecoveryLimit::new(
+            &robot,
+            &RecoveryLimitSettings {
+                wheel_rolling_radius_m: 0.0,
+                ..settings.clone()
+            },
+        )?;
         println!(
-            "| direction | pivot | traction N | speed m/s | passive, closed form | passive | base motion | base + leg |"
+            "| direction | pivot | traction N | speed m/s | passive, closed form | passive, held | passive, pinned | passive, sharp contact | base motion | base + leg |"
         );
-        println!("|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|---|");
         for direction in table_directions_deg() {
             let d = limit.direction_limit(direction)?;
             let pivot = match d.axis.kind {
@@ -42,14 +49,28 @@ fn main() -> Result<(), omnimpc_model::ModelError> {
                 PivotKind::Vertex { wheel: w } => format!("over {}", wheel(w)),
             };
             println!(
-                "| {:>5.0}° | {pivot} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+                "| {:>3.0}° | {pivot} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
                 direction,
                 d.axis.traction_limit_n,
                 d.axis.speed_limit_m_s,
                 d.passive_closed_form_n_s,
                 d.passive_n_s,
+                limit.limit_n_s(direction, BaseMotion::Pinned)?,
+                sharp.limit_n_s(direction, BaseMotion::Held)?,
                 d.base_motion_n_s,
                 d.base_and_leg_n_s,
+            );
+        }
+        for direction in [0.0, 90.0] {
+            let j = limit.limit_n_s(direction, BaseMotion::ExtremeWithLeg)?;
+            let run = limit.simulate(direction, j, BaseMotion::ExtremeWithLeg)?;
+            println!(
+                "{direction}° at {j:.2} N s with base and leg: max tilt {:.1}°, landing at {:.2} s, peak traction {:.0} N, peak speed {:.2} m/s, leg {:?}",
+                run.max_tilt_rad.to_degrees(),
+                run.landing_s.unwrap_or(f64::NAN),
+                run.peak_traction_n,
+                run.peak_speed_m_s,
+                run.leg,
             );
         }
     }

@@ -21,7 +21,7 @@
 //! (on Pepper: θ = 180°, straight at the back wheel) two wheels lift at once
 //! and the robot rolls over that one wheel; this module then takes as pivot
 //! the line through that wheel perpendicular to the push (a modelling choice:
-//! the real robot falls to one side or the other of it).
+//! the simulated robot rocks between the two edges at that wheel instead).
 //!
 //! The pivot line has outward horizontal unit normal `n` (the edge's outward
 //! normal; `u` at a vertex). Only the push's component `F_n = F u.n` tips the
@@ -128,17 +128,73 @@
 //! largest `J` meeting it is found by bisection of this closed-form
 //! condition ([`RecoveryLimit::passive_limit_closed_form`]). The only
 //! approximation against the integrator is the linearised push phase
-//! (`ψ_T` is 2–4°): they agree within 1 % (unit test).
+//! (`ψ_T` is 2–4°): they agree within 1 % (unit test). With round wheels
+//! (below) the same holds with `S`, `I` taken about the rolling centre and
+//! the kinetic energy about the contact point.
+//!
+//! # Round wheels
+//!
+//! The wheels are round (radius `r`, `wheel_rolling_radius_m`, default
+//! 0.07 m): tipping, they roll about the pivot line without slipping, so the
+//! contact point `C` moves outwards by `r ψ`. Distances and heights above are
+//! then taken from the rolling centre `O` (height `r`; `h_j - r`, `H - r`),
+//! and the moment balance is taken about `C`:
+//!
+//! ```text
+//! I_C ψ'' = g C - a (B + M r) + (ζ_p + r) F_n - Σ m_j (2 w_j w_j' ψ' + h_j w_j'') - r (E - C ψ'²)
+//! I_C = I_w + 2 r B + M r²,    E = Σ m_j (w_j'' cos ψ - 2 w_j' ψ' sin ψ)
+//! ```
+//!
+//! (`r = 0` gives the sharp contact above). The simulator's wheels are
+//! spheres: with `r` = 0.07 m the model's passive limit is the simulator's
+//! within 1 % forward; a sharp contact is 6–7 % lower.
 //!
 //! # Figures for Pepper (default settings)
 //!
-//! `cargo run --release -p omnimpc-model --example recovery_limit`; impulses in
-//! N·s for a 0.15 s push at 0.9 m (see the example's output in the table
-//! below, computed at 3.25 N·m, the URDF's effort, and 6 N·m).
+//! `cargo run --release -p omnimpc-model --example recovery_limit`; impulses
+//! in N·s for a 0.15 s push at 0.9 m. "Held": wheels held, joints stiff;
+//! "pinned": the pivot fixed whatever the traction; "base": the extreme base
+//! motion; "+ leg": with the best leg shift of the grid.
 //!
-//! The simulator (`crates/sim/tests/recovery_limit_vs_sim.rs`) checks the
-//! passive limit: wheels held, joints stiff, a forward push at 0.9× and 1.1×
-//! the computed figure.
+//! | direction | pivot | passive, closed form | held | pinned | sharp contact, held | base | + leg |
+//! |---|---|---|---|---|---|---|---|
+//! |   0° | front edge, WheelB lifts | 9.35 | 9.35 | 9.35 | 8.74 | 16.23 | 16.29 |
+//! |  45° | front edge, WheelB lifts | 13.22 | 13.23 | 13.23 | 12.35 | 22.95 | 23.03 |
+//! |  90° | left edge, WheelFR lifts | 12.43 | 12.44 | 12.44 | 11.62 | 20.60 | 20.68 |
+//! | 135° | left edge, WheelFR lifts | 11.01 | 11.02 | 11.02 | 10.30 | 18.25 | 18.33 |
+//! | 180° | over WheelB | 20.96 | 29.17 | 21.03 | 27.66 | 29.17 | 29.42 |
+//! | 225° | right edge, WheelFL lifts | 11.01 | 11.02 | 11.02 | 10.30 | 18.25 | 18.33 |
+//! | 270° | right edge, WheelFL lifts | 12.43 | 12.44 | 12.44 | 11.62 | 20.60 | 20.68 |
+//! | 315° | front edge, WheelB lifts | 13.22 | 13.23 | 13.23 | 12.35 | 22.95 | 23.03 |
+//!
+//! The same at 6 N·m: on Pepper the wheel **speed** limit binds, not the
+//! torque. Tilting, the base's effective mass is `M - B²/I ≈ 11.6 kg`, so
+//! 4 m/s² needs about 50 N of the edge's 81.7 N; the 0.50 m/s the wheels
+//! allow along the front edge's normal are reached after 0.13 s, and from
+//! then on the base coasts: the base motion is worth one velocity step of
+//! 0.5 m/s of the pivot, spent as early as possible. The leg adds little
+//! (an 8 cm shift inwards in 0.39 s, +0.4 %). At the limit the robot lands
+//! after about 2.9 s (of the 3 s horizon) at up to 18–20° of tilt, the
+//! base at its speed limit.
+//!
+//! Over the back wheel (180°) the wheel's drive is along `y`, so it cannot
+//! hold the pivot along the push: held, the base slides (29.17); pinned,
+//! 21.03. The simulator does neither: its robot rocks from one rear edge to
+//! the other while sliding back, and falls from 18.5 N·s. Treat 180° as
+//! unresolved by this planar model.
+//!
+//! # Against the simulator
+//!
+//! `crates/sim/tests/recovery_limit_vs_sim.rs` (wheels held, joints stiff,
+//! fall at 25° of tilt), the simulator's passive limit by bisection to
+//! 0.05 N·s against the held figure above: 0° 9.30 (−0.5 %), 45°/315° 15.33
+//! (+15.9 %), 90°/270° 13.62 (+9.5 %), 135°/225° 11.36 (+3.1 %), 180° 18.46
+//! (−36.7 %, see above). The excess grows with the angle between the push and
+//! the edge's normal (14°, 31°, 45°): the push's component along the edge at
+//! 0.9 m loads one grounded wheel more than the other, beyond what the edge's
+//! half-length can hold at 45°, and the robot starts rolling over the front
+//! wheel instead (a vertex, farther from the CoM); the planar model leaves
+//! that component out, so its figure is the lower, conservative one there.
 
 use crate::error::ModelError;
 use crate::robot::RobotModel;
@@ -186,11 +242,11 @@ pub struct RecoveryLimitSettings {
     pub impulse_tolerance_n_s: f64,
     /// A ray from the CoM passing this close to a wheel tips over that wheel, m. Default 0.005.
     pub vertex_tolerance_m: f64,
-    /// Radius on which the wheels roll when the robot tips, m: 0 for a sharp
-    /// contact (the pivot fixed at the contact points, the support triangle's
-    /// own definition), the wheel radius 0.07 for round wheels that roll
-    /// without slipping about the pivot line (the simulator's spheres).
-    /// Default 0.
+    /// Radius on which the wheels roll when the robot tips, m: the wheel
+    /// radius for round wheels that roll without slipping about the pivot
+    /// line (the simulator's spheres: it matches the simulator within 1 %
+    /// forward), 0 for a sharp contact fixed at the contact points (the
+    /// support triangle's own definition; 6–7 % lower limits). Default 0.07.
     pub wheel_rolling_radius_m: f64,
 }
 
@@ -212,7 +268,7 @@ impl Default for RecoveryLimitSettings {
             max_impulse_n_s: 100.0,
             impulse_tolerance_n_s: 0.001,
             vertex_tolerance_m: 0.005,
-            wheel_rolling_radius_m: 0.0,
+            wheel_rolling_radius_m: 0.07,
         }
     }
 }

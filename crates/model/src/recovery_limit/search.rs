@@ -19,19 +19,6 @@ const LEG_FRACTIONS: [f64; 4] = [-1.0, -0.5, 0.5, 1.0];
 const MIN_JERK_PEAK: f64 = 5.773502691896258;
 
 impl RecoveryLimit {
-    /// One push of `impulse_n_s` about `axis` with `motion` and an optional leg shift.
-    pub fn simulate_axis(
-        &self,
-        axis: &TipAxis,
-        impulse_n_s: f64,
-        motion: BaseMotion,
-        leg: Option<LegShift>,
-    ) -> Result<TiltRun, ModelError> {
-        finite("recovery limit: push impulse (N s)", impulse_n_s)?;
-        let (masses, push_u_m) = self.planar(axis);
-        Ok(self.run(&masses, push_u_m, axis, impulse_n_s, motion, leg))
-    }
-
     #[allow(clippy::too_many_arguments)]
     fn run(
         &self,

@@ -41,12 +41,12 @@ fn the_passive_closed_form_agrees_with_the_integrator_within_one_percent() {
 }
 
 #[test]
-fn the_closed_form_agrees_with_the_integrator_on_rolling_wheels_too() {
+fn the_closed_form_agrees_with_the_integrator_on_a_sharp_contact_too() {
     let limit = pepper(&RecoveryLimitSettings {
-        wheel_rolling_radius_m: 0.07,
+        wheel_rolling_radius_m: 0.0,
         ..RecoveryLimitSettings::default()
     });
-    let sharp = pepper(&RecoveryLimitSettings::default());
+    let rolling = pepper(&RecoveryLimitSettings::default());
     for direction in [0.0, 90.0, 135.0, 180.0] {
         let closed = limit.passive_limit_closed_form(direction).unwrap();
         let integrated = limit.limit_n_s(direction, BaseMotion::Pinned).unwrap();
@@ -55,10 +55,10 @@ fn the_closed_form_agrees_with_the_integrator_on_rolling_wheels_too() {
             "{direction}°: closed form {closed} N s, integrator {integrated} N s"
         );
         // Rolling on round wheels moves the contact outwards: more stable.
-        let sharp_limit = sharp.limit_n_s(direction, BaseMotion::Pinned).unwrap();
+        let rolling_limit = rolling.limit_n_s(direction, BaseMotion::Pinned).unwrap();
         assert!(
-            integrated > sharp_limit,
-            "{direction}°: {integrated} vs {sharp_limit}"
+            rolling_limit > integrated,
+            "{direction}°: {rolling_limit} vs {integrated}"
         );
     }
 }
