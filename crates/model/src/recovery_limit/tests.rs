@@ -238,3 +238,26 @@ fn settings_reject_unknown_keys_and_default_missing_ones() {
     );
     assert!(toml::from_str::<RecoveryLimitSettings>("push_height = 1.0").is_err());
 }
+
+#[test]
+fn weaker_or_later_base_motions_never_recover_above_the_extreme_limit() {
+    // A family of other admissible motions: a lower acceleration, a later start.
+    let limit = pepper(&RecoveryLimitSettings::default());
+    for direction in [0.0, 90.0] {
+        let j = limit.limit_n_s(direction, BaseMotion::Extreme).unwrap() + 0.05;
+        for fraction in [0.25, 0.5, 0.75, 1.0] {
+            for delay in [0.0, 0.05, 0.1] {
+                let other = pepper(&RecoveryLimitSettings {
+                    base_acceleration_m_s2: fraction * 4.0,
+                    reaction_delay_s: delay,
+                    ..RecoveryLimitSettings::default()
+                });
+                let run = other.simulate(direction, j, BaseMotion::Extreme).unwrap();
+                assert!(
+                    !run.recovered,
+                    "{direction}° {fraction} × 4 m/s² after {delay} s: {run:?}"
+                );
+            }
+        }
+    }
+}
