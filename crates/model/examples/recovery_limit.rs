@@ -46,7 +46,7 @@ fn main() -> Result<(), omnimpc_model::ModelError> {
             let d = limit.direction_limit(direction)?;
             let pivot = match d.axis.kind {
                 PivotKind::Edge { lifted_wheel } => format!("edge, lifts {}", wheel(lifted_wheel)),
-                PivotKind::Vertex { wheel: w } => format!("over {}", wheel(w)),
+                PivotKind::Vertex { wheel: w } => format!("over {} or its edges", wheel(w)),
             };
             println!(
                 "| {:>3.0}° | {pivot} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",

@@ -20,8 +20,9 @@
 //! opposite lifts. If the ray passes within `vertex_tolerance_m` of a wheel
 //! (on Pepper: θ = 180°, straight at the back wheel) two wheels lift at once
 //! and the robot rolls over that one wheel; this module then takes as pivot
-//! the line through that wheel perpendicular to the push (a modelling choice:
-//! the simulated robot rocks between the two edges at that wheel instead).
+//! the line through that wheel perpendicular to the push, and also each of
+//! the two edges that meet at it (the simulated robot rocks between them);
+//! the limit is the weakest of the three.
 //!
 //! The pivot line has outward horizontal unit normal `n` (the edge's outward
 //! normal; `u` at a vertex). Only the push's component `F_n = F u.n` tips the
@@ -162,7 +163,7 @@
 //! |  45° | front edge, WheelB lifts | 13.22 | 13.23 | 13.23 | 12.35 | 22.95 | 23.03 |
 //! |  90° | left edge, WheelFR lifts | 12.43 | 12.44 | 12.44 | 11.62 | 20.60 | 20.68 |
 //! | 135° | left edge, WheelFR lifts | 11.01 | 11.02 | 11.02 | 10.30 | 18.25 | 18.33 |
-//! | 180° | over WheelB | 20.96 | 29.17 | 21.03 | 27.66 | 29.17 | 29.42 |
+//! | 180° | over WheelB or a rear edge | 20.85 | 20.87 | 20.87 | 19.50 | 29.17 | 29.42 |
 //! | 225° | right edge, WheelFL lifts | 11.01 | 11.02 | 11.02 | 10.30 | 18.25 | 18.33 |
 //! | 270° | right edge, WheelFL lifts | 12.43 | 12.44 | 12.44 | 11.62 | 20.60 | 20.68 |
 //! | 315° | front edge, WheelB lifts | 13.22 | 13.23 | 13.23 | 12.35 | 22.95 | 23.03 |
@@ -178,10 +179,13 @@
 //! base at its speed limit.
 //!
 //! Over the back wheel (180°) the wheel's drive is along `y`, so it cannot
-//! hold the pivot along the push: held, the base slides (29.17); pinned,
-//! 21.03. The simulator does neither: its robot rocks from one rear edge to
-//! the other while sliding back, and falls from 18.5 N·s. Treat 180° as
-//! unresolved by this planar model.
+//! hold the pivot along the push: held, the base slides, and the pivot line
+//! through the wheel alone gives 29.17 (pinned 21.03). The simulator's robot
+//! instead rocks from one rear edge to the other while sliding back, so the
+//! limits there are the weakest of the vertex and the two edges that meet at
+//! it ([`RecoveryLimit::candidate_axes`]): passive, a rear edge with 51 % of
+//! the push (20.87); with base motion, the vertex (29.17, the wheel cannot
+//! drive along `x`: no better than sliding).
 //!
 //! # Against the simulator
 //!
@@ -189,7 +193,8 @@
 //! fall at 25° of tilt), the simulator's passive limit by bisection to
 //! 0.05 N·s against the held figure above: 0° 9.30 (−0.5 %), 45°/315° 15.33
 //! (+15.9 %), 90°/270° 13.62 (+9.5 %), 135°/225° 11.36 (+3.1 %), 180° 18.46
-//! (−36.7 %, see above). The excess grows with the angle between the push and
+//! (−11.5 %: the robot slides back as it rocks between the rear edges, which
+//! neither planar pivot captures). The excess grows with the angle between the push and
 //! the edge's normal (14°, 31°, 45°): the push's component along the edge at
 //! 0.9 m loads one grounded wheel more than the other, beyond what the edge's
 //! half-length can hold at 45°, and the robot starts rolling over the front
@@ -582,23 +587,54 @@ impl RecoveryLimit {
         } else {
             None
         };
-        let force_limit = self.settings.wheel_torque_n_m / self.wheel_radius_m;
-        let rim_limit = self.settings.wheel_speed_rad_s * self.wheel_radius_m;
-        let (kind, point_m, normal, grounded): (_, _, _, &[usize]) = match vertex {
-            Some((wheel, p)) => (PivotKind::Vertex { wheel }, p, u, &[wheel][..]),
-            None => (
+        Ok(match vertex {
+            Some((wheel, p)) => self.axis(PivotKind::Vertex { wheel }, p, u, &[wheel], u),
+            None => self.axis(
                 PivotKind::Edge {
                     lifted_wheel: edge.lifted_wheel,
                 },
                 edge.start_m,
                 edge.normal,
-                &edge.wheels[..],
+                &edge.wheels,
+                u,
             ),
-        };
-        let beta: Vec<f64> = grounded
-            .iter()
-            .map(|&w| dot(self.drive_directions[w], normal))
-            .collect();
+        })
+    }
+
+    /// The pivots a push towards `direction_deg` may tip the robot over:
+    /// [`tip_axis`](Self::tip_axis), and for a vertex also the two edges
+    /// that meet there (the slightest asymmetry rocks the robot onto one of
+    /// them, as in the simulator); the limits are the weakest of them.
+    pub fn candidate_axes(&self, direction_deg: f64) -> Result<Vec<TipAxis>, ModelError> {
+        let first = self.tip_axis(direction_deg)?;
+        let mut out = vec![first];
+        if let PivotKind::Vertex { wheel } = first.kind {
+            let u = first.normal;
+            for e in self.triangle.edges() {
+                if e.wheels.contains(&wheel) && dot(e.normal, u) > 1e-12 {
+                    let kind = PivotKind::Edge {
+                        lifted_wheel: e.lifted_wheel,
+                    };
+                    out.push(self.axis(kind, e.start_m, e.normal, &e.wheels, u));
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// The axis of a pivot line through `point_m` with outward normal
+    /// `normal` on the `grounded` wheels, for a push towards `u`.
+    fn axis(
+        &self,
+        kind: PivotKind,
+        point_m: [f64; 2],
+        normal: [f64; 2],
+        grounded: &[usize],
+        u: [f64; 2],
+    ) -> TipAxis {
+        let force_limit = self.settings.wheel_torque_n_m / self.wheel_radius_m;
+        let rim_limit = self.settings.wheel_speed_rad_s * self.wheel_radius_m;
+        let beta = |w: usize| dot(self.drive_directions[w], normal);
         let traction_limit_n = if let [w1, w2] = *grounded {
             let e = [-normal[1], normal[0]];
             let (a1, a2) = (
@@ -607,20 +643,20 @@ impl RecoveryLimit {
             );
             let scale = a1.abs().max(a2.abs());
             if scale < 1e-12 {
-                force_limit * (beta[0].abs() + beta[1].abs())
+                force_limit * (beta(w1).abs() + beta(w2).abs())
             } else {
-                force_limit * (a2 * beta[0] - a1 * beta[1]).abs() / scale
+                force_limit * (a2 * beta(w1) - a1 * beta(w2)).abs() / scale
             }
         } else {
-            force_limit * beta[0].abs()
+            force_limit * grounded.iter().map(|&w| beta(w).abs()).sum::<f64>()
         };
-        let beta_max = beta.iter().fold(0.0f64, |m, b| m.max(b.abs()));
+        let beta_max = grounded.iter().fold(0.0f64, |m, &w| m.max(beta(w).abs()));
         let speed_limit_m_s = if beta_max < 1e-12 {
             f64::INFINITY
         } else {
             rim_limit / beta_max
         };
-        Ok(TipAxis {
+        TipAxis {
             kind,
             point_m,
             normal,
@@ -629,7 +665,7 @@ impl RecoveryLimit {
             speed_limit_m_s,
             reach_m: self.settings.body_offset_x_m * normal[0].abs()
                 + self.settings.body_offset_y_m * normal[1].abs(),
-        })
+        }
     }
 
     /// The masses in the pivot's plane, and the push point's distance `u_p`.

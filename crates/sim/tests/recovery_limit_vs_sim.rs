@@ -10,8 +10,9 @@
 //! normal also load the grounded wheels unevenly along the edge (the model is
 //! planar), and the simulator stands up to 16 % more there (45°, where the
 //! push's component along the front edge moves the CoP to the front-left
-//! wheel). Over the back wheel (180°) the model's pivot line through a single
-//! wheel is a modelling choice; that direction is reported, not asserted.
+//! wheel). Over the back wheel (180°) the simulated robot slides back while
+//! rocking between the two rear edges; the model's weakest pivot there (a
+//! rear edge, pinned) stands 11 % more than the simulator.
 //!
 //! `cargo test --release -p omnimpc-sim --test recovery_limit_vs_sim`
 //! (`-- --include-ignored --nocapture` adds the survey of all directions).
@@ -119,13 +120,14 @@ fn a_forward_push_at_0_9_of_the_passive_limit_lands_and_at_1_1_falls() {
 }
 
 #[test]
-fn the_simulated_passive_limit_is_within_its_band_on_every_edge() {
+fn the_simulated_passive_limit_is_within_its_band_in_every_direction() {
     // (direction, band below, band above the rolling-wheel model), fractions.
     let cases = [
         (0.0, 0.02, 0.02),
         (90.0, 0.0, 0.15),
         (135.0, 0.0, 0.08),
         (45.0, 0.0, 0.20),
+        (180.0, 0.15, 0.0),
     ];
     for (direction, below, above) in cases {
         let model = model_passive_limit(direction, WHEEL_RADIUS_M);

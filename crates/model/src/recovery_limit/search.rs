@@ -112,11 +112,20 @@ impl RecoveryLimit {
 
     /// The largest impulse (N·s) towards `direction_deg` from which `motion`
     /// recovers, by bisection to `impulse_tolerance_n_s` (the lower end of the
-    /// final bracket); `max_impulse_n_s` if even that recovers.
+    /// final bracket); `max_impulse_n_s` if even that recovers. The weakest
+    /// of the [`candidate_axes`](Self::candidate_axes).
     pub fn limit_n_s(&self, direction_deg: f64, motion: BaseMotion) -> Result<f64, ModelError> {
-        let axis = self.tip_axis(direction_deg)?;
-        let (masses, push_u_m) = self.planar(&axis);
-        Ok(self.bisect(|j| self.best_run(&masses, push_u_m, &axis, j, motion).recovered))
+        let axes = self.candidate_axes(direction_deg)?;
+        Ok(axes
+            .iter()
+            .map(|axis| self.axis_limit_n_s(axis, motion))
+            .fold(f64::INFINITY, f64::min))
+    }
+
+    /// [`limit_n_s`](Self::limit_n_s) about one pivot, N·s.
+    pub fn axis_limit_n_s(&self, axis: &TipAxis, motion: BaseMotion) -> f64 {
+        let (masses, push_u_m) = self.planar(axis);
+        self.bisect(|j| self.best_run(&masses, push_u_m, axis, j, motion).recovered)
     }
 
     fn bisect(&self, recovered: impl Fn(f64) -> bool) -> f64 {
@@ -139,9 +148,18 @@ impl RecoveryLimit {
     /// the module documentation: the linearised push phase in closed form,
     /// then "the kinetic energy reaches the potential energy of the CoM over
     /// the pivot (or at the fall angle)", solved for `J` by bisection, N·s.
+    /// The weakest of the [`candidate_axes`](Self::candidate_axes).
     pub fn passive_limit_closed_form(&self, direction_deg: f64) -> Result<f64, ModelError> {
-        let axis = self.tip_axis(direction_deg)?;
-        let (masses, push_u_m) = self.planar(&axis);
+        let axes = self.candidate_axes(direction_deg)?;
+        Ok(axes
+            .iter()
+            .map(|axis| self.axis_passive_limit_closed_form(axis))
+            .fold(f64::INFINITY, f64::min))
+    }
+
+    /// [`passive_limit_closed_form`](Self::passive_limit_closed_form) about one pivot, N·s.
+    pub fn axis_passive_limit_closed_form(&self, axis: &TipAxis) -> f64 {
+        let (masses, push_u_m) = self.planar(axis);
         let st = &self.settings;
         let r = st.wheel_rolling_radius_m;
         let (u, s, i, m) = sums(&masses, r);
@@ -171,7 +189,7 @@ impl RecoveryLimit {
                 || 0.5 * inertia(psi_t) * rate_t * rate_t
                     >= height_energy(critical) - height_energy(psi_t)
         };
-        Ok(self.bisect(|j| !falls(j)))
+        self.bisect(|j| !falls(j))
     }
 
     /// Every limit of one direction.
