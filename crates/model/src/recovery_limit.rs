@@ -103,9 +103,16 @@
 //! tilt at its limit (bang-bang, front-loaded). The speed limit does not change
 //! this: linearised, the effect of `a(s)` on `ψ(t)` is
 //! `-(S/I) sinh(ω (t - s)) / ω`, largest for the earliest `s`, so with a
-//! bounded total `∫ a` spending it first is best for every `t` at once. Over
-//! leg motions the search is a small direct optimisation on `(s_f, t₀)`, so the
-//! limit with leg motion is a lower bound of the true one.
+//! bounded total `∫ a` spending it first is best for every `t` at once. One
+//! exception, from the contact: while the robot is still on three wheels,
+//! acceleration beyond the `a₀ = Q / B` that brings the tilt moment to zero
+//! is taken by the ground and only spends the speed budget, so there the
+//! base accelerates at `min(a_max, max(a₀, 0))` (without this cap, 8 m/s²
+//! did worse than 4 in the simulator; with it the limit grows with the
+//! acceleration limit up to the wheels' torque, 16.80 N·s forward). A test
+//! checks that weaker or later base motions never recover above the limit.
+//! Over leg motions the search is a small direct optimisation on `(s_f, t₀)`,
+//! so the limit with leg motion is a lower bound of the true one.
 //!
 //! The state `(ψ, ψ', v)` is integrated with a fixed-step RK4 (`step_s`,
 //! default 1 ms; the push phase is split into whole steps ending exactly at
@@ -200,6 +207,12 @@
 //! half-length can hold at 45°, and the robot starts rolling over the front
 //! wheel instead (a vertex, farther from the CoM); the planar model leaves
 //! that component out, so its figure is the lower, conservative one there.
+//!
+//! The base motion too: the simulator driven open-loop by the model's
+//! extreme forward motion (the wheel speed command ramped at the
+//! acceleration limit to 0.50 m/s from the push's start) stands up to
+//! 15.09 N·s at 2 m/s² (model 15.05, +0.3 %) and 16.00 N·s at 4 m/s² (model
+//! 16.23, −1.4 %).
 
 use crate::error::ModelError;
 use crate::robot::RobotModel;

@@ -19,6 +19,7 @@
 
 use omnimpc_hw_interface::CommandFrame;
 use omnimpc_model::{BaseMotion, RecoveryLimit, RecoveryLimitSettings, RobotModel};
+use omnimpc_sim::scenario::pepper_wheel_speeds_rad_s;
 use omnimpc_sim::{PepperSim, Push, SimSettings};
 
 const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.urdf");
@@ -37,6 +38,14 @@ struct Outcome {
 }
 
 fn push(direction_deg: f64, impulse_n_s: f64) -> Outcome {
+    push_and_drive(direction_deg, impulse_n_s, None)
+}
+
+/// A forward base motion from the push's start: the wheel speed command
+/// ramped at `(acceleration, speed)` (m/s², m/s) to the speed and held.
+type Drive = Option<(f64, f64)>;
+
+fn push_and_drive(direction_deg: f64, impulse_n_s: f64, drive: Drive) -> Outcome {
     let settings = SimSettings {
         pushes: vec![Push {
             force_n: impulse_n_s / 0.15,
@@ -56,10 +65,17 @@ fn push(direction_deg: f64, impulse_n_s: f64) -> Outcome {
         hull_touched: false,
         three_wheels_at_end: false,
     };
-    // Wheels held at zero speed, legs held at zero: the passive robot.
-    let hold = CommandFrame::default();
+    // Without a drive: wheels held at zero speed, legs held at zero, the passive robot.
     while sim.time_s() < PUSH_START_S + 3.0 {
-        sim.step(&hold).unwrap();
+        let speed = drive.map_or(0.0, |(a, v)| {
+            // The command of the cycle that ends at the next control instant.
+            (a * (sim.time_s() - PUSH_START_S + 0.01)).clamp(0.0, v)
+        });
+        sim.step(&CommandFrame {
+            wheel_speed_targets_rad_s: pepper_wheel_speeds_rad_s(speed, 0.0, 0.0),
+            ..CommandFrame::default()
+        })
+        .unwrap();
         let truth = sim.ground_truth();
         outcome.lifted |= truth.time_s > PUSH_START_S && !truth.wheels_touching.iter().all(|&w| w);
         outcome.max_tilt_deg = outcome.max_tilt_deg.max(truth.tilt_rad.to_degrees());
@@ -85,11 +101,26 @@ fn model_passive_limit(direction_deg: f64, rolling_radius_m: f64) -> f64 {
 }
 
 /// The simulator's passive limit by bisection between `lo` (stands) and `hi` (falls).
-fn simulated_passive_limit(direction_deg: f64, mut lo: f64, mut hi: f64, tolerance: f64) -> f64 {
-    assert!(!push(direction_deg, lo).fallen && push(direction_deg, hi).fallen);
+fn simulated_passive_limit(direction_deg: f64, lo: f64, hi: f64, tolerance: f64) -> f64 {
+    simulated_limit(direction_deg, None, lo, hi, tolerance)
+}
+
+/// The simulator's limit with `drive`, by bisection between `lo` (stands) and `hi` (falls).
+fn simulated_limit(
+    direction_deg: f64,
+    drive: Drive,
+    mut lo: f64,
+    mut hi: f64,
+    tolerance: f64,
+) -> f64 {
+    let fallen = |j: f64| push_and_drive(direction_deg, j, drive).fallen;
+    assert!(
+        !fallen(lo) && fallen(hi),
+        "{direction_deg}°: [{lo}, {hi}] N s is no bracket"
+    );
     while hi - lo > tolerance {
         let mid = 0.5 * (lo + hi);
-        if push(direction_deg, mid).fallen {
+        if fallen(mid) {
             hi = mid;
         } else {
             lo = mid;
@@ -140,6 +171,34 @@ fn the_simulated_passive_limit_is_within_its_band_in_every_direction() {
         assert!(
             ratio >= 1.0 - below && ratio <= 1.0 + above,
             "{direction}°: simulator {sim:.2} N s against the model's {model:.2} N s"
+        );
+    }
+}
+
+#[test]
+fn the_base_motion_limit_matches_the_simulator_driven_by_the_same_motion() {
+    // The model's extreme forward motion: the base acceleration limit, then
+    // coasting at the wheel speed limit (0.50 m/s along the front edge's
+    // normal, 6.28 rad/s on the two front wheels), from the push's start.
+    let robot = RobotModel::pepper().unwrap();
+    for acceleration in [2.0, 4.0] {
+        let settings = RecoveryLimitSettings {
+            base_acceleration_m_s2: acceleration,
+            ..RecoveryLimitSettings::default()
+        };
+        let limit = RecoveryLimit::new(&robot, &settings).unwrap();
+        let model = limit.limit_n_s(0.0, BaseMotion::Extreme).unwrap();
+        let speed = limit.tip_axis(0.0).unwrap().speed_limit_m_s;
+        let drive = Some((acceleration, speed));
+        let sim = simulated_limit(0.0, drive, 0.8 * model, 1.2 * model, 0.05);
+        let ratio = sim / model;
+        eprintln!(
+            "{acceleration} m/s²: model {model:.2} N s, simulator {sim:.2} N s ({:+.1} %)",
+            100.0 * (ratio - 1.0)
+        );
+        assert!(
+            (ratio - 1.0).abs() < 0.03,
+            "{acceleration} m/s²: simulator {sim:.2} N s, model {model:.2} N s"
         );
     }
 }

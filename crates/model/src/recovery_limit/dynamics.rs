@@ -29,6 +29,11 @@ impl Terms {
         (self.q - a * self.b) / self.iw
     }
 
+    /// The acceleration at which `ψ'' = 0`.
+    pub fn grounding_acceleration(&self) -> f64 {
+        self.q / self.b
+    }
+
     pub fn traction_n(&self, a: f64) -> f64 {
         self.slope * a + self.intercept
     }
@@ -99,9 +104,11 @@ impl Run<'_> {
         self.leg.map_or([0.0; 3], |l| l.at(t_s))
     }
 
-    /// The acceleration held over the step starting at `t_s`.
-    fn control(&self, terms: &Terms, t_s: f64, v: f64, h: f64) -> f64 {
-        let desired = match self.motion {
+    /// The acceleration held over the step starting at `t_s`, at tilt `psi`
+    /// and rate `dpsi`.
+    fn control(&self, terms: &Terms, state: [f64; 3], t_s: f64, h: f64) -> f64 {
+        let [psi, dpsi, v] = state;
+        let mut desired = match self.motion {
             BaseMotion::Pinned | BaseMotion::Held => 0.0,
             BaseMotion::Extreme | BaseMotion::ExtremeWithLeg if t_s >= self.reaction_delay_s => {
                 self.acceleration_limit_m_s2
@@ -109,6 +116,11 @@ impl Run<'_> {
             }
             BaseMotion::Extreme | BaseMotion::ExtremeWithLeg => 0.0,
         };
+        if psi <= 0.0 && dpsi <= 0.0 {
+            // On three wheels, acceleration beyond what keeps the tilt moment
+            // at zero is taken by the ground and only spends the speed budget.
+            desired = desired.min(terms.grounding_acceleration().max(0.0));
+        }
         if self.motion == BaseMotion::Pinned {
             return desired;
         }
@@ -143,7 +155,7 @@ impl Run<'_> {
             };
             let leg = self.leg_at(t);
             let terms = self.plant.terms(psi, dpsi, f_n, leg);
-            let a = self.control(&terms, t, v, h);
+            let a = self.control(&terms, [psi, dpsi, v], t, h);
             out.peak_traction_n = out.peak_traction_n.max(terms.traction_n(a).abs());
             if psi <= 0.0 && dpsi <= 0.0 && terms.tilt_acceleration(a) <= 0.0 {
                 // On three wheels: the contact holds the tilt at zero.
