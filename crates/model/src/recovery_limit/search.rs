@@ -15,16 +15,16 @@ pub fn table_directions_deg() -> [f64; 8] {
 const LEG_STARTS_S: [f64; 5] = [0.0, 0.05, 0.1, 0.2, 0.3];
 /// Final shifts tried, as fractions of the reach along `n`.
 const LEG_FRACTIONS: [f64; 4] = [-1.0, -0.5, 0.5, 1.0];
+/// The robot in one pivot's plane: the masses, the push point's `u_p`, the pivot.
+type Planar<'a> = (&'a [PlanarMass], f64, &'a TipAxis);
+
 /// Peak acceleration of a minimum-jerk move of 1 m in 1 s, `10 / sqrt(3)`, m/s².
 const MIN_JERK_PEAK: f64 = 5.773502691896258;
 
 impl RecoveryLimit {
-    #[allow(clippy::too_many_arguments)]
     fn run(
         &self,
-        masses: &[PlanarMass],
-        push_u_m: f64,
-        axis: &TipAxis,
+        (masses, push_u_m, axis): Planar<'_>,
         impulse_n_s: f64,
         motion: BaseMotion,
         leg: Option<LegShift>,
@@ -86,23 +86,16 @@ impl RecoveryLimit {
         let axis = self.tip_axis(direction_deg)?;
         finite("recovery limit: push impulse (N s)", impulse_n_s)?;
         let (masses, push_u_m) = self.planar(&axis);
-        Ok(self.best_run(&masses, push_u_m, &axis, impulse_n_s, motion))
+        Ok(self.best_run((&masses, push_u_m, &axis), impulse_n_s, motion))
     }
 
-    fn best_run(
-        &self,
-        masses: &[PlanarMass],
-        push_u_m: f64,
-        axis: &TipAxis,
-        impulse_n_s: f64,
-        motion: BaseMotion,
-    ) -> TiltRun {
-        let first = self.run(masses, push_u_m, axis, impulse_n_s, motion, None);
+    fn best_run(&self, planar: Planar<'_>, impulse_n_s: f64, motion: BaseMotion) -> TiltRun {
+        let first = self.run(planar, impulse_n_s, motion, None);
         if first.recovered || motion != BaseMotion::ExtremeWithLeg {
             return first;
         }
-        for leg in self.leg_shifts(axis) {
-            let r = self.run(masses, push_u_m, axis, impulse_n_s, motion, Some(leg));
+        for leg in self.leg_shifts(planar.2) {
+            let r = self.run(planar, impulse_n_s, motion, Some(leg));
             if r.recovered {
                 return r;
             }
@@ -125,7 +118,10 @@ impl RecoveryLimit {
     /// [`limit_n_s`](Self::limit_n_s) about one pivot, N·s.
     pub fn axis_limit_n_s(&self, axis: &TipAxis, motion: BaseMotion) -> f64 {
         let (masses, push_u_m) = self.planar(axis);
-        self.bisect(|j| self.best_run(&masses, push_u_m, axis, j, motion).recovered)
+        self.bisect(|j| {
+            self.best_run((&masses, push_u_m, axis), j, motion)
+                .recovered
+        })
     }
 
     fn bisect(&self, recovered: impl Fn(f64) -> bool) -> f64 {
