@@ -1,7 +1,8 @@
 //! Print the physical recovery limit of Pepper per push direction (0.15 s at
 //! 0.9 m): passive (closed form and integrated), with the extreme base motion,
 //! and with the base and a leg shift, at 3.25 N·m (the URDF's wheel torque)
-//! and 6 N·m at the wheel.
+//! and 6 N·m at the wheel, with the wheels rolling on their 0.07 m radius
+//! (the default) and, for the passive limit, with a sharp contact.
 //!
 //! `cargo run --release -p omnimpc-model --example recovery_limit`
 

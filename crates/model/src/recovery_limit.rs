@@ -107,9 +107,12 @@
 //! exception, from the contact: while the robot is still on three wheels,
 //! acceleration beyond the `a₀ = Q / B` that brings the tilt moment to zero
 //! is taken by the ground and only spends the speed budget, so there the
-//! base accelerates at `min(a_max, max(a₀, 0))` (without this cap, 8 m/s²
-//! did worse than 4 in the simulator; with it the limit grows with the
-//! acceleration limit up to the wheels' torque, 16.80 N·s forward). A test
+//! base accelerates at `min(a_max, max(a₀, 0))`. Without this cap the
+//! forward limit fell with a higher acceleration limit (15.54 N·s at
+//! 100 m/s² against 16.23 at 4), as it does in the simulator driven by a
+//! wheel speed command that jumps to its limit (15.80 N·s); with it the
+//! limit grows with the acceleration limit until the wheels' torque binds
+//! (16.80 N·s forward from 8 m/s² on). A test
 //! checks that weaker or later base motions never recover above the limit.
 //! Over leg motions the search is a small direct optimisation on `(s_f, t₀)`,
 //! so the limit with leg motion is a lower bound of the true one.
