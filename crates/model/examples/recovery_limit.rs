@@ -6,9 +6,7 @@
 //!
 //! `cargo run --release -p omnimpc-model --example recovery_limit`
 
-use omnimpc_model::{
-    BaseMotion, PivotKind, RecoveryLimit, RecoveryLimitSettings, RobotModel, table_directions_deg,
-};
+use omnimpc_model::{BaseMotion, PivotKind, RecoveryLimit, RecoveryLimitSettings, RobotModel};
 
 fn main() -> Result<(), omnimpc_model::ModelError> {
     let robot = RobotModel::pepper()?;
@@ -43,8 +41,8 @@ fn main() -> Result<(), omnimpc_model::ModelError> {
             "| direction | pivot | traction N | speed m/s | passive, closed form | passive, held | passive, pinned | passive, sharp contact | base motion | base + leg |"
         );
         println!("|---|---|---|---|---|---|---|---|---|---|");
-        for direction in table_directions_deg() {
-            let d = limit.direction_limit(direction)?;
+        for d in limit.table()? {
+            let direction = d.direction_deg;
             let pivot = match d.axis.kind {
                 PivotKind::Edge { lifted_wheel } => format!("edge, lifts {}", wheel(lifted_wheel)),
                 PivotKind::Vertex { wheel: w } => format!("over {} or its edges", wheel(w)),

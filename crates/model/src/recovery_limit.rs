@@ -375,7 +375,8 @@ impl RecoveryLimitSettings {
 }
 
 /// What the robot pivots about.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PivotKind {
     /// An edge of the support triangle; `lifted_wheel` (driver order) lifts.
     Edge {
@@ -390,7 +391,7 @@ pub enum PivotKind {
 }
 
 /// The pivot line of one push direction and what the grounded wheels can do along it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct TipAxis {
     /// Edge or vertex.
     pub kind: PivotKind,
@@ -425,7 +426,7 @@ pub enum BaseMotion {
 }
 
 /// A minimum-jerk shift of the upper body along `n`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct LegShift {
     /// Final shift, m (positive towards the tilt).
     pub shift_m: f64,
@@ -453,7 +454,7 @@ impl LegShift {
 }
 
 /// What one simulated push did.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct TiltRun {
     /// Whether the robot is back on three wheels (or never lifted) before the fall angle.
     pub recovered: bool,
@@ -474,7 +475,7 @@ pub struct TiltRun {
 }
 
 /// The limits of one push direction.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct DirectionLimit {
     /// Push direction, degrees (0 = +x forward, 90 = +y left).
     pub direction_deg: f64,

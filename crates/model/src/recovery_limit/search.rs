@@ -188,6 +188,15 @@ impl RecoveryLimit {
         self.bisect(|j| !falls(j))
     }
 
+    /// [`direction_limit`](Self::direction_limit) for the eight
+    /// [`table_directions_deg`] (serializable, e.g. for a JSON report).
+    pub fn table(&self) -> Result<Vec<DirectionLimit>, ModelError> {
+        table_directions_deg()
+            .into_iter()
+            .map(|d| self.direction_limit(d))
+            .collect()
+    }
+
     /// Every limit of one direction.
     pub fn direction_limit(&self, direction_deg: f64) -> Result<DirectionLimit, ModelError> {
         Ok(DirectionLimit {

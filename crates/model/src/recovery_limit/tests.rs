@@ -261,3 +261,18 @@ fn weaker_or_later_base_motions_never_recover_above_the_extreme_limit() {
         }
     }
 }
+
+#[test]
+fn the_table_holds_the_eight_directions_in_order() {
+    let limit = pepper(&RecoveryLimitSettings::default());
+    let table = limit.table().unwrap();
+    assert_eq!(table.len(), 8);
+    for (row, direction) in table.iter().zip(table_directions_deg()) {
+        assert_eq!(row.direction_deg, direction);
+        assert!(
+            row.passive_n_s <= row.base_motion_n_s && row.base_motion_n_s <= row.base_and_leg_n_s,
+            "{row:?}"
+        );
+    }
+    assert_eq!(table[1], limit.direction_limit(45.0).unwrap());
+}
