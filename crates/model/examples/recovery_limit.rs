@@ -38,17 +38,30 @@ fn main() -> Result<(), omnimpc_model::ModelError> {
             },
         )?;
         println!(
-            "| direction | pivot | traction N | speed m/s | passive, closed form | passive, held | passive, pinned | passive, sharp contact | base motion | base + leg |"
+            "| direction | pivot | traction N | speed m/s | passive, closed form | passive, held | passive, pinned | passive, sharp contact | base motion | base + leg | edge CoP margin, passive / base, mm |"
         );
-        println!("|---|---|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|");
         for d in limit.table()? {
             let direction = d.direction_deg;
             let pivot = match d.axis.kind {
                 PivotKind::Edge { lifted_wheel } => format!("edge, lifts {}", wheel(lifted_wheel)),
                 PivotKind::Vertex { wheel: w } => format!("over {} or its edges", wheel(w)),
             };
+            let margin = |j: f64, motion| -> Result<String, omnimpc_model::ModelError> {
+                let m = limit.simulate(direction, j, motion)?.min_edge_cop_margin_m;
+                Ok(if m.is_finite() {
+                    format!("{:.0}", 1e3 * m)
+                } else {
+                    "-".into()
+                })
+            };
+            let margins = format!(
+                "{} / {}",
+                margin(d.passive_n_s, BaseMotion::Held)?,
+                margin(d.base_motion_n_s, BaseMotion::Extreme)?
+            );
             println!(
-                "| {:>3.0}° | {pivot} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+                "| {:>3.0}° | {pivot} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {margins} |",
                 direction,
                 d.axis.traction_limit_n,
                 d.axis.speed_limit_m_s,

@@ -27,8 +27,9 @@
 //! The pivot line has outward horizontal unit normal `n` (the edge's outward
 //! normal; `u` at a vertex). Only the push's component `F_n = F u.n` tips the
 //! robot; the component along the edge is taken by the wheels and rollers and
-//! is left out (planar model). The CoP along the edge is not checked: a push
-//! far from the edge's normal may also lift a second wheel.
+//! is left out (planar model). The CoP along the edge is only reported
+//! ([`TiltRun::min_edge_cop_margin_m`]): a push far from the edge's normal
+//! may also lift a second wheel, which the planar model does not follow.
 //!
 //! # Planar tilt equation with the base acceleration as input
 //!
@@ -167,16 +168,23 @@
 //! "pinned": the pivot fixed whatever the traction; "base": the extreme base
 //! motion; "+ leg": with the best leg shift of the grid.
 //!
-//! | direction | pivot | passive, closed form | held | pinned | sharp contact, held | base | + leg |
-//! |---|---|---|---|---|---|---|---|
-//! |   0° | front edge, WheelB lifts | 9.35 | 9.35 | 9.35 | 8.74 | 16.23 | 16.29 |
-//! |  45° | front edge, WheelB lifts | 13.22 | 13.23 | 13.23 | 12.35 | 22.95 | 23.03 |
-//! |  90° | left edge, WheelFR lifts | 12.43 | 12.44 | 12.44 | 11.62 | 20.60 | 20.68 |
-//! | 135° | left edge, WheelFR lifts | 11.01 | 11.02 | 11.02 | 10.30 | 18.25 | 18.33 |
-//! | 180° | over WheelB or a rear edge | 20.85 | 20.87 | 20.87 | 19.50 | 29.17 | 29.42 |
-//! | 225° | right edge, WheelFL lifts | 11.01 | 11.02 | 11.02 | 10.30 | 18.25 | 18.33 |
-//! | 270° | right edge, WheelFL lifts | 12.43 | 12.44 | 12.44 | 11.62 | 20.60 | 20.68 |
-//! | 315° | front edge, WheelB lifts | 13.22 | 13.23 | 13.23 | 12.35 | 22.95 | 23.03 |
+//! | direction | pivot | passive, closed form | held | pinned | sharp contact, held | base | + leg | edge CoP margin, passive / base, mm |
+//! |---|---|---|---|---|---|---|---|---|
+//! |   0° | front edge, WheelB lifts | 9.35 | 9.35 | 9.35 | 8.74 | 16.23 | 16.29 | 155 / 155 |
+//! |  45° | front edge, WheelB lifts | 13.22 | 13.23 | 13.23 | 12.35 | 22.95 | 23.03 | −42 / −185 |
+//! |  90° | left edge, WheelFR lifts | 12.43 | 12.44 | 12.44 | 11.62 | 20.60 | 20.68 | 15 / −71 |
+//! | 135° | left edge, WheelFR lifts | 11.01 | 11.02 | 11.02 | 10.30 | 18.25 | 18.33 | 97 / 61 |
+//! | 180° | over WheelB or a rear edge | 20.85 | 20.87 | 20.87 | 19.50 | 29.17 | 29.42 | – |
+//! | 225° | right edge, WheelFL lifts | 11.01 | 11.02 | 11.02 | 10.30 | 18.25 | 18.33 | 97 / 61 |
+//! | 270° | right edge, WheelFL lifts | 12.43 | 12.44 | 12.44 | 11.62 | 20.60 | 20.68 | 15 / −71 |
+//! | 315° | front edge, WheelB lifts | 13.22 | 13.23 | 13.23 | 12.35 | 22.95 | 23.03 | −42 / −185 |
+//!
+//! The last column ([`TiltRun::min_edge_cop_margin_m`], at the limit): the
+//! smallest distance of the two grounded wheels' CoP inside the nearer one,
+//! from the push's component along the edge at its height and the tilt's
+//! vertical accelerations. Negative: the second wheel would lift too and the
+//! planar figure is not to be trusted there (45°, 315°, and with base motion
+//! also 90°, 270°): the robot would roll over one wheel.
 //!
 //! The same at 6 N·m: on Pepper the wheel **speed** limit binds, not the
 //! torque. Tilting, the base's effective mass is `M - B²/I ≈ 11.6 kg`, so
@@ -207,9 +215,10 @@
 //! neither planar pivot captures). The excess grows with the angle between the push and
 //! the edge's normal (14°, 31°, 45°): the push's component along the edge at
 //! 0.9 m loads one grounded wheel more than the other, beyond what the edge's
-//! half-length can hold at 45°, and the robot starts rolling over the front
-//! wheel instead (a vertex, farther from the CoM); the planar model leaves
-//! that component out, so its figure is the lower, conservative one there.
+//! half-length can hold at 45° (edge CoP margin −42 mm), and the robot starts
+//! rolling over the front wheel instead (a vertex, farther from the CoM); the
+//! planar model leaves that out, so its passive figure is the lower,
+//! conservative one there.
 //!
 //! The base motion too: the simulator driven open-loop by the model's
 //! extreme forward motion (the wheel speed command ramped at the
@@ -401,6 +410,10 @@ pub struct TipAxis {
     pub normal: [f64; 2],
     /// `u.n`: the fraction of the push that tips the robot.
     pub push_fraction: f64,
+    /// `u.e`: the fraction of the push along the pivot line (`e`, `n` turned by +90°).
+    pub push_tangential_fraction: f64,
+    /// Coordinates along `e` of the grounded contacts from `point_m`, m (`[0, 0]` at a vertex).
+    pub grounded_span_m: [f64; 2],
     /// Largest traction force of the grounded wheels along `n`, N.
     pub traction_limit_n: f64,
     /// Largest base speed along `n` within the wheel speed limit, m/s (infinite if no grounded wheel drives along `n`).
@@ -472,6 +485,12 @@ pub struct TiltRun {
     pub peak_speed_m_s: f64,
     /// The leg shift of the run, if any.
     pub leg: Option<LegShift>,
+    /// Smallest distance, while tilted, of the two grounded wheels' centre of
+    /// pressure from the nearer of them along the edge, m: negative when the
+    /// push's component along the edge (at its height) and the tilt's
+    /// vertical accelerations would also lift the second wheel, which the
+    /// planar model does not follow. Infinite at a vertex or without a tilt.
+    pub min_edge_cop_margin_m: f64,
 }
 
 /// The limits of one push direction.
@@ -497,6 +516,8 @@ struct PlanarMass {
     mass_kg: f64,
     /// `u_j`: distance from the pivot line along `n` on three wheels, m.
     u_m: f64,
+    /// Coordinate along the pivot line (`e`, `n` turned by +90°) from its point, m.
+    e_m: f64,
     height_m: f64,
     /// Moves with the leg shift (every mass but the base).
     upper: bool,
@@ -673,11 +694,25 @@ impl RecoveryLimit {
         } else {
             rim_limit / beta_max
         };
+        let e = [-normal[1], normal[0]];
+        let contacts = self.triangle.contacts_m();
+        let along = |w: usize| {
+            dot(
+                e,
+                [contacts[w][0] - point_m[0], contacts[w][1] - point_m[1]],
+            )
+        };
+        let grounded_span_m = match *grounded {
+            [w1, w2] => [along(w1), along(w2)],
+            _ => [0.0, 0.0],
+        };
         TipAxis {
             kind,
             point_m,
             normal,
             push_fraction: dot(u, normal),
+            push_tangential_fraction: dot(u, e),
+            grounded_span_m,
             traction_limit_n,
             speed_limit_m_s,
             reach_m: self.settings.body_offset_x_m * normal[0].abs()
@@ -690,6 +725,7 @@ impl RecoveryLimit {
         let n = axis.normal;
         let q = axis.point_m;
         let rel = |r: [f64; 2]| n[0] * (r[0] - q[0]) + n[1] * (r[1] - q[1]);
+        let along = |r: [f64; 2]| n[0] * (r[1] - q[1]) - n[1] * (r[0] - q[0]);
         let masses = self
             .masses
             .iter()
@@ -697,6 +733,7 @@ impl RecoveryLimit {
             .map(|(k, (m, h, r))| PlanarMass {
                 mass_kg: *m,
                 u_m: rel(*r),
+                e_m: along(*r),
                 height_m: *h,
                 upper: k > 0,
             })

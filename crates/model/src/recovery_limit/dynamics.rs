@@ -1,6 +1,6 @@
 //! The planar tilt dynamics and its fixed-step RK4 integration.
 
-use super::{BaseMotion, LegShift, PlanarMass, TiltRun, TipAxis};
+use super::{BaseMotion, LegShift, PivotKind, PlanarMass, TiltRun, TipAxis};
 
 /// The robot in the pivot's plane under one push.
 pub(super) struct Plant<'a> {
@@ -48,6 +48,38 @@ impl Terms {
 }
 
 impl Plant<'_> {
+    /// The CoP of the two grounded wheels along the edge, as its distance
+    /// inside the nearer wheel (`span`: the wheels' coordinates along `e`),
+    /// for a push component `f_e` along the edge; quasi-static along `e`.
+    pub fn edge_cop_margin_m(
+        &self,
+        state: [f64; 3],
+        f_e: f64,
+        leg: [f64; 3],
+        span: [f64; 2],
+    ) -> f64 {
+        let [psi, dpsi, psi_dd] = state;
+        let (sn, cs) = psi.sin_cos();
+        let r = self.rolling_radius_m;
+        let (mut normal, mut moment) = (0.0, 0.0);
+        for m in self.masses {
+            let (w, wd, wdd) = if m.upper {
+                (m.u_m + leg[0], leg[1], leg[2])
+            } else {
+                (m.u_m, 0.0, 0.0)
+            };
+            let h = m.height_m - r;
+            let (xi, zeta) = (w * cs + h * sn, -w * sn + h * cs);
+            let zeta_dd = -wdd * sn - 2.0 * wd * dpsi * cs - zeta * dpsi * dpsi - xi * psi_dd;
+            let load = m.mass_kg * (self.gravity_m_s2 + zeta_dd);
+            normal += load;
+            moment += load * m.e_m;
+        }
+        let push_height = -(self.push_u_m + leg[0]) * sn + (self.push_height_m - r) * cs + r;
+        let cop = (moment + push_height * f_e) / normal;
+        (cop - span[0].min(span[1])).min(span[0].max(span[1]) - cop)
+    }
+
     /// The terms of the tilt equation at tilt `psi`, rate `dpsi`, push
     /// component `f_n` and leg shift `leg = (s, s', s'')`. Distances are taken
     /// from the wheels' rolling centre `O` (height `r`), moments about the
@@ -89,6 +121,8 @@ pub(super) struct Run<'a> {
     pub plant: Plant<'a>,
     pub axis: TipAxis,
     pub push_n: f64,
+    /// The push's component along the pivot line, N.
+    pub push_e_n: f64,
     pub push_duration_s: f64,
     pub motion: BaseMotion,
     pub leg: Option<LegShift>,
@@ -140,7 +174,9 @@ impl Run<'_> {
             peak_traction_n: 0.0,
             peak_speed_m_s: 0.0,
             leg: self.leg,
+            min_edge_cop_margin_m: f64::INFINITY,
         };
+        let edge = matches!(self.axis.kind, PivotKind::Edge { .. });
         let push_steps = (self.push_duration_s / self.step_s - 1e-9).ceil().max(1.0) as u64;
         let push_step_s = self.push_duration_s / push_steps as f64;
         let free_steps = ((self.horizon_s - self.push_duration_s) / self.step_s)
@@ -148,15 +184,22 @@ impl Run<'_> {
             .max(0.0) as u64;
         let (mut psi, mut dpsi, mut v, mut t) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for k in 0..push_steps + free_steps {
-            let (h, f_n) = if k < push_steps {
-                (push_step_s, self.push_n)
+            let (h, f_n, f_e) = if k < push_steps {
+                (push_step_s, self.push_n, self.push_e_n)
             } else {
-                (self.step_s, 0.0)
+                (self.step_s, 0.0, 0.0)
             };
             let leg = self.leg_at(t);
             let terms = self.plant.terms(psi, dpsi, f_n, leg);
             let a = self.control(&terms, [psi, dpsi, v], t, h);
             out.peak_traction_n = out.peak_traction_n.max(terms.traction_n(a).abs());
+            if edge && psi > 0.0 {
+                let state = [psi, dpsi, terms.tilt_acceleration(a)];
+                let margin =
+                    self.plant
+                        .edge_cop_margin_m(state, f_e, leg, self.axis.grounded_span_m);
+                out.min_edge_cop_margin_m = out.min_edge_cop_margin_m.min(margin);
+            }
             if psi <= 0.0 && dpsi <= 0.0 && terms.tilt_acceleration(a) <= 0.0 {
                 // On three wheels: the contact holds the tilt at zero.
                 psi = 0.0;

@@ -41,6 +41,7 @@ impl RecoveryLimit {
             },
             axis: *axis,
             push_n: impulse_n_s / s.push_duration_s * axis.push_fraction,
+            push_e_n: impulse_n_s / s.push_duration_s * axis.push_tangential_fraction,
             push_duration_s: s.push_duration_s,
             motion,
             leg,

@@ -276,3 +276,22 @@ fn the_table_holds_the_eight_directions_in_order() {
     }
     assert_eq!(table[1], limit.direction_limit(45.0).unwrap());
 }
+
+#[test]
+fn an_oblique_push_at_its_limit_would_also_lift_the_second_wheel() {
+    // The push's component along the edge loads one grounded wheel: at 45°
+    // the CoP of the two reaches the front-left wheel, along the normal it
+    // stays between them (the simulator stands 16 % more at 45°, 0.5 % less forward).
+    let limit = pepper(&RecoveryLimitSettings::default());
+    let margin = |direction: f64| {
+        let j = limit.limit_n_s(direction, BaseMotion::Held).unwrap();
+        limit
+            .simulate(direction, j, BaseMotion::Held)
+            .unwrap()
+            .min_edge_cop_margin_m
+    };
+    assert!(margin(0.0) > 0.1, "{}", margin(0.0));
+    assert!(margin(135.0) > 0.05, "{}", margin(135.0));
+    assert!(margin(45.0) < 0.0, "{}", margin(45.0));
+    assert_eq!(margin(180.0), f64::INFINITY);
+}
