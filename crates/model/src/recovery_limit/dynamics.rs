@@ -2,6 +2,18 @@
 
 use super::{BaseMotion, LegShift, PivotKind, PlanarMass, TiltRun, TipAxis};
 
+impl PlanarMass {
+    /// `(w, w', w'')`: the distance from the pivot line with the leg shift
+    /// `leg = (s, s', s'')` and its rates.
+    fn shifted(&self, leg: [f64; 3]) -> [f64; 3] {
+        if self.upper {
+            [self.u_m + leg[0], leg[1], leg[2]]
+        } else {
+            [self.u_m, 0.0, 0.0]
+        }
+    }
+}
+
 /// The robot in the pivot's plane under one push.
 pub(super) struct Plant<'a> {
     pub masses: &'a [PlanarMass],
@@ -63,12 +75,7 @@ impl Plant<'_> {
         let r = self.rolling_radius_m;
         let (mut normal, mut moment) = (0.0, 0.0);
         for m in self.masses {
-            let (w, wd, wdd) = if m.upper {
-                (m.u_m + leg[0], leg[1], leg[2])
-            } else {
-                (m.u_m, 0.0, 0.0)
-            };
-            let h = m.height_m - r;
+            let ([w, wd, wdd], h) = (m.shifted(leg), m.height_m - r);
             let (xi, zeta) = (w * cs + h * sn, -w * sn + h * cs);
             let zeta_dd = -wdd * sn - 2.0 * wd * dpsi * cs - zeta * dpsi * dpsi - xi * psi_dd;
             let load = m.mass_kg * (self.gravity_m_s2 + zeta_dd);
@@ -89,12 +96,7 @@ impl Plant<'_> {
         let (sn, cs) = psi.sin_cos();
         let (mut iw, mut b, mut c, mut d, mut e) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for m in self.masses {
-            let (w, wd, wdd) = if m.upper {
-                (m.u_m + leg[0], leg[1], leg[2])
-            } else {
-                (m.u_m, 0.0, 0.0)
-            };
-            let h = m.height_m - r;
+            let ([w, wd, wdd], h) = (m.shifted(leg), m.height_m - r);
             iw += m.mass_kg * (w * w + h * h);
             b += m.mass_kg * (-w * sn + h * cs);
             c += m.mass_kg * (w * cs + h * sn);
