@@ -524,6 +524,7 @@ Reproduce: `cargo xtask experiments` (full sweep, writes this page),
 
 /// Run the task.
 pub fn run(args: &Args) -> Result<(), crate::TaskError> {
+    plot::register_fonts()?;
     let all = registry();
     let selected = select(&all, &args.only)?;
     if args.list {

@@ -11,6 +11,25 @@ use super::{Ctx, ExpError};
 const SIZE: (u32, u32) = (800, 500);
 const FONT: &str = "sans-serif";
 
+/// The font all plot text is drawn with, shipped in the repository
+/// (`data/fonts/`, licence next to it) so that rendering text needs no
+/// system font library (plotters' `ab_glyph` path, pure Rust).
+const FONT_FILE: &[u8] = include_bytes!("../../../data/fonts/DejaVuSans.ttf");
+
+/// Register the shipped font as [`FONT`] with plotters (once per process;
+/// later calls return the first call's result). Every drawing function
+/// calls it, so text is never drawn before the font is known.
+pub fn register_fonts() -> Result<(), ExpError> {
+    static REGISTERED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *REGISTERED
+        .get_or_init(|| plotters::style::register_font(FONT, FontStyle::Normal, FONT_FILE).is_ok());
+    if ok {
+        Ok(())
+    } else {
+        Err("plot: data/fonts/DejaVuSans.ttf is not a valid font file".into())
+    }
+}
+
 /// A qualitative palette (readable on white, distinguishable in print).
 const COLORS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
@@ -110,6 +129,7 @@ fn write_both(
     draw: impl Fn(DrawingArea<BitMapBackend, Shift>) -> Result<(), ExpError>,
     draw_svg: impl Fn(DrawingArea<SVGBackend, Shift>) -> Result<(), ExpError>,
 ) -> Result<String, ExpError> {
+    register_fonts()?;
     std::fs::create_dir_all(&ctx.plot_dir)
         .map_err(|e| format!("creating {}: {e}", ctx.plot_dir.display()))?;
     let png = ctx.plot_dir.join(format!("{}.png", labels.file));
