@@ -22,9 +22,17 @@ use omnimpc_sim::SimSettings;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::plot::{self, Labels, Series};
+use super::report::{Labels, Series};
 use super::run::{Outcome, closed_loop_custom, f, grid, named_course, versus, yn};
-use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section};
+use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
+
+/// The text of the section.
+fn text() -> Template {
+    Template::parse(
+        "mass_fit.md",
+        include_str!("../../templates/experiments/mass_fit.md"),
+    )
+}
 
 const G: f64 = 9.81;
 
@@ -437,64 +445,103 @@ fn run(params: &Value) -> Result<Value, ExpError> {
     }
 }
 
-fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let mut md = String::from(
-        "**Thesis (V.2.1, V.2.2, annex B):** \"nombre de masses pendule\", \
-         \"utilisation de deux masses au lieu d'une\"; annex B \"optimisation du choix du \
-         modèle dynamique\": choose the masses and heights that minimise the CoP error over \
-         motions of the full robot.\n\n**Setup:** the full robot (rapier, URDF) driven by \
-         the controller through training motions; every 10 ms the true CoP (contact \
-         forces), the base mass `b`, the upper body's CoM `c` (forward kinematics of the \
-         true joints) and their accelerations (central differences); samples with a wheel \
-         off the ground dropped. Two-mass fit: ordinary least squares in \
-         `(w, (1-w) h_b, w h_c)` with `w = m_c / M` (linear parametrisation, see \
-         `xtask/src/experiments/mass_fit.rs`); one-mass fit: offset and height of a mass \
-         rigid with the base. The error is the RMS distance between the model's CoP and \
-         the true CoP, on the training motions and on held-out ones.\n\n",
-    );
-    let mut checks = Vec::new();
-    let (mut train, mut test) = (Vec::new(), Vec::new());
-    let mut motion_names = (Vec::new(), Vec::new());
-    let mut closed = Vec::new();
+/// The records of the experiment, sorted by kind.
+#[derive(Default)]
+struct Loaded {
+    train: Vec<Sample>,
+    test: Vec<Sample>,
+    /// Names of the training and held-out motions.
+    motion_names: (Vec<String>, Vec<String>),
+    /// The closed-loop cases by model name.
+    closed: Vec<(String, ClosedOut)>,
+}
+
+fn load(records: &[Record]) -> Result<Loaded, ExpError> {
+    let mut l = Loaded::default();
     for r in records {
         match r.params::<MassCase>()? {
             MassCase::Motion { course, train: t } => {
                 let s = samples(&r.get::<Motion>()?);
                 if t {
-                    train.extend(s);
-                    motion_names.0.push(course);
+                    l.train.extend(s);
+                    l.motion_names.0.push(course);
                 } else {
-                    test.extend(s);
-                    motion_names.1.push(course);
+                    l.test.extend(s);
+                    l.motion_names.1.push(course);
                 }
             }
-            MassCase::Closed { model, .. } => closed.push((model, r.get::<ClosedOut>()?)),
+            MassCase::Closed { model, .. } => l.closed.push((model, r.get::<ClosedOut>()?)),
         }
     }
-    if train.is_empty() {
-        checks.push(Check::new("training motions present", false, "none"));
-        return Ok(Section {
-            markdown: md,
-            checks,
-        });
+    Ok(l)
+}
+
+/// `(model name, CoP RMS error on the training, on the held-out samples)`.
+type ModelError = (String, f64, f64);
+
+fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
+    let t = text();
+    let mut out = Section::default();
+    out.para(t.get("intro")?);
+    let mut l = load(records)?;
+    if l.train.is_empty() {
+        out.check(Check::new("training motions present", false, "none"));
+        return Ok(out);
     }
     let mut models = urdf_models()?;
-    models.extend(fit_models(&train)?);
-    md.push_str(&format!(
-        "Training motions: {} ({} samples); held out: {} ({} samples).\n\n",
-        motion_names.0.join(", "),
-        train.len(),
-        motion_names.1.join(", "),
-        test.len()
-    ));
+    models.extend(fit_models(&l.train)?);
+    out.para(&t.fill(
+        "motions",
+        &[
+            ("train", &l.motion_names.0.join(", ")),
+            ("train_samples", &l.train.len().to_string()),
+            ("test", &l.motion_names.1.join(", ")),
+            ("test_samples", &l.test.len().to_string()),
+        ],
+    )?);
+    let errors = fit_table(&t, &mut out, &models, &l)?;
+    fit_checks(&mut out, &errors);
+    error_plot(ctx, &t, &mut out, &errors)?;
+    trace_plot(ctx, &t, &mut out, records, &models)?;
+    if !l.closed.is_empty() {
+        closed_table(&t, &mut out, &mut l.closed)?;
+    }
+    let fitted_hb = models
+        .iter()
+        .find(|m| m.name == "two masses (fitted)")
+        .map_or(f64::NAN, |m| m.h_b);
+    let urdf_hb = models.first().map_or(f64::NAN, |m| m.h_b);
+    let direction = if fitted_hb < urdf_hb {
+        "lower"
+    } else {
+        "higher"
+    };
+    out.para(&t.fill(
+        "agrees",
+        &[
+            ("direction", direction),
+            ("fitted", &f(fitted_hb, 3)),
+            ("urdf", &f(urdf_hb, 3)),
+        ],
+    )?);
+    Ok(out)
+}
+
+/// The table of the models and their CoP errors; returns the errors.
+fn fit_table(
+    t: &Template,
+    out: &mut Section,
+    models: &[ModelFit],
+    l: &Loaded,
+) -> Result<Vec<ModelError>, ExpError> {
     let mut rows = Vec::new();
     let mut errors = Vec::new();
-    for m in &models {
-        let e_train = m.rms_error(&train);
-        let e_test = if test.is_empty() {
+    for m in models {
+        let e_train = m.rms_error(&l.train);
+        let e_test = if l.test.is_empty() {
             f64::NAN
         } else {
-            m.rms_error(&test)
+            m.rms_error(&l.test)
         };
         errors.push((m.name.clone(), e_train, e_test));
         let total = 28.681;
@@ -512,199 +559,177 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             f(1000.0 * e_test, 2),
         ]);
     }
-    md.push_str(&plot::table(
-        &[
-            "model",
-            "how",
-            "m_b / m_c kg",
-            "h_b (or h) m",
-            "h_c m",
-            "offset from b m",
-            "CoP RMS error, training (mm)",
-            "held out (mm)",
-        ],
-        &rows,
-    ));
+    out.table(t.get("fit-table")?, &rows);
+    Ok(errors)
+}
+
+fn fit_checks(out: &mut Section, errors: &[ModelError]) {
     let get = |name: &str| errors.iter().find(|e| e.0 == name).cloned();
-    if let (Some(two), Some(one), Some(two_u), Some(one_u)) = (
+    let (Some(two), Some(one), Some(two_u), Some(one_u)) = (
         get("two masses (fitted)"),
         get("one mass (fitted)"),
         get("two masses (URDF)"),
         get("one mass (URDF)"),
-    ) {
-        // (name, passed, label of the first figure, the two CoP errors in m)
-        for (name, passed, label, a, b) in [
-            (
-                "the fitted two-mass model has a smaller CoP error than the fitted one-mass model",
-                two.1 < one.1,
-                "training ",
-                two.1,
-                one.1,
-            ),
-            (
-                "...also on the held-out motions",
-                two.2 < one.2,
-                "",
-                two.2,
-                one.2,
-            ),
-            (
-                "the URDF two-mass model beats the URDF one-mass model",
-                two_u.1 < one_u.1,
-                "training ",
-                two_u.1,
-                one_u.1,
-            ),
-            (
-                "the fit does not do worse than the URDF values on its training data",
-                two.1 <= two_u.1 + 1e-9,
-                "",
-                two.1,
-                two_u.1,
-            ),
-        ] {
-            let detail = versus(label, 1000.0 * a, "", 1000.0 * b, 2, "mm");
-            checks.push(Check::new(name, passed, detail));
-        }
+    ) else {
+        return;
+    };
+    // (name, passed, label of the first figure, the two CoP errors in m)
+    for (name, passed, label, a, b) in [
+        (
+            "the fitted two-mass model has a smaller CoP error than the fitted one-mass model",
+            two.1 < one.1,
+            "training ",
+            two.1,
+            one.1,
+        ),
+        (
+            "...also on the held-out motions",
+            two.2 < one.2,
+            "",
+            two.2,
+            one.2,
+        ),
+        (
+            "the URDF two-mass model beats the URDF one-mass model",
+            two_u.1 < one_u.1,
+            "training ",
+            two_u.1,
+            one_u.1,
+        ),
+        (
+            "the fit does not do worse than the URDF values on its training data",
+            two.1 <= two_u.1 + 1e-9,
+            "",
+            two.1,
+            two_u.1,
+        ),
+    ] {
+        let detail = versus(label, 1000.0 * a, "", 1000.0 * b, 2, "mm");
+        out.check(Check::new(name, passed, detail));
     }
+}
+
+fn error_plot(
+    ctx: &Ctx,
+    t: &Template,
+    out: &mut Section,
+    errors: &[ModelError],
+) -> Result<(), ExpError> {
     let cats: Vec<String> = errors.iter().map(|e| e.0.replace(" (", "\n(")).collect();
-    md.push_str(&plot::bars(
-        ctx,
-        &Labels {
-            file: "mass-model-error",
-            title: "Reduced models: CoP prediction error against the full robot",
-            x: "model",
-            y: "CoP RMS error (mm)",
-            caption: "Annex B, \"optimisation du choix du modèle dynamique\"; V.2.2, \
-                      \"utilisation de deux masses au lieu d'une\".",
-        },
-        &cats
-            .iter()
-            .map(|c| c.replace('\n', " "))
-            .map(|c| c.replace("one mass at the true CoM", "CoM"))
-            .map(|c| c.replace("two masses", "2m").replace("one mass", "1m"))
-            .collect::<Vec<_>>(),
-        &[
-            (
-                "training motions".to_string(),
-                errors.iter().map(|e| 1000.0 * e.1).collect(),
-            ),
-            (
-                "held-out motions".to_string(),
-                errors.iter().map(|e| 1000.0 * e.2).collect(),
-            ),
-        ],
-    )?);
-    // A time series of the predictions on the first held-out motion.
-    if let Some(r) = records.iter().find(|r| {
+    let labels = Labels::new(
+        "mass-model-error",
+        "Reduced models: CoP prediction error against the full robot",
+        "model",
+        "CoP RMS error (mm)",
+        t.get("caption-error")?,
+    );
+    let categories = cats
+        .iter()
+        .map(|c| c.replace('\n', " "))
+        .map(|c| c.replace("one mass at the true CoM", "CoM"))
+        .map(|c| c.replace("two masses", "2m").replace("one mass", "1m"))
+        .collect::<Vec<_>>();
+    let series = vec![
+        (
+            "training motions".to_string(),
+            errors.iter().map(|e| 1000.0 * e.1).collect(),
+        ),
+        (
+            "held-out motions".to_string(),
+            errors.iter().map(|e| 1000.0 * e.2).collect(),
+        ),
+    ];
+    out.bars(ctx, labels, categories, series);
+    Ok(())
+}
+
+/// A time series of the predictions on the first held-out motion.
+fn trace_plot(
+    ctx: &Ctx,
+    t: &Template,
+    out: &mut Section,
+    records: &[Record],
+    models: &[ModelFit],
+) -> Result<(), ExpError> {
+    let Some(r) = records.iter().find(|r| {
         matches!(
             r.params::<MassCase>(),
             Ok(MassCase::Motion { train: false, .. })
         )
-    }) {
-        let m = r.get::<Motion>()?;
-        let s = samples(&m);
-        let pick = |fit: &ModelFit| -> Vec<(f64, f64)> {
-            s.iter()
-                .enumerate()
-                .step_by(3)
-                .map(|(k, x)| (k as f64 * m.dt, 1000.0 * (fit.predict(x)[1] - x.b[1])))
-                .collect()
-        };
-        let mut series = vec![Series::line(
-            "true CoP",
-            s.iter()
-                .enumerate()
-                .step_by(3)
-                .map(|(k, x)| (k as f64 * m.dt, 1000.0 * (x.cop[1] - x.b[1])))
-                .collect(),
-        )];
-        for name in ["two masses (fitted)", "one mass (fitted)"] {
-            if let Some(fit) = models.iter().find(|x| x.name == name) {
-                series.push(Series::line(name, pick(fit)));
-            }
+    }) else {
+        return Ok(());
+    };
+    let m = r.get::<Motion>()?;
+    let s = samples(&m);
+    let pick = |fit: &ModelFit| -> Vec<(f64, f64)> {
+        s.iter()
+            .enumerate()
+            .step_by(3)
+            .map(|(k, x)| (k as f64 * m.dt, 1000.0 * (fit.predict(x)[1] - x.b[1])))
+            .collect()
+    };
+    let mut series = vec![Series::line(
+        "true CoP",
+        s.iter()
+            .enumerate()
+            .step_by(3)
+            .map(|(k, x)| (k as f64 * m.dt, 1000.0 * (x.cop[1] - x.b[1])))
+            .collect(),
+    )];
+    for name in ["two masses (fitted)", "one mass (fitted)"] {
+        if let Some(fit) = models.iter().find(|x| x.name == name) {
+            series.push(Series::line(name, pick(fit)));
         }
-        let course = match r.params::<MassCase>()? {
-            MassCase::Motion { course, .. } => course,
-            MassCase::Closed { course, .. } => course,
-        };
-        md.push_str(&plot::lines(
-            ctx,
-            &Labels {
-                file: "mass-model-trace",
-                title: &format!("Held-out motion ({course}): lateral CoP relative to b"),
-                x: "time (s, three-wheel samples)",
-                y: "CoP y - b y (mm)",
-                caption: "Annex B: the true CoP (contact forces) and the fitted models' \
-                          predictions on a motion not used for the fit.",
-            },
-            &series,
-            true,
-        )?);
     }
-    if !closed.is_empty() {
-        md.push_str(
-            "Closed loop on `step05` with the MPC's model replaced (`Controller::with_model`; \
-             the one-mass variant puts the whole mass on `b` at the CoM height and leaves \
-             the upper body 10 g, so the plan cannot use the lean):\n\n",
+    let course = match r.params::<MassCase>()? {
+        MassCase::Motion { course, .. } => course,
+        MassCase::Closed { course, .. } => course,
+    };
+    let labels = Labels::new(
+        "mass-model-trace",
+        &format!("Held-out motion ({course}): lateral CoP relative to b"),
+        "time (s, three-wheel samples)",
+        "CoP y - b y (mm)",
+        t.get("caption-trace")?,
+    );
+    out.lines(ctx, labels, series, true);
+    Ok(())
+}
+
+/// The closed loop with each MPC model, and its check.
+fn closed_table(
+    t: &Template,
+    out: &mut Section,
+    closed: &mut [(String, ClosedOut)],
+) -> Result<(), ExpError> {
+    out.para(t.get("closed-intro")?);
+    let mut rows = Vec::new();
+    closed.sort_by_key(|(m, _)| MODELS.iter().position(|x| x == m));
+    for (name, c) in closed.iter() {
+        let s = &c.outcome.summary;
+        rows.push(vec![
+            name.clone(),
+            f(s.tracking_rms_m_s, 4),
+            f(s.min_cop_margin_m, 4),
+            f(c.outcome.extra.jerk_rms_m_s3, 3),
+            s.wheels_lifted.to_string(),
+            yn(s.fallen),
+        ]);
+    }
+    out.table(t.get("closed-table")?, &rows);
+    let find = |n: &str| closed.iter().find(|(m, _)| m == n).map(|x| &x.1);
+    if let (Some(two), Some(one)) = (find("two-urdf"), find("one-urdf")) {
+        let (a, b) = (
+            two.outcome.summary.min_cop_margin_m,
+            one.outcome.summary.min_cop_margin_m,
         );
-        let mut rows = Vec::new();
-        closed.sort_by_key(|(m, _)| MODELS.iter().position(|x| x == m));
-        for (name, c) in &closed {
-            let s = &c.outcome.summary;
-            rows.push(vec![
-                name.clone(),
-                f(s.tracking_rms_m_s, 4),
-                f(s.min_cop_margin_m, 4),
-                f(c.outcome.extra.jerk_rms_m_s3, 3),
-                s.wheels_lifted.to_string(),
-                yn(s.fallen),
-            ]);
-        }
-        md.push_str(&plot::table(
-            &[
-                "MPC model",
-                "tracking RMS m/s",
-                "min true CoP margin m",
-                "jerk RMS m/s³",
-                "wheels lifted",
-                "fallen",
-            ],
-            &rows,
+        out.check(Check::new(
+            "closed loop: the two-mass MPC keeps the true CoP at least as far inside as the one-mass MPC",
+            a >= b - 0.002,
+            versus("", a, "", b, 4, "m"),
         ));
-        let find = |n: &str| closed.iter().find(|(m, _)| m == n).map(|x| &x.1);
-        if let (Some(two), Some(one)) = (find("two-urdf"), find("one-urdf")) {
-            checks.push(Check::new(
-                "closed loop: the two-mass MPC keeps the true CoP at least as far inside as the one-mass MPC",
-                two.outcome.summary.min_cop_margin_m >= one.outcome.summary.min_cop_margin_m - 0.002,
-                versus("", two.outcome.summary.min_cop_margin_m, "", one.outcome.summary.min_cop_margin_m, 4, "m"),
-            ));
-        }
     }
-    let fitted_hb = models
-        .iter()
-        .find(|m| m.name == "two masses (fitted)")
-        .map_or(f64::NAN, |m| m.h_b);
-    let urdf_hb = models.first().map_or(f64::NAN, |m| m.h_b);
-    md.push_str(&format!(
-        "**Agrees / differs:** as the thesis argues, two masses predict the CoP of the \
-         full robot better than one: the upper body leans relative to the base and \
-         carries most of the `m h` moment. The fitted values land close to the URDF \
-         partition in mass; the base height comes out {} ({} m against {} m; the fit also absorbs the \
-         bodies' rotational inertia, which the point masses neglect). In closed loop the \
-         MPC with the fitted two-mass model behaves like the URDF one to the table's \
-         precision (its CoP rows change by a few mm, its constraints are not active on \
-         this course), while the one-mass MPC, which cannot use the body's lean, keeps \
-         a smaller true CoP margin (the table). Annex B's own figures are not \
-         in the draft.\n\n",
-        if fitted_hb < urdf_hb { "lower" } else { "higher" },
-        f(fitted_hb, 3),
-        f(urdf_hb, 3),
-    ));
-    Ok(Section {
-        markdown: md,
-        checks,
-    })
+    Ok(())
 }
 
 #[cfg(test)]

@@ -17,12 +17,17 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+pub mod feedback;
 pub mod flat;
 pub mod mass_fit;
 pub mod plot;
 pub mod push;
+pub mod report;
 pub mod run;
 pub mod slope;
+pub mod slow_push;
+
+pub use report::{Figure, Section, Template};
 
 /// The error type of the experiments.
 pub type ExpError = Box<dyn std::error::Error + Send + Sync + 'static>;
@@ -143,19 +148,8 @@ impl Check {
     }
 }
 
-/// A section of the report.
-#[derive(Clone, Debug, Default)]
-pub struct Section {
-    /// Markdown body (without the heading).
-    pub markdown: String,
-    /// The checks of this experiment.
-    pub checks: Vec<Check>,
-}
-
-/// Where a summarise function puts its plots and how the report links them.
+/// How a summarise function links its figures, and which grid it reads.
 pub struct Ctx {
-    /// Directory the PNG and SVG files go to.
-    pub plot_dir: PathBuf,
     /// Prefix of the image links in the markdown (relative to the report).
     pub link_prefix: String,
     /// Whether the records are of the quick grid.
@@ -415,263 +409,319 @@ fn run_jobs(
     }
 }
 
-/// Build the report from records; returns the markdown and the checks.
-fn build_report(
+/// The frame of the report (header, contents, headings, checks tables).
+fn frame() -> Template {
+    Template::parse(
+        "report.md",
+        include_str!("../../templates/experiments/report.md"),
+    )
+}
+
+/// How the records of a report were obtained, for its header.
+pub enum Provenance {
+    /// Run here: the wall time of the whole run, s, and the worker count.
+    Run {
+        /// Wall time, s.
+        wall_s: f64,
+        /// Worker threads.
+        workers: usize,
+    },
+    /// Merged from earlier runs' records.
+    Merged,
+}
+
+/// The page header: what the report is, and how this run was made.
+pub fn header(records: &[Record], quick: bool, how: &Provenance) -> Result<String, ExpError> {
+    let t = frame();
+    let how = match how {
+        Provenance::Run { wall_s, workers } => t.fill(
+            "run-wall",
+            &[
+                ("wall", &format!("{wall_s:.0}")),
+                ("workers", &workers.to_string()),
+            ],
+        )?,
+        Provenance::Merged => {
+            let wall: f64 = records.iter().map(|r| r.wall_s).sum();
+            t.fill("run-merged", &[("wall", &format!("{wall:.0}"))])?
+        }
+    };
+    let mut text = t.fill(
+        "header",
+        &[
+            ("grid", grid_name(quick)),
+            ("records", &records.len().to_string()),
+            ("how", &how),
+        ],
+    )?;
+    text.push('\n');
+    Ok(text)
+}
+
+fn grid_name(quick: bool) -> &'static str {
+    if quick { "quick" } else { "full" }
+}
+
+/// The section of one experiment, heading and checks table included.
+fn experiment_section(
+    t: &Template,
+    experiment: &Experiment,
+    records: &[Record],
+    ctx: &Ctx,
+) -> Result<Section, ExpError> {
+    let mine: Vec<Record> = records
+        .iter()
+        .filter(|r| r.experiment == experiment.name)
+        .cloned()
+        .collect();
+    let expected = (experiment.cases)(ctx.quick);
+    let missing: Vec<&str> = expected
+        .iter()
+        .filter(|c| !mine.iter().any(|r| r.case == c.id))
+        .map(|c| c.id.as_str())
+        .collect();
+    let wall: f64 = mine.iter().map(|r| r.wall_s).sum();
+    let mut out = Section::default();
+    out.para(&t.fill(
+        "heading",
+        &[
+            ("anchor", experiment.name),
+            ("thesis", experiment.thesis),
+            ("title", experiment.title),
+            ("name", experiment.name),
+            ("cases", &mine.len().to_string()),
+            ("grid", grid_name(ctx.quick)),
+            ("wall", &format!("{wall:.0}")),
+        ],
+    )?);
+    if !missing.is_empty() {
+        out.para(&t.fill(
+            "missing",
+            &[
+                ("count", &missing.len().to_string()),
+                ("cases", &missing.join(", ")),
+            ],
+        )?);
+    }
+    if mine.is_empty() {
+        out.check(Check::new(
+            "records present",
+            false,
+            "no record of this experiment",
+        ));
+        return Ok(out);
+    }
+    let section = (experiment.summarise)(ctx, &mine)
+        .map_err(|e| format!("summarising {}: {e}", experiment.name))?;
+    out.markdown.push_str(&section.markdown);
+    if !section.checks.is_empty() {
+        let rows: Vec<Vec<String>> = section
+            .checks
+            .iter()
+            .map(|c| {
+                let result = if c.passed { "pass" } else { "**FAIL**" };
+                vec![c.name.clone(), result.to_string(), c.detail.clone()]
+            })
+            .collect();
+        out.table(t.get("checks")?, &rows);
+    }
+    out.checks.extend(section.checks);
+    out.figures.extend(section.figures);
+    Ok(out)
+}
+
+/// The report of `records` under `header`: the markdown, every check with
+/// its experiment's name, and the figures the markdown links to.
+pub fn build_report(
     experiments: &[&Experiment],
     records: &[Record],
     ctx: &Ctx,
     header: &str,
-) -> Result<(String, Vec<(String, Check)>), ExpError> {
+) -> Result<(String, Vec<(String, Check)>, Vec<Figure>), ExpError> {
+    let t = frame();
     let mut body = String::new();
     let mut checks = Vec::new();
+    let mut figures = Vec::new();
     let mut toc = String::new();
     for experiment in experiments {
-        let mine: Vec<Record> = records
-            .iter()
-            .filter(|r| r.experiment == experiment.name)
-            .cloned()
-            .collect();
-        let expected = (experiment.cases)(ctx.quick);
-        let missing: Vec<&str> = expected
-            .iter()
-            .filter(|c| !mine.iter().any(|r| r.case == c.id))
-            .map(|c| c.id.as_str())
-            .collect();
-        let anchor = experiment.name.to_string();
-        toc.push_str(&format!(
-            "- [{} {}](#{anchor})\n",
-            experiment.thesis, experiment.title
-        ));
-        body.push_str(&format!(
-            "\n<a id=\"{anchor}\"></a>\n## {} {}\n\n`--only {}`: {} cases ({} grid)",
-            experiment.thesis,
-            experiment.title,
-            experiment.name,
-            mine.len(),
-            if ctx.quick { "quick" } else { "full" }
-        ));
-        let wall: f64 = mine.iter().map(|r| r.wall_s).sum();
-        body.push_str(&format!(", {wall:.0} s of wall time.\n\n"));
-        if !missing.is_empty() {
-            body.push_str(&format!(
-                "**{} case(s) missing from the records:** {}.\n\n",
-                missing.len(),
-                missing.join(", ")
-            ));
-        }
-        if mine.is_empty() {
-            checks.push((
-                experiment.name.to_string(),
-                Check::new("records present", false, "no record of this experiment"),
-            ));
-            continue;
-        }
-        let section = (experiment.summarise)(ctx, &mine)
-            .map_err(|e| format!("summarising {}: {e}", experiment.name))?;
+        toc.push_str(&t.fill(
+            "toc-entry",
+            &[
+                ("thesis", experiment.thesis),
+                ("title", experiment.title),
+                ("anchor", experiment.name),
+            ],
+        )?);
+        toc.push('\n');
+        let section = experiment_section(&t, experiment, records, ctx)?;
         body.push_str(&section.markdown);
-        if !section.checks.is_empty() {
-            body.push_str("\n**Checks** (the regression assertions of `--quick`):\n\n| check | result | figures |\n|---|---|---|\n");
-            for c in &section.checks {
-                body.push_str(&format!(
-                    "| {} | {} | {} |\n",
-                    c.name,
-                    if c.passed { "pass" } else { "**FAIL**" },
-                    c.detail
-                ));
-            }
-            body.push('\n');
-        }
-        for c in section.checks {
-            checks.push((experiment.name.to_string(), c));
-        }
+        checks.extend(
+            section
+                .checks
+                .into_iter()
+                .map(|c| (experiment.name.to_string(), c)),
+        );
+        figures.extend(section.figures);
     }
     let passed = checks.iter().filter(|(_, c)| c.passed).count();
     let mut md = String::new();
     md.push_str(header);
-    md.push_str(&format!(
-        "\n**Checks: {passed} of {} passed.**\n\n## Contents\n\n{toc}",
-        checks.len()
-    ));
+    md.push_str(&t.fill(
+        "contents",
+        &[
+            ("passed", &passed.to_string()),
+            ("total", &checks.len().to_string()),
+        ],
+    )?);
+    md.push_str("\n\n");
+    md.push_str(&toc);
     md.push_str(&body);
-    Ok((md, checks))
+    Ok((md, checks, figures))
 }
 
-const HEADER: &str = "# Experiments: the thesis's chapter V on the simulated Pepper
-
-<!-- Generated by `cargo xtask experiments`; do not edit by hand. -->
-
-Generated by `cargo xtask experiments` (`xtask/src/experiments/`): every
-experiment that the seed's chapter V lists, run on the physics plant
-(`crates/sim`, rapier3d: real wheel contacts, leg servos, IMU) with the full
-closed-loop controller (`crates/controller`: observer, balanced MPC, active-set
-QP, actuation, and the `[supervisor]` with its default strategy `unified`)
-on the embedded defaults (`data/pepper.toml`), judged by the
-plant's ground truth (true velocity, true centre of pressure from the contact
-forces, wheels touching, tilt). The thesis's chapter V is a list of bullet
-points without figures; each section quotes the bullet it reproduces.
-
-Conventions of the tables: *tracking RMS* is the RMS of the true base velocity
-minus the reference rate-limited at the configured acceleration (0.55 m/s²);
-*min CoP margin* is the smallest distance of the true CoP inside the triangle
-of the true wheel contacts (negative: a wheel lifts); *jerk RMS* is the RMS of
-the base jerk the MPC applied (its first plan sample); slopes are `+` uphill
-(the ground rises ahead of the robot).
-
-Reproduce: `cargo xtask experiments` (full sweep, writes this page),
-`cargo xtask experiments --quick` (reduced grid, what CI runs),
-`--only NAME,...`, `--shard I/N` then `--merge DIR...`.
-";
-
-/// Run the task.
-pub fn run(args: &Args) -> Result<(), crate::TaskError> {
-    plot::register_fonts()?;
-    let all = registry();
-    let selected = select(&all, &args.only)?;
-    if args.list {
-        for e in &selected {
-            println!(
-                "{:<16} {:<10} quick {:>3} / full {:>3} cases  {}",
-                e.name,
-                e.thesis,
-                (e.cases)(true).len(),
-                (e.cases)(false).len(),
-                e.title
-            );
-        }
-        return Ok(());
-    }
-    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
-    if shard.is_some() && !args.merge.is_empty() {
-        return Err("--shard and --merge exclude each other".into());
-    }
-    let wall = Instant::now();
-    let (records, quick) = if args.merge.is_empty() {
-        let mut jobs = Vec::new();
-        let mut k = 0;
-        for (e, experiment) in selected.iter().enumerate() {
-            for case in (experiment.cases)(args.quick) {
-                if in_shard(k, shard) {
-                    jobs.push(Job {
-                        experiment: e,
-                        case,
-                    });
-                }
-                k += 1;
-            }
-        }
-        eprintln!(
-            "experiments: {} case(s) of {} ({} grid{}), {} worker(s), output {}",
-            jobs.len(),
-            k,
-            if args.quick { "quick" } else { "full" },
-            shard.map_or_else(String::new, |(i, n)| format!(", shard {i}/{n}")),
-            args.jobs,
-            args.out.display()
+fn list(selected: &[&Experiment]) {
+    for e in selected {
+        println!(
+            "{:<16} {:<10} quick {:>3} / full {:>3} cases  {}",
+            e.name,
+            e.thesis,
+            (e.cases)(true).len(),
+            (e.cases)(false).len(),
+            e.title
         );
-        std::fs::create_dir_all(&args.out)
-            .map_err(|e| format!("creating {}: {e}", args.out.display()))?;
-        // The long cases (pushes with the recovery strategies) first, so the
-        // workers finish together; each case is deterministic on its own.
-        jobs.sort_by_key(|j| {
-            let name = selected[j.experiment].name;
-            let heavy = name.contains("push") && !name.starts_with("slow");
-            let strategy = j.case.params.get("strategy").and_then(|s| s.as_str());
-            let rank = match strategy {
-                Some("unified") => 0,
-                Some("supervisor") => 1,
-                _ if heavy => 2,
-                _ => 3,
-            };
-            (rank, j.experiment)
-        });
-        let records = run_jobs(&selected, jobs, args.quick, args.jobs, &args.out)?;
-        if let Some((i, n)) = shard {
-            println!(
-                "shard {i}/{n}: {} case record(s) written under {} in {:.0} s; \
-                 build the report with `cargo xtask experiments --merge DIR...`",
-                records.len(),
-                args.out.join("raw").display(),
-                wall.elapsed().as_secs_f64()
-            );
-            return Ok(());
+    }
+}
+
+/// The jobs of the selected experiments' grids that belong to `shard`, the
+/// long cases first, and the total case count of the grids.
+fn plan_jobs(
+    selected: &[&Experiment],
+    quick: bool,
+    shard: Option<(usize, usize)>,
+) -> (Vec<Job>, usize) {
+    let mut jobs = Vec::new();
+    let mut k = 0;
+    for (e, experiment) in selected.iter().enumerate() {
+        for case in (experiment.cases)(quick) {
+            if in_shard(k, shard) {
+                jobs.push(Job {
+                    experiment: e,
+                    case,
+                });
+            }
+            k += 1;
         }
-        (records, args.quick)
-    } else {
-        let mut sets = Vec::new();
-        for dir in &args.merge {
-            sets.push(read_records(dir)?);
-        }
-        let records = merge_records(sets);
-        if records.is_empty() {
-            return Err("--merge: no case records found in the given directories".into());
-        }
-        let quick = records.iter().all(|r| r.quick);
-        if !records.iter().all(|r| r.quick == quick) {
-            return Err("--merge: the directories mix quick and full records".into());
-        }
-        for r in &records {
-            write_record(&args.out, r)?;
-        }
-        (records, quick)
-    };
-    let complete_full = !quick
-        && args.only.is_empty()
-        && selected.iter().all(|e| {
-            (e.cases)(false).iter().all(|c| {
-                records
-                    .iter()
-                    .any(|r| r.experiment == e.name && r.case == c.id)
-            })
-        });
-    let header = format!(
-        "{HEADER}\nThis run: {} grid, {} case records{}.\n",
-        if quick { "quick" } else { "full" },
-        records.len(),
-        if args.merge.is_empty() {
-            format!(
-                ", {:.0} s of wall time on {} worker(s)",
-                wall.elapsed().as_secs_f64(),
-                args.jobs
-            )
-        } else {
-            format!(
-                " (merged; the cases' own wall times sum to {:.0} s)",
-                records.iter().map(|r| r.wall_s).sum::<f64>()
-            )
-        }
+    }
+    // The long cases (pushes with the recovery strategies) first, so the
+    // workers finish together; each case is deterministic on its own.
+    jobs.sort_by_key(|j| {
+        let name = selected[j.experiment].name;
+        let heavy = name.contains("push") && !name.starts_with("slow");
+        let strategy = j.case.params.get("strategy").and_then(|s| s.as_str());
+        let rank = match strategy {
+            Some("unified") => 0,
+            Some("supervisor") => 1,
+            _ if heavy => 2,
+            _ => 3,
+        };
+        (rank, j.experiment)
+    });
+    (jobs, k)
+}
+
+/// Run the selected grids (or the shard of them); `None` for a shard, which
+/// only writes its records.
+fn run_grids(
+    args: &Args,
+    selected: &[&Experiment],
+    shard: Option<(usize, usize)>,
+    wall: Instant,
+) -> Result<Option<Vec<Record>>, ExpError> {
+    let (jobs, total) = plan_jobs(selected, args.quick, shard);
+    eprintln!(
+        "experiments: {} case(s) of {} ({} grid{}), {} worker(s), output {}",
+        jobs.len(),
+        total,
+        grid_name(args.quick),
+        shard.map_or_else(String::new, |(i, n)| format!(", shard {i}/{n}")),
+        args.jobs,
+        args.out.display()
     );
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("creating {}: {e}", args.out.display()))?;
+    let records = run_jobs(selected, jobs, args.quick, args.jobs, &args.out)?;
+    if let Some((i, n)) = shard {
+        println!(
+            "shard {i}/{n}: {} case record(s) written under {} in {:.0} s; \
+             build the report with `cargo xtask experiments --merge DIR...`",
+            records.len(),
+            args.out.join("raw").display(),
+            wall.elapsed().as_secs_f64()
+        );
+        return Ok(None);
+    }
+    Ok(Some(records))
+}
+
+/// The records of the `--merge` directories (copied to `out`) and their grid.
+fn merged(dirs: &[PathBuf], out: &Path) -> Result<(Vec<Record>, bool), ExpError> {
+    let mut sets = Vec::new();
+    for dir in dirs {
+        sets.push(read_records(dir)?);
+    }
+    let records = merge_records(sets);
+    if records.is_empty() {
+        return Err("--merge: no case records found in the given directories".into());
+    }
+    let quick = records.iter().all(|r| r.quick);
+    if !records.iter().all(|r| r.quick == quick) {
+        return Err("--merge: the directories mix quick and full records".into());
+    }
+    for r in &records {
+        write_record(out, r)?;
+    }
+    Ok((records, quick))
+}
+
+/// Whether `records` hold every case of the full grids of `selected`.
+fn complete_full(selected: &[&Experiment], records: &[Record]) -> bool {
+    selected.iter().all(|e| {
+        (e.cases)(false).iter().all(|c| {
+            records
+                .iter()
+                .any(|r| r.experiment == e.name && r.case == c.id)
+        })
+    })
+}
+
+/// Build the report with its figures linked under `link_prefix`, draw the
+/// figures into `plot_dir` and write the markdown to `path`; returns the checks.
+fn write_report(
+    report: (&[&Experiment], &[Record], &str),
+    quick: bool,
+    link_prefix: &str,
+    plot_dir: &Path,
+    path: &Path,
+) -> Result<Vec<(String, Check)>, ExpError> {
+    let (selected, records, header) = report;
     let ctx = Ctx {
-        plot_dir: args.out.join("plots"),
-        link_prefix: "plots/".into(),
+        link_prefix: link_prefix.into(),
         quick,
     };
-    std::fs::create_dir_all(&ctx.plot_dir)
-        .map_err(|e| format!("creating {}: {e}", ctx.plot_dir.display()))?;
-    let (md, checks) = build_report(&selected, &records, &ctx, &header)?;
-    let report = args.out.join("report.md");
-    std::fs::write(&report, &md).map_err(|e| format!("writing {}: {e}", report.display()))?;
-    println!("report: {}", report.display());
-    let write_docs = !args.no_docs && (args.docs || complete_full);
-    if write_docs {
-        let root = repo_root();
-        let docs_ctx = Ctx {
-            plot_dir: root.join("docs").join("experiments"),
-            link_prefix: "experiments/".into(),
-            quick,
-        };
-        std::fs::create_dir_all(&docs_ctx.plot_dir)
-            .map_err(|e| format!("creating {}: {e}", docs_ctx.plot_dir.display()))?;
-        let (md, _) = build_report(&selected, &records, &docs_ctx, &header)?;
-        let path = root.join("docs").join("experiments.md");
-        std::fs::write(&path, md).map_err(|e| format!("writing {}: {e}", path.display()))?;
-        println!(
-            "docs: {} and {}",
-            path.display(),
-            docs_ctx.plot_dir.display()
-        );
+    std::fs::create_dir_all(plot_dir)
+        .map_err(|e| format!("creating {}: {e}", plot_dir.display()))?;
+    let (md, checks, figures) = build_report(selected, records, &ctx, header)?;
+    for figure in &figures {
+        plot::render(plot_dir, figure)?;
     }
+    std::fs::write(path, &md).map_err(|e| format!("writing {}: {e}", path.display()))?;
+    Ok(checks)
+}
+
+/// Print the checks; an error if one failed.
+fn report_checks(checks: &[(String, Check)], wall: Instant) -> Result<(), ExpError> {
     let mut failed = 0;
-    for (experiment, c) in &checks {
+    for (experiment, c) in checks {
         println!(
             "[{}] {experiment}: {} ({})",
             if c.passed { "pass" } else { "FAIL" },
@@ -692,6 +742,48 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         return Err(format!("{failed} experiment check(s) failed").into());
     }
     Ok(())
+}
+
+/// Run the task.
+pub fn run(args: &Args) -> Result<(), crate::TaskError> {
+    plot::register_fonts()?;
+    let all = registry();
+    let selected = select(&all, &args.only)?;
+    if args.list {
+        list(&selected);
+        return Ok(());
+    }
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if shard.is_some() && !args.merge.is_empty() {
+        return Err("--shard and --merge exclude each other".into());
+    }
+    let wall = Instant::now();
+    let (records, quick, how) = if args.merge.is_empty() {
+        let Some(records) = run_grids(args, &selected, shard, wall)? else {
+            return Ok(());
+        };
+        let how = Provenance::Run {
+            wall_s: wall.elapsed().as_secs_f64(),
+            workers: args.jobs,
+        };
+        (records, args.quick, how)
+    } else {
+        let (records, quick) = merged(&args.merge, &args.out)?;
+        (records, quick, Provenance::Merged)
+    };
+    let full = !quick && args.only.is_empty() && complete_full(&selected, &records);
+    let header = header(&records, quick, &how)?;
+    let report = (selected.as_slice(), records.as_slice(), header.as_str());
+    let path = args.out.join("report.md");
+    let checks = write_report(report, quick, "plots/", &args.out.join("plots"), &path)?;
+    println!("report: {}", path.display());
+    if !args.no_docs && (args.docs || full) {
+        let docs = repo_root().join("docs");
+        let (plots, path) = (docs.join("experiments"), docs.join("experiments.md"));
+        write_report(report, quick, "experiments/", &plots, &path)?;
+        println!("docs: {} and {}", path.display(), plots.display());
+    }
+    Ok(report_checks(&checks, wall)?)
 }
 
 #[cfg(test)]

@@ -1,12 +1,15 @@
-//! Plots of the report (plotters): line/scatter charts, grouped bars and a
-//! heat map, each written as PNG (800x500) and SVG, returned as a markdown
-//! image link with its caption.
+//! Drawing the report's figures (plotters): line/scatter charts, grouped
+//! bars and a heat map, each written as PNG (800x500) and SVG. The summaries
+//! describe the figures as data ([`Figure`]); this module only draws them.
+
+use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
-use super::{Ctx, ExpError};
+use super::ExpError;
+use super::report::{Chart, Figure, HeatMap, Labels, Series};
 
 const SIZE: (u32, u32) = (800, 500);
 const FONT: &str = "sans-serif";
@@ -47,60 +50,6 @@ pub fn color(i: usize) -> RGBColor {
     COLORS[i % COLORS.len()]
 }
 
-/// One series of a line or scatter chart.
-#[derive(Clone, Debug)]
-pub struct Series {
-    /// Legend entry.
-    pub name: String,
-    /// Points `(x, y)`.
-    pub points: Vec<(f64, f64)>,
-    /// Draw markers only (a scatter) instead of a line.
-    pub markers: bool,
-    /// Dashed (drawn thinner and lighter), for references and limits.
-    pub reference: bool,
-}
-
-impl Series {
-    /// A solid line.
-    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self {
-            name: name.into(),
-            points,
-            markers: false,
-            reference: false,
-        }
-    }
-    /// Markers with a connecting line.
-    pub fn markers(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self {
-            markers: true,
-            ..Self::line(name, points)
-        }
-    }
-    /// A thin reference line.
-    pub fn reference(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self {
-            reference: true,
-            ..Self::line(name, points)
-        }
-    }
-}
-
-/// Axis labels and title.
-#[derive(Clone, Debug)]
-pub struct Labels<'a> {
-    /// File stem (without extension).
-    pub file: &'a str,
-    /// Title drawn on the plot.
-    pub title: &'a str,
-    /// x axis label with unit.
-    pub x: &'a str,
-    /// y axis label with unit.
-    pub y: &'a str,
-    /// Caption under the image in the report (cites the thesis).
-    pub caption: &'a str,
-}
-
 fn err<E: std::fmt::Display>(e: E) -> ExpError {
     format!("plot: {e}").into()
 }
@@ -124,25 +73,47 @@ fn range(values: impl Iterator<Item = f64>, include_zero: bool) -> (f64, f64) {
 }
 
 fn write_both(
-    ctx: &Ctx,
+    plot_dir: &Path,
     labels: &Labels,
     draw: impl Fn(DrawingArea<BitMapBackend, Shift>) -> Result<(), ExpError>,
     draw_svg: impl Fn(DrawingArea<SVGBackend, Shift>) -> Result<(), ExpError>,
-) -> Result<String, ExpError> {
+) -> Result<(), ExpError> {
     register_fonts()?;
-    std::fs::create_dir_all(&ctx.plot_dir)
-        .map_err(|e| format!("creating {}: {e}", ctx.plot_dir.display()))?;
-    let png = ctx.plot_dir.join(format!("{}.png", labels.file));
-    let svg = ctx.plot_dir.join(format!("{}.svg", labels.file));
+    std::fs::create_dir_all(plot_dir)
+        .map_err(|e| format!("creating {}: {e}", plot_dir.display()))?;
+    let png = plot_dir.join(format!("{}.png", labels.file));
+    let svg = plot_dir.join(format!("{}.svg", labels.file));
     draw(BitMapBackend::new(&png, SIZE).into_drawing_area())?;
     draw_svg(SVGBackend::new(&svg, SIZE).into_drawing_area())?;
-    Ok(format!(
-        "![{title}]({p}{f}.png)\n\n*{caption}* ([SVG]({p}{f}.svg))\n\n",
-        title = labels.title,
-        p = ctx.link_prefix,
-        f = labels.file,
-        caption = labels.caption
-    ))
+    Ok(())
+}
+
+/// Draw `figure` into `plot_dir` as `<file>.png` and `<file>.svg`.
+pub fn render(plot_dir: &Path, figure: &Figure) -> Result<(), ExpError> {
+    let labels = &figure.labels;
+    match &figure.chart {
+        Chart::Lines {
+            series,
+            include_zero,
+        } => write_both(
+            plot_dir,
+            labels,
+            |a| draw_lines(a, labels, series, *include_zero),
+            |a| draw_lines(a, labels, series, *include_zero),
+        ),
+        Chart::Bars { categories, series } => write_both(
+            plot_dir,
+            labels,
+            |a| draw_bars(a, labels, categories, series),
+            |a| draw_bars(a, labels, categories, series),
+        ),
+        Chart::Heat(map) => write_both(
+            plot_dir,
+            labels,
+            |a| draw_heat(a, labels, map),
+            |a| draw_heat(a, labels, map),
+        ),
+    }
 }
 
 /// A chart titled `title` on `root` over `x` by `y`, its y labels `y_area` px wide.
@@ -213,11 +184,11 @@ where
         series.iter().flat_map(|s| s.points.iter().map(|p| p.1)),
         include_zero,
     );
-    let mut chart = chart_on(&root, labels.title, 70, x0..x1, y0..y1)?;
+    let mut chart = chart_on(&root, &labels.title, 70, x0..x1, y0..y1)?;
     chart
         .configure_mesh()
-        .x_desc(labels.x)
-        .y_desc(labels.y)
+        .x_desc(&labels.x)
+        .y_desc(&labels.y)
         .label_style((FONT, 14))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
@@ -248,21 +219,6 @@ where
     legend_and_present(&mut chart, &root)
 }
 
-/// A line chart; returns the markdown.
-pub fn lines(
-    ctx: &Ctx,
-    labels: &Labels,
-    series: &[Series],
-    include_zero: bool,
-) -> Result<String, ExpError> {
-    write_both(
-        ctx,
-        labels,
-        |a| draw_lines(a, labels, series, include_zero),
-        |a| draw_lines(a, labels, series, include_zero),
-    )
-}
-
 fn draw_bars<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     labels: &Labels,
@@ -276,15 +232,15 @@ where
     let n = categories.len().max(1);
     let (y0, y1) = range(series.iter().flat_map(|s| s.1.iter().copied()), true);
     let y1 = y1 + 0.15 * (y1 - y0); // room for the legend
-    let mut chart = chart_on(&root, labels.title, 70, -0.5..(n as f64 - 0.5), y0..y1)?;
+    let mut chart = chart_on(&root, &labels.title, 70, -0.5..(n as f64 - 0.5), y0..y1)?;
     let cats = categories.to_vec();
     chart
         .configure_mesh()
         .disable_x_mesh()
         .x_labels(n * 2 + 1)
         .x_label_formatter(&move |x: &f64| category_label(&cats, *x))
-        .x_desc(labels.x)
-        .y_desc(labels.y)
+        .x_desc(&labels.x)
+        .y_desc(&labels.y)
         .label_style((FONT, 14))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
@@ -311,42 +267,6 @@ where
     legend_and_present(&mut chart, &root)
 }
 
-/// A grouped bar chart over `categories`; returns the markdown.
-pub fn bars(
-    ctx: &Ctx,
-    labels: &Labels,
-    categories: &[String],
-    series: &[(String, Vec<f64>)],
-) -> Result<String, ExpError> {
-    write_both(
-        ctx,
-        labels,
-        |a| draw_bars(a, labels, categories, series),
-        |a| draw_bars(a, labels, categories, series),
-    )
-}
-
-/// One cell of a heat map.
-#[derive(Clone, Debug)]
-pub struct Cell {
-    /// Value shown by colour (and printed).
-    pub value: f64,
-    /// Marked as a failure (drawn hatched black, labelled `FALL`).
-    pub failed: bool,
-}
-
-/// A heat map: `cells[row][col]`, columns labelled `cols`, rows `rows`.
-pub struct HeatMap<'a> {
-    /// Column labels (x).
-    pub cols: &'a [String],
-    /// Row labels (y, bottom to top).
-    pub rows: &'a [String],
-    /// Cells, `None` = not run.
-    pub cells: &'a [Vec<Option<Cell>>],
-    /// Value at which the colour saturates (red).
-    pub max_value: f64,
-}
-
 fn heat_color(v: f64, max: f64) -> RGBColor {
     let t = (v / max.max(1e-9)).clamp(0.0, 1.0);
     // green -> yellow -> red
@@ -370,9 +290,9 @@ where
     let nc = map.cols.len().max(1);
     let nr = map.rows.len().max(1);
     let x = -0.5..(nc as f64 - 0.5);
-    let mut chart = chart_on(&root, labels.title, 80, x, -0.5..(nr as f64 - 0.5))?;
-    let cols = map.cols.to_vec();
-    let rows = map.rows.to_vec();
+    let mut chart = chart_on(&root, &labels.title, 80, x, -0.5..(nr as f64 - 0.5))?;
+    let cols = map.cols.clone();
+    let rows = map.rows.clone();
     chart
         .configure_mesh()
         .disable_mesh()
@@ -380,8 +300,8 @@ where
         .y_labels(nr * 2 + 1)
         .x_label_formatter(&move |x: &f64| category_label(&cols, *x))
         .y_label_formatter(&move |y: &f64| category_label(&rows, *y))
-        .x_desc(labels.x)
-        .y_desc(labels.y)
+        .x_desc(&labels.x)
+        .y_desc(&labels.y)
         .label_style((FONT, 14))
         .draw()
         .map_err(err)?;
@@ -418,29 +338,4 @@ where
     }
     root.present().map_err(err)?;
     Ok(())
-}
-
-/// A heat map; returns the markdown.
-pub fn heat(ctx: &Ctx, labels: &Labels, map: &HeatMap) -> Result<String, ExpError> {
-    write_both(
-        ctx,
-        labels,
-        |a| draw_heat(a, labels, map),
-        |a| draw_heat(a, labels, map),
-    )
-}
-
-/// A markdown table from a header and rows.
-pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
-    let mut s = String::new();
-    s.push_str(&format!("| {} |\n", header.join(" | ")));
-    s.push_str(&format!(
-        "|{}\n",
-        header.iter().map(|_| "---|").collect::<String>()
-    ));
-    for row in rows {
-        s.push_str(&format!("| {} |\n", row.join(" | ")));
-    }
-    s.push('\n');
-    s
 }

@@ -11,9 +11,17 @@ use omnimpc_sim::{Push, SimSettings};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::plot::{self, Cell, HeatMap, Labels, Series};
+use super::report::{Cell, HeatMap, Labels, Series};
 use super::run::{Outcome, closed_loop, course, f, grid, plant_only};
-use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section};
+use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
+
+/// The text of the section.
+fn text() -> Template {
+    Template::parse(
+        "push.md",
+        include_str!("../../templates/experiments/push.md"),
+    )
+}
 
 /// How the robot answers a push.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -246,175 +254,196 @@ fn max_tilt_detail(outs: &[&PushOut]) -> String {
     format!("max tilt {} °", f(max, 2))
 }
 
+/// The records of a summary over the grid's directions and forces.
+struct PushGrid<'a> {
+    data: &'a [(PushCase, PushOut)],
+    dirs: Vec<f64>,
+    forces: Vec<f64>,
+}
+
+impl<'a> PushGrid<'a> {
+    fn new(data: &'a [(PushCase, PushOut)], quick: bool) -> Self {
+        Self {
+            data,
+            dirs: directions(quick),
+            forces: forces(quick),
+        }
+    }
+
+    fn find(&self, s: Strategy, d: f64, force: f64) -> Option<&'a (PushCase, PushOut)> {
+        self.data
+            .iter()
+            .find(|(c, _)| c.strategy == s && c.direction_deg == d && c.force_n == force)
+    }
+
+    /// The outcomes of one strategy at one force, over the directions.
+    fn at_force(&self, s: Strategy, force: f64) -> Vec<&'a PushOut> {
+        self.dirs
+            .iter()
+            .filter_map(|&d| self.find(s, d, force).map(|x| &x.1))
+            .collect()
+    }
+
+    /// The number of falls of one strategy over the grid.
+    fn falls(&self, s: Strategy) -> usize {
+        self.data
+            .iter()
+            .filter(|(c, o)| c.strategy == s && o.outcome.summary.fallen)
+            .count()
+    }
+}
+
 fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
+    let t = text();
     let data = load(records)?;
     let walls: Vec<(Strategy, f64)> = records
         .iter()
         .filter_map(|r| r.params::<PushCase>().ok().map(|c| (c.strategy, r.wall_s)))
         .collect();
-    let mut md = String::from(
-        "**Thesis (V.3):** protocol \"faire basculer le robot; variable: durée / \
-         puissance push / direction\"; analysis \"pas de recovery quand il n'y a pas \
-         besoin\", \"minimisation de la vitesse d'impact (le robot peut reculer)\", \
-         \"pousser trop fort emmène aux limites physiques du robot\".\n\n**Setup:** \
-         the robot stands still (reference 0); a horizontal push of the given force for \
-         0.15 s at 0.9 m above the ground (the chest) from t = 1 s; 4 s runs; direction \
-         in the ground frame (0° = pushed forward, 90° = pushed to the left). Impulse = \
-         force x 0.15 s. Strategies: `no-controller` (the plant alone: wheels servoed at \
-         zero speed, leg joints held upright), then the controller with each \
-         `[supervisor] strategy` (issue 7, `crates/supervisor`): `balanced-only` (the \
-         balanced MPC whatever happens, no tilt model), `supervisor` (the thesis's mode \
-         machine with separate QPs, III.4), `unified` (the impact sample optimised over \
-         all N tilt-recovery QPs each cycle, III.5; the controller's default). The \
-         quick grid leaves `unified` out (its exhaustive search is the costliest per \
-         tilting cycle, the wall-time column below); the full grid runs every strategy in \
-         the 8 directions.\n\n",
-    );
-    let mut checks = Vec::new();
-    let dirs = directions(ctx.quick);
-    let fs = forces(ctx.quick);
-    let cols: Vec<String> = dirs.iter().map(|d| format!("{d:.0}°")).collect();
-    let rows_l: Vec<String> = fs.iter().map(|&f| format!("{:.1} N s", f * 0.15)).collect();
-    let find = |s: Strategy, d: f64, force: f64| {
-        data.iter()
-            .find(|(c, _)| c.strategy == s && c.direction_deg == d && c.force_n == force)
-    };
-    // The outcomes of one strategy at one force, over the directions.
-    let at_force = |s: Strategy, force: f64| -> Vec<&PushOut> {
-        dirs.iter()
-            .filter_map(|&d| find(s, d, force).map(|x| &x.1))
-            .collect()
-    };
+    let g = PushGrid::new(&data, ctx.quick);
+    let mut out = Section::default();
+    out.para(t.get("intro")?);
     let mut table = Vec::new();
     for strategy in Strategy::ALL {
-        let cells: Vec<Vec<Option<Cell>>> = fs
-            .iter()
-            .map(|&force| {
-                dirs.iter()
-                    .map(|&d| {
-                        find(strategy, d, force).map(|(_, o)| Cell {
-                            value: o.outcome.summary.max_tilt_deg,
-                            failed: o.outcome.summary.fallen,
-                        })
-                    })
-                    .collect()
-            })
-            .collect();
-        md.push_str(&plot::heat(
-            ctx,
-            &Labels {
-                file: &format!("push-map-{}", strategy.name()),
-                title: &format!("Recovery map, {}: max tilt (°)", strategy.name()),
-                x: "push direction (ground frame, 0° = forward)",
-                y: "impulse (0.15 s at 0.9 m)",
-                caption: "Thesis V.3.1, \"variable: durée / puissance push / direction\": \
-                          max tilt of the base in each cell, green 0° to red >= 12° \
-                          (the static tip angles are 11° forward, 12.5° backward/sideways); \
-                          FALL = fell.",
-            },
-            &HeatMap {
-                cols: &cols,
-                rows: &rows_l,
-                cells: &cells,
-                max_value: 12.0,
-            },
-        )?);
-        for &force in &fs {
-            let here = at_force(strategy, force);
-            if here.is_empty() {
-                continue;
+        recovery_map(ctx, &t, &mut out, &g, strategy)?;
+        for &force in &g.forces {
+            let here = g.at_force(strategy, force);
+            if !here.is_empty() {
+                table.push(impulse_row(strategy, force, &here));
             }
-            let n = here.len() as f64;
-            let falls = here.iter().filter(|o| o.outcome.summary.fallen).count();
-            let lifted = here
-                .iter()
-                .filter(|o| o.outcome.summary.wheels_lifted > 0)
-                .count();
-            let mean = |g: &dyn Fn(&PushOut) -> f64| here.iter().map(|o| g(o)).sum::<f64>() / n;
-            let maxf = |g: &dyn Fn(&PushOut) -> f64| {
-                here.iter().map(|o| g(o)).fold(f64::NEG_INFINITY, f64::max)
-            };
-            table.push(vec![
-                strategy.name().into(),
-                f(force * 0.15, 2),
-                format!("{falls}/{}", here.len()),
-                format!("{lifted}/{}", here.len()),
-                f(mean(&|o| o.outcome.summary.max_tilt_deg), 2),
-                f(mean(&|o| o.outcome.extra.two_wheel_time_s), 2),
-                f(maxf(&|o| o.outcome.extra.impact_velocity_rad_s), 3),
-                f(mean(&|o| o.outcome.summary.travel_m), 3),
-                f(mean(&|o| o.along_push_m), 3),
-                f(mean(&|o| o.outcome.extra.wheel_saturated_cycles as f64), 1),
-                f(mean(&|o| o.outcome.extra.friction_limited_cycles as f64), 1),
-                f(mean(&|o| o.outcome.extra.torque_limited_cycles as f64), 1),
-                f(mean(&|o| o.outcome.summary.fault_cycles as f64), 1),
-            ]);
         }
     }
-    md.push_str(
-        "Per strategy and impulse, over the directions (means unless said; limits = \
-         cycles with the wheel speeds scaled to the wheel limit, a wheel's traction at \
-         its friction cap `mu N`, or at the drive's torque cap 46 N):\n\n",
+    out.para(t.get("impulse-intro")?);
+    out.table(t.get("impulse-table")?, &table);
+    tilt_plot(ctx, &t, &mut out, &g)?;
+    trace_plot(ctx, &t, &mut out, &g)?;
+    small_push_checks(&mut out, &g);
+    let cmp: Vec<Vec<String>> = Strategy::ALL
+        .into_iter()
+        .filter_map(|strategy| comparison_row(&g, &walls, strategy))
+        .collect();
+    out.para(t.get("compare-intro")?);
+    out.table(t.get("compare-table")?, &cmp);
+    limit_checks(&mut out, &g);
+    out.para(t.get("agrees")?);
+    Ok(out)
+}
+
+/// The heat map of one strategy's max tilt over direction x impulse.
+fn recovery_map(
+    ctx: &Ctx,
+    t: &Template,
+    out: &mut Section,
+    g: &PushGrid,
+    strategy: Strategy,
+) -> Result<(), ExpError> {
+    let cells: Vec<Vec<Option<Cell>>> = g
+        .forces
+        .iter()
+        .map(|&force| {
+            g.dirs
+                .iter()
+                .map(|&d| {
+                    g.find(strategy, d, force).map(|(_, o)| Cell {
+                        value: o.outcome.summary.max_tilt_deg,
+                        failed: o.outcome.summary.fallen,
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let labels = Labels::new(
+        &format!("push-map-{}", strategy.name()),
+        &format!("Recovery map, {}: max tilt (°)", strategy.name()),
+        "push direction (ground frame, 0° = forward)",
+        "impulse (0.15 s at 0.9 m)",
+        t.get("caption-map")?,
     );
-    md.push_str(&plot::table(
-        &[
-            "strategy",
-            "impulse N s",
-            "fell",
-            "a wheel lifted",
-            "max tilt °",
-            "time on two wheels s",
-            "max impact velocity rad/s",
-            "base travel m",
-            "displacement along the push m",
-            "wheel-limited cycles",
-            "friction-limited cycles",
-            "torque-limited cycles",
-            "fault cycles (QP failed)",
-        ],
-        &table,
-    ));
-    // Max tilt against impulse, forward and backward pushes.
+    let map = HeatMap {
+        cols: g.dirs.iter().map(|d| format!("{d:.0}°")).collect(),
+        rows: g
+            .forces
+            .iter()
+            .map(|&f| format!("{:.1} N s", f * 0.15))
+            .collect(),
+        cells,
+        max_value: 12.0,
+    };
+    out.heat(ctx, labels, map);
+    Ok(())
+}
+
+/// One strategy at one force, over the directions (`here`, not empty).
+fn impulse_row(strategy: Strategy, force: f64, here: &[&PushOut]) -> Vec<String> {
+    let n = here.len() as f64;
+    let falls = here.iter().filter(|o| o.outcome.summary.fallen).count();
+    let lifted = here
+        .iter()
+        .filter(|o| o.outcome.summary.wheels_lifted > 0)
+        .count();
+    let mean = |g: &dyn Fn(&PushOut) -> f64| here.iter().map(|o| g(o)).sum::<f64>() / n;
+    let maxf =
+        |g: &dyn Fn(&PushOut) -> f64| here.iter().map(|o| g(o)).fold(f64::NEG_INFINITY, f64::max);
+    vec![
+        strategy.name().into(),
+        f(force * 0.15, 2),
+        format!("{falls}/{}", here.len()),
+        format!("{lifted}/{}", here.len()),
+        f(mean(&|o| o.outcome.summary.max_tilt_deg), 2),
+        f(mean(&|o| o.outcome.extra.two_wheel_time_s), 2),
+        f(maxf(&|o| o.outcome.extra.impact_velocity_rad_s), 3),
+        f(mean(&|o| o.outcome.summary.travel_m), 3),
+        f(mean(&|o| o.along_push_m), 3),
+        f(mean(&|o| o.outcome.extra.wheel_saturated_cycles as f64), 1),
+        f(mean(&|o| o.outcome.extra.friction_limited_cycles as f64), 1),
+        f(mean(&|o| o.outcome.extra.torque_limited_cycles as f64), 1),
+        f(mean(&|o| o.outcome.summary.fault_cycles as f64), 1),
+    ]
+}
+
+/// Max tilt against impulse, forward and backward pushes.
+fn tilt_plot(ctx: &Ctx, t: &Template, out: &mut Section, g: &PushGrid) -> Result<(), ExpError> {
     let mut series = Vec::new();
     for strategy in Strategy::ALL {
         for d in [0.0, 180.0] {
-            let pts: Vec<(f64, f64)> = fs
+            let pts: Vec<(f64, f64)> = g
+                .forces
                 .iter()
                 .filter_map(|&force| {
-                    find(strategy, d, force)
+                    g.find(strategy, d, force)
                         .map(|(_, o)| (force * 0.15, o.outcome.summary.max_tilt_deg.min(30.0)))
                 })
                 .collect();
             series.push(Series::markers(format!("{} {d:.0}°", strategy.name()), pts));
         }
     }
-    md.push_str(&plot::lines(
-        ctx,
-        &Labels {
-            file: "push-tilt-vs-impulse",
-            title: "Max tilt against impulse (pushed forward 0° / backward 180°)",
-            x: "impulse (N s)",
-            y: "max base tilt (°, capped at 30)",
-            caption: "Thesis V.3.2, \"pousser trop fort emmène aux limites physiques du \
-                      robot\": the tilt grows with the impulse until the robot falls (>= 25°).",
-        },
-        &series,
-        true,
-    )?);
-    // A time series: the biggest forward push that both survive, or the middle one.
-    let mid = fs[fs.len() / 2];
+    let labels = Labels::new(
+        "push-tilt-vs-impulse",
+        "Max tilt against impulse (pushed forward 0° / backward 180°)",
+        "impulse (N s)",
+        "max base tilt (°, capped at 30)",
+        t.get("caption-tilt")?,
+    );
+    out.lines(ctx, labels, series, true);
+    Ok(())
+}
+
+/// A time series: the middle force of the grid, pushed forward.
+fn trace_plot(ctx: &Ctx, t: &Template, out: &mut Section, g: &PushGrid) -> Result<(), ExpError> {
+    let mid = g.forces[g.forces.len() / 2];
     let mut tseries = Vec::new();
     for strategy in Strategy::ALL {
-        if let Some((_, o)) = find(strategy, 0.0, mid)
-            && let Some(t) = &o.outcome.trace
+        if let Some((_, o)) = g.find(strategy, 0.0, mid)
+            && let Some(trace) = &o.outcome.trace
         {
             tseries.push(Series::line(
                 format!("{} tilt (°)", strategy.name()),
-                t.points("tilt_deg"),
+                trace.points("tilt_deg"),
             ));
             tseries.push(Series::line(
                 format!("{} x (cm)", strategy.name()),
-                t.points("x_m")
+                trace
+                    .points("x_m")
                     .into_iter()
                     .map(|(a, b)| (a, 100.0 * b))
                     .collect(),
@@ -422,27 +451,26 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         }
     }
     if !tseries.is_empty() {
-        md.push_str(&plot::lines(
-            ctx,
-            &Labels {
-                file: "push-trace",
-                title: &format!(
-                    "Forward push of {:.1} N s: tilt and base position",
-                    mid * 0.15
-                ),
-                x: "time (s)",
-                y: "tilt (°) / base x (cm)",
-                caption: "Thesis V.3.2, \"le robot peut reculer\": whether the base moves \
-                          with the push while the robot is tilted.",
-            },
-            &tseries,
-            true,
-        )?);
+        let labels = Labels::new(
+            "push-trace",
+            &format!(
+                "Forward push of {:.1} N s: tilt and base position",
+                mid * 0.15
+            ),
+            "time (s)",
+            "tilt (°) / base x (cm)",
+            t.get("caption-trace")?,
+        );
+        out.lines(ctx, labels, tseries, true);
     }
-    // Checks.
-    let smallest = fs[0];
-    let small = at_force(Strategy::BalancedOnly, smallest);
-    checks.push(Check::new(
+    Ok(())
+}
+
+/// No recovery when not needed: the smallest push lifts no wheel.
+fn small_push_checks(out: &mut Section, g: &PushGrid) {
+    let smallest = g.forces[0];
+    let small = g.at_force(Strategy::BalancedOnly, smallest);
+    out.check(Check::new(
         format!(
             "balanced-only, {:.1} N s: no wheel lifts in any direction (no recovery needed)",
             smallest * 0.15
@@ -450,18 +478,13 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         !small.is_empty() && small.iter().all(|o| o.outcome.summary.wheels_lifted == 0),
         max_tilt_detail(&small),
     ));
-    let falls = |s: Strategy| {
-        data.iter()
-            .filter(|(c, o)| c.strategy == s && o.outcome.summary.fallen)
-            .count()
-    };
     for strategy in [Strategy::Supervisor, Strategy::Unified] {
-        let small = at_force(strategy, smallest);
+        let small = g.at_force(strategy, smallest);
         if small.is_empty() {
             // Not in this grid (the quick grid leaves `unified` out).
             continue;
         }
-        checks.push(Check::new(
+        out.check(Check::new(
             format!(
                 "{}, {:.1} N s: no wheel lifts and no failed cycle (no recovery when not needed)",
                 strategy.name(),
@@ -474,106 +497,86 @@ fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             max_tilt_detail(&small),
         ));
     }
-    // Strategies compared: reported, not asserted (the supervisor is new).
-    let mut cmp = Vec::new();
-    for strategy in Strategy::ALL {
-        let mine: Vec<&(PushCase, PushOut)> = data
-            .iter()
-            .filter(|(c, _)| c.strategy == strategy)
-            .collect();
-        if mine.is_empty() {
-            continue;
-        }
-        let fell: Vec<String> = mine
-            .iter()
-            .filter(|(_, o)| o.outcome.summary.fallen)
-            .map(|(c, _)| format!("{:.0}°/{:.1}", c.direction_deg, c.impulse()))
-            .collect();
-        let recovered_where_balanced_fell = mine
-            .iter()
-            .filter(|(c, o)| {
-                !o.outcome.summary.fallen
-                    && find(Strategy::BalancedOnly, c.direction_deg, c.force_n)
-                        .is_some_and(|(_, b)| b.outcome.summary.fallen)
-            })
-            .count();
-        let fell_where_balanced_did_not = mine
-            .iter()
-            .filter(|(c, o)| {
-                o.outcome.summary.fallen
-                    && find(Strategy::BalancedOnly, c.direction_deg, c.force_n)
-                        .is_some_and(|(_, b)| !b.outcome.summary.fallen)
-            })
-            .count();
-        let faults: u64 = mine
-            .iter()
-            .map(|(_, o)| o.outcome.summary.fault_cycles)
-            .sum();
-        let wall: Vec<f64> = walls
-            .iter()
-            .filter(|(s, _)| *s == strategy)
-            .map(|w| w.1)
-            .collect();
-        let wall_max = wall.iter().copied().fold(0.0, f64::max);
-        let wall_mean = wall.iter().sum::<f64>() / wall.len().max(1) as f64;
-        cmp.push(vec![
-            strategy.name().to_string(),
-            format!("{}/{}", fell.len(), mine.len()),
-            recovered_where_balanced_fell.to_string(),
-            fell_where_balanced_did_not.to_string(),
-            faults.to_string(),
-            format!("{} / {}", f(wall_mean, 1), f(wall_max, 1)),
-            fell.join(", "),
-        ]);
+}
+
+/// One strategy over the whole grid against balanced-only (reported, not
+/// asserted: the supervisor is new); `None` if it is not in the grid.
+fn comparison_row(
+    g: &PushGrid,
+    walls: &[(Strategy, f64)],
+    strategy: Strategy,
+) -> Option<Vec<String>> {
+    let mine: Vec<&(PushCase, PushOut)> = g
+        .data
+        .iter()
+        .filter(|(c, _)| c.strategy == strategy)
+        .collect();
+    if mine.is_empty() {
+        return None;
     }
-    md.push_str(
-        "Strategies compared over the whole grid (direction/impulse N s of each fall):\n\n",
+    let fell: Vec<String> = mine
+        .iter()
+        .filter(|(_, o)| o.outcome.summary.fallen)
+        .map(|(c, _)| format!("{:.0}°/{:.1}", c.direction_deg, c.impulse()))
+        .collect();
+    let balanced_fell = |c: &PushCase| {
+        g.find(Strategy::BalancedOnly, c.direction_deg, c.force_n)
+            .map(|(_, b)| b.outcome.summary.fallen)
+    };
+    let recovered_where_balanced_fell = mine
+        .iter()
+        .filter(|(c, o)| !o.outcome.summary.fallen && balanced_fell(c) == Some(true))
+        .count();
+    let fell_where_balanced_did_not = mine
+        .iter()
+        .filter(|(c, o)| o.outcome.summary.fallen && balanced_fell(c) == Some(false))
+        .count();
+    let faults: u64 = mine
+        .iter()
+        .map(|(_, o)| o.outcome.summary.fault_cycles)
+        .sum();
+    let wall: Vec<f64> = walls
+        .iter()
+        .filter(|(s, _)| *s == strategy)
+        .map(|w| w.1)
+        .collect();
+    let wall_max = wall.iter().copied().fold(0.0, f64::max);
+    let wall_mean = wall.iter().sum::<f64>() / wall.len().max(1) as f64;
+    Some(vec![
+        strategy.name().to_string(),
+        format!("{}/{}", fell.len(), mine.len()),
+        recovered_where_balanced_fell.to_string(),
+        fell_where_balanced_did_not.to_string(),
+        faults.to_string(),
+        format!("{} / {}", f(wall_mean, 1), f(wall_max, 1)),
+        fell.join(", "),
+    ])
+}
+
+/// The controller does not make things worse, and the grid reaches the
+/// physical limit.
+fn limit_checks(out: &mut Section, g: &PushGrid) {
+    let (fn_, fb) = (
+        g.falls(Strategy::NoController),
+        g.falls(Strategy::BalancedOnly),
     );
-    md.push_str(&plot::table(
-        &[
-            "strategy",
-            "fell",
-            "survived where balanced-only fell",
-            "fell where balanced-only survived",
-            "fault cycles (sum)",
-            "wall time per 4 s case, mean / max s",
-            "falls",
-        ],
-        &cmp,
-    ));
-    let (fn_, fb) = (falls(Strategy::NoController), falls(Strategy::BalancedOnly));
-    checks.push(Check::new(
+    out.check(Check::new(
         "balanced-only falls in no more cases than no controller",
         fb <= fn_,
         format!("{fb} vs {fn_} falls"),
     ));
-    let largest = fs[fs.len() - 1];
-    let big_falls = at_force(Strategy::NoController, largest)
+    let largest = g.forces[g.forces.len() - 1];
+    let big_falls = g
+        .at_force(Strategy::NoController, largest)
         .iter()
         .filter(|o| o.outcome.summary.fallen)
         .count();
-    checks.push(Check::new(
+    out.check(Check::new(
         format!(
             "the grid reaches the physical limit: no controller falls somewhere at {:.1} N s",
             largest * 0.15
         ),
         big_falls > 0,
-        format!("{big_falls} of {} directions", dirs.len()),
+        format!("{big_falls} of {} directions", g.dirs.len()),
     ));
-    md.push_str(
-        "**Agrees / differs:** \"pas de recovery quand il n'y a pas besoin\" holds for \
-         every strategy: small pushes never lift a wheel. Without a tilt model the \
-         balanced MPC sees a tipping robot only as a velocity error and an inclination; \
-         the recovery strategies are meant to do better by moving the base under the \
-         tipping robot (backing up if needed, the displacement-along-the-push column) and \
-         landing it softly (impact velocity). The comparison table says where they do and \
-         where they do not on this plant, at the state of `crates/supervisor` this report \
-         was generated from; it is reported, not asserted, until the supervisor's own \
-         issue settles its behaviour. Where the robot falls, the limits columns show which \
-         physical limit was reached.\n\n",
-    );
-    Ok(Section {
-        markdown: md,
-        checks,
-    })
 }
