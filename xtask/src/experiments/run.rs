@@ -118,6 +118,19 @@ pub fn sanitize(summary: &mut CourseSummary) {
     }
 }
 
+/// The controller's estimates a trace sample shows (zero without a controller).
+#[derive(Default)]
+struct Estimates {
+    /// Slope estimate, rad.
+    slope: f64,
+    /// Reported tilt, rad (0 when no wheel is believed lifted).
+    tilt: f64,
+    /// Body offset `c - b`, m.
+    body: [f64; 2],
+    /// Inclination lean x, y and tilt lean x, y, rad.
+    lean: [f64; 4],
+}
+
 /// Accumulates [`Extra`] over the cycles of a run.
 struct Meter {
     dt: f64,
@@ -168,9 +181,35 @@ impl Meter {
         reference: [f64; 3],
         acceleration: (f64, f64),
     ) {
-        let dt = self.dt;
         let touching = truth.wheels_touching.iter().filter(|&&w| w).count();
-        let rate = (truth.tilt_rad - self.prev_tilt) / dt;
+        let rate = (truth.tilt_rad - self.prev_tilt) / self.dt;
+        self.contacts(truth, touching);
+        let estimates = controller
+            .map(|c| self.controller(c, truth))
+            .unwrap_or_default();
+        self.n += 1.0;
+        if let Some(every) = self.trace_every
+            && self.k.is_multiple_of(every)
+        {
+            let expected = self.limited.step(
+                reference,
+                self.dt * every as f64,
+                acceleration.0,
+                acceleration.1,
+            );
+            self.sample(t, truth, touching, [reference, expected], &estimates);
+        }
+        self.k += 1;
+        self.prev_rate = rate;
+        self.prev_tilt = truth.tilt_rad;
+        self.prev_touching = touching;
+        self.last_pos = truth.base_position_m;
+    }
+
+    /// The figures of the ground truth: wheels on the ground, landings, the
+    /// wheels' traction limits, speed and posture chatter.
+    fn contacts(&mut self, truth: &GroundTruth, touching: usize) {
+        let dt = self.dt;
         if touching == 2 {
             self.extra.two_wheel_time_s += dt;
         }
@@ -207,85 +246,85 @@ impl Meter {
             self.sums[2] += s;
         }
         self.prev_joints = Some(truth.leg_joint_positions_rad);
-        let mut slope_est = 0.0;
-        let mut tilt_est = 0.0;
-        let mut body = [0.0; 2];
-        let mut lean = [0.0; 4];
-        if let Some(c) = controller {
-            let od = &c.estimate().diagnostics;
-            lean = [
-                od.inclination_lean_rad[0],
-                od.inclination_lean_rad[1],
-                od.tilt_lean_rad[0],
-                od.tilt_lean_rad[1],
-            ];
-            let d = c.diagnostics();
-            if let Some(plan) = c.last_plan() {
-                let j = plan.first_jerks_m_s3[0];
-                self.sums[0] += j[0] * j[0] + j[1] * j[1];
-            }
-            let cmd = [d.commanded_twist[0], d.commanded_twist[1]];
-            if let Some(p) = self.prev_cmd {
-                self.sums[1] += (cmd[0] - p[0]).powi(2) + (cmd[1] - p[1]).powi(2);
-            }
-            self.prev_cmd = Some(cmd);
-            if d.wheel_scale < 0.999 {
-                self.extra.wheel_saturated_cycles += 1;
-            }
-            if d.max_slack.is_finite() {
-                self.extra.max_slack = self.extra.max_slack.max(d.max_slack);
-            }
-            self.extra.final_slope_estimate_rad = d.slope_rad;
-            slope_est = d.slope_rad;
-            tilt_est = if d.tilt_lifted_wheel >= 0 {
-                d.tilt_angle_rad
-            } else {
-                0.0
-            };
-            self.extra.max_tilt_estimate_rad = self.extra.max_tilt_estimate_rad.max(tilt_est);
-            let e = [d.base_velocity_m_s[0] - v[0], d.base_velocity_m_s[1] - v[1]];
-            self.sums[3] += e[0] * e[0] + e[1] * e[1];
-            body = d.body_offset_m;
+    }
+
+    /// The figures of the controller's diagnostics; returns its estimates
+    /// for the trace.
+    fn controller(&mut self, c: &Controller, truth: &GroundTruth) -> Estimates {
+        let v = truth.base_velocity_m_s;
+        let od = &c.estimate().diagnostics;
+        let lean = [
+            od.inclination_lean_rad[0],
+            od.inclination_lean_rad[1],
+            od.tilt_lean_rad[0],
+            od.tilt_lean_rad[1],
+        ];
+        let d = c.diagnostics();
+        if let Some(plan) = c.last_plan() {
+            let j = plan.first_jerks_m_s3[0];
+            self.sums[0] += j[0] * j[0] + j[1] * j[1];
         }
-        self.n += 1.0;
-        if let Some(every) = self.trace_every
-            && self.k.is_multiple_of(every)
-        {
-            let expected =
-                self.limited
-                    .step(reference, dt * every as f64, acceleration.0, acceleration.1);
-            let h = truth.base_twist_in_heading;
-            self.trace.t.push(t);
-            self.trace.push("vx", h[0]);
-            self.trace.push("vy", h[1]);
-            self.trace.push("wz", h[2]);
-            self.trace.push("vx_ref", reference[0]);
-            self.trace.push("vy_ref", reference[1]);
-            self.trace.push("wz_ref", reference[2]);
-            self.trace.push("vx_limited", expected[0]);
-            self.trace.push("vy_limited", expected[1]);
-            self.trace.push("tilt_deg", truth.tilt_rad.to_degrees());
-            self.trace
-                .push("cop_margin_m", true_cop_margin(truth).max(-0.2));
-            self.trace.push("slope_est_deg", slope_est.to_degrees());
-            self.trace.push("tilt_est_deg", tilt_est.to_degrees());
-            self.trace.push("lean_x_deg", lean[0].to_degrees());
-            self.trace.push("lean_y_deg", lean[1].to_degrees());
-            self.trace.push("tilt_lean_x_deg", lean[2].to_degrees());
-            self.trace.push("tilt_lean_y_deg", lean[3].to_degrees());
-            self.trace.push("body_x_m", body[0]);
-            self.trace.push("body_y_m", body[1]);
-            self.trace
-                .push("x_m", truth.base_position_m[0] - self.start[0]);
-            self.trace
-                .push("y_m", truth.base_position_m[1] - self.start[1]);
-            self.trace.push("wheels_touching", touching as f64);
+        let cmd = [d.commanded_twist[0], d.commanded_twist[1]];
+        if let Some(p) = self.prev_cmd {
+            self.sums[1] += (cmd[0] - p[0]).powi(2) + (cmd[1] - p[1]).powi(2);
         }
-        self.k += 1;
-        self.prev_rate = rate;
-        self.prev_tilt = truth.tilt_rad;
-        self.prev_touching = touching;
-        self.last_pos = truth.base_position_m;
+        self.prev_cmd = Some(cmd);
+        if d.wheel_scale < 0.999 {
+            self.extra.wheel_saturated_cycles += 1;
+        }
+        if d.max_slack.is_finite() {
+            self.extra.max_slack = self.extra.max_slack.max(d.max_slack);
+        }
+        self.extra.final_slope_estimate_rad = d.slope_rad;
+        let tilt = if d.tilt_lifted_wheel >= 0 {
+            d.tilt_angle_rad
+        } else {
+            0.0
+        };
+        self.extra.max_tilt_estimate_rad = self.extra.max_tilt_estimate_rad.max(tilt);
+        let e = [d.base_velocity_m_s[0] - v[0], d.base_velocity_m_s[1] - v[1]];
+        self.sums[3] += e[0] * e[0] + e[1] * e[1];
+        Estimates {
+            slope: d.slope_rad,
+            tilt,
+            body: d.body_offset_m,
+            lean,
+        }
+    }
+
+    /// One sample of the trace; `refs` = the reference and its rate-limited form.
+    fn sample(
+        &mut self,
+        t: f64,
+        truth: &GroundTruth,
+        touching: usize,
+        [reference, expected]: [[f64; 3]; 2],
+        est: &Estimates,
+    ) {
+        let h = truth.base_twist_in_heading;
+        let trace = &mut self.trace;
+        trace.t.push(t);
+        trace.push("vx", h[0]);
+        trace.push("vy", h[1]);
+        trace.push("wz", h[2]);
+        trace.push("vx_ref", reference[0]);
+        trace.push("vy_ref", reference[1]);
+        trace.push("wz_ref", reference[2]);
+        trace.push("vx_limited", expected[0]);
+        trace.push("vy_limited", expected[1]);
+        trace.push("tilt_deg", truth.tilt_rad.to_degrees());
+        trace.push("cop_margin_m", true_cop_margin(truth).max(-0.2));
+        trace.push("slope_est_deg", est.slope.to_degrees());
+        trace.push("tilt_est_deg", est.tilt.to_degrees());
+        trace.push("lean_x_deg", est.lean[0].to_degrees());
+        trace.push("lean_y_deg", est.lean[1].to_degrees());
+        trace.push("tilt_lean_x_deg", est.lean[2].to_degrees());
+        trace.push("tilt_lean_y_deg", est.lean[3].to_degrees());
+        trace.push("body_x_m", est.body[0]);
+        trace.push("body_y_m", est.body[1]);
+        trace.push("x_m", truth.base_position_m[0] - self.start[0]);
+        trace.push("y_m", truth.base_position_m[1] - self.start[1]);
+        trace.push("wheels_touching", touching as f64);
     }
 
     fn finish(mut self) -> (Extra, Option<Trace>) {
