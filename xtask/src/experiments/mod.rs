@@ -530,14 +530,23 @@ fn experiment_section(
     Ok(out)
 }
 
-/// The report of `records` under `header`: the markdown, every check with
-/// its experiment's name, and the figures the markdown links to.
+/// A built report.
+pub struct Report {
+    /// The markdown page.
+    pub markdown: String,
+    /// Every check with its experiment's name.
+    pub checks: Vec<(String, Check)>,
+    /// The figures the markdown links to.
+    pub figures: Vec<Figure>,
+}
+
+/// The report of `records` under `header`.
 pub fn build_report(
     experiments: &[&Experiment],
     records: &[Record],
     ctx: &Ctx,
     header: &str,
-) -> Result<(String, Vec<(String, Check)>, Vec<Figure>), ExpError> {
+) -> Result<Report, ExpError> {
     let t = frame();
     let mut body = String::new();
     let mut checks = Vec::new();
@@ -576,7 +585,11 @@ pub fn build_report(
     md.push_str("\n\n");
     md.push_str(&toc);
     md.push_str(&body);
-    Ok((md, checks, figures))
+    Ok(Report {
+        markdown: md,
+        checks,
+        figures,
+    })
 }
 
 fn list(selected: &[&Experiment]) {
@@ -710,12 +723,13 @@ fn write_report(
     };
     std::fs::create_dir_all(plot_dir)
         .map_err(|e| format!("creating {}: {e}", plot_dir.display()))?;
-    let (md, checks, figures) = build_report(selected, records, &ctx, header)?;
-    for figure in &figures {
+    let report = build_report(selected, records, &ctx, header)?;
+    for figure in &report.figures {
         plot::render(plot_dir, figure)?;
     }
-    std::fs::write(path, &md).map_err(|e| format!("writing {}: {e}", path.display()))?;
-    Ok(checks)
+    std::fs::write(path, &report.markdown)
+        .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    Ok(report.checks)
 }
 
 /// Print the checks; an error if one failed.
@@ -783,7 +797,7 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         write_report(report, quick, "experiments/", &plots, &path)?;
         println!("docs: {} and {}", path.display(), plots.display());
     }
-    Ok(report_checks(&checks, wall)?)
+    report_checks(&checks, wall)
 }
 
 #[cfg(test)]
