@@ -5,6 +5,7 @@
 
 pub mod closed_loop;
 mod error;
+pub mod experiments;
 pub mod plant_variant;
 pub mod push;
 pub mod qp_bench;

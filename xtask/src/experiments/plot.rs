@@ -9,7 +9,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::ExpError;
-use super::report::{Chart, Figure, HeatMap, Labels, Series};
+use omnimpc_testbench::experiments::report::{Chart, Figure, HeatMap, Labels, Series};
 
 const SIZE: (u32, u32) = (800, 500);
 const FONT: &str = "sans-serif";

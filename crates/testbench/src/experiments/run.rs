@@ -1,16 +1,16 @@
 //! Running one case on the plant: the closed loop (through
-//! [`omnimpc_testbench::closed_loop::run_course_observed`]) or the plant alone with its
+//! [`crate::closed_loop::run_course_observed`]) or the plant alone with its
 //! posture held, with the extra ground-truth figures the experiments need and
 //! a down-sampled time series for the plots.
 
 use std::cmp::Ordering;
 use std::collections::BTreeMap;
 
+use crate::closed_loop::{CourseRun, CourseSummary, run_course_observed};
 use omnimpc_controller::{Config, Controller, Course, CourseLeg};
 use omnimpc_hw_interface::{CommandFrame, RobotDriver, SensorFrame};
 use omnimpc_model::SupportTriangle;
 use omnimpc_sim::{GroundTruth, PepperSim, SimSettings};
-use omnimpc_testbench::closed_loop::{CourseRun, CourseSummary, run_course_observed};
 use serde::{Deserialize, Serialize};
 
 use super::{Check, ExpError};
@@ -384,7 +384,7 @@ pub fn closed_loop(
 
 /// The closed loop with a given controller (e.g. built on a modified model)
 /// and the sensor frames optionally altered by `hook(time, frame)`; its own
-/// loop, because [`omnimpc_testbench::closed_loop`] builds the controller and reads the
+/// loop, because [`crate::closed_loop`] builds the controller and reads the
 /// plant itself. Tracking is measured as there.
 pub fn closed_loop_custom(
     mut controller: Controller,

@@ -136,12 +136,12 @@ fn record_motion(course: &str) -> Result<Motion, ExpError> {
         dt: 0.01,
         ..Motion::default()
     };
-    let run = omnimpc_testbench::closed_loop::CourseRun {
+    let run = crate::closed_loop::CourseRun {
         config: Config::default(),
         sim: SimSettings::default(),
         course: named_course(course)?,
     };
-    omnimpc_testbench::closed_loop::run_course_observed(&run, None, |_, _, truth| {
+    crate::closed_loop::run_course_observed(&run, None, |_, _, truth| {
         let (s, co) = truth.base_yaw_rad.sin_cos();
         let rot = |v: [f64; 2]| [co * v[0] - s * v[1], s * v[0] + co * v[1]];
         let p = truth.base_position_m;
