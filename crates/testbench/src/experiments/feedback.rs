@@ -7,7 +7,7 @@ use std::cmp::Ordering::{Greater, Less};
 use std::collections::BTreeMap;
 
 use super::flat::{both, cc, load, missing, outcome_or_missing, trace_of};
-use super::report::{Labels, Series};
+use super::report::Series;
 use super::run::{ClosedCase, Outcome, compare, f, grid, yn};
 use super::{Case, Check, Ctx, ExpError, Record, Section, Template};
 
@@ -103,13 +103,7 @@ pub(super) fn open_loop_summary(ctx: &Ctx, records: &[Record]) -> Result<Section
         }
     }
     out.table(t.get("open-loop.table")?, &rows);
-    let labels = Labels::new(
-        "open-loop-tracking",
-        "Open- vs closed-loop MPC: tracking error",
-        "disturbance",
-        "tracking RMS (m/s)",
-        t.get("open-loop.caption-tracking")?,
-    );
+    let labels = t.labels("open-loop.figure-tracking", &[])?;
     let series = vec![
         ("closed loop".to_string(), closed_v),
         ("open loop".to_string(), open_v),
@@ -145,13 +139,7 @@ fn open_loop_trace(
             trace_of(data, &format!("{d}-closed")),
             trace_of(data, &format!("{d}-open")),
         ) {
-            let labels = Labels::new(
-                &format!("open-loop-{d}"),
-                &format!("Open- vs closed-loop MPC ({d}): forward velocity"),
-                "time (s)",
-                "true forward velocity (m/s)",
-                t.get("open-loop.caption-trace")?,
-            );
+            let labels = t.labels("open-loop.figure-trace", &[("d", d)])?;
             let series = vec![
                 Series::line("closed loop", tc.points("vx")),
                 Series::line("open loop", to.points("vx")),
@@ -238,25 +226,13 @@ pub(super) fn period_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, E
         period_checks(&mut out, a, b);
     }
     out.table(t.get("control-period.table")?, &rows);
-    let labels = Labels::new(
-        "control-period",
-        "Control period vs tracking (MPC sampling 100 ms)",
-        "control period (ms)",
-        "tracking RMS (m/s)",
-        t.get("control-period.caption-tracking")?,
-    );
+    let labels = t.labels("control-period.figure-tracking", &[])?;
     out.lines(ctx, labels, series, true);
     if let (Some(ta), Some(tb)) = (
         trace_of(&data, "standard-10ms"),
         trace_of(&data, "standard-100ms"),
     ) {
-        let labels = Labels::new(
-            "control-period-trace",
-            "Standard course: 10 ms vs 100 ms control period",
-            "time (s)",
-            "true forward velocity (m/s)",
-            t.get("control-period.caption-trace")?,
-        );
+        let labels = t.labels("control-period.figure-trace", &[])?;
         let series = vec![
             Series::line("10 ms", ta.points("vx")),
             Series::line("100 ms", tb.points("vx")),
@@ -371,13 +347,7 @@ pub(super) fn delay_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, Ex
         _ => out.check(missing("40ms-off / 40ms-on")),
     }
     out.table(t.get("delay.table")?, &rows);
-    let labels = Labels::new(
-        "delay-tracking",
-        "Sensor latency: tracking with and without compensation",
-        "sensor latency",
-        "tracking RMS (m/s)",
-        t.get("delay.caption-tracking")?,
-    );
+    let labels = t.labels("delay.figure-tracking", &[])?;
     let series = vec![
         ("compensation off".to_string(), off),
         ("compensation on".to_string(), on),
@@ -451,13 +421,7 @@ pub(super) fn backlash_summary(ctx: &Ctx, records: &[Record]) -> Result<Section,
         _ => out.check(missing("0.020rad-off / 0.020rad-on")),
     }
     out.table(t.get("backlash.table")?, &rows);
-    let labels = Labels::new(
-        "backlash-chatter",
-        "Leg backlash: posture chatter with and without the dead band",
-        "leg joint backlash (total)",
-        "true leg joint speed RMS (rad/s)",
-        t.get("backlash.caption-chatter")?,
-    );
+    let labels = t.labels("backlash.figure-chatter", &[])?;
     let series = vec![
         ("dead band off".to_string(), off),
         ("dead band on (3 mm)".to_string(), on),
@@ -563,13 +527,7 @@ pub(super) fn alpha_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, Ex
         ));
     }
     out.table(t.get("feedback-alpha.table")?, &rows);
-    let labels = Labels::new(
-        "feedback-alpha",
-        "Partial feedback alpha under sensor noise",
-        "alpha (base velocity feedback)",
-        "RMS (m/s)",
-        t.get("feedback-alpha.caption-sweep")?,
-    );
+    let labels = t.labels("feedback-alpha.figure-sweep", &[])?;
     let series = vec![
         Series::markers("tracking RMS", track),
         Series::markers("command jitter", jitter),

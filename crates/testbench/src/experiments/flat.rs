@@ -8,7 +8,7 @@ use std::cmp::Ordering::Less;
 use std::collections::BTreeMap;
 
 use super::feedback;
-use super::report::{Labels, Series};
+use super::report::Series;
 use super::run::{ClosedCase, Outcome, Trace, compare, f, grid, run_closed_case, yn};
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
 
@@ -269,26 +269,14 @@ fn infeasible_plots(
             trace.t.iter().map(|&x| (x, 0.55)).collect(),
         ),
     ];
-    let labels = Labels::new(
-        &format!("infeasible-{id}"),
-        &format!("Infeasible reference ({id}): true velocity"),
-        "time (s)",
-        "velocity (m/s)",
-        t.get("infeasible.caption-velocity")?,
-    );
+    let labels = t.labels("infeasible.figure-velocity", &[("id", id)])?;
     out.lines(ctx, labels, series, true);
     if id == "fast1" {
         let margin = vec![Series::line(
             "true CoP margin",
             trace.points("cop_margin_m"),
         )];
-        let labels = Labels::new(
-            "infeasible-fast1-margin",
-            "Infeasible reference (fast1): true CoP margin",
-            "time (s)",
-            "CoP distance inside the triangle (m)",
-            t.get("infeasible.caption-margin")?,
-        );
+        let labels = t.labels("infeasible.figure-margin", &[])?;
         out.lines(ctx, labels, margin, true);
     }
     Ok(())
@@ -349,13 +337,7 @@ fn feasible_plots(
     out: &mut Section,
     trace: &Trace,
 ) -> Result<(), ExpError> {
-    let labels = Labels::new(
-        "feasible-standard",
-        "Standard course: velocity tracking",
-        "time (s)",
-        "velocity (m/s), yaw rate (rad/s)",
-        t.get("feasible.caption-velocity")?,
-    );
+    let labels = t.labels("feasible.figure-velocity", &[])?;
     let series = vec![
         Series::line("true vx (m/s)", trace.points("vx")),
         Series::line("true wz (rad/s)", trace.points("wz")),
@@ -364,13 +346,7 @@ fn feasible_plots(
         Series::reference("reference wz", trace.points("wz_ref")),
     ];
     out.lines(ctx, labels, series, true);
-    let labels = Labels::new(
-        "feasible-standard-margin",
-        "Standard course: true CoP margin and body lean",
-        "time (s)",
-        "distance (m)",
-        t.get("feasible.caption-margin")?,
-    );
+    let labels = t.labels("feasible.figure-margin", &[])?;
     let series = vec![
         Series::line("true CoP margin", trace.points("cop_margin_m")),
         Series::line("estimated c - b, x", trace.points("body_x_m")),
@@ -455,26 +431,14 @@ fn weights_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         weights_checks(&mut out, [t, r, d, s]);
     }
     if !scatter.is_empty() {
-        let labels = Labels::new(
-            "weights-tradeoff",
-            "Weight sets on step05: tracking vs CoP margin",
-            "tracking RMS (m/s)",
-            "min true CoP margin (m)",
-            t.get("weights.caption-tradeoff")?,
-        );
+        let labels = t.labels("weights.figure-tradeoff", &[])?;
         out.lines(ctx, labels, scatter, false);
         let cats: Vec<String> = WEIGHT_SETS.iter().map(|w| w.0.to_string()).collect();
         let jerks: Vec<f64> = WEIGHT_SETS
             .iter()
             .map(|w| get(w.0).map_or(f64::NAN, |o| o.extra.jerk_rms_m_s3))
             .collect();
-        let labels = Labels::new(
-            "weights-jerk",
-            "Weight sets on step05: applied base jerk",
-            "weight set",
-            "jerk RMS (m/s³)",
-            t.get("weights.caption-jerk")?,
-        );
+        let labels = t.labels("weights.figure-jerk", &[])?;
         out.bars(ctx, labels, cats, vec![("jerk RMS".to_string(), jerks)]);
     }
     out.para(t.get("weights.agrees")?);

@@ -22,7 +22,7 @@ use omnimpc_sim::SimSettings;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::report::{Labels, Series};
+use super::report::Series;
 use super::run::{Outcome, closed_loop_custom, f, grid, named_course, versus, yn};
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
 
@@ -616,13 +616,7 @@ fn error_plot(
     errors: &[ModelError],
 ) -> Result<(), ExpError> {
     let cats: Vec<String> = errors.iter().map(|e| e.0.replace(" (", "\n(")).collect();
-    let labels = Labels::new(
-        "mass-model-error",
-        "Reduced models: CoP prediction error against the full robot",
-        "model",
-        "CoP RMS error (mm)",
-        t.get("caption-error")?,
-    );
+    let labels = t.labels("figure-error", &[])?;
     let categories = cats
         .iter()
         .map(|c| c.replace('\n', " "))
@@ -685,13 +679,7 @@ fn trace_plot(
         MassCase::Motion { course, .. } => course,
         MassCase::Closed { course, .. } => course,
     };
-    let labels = Labels::new(
-        "mass-model-trace",
-        &format!("Held-out motion ({course}): lateral CoP relative to b"),
-        "time (s, three-wheel samples)",
-        "CoP y - b y (mm)",
-        t.get("caption-trace")?,
-    );
+    let labels = t.labels("figure-trace", &[("course", &course)])?;
     out.lines(ctx, labels, series, true);
     Ok(())
 }

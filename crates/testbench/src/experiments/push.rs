@@ -11,7 +11,7 @@ use omnimpc_sim::{Push, SimSettings};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::report::{Cell, HeatMap, Labels, Series};
+use super::report::{Cell, HeatMap, Series};
 use super::run::{Outcome, closed_loop, course, f, grid, plant_only};
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
 
@@ -352,13 +352,7 @@ fn recovery_map(
                 .collect()
         })
         .collect();
-    let labels = Labels::new(
-        &format!("push-map-{}", strategy.name()),
-        &format!("Recovery map, {}: max tilt (°)", strategy.name()),
-        "push direction (ground frame, 0° = forward)",
-        "impulse (0.15 s at 0.9 m)",
-        t.get("caption-map")?,
-    );
+    let labels = t.labels("figure-map", &[("strategy", strategy.name())])?;
     let map = HeatMap {
         cols: g.dirs.iter().map(|d| format!("{d:.0}°")).collect(),
         rows: g
@@ -417,13 +411,7 @@ fn tilt_plot(ctx: &Ctx, t: &Template, out: &mut Section, g: &PushGrid) -> Result
             series.push(Series::markers(format!("{} {d:.0}°", strategy.name()), pts));
         }
     }
-    let labels = Labels::new(
-        "push-tilt-vs-impulse",
-        "Max tilt against impulse (pushed forward 0° / backward 180°)",
-        "impulse (N s)",
-        "max base tilt (°, capped at 30)",
-        t.get("caption-tilt")?,
-    );
+    let labels = t.labels("figure-tilt", &[])?;
     out.lines(ctx, labels, series, true);
     Ok(())
 }
@@ -451,16 +439,10 @@ fn trace_plot(ctx: &Ctx, t: &Template, out: &mut Section, g: &PushGrid) -> Resul
         }
     }
     if !tseries.is_empty() {
-        let labels = Labels::new(
-            "push-trace",
-            &format!(
-                "Forward push of {:.1} N s: tilt and base position",
-                mid * 0.15
-            ),
-            "time (s)",
-            "tilt (°) / base x (cm)",
-            t.get("caption-trace")?,
-        );
+        let labels = t.labels(
+            "figure-trace",
+            &[("impulse", &format!("{:.1}", mid * 0.15))],
+        )?;
         out.lines(ctx, labels, tseries, true);
     }
     Ok(())

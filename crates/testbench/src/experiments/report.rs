@@ -88,6 +88,28 @@ impl Template {
         out.push_str(rest);
         Ok(out)
     }
+
+    /// The labels of a figure from fragment `fragment` (filled as
+    /// [`Template::fill`]): one line `key: value` for each of `file`,
+    /// `title`, `x`, `y` and `caption`.
+    pub fn labels(&self, fragment: &str, vars: &[(&str, &str)]) -> Result<Labels, ExpError> {
+        let text = self.fill(fragment, vars)?;
+        let field = |key: &str| -> Result<String, ExpError> {
+            text.lines()
+                .find_map(|line| line.strip_prefix(key)?.strip_prefix(": "))
+                .map(str::to_string)
+                .ok_or_else(|| {
+                    format!("template {}/{fragment}: no line `{key}: ...`", self.name).into()
+                })
+        };
+        Ok(Labels {
+            file: field("file")?,
+            title: field("title")?,
+            x: field("x")?,
+            y: field("y")?,
+            caption: field("caption")?,
+        })
+    }
 }
 
 /// A markdown table: `header` (the header and separator lines, from a
@@ -142,7 +164,8 @@ impl Series {
     }
 }
 
-/// Axis labels, title and caption of a figure.
+/// Axis labels, title and caption of a figure (from a template, see
+/// [`Template::labels`]).
 #[derive(Clone, Debug)]
 pub struct Labels {
     /// File stem (without extension).
@@ -155,19 +178,6 @@ pub struct Labels {
     pub y: String,
     /// Caption under the image in the report (cites the thesis).
     pub caption: String,
-}
-
-impl Labels {
-    /// Labels from their parts.
-    pub fn new(file: &str, title: &str, x: &str, y: &str, caption: &str) -> Self {
-        Self {
-            file: file.into(),
-            title: title.into(),
-            x: x.into(),
-            y: y.into(),
-            caption: caption.into(),
-        }
-    }
 }
 
 /// One cell of a heat map.
@@ -234,6 +244,13 @@ pub struct Section {
 }
 
 impl Section {
+    /// A section that starts with the paragraph `intro`.
+    pub fn with_intro(intro: &str) -> Self {
+        let mut section = Self::default();
+        section.para(intro);
+        section
+    }
+
     /// Append `text` as a paragraph (followed by a blank line).
     pub fn para(&mut self, text: &str) {
         self.markdown.push_str(text);
@@ -307,6 +324,20 @@ mod tests {
         assert_eq!(t.get("two").expect("two"), "\n| a | b |\n|---|---|");
         assert!(t.fill("one", &[]).is_err(), "a placeholder without value");
         assert!(t.get("three").is_err());
+        let figure = Template::parse(
+            "figure.md",
+            "<!-- fragment: f -->\nfile: a-{{id}}\ntitle: T {{id}}\nx: time (s)\ny: v: m/s\ncaption: C.\n",
+        );
+        let labels = figure.labels("f", &[("id", "7")]).expect("labels");
+        assert_eq!(
+            (
+                labels.file.as_str(),
+                labels.title.as_str(),
+                labels.y.as_str()
+            ),
+            ("a-7", "T 7", "v: m/s")
+        );
+        assert!(t.labels("one", &[("who", "me")]).is_err(), "no such lines");
         let rows = vec![vec!["1".to_string(), "2".to_string()]];
         assert_eq!(
             table("| a | b |\n|---|---|", &rows),

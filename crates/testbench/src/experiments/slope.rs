@@ -8,7 +8,7 @@ use omnimpc_sim::SimSettings;
 
 use super::flat::{cc, load, trace_of};
 use super::push::{PushCase, PushOut, Strategy, run_push};
-use super::report::{Labels, Series};
+use super::report::Series;
 use super::run::{ClosedCase, Outcome, Trace, f, grid, run_closed_case, yn};
 use super::slow_push::{run_slow, slow_cases, slow_summary};
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
@@ -170,13 +170,7 @@ fn drive_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             Series::markers(n.clone(), pts)
         })
         .collect();
-    let labels = Labels::new(
-        "slope-margin",
-        "Slopes: smallest true CoP margin against slope",
-        "slope (°)",
-        "min true CoP margin (m)",
-        t.get("slope-drive.caption-margin")?,
-    );
+    let labels = t.labels("slope-drive.figure-margin", &[])?;
     out.lines(ctx, labels, series, true);
     if let Some(trace) = trace_of(&data, "uphill-5deg-drive") {
         uphill_plot(ctx, &t, &mut out, trace)?;
@@ -241,13 +235,7 @@ fn drive_checks(out: &mut Section, case: &ClosedCase, o: &Outcome) {
 }
 
 fn uphill_plot(ctx: &Ctx, t: &Template, out: &mut Section, trace: &Trace) -> Result<(), ExpError> {
-    let labels = Labels::new(
-        "slope-uphill5-drive",
-        "Driving up 5°: slope estimate, body lean, velocity",
-        "time (s)",
-        "° / cm / (m/s x 10)",
-        t.get("slope-drive.caption-drive")?,
-    );
+    let labels = t.labels("slope-drive.figure-drive", &[])?;
     let series = vec![
         Series::line("slope estimate (°)", trace.points("slope_est_deg")),
         Series::line("c - b x (cm)", scaled(trace.points("body_x_m"), 100.0)),
@@ -470,13 +458,7 @@ fn ramp_case(
         ));
     }
     if (s - 5.0).abs() < 1e-9 {
-        let labels = Labels::new(
-            "slope-ramp",
-            "Driving onto a 5° slope over a 1.5 m ramp",
-            "time (s)",
-            "slope (°)",
-            t.get("slope-course.caption-ramp")?,
-        );
+        let labels = t.labels("slope-course.figure-ramp", &[])?;
         let series = vec![
             Series::line("true slope under the base (°)", truth),
             Series::line("slope estimate (°)", estimate),
@@ -488,13 +470,7 @@ fn ramp_case(
 }
 
 fn circle_plot(ctx: &Ctx, t: &Template, out: &mut Section, trace: &Trace) -> Result<(), ExpError> {
-    let labels = Labels::new(
-        "slope-circle",
-        "A circle on 5°: slope estimate and the body lean in the world",
-        "time (s)",
-        "° / cm",
-        t.get("slope-course.caption-circle")?,
-    );
+    let labels = t.labels("slope-course.figure-circle", &[])?;
     let series = vec![
         Series::line("slope estimate (°)", trace.points("slope_est_deg")),
         Series::line(
@@ -622,13 +598,7 @@ fn push_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             pts,
         ));
     }
-    let labels = Labels::new(
-        "slope-push-tilt",
-        "Push while driving, flat vs 5° uphill",
-        "impulse (N s)",
-        "max base tilt (°, capped at 30)",
-        t.get("slope-push.caption-tilt")?,
-    );
+    let labels = t.labels("slope-push.figure-tilt", &[])?;
     out.lines(ctx, labels, series, true);
     let f0 = push_forces(ctx.quick)[0];
     for dir in [0.0, 180.0] {

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::push::{PushCase, PushOut, Strategy, run_push};
-use super::report::{Labels, Series};
+use super::report::Series;
 use super::run::{Outcome, closed_loop_custom, course, f, grid, yn};
 use super::{Case, Check, Ctx, ExpError, Record, Section, Template};
 
@@ -288,13 +288,7 @@ pub(super) fn slow_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, Exp
     }
     out.table(t.get("table")?, &inj.rows);
     findings(&t, &mut out, &inj, &cases, tau)?;
-    let labels = Labels::new(
-        "slow-push-absorbed",
-        "Slow tilt taken for a slope: absorbed share vs tilt rate",
-        "log10 tilt rate (rad/s)",
-        "share of the tilt absorbed into the slope",
-        t.get("caption-absorbed")?,
-    );
+    let labels = t.labels("figure-absorbed", &[])?;
     let series = vec![
         Series::markers("measured", inj.measured),
         Series::reference("closed form", inj.expected),
