@@ -70,10 +70,8 @@ pub(super) fn open_loop_cases(quick: bool) -> Vec<Case> {
 }
 
 pub(super) fn open_loop_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("open-loop.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("open-loop.intro")?);
     let mut rows = Vec::new();
     let mut cats = Vec::new();
     let mut closed_v = Vec::new();
@@ -194,10 +192,8 @@ pub(super) fn period_cases(quick: bool) -> Vec<Case> {
 }
 
 pub(super) fn period_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("control-period.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("control-period.intro")?);
     let mut rows = Vec::new();
     let mut series = Vec::new();
     for (name, _) in period_courses(ctx.quick) {
@@ -226,8 +222,12 @@ pub(super) fn period_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, E
         period_checks(&mut out, a, b);
     }
     out.table(t.get("control-period.table")?, &rows);
-    let labels = t.labels("control-period.figure-tracking", &[])?;
-    out.lines(ctx, labels, series, true);
+    out.lines(
+        ctx,
+        t.labels("control-period.figure-tracking", &[])?,
+        series,
+        true,
+    );
     if let (Some(ta), Some(tb)) = (
         trace_of(&data, "standard-10ms"),
         trace_of(&data, "standard-100ms"),
@@ -296,10 +296,8 @@ pub(super) fn delay_cases(quick: bool) -> Vec<Case> {
 }
 
 pub(super) fn delay_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("delay.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("delay.intro")?);
     let mut rows = Vec::new();
     let mut cats = Vec::new();
     let (mut off, mut on) = (Vec::new(), Vec::new());
@@ -387,10 +385,8 @@ pub(super) fn backlash_cases(quick: bool) -> Vec<Case> {
 }
 
 pub(super) fn backlash_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("backlash.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("backlash.intro")?);
     let mut rows = Vec::new();
     let mut cats = Vec::new();
     let (mut off, mut on) = (Vec::new(), Vec::new());
@@ -487,10 +483,8 @@ pub(super) fn alpha_cases(quick: bool) -> Vec<Case> {
 }
 
 pub(super) fn alpha_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("feedback-alpha.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("feedback-alpha.intro")?);
     let mut rows = Vec::new();
     let (mut track, mut jitter, mut est) = (Vec::new(), Vec::new(), Vec::new());
     for a in alphas(ctx.quick) {
@@ -527,13 +521,14 @@ pub(super) fn alpha_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, Ex
         ));
     }
     out.table(t.get("feedback-alpha.table")?, &rows);
-    let labels = t.labels("feedback-alpha.figure-sweep", &[])?;
-    let series = vec![
-        Series::markers("tracking RMS", track),
-        Series::markers("command jitter", jitter),
-        Series::markers("velocity estimate error", est),
+    let sweep = [
+        ("tracking RMS", track),
+        ("command jitter", jitter),
+        ("velocity estimate error", est),
     ];
-    out.lines(ctx, labels, series, true);
+    let series = sweep.into_iter().map(|(n, p)| Series::markers(n, p));
+    let labels = t.labels("feedback-alpha.figure-sweep", &[])?;
+    out.lines(ctx, labels, series.collect(), true);
     out.para(t.get("feedback-alpha.agrees")?);
     Ok(out)
 }

@@ -187,10 +187,8 @@ const INFEASIBLE_COURSES: &Courses = &[
 ];
 
 fn infeasible_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("infeasible.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("infeasible.intro")?);
     let mut rows = Vec::new();
     for &(id, what) in courses_of(ctx.quick, INFEASIBLE_COURSES) {
         let Some(o) = outcome_or_missing(&data, id, &mut out.checks) else {
@@ -269,15 +267,23 @@ fn infeasible_plots(
             trace.t.iter().map(|&x| (x, 0.55)).collect(),
         ),
     ];
-    let labels = t.labels("infeasible.figure-velocity", &[("id", id)])?;
-    out.lines(ctx, labels, series, true);
+    out.lines(
+        ctx,
+        t.labels("infeasible.figure-velocity", &[("id", id)])?,
+        series,
+        true,
+    );
     if id == "fast1" {
         let margin = vec![Series::line(
             "true CoP margin",
             trace.points("cop_margin_m"),
         )];
-        let labels = t.labels("infeasible.figure-margin", &[])?;
-        out.lines(ctx, labels, margin, true);
+        out.lines(
+            ctx,
+            t.labels("infeasible.figure-margin", &[])?,
+            margin,
+            true,
+        );
     }
     Ok(())
 }
@@ -293,10 +299,8 @@ const FEASIBLE_COURSES: &Courses = &[
 ];
 
 fn feasible_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("feasible.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("feasible.intro")?);
     let mut rows = Vec::new();
     for &(id, what) in courses_of(ctx.quick, FEASIBLE_COURSES) {
         let Some(o) = outcome_or_missing(&data, id, &mut out.checks) else {
@@ -390,10 +394,8 @@ fn weights_cases(quick: bool) -> Vec<Case> {
 }
 
 fn weights_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("weights.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("weights.intro")?);
     let mut rows = Vec::new();
     let mut scatter = Vec::new();
     for course in weight_courses(ctx.quick) {
@@ -431,15 +433,23 @@ fn weights_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         weights_checks(&mut out, [t, r, d, s]);
     }
     if !scatter.is_empty() {
-        let labels = t.labels("weights.figure-tradeoff", &[])?;
-        out.lines(ctx, labels, scatter, false);
+        out.lines(
+            ctx,
+            t.labels("weights.figure-tradeoff", &[])?,
+            scatter,
+            false,
+        );
         let cats: Vec<String> = WEIGHT_SETS.iter().map(|w| w.0.to_string()).collect();
         let jerks: Vec<f64> = WEIGHT_SETS
             .iter()
             .map(|w| get(w.0).map_or(f64::NAN, |o| o.extra.jerk_rms_m_s3))
             .collect();
-        let labels = t.labels("weights.figure-jerk", &[])?;
-        out.bars(ctx, labels, cats, vec![("jerk RMS".to_string(), jerks)]);
+        out.bars(
+            ctx,
+            t.labels("weights.figure-jerk", &[])?,
+            cats,
+            vec![("jerk RMS".to_string(), jerks)],
+        );
     }
     out.para(t.get("weights.agrees")?);
     Ok(out)

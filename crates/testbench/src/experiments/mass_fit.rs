@@ -481,8 +481,7 @@ type ModelError = (String, f64, f64);
 
 fn summarise(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let t = text();
-    let mut out = Section::default();
-    out.para(t.get("intro")?);
+    let mut out = Section::with_intro(t.get("intro")?);
     let mut l = load(records)?;
     if l.train.is_empty() {
         out.check(Check::new("training motions present", false, "none"));
@@ -679,8 +678,12 @@ fn trace_plot(
         MassCase::Motion { course, .. } => course,
         MassCase::Closed { course, .. } => course,
     };
-    let labels = t.labels("figure-trace", &[("course", &course)])?;
-    out.lines(ctx, labels, series, true);
+    out.lines(
+        ctx,
+        t.labels("figure-trace", &[("course", &course)])?,
+        series,
+        true,
+    );
     Ok(())
 }
 

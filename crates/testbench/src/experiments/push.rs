@@ -411,8 +411,7 @@ fn tilt_plot(ctx: &Ctx, t: &Template, out: &mut Section, g: &PushGrid) -> Result
             series.push(Series::markers(format!("{} {d:.0}°", strategy.name()), pts));
         }
     }
-    let labels = t.labels("figure-tilt", &[])?;
-    out.lines(ctx, labels, series, true);
+    out.lines(ctx, t.labels("figure-tilt", &[])?, series, true);
     Ok(())
 }
 

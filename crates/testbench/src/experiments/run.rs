@@ -118,18 +118,11 @@ pub fn sanitize(summary: &mut CourseSummary) {
     }
 }
 
-/// The controller's estimates a trace sample shows (zero without a controller).
-#[derive(Default)]
-struct Estimates {
-    /// Slope estimate, rad.
-    slope: f64,
-    /// Reported tilt, rad (0 when no wheel is believed lifted).
-    tilt: f64,
-    /// Body offset `c - b`, m.
-    body: [f64; 2],
-    /// Inclination lean x, y and tilt lean x, y, rad.
-    lean: [f64; 4],
-}
+/// The controller's estimates a trace sample shows (zero without a
+/// controller): the slope estimate and the reported tilt (0 when no wheel is
+/// believed lifted), rad; the body offset `c - b`, m; the inclination lean
+/// x, y and the tilt lean x, y, rad.
+type Estimates = ([f64; 2], [f64; 2], [f64; 4]);
 
 /// Accumulates [`Extra`] over the cycles of a run.
 struct Meter {
@@ -284,12 +277,7 @@ impl Meter {
         self.extra.max_tilt_estimate_rad = self.extra.max_tilt_estimate_rad.max(tilt);
         let e = [d.base_velocity_m_s[0] - v[0], d.base_velocity_m_s[1] - v[1]];
         self.sums[3] += e[0] * e[0] + e[1] * e[1];
-        Estimates {
-            slope: d.slope_rad,
-            tilt,
-            body: d.body_offset_m,
-            lean,
-        }
+        ([d.slope_rad, tilt], d.body_offset_m, lean)
     }
 
     /// One sample of the trace; `refs` = the reference and its rate-limited form.
@@ -299,7 +287,7 @@ impl Meter {
         truth: &GroundTruth,
         touching: usize,
         [reference, expected]: [[f64; 3]; 2],
-        est: &Estimates,
+        (angles, body, lean): &Estimates,
     ) {
         let h = truth.base_twist_in_heading;
         let trace = &mut self.trace;
@@ -314,14 +302,14 @@ impl Meter {
         trace.push("vy_limited", expected[1]);
         trace.push("tilt_deg", truth.tilt_rad.to_degrees());
         trace.push("cop_margin_m", true_cop_margin(truth).max(-0.2));
-        trace.push("slope_est_deg", est.slope.to_degrees());
-        trace.push("tilt_est_deg", est.tilt.to_degrees());
-        trace.push("lean_x_deg", est.lean[0].to_degrees());
-        trace.push("lean_y_deg", est.lean[1].to_degrees());
-        trace.push("tilt_lean_x_deg", est.lean[2].to_degrees());
-        trace.push("tilt_lean_y_deg", est.lean[3].to_degrees());
-        trace.push("body_x_m", est.body[0]);
-        trace.push("body_y_m", est.body[1]);
+        trace.push("slope_est_deg", angles[0].to_degrees());
+        trace.push("tilt_est_deg", angles[1].to_degrees());
+        trace.push("lean_x_deg", lean[0].to_degrees());
+        trace.push("lean_y_deg", lean[1].to_degrees());
+        trace.push("tilt_lean_x_deg", lean[2].to_degrees());
+        trace.push("tilt_lean_y_deg", lean[3].to_degrees());
+        trace.push("body_x_m", body[0]);
+        trace.push("body_y_m", body[1]);
         trace.push("x_m", truth.base_position_m[0] - self.start[0]);
         trace.push("y_m", truth.base_position_m[1] - self.start[1]);
         trace.push("wheels_touching", touching as f64);

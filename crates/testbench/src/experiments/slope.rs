@@ -10,7 +10,7 @@ use super::flat::{cc, load, trace_of};
 use super::push::{PushCase, PushOut, Strategy, run_push};
 use super::report::Series;
 use super::run::{ClosedCase, Outcome, Trace, f, grid, run_closed_case, yn};
-use super::slow_push::{run_slow, slow_cases, slow_summary};
+use super::slow_push;
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
 
 /// The text of this module's sections.
@@ -53,14 +53,7 @@ pub fn experiments() -> Vec<Experiment> {
             run: run_push,
             summarise: push_summary,
         },
-        Experiment {
-            name: "slow-push",
-            thesis: "V.4 (d)",
-            title: "The slow push mistaken for a slope (the observer's failure mode)",
-            cases: slow_cases,
-            run: run_slow,
-            summarise: slow_summary,
-        },
+        slow_push::experiment(),
     ]
 }
 
@@ -126,10 +119,8 @@ fn drive_cases(quick: bool) -> Vec<Case> {
 type RowKey = (String, String, i64, i64);
 
 fn drive_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("slope-drive.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("slope-drive.intro")?);
     let mut rows: Vec<(RowKey, Vec<String>)> = Vec::new();
     let mut margin_series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for (case, o) in data.values() {
@@ -170,8 +161,12 @@ fn drive_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             Series::markers(n.clone(), pts)
         })
         .collect();
-    let labels = t.labels("slope-drive.figure-margin", &[])?;
-    out.lines(ctx, labels, series, true);
+    out.lines(
+        ctx,
+        t.labels("slope-drive.figure-margin", &[])?,
+        series,
+        true,
+    );
     if let Some(trace) = trace_of(&data, "uphill-5deg-drive") {
         uphill_plot(ctx, &t, &mut out, trace)?;
     }
@@ -329,10 +324,8 @@ fn ramp_series(
 }
 
 fn course_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
-    let t = text();
-    let data = load(records)?;
-    let mut out = Section::default();
-    out.para(t.get("slope-course.intro")?);
+    let (t, data) = (text(), load(records)?);
+    let mut out = Section::with_intro(t.get("slope-course.intro")?);
     let mut rows = Vec::new();
     for s in course_slopes(ctx.quick) {
         for (c, what) in SLOPE_COURSES {
@@ -458,13 +451,15 @@ fn ramp_case(
         ));
     }
     if (s - 5.0).abs() < 1e-9 {
+        let series = [
+            ("true slope under the base (°)", truth),
+            ("slope estimate (°)", estimate),
+            ("3 s low-pass (°)", lag),
+        ]
+        .into_iter()
+        .map(|(name, points)| Series::line(name, points));
         let labels = t.labels("slope-course.figure-ramp", &[])?;
-        let series = vec![
-            Series::line("true slope under the base (°)", truth),
-            Series::line("slope estimate (°)", estimate),
-            Series::line("3 s low-pass (°)", lag),
-        ];
-        out.lines(ctx, labels, series, true);
+        out.lines(ctx, labels, series.collect(), true);
     }
     Ok(row)
 }
@@ -598,8 +593,7 @@ fn push_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             pts,
         ));
     }
-    let labels = t.labels("slope-push.figure-tilt", &[])?;
-    out.lines(ctx, labels, series, true);
+    out.lines(ctx, t.labels("slope-push.figure-tilt", &[])?, series, true);
     let f0 = push_forces(ctx.quick)[0];
     for dir in [0.0, 180.0] {
         if let Some((_, o)) = find(Strategy::BalancedOnly, 5.0, dir, f0) {

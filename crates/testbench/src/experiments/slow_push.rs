@@ -10,7 +10,19 @@ use serde_json::Value;
 use super::push::{PushCase, PushOut, Strategy, run_push};
 use super::report::Series;
 use super::run::{Outcome, closed_loop_custom, course, f, grid, yn};
-use super::{Case, Check, Ctx, ExpError, Record, Section, Template};
+use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
+
+/// The experiment.
+pub fn experiment() -> Experiment {
+    Experiment {
+        name: "slow-push",
+        thesis: "V.4 (d)",
+        title: "The slow push mistaken for a slope (the observer's failure mode)",
+        cases: slow_cases,
+        run: run_slow,
+        summarise: slow_summary,
+    }
+}
 
 /// The text of the section.
 fn text() -> Template {
@@ -53,7 +65,7 @@ fn slow_rates(quick: bool) -> Vec<f64> {
 
 const SLOW_ANGLE: f64 = 0.05;
 
-pub(super) fn slow_cases(quick: bool) -> Vec<Case> {
+fn slow_cases(quick: bool) -> Vec<Case> {
     let mut v = Vec::new();
     for r in slow_rates(quick) {
         v.push(Case::new(
@@ -103,7 +115,7 @@ pub struct SlowOut {
     pub tilt_lean_at_ramp_end_rad: f64,
 }
 
-pub(super) fn run_slow(params: &Value) -> Result<Value, ExpError> {
+fn run_slow(params: &Value) -> Result<Value, ExpError> {
     let case: SlowCase = serde_json::from_value(params.clone())?;
     let start = 1.0;
     match case {
@@ -249,7 +261,7 @@ struct Injected {
     taus: Vec<f64>,
 }
 
-pub(super) fn slow_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
+fn slow_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let t = text();
     let (tau, freeze) = slope_filter();
     let mut out = Section::default();
