@@ -1,14 +1,18 @@
-//! The closed loop of omnimpc on the simulated Pepper: the course runner, the
-//! push runner, plants that differ from the model, the log replay and the QP
-//! sequences of the solver bench. Used by `cargo xtask` and by the acceptance
-//! tests under `tests/`.
+#![doc = include_str!("../README.md")]
 
 pub mod closed_loop;
 mod error;
 pub mod experiments;
+pub mod meters;
 pub mod plant_variant;
 pub mod push;
 pub mod qp_bench;
+pub mod recording;
 pub mod replay;
+pub mod run_loop;
+pub mod script;
+pub mod stats;
 
 pub use error::TestbenchError;
+pub use run_loop::{Cycle, HoldPosture, Meter, Pilot, Plant, run};
+pub use script::{References, Script};
