@@ -7,9 +7,12 @@ use std::cmp::Ordering;
 use std::collections::BTreeMap;
 
 use crate::closed_loop::{CourseRun, CourseSummary, run_course_observed};
+use crate::meters::{CourseMeter, true_cop_margin};
+use crate::run_loop::{Cycle, HoldPosture, Meter as LoopMeter, Pilot, WithSensorHook};
+use crate::{Script, TestbenchError};
 use omnimpc_controller::{Config, Controller, Course, CourseLeg};
-use omnimpc_hw_interface::{CommandFrame, RobotDriver, SensorFrame};
-use omnimpc_model::SupportTriangle;
+use omnimpc_hw_interface::{RobotDriver, SensorFrame};
+use omnimpc_model::LegKinematics;
 use omnimpc_sim::{GroundTruth, PepperSim, SimSettings};
 use serde::{Deserialize, Serialize};
 
@@ -87,16 +90,6 @@ pub struct Outcome {
     pub trace: Option<Trace>,
 }
 
-/// True CoP margin inside the triangle of the true wheel contacts, m; -1
-/// when no wheel touches (JSON has no infinities).
-pub fn true_cop_margin(truth: &GroundTruth) -> f64 {
-    let contacts = truth.wheel_contact_points_m.map(|p| [p[0], p[1]]);
-    match (truth.cop_m, SupportTriangle::new(contacts, [0.0; 3])) {
-        (Some(cop), Ok(triangle)) => triangle.margin_of(cop).max(-1.0),
-        _ => -1.0,
-    }
-}
-
 /// Replace the non-finite figures of a summary (JSON cannot hold them): a
 /// margin of `-inf` (no wheel touching) becomes -1, other non-finite values 0.
 pub fn sanitize(summary: &mut CourseSummary) {
@@ -142,6 +135,11 @@ struct Meter {
     extra: Extra,
     trace: Trace,
     limited: omnimpc_controller::RateLimitedReference,
+    /// The accelerations of the trace's rate-limited reference (as a meter of the loop).
+    acceleration: (f64, f64),
+    /// As a meter of the loop: a sample's time is `(index + 1) dt`, not the
+    /// cycle's end time.
+    time_from_index: bool,
 }
 
 impl Meter {
@@ -163,6 +161,8 @@ impl Meter {
             extra: Extra::default(),
             trace: Trace::default(),
             limited: Default::default(),
+            acceleration: (0.0, 0.0),
+            time_from_index: false,
         }
     }
 
@@ -330,6 +330,22 @@ impl Meter {
     }
 }
 
+impl LoopMeter for Meter {
+    fn cycle(&mut self, cycle: &Cycle<'_>) -> Result<(), TestbenchError> {
+        let Some(truth) = cycle.truth else {
+            return Ok(());
+        };
+        let t = if self.time_from_index {
+            (cycle.index + 1) as f64 * cycle.dt_s
+        } else {
+            cycle.end_s
+        };
+        let acceleration = self.acceleration;
+        self.update(t, truth, cycle.controller, cycle.target, acceleration);
+        Ok(())
+    }
+}
+
 /// How one cycle's sensor frame is altered before the controller sees it
 /// (the slow-push experiment injects a slow base rotation into the IMU).
 pub type SensorHook = Box<dyn FnMut(f64, &mut SensorFrame)>;
@@ -371,67 +387,53 @@ pub fn closed_loop(
 }
 
 /// The closed loop with a given controller (e.g. built on a modified model)
-/// and the sensor frames optionally altered by `hook(time, frame)`; its own
-/// loop, because [`crate::closed_loop`] builds the controller and reads the
-/// plant itself. Tracking is measured as there.
+/// and the sensor frames optionally altered by `hook(time, frame)`: the one
+/// loop ([`crate::run`]) with the course meter and this module's meter.
 pub fn closed_loop_custom(
     mut controller: Controller,
     sim: SimSettings,
     course: Course,
     trace_every: Option<usize>,
-    mut hook: Option<SensorHook>,
+    hook: Option<SensorHook>,
 ) -> Result<Outcome, ExpError> {
-    let limits = controller.config().limits.clone();
+    let limits = &controller.config().limits;
     let acc = (
         limits.base_acceleration_m_s2,
         limits.yaw_acceleration_rad_s2,
     );
-    let mut run = PlantRun::new(sim, course.duration_s, trace_every)?;
-    let (dt, mut summary) = (run.dt, summary_start());
-    let mut limited = omnimpc_controller::RateLimitedReference::default();
-    let (mut sq, mut sq_w) = (0.0, 0.0);
-    for k in 0..run.cycles {
-        let t = k as f64 * dt;
-        let r = course.reference_at(t);
-        controller.set_velocity_reference(r[0], r[1], r[2])?;
-        let mut frame = run.plant.read_sensors()?;
-        if let Some(hook) = hook.as_mut() {
-            hook(t, &mut frame);
+    let leg = controller.model().leg.clone();
+    let script = Script::course(&course);
+    let mut run = PlantRun::new(sim, trace_every, acc, leg)?;
+    match hook {
+        Some(hook) => {
+            let mut pilot = WithSensorHook {
+                pilot: controller,
+                hook,
+            };
+            run.run(&mut pilot, &script)?;
         }
-        let commands = controller.step(&frame);
-        run.plant.write_commands(&commands)?;
-        let truth = run.plant.ground_truth();
-        run.meter.update(t + dt, &truth, Some(&controller), r, acc);
-        accumulate(&mut summary, &truth, &controller, dt);
-        let expected = limited.step(r, dt, acc.0, acc.1);
-        let v = truth.base_twist_in_heading;
-        let e = ((v[0] - expected[0]).powi(2) + (v[1] - expected[1]).powi(2)).sqrt();
-        sq += e * e;
-        sq_w += (v[2] - expected[2]).powi(2);
-        summary.tracking_max_m_s = summary.tracking_max_m_s.max(e);
+        None => {
+            run.run(&mut controller, &script)?;
+        }
     }
-    let mut outcome = run.finish(summary);
-    let n = outcome.summary.cycles.max(1) as f64;
-    outcome.summary.tracking_rms_m_s = (sq / n).sqrt();
-    outcome.summary.yaw_rate_rms_rad_s = (sq_w / n).sqrt();
-    Ok(outcome)
+    Ok(run.finish())
 }
 
-/// A fresh plant for a run of the given length, with a [`Meter`] on it.
+/// A fresh plant with the course meter and this module's meter on it.
 struct PlantRun {
     plant: PepperSim,
-    /// Cycle period, s.
-    dt: f64,
-    cycles: u64,
-    start: GroundTruth,
+    course: CourseMeter,
     meter: Meter,
 }
 
 impl PlantRun {
+    /// The rate-limited reference of the meters uses the accelerations `acc`;
+    /// the true body offset is computed through `leg`.
     fn new(
         sim: SimSettings,
-        duration_s: f64,
         trace_every: Option<usize>,
+        acc: (f64, f64),
+        leg: LegKinematics,
     ) -> Result<Self, ExpError> {
         let mu = sim.wheel_friction_mu;
         let plant = PepperSim::from_urdf_str(
@@ -440,24 +442,24 @@ impl PlantRun {
             sim,
         )?;
         let dt = plant.cycle_period_ns() as f64 * 1e-9;
-        let start = plant.ground_truth();
+        let mut meter = Meter::new(dt, mu, trace_every, &plant.ground_truth());
+        meter.acceleration = acc;
         Ok(Self {
-            cycles: (duration_s / dt).round() as u64,
-            meter: Meter::new(dt, mu, trace_every, &start),
             plant,
-            dt,
-            start,
+            course: CourseMeter::new(acc.0, acc.1, leg),
+            meter,
         })
     }
 
-    /// The outcome: `summary` finished over the run, and the meter's figures.
-    fn finish(self, mut summary: CourseSummary) -> Outcome {
-        finish_summary(
-            &mut summary,
-            &self.start,
-            &self.plant.ground_truth(),
-            self.dt,
-        );
+    fn run(&mut self, pilot: &mut impl Pilot, script: &Script) -> Result<u64, ExpError> {
+        let meters: &mut [&mut dyn LoopMeter] = &mut [&mut self.meter, &mut self.course];
+        Ok(crate::run(pilot, &mut self.plant, script, meters)?)
+    }
+
+    /// The outcome: the course meter's summary (sanitised) and this meter's figures.
+    fn finish(self) -> Outcome {
+        let mut summary = self.course.into_summary();
+        sanitize(&mut summary);
         let (extra, trace) = self.meter.finish();
         Outcome {
             summary,
@@ -467,47 +469,6 @@ impl PlantRun {
     }
 }
 
-fn summary_start() -> CourseSummary {
-    CourseSummary {
-        min_cop_margin_m: f64::INFINITY,
-        ..CourseSummary::default()
-    }
-}
-
-/// The figures of one cycle that need the plant only (no controller).
-fn accumulate_truth(summary: &mut CourseSummary, truth: &GroundTruth) {
-    summary.cycles += 1;
-    summary.min_cop_margin_m = summary.min_cop_margin_m.min(true_cop_margin(truth));
-    if truth.wheels_touching.iter().any(|&w| !w) {
-        summary.cycles_with_a_wheel_lifted += 1;
-    }
-    for (w, name) in omnimpc_hw_interface::WHEEL_NAMES.iter().enumerate() {
-        if !truth.wheels_touching[w] && !summary.wheels_lifted_names.iter().any(|n| n == name) {
-            summary.wheels_lifted_names.push(name.to_string());
-        }
-    }
-    summary.wheels_lifted = summary.wheels_lifted_names.len();
-    summary.max_tilt_deg = summary.max_tilt_deg.max(truth.tilt_rad.to_degrees());
-    summary.fallen |= truth.fallen;
-}
-
-fn accumulate(summary: &mut CourseSummary, truth: &GroundTruth, controller: &Controller, _dt: f64) {
-    accumulate_truth(summary, truth);
-    summary.max_forward_speed_m_s = summary
-        .max_forward_speed_m_s
-        .max(truth.base_twist_in_heading[0]);
-    if controller.diagnostics().fault != omnimpc_controller::CycleFault::None {
-        summary.fault_cycles += 1;
-    }
-}
-
-fn finish_summary(summary: &mut CourseSummary, start: &GroundTruth, end: &GroundTruth, dt: f64) {
-    summary.duration_s = summary.cycles as f64 * dt;
-    let (a, b) = (start.base_position_m, end.base_position_m);
-    summary.travel_m = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
-    sanitize(summary);
-}
-
 /// The plant alone for `duration_s`: wheels commanded to zero speed (the
 /// wheel servos hold the base), leg joints held at the initial posture; no MPC.
 pub fn plant_only(
@@ -515,22 +476,19 @@ pub fn plant_only(
     duration_s: f64,
     trace_every: Option<usize>,
 ) -> Result<Outcome, ExpError> {
-    let legs = sim.initial_leg_joint_positions_rad;
-    let mut run = PlantRun::new(sim, duration_s, trace_every)?;
-    let (dt, mut summary) = (run.dt, summary_start());
-    for k in 0..run.cycles {
-        let frame = run.plant.read_sensors()?;
-        run.plant.write_commands(&CommandFrame {
-            timestamp_ns: frame.timestamp_ns,
-            wheel_speed_targets_rad_s: [0.0; 3],
-            leg_joint_targets_rad: legs,
-        })?;
-        let truth = run.plant.ground_truth();
-        run.meter
-            .update((k + 1) as f64 * dt, &truth, None, [0.0; 3], (1.0, 1.0));
-        accumulate_truth(&mut summary, &truth);
-    }
-    Ok(run.finish(summary))
+    let mut pilot = HoldPosture {
+        leg_joint_targets_rad: sim.initial_leg_joint_positions_rad,
+    };
+    let leg = omnimpc_model::RobotModel::pepper()?.leg;
+    let mut run = PlantRun::new(sim, trace_every, (1.0, 1.0), leg)?;
+    // Trace times counted as `(k + 1) dt`, as this runner always has.
+    run.meter.time_from_index = true;
+    let script = Script {
+        duration_s: Some(duration_s),
+        ..Script::default()
+    };
+    run.run(&mut pilot, &script)?;
+    Ok(run.finish())
 }
 
 /// A course from `(start_s, vx, vy, wz)` legs.
