@@ -208,7 +208,10 @@ fn run_grids(
     );
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("creating {}: {e}", args.out.display()))?;
-    let records = run_with_progress(jobs, args.quick, args.jobs, &args.out)?;
+    let mut records = run_with_progress(jobs, args.quick, args.jobs, &args.out)?;
+    // In the order of `--merge` (by experiment and case), not the order the
+    // workers finished in: the report of a run and of its merged records agree.
+    records.sort_by(|a, b| (&a.experiment, &a.case).cmp(&(&b.experiment, &b.case)));
     if let Some((i, n)) = shard {
         println!(
             "shard {i}/{n}: {} case record(s) written under {} in {:.0} s; \
