@@ -244,17 +244,17 @@ pub struct Section {
 }
 
 impl Section {
+    /// Append `text` as a paragraph (followed by a blank line).
+    pub fn para(&mut self, text: &str) {
+        self.markdown.push_str(text);
+        self.markdown.push_str("\n\n");
+    }
+
     /// A section that starts with the paragraph `intro`.
     pub fn with_intro(intro: &str) -> Self {
         let mut section = Self::default();
         section.para(intro);
         section
-    }
-
-    /// Append `text` as a paragraph (followed by a blank line).
-    pub fn para(&mut self, text: &str) {
-        self.markdown.push_str(text);
-        self.markdown.push_str("\n\n");
     }
 
     /// Append a table (see [`table`]).
