@@ -2,6 +2,7 @@
 
 pub mod closed_loop;
 mod error;
+pub mod experiments;
 pub mod meters;
 pub mod plant_variant;
 pub mod push;
