@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
   Pepper (SoftBank / Aldebaran), leg and mobile base, written by the omnimpc
-  project from the published figures collected in PEPPER.md (masses, centres
+  project from the published figures collected in docs/pepper.md (masses, centres
   of mass, inertias, joint origins, axes and limits). Arms and head are lumped
   as rigid links fixed to the torso (their totals match the published figures);
   the inertias of those three lumped links are estimates (sphere for the head,

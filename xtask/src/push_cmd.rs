@@ -34,7 +34,7 @@ pub struct Args {
     #[arg(long)]
     config: Option<PathBuf>,
     /// Override the wheel speed limit of both the plant and the controller,
-    /// rad/s (PEPPER.md: 6.28319). For showing what the limit costs; not a tuning knob.
+    /// rad/s (docs/pepper.md: 6.28319). For showing what the limit costs; not a tuning knob.
     #[arg(long)]
     wheel_speed_limit: Option<f64>,
     /// Print one JSON object.

@@ -1,36 +1,4 @@
-//! A counting global allocator for the workspace's "allocates nothing" tests
-//! (development only, never linked into the controller).
-//!
-//! [`CountingAllocator`] forwards every call to [`std::alloc::System`] and
-//! counts, per thread, the allocations and reallocations made by that thread
-//! (deallocations are not counted: freeing is not what a real-time path must
-//! avoid, and nothing can be freed that was not allocated first). Only the
-//! measuring thread's own calls count, so the test harness's other threads
-//! (output capture, other tests running in parallel) cannot make a
-//! measurement flaky.
-//!
-//! Install it in a test binary (one per binary, at the crate root of the test
-//! file) with the [`install!`] macro, then measure a closure:
-//!
-//! ```ignore
-//! omnimpc_alloc_counter::install!();
-//!
-//! #[test]
-//! fn step_allocates_nothing() {
-//!     let mut scratch = Vec::with_capacity(16); // allocated outside the window
-//!     let ((), allocations) = omnimpc_alloc_counter::count_allocations(|| {
-//!         scratch.push(1.0);
-//!     });
-//!     assert_eq!(allocations, 0);
-//! }
-//! ```
-//!
-//! (The one-liner without the macro is
-//! `#[global_allocator] static GLOBAL: omnimpc_alloc_counter::CountingAllocator = omnimpc_alloc_counter::CountingAllocator;`.)
-//!
-//! [`count_allocations`] first checks that the counter is live (a probe
-//! allocation must be seen) and panics otherwise, so a test binary that forgot
-//! to install the allocator fails instead of passing vacuously.
+#![doc = include_str!("../README.md")]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -1,20 +1,4 @@
-//! C ABI over the omnimpc controller for a robot firmware image (Pepper's
-//! NAOqi DCM pre-process hook is C++).
-//!
-//! The library is built as `libomnimpc.so` / `libomnimpc.a`; its header is
-//! `include/omnimpc.h`, generated from this crate by cbindgen (checked by
-//! `cargo test -p omnimpc-capi --test header`). `docs/capi.md` gives the
-//! build, link, threading and real-time contracts.
-//!
-//! - an opaque `OmnimpcController *` ([`OmnimpcController`]) made by
-//!   [`omnimpc_controller_new`] from configuration and URDF text;
-//! - [`omnimpc_controller_step`]: [`OmnimpcSensors`] in, [`OmnimpcCommands`]
-//!   out, an [`OmnimpcStatus`] back;
-//! - [`omnimpc_controller_diagnostics`], [`omnimpc_last_error`].
-//!
-//! No export lets a panic cross the ABI: each body runs in [`catch_panic`].
-//! This needs the default `panic = "unwind"`; with `panic = "abort"` a bug
-//! aborts the process instead.
+#![doc = include_str!("../README.md")]
 
 mod error;
 mod ffi;

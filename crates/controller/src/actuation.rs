@@ -1,5 +1,5 @@
 //! From the plan's first sample to actuator targets: base twist -> wheel speeds,
-//! body offset `c - b` -> leg joint targets (MATH.md section 12).
+//! body offset `c - b` -> leg joint targets (docs/math.md §12).
 
 use omnimpc_hw_interface::{CommandFrame, SensorFrame};
 use omnimpc_model::{BaseTwist, LegAngles, ModelError, RobotModel};

@@ -1,4 +1,4 @@
-//! The closed-loop cycle of MATH.md section 12, in five stages: estimate
+//! The closed-loop cycle of docs/math.md §12, in five stages: estimate
 //! (observer) -> choose the mode (supervisor) -> plan (MPC) -> safety
 //! (fallback) -> actuate. Each stage owns its state; one [`Cycle`] carries
 //! what they found forward, and the diagnostics are assembled from it once.

@@ -1,10 +1,4 @@
-//! The closed-loop controller of omnimpc (MATH.md section 12): each cycle,
-//! sensors -> observer -> mode -> QP -> first sample -> wheel speeds and leg
-//! joint targets, with a defined fallback whenever something inside fails.
-//!
-//! - [`Controller`]: the pure algorithm, `step(&SensorFrame) -> CommandFrame`;
-//! - the closed loop against a driver is `omnimpc_testbench::run`;
-//! - [`Config`]: the whole TOML configuration (`data/pepper.toml`).
+#![doc = include_str!("../README.md")]
 
 mod actuation;
 mod config;

@@ -1,4 +1,4 @@
-//! The defined behaviour when no fresh plan is available (MATH.md section 9's
+//! The defined behaviour when no fresh plan is available (docs/math.md §9's
 //! Safe-stop; issue: "hold the last good plan for a few cycles, then decelerate
 //! the base within its limits to a stop, body upright").
 

@@ -66,7 +66,7 @@ const GYRO_AXES: [&str; 3] = ["GyroscopeX", "GyroscopeY", "GyroscopeZ"];
 
 /// What a [`SensorFrame`] may contain before it is rejected as impossible.
 ///
-/// The defaults come from `PEPPER.md`: the URDF joint limits plus a small
+/// The defaults come from `docs/pepper.md`: the URDF joint limits plus a small
 /// tolerance (encoders read slightly past the soft limits), and sensor ranges
 /// well beyond what Pepper can do but below what a broken sensor reports.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -105,7 +105,7 @@ impl Default for SensorLimits {
 pub struct CommandLimits {
     /// Largest accepted |wheel speed target|, rad/s. Default `20.0` (1.4 m/s at
     /// the 0.07 m rim, the fastest published Pepper base speed; the URDF's
-    /// 6.28 rad/s is unverified, see `PEPPER.md`).
+    /// 6.28 rad/s is unverified, see `docs/pepper.md`).
     pub max_wheel_speed_target_rad_s: f64,
     /// Leg joint limits (symmetric, ±), rad, order [`LEG_JOINT_NAMES`].
     /// Default `[0.514872, 1.03847, 0.514872]` (URDF).

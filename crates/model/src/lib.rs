@@ -1,24 +1,4 @@
-//! Pepper's model for the omnimpc controller.
-//!
-//! - [`RobotDescription`]: the URDF as a validated tree (urdf-rs);
-//! - [`RobotModel`]: what the controller derives from it: the reduced n-mass model
-//!   ([`ReducedModel`]), the leg kinematics ([`LegKinematics`]), the wheels and their
-//!   omniwheel map ([`OmniwheelKinematics`]), the support triangle ([`SupportTriangle`]);
-//! - the centre of pressure with a general gravity vector ([`ReducedModel::cop`]),
-//!   the tilt dynamics about an edge ([`TiltModel`]);
-//! - the `[robot]` and `[support]` settings ([`RobotSettings`], [`SupportSettings`]).
-//!
-//! Frames and signs are those of `docs/model.md` (MATH.md section 1): ground frame
-//! `x` forward, `y` left, `z` up; joint signs of the URDF.
-//!
-//! ```
-//! use omnimpc_model::RobotModel;
-//! let pepper = RobotModel::pepper()?;
-//! assert_eq!(pepper.reduced.len(), 2);
-//! let omega = pepper.tilt_model(2, pepper.flat_gravity()).map(|t| t.omega_rad_s());
-//! assert!(omega.is_some_and(|w| w > 3.0 && w < 4.5));
-//! # Ok::<(), omnimpc_model::ModelError>(())
-//! ```
+#![doc = include_str!("../README.md")]
 
 mod config;
 mod description;

@@ -1,4 +1,4 @@
-//! Omniwheel kinematics (MATH.md section 11): base twist <-> wheel speeds.
+//! Omniwheel kinematics (docs/math.md §11): base twist <-> wheel speeds.
 
 use crate::error::ModelError;
 

@@ -59,7 +59,7 @@
 //! with `ζ_p = -w_p sin ψ + H cos ψ` the push point's height (`w_p` its
 //! distance from the pivot, moving with the upper body). Linearised about
 //! `ψ = 0` and without leg motion this is [`crate::TiltModel`]'s equation
-//! (MATH.md section 5): `ψ'' = ω² ψ + (g Σ m_j u_j - S a + F_n H) / I_e` with
+//! (docs/math.md §5): `ψ'' = ω² ψ + (g Σ m_j u_j - S a + F_n H) / I_e` with
 //! `S = Σ m_j h_j`. The horizontal force the ground must supply along `n`
 //! (through the grounded wheels) is
 //!
@@ -243,7 +243,7 @@ pub struct RecoveryLimitSettings {
     /// Wheel speed limit, rad/s (URDF). Default 6.28319.
     pub wheel_speed_rad_s: f64,
     /// Largest base acceleration, m/s² (the upper end of the published
-    /// research runs, PEPPER.md "Motion limits"; the wheel torque binds first
+    /// research runs, docs/pepper.md "Motion limits"; the wheel torque binds first
     /// on Pepper). Default 4.0.
     pub base_acceleration_m_s2: f64,
     /// Largest forward/backward shift of the upper body from the base, m

@@ -1,4 +1,4 @@
-//! The reduced n-mass model (MATH.md section 2): point masses at constant heights.
+//! The reduced n-mass model (docs/math.md §2): point masses at constant heights.
 
 /// One point mass of the reduced model.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,7 +22,7 @@ pub struct ReducedModel {
     pub masses: Vec<PointMass>,
 }
 
-/// The linear CoP map of MATH.md section 4:
+/// The linear CoP map of docs/math.md §4:
 /// `d = sum_j position[j] p_j + sum_j acceleration[j] p_j'' + offset`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CopCoefficients {
@@ -88,7 +88,7 @@ impl ReducedModel {
         }
     }
 
-    /// The centre of pressure (MATH.md section 4) for mass positions and
+    /// The centre of pressure (docs/math.md §4) for mass positions and
     /// accelerations (ground frame, m and m/s², one per mass) under gravity
     /// `gravity_m_s2` (ground frame). Returns `None` if the slices' lengths differ
     /// from the number of masses or gravity does not push into the ground.

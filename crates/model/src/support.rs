@@ -1,5 +1,5 @@
 //! The support triangle of the three wheel contacts and its inequality rows
-//! (MATH.md section 3).
+//! (docs/math.md §3).
 
 use crate::error::ModelError;
 

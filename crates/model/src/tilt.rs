@@ -1,4 +1,4 @@
-//! Tilting about one edge of the support triangle (MATH.md section 5).
+//! Tilting about one edge of the support triangle (docs/math.md §5).
 
 use crate::reduced::ReducedModel;
 use crate::support::TriangleEdge;

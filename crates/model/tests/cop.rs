@@ -1,4 +1,4 @@
-//! Centre of pressure (MATH.md section 4).
+//! Centre of pressure (docs/math.md §4).
 
 use omnimpc_model::{RobotModel, gravity_on_slope};
 use proptest::prelude::*;

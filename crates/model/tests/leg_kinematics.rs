@@ -10,7 +10,7 @@ fn pepper() -> RobotModel {
 fn zero_posture_puts_the_upper_body_above_the_base() {
     let model = pepper();
     let c = model.leg.upper_body_com(&[0.0; 3]);
-    // PEPPER.md: upper body CoM (0.0187, 0, 0.7972) in the zero posture.
+    // docs/pepper.md: upper body CoM (0.0187, 0, 0.7972) in the zero posture.
     assert!((c[0] - 0.0187).abs() < 2e-4 && c[1].abs() < 1e-12 && (c[2] - 0.7972).abs() < 2e-4);
 }
 

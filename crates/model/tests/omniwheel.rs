@@ -1,4 +1,4 @@
-//! Omniwheel kinematics (MATH.md section 11).
+//! Omniwheel kinematics (docs/math.md §11).
 
 use omnimpc_model::{BaseTwist, RobotModel};
 use proptest::prelude::*;

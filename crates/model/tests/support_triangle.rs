@@ -1,4 +1,4 @@
-//! The support triangle and its inequality rows (MATH.md section 3).
+//! The support triangle and its inequality rows (docs/math.md §3).
 
 use omnimpc_model::{RobotModel, SupportTriangle};
 use proptest::prelude::*;
@@ -26,7 +26,7 @@ fn pepper_triangle_edges_and_normals() {
         assert!((e.length_m - 0.3027).abs() < 1e-3);
         assert!(e.normal[0] < 0.0);
     }
-    // PEPPER.md: the CoM is 0.0805 m from the front edge and 0.0919 m from the rear edges.
+    // docs/pepper.md: the CoM is 0.0805 m from the front edge and 0.0919 m from the rear edges.
     let base = model.base_mass_position_m();
     let com = [model.com_m[0] - base[0], model.com_m[1] - base[1]];
     assert!((-front.signed_distance(com) - 0.0805).abs() < 5e-4);

@@ -1,4 +1,4 @@
-//! Tilt dynamics about an edge (MATH.md section 5).
+//! Tilt dynamics about an edge (docs/math.md §5).
 
 use omnimpc_model::{RobotModel, RobotSettings, SupportSettings, TiltInertia, TiltModel};
 
@@ -15,7 +15,7 @@ fn omega_squared_matches_the_closed_form() {
         .iter()
         .map(|m| m.mass_kg * m.height_m * m.height_m)
         .sum();
-    // MATH.md: S = 11.887 kg m, sum m h^2 = 8.096 kg m^2, omega = 3.80 rad/s.
+    // docs/math.md: S = 11.887 kg m, sum m h^2 = 8.096 kg m^2, omega = 3.80 rad/s.
     assert!(
         (s - 11.887).abs() < 0.01 && (smh2 - 8.096).abs() < 0.01,
         "S {s} smh2 {smh2}"
@@ -50,7 +50,7 @@ fn edge_distance_inertia_adds_the_offsets() {
         })
         .sum();
     assert!((tilt.inertia_kg_m2 - inertia).abs() < 1e-12);
-    // MATH.md: omega = 3.75 rad/s with the u^2 terms.
+    // docs/math.md: omega = 3.75 rad/s with the u^2 terms.
     assert!(
         (tilt.omega_rad_s() - 3.75).abs() < 0.01,
         "{}",
@@ -83,7 +83,7 @@ fn tilt_acceleration_equals_the_virtual_cop_moment() {
 
 #[test]
 fn static_tip_angles_match_pepper() {
-    // PEPPER.md: 11.0 deg forward, 12.5 deg sideways/back.
+    // docs/pepper.md: 11.0 deg forward, 12.5 deg sideways/back.
     let model = RobotModel::pepper().expect("model");
     let offsets = model.reference_offsets_m();
     let t = model.support_triangle();

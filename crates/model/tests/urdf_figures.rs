@@ -1,4 +1,4 @@
-//! The built-in URDF reproduces Pepper's published figures (PEPPER.md).
+//! The built-in URDF reproduces Pepper's published figures (docs/pepper.md).
 
 use omnimpc_model::{MassModel, RobotModel, RobotSettings, SupportSettings};
 
@@ -71,7 +71,7 @@ fn custom_partition_splits_the_arms_off_and_keeps_totals() {
     assert_eq!(model.reduced.len(), 3);
     let arms = &model.reduced.masses[2];
     assert!((arms.mass_kg - 2.0 * 1.5341).abs() < 1e-9);
-    // PEPPER.md: arms' CoM at z = 0.9081 m, x = 0.0898 m in the zero posture.
+    // docs/pepper.md: arms' CoM at z = 0.9081 m, x = 0.0898 m in the zero posture.
     assert!((arms.height_m - 0.9081).abs() < 1e-4);
     assert!((arms.reference_position_m[0] - 0.0898).abs() < 1e-4);
     assert!((model.reduced.total_mass_kg() - model.total_mass_kg).abs() < 1e-9);

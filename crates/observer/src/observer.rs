@@ -43,7 +43,7 @@ fn all_finite(values: &[f64]) -> bool {
     values.iter().all(|v| v.is_finite())
 }
 
-/// The state observer of MATH.md section 10.
+/// The state observer of docs/math.md §10.
 ///
 /// Owns its state explicitly; [`update`](Self::update) is called once per
 /// control cycle with the sensor frame and the command applied since the

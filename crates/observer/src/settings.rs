@@ -10,7 +10,7 @@ use crate::error::ObserverError;
 /// control cycle; unknown keys are refused when loading from TOML.
 ///
 /// The three `*_feedback` fields are the partial-feedback factors `alpha` of
-/// MATH.md section 10, `x = alpha x_measured + (1 - alpha) x_predicted`, applied
+/// docs/math.md §10, `x = alpha x_measured + (1 - alpha) x_predicted`, applied
 /// to the measured quantity of each mass. The unmeasured derivatives are
 /// corrected from the same innovation with the gains of a critically damped
 /// fading-memory filter of the same bandwidth (see [`crate::FeedbackGains`] and

@@ -379,7 +379,7 @@ fn a_push_on_a_slope_is_told_apart_from_the_slope() {
     }
 }
 
-/// The documented failure mode (MATH.md section 10): a slow push is mistaken
+/// The documented failure mode (docs/math.md §10): a slow push is mistaken
 /// for a slope. The robot tilts about its front edge at 0.002 rad/s (0.11°/s)
 /// for 60 s, below the quiet rate (0.01 rad/s, low-passed): nothing
 /// distinguishes it from standing on a slowly steepening ground, the base is

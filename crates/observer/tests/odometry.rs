@@ -47,7 +47,7 @@ fn circle(model: &RobotModel) -> (f64, f64, BaseTwist, [f64; 3]) {
 
 #[test]
 fn math_md_wheel_speeds_give_the_forward_twist() {
-    // MATH.md section 11: vx = 0.5 m/s is (+6.283, -6.283, 0) rad/s.
+    // docs/math.md §11: vx = 0.5 m/s is (+6.283, -6.283, 0) rad/s.
     let state = run(BaseTwist::default(), 100, |_| [6.283185, -6.283185, 0.0]);
     assert!(
         (state.base_twist.vx_m_s - 0.5).abs() < 1e-4,

@@ -69,7 +69,7 @@ fn static_posture_is_the_forward_kinematics() {
 
 #[test]
 fn leaning_back_moves_the_upper_body_backwards() {
-    // PEPPER.md: a positive HipPitch leans the upper body backward (-x), a positive
+    // docs/pepper.md: a positive HipPitch leans the upper body backward (-x), a positive
     // HipRoll to the left (+y).
     let zero = run_posture(ObserverSettings::default(), 0.0, |_| [0.0; 3], 2);
     let back = run_posture(ObserverSettings::default(), 0.0, |_| [0.0, 0.3, 0.0], 2);

@@ -1,5 +1,5 @@
 //! Condensed prediction of one scalar output of a discrete affine system over
-//! the horizon: `y = S x0 + sum_i U_i u_i + k` (MATH.md 6.1).
+//! the horizon: `y = S x0 + sum_i U_i u_i + k` (docs/math.md §6.1).
 
 use faer::Mat;
 

@@ -1,4 +1,4 @@
-//! Condensed prediction of the jerk-controlled masses and of the CoP (MATH.md 6.1).
+//! Condensed prediction of the jerk-controlled masses and of the CoP (docs/math.md §6.1).
 
 use faer::Mat;
 use omnimpc_model::CopCoefficients;

@@ -1,4 +1,4 @@
-//! The jerk-controlled triple integrator of one coordinate (MATH.md 6.1):
+//! The jerk-controlled triple integrator of one coordinate (docs/math.md §6.1):
 //! state `(position, velocity, acceleration)`, input piecewise-constant jerk.
 
 /// Exact discretization of the triple integrator over a period `dt`:

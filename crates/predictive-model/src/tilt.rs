@@ -1,4 +1,4 @@
-//! The tilt-mode augmented system about one edge (MATH.md 6.2), discretized
+//! The tilt-mode augmented system about one edge (docs/math.md §6.2), discretized
 //! exactly with a zero-order hold on the jerks, and its condensed prediction.
 //!
 //! State (normal components along the edge's outward normal `n`, base first):

@@ -1,5 +1,5 @@
 //! The discretized, condensed tilt system matches a fine RK4 integration of
-//! the continuous tilt dynamics of MATH.md section 5 (through the model
+//! the continuous tilt dynamics of docs/math.md §5 (through the model
 //! crate's `TiltModel::tilt_acceleration`).
 
 use omnimpc_model::{RobotModel, TiltModel, gravity_on_slope};

@@ -1,6 +1,4 @@
-//! Objectives and constraints of the balanced, tilt-recovery and landing modes
-//! as dense QPs (MATH.md section 7). The QPs, the solver interface and the
-//! solvers are those of `omnimpc-qp`, re-exported here.
+#![doc = include_str!("../README.md")]
 
 pub mod formulation;
 pub mod settings;

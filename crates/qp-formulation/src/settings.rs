@@ -61,7 +61,7 @@ impl Default for HorizonSettings {
     }
 }
 
-/// Motion limits of the base and the body (PEPPER.md "Motion limits").
+/// Motion limits of the base and the body (docs/pepper.md "Motion limits").
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LimitSettings {
@@ -101,7 +101,7 @@ impl Default for LimitSettings {
     }
 }
 
-/// Weights of the MPC objectives (MATH.md section 7); all dimensionless multipliers
+/// Weights of the MPC objectives (docs/math.md §7); all dimensionless multipliers
 /// of squared SI errors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

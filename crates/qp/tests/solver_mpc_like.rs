@@ -3,7 +3,7 @@
 //! tests.
 //!
 //! Two point masses (base `b`, upper body `c`), each horizontal coordinate a
-//! triple integrator driven by piecewise-constant jerk (MATH.md 6.1), sampling
+//! triple integrator driven by piecewise-constant jerk (docs/math.md §6.1), sampling
 //! period `T = 0.1 s`, `N` steps, `n = 4N` jerks ordered
 //! `(J_bx, J_by, J_cx, J_cy)`. Objective: base velocity tracking, CoP close
 //! to the base, upper body above the base, small jerk. Rows: the CoP (ZMP of

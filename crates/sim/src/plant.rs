@@ -18,13 +18,13 @@ use crate::{SimError, SimSettings};
 /// Numerical floor on a contact's normal force for the wheel to count as touching, N.
 const TOUCH_FORCE_N: f64 = 1e-6;
 
-/// Height of the base IMU above the ground frame's origin (PEPPER.md: about 7 cm), m.
+/// Height of the base IMU above the ground frame's origin (docs/pepper.md: about 7 cm), m.
 const IMU_HEIGHT_M: f64 = 0.07;
 
 /// A simulated Pepper: a free-floating chain of rigid bodies (torso, Hip, Pelvis, Tibia with
 /// its three wheels) on a ground plane, driven through [`RobotDriver`].
 ///
-/// The world frame is the ground frame of MATH.md: origin on the ground, `z`
+/// The world frame is the ground frame of docs/math.md: origin on the ground, `z`
 /// normal to it; a slope tilts gravity, not the ground.
 ///
 /// ```

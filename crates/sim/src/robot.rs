@@ -526,7 +526,7 @@ mod tests {
     fn merges_links_into_four_bodies_with_pepper_mass() {
         let desc = pepper();
         assert_eq!(desc.bodies.len(), 4);
-        // PEPPER.md: whole robot 28.6812 kg.
+        // docs/pepper.md: whole robot 28.6812 kg.
         assert!(
             (desc.total_mass_kg() - 28.6812).abs() < 2e-3,
             "{}",

@@ -6,7 +6,7 @@ use serde::Serialize;
 use crate::{PepperSim, Push, SimError, SimSettings};
 
 /// Wheel speeds (rad/s) for the base twist `(vx, vy, wz)` (m/s, m/s, rad/s)
-/// through MATH.md section 11's map for Pepper (rows FL, FR, B).
+/// through docs/math.md §11's map for Pepper (rows FL, FR, B).
 pub fn pepper_wheel_speeds_rad_s(vx_m_s: f64, vy_m_s: f64, wz_rad_s: f64) -> [f64; 3] {
     const K: [[f64; 3]; 3] = [
         [12.5667, -6.7940, -2.5593],

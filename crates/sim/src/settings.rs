@@ -73,7 +73,7 @@ pub struct SensorNoise {
 
 impl SensorNoise {
     /// Encoder and IMU noise of the order of Pepper's sensors (assumed figures,
-    /// PEPPER.md gives none): wheel speeds 0.05 rad/s, leg joints 0.002 rad,
+    /// docs/pepper.md gives none): wheel speeds 0.05 rad/s, leg joints 0.002 rad,
     /// accelerometer 0.05 m/s², gyroscope 0.005 rad/s, with `seed`.
     pub fn assumed_pepper(seed: u64) -> Self {
         Self {

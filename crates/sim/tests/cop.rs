@@ -27,7 +27,7 @@ fn static_cop_from_contact_forces_is_the_com_projection() {
 
 #[test]
 fn com_matches_the_published_figures() {
-    // PEPPER.md: whole robot 28.6812 kg, CoM (0.0095, 0, 0.4145) m in the zero posture.
+    // docs/pepper.md: whole robot 28.6812 kg, CoM (0.0095, 0, 0.4145) m in the zero posture.
     let sim = PepperSim::from_urdf_file(URDF, SimSettings::default()).unwrap();
     let truth = sim.ground_truth();
     assert!(

@@ -14,8 +14,8 @@
 //! rocking between the two rear edges; the model's weakest pivot there (a
 //! rear edge, pinned) stands 11 % more than the simulator.
 //!
-//! `cargo test --release -p omnimpc-sim --test recovery_limit_vs_sim`
-//! (`-- --include-ignored --nocapture` adds the survey of all directions).
+//! `cargo test --release -p omnimpc-sim --test recovery_limit_vs_sim -- --nocapture`
+//! prints the figures.
 
 use omnimpc_hw_interface::CommandFrame;
 use omnimpc_model::{BaseMotion, RecoveryLimit, RecoveryLimitSettings, RobotModel};
@@ -199,25 +199,6 @@ fn the_base_motion_limit_matches_the_simulator_driven_by_the_same_motion() {
         assert!(
             (ratio - 1.0).abs() < 0.03,
             "{acceleration} m/s²: simulator {sim:.2} N s, model {model:.2} N s"
-        );
-    }
-}
-
-/// The simulator's own passive limit per direction by bisection (0.05 N s),
-/// printed next to the model's (sharp contact and rolling wheels):
-/// `-- --ignored --nocapture`.
-#[test]
-#[ignore = "survey, about 8 x 12 simulated pushes"]
-fn survey_of_the_simulated_passive_limit() {
-    for direction in [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0] {
-        let sharp = model_passive_limit(direction, 0.0);
-        let rolling = model_passive_limit(direction, WHEEL_RADIUS_M);
-        let sim = simulated_passive_limit(direction, 0.3 * sharp, 2.5 * sharp, 0.05);
-        eprintln!(
-            "{direction:>5.0}°: model {sharp:.2} N s, rolling {rolling:.2} N s, simulator {sim:.2} N s ({:+.1} %, {:+.1} %); just above: {:?}",
-            100.0 * (sim / sharp - 1.0),
-            100.0 * (sim / rolling - 1.0),
-            push(direction, sim + 0.1),
         );
     }
 }

@@ -1,4 +1,4 @@
-//! Wheel speeds from MATH.md section 11's map achieve the base twist.
+//! Wheel speeds from docs/math.md §11's map achieve the base twist.
 
 use omnimpc_hw_interface::CommandFrame;
 use omnimpc_sim::scenario::pepper_wheel_speeds_rad_s;

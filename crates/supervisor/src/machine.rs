@@ -1,4 +1,4 @@
-//! The mode state machine of MATH.md section 9:
+//! The mode state machine of docs/math.md §9:
 //! `Balanced -> Tilting(edge) -> Landing -> Balanced`, plus `SafeStop`.
 //!
 //! Pure: time and every observation are inputs, nothing is read from a clock.

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::SupervisorError;
 
-/// How a tilt about one edge is handled (MATH.md sections 8 and 9).
+/// How a tilt about one edge is handled (docs/math.md §§8 and 9).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RecoveryStrategy {
@@ -21,7 +21,7 @@ pub enum RecoveryStrategy {
     /// sample (a second QP) when that QP reports it infeasible: the impact
     /// time is not optimised.
     Supervisor,
-    /// The unified treatment (seed III.5, MATH.md 8), exhaustive: the QPs of
+    /// The unified treatment (seed III.5, docs/math.md §8), exhaustive: the QPs of
     /// every impact sample `k = 1..N` are solved each cycle, in parallel on
     /// `threads` threads, and the cheapest feasible plan is kept (default).
     #[default]

@@ -13,7 +13,7 @@ use omnimpc_model::{BaseTwist, RobotModel};
 pub const PERIOD_NS: u64 = 10_000_000;
 /// Control period, s.
 pub const PERIOD_S: f64 = 0.01;
-/// Height of the IMU above the ground frame's origin (PEPPER.md: about 7 cm), m.
+/// Height of the IMU above the ground frame's origin (docs/pepper.md: about 7 cm), m.
 pub const IMU_HEIGHT_M: f64 = 0.07;
 
 pub type Mat3 = [[f64; 3]; 3];

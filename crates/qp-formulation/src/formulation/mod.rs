@@ -1,4 +1,4 @@
-//! The three MPC problems of MATH.md section 7 as dense QPs.
+//! The three MPC problems of docs/math.md §7 as dense QPs.
 //!
 //! Decision vector: the jerks of every point mass along x and y of the
 //! *horizon frame* (the ground frame rotated by the current base yaw, origin
@@ -21,7 +21,7 @@
 //! [`MpcProblem::constraints_changed`] tells the caller to `prepare` the
 //! solver again. At a constant commanded yaw rate `C` is constant.
 //!
-//! Tilt recovery is one problem per planned impact sample (MATH.md section 8);
+//! Tilt recovery is one problem per planned impact sample (docs/math.md §8);
 //! `omnimpc_supervisor::ImpactSearch` solves them and keeps the cheapest
 //! feasible one.
 //!

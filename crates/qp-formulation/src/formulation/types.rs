@@ -5,7 +5,7 @@ use omnimpc_predictive_model::PredictionError;
 
 use omnimpc_qp::QpError;
 
-/// Which of the three problems of MATH.md section 7.
+/// Which of the three problems of docs/math.md §7.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ProblemKind {
@@ -13,7 +13,7 @@ pub enum ProblemKind {
     Balanced,
     /// Tilted about the edge that `lifted_wheel` (driver order) lifts off (7.2),
     /// with the impact (the lifted wheel back on the ground) planned at sample
-    /// `impact_step` (1..=N, MATH.md section 8): the tilt model with `psi >= 0`
+    /// `impact_step` (1..=N, docs/math.md §8): the tilt model with `psi >= 0`
     /// up to that sample, `psi = 0` at it, the three-wheel model with the CoP
     /// rows after it.
     TiltRecovery {

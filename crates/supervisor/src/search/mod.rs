@@ -1,8 +1,8 @@
-//! The unified impact search of MATH.md section 8, and the supervisor's
+//! The unified impact search of docs/math.md §8, and the supervisor's
 //! state-scheduled alternative, over the tilt-recovery QPs of all three edges.
 //!
 //! For a tilt about one edge and an impact at sample `k` the problem is one QP
-//! ([`ProblemKind::TiltRecovery`]). [`ImpactSearch`] holds one problem and one
+//! ([`ProblemKind::TiltRecovery`](omnimpc_qp_formulation::ProblemKind::TiltRecovery)). [`ImpactSearch`] holds one problem and one
 //! solver per edge and per `k = 1..N` (each keeps its factorization and warm
 //! start) and, each cycle, solves
 //! - all `N` of the tilting edge on a fixed pool of threads (exhaustive), or

@@ -6,7 +6,7 @@ use omnimpc_model::RobotModel;
 use omnimpc_qp_formulation::MpcSettings;
 use omnimpc_qp_formulation::MpcState;
 
-/// The linear tilt model of one edge (MATH.md 5) as the supervisor strategy
+/// The linear tilt model of one edge (docs/math.md §5) as the supervisor strategy
 /// uses it: `psi'' = omega^2 psi + c + sum_j g_j n.a_j`, with the masses'
 /// offsets from the base held and the whole robot accelerating together.
 #[derive(Clone, Debug)]

@@ -265,7 +265,7 @@ impl MpcProblem {
     /// the objective rows (the cost of doing nothing). The full cost of a
     /// solution is its QP objective plus this; compare full costs, not QP
     /// objectives, between problems whose objective rows differ (tilt
-    /// recoveries with different impact samples: MATH.md section 8).
+    /// recoveries with different impact samples: docs/math.md §8).
     pub fn objective_constant(&self) -> f64 {
         self.raw_residual
             .iter()
