@@ -347,7 +347,7 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
         return Err(BenchError::Argument("--repeat must be at least 1".into()).into());
     }
     let config = match &args.config {
-        Some(path) => Config::from_toml_file(path).map_err(BenchError::Config)?,
+        Some(path) => Config::from_toml_file(path).map_err(BenchError::from)?,
         None => Config::default(),
     };
     let stdout = std::io::stdout();

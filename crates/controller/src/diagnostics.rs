@@ -116,29 +116,18 @@ trait Named {
     fn name(&self) -> &'static str;
 }
 
-impl Named for Mode {
-    fn name(&self) -> &'static str {
-        Mode::name(self)
-    }
+/// Each enum's inherent `name` is what the diagnostics write.
+macro_rules! named_by_inherent_name {
+    ($($ty:ty),+) => {
+        $(impl Named for $ty {
+            fn name(&self) -> &'static str {
+                <$ty>::name(self)
+            }
+        })+
+    };
 }
 
-impl Named for RecoveryStrategy {
-    fn name(&self) -> &'static str {
-        RecoveryStrategy::name(self)
-    }
-}
-
-impl Named for FallbackState {
-    fn name(&self) -> &'static str {
-        FallbackState::name(self)
-    }
-}
-
-impl Named for SolverBackend {
-    fn name(&self) -> &'static str {
-        SolverBackend::name(self)
-    }
-}
+named_by_inherent_name!(Mode, RecoveryStrategy, FallbackState, SolverBackend);
 
 fn name_or_empty<T: Named, S: Serializer>(value: &Option<T>, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_str(value.as_ref().map_or("", |v| v.name()))

@@ -318,31 +318,31 @@ fn check(key: &str, value: f64, ok: bool, problem: &str) -> Result<(), ModelErro
 impl RecoveryLimitSettings {
     /// Check ranges; the error names the key (`recovery_limit.<field>`).
     pub fn validate(&self) -> Result<(), ModelError> {
-        let positive = [
-            ("push_height_m", self.push_height_m),
-            ("push_duration_s", self.push_duration_s),
-            ("wheel_speed_rad_s", self.wheel_speed_rad_s),
-            ("body_acceleration_m_s2", self.body_acceleration_m_s2),
-            ("fall_tilt_rad", self.fall_tilt_rad),
-            ("horizon_s", self.horizon_s),
-            ("step_s", self.step_s),
-            ("max_impulse_n_s", self.max_impulse_n_s),
-            ("impulse_tolerance_n_s", self.impulse_tolerance_n_s),
+        // (key, value, whether 0 is allowed)
+        let lower_bounded = [
+            ("push_height_m", self.push_height_m, false),
+            ("push_duration_s", self.push_duration_s, false),
+            ("wheel_speed_rad_s", self.wheel_speed_rad_s, false),
+            ("body_acceleration_m_s2", self.body_acceleration_m_s2, false),
+            ("fall_tilt_rad", self.fall_tilt_rad, false),
+            ("horizon_s", self.horizon_s, false),
+            ("step_s", self.step_s, false),
+            ("max_impulse_n_s", self.max_impulse_n_s, false),
+            ("impulse_tolerance_n_s", self.impulse_tolerance_n_s, false),
+            ("wheel_torque_n_m", self.wheel_torque_n_m, true),
+            ("base_acceleration_m_s2", self.base_acceleration_m_s2, true),
+            ("body_offset_x_m", self.body_offset_x_m, true),
+            ("body_offset_y_m", self.body_offset_y_m, true),
+            ("reaction_delay_s", self.reaction_delay_s, true),
+            ("vertex_tolerance_m", self.vertex_tolerance_m, true),
+            ("wheel_rolling_radius_m", self.wheel_rolling_radius_m, true),
         ];
-        for (key, value) in positive {
-            check(key, value, value > 0.0, "must be > 0")?;
-        }
-        let non_negative = [
-            ("wheel_torque_n_m", self.wheel_torque_n_m),
-            ("base_acceleration_m_s2", self.base_acceleration_m_s2),
-            ("body_offset_x_m", self.body_offset_x_m),
-            ("body_offset_y_m", self.body_offset_y_m),
-            ("reaction_delay_s", self.reaction_delay_s),
-            ("vertex_tolerance_m", self.vertex_tolerance_m),
-            ("wheel_rolling_radius_m", self.wheel_rolling_radius_m),
-        ];
-        for (key, value) in non_negative {
-            check(key, value, value >= 0.0, "must be >= 0")?;
+        for (key, value, zero_allowed) in lower_bounded {
+            if zero_allowed {
+                check(key, value, value >= 0.0, "must be >= 0")?;
+            } else {
+                check(key, value, value > 0.0, "must be > 0")?;
+            }
         }
         check(
             "push_height_m",

@@ -3,23 +3,13 @@
 
 use omnimpc_model::RobotModel;
 use omnimpc_qp_formulation::MpcSettings;
-use omnimpc_qp_formulation::{ActiveSetSettings, ActiveSetSolver, DenseQp, QpSolver};
+use omnimpc_qp_formulation::{DenseQp, QpSolver};
 use omnimpc_supervisor::SendSolver;
 use omnimpc_supervisor::scenario::{Scenario, run_scenario};
 
-fn solver(eliminate_slacks: bool) -> ActiveSetSolver {
-    ActiveSetSolver::new(ActiveSetSettings {
-        eliminate_slacks,
-        ..ActiveSetSettings::default()
-    })
-    .unwrap()
-}
-
-fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .fold(0.0f64, |w, (x, y)| w.max((x - y).abs()))
-}
+mod common;
+use common::max_abs_diff;
+use common::slack_solver as solver;
 
 /// The formulation's balanced scenarios at N = 16: the hard path answers
 /// every cycle (no slack is ever positive there), with the solutions of the

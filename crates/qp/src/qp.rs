@@ -71,6 +71,37 @@ impl DenseQp {
         value
     }
 
+    /// The value `C[i, :] x` of constraint row `i` at `x` (length n).
+    pub fn row_activity(&self, i: usize, x: &[f64]) -> f64 {
+        (0..self.n()).map(|j| self.constraints[(i, j)] * x[j]).sum()
+    }
+
+    /// The Euclidean norm of constraint row `i`, floored at 1e-300 so that it
+    /// can divide a violation.
+    pub fn row_norm(&self, i: usize) -> f64 {
+        (0..self.n())
+            .map(|j| self.constraints[(i, j)].powi(2))
+            .sum::<f64>()
+            .sqrt()
+            .max(1e-300)
+    }
+
+    /// Residual `(H x + g - y_b - C' y_r)[i]` of the stationarity condition
+    /// for variable `i`, with `y` the multipliers of the simple bounds first
+    /// (length n) and of the rows after them (length m), positive at a lower
+    /// side.
+    pub fn stationarity_residual(&self, i: usize, x: &[f64], y: &[f64]) -> f64 {
+        let (n, m) = (self.n(), self.m());
+        let mut r = self.gradient[i] - y[i];
+        for j in 0..n {
+            r += self.hessian[(i, j)] * x[j];
+        }
+        for k in 0..m {
+            r -= self.constraints[(k, i)] * y[n + k];
+        }
+        r
+    }
+
     /// Check that all dimensions agree and that no entry is NaN (infinite
     /// entries are allowed only in the bounds, `lower` and `upper`).
     /// `solver` names the caller in the error.

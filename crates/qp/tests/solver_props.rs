@@ -196,13 +196,7 @@ fn kkt_violation(qp: &DenseQp, x: &[f64], y: &[f64], objective: f64) -> Option<S
         .fold(1.0f64, |a, (i, j)| a.max(qp.constraints[(i, j)].abs()));
     let stat_tol = 1e-8 * (1.0 + ginf) + 1e-14 * yinf * cmax * n as f64;
     for i in 0..n {
-        let mut r = qp.gradient[i] - y[i];
-        for j in 0..n {
-            r += qp.hessian[(i, j)] * x[j];
-        }
-        for k in 0..m {
-            r -= qp.constraints[(k, i)] * y[n + k];
-        }
+        let r = qp.stationarity_residual(i, x, y);
         if r.abs() > stat_tol {
             return Some(format!("stationarity {i}: residual {r:e} > {stat_tol:e}"));
         }
@@ -213,13 +207,12 @@ fn kkt_violation(qp: &DenseQp, x: &[f64], y: &[f64], objective: f64) -> Option<S
             (x[k], qp.bounds_lower[k], qp.bounds_upper[k], 1.0)
         } else {
             let i = k - n;
-            let v: f64 = (0..n).map(|j| qp.constraints[(i, j)] * x[j]).sum();
-            let norm = (0..n)
-                .map(|j| qp.constraints[(i, j)].powi(2))
-                .sum::<f64>()
-                .sqrt()
-                .max(1e-300);
-            (v, qp.lower[i], qp.upper[i], norm)
+            (
+                qp.row_activity(i, x),
+                qp.lower[i],
+                qp.upper[i],
+                qp.row_norm(i),
+            )
         };
         let tol = |b: f64| 1e-8 * (1.0 + b.abs());
         if l.is_finite() && (l - v) / norm > tol(l) {
@@ -261,12 +254,7 @@ fn max_violation(qp: &DenseQp, x: &[f64]) -> f64 {
             .max(x[j] - qp.bounds_upper[j]);
     }
     for i in 0..qp.m() {
-        let v: f64 = (0..n).map(|j| qp.constraints[(i, j)] * x[j]).sum();
-        let norm = (0..n)
-            .map(|j| qp.constraints[(i, j)].powi(2))
-            .sum::<f64>()
-            .sqrt()
-            .max(1e-300);
+        let (v, norm) = (qp.row_activity(i, x), qp.row_norm(i));
         worst = worst
             .max((qp.lower[i] - v) / norm)
             .max((v - qp.upper[i]) / norm);

@@ -15,7 +15,8 @@ use omnimpc_qp::{
 use proptest::prelude::*;
 
 mod common;
-use common::{Rng, random_spd};
+use common::slack_solver as solver;
+use common::{Rng, max_abs_diff, random_spd};
 
 omnimpc_alloc_counter::install!();
 
@@ -84,20 +85,6 @@ fn instance(nc: usize, families: usize, seed: u64, kind: Kind) -> DenseQp {
     qp.lower[m - 1] = at_feasible - 0.5;
     qp.upper[m - 1] = at_feasible + 0.5;
     qp
-}
-
-fn solver(eliminate_slacks: bool) -> ActiveSetSolver {
-    ActiveSetSolver::new(ActiveSetSettings {
-        eliminate_slacks,
-        ..ActiveSetSettings::default()
-    })
-    .unwrap()
-}
-
-fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .fold(0.0f64, |w, (x, y)| w.max((x - y).abs()))
 }
 
 proptest! {

@@ -24,6 +24,12 @@ use omnimpc_supervisor::scenario::{Scenario, ScenarioError, run_scenario};
 /// above the solver's default cap of 1000).
 pub const ACTIVE_SET_MAX_ITERATIONS: usize = 20_000;
 
+impl From<ControllerError> for BenchError {
+    fn from(error: ControllerError) -> Self {
+        Self::Config(Box::new(error))
+    }
+}
+
 /// Why a sequence could not be generated, solved or compared.
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
@@ -32,7 +38,7 @@ pub enum BenchError {
     Model(#[from] ModelError),
     /// The configuration could not be read.
     #[error("configuration: {0}")]
-    Config(#[from] ControllerError),
+    Config(#[source] Box<ControllerError>),
     /// A solver setting was rejected.
     #[error("solver settings: {0}")]
     Settings(QpError),
@@ -44,7 +50,7 @@ pub enum BenchError {
         /// Horizon steps.
         horizon: usize,
         /// The scenario run's error.
-        source: ScenarioError,
+        source: Box<ScenarioError>,
     },
     /// `prepare` failed at a structure change.
     #[error(
@@ -208,7 +214,7 @@ impl QpSequence {
         .map_err(|source| BenchError::Generation {
             scenario: scenario.name(),
             horizon,
-            source,
+            source: Box::new(source),
         })?;
         Ok(Self {
             scenario,

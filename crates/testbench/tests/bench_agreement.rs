@@ -49,14 +49,7 @@ fn kkt(qp: &DenseQp, x: &[f64], y: &[f64]) -> (f64, f64, f64) {
     let (n, m) = (qp.n(), qp.m());
     let mut stationarity = 0.0f64;
     for i in 0..n {
-        let mut r = qp.gradient[i] - y[i];
-        for j in 0..n {
-            r += qp.hessian[(i, j)] * x[j];
-        }
-        for k in 0..m {
-            r -= qp.constraints[(k, i)] * y[n + k];
-        }
-        stationarity = stationarity.max(r.abs());
+        stationarity = stationarity.max(qp.stationarity_residual(i, x, y).abs());
     }
     let mut primal = 0.0f64;
     let mut complementarity = 0.0f64;
@@ -75,8 +68,7 @@ fn kkt(qp: &DenseQp, x: &[f64], y: &[f64]) -> (f64, f64, f64) {
         side(x[i], qp.bounds_lower[i], qp.bounds_upper[i], y[i]);
     }
     for k in 0..m {
-        let cx: f64 = (0..n).map(|j| qp.constraints[(k, j)] * x[j]).sum();
-        side(cx, qp.lower[k], qp.upper[k], y[n + k]);
+        side(qp.row_activity(k, x), qp.lower[k], qp.upper[k], y[n + k]);
     }
     (stationarity, primal, complementarity)
 }

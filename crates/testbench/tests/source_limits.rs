@@ -112,7 +112,7 @@ fn brace_delta(line: &str) -> (i64, bool) {
                 if first == Some('\\') {
                     chars.next();
                     chars.next();
-                    while let Some(c) = chars.next() {
+                    for c in chars.by_ref() {
                         if c == '\'' {
                             break;
                         }

@@ -30,7 +30,7 @@ pub fn balanced_with(config: &MpcSettings) -> (RobotModel, MpcProblem, ActiveSet
 #[path = "../../../qp/tests/common/mod.rs"]
 mod solver;
 #[allow(unused_imports)]
-pub use solver::{Rng, random_spd};
+pub use solver::{Rng, max_abs_diff, random_spd, slack_solver};
 
 /// The QP of every cycle of `scenario` at horizon `steps`, with its mode.
 pub fn scenario_sequence(scenario: Scenario, steps: usize) -> Vec<(&'static str, DenseQp)> {

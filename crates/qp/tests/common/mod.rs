@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use faer::Mat;
+use omnimpc_qp::{ActiveSetSettings, ActiveSetSolver};
 
 /// splitmix64: a small deterministic generator for the instance data.
 pub struct Rng(pub u64);
@@ -36,4 +37,20 @@ pub fn random_spd(rng: &mut Rng, n: usize, shift: f64) -> Mat<f64> {
         let v: f64 = (0..n).map(|k| a[(k, i)] * a[(k, j)]).sum();
         v + if i == j { shift } else { 0.0 }
     })
+}
+
+/// The default active-set solver with the slack elimination on or off.
+pub fn slack_solver(eliminate_slacks: bool) -> ActiveSetSolver {
+    ActiveSetSolver::new(ActiveSetSettings {
+        eliminate_slacks,
+        ..ActiveSetSettings::default()
+    })
+    .unwrap()
+}
+
+/// `max_i |a_i - b_i|` over the common length.
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |w, (x, y)| w.max((x - y).abs()))
 }
