@@ -257,7 +257,7 @@ fn a_wrong_format_version_or_period_in_metadata_is_refused_with_the_key_named() 
 }
 
 #[test]
-fn a_truncated_chunked_log_keeps_the_complete_chunks() {
+fn a_truncated_chunked_log_keeps_the_complete_messages_of_the_cut_chunk() {
     let mut log = raw_log(
         WriteOptions::new().compression(None).chunk_size(Some(900)),
         true,
@@ -280,9 +280,21 @@ fn a_truncated_chunked_log_keeps_the_complete_chunks() {
     let second = chunks[1];
     let cut = (second.chunk_start_offset + second.chunk_length / 2) as usize;
     let read = read_log_bytes(&bytes[..cut], "chunked");
-    let kept = (0..20u64)
+    // The complete chunk before, plus the messages of the cut chunk that end
+    // before the cut (its records start after 9 + 28 + 4 + 8 bytes).
+    let mut kept = (0..20u64)
         .filter(|i| i * period <= chunks[0].message_end_time)
         .count();
+    let mut pos = second.chunk_start_offset as usize + 9 + 28 + 4 + 8;
+    loop {
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        if pos + 9 + len > cut {
+            break;
+        }
+        kept += usize::from(bytes[pos] == 0x05);
+        pos += 9 + len;
+    }
+    assert!(kept > 1 + chunks[0].message_index_offsets.len());
     assert_eq!(read.log.sensor_frames.len(), kept);
     for (i, f) in read.log.sensor_frames.iter().enumerate() {
         check_frame(f, i as u64 * period, i as u64);

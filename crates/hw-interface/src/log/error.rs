@@ -167,7 +167,7 @@ pub enum LogError {
     },
     /// A chunk uses a compression this build cannot read.
     #[error(
-        "{source_name}: chunk at byte offset {offset} uses compression {compression:?}; only uncompressed chunks are supported"
+        "{source_name}: Chunk record at byte offset {offset}: field compression: {compression:?} cannot be decoded (this reader decodes \"\" (none), \"zstd\" and \"lz4\")"
     )]
     Compression {
         /// The file (or the label given for in-memory bytes).
@@ -213,11 +213,19 @@ pub enum LogError {
     },
 }
 
-/// The MCAP error with the underlying I/O or parse error spelled out.
+/// The MCAP error with the underlying I/O or parse error spelled out, on one
+/// line: the first line of the underlying message, without ANSI escapes (the
+/// parser's backtrace, with its colours and source paths, is dropped).
 pub(crate) fn mcap_detail(e: &mcap::McapError) -> String {
-    match e {
+    let text = match e {
         mcap::McapError::Io(io) => format!("I/O error: {io}"),
         mcap::McapError::Parse(parse) => parse.to_string(),
         other => other.to_string(),
-    }
+    };
+    let first = text
+        .lines()
+        .map(super::chunk::one_line)
+        .find(|l| !l.is_empty())
+        .unwrap_or_default();
+    first.chars().take(200).collect()
 }

@@ -14,7 +14,9 @@
 //! schemas with versioned names, and `log_time = publish_time = timestamp_ns`:
 //! there is no wall clock anywhere, so a recording is reproducible byte for byte.
 
+mod chunk;
 mod error;
+mod layout;
 mod reader;
 mod replay;
 mod schema;

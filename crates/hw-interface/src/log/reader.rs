@@ -10,12 +10,12 @@ use std::path::Path;
 
 use mcap::records::{Record, op};
 
-use super::LogError;
 use super::schema::{
     COMMAND_FRAME_SCHEMA_NAME, COMMANDS_TOPIC, CYCLE_PERIOD_KEY, FORMAT_VERSION,
     FORMAT_VERSION_KEY, LOG_METADATA_NAME, MESSAGE_ENCODING, SENSOR_FRAME_SCHEMA_NAME,
     SENSORS_TOPIC, decode_command_frame, decode_sensor_frame,
 };
+use super::{LogError, chunk, layout};
 use crate::{CommandFrame, SensorFrame};
 
 /// Record framing: 1 byte opcode + 8 bytes little-endian length.
@@ -226,8 +226,11 @@ struct Framed<'b> {
 fn frame(buf: &[u8], pos: usize) -> Result<Framed<'_>, String> {
     let remaining = buf.len().saturating_sub(pos);
     if remaining < RECORD_HEADER_LEN {
+        let kind = buf.get(pos).map_or("a record".to_owned(), |&o| {
+            format!("the {} record", record_name(o))
+        });
         return Err(format!(
-            "a record header needs {RECORD_HEADER_LEN} bytes, {remaining} remain"
+            "{kind} header needs {RECORD_HEADER_LEN} bytes, {remaining} remain"
         ));
     }
     let opcode = buf[pos];
@@ -237,7 +240,7 @@ fn frame(buf: &[u8], pos: usize) -> Result<Framed<'_>, String> {
     let available = remaining - RECORD_HEADER_LEN;
     if len > available as u64 {
         return Err(format!(
-            "{} record (opcode {opcode:#04x}) needs {len} body bytes, {available} remain",
+            "the {} record (opcode {opcode:#04x}) needs {len} body bytes, {available} remain",
             record_name(opcode)
         ));
     }
@@ -248,6 +251,60 @@ fn frame(buf: &[u8], pos: usize) -> Result<Framed<'_>, String> {
         opcode,
         body: &buf[start..next],
         next,
+    })
+}
+
+/// The fields of a chunk record, read from a body that may be cut short.
+struct ChunkHead<'b> {
+    uncompressed_size: u64,
+    uncompressed_crc: u32,
+    compression: &'b str,
+    /// The records length the chunk claims.
+    records_len: u64,
+    /// The records bytes present (all of them unless the file is cut).
+    records: &'b [u8],
+    /// Offset of the records from the start of the record (header included).
+    records_start: usize,
+}
+
+/// A chunk's records bytes, and why decoding stopped early if it did.
+struct ChunkPayload<'b> {
+    data: std::borrow::Cow<'b, [u8]>,
+    damage: Option<String>,
+}
+
+fn le_u64(b: &[u8]) -> u64 {
+    let mut raw = [0u8; 8];
+    raw[..b.len()].copy_from_slice(b);
+    u64::from_le_bytes(raw)
+}
+
+/// Reads a chunk's fields from `body` (which may end early inside the records).
+fn chunk_head(body: &[u8]) -> Result<ChunkHead<'_>, String> {
+    const FIXED: usize = 8 + 8 + 8 + 4;
+    let short = |field: &str| format!("the chunk's field {field} is not complete");
+    if body.len() < FIXED + 4 {
+        return Err(short("compression"));
+    }
+    let uncompressed_size = le_u64(&body[16..24]);
+    let uncompressed_crc = le_u64(&body[24..28]) as u32;
+    let name_len = le_u64(&body[28..32]) as usize;
+    let name_end = (FIXED + 4).saturating_add(name_len);
+    if body.len() < name_end.saturating_add(8) {
+        return Err(short("compression or records length"));
+    }
+    let compression = std::str::from_utf8(&body[FIXED + 4..name_end])
+        .map_err(|_| "field compression is not UTF-8".to_owned())?;
+    let records_len = le_u64(&body[name_end..name_end + 8]);
+    let start = name_end + 8;
+    let end = start.saturating_add(usize::try_from(records_len).unwrap_or(usize::MAX));
+    Ok(ChunkHead {
+        uncompressed_size,
+        uncompressed_crc,
+        compression,
+        records_len,
+        records: &body[start..end.min(body.len())],
+        records_start: RECORD_HEADER_LEN + start,
     })
 }
 
@@ -269,8 +326,16 @@ impl Parser<'_> {
         }
     }
 
+    /// Checks the record's field layout, then parses it with the `mcap` crate.
     fn parse<'b>(&self, opcode: u8, body: &'b [u8], offset: usize) -> Result<Record<'b>, LogError> {
+        self.check_layout(opcode, body, offset)?;
         mcap::parse_record(opcode, body).map_err(|e| self.malformed(opcode, offset, mcap_reason(e)))
+    }
+
+    fn check_layout(&self, opcode: u8, body: &[u8], offset: usize) -> Result<(), LogError> {
+        layout::check(opcode, body, offset + RECORD_HEADER_LEN)
+            .map(|_| ())
+            .map_err(|reason| self.malformed(opcode, offset, reason))
     }
 
     fn run(&mut self) -> Result<(), LogError> {
@@ -312,7 +377,14 @@ impl Parser<'_> {
                     },
                 ));
             }
-            let framed = frame(bytes, pos).map_err(|what| self.truncated(pos, what))?;
+            let framed = match frame(bytes, pos) {
+                Ok(framed) => framed,
+                Err(what) if bytes[pos] == op::CHUNK && !first && !in_summary => {
+                    let body = bytes.get(pos + RECORD_HEADER_LEN..).unwrap_or_default();
+                    return Err(self.cut_chunk(body, pos, what));
+                }
+                Err(what) => return Err(self.truncated(pos, what)),
+            };
             let opcode = framed.opcode;
             if first && opcode != op::HEADER {
                 return Err(self.malformed(
@@ -335,7 +407,7 @@ impl Parser<'_> {
                     self.parse(opcode, framed.body, pos)?;
                     return self.closing_magic(framed.next);
                 }
-                _ if in_summary => {}
+                _ if in_summary => self.check_layout(opcode, framed.body, pos)?,
                 op::DATA_END => {
                     if let Record::DataEnd(end) = self.parse(opcode, framed.body, pos)? {
                         let stored = end.data_section_crc;
@@ -358,8 +430,9 @@ impl Parser<'_> {
                 op::SCHEMA | op::CHANNEL | op::MESSAGE | op::METADATA => {
                     self.data_record(opcode, framed.body, pos)?
                 }
-                // Indexes, attachments, statistics, private and unknown records are skipped.
-                _ => {}
+                // Indexes, attachments, statistics, private and unknown records
+                // are skipped once their fields are seen to fit.
+                _ => self.check_layout(opcode, framed.body, pos)?,
             }
             first = false;
             pos = framed.next;
@@ -399,67 +472,135 @@ impl Parser<'_> {
     }
 
     fn chunk(&mut self, body: &[u8], offset: usize) -> Result<(), LogError> {
-        let Record::Chunk { header, data } = self.parse(op::CHUNK, body, offset)? else {
-            return Err(self.malformed(op::CHUNK, offset, "not a chunk".into()));
-        };
-        if !header.compression.is_empty() {
-            return Err(LogError::Compression {
-                source_name: self.source.to_owned(),
-                offset: offset as u64,
-                compression: header.compression,
-            });
-        }
-        if header.uncompressed_size != data.len() as u64 {
-            return Err(self.malformed(
-                op::CHUNK,
-                offset,
-                format!(
-                    "uncompressed size {} differs from the {} bytes of records",
-                    header.uncompressed_size,
-                    data.len()
-                ),
-            ));
-        }
-        if header.uncompressed_crc != 0 {
-            let computed = crc32fast::hash(&data);
-            if computed != header.uncompressed_crc {
+        self.check_layout(op::CHUNK, body, offset)?;
+        let head = chunk_head(body).map_err(|r| self.malformed(op::CHUNK, offset, r))?;
+        let records = self.chunk_payload(&head, offset)?;
+        let damage = records.damage.clone();
+        if damage.is_none() && head.uncompressed_crc != 0 {
+            let computed = crc32fast::hash(&records.data);
+            if computed != head.uncompressed_crc {
                 return Err(LogError::Crc {
                     source_name: self.source.to_owned(),
                     section: "chunk",
                     offset: offset as u64,
-                    stored: header.uncompressed_crc,
+                    stored: head.uncompressed_crc,
                     computed,
                 });
             }
         }
-        // File offset of the chunk's records: record header, 4 u64/u32 fields,
-        // the compression string (u32 length + bytes) and the records length.
-        let base = offset + RECORD_HEADER_LEN + 8 + 8 + 8 + 4 + 4 + header.compression.len() + 8;
-        let records: &[u8] = &data;
+        let base = (head.compression.is_empty()).then_some(offset + head.records_start);
+        let cut = self.chunk_records(&records.data, offset, base)?;
+        let reason = match (damage, cut) {
+            (None, None) => return Ok(()),
+            (Some(damage), None) => damage,
+            (None, Some(cut)) => format!("the records end inside a record {cut}"),
+            (Some(damage), Some(cut)) => format!("{damage}; the last record is cut {cut}"),
+        };
+        Err(self.malformed(op::CHUNK, offset, reason))
+    }
+
+    /// A chunk record that the end of the file cuts short: reads the complete
+    /// records of the part that is there, then reports the cut.
+    fn cut_chunk(&mut self, body: &[u8], offset: usize, what: String) -> LogError {
+        let head = match chunk_head(body) {
+            Ok(head) => head,
+            Err(reason) => return self.truncated(offset, format!("{what}; {reason}")),
+        };
+        let records = match self.chunk_payload(&head, offset) {
+            Ok(records) => records,
+            Err(e) => return e,
+        };
+        let base = (head.compression.is_empty()).then_some(offset + head.records_start);
+        match self.chunk_records(&records.data, offset, base) {
+            Err(e) => e,
+            Ok(cut) => {
+                let n = self.log.sensor_frames.len() + self.log.command_frames.len();
+                let at = cut.unwrap_or_else(|| "at the end of the bytes decoded".into());
+                self.truncated(
+                    offset,
+                    format!("{what}; the chunk's complete records before the cut were read ({n} frames so far); the cut is {at}"),
+                )
+            }
+        }
+    }
+
+    /// The chunk's records bytes: borrowed when uncompressed, else decoded
+    /// (bounded by the claimed size and [`chunk::MAX_CHUNK_BYTES`]).
+    fn chunk_payload<'b>(
+        &self,
+        head: &ChunkHead<'b>,
+        offset: usize,
+    ) -> Result<ChunkPayload<'b>, LogError> {
+        let bad = |reason: String| self.malformed(op::CHUNK, offset, reason);
+        if head.compression.is_empty() {
+            if head.uncompressed_size != head.records_len {
+                return Err(bad(format!(
+                    "field uncompressed_size: {} differs from the {} bytes of records of an uncompressed chunk",
+                    head.uncompressed_size, head.records_len
+                )));
+            }
+            return Ok(ChunkPayload {
+                data: std::borrow::Cow::Borrowed(head.records),
+                damage: None,
+            });
+        }
+        if head.uncompressed_size > chunk::MAX_CHUNK_BYTES {
+            return Err(bad(format!(
+                "field uncompressed_size: {} bytes exceeds the reader's limit of {} bytes",
+                head.uncompressed_size,
+                chunk::MAX_CHUNK_BYTES
+            )));
+        }
+        let inflated = chunk::inflate(head.compression, head.records, head.uncompressed_size)
+            .map_err(|_| LogError::Compression {
+                source_name: self.source.to_owned(),
+                offset: offset as u64,
+                compression: head.compression.to_owned(),
+            })?;
+        Ok(ChunkPayload {
+            data: std::borrow::Cow::Owned(inflated.data),
+            damage: inflated.damage,
+        })
+    }
+
+    /// Reads the records of a chunk (`base`: their file offset if the chunk is
+    /// uncompressed). `Ok(Some(where))` if the bytes end inside a record.
+    fn chunk_records(
+        &mut self,
+        records: &[u8],
+        offset: usize,
+        base: Option<usize>,
+    ) -> Result<Option<String>, LogError> {
+        let place = |pos: usize| match base {
+            Some(base) => format!("at byte offset {}", base + pos),
+            None => format!("at byte {pos} of the chunk's decompressed records"),
+        };
         let mut pos = 0;
         while pos < records.len() {
-            let framed = frame(records, pos).map_err(|what| {
-                self.malformed(
-                    op::CHUNK,
-                    offset,
-                    format!("at byte offset {}: {what}", base + pos),
-                )
-            })?;
+            let framed = match frame(records, pos) {
+                Ok(framed) => framed,
+                Err(what) => return Ok(Some(format!("{}: {what}", place(pos)))),
+            };
+            // A record inside a compressed chunk is named by the chunk's offset.
+            let at = base.map_or(offset, |b| b + pos);
             match framed.opcode {
                 op::SCHEMA | op::CHANNEL | op::MESSAGE => {
-                    self.data_record(framed.opcode, framed.body, base + pos)?
+                    self.data_record(framed.opcode, framed.body, at)?
                 }
                 other => {
                     return Err(self.malformed(
                         other,
-                        base + pos,
-                        "only Schema, Channel and Message records may appear in a chunk".into(),
+                        at,
+                        format!(
+                            "{}: only Schema, Channel and Message records may appear in a chunk",
+                            place(pos)
+                        ),
                     ));
                 }
             }
             pos = framed.next;
         }
-        Ok(())
+        Ok(None)
     }
 
     fn data_record(&mut self, opcode: u8, body: &[u8], offset: usize) -> Result<(), LogError> {
