@@ -214,12 +214,15 @@ pub enum LogError {
 }
 
 /// The MCAP error with the underlying I/O or parse error spelled out, on one
-/// line: the first line of the underlying message, without ANSI escapes (the
-/// parser's backtrace, with its colours and source paths, is dropped).
+/// line: the parser's root cause (its backtrace, with colours and source
+/// paths, is dropped), first line only, without control characters.
 pub(crate) fn mcap_detail(e: &mcap::McapError) -> String {
     let text = match e {
         mcap::McapError::Io(io) => format!("I/O error: {io}"),
-        mcap::McapError::Parse(parse) => parse.to_string(),
+        // The root cause, without binrw's backtrace (source paths, colours).
+        mcap::McapError::Parse(parse) => {
+            format!("the MCAP parser: {}", parse.root_cause())
+        }
         other => other.to_string(),
     };
     let first = text
