@@ -239,3 +239,39 @@ fn a_chunk_that_decodes_to_less_than_it_claims_is_refused() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn the_chunked_writer_option_writes_an_indexed_file_that_reads_the_same() {
+    use omnimpc_hw_interface::log::{LogWriterOptions, McapRecorder};
+    let frames = common::awkward_frames(40, 10_000_000);
+    let record = |options: LogWriterOptions| {
+        let driver = common::FakeDriver::new(frames.clone(), 10_000_000);
+        let sink = std::io::Cursor::new(Vec::new());
+        let mut rec = McapRecorder::with_options(driver, sink, "mem", options).unwrap();
+        for _ in 0..frames.len() {
+            let s = rec.read_sensors().unwrap();
+            rec.write_commands(&common::command_for(&s)).unwrap();
+        }
+        rec.finish().unwrap().into_inner()
+    };
+    let plain = record(LogWriterOptions::default());
+    let chunked = record(LogWriterOptions {
+        chunk_size: Some(4096),
+    });
+    assert!(chunks(&plain).is_empty());
+    let found = chunks(&chunked);
+    assert!(found.len() >= 3, "{} chunks", found.len());
+    let summary = mcap::Summary::read(&chunked).unwrap().unwrap();
+    assert_eq!(summary.chunk_indexes.len(), found.len());
+    assert_eq!(summary.stats.unwrap().message_count, 80);
+    let a = read_log_bytes(&plain, "plain").into_result().unwrap();
+    let b = read_log_bytes(&chunked, "chunked").into_result().unwrap();
+    assert_eq!(a.sensor_frames.len(), 40);
+    for (x, y) in a.sensor_frames.iter().zip(&b.sensor_frames) {
+        assert!(common::same_sensor_bits(x, y));
+    }
+    for (x, y) in a.command_frames.iter().zip(&b.command_frames) {
+        assert!(common::same_command_bits(x, y));
+    }
+    assert_eq!(b.command_frames.len(), 40);
+}

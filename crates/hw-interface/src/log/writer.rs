@@ -25,6 +25,20 @@ pub const LIBRARY: &str = concat!("omnimpc-hw-interface/", env!("CARGO_PKG_VERSI
 /// Initial capacity of the JSON scratch buffer, bytes (a sensor frame is about 400).
 const SCRATCH_CAPACITY: usize = 4096;
 
+/// How [`McapLogWriter`] lays out the file.
+///
+/// The default is the crash-safe layout: no chunks, every record written as it
+/// comes, so a file cut short keeps every message before the cut.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LogWriterOptions {
+    /// `None` (default): unchunked. `Some(n)`: records are grouped in
+    /// uncompressed chunks of about `n` bytes, each followed by its message
+    /// indexes, and the summary holds chunk indexes and statistics (an
+    /// indexed file, as the official MCAP writers make). A crash loses the
+    /// chunk being filled.
+    pub chunk_size: Option<u64>,
+}
+
 /// A channel registered with [`McapLogWriter::register_channel`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ChannelHandle {
@@ -112,6 +126,16 @@ impl<W: Write + Seek> McapLogWriter<W> {
     /// or e.g. `"memory"`). `cycle_period_ns` is stored in the metadata so a
     /// replay knows the cycle; `None` leaves it to the replay to infer.
     pub fn new(sink: W, target: &str, cycle_period_ns: Option<u64>) -> Result<Self, LogError> {
+        Self::with_options(sink, target, cycle_period_ns, LogWriterOptions::default())
+    }
+
+    /// As [`new`](Self::new), with the file layout of `options`.
+    pub fn with_options(
+        sink: W,
+        target: &str,
+        cycle_period_ns: Option<u64>,
+        layout: LogWriterOptions,
+    ) -> Result<Self, LogError> {
         let target = target.to_owned();
         let werr = |what: &str| {
             let target = target.clone();
@@ -124,7 +148,8 @@ impl<W: Write + Seek> McapLogWriter<W> {
         };
         let options = WriteOptions::new()
             .compression(None)
-            .use_chunks(false)
+            .use_chunks(layout.chunk_size.is_some())
+            .chunk_size(layout.chunk_size)
             .profile(PROFILE)
             .library(LIBRARY);
         let mut writer = Writer::with_options(sink, options).map_err(werr("header"))?;
@@ -472,7 +497,18 @@ impl<D: RobotDriver, W: Write + Seek> McapRecorder<D, W> {
     /// Records `driver` into `sink`; `target` names the sink in errors. The
     /// driver's cycle period goes into the log's metadata.
     pub fn new(driver: D, sink: W, target: &str) -> Result<Self, LogError> {
-        let log = McapLogWriter::new(sink, target, Some(driver.cycle_period_ns()))?;
+        Self::with_options(driver, sink, target, LogWriterOptions::default())
+    }
+
+    /// As [`new`](Self::new), with the file layout of `options` (e.g. chunked).
+    pub fn with_options(
+        driver: D,
+        sink: W,
+        target: &str,
+        options: LogWriterOptions,
+    ) -> Result<Self, LogError> {
+        let period = Some(driver.cycle_period_ns());
+        let log = McapLogWriter::with_options(sink, target, period, options)?;
         Ok(Self {
             driver,
             log,
