@@ -60,12 +60,13 @@ struct ExtraChannel {
     next_sequence: u32,
 }
 
-/// Writes an omnimpc log (MCAP, JSON messages, unchunked) to any seekable sink.
+/// Writes an omnimpc log (MCAP, JSON messages; unchunked unless
+/// [`LogWriterOptions::chunk_size`] says otherwise) to any seekable sink.
 ///
 /// Construction writes the header, the `/sensors` and `/commands` schemas and
-/// channels and the `omnimpc.log` metadata record. Messages are written as
-/// they come, unchunked, so a file cut short still holds every message
-/// written before the cut. The output depends only on the calls made: two
+/// channels and the `omnimpc.log` metadata record. By default messages are
+/// written as they come, unchunked, so a file cut short still holds every
+/// message written before the cut. The output depends only on the calls made: two
 /// writers fed the same calls produce the same bytes.
 ///
 /// ```
