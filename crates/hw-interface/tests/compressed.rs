@@ -275,3 +275,47 @@ fn the_chunked_writer_option_writes_an_indexed_file_that_reads_the_same() {
     }
     assert_eq!(b.command_frames.len(), 40);
 }
+
+#[test]
+fn compress_log_writes_indexed_zstd_and_lz4_files_that_read_the_same() {
+    use omnimpc_hw_interface::log::{
+        ChunkCompression, LogWriterOptions, McapRecorder, compress_log,
+    };
+    let frames = common::awkward_frames(60, 10_000_000);
+    let driver = common::FakeDriver::new(frames.clone(), 10_000_000);
+    let sink = std::io::Cursor::new(Vec::new());
+    let options = LogWriterOptions {
+        chunk_size: Some(3000),
+    };
+    let mut rec = McapRecorder::with_options(driver, sink, "mem", options).unwrap();
+    for _ in 0..frames.len() {
+        let s = rec.read_sensors().unwrap();
+        rec.write_commands(&common::command_for(&s)).unwrap();
+    }
+    let chunked = rec.finish().unwrap().into_inner();
+    let plain = read_log_bytes(&chunked, "chunked").into_result().unwrap();
+    for compression in [ChunkCompression::Zstd, ChunkCompression::Lz4] {
+        let packed = compress_log(&chunked, "chunked", compression).unwrap();
+        let found = chunks(&packed);
+        assert!(found.len() >= 3, "{compression:?}");
+        assert!(found.iter().all(|(_, c)| c == compression.name()));
+        assert!(packed.len() < chunked.len(), "{compression:?}");
+        // The mcap crate's own summary reader finds the rewritten indexes.
+        let summary = mcap::Summary::read(&packed).unwrap().unwrap();
+        assert_eq!(summary.chunk_indexes.len(), found.len());
+        for (index, (rec, _)) in summary.chunk_indexes.iter().zip(&found) {
+            assert_eq!(index.chunk_start_offset as usize, rec.start);
+            assert_eq!(index.chunk_length as usize, rec.end - rec.start);
+            assert_eq!(index.compression, compression.name());
+        }
+        let read = read_log_bytes(&packed, "packed").into_result().unwrap();
+        assert_eq!(read.sensor_frames.len(), 60);
+        for (x, y) in plain.sensor_frames.iter().zip(&read.sensor_frames) {
+            assert!(common::same_sensor_bits(x, y));
+        }
+        for (x, y) in plain.command_frames.iter().zip(&read.command_frames) {
+            assert!(common::same_command_bits(x, y));
+        }
+        assert_eq!(plain.metadata, read.metadata);
+    }
+}

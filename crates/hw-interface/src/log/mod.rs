@@ -15,6 +15,7 @@
 //! there is no wall clock anywhere, so a recording is reproducible byte for byte.
 
 mod chunk;
+mod compress;
 mod error;
 mod layout;
 mod reader;
@@ -22,6 +23,7 @@ mod replay;
 mod schema;
 mod writer;
 
+pub use compress::{ChunkCompression, compress_log};
 pub use error::LogError;
 pub use reader::{LogRead, LoggedMessage, RecordedLog, read_log_bytes, read_log_file};
 pub use replay::McapReplay;
