@@ -7,7 +7,7 @@
 mod common;
 
 use common::{Rec, walk};
-use omnimpc_hw_interface::log::{LogError, McapReplay, read_log_bytes};
+use omnimpc_hw_interface::log::{LogError, McapReplay, RecordedLog, read_log_bytes};
 use omnimpc_hw_interface::{CommandFrame, RobotDriver, SensorFrame};
 
 const CYCLES: u64 = 16;
@@ -267,13 +267,7 @@ fn the_chunked_writer_option_writes_an_indexed_file_that_reads_the_same() {
     let a = read_log_bytes(&plain, "plain").into_result().unwrap();
     let b = read_log_bytes(&chunked, "chunked").into_result().unwrap();
     assert_eq!(a.sensor_frames.len(), 40);
-    for (x, y) in a.sensor_frames.iter().zip(&b.sensor_frames) {
-        assert!(common::same_sensor_bits(x, y));
-    }
-    for (x, y) in a.command_frames.iter().zip(&b.command_frames) {
-        assert!(common::same_command_bits(x, y));
-    }
-    assert_eq!(b.command_frames.len(), 40);
+    assert_same_frames(&a, &b);
 }
 
 #[test]
@@ -310,12 +304,19 @@ fn compress_log_writes_indexed_zstd_and_lz4_files_that_read_the_same() {
         }
         let read = read_log_bytes(&packed, "packed").into_result().unwrap();
         assert_eq!(read.sensor_frames.len(), 60);
-        for (x, y) in plain.sensor_frames.iter().zip(&read.sensor_frames) {
-            assert!(common::same_sensor_bits(x, y));
-        }
-        for (x, y) in plain.command_frames.iter().zip(&read.command_frames) {
-            assert!(common::same_command_bits(x, y));
-        }
+        assert_same_frames(&plain, &read);
         assert_eq!(plain.metadata, read.metadata);
+    }
+}
+
+/// The same frames, bit for bit, in the same order.
+fn assert_same_frames(a: &RecordedLog, b: &RecordedLog) {
+    assert_eq!(a.sensor_frames.len(), b.sensor_frames.len());
+    assert_eq!(a.command_frames.len(), b.command_frames.len());
+    for (x, y) in a.sensor_frames.iter().zip(&b.sensor_frames) {
+        assert!(common::same_sensor_bits(x, y));
+    }
+    for (x, y) in a.command_frames.iter().zip(&b.command_frames) {
+        assert!(common::same_command_bits(x, y));
     }
 }

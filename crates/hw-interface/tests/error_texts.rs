@@ -52,17 +52,23 @@ fn each_record_kind_with_a_malformed_length_gives_a_one_line_error() {
             8 + header.len()
         };
         bytes.extend(record(opcode, &body));
-        let error = read_log_bytes(&bytes, "bad.mcap")
-            .error
-            .unwrap_or_else(|| panic!("{name}: no error"));
-        let text = error.to_string();
-        assert!(!text.contains('\n'), "{name}: {text}");
-        assert!(!text.contains('\x1b'), "{name}: {text}");
-        assert!(!text.contains(".rs:"), "{name}: {text}");
-        let expected =
-            format!("bad.mcap: malformed {name} record at byte offset {offset}: field {field}");
-        assert!(text.starts_with(&expected), "{name}: {text}");
+        check_names(&bytes, "bad.mcap", name, offset, field);
     }
+}
+
+/// Reads `bytes` as `file` and checks the error is one line, free of escapes
+/// and source paths, and names the record, its offset and the field.
+fn check_names(bytes: &[u8], file: &str, name: &str, offset: usize, field: &str) {
+    let text = match read_log_bytes(bytes, file).error {
+        Some(e) => e.to_string(),
+        None => panic!("{name}: no error"),
+    };
+    assert!(!text.contains('\n'), "{name}: {text}");
+    assert!(!text.contains('\x1b'), "{name}: {text}");
+    assert!(!text.contains(".rs:"), "{name}: {text}");
+    let expected =
+        format!("{file}: malformed {name} record at byte offset {offset}: field {field}");
+    assert!(text.starts_with(&expected), "{name}: {text}");
 }
 
 #[test]
@@ -97,13 +103,7 @@ fn the_same_records_in_the_summary_section_are_named_too() {
         bytes.extend(&data_end);
         let offset = bytes.len();
         bytes.extend(record(opcode, &body));
-        let text = read_log_bytes(&bytes, "sum.mcap")
-            .error
-            .unwrap()
-            .to_string();
-        let expected =
-            format!("sum.mcap: malformed {name} record at byte offset {offset}: field {field}");
-        assert!(text.starts_with(&expected), "{name}: {text}");
+        check_names(&bytes, "sum.mcap", name, offset, field);
     }
 }
 
