@@ -3,6 +3,7 @@
 //! for bit with the same configuration, and differs with another one.
 
 use omnimpc_controller::{Config, Course};
+use omnimpc_hw_interface::log::{ChunkCompression, compress_log, read_log_bytes};
 use omnimpc_sim::SimSettings;
 use omnimpc_testbench::closed_loop::{CourseRun, run_course};
 use omnimpc_testbench::replay::replay;
@@ -48,5 +49,40 @@ fn replaying_a_recorded_run_reproduces_its_commands_bit_for_bit() {
     replay(&log, None, Some(&out)).expect("replay with output");
     let again = replay(&out, Some(Config::default()), None).expect("replay the recomputed log");
     assert_eq!(again.frames, 500);
+    // The same run, re-chunked by the mcap crate's writer and compressed with
+    // zstd and lz4, replays to the same commands.
+    let chunked = rechunk(&std::fs::read(&log).expect("log bytes"));
+    for compression in [ChunkCompression::Zstd, ChunkCompression::Lz4] {
+        let packed = compress_log(&chunked, "chunked", compression).expect("compress");
+        let path = temp_path(&format!("course-{}.mcap", compression.name()));
+        std::fs::write(&path, packed).expect("write");
+        let r = replay(&path, None, None).expect("replay compressed");
+        assert_eq!(r.frames, 500, "{compression:?}");
+        assert_eq!(r.config_source, "log metadata");
+        assert!(r.bit_identical, "{compression:?}: {:?}", r.max_command_diff);
+    }
     let _ = std::fs::remove_dir_all(log.parent().expect("dir"));
+}
+
+/// The messages and metadata of `bytes`, written again by the `mcap` crate's
+/// writer in uncompressed chunks of about 8 kB (indexed).
+fn rechunk(bytes: &[u8]) -> Vec<u8> {
+    let read = read_log_bytes(bytes, "course").into_result().expect("read");
+    let options = mcap::WriteOptions::new()
+        .compression(None)
+        .chunk_size(Some(8192));
+    let mut writer =
+        mcap::Writer::with_options(std::io::Cursor::new(Vec::new()), options).expect("writer");
+    for (name, entries) in &read.metadata {
+        let record = mcap::records::Metadata {
+            name: name.clone(),
+            metadata: entries.clone(),
+        };
+        writer.write_metadata(&record).expect("metadata");
+    }
+    for message in mcap::MessageStream::new(bytes).expect("stream") {
+        writer.write(&message.expect("message")).expect("write");
+    }
+    writer.finish().expect("finish");
+    writer.into_inner().into_inner()
 }

@@ -7,8 +7,11 @@
 //! - [`McapRecorder`] wraps any [`RobotDriver`](crate::RobotDriver) and records
 //!   every frame that passes through it.
 //! - [`read_log_bytes`] / [`read_log_file`] read a log, keeping every complete
-//!   message before any damage and reporting the damage with its byte offset.
+//!   message before any damage and reporting the damage with its byte offset;
+//!   chunks may be uncompressed, zstd or lz4.
 //! - [`McapReplay`] plays a log back as a [`RobotDriver`](crate::RobotDriver).
+//! - [`compress_log`] compresses the chunks of a chunked log
+//!   ([`LogWriterOptions::chunk_size`]) with zstd or lz4, in pure Rust.
 //!
 //! Messages are JSON (every `f64` round-trips exactly), schemas are JSON
 //! schemas with versioned names, and `log_time = publish_time = timestamp_ns`:
