@@ -320,3 +320,38 @@ fn assert_same_frames(a: &RecordedLog, b: &RecordedLog) {
         assert!(common::same_command_bits(x, y));
     }
 }
+
+#[test]
+fn compress_log_refuses_damaged_input_without_panicking() {
+    use omnimpc_hw_interface::log::{ChunkCompression, LogWriterOptions, compress_log};
+    let frames = common::awkward_frames(10, 10_000_000);
+    let driver = common::FakeDriver::new(frames.clone(), 10_000_000);
+    let sink = std::io::Cursor::new(Vec::new());
+    let options = LogWriterOptions {
+        chunk_size: Some(1000),
+    };
+    let mut rec =
+        omnimpc_hw_interface::log::McapRecorder::with_options(driver, sink, "m", options).unwrap();
+    for _ in 0..frames.len() {
+        let s = rec.read_sensors().unwrap();
+        rec.write_commands(&common::command_for(&s)).unwrap();
+    }
+    let bytes = rec.finish().unwrap().into_inner();
+    let cut = compress_log(&bytes[..bytes.len() - 30], "cut", ChunkCompression::Lz4);
+    assert!(matches!(cut, Err(LogError::Truncated { .. })), "{cut:?}");
+    // Every byte of the summary section flipped in turn: an error or a file
+    // that reads, never a panic.
+    let summary_start = walk(&bytes)
+        .iter()
+        .find(|r| r.opcode == 0x0F)
+        .map(|r| r.end)
+        .unwrap();
+    for at in summary_start..bytes.len() {
+        let mut damaged = bytes.clone();
+        damaged[at] ^= 0xff;
+        if let Ok(packed) = compress_log(&damaged, "flip", ChunkCompression::Lz4) {
+            let read = read_log_bytes(&packed, "flip").into_result().unwrap();
+            assert_eq!(read.sensor_frames.len(), 10, "flip at {at}");
+        }
+    }
+}

@@ -121,7 +121,7 @@ pub fn compress_log(
         }
     }
     let summary_start = summary_start.unwrap_or(out.len() as u64);
-    rewrite_summary(&records, &mut moved, &mut out, summary_start);
+    rewrite_summary(&records, &mut moved, &mut out, summary_start, source_name)?;
     Ok(out)
 }
 
@@ -133,7 +133,14 @@ fn rewrite_summary(
     moved: &mut BTreeMap<u64, u64>,
     out: &mut Vec<u8>,
     summary_start: u64,
-) {
+    source_name: &str,
+) -> Result<(), LogError> {
+    let bad = |at: usize, record: &'static str, reason: &str| LogError::Record {
+        source_name: source_name.to_owned(),
+        record,
+        offset: at as u64,
+        reason: format!("cannot be rewritten: {reason}"),
+    };
     let footer_old = records.last().map_or(&[][..], |r| r.2);
     let old_summary_offset_start = u64_at(footer_old, 8);
     // The old summary starts after the old DataEnd record.
@@ -149,7 +156,16 @@ fn rewrite_summary(
         let map = |old: u64| moved.get(&old).copied().unwrap_or(old);
         let mut new = body.to_vec();
         match opcode {
-            op::CHUNK_INDEX => new = chunk_index(body, map, out),
+            op::CHUNK_INDEX => match chunk_index(body, map, out) {
+                Some(index) => new = index,
+                None => {
+                    return Err(bad(
+                        at,
+                        "ChunkIndex",
+                        "it does not describe a chunk of the file",
+                    ));
+                }
+            },
             op::METADATA_INDEX | op::ATTACHMENT_INDEX => {
                 new[0..8].copy_from_slice(&map(u64_at(body, 0)).to_le_bytes());
             }
@@ -158,7 +174,10 @@ fn rewrite_summary(
                 let new_start = map(start);
                 let new_end = map(start + len);
                 new[1..9].copy_from_slice(&new_start.to_le_bytes());
-                new[9..17].copy_from_slice(&(new_end - new_start).to_le_bytes());
+                let Some(len) = new_end.checked_sub(new_start) else {
+                    return Err(bad(at, "SummaryOffset", "its group ends before it starts"));
+                };
+                new[9..17].copy_from_slice(&len.to_le_bytes());
             }
             _ => {}
         }
@@ -186,28 +205,36 @@ fn rewrite_summary(
     let crc = crc32fast::hash(&out[from..]);
     out.extend(crc.to_le_bytes());
     out.extend(mcap::MAGIC);
+    Ok(())
 }
 
-/// A ChunkIndex body pointing at the rewritten chunk in `out`.
-fn chunk_index(body: &[u8], map: impl Fn(u64) -> u64, out: &[u8]) -> Vec<u8> {
-    let chunk = map(u64_at(body, 16)) as usize;
-    let chunk_len = u64_at(out, chunk + 1) + 9;
-    let mut new = body[..16].to_vec();
+/// A ChunkIndex body pointing at the rewritten chunk in `out`, or `None` if
+/// the index does not describe a chunk of the file.
+fn chunk_index(body: &[u8], map: impl Fn(u64) -> u64, out: &[u8]) -> Option<Vec<u8>> {
+    let chunk = usize::try_from(map(u64_at(body, 16))).ok()?;
+    if out.get(chunk) != Some(&op::CHUNK) {
+        return None;
+    }
+    let chunk_len = u64_at(out, chunk + 1).checked_add(9)?;
+    let mut new = body.get(..16)?.to_vec();
     new.extend((chunk as u64).to_le_bytes());
     new.extend(chunk_len.to_le_bytes());
     let map_len = u32_at(body, 32) as usize;
-    new.extend(&body[32..36]);
-    for e in (0..map_len).step_by(10) {
-        new.extend(&body[36 + e..38 + e]);
-        new.extend(map(u64_at(body, 38 + e)).to_le_bytes());
+    new.extend(body.get(32..36)?);
+    let entries = body.get(36..36usize.checked_add(map_len)?)?;
+    if !map_len.is_multiple_of(10) {
+        return None;
+    }
+    for entry in entries.chunks_exact(10) {
+        new.extend(&entry[..2]);
+        new.extend(map(u64_at(entry, 2)).to_le_bytes());
     }
     let tail = 36 + map_len;
-    new.extend(&body[tail..tail + 8]);
+    new.extend(body.get(tail..tail + 8)?);
     let old_name = u32_at(body, tail + 8) as usize;
     let name_at = chunk + 9 + 28;
     let name_len = u32_at(out, name_at) as usize;
-    new.extend(&out[name_at..name_at + 4 + name_len]);
-    new.extend(&out[name_at + 4 + name_len..name_at + 4 + name_len + 8]);
-    new.extend(&body[tail + 12 + old_name + 8..]);
-    new
+    new.extend(out.get(name_at..name_at + 4 + name_len + 8)?);
+    new.extend(body.get(tail + 12 + old_name + 8..)?);
+    Some(new)
 }
