@@ -7,19 +7,26 @@
 //! - [`McapRecorder`] wraps any [`RobotDriver`](crate::RobotDriver) and records
 //!   every frame that passes through it.
 //! - [`read_log_bytes`] / [`read_log_file`] read a log, keeping every complete
-//!   message before any damage and reporting the damage with its byte offset.
+//!   message before any damage and reporting the damage with its byte offset;
+//!   chunks may be uncompressed, zstd or lz4.
 //! - [`McapReplay`] plays a log back as a [`RobotDriver`](crate::RobotDriver).
+//! - [`compress_log`] compresses the chunks of a chunked log
+//!   ([`LogWriterOptions::chunk_size`]) with zstd or lz4, in pure Rust.
 //!
 //! Messages are JSON (every `f64` round-trips exactly), schemas are JSON
 //! schemas with versioned names, and `log_time = publish_time = timestamp_ns`:
 //! there is no wall clock anywhere, so a recording is reproducible byte for byte.
 
+mod chunk;
+mod compress;
 mod error;
+mod layout;
 mod reader;
 mod replay;
 mod schema;
 mod writer;
 
+pub use compress::{ChunkCompression, compress_log};
 pub use error::LogError;
 pub use reader::{LogRead, LoggedMessage, RecordedLog, read_log_bytes, read_log_file};
 pub use replay::McapReplay;
@@ -31,4 +38,4 @@ pub use schema::{
     SENSOR_FRAME_SCHEMA_NAME, SENSORS_TOPIC, TimeJson, command_frame_json,
     parse_command_frame_json, parse_sensor_frame_json, sensor_frame_json,
 };
-pub use writer::{ChannelHandle, LIBRARY, McapLogWriter, McapRecorder};
+pub use writer::{ChannelHandle, LIBRARY, LogWriterOptions, McapLogWriter, McapRecorder};
