@@ -10,6 +10,7 @@ mod demo;
 mod experiments;
 mod model;
 mod push_cmd;
+mod push_sweep_cmd;
 mod qp_export;
 mod replay_cmd;
 mod sim;

@@ -1,6 +1,7 @@
 //! `cargo xtask push --direction DEG --force N --duration S [--slope DEG]
 //! [--strategy ...] [--config FILE] [--json]`: one closed-loop push on the
-//! simulated Pepper.
+//! simulated Pepper; `--sweep`: the push sweep over plant variants
+//! (`push_sweep_cmd.rs`).
 
 use std::path::PathBuf;
 
@@ -8,7 +9,7 @@ use omnimpc_controller::Config;
 use omnimpc_controller::Controller;
 use omnimpc_sim::GroundTruth;
 use omnimpc_supervisor::RecoveryStrategy;
-use omnimpc_testbench::push::{PushRun, PushSummary, largest_recovered_impulse, run_push_observed};
+use omnimpc_testbench::push::{PushRun, PushSummary, run_push_observed};
 
 /// Arguments of `cargo xtask push`.
 #[derive(clap::Args, Debug)]
@@ -40,12 +41,15 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
-    /// Instead of one push: the recovery-limit sweep (every strategy, 8
-    /// directions, forces 20, 40, .. 120 N for `--duration`, each direction
-    /// scanned upwards until the first failure), printed as a markdown table
-    /// of the largest recovered impulse.
+    /// Instead of one push: issue 19's push sweep over plant variants,
+    /// directions, impulses, durations and strategies (the options below),
+    /// printed as a table of the largest recovered impulse next to the
+    /// physical limit (`--json`: the whole table).
     #[arg(long)]
     sweep: bool,
+    /// The sweep's grid, shards and records.
+    #[command(flatten)]
+    sweep_args: crate::push_sweep_cmd::SweepArgs,
     /// Print a CSV line per control cycle (time, true and estimated tilt, mode,
     /// planned impact, QPs, commanded twist) to standard error.
     #[arg(long)]
@@ -85,11 +89,11 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         Some(path) => Config::from_toml_file(path)?,
         None => Config::default(),
     };
+    if args.sweep {
+        return crate::push_sweep_cmd::run(&args.sweep_args, args.json);
+    }
     let strategy = strategy(&config, args)?;
     check_ranges(args)?;
-    if args.sweep {
-        return sweep(&config, args);
-    }
     let mut run = PushRun::new(
         args.force,
         args.duration,
@@ -230,85 +234,4 @@ fn print_summary(s: &PushSummary) {
             "standing but not settled"
         }
     );
-}
-
-/// The recovery-limit sweep (`--sweep`).
-fn sweep(config: &Config, args: &Args) -> Result<(), crate::TaskError> {
-    use indicatif::{ProgressBar, ProgressStyle};
-    let strategies: [Option<RecoveryStrategy>; 5] = [
-        None,
-        Some(RecoveryStrategy::BalancedOnly),
-        Some(RecoveryStrategy::Supervisor),
-        Some(RecoveryStrategy::Unified),
-        Some(RecoveryStrategy::UnifiedSearch),
-    ];
-    let forces = [20.0, 40.0, 60.0, 80.0, 100.0, 120.0];
-    let directions: Vec<f64> = (0..8).map(|k| k as f64 * 45.0).collect();
-    // one job = one (strategy, direction) scan, upwards until the first failure
-    let jobs: Vec<(usize, usize)> = (0..strategies.len())
-        .flat_map(|s| (0..directions.len()).map(move |d| (s, d)))
-        .collect();
-    let bar = ProgressBar::new(jobs.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} scans {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results = std::sync::Mutex::new(vec![(0.0f64, String::new()); jobs.len()]);
-    let failure = std::sync::Mutex::new(None::<String>);
-    std::thread::scope(|scope| {
-        for _ in 0..2 {
-            scope.spawn(|| {
-                loop {
-                    let j = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                    let Some(&(s, d)) = jobs.get(j) else { break };
-                    let scan = largest_recovered_impulse(
-                        config,
-                        strategies[s],
-                        directions[d],
-                        args.duration,
-                        args.slope,
-                        &forces,
-                    );
-                    let (best, note) = match scan {
-                        Ok(limit) => (limit.impulse_n_s, limit.first_failure),
-                        Err(e) => {
-                            *failure.lock().unwrap_or_else(|p| p.into_inner()) =
-                                Some(e.to_string());
-                            (0.0, String::new())
-                        }
-                    };
-                    results.lock().unwrap_or_else(|p| p.into_inner())[j] = (best, note);
-                    bar.inc(1);
-                }
-            });
-        }
-    });
-    bar.finish_and_clear();
-    if let Some(e) = failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
-        return Err(e.into());
-    }
-    let results = results.into_inner().unwrap_or_else(|p| p.into_inner());
-    println!(
-        "Largest recovered impulse, N s (pushes of {:.2} s at 0.9 m, forces 20..120 N in steps of 20; slope {:.1} deg); then the first failure",
-        args.duration, args.slope
-    );
-    print!("| strategy |");
-    for d in &directions {
-        print!(" {d:.0} deg |");
-    }
-    println!();
-    println!("|---|{}", "---|".repeat(directions.len()));
-    for (s, strategy) in strategies.iter().enumerate() {
-        print!(
-            "| {} |",
-            strategy.map_or("none (posture held)", |x| x.name())
-        );
-        for d in 0..directions.len() {
-            let (best, note) = &results[s * directions.len() + d];
-            print!(" {best:.0} ({note}) |");
-        }
-        println!();
-    }
-    Ok(())
 }

@@ -215,12 +215,25 @@ impl PepperSim {
                 integral = integral.clamp(-limit / kp, limit / kp);
             }
             self.wheel_slip_integral_m[w] = integral;
-            let force = (kp * integral + kd * slip).clamp(-limit, limit);
+            let mut force = (kp * integral + kd * slip).clamp(-limit, limit);
+            let tau = self.settings.wheel_tyre_relaxation_s;
+            if tau > 0.0 {
+                let previous = self.wheel_traction_n[w];
+                force = previous + (force - previous) * dt / (tau + dt);
+            }
             self.wheel_traction_n[w] = force;
             let direction = self.wheel_drive_world(w);
             let point = self.wheel_contact_world(w);
             let handle = self.body_handles[self.desc.base_body];
             self.add_force_at(handle, direction * force, point);
+            let roller = self.settings.wheel_roller_friction_n_s_m;
+            if roller > 0.0 {
+                let across = Vector::Z.cross(direction);
+                let sliding = across.dot(self.base().velocity_at_point(point));
+                let cap = self.settings.wheel_friction_mu * normal;
+                let resist = (-roller * sliding).clamp(-cap, cap);
+                self.add_force_at(handle, across * resist, point);
+            }
         }
     }
 

@@ -185,6 +185,14 @@ pub struct SimSettings {
     pub wheel_servo_stiffness_n_m: f64,
     /// Wheel drive servo: gain on the rim-speed error, N/(m/s). Default 800.
     pub wheel_servo_damping_n_s_m: f64,
+    /// Roller friction: a viscous force against each grounded wheel's sliding
+    /// across its drive direction (along the rollers), N/(m/s), capped with
+    /// the traction at `wheel_friction_mu * normal force`. Default 0 (free rollers).
+    pub wheel_roller_friction_n_s_m: f64,
+    /// Compliant tyre: the traction a wheel's drive asks for reaches the
+    /// ground through a first-order lag of this time constant (the tyre's
+    /// deflection building up), s. Default 0 (a rigid tyre: no lag).
+    pub wheel_tyre_relaxation_s: f64,
     /// Leg position servos' stiffness, N·m/rad. Default 2000.
     pub leg_servo_stiffness_n_m_rad: f64,
     /// Leg position servos' damping, N·m·s/rad. Default 100.
@@ -214,6 +222,8 @@ impl Default for SimSettings {
             wheel_speed_limit_rad_s: 6.28319,
             wheel_servo_stiffness_n_m: 20_000.0,
             wheel_servo_damping_n_s_m: 800.0,
+            wheel_roller_friction_n_s_m: 0.0,
+            wheel_tyre_relaxation_s: 0.0,
             leg_servo_stiffness_n_m_rad: 2000.0,
             leg_servo_damping_n_m_s_rad: 100.0,
             initial_leg_joint_positions_rad: [0.0; 3],
@@ -439,6 +449,18 @@ impl SimSettings {
             self.wheel_servo_damping_n_s_m,
             0.0,
             1e5,
+        )?;
+        check_finite_range(
+            "wheel_roller_friction_n_s_m",
+            self.wheel_roller_friction_n_s_m,
+            0.0,
+            1e5,
+        )?;
+        check_finite_range(
+            "wheel_tyre_relaxation_s",
+            self.wheel_tyre_relaxation_s,
+            0.0,
+            1.0,
         )?;
         check_finite_range(
             "leg_servo_stiffness_n_m_rad",

@@ -6,6 +6,7 @@ pub mod experiments;
 pub mod meters;
 pub mod plant_variant;
 pub mod push;
+pub mod push_sweep;
 pub mod qp_bench;
 pub mod recording;
 pub mod replay;

@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use crate::closed_loop::RunError;
 use crate::meters::PushMeter;
+use crate::plant_variant::PlantVariant;
 use crate::run_loop::{Cycle, HoldPosture, Meter, Observer};
 use crate::script::{References, Script};
 
@@ -18,6 +19,9 @@ pub struct PushRun {
     pub config: Config,
     /// Plant settings; the push is added to its `pushes`.
     pub sim: SimSettings,
+    /// The simulated robot (masses, wheel torque); the controller keeps the
+    /// nominal model. Default: the built-in robot.
+    pub plant: PlantVariant,
     /// The push (its `start_s` is when it begins).
     pub push: Push,
     /// `None`: no controller at all (the posture is held, wheels still).
@@ -46,6 +50,7 @@ impl PushRun {
                 slope_pitch_deg: slope_deg,
                 ..SimSettings::default()
             },
+            plant: PlantVariant::default(),
             push: Push {
                 force_n,
                 duration_s,
@@ -62,7 +67,7 @@ impl PushRun {
 }
 
 /// What a push did (ground truth unless said otherwise).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct PushSummary {
     /// Strategy name (`"none"` without a controller).
     pub strategy: String,
@@ -140,11 +145,16 @@ pub fn run_push_observed(
         pushes: vec![run.push.clone()],
         duration_s: Some(push_start + run.push.duration_s + run.after_s),
     };
-    let mut sim = PepperSim::from_urdf_str(
-        omnimpc_model::PEPPER_URDF,
-        omnimpc_model::BUILTIN_SOURCE,
-        script.plant_settings(&run.sim),
-    )?;
+    let settings = script.plant_settings(&run.sim);
+    let mut sim = if run.plant == PlantVariant::default() {
+        PepperSim::from_urdf_str(
+            omnimpc_model::PEPPER_URDF,
+            omnimpc_model::BUILTIN_SOURCE,
+            settings,
+        )?
+    } else {
+        PepperSim::from_urdf_str(&run.plant.urdf()?, "plant variant", settings)?
+    };
     let strategy = run.strategy.map_or("none", |s| s.name());
     let mut meter = PushMeter::new(&run.push, run.sim.slope_pitch_deg, strategy);
     let mut observer = Observer(|cycle: &Cycle<'_>| {

@@ -193,6 +193,7 @@ fn pushes_from_eight_directions_on_three_robots_with_noise_and_latency_are_recov
                 upper_body_mass_scale: 0.85,
                 upper_body_com_shift_m: [-0.02, 0.0, 0.0],
                 base_mass_scale: 0.8,
+                ..PlantVariant::default()
             },
         ),
     ];
