@@ -74,7 +74,11 @@ fn grid(args: &SweepArgs) -> Result<SweepGrid, ExpError> {
         .durations_s
         .iter()
         .map(|&d| ("--durations", d, d > 0.0 && d < 2.0))
-        .chain(grid.impulses_n_s.iter().map(|&j| ("--impulses", j, j >= 0.0)))
+        .chain(
+            grid.impulses_n_s
+                .iter()
+                .map(|&j| ("--impulses", j, j >= 0.0)),
+        )
     {
         if !v.is_finite() || !ok {
             return Err(format!("{name} {v}: out of range").into());
@@ -104,7 +108,7 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<(), crate::TaskError> {
         let mut write_error = None;
         let records = run_sweep(&grid, shard, args.jobs, |record| {
             done += 1;
-            if verbose && done % 50 == 0 {
+            if verbose && done.is_multiple_of(50) {
                 eprintln!("{done} cases, {:.0} s", wall.elapsed().as_secs_f64());
             }
             if let Err(e) = write_record(&args.out, record) {
@@ -112,7 +116,7 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<(), crate::TaskError> {
             }
         })?;
         if let Some(e) = write_error {
-            return Err(e.into());
+            return Err(e);
         }
         if let Some((i, n)) = shard {
             println!(

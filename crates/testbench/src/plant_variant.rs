@@ -184,7 +184,9 @@ impl NamedVariant {
 
     /// The wheels' torque limit, N·m at the wheel (the URDF's 3.25 unless set).
     pub fn wheel_torque_n_m(&self) -> f64 {
-        self.plant.wheel_torque_n_m.unwrap_or(NOMINAL_WHEEL_TORQUE_N_M)
+        self.plant
+            .wheel_torque_n_m
+            .unwrap_or(NOMINAL_WHEEL_TORQUE_N_M)
     }
 }
 
@@ -227,8 +229,11 @@ pub fn sweep_variants() -> Vec<NamedVariant> {
         }),
         v("mu-0.5", "wheel friction μ 0.5").with_sim(|s| s.wheel_friction_mu = 0.5),
         v("mu-1.0", "wheel friction μ 1.0").with_sim(|s| s.wheel_friction_mu = 1.0),
-        v("roller-friction", "rollers resisting sideways sliding, 50 N/(m/s)")
-            .with_sim(|s| s.wheel_roller_friction_n_s_m = 50.0),
+        v(
+            "roller-friction",
+            "rollers resisting sideways sliding, 50 N/(m/s)",
+        )
+        .with_sim(|s| s.wheel_roller_friction_n_s_m = 50.0),
         v("tyre", "compliant tyre: traction lags by 20 ms")
             .with_sim(|s| s.wheel_tyre_relaxation_s = 0.02),
         v("servo-x1.5", "wheel and leg servo gains +50 %").with_sim(|s| scale_servos(s, 1.5)),
@@ -246,8 +251,11 @@ pub fn sweep_variants() -> Vec<NamedVariant> {
         v("com-fwd-3cm", "upper-body CoM 3 cm forward").with_plant(com_shift([0.03, 0.0, 0.0])),
         v("com-back-3cm", "upper-body CoM 3 cm back").with_plant(com_shift([-0.03, 0.0, 0.0])),
         v("com-left-3cm", "upper-body CoM 3 cm left").with_plant(com_shift([0.0, 0.03, 0.0])),
-        v("noise", "sensor noise (SensorNoise::assumed_pepper, seed 1)")
-            .with_sim(|s| s.noise = SensorNoise::assumed_pepper(1)),
+        v(
+            "noise",
+            "sensor noise (SensorNoise::assumed_pepper, seed 1)",
+        )
+        .with_sim(|s| s.noise = SensorNoise::assumed_pepper(1)),
         v("latency-20ms", "20 ms sensor latency").with_sim(|s| s.sensor_latency_ns = 20_000_000),
     ]
 }
@@ -262,13 +270,12 @@ pub fn select_variants(list: &str) -> Result<Vec<NamedVariant>, PlantVariantErro
         .map(str::trim)
         .filter(|n| !n.is_empty())
         .map(|name| {
-            all.iter()
-                .find(|v| v.name == name)
-                .cloned()
-                .ok_or_else(|| PlantVariantError::UnknownVariant {
+            all.iter().find(|v| v.name == name).cloned().ok_or_else(|| {
+                PlantVariantError::UnknownVariant {
                     name: name.to_string(),
                     known: all.iter().map(|v| v.name).collect::<Vec<_>>().join(", "),
-                })
+                }
+            })
         })
         .collect()
 }

@@ -52,7 +52,10 @@ impl SweepGrid {
     /// 1.5, pushes of 0.1 and 0.2 s, the four strategies.
     pub fn full() -> Self {
         Self {
-            variants: sweep_variants().iter().map(|v| v.name.to_string()).collect(),
+            variants: sweep_variants()
+                .iter()
+                .map(|v| v.name.to_string())
+                .collect(),
             directions_deg: eight_directions(),
             impulses_n_s: (0..15).map(|k| 3.0 + 1.5 * k as f64).collect(),
             durations_s: vec![0.1, 0.2],
@@ -136,7 +139,9 @@ impl SweepCase {
             .pop()
             .ok_or_else(|| format!("case {}: no variant", self.id()))?;
         if !(self.duration_s > 0.0 && self.impulse_n_s >= 0.0) {
-            return Err(format!("case {}: duration and impulse must be positive", self.id()).into());
+            return Err(
+                format!("case {}: duration and impulse must be positive", self.id()).into(),
+            );
         }
         let strategy = parse_strategy(&self.strategy)?;
         let force = self.impulse_n_s / self.duration_s;
@@ -327,6 +332,8 @@ pub fn physical_limits(
 }
 
 type Key = (usize, u64, u64);
+/// Per strategy, per impulse (its bits): the case and its outcome.
+type Ladders = BTreeMap<String, BTreeMap<u64, (SweepCase, PushSummary)>>;
 
 fn key_of(order: &[&str], case: &SweepCase) -> Result<Key, ExpError> {
     let v = order
@@ -342,8 +349,7 @@ pub fn sweep_table(records: &[Record]) -> Result<SweepTable, ExpError> {
     let order: Vec<&str> = variants.iter().map(|v| v.name).collect();
     let default_strategy = Config::default().supervisor.strategy.name().to_string();
     // (variant, duration, direction) -> strategy -> impulse (bits) -> summary
-    let mut cells: BTreeMap<Key, BTreeMap<String, BTreeMap<u64, (SweepCase, PushSummary)>>> =
-        BTreeMap::new();
+    let mut cells: BTreeMap<Key, Ladders> = BTreeMap::new();
     for r in records.iter().filter(|r| r.experiment == EXPERIMENT) {
         let case: SweepCase = r.params()?;
         let summary: PushSummary = r.get()?;
@@ -361,8 +367,10 @@ pub fn sweep_table(records: &[Record]) -> Result<SweepTable, ExpError> {
         recovered_totals: BTreeMap::new(),
     };
     for (&(v, duration_bits, direction_bits), by_strategy) in &cells {
-        let (duration_s, direction_deg) =
-            (f64::from_bits(duration_bits), f64::from_bits(direction_bits));
+        let (duration_s, direction_deg) = (
+            f64::from_bits(duration_bits),
+            f64::from_bits(direction_bits),
+        );
         let (limit_n_s, limit_base_only_n_s) =
             physical_limits(&variants[v], duration_s, &[direction_deg])?[0];
         let mut row = SweepRow {
@@ -433,7 +441,10 @@ impl SweepTable {
             strategies.join(" | "),
             self.default_strategy
         ));
-        out.push_str(&format!("|---|---|---|---|{}---|\n", "---|".repeat(strategies.len())));
+        out.push_str(&format!(
+            "|---|---|---|---|{}---|\n",
+            "---|".repeat(strategies.len())
+        ));
         for row in &self.rows {
             let cells: Vec<String> = strategies
                 .iter()

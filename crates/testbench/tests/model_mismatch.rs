@@ -71,6 +71,7 @@ fn a_lighter_upper_body_and_a_lighter_base_backwards() {
             upper_body_mass_scale: 0.85,
             upper_body_com_shift_m: [-0.02, 0.01, -0.02],
             base_mass_scale: 0.9,
+            wheel_torque_n_m: None,
         },
         Config::default(),
         SimSettings::default(),
@@ -88,6 +89,7 @@ fn a_mismatched_robot_on_a_slope_with_noise_latency_and_less_grip() {
             upper_body_mass_scale: 1.15,
             upper_body_com_shift_m: [0.015, -0.01, 0.02],
             base_mass_scale: 1.1,
+            wheel_torque_n_m: None,
         },
         config,
         SimSettings {
