@@ -255,10 +255,16 @@ impl Controller {
         sensors: &SensorFrame,
         cycle: &mut Cycle,
     ) -> Result<MotionSample, CycleFault> {
-        let estimate =
+        let estimated =
             self.estimation
-                .estimate(sensors, self.actuator.applied(), self.actuator.model())?;
+                .estimate(sensors, self.actuator.applied(), self.actuator.model());
+        (cycle.frame_time, cycle.rejected_frames) = self.estimation.frame_time();
+        let estimate = estimated?;
         cycle.estimate = Some(estimate);
+        if estimate.state.flags.frame_time.is_resync() {
+            // The machine's dwell times are in the old time base.
+            self.modes.reset();
+        }
         let decision = self.modes.choose(sensors, &estimate, self.safety.state());
         cycle.decision = Some(decision);
         let start = self.now_ns();

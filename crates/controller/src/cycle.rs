@@ -2,6 +2,7 @@
 //! diagnostics assembled from it once at the end.
 
 use omnimpc_model::WheelId;
+use omnimpc_observer::FrameTime;
 use omnimpc_supervisor::{Mode, RecoveryStrategy};
 
 use crate::actuation::Actuated;
@@ -24,6 +25,10 @@ pub(crate) struct Cycle {
     pub plan: PlanReport,
     /// Stage 4: why the fresh plan was not used, if it was not.
     pub fault: CycleFault,
+    /// Stage 1: how the frame's timestamp was judged.
+    pub frame_time: FrameTime,
+    /// Stage 1: frames rejected in a row for their timestamps, up to this one.
+    pub rejected_frames: u32,
 }
 
 /// The controller's state after the cycle, which the diagnostics report too.
@@ -61,6 +66,8 @@ impl Cycle {
             qp_count: plan.qp_count,
             mode_transitions: self.decision.map_or(0, |m| m.transitions),
             fault: self.fault,
+            frame_time: self.frame_time,
+            rejected_frames: self.rejected_frames,
             fallback: Some(after.fallback),
             fallback_cycles: after.fallback_cycles,
             min_planned_cop_margin_m: plan.min_planned_cop_margin_m,

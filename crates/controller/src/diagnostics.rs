@@ -1,6 +1,7 @@
 //! What the controller reports about each cycle (recorded to MCAP as `/diagnostics`).
 
 use omnimpc_model::WheelId;
+use omnimpc_observer::FrameTime;
 use omnimpc_supervisor::{Mode, RecoveryStrategy};
 use serde::{Deserialize, Serialize, Serializer};
 
@@ -14,7 +15,8 @@ pub enum CycleFault {
     /// A fresh plan was computed and applied.
     #[default]
     None,
-    /// The observer rejected the frame (timestamp going backwards, too short an interval).
+    /// The observer rejected the frame for its timestamp (backwards, repeated,
+    /// too soon or too far ahead: [`Diagnostics::frame_time`]).
     ObserverRejected,
     /// The QP data could not be formed (non-finite state).
     FormulationFailed,
@@ -56,6 +58,15 @@ pub struct Diagnostics {
     pub mode_transitions: u64,
     /// What went wrong this cycle.
     pub fault: CycleFault,
+    /// How the observer judged the frame's timestamp, written as its name
+    /// (`"regular"`, `"first"`, `"gap"`, `"backwards"`, `"repeated"`,
+    /// `"too_soon"`, `"jump"`, `"resync_timeline"`, `"resync_limit"`:
+    /// [`FrameTime::name`]; docs/observer.md "Time faults").
+    #[serde(serialize_with = "frame_time_name")]
+    pub frame_time: FrameTime,
+    /// Frames rejected in a row for their timestamps, up to this one (0 after
+    /// an accepted frame).
+    pub rejected_frames: u32,
     /// Where the safe fallback is, written as `"nominal"`, `"holding"` or
     /// `"stopping"` ([`FallbackState::name`]); `""` before the first cycle.
     #[serde(serialize_with = "name_or_empty")]
@@ -144,6 +155,10 @@ fn name_or_empty<T: Named, S: Serializer>(value: &Option<T>, s: S) -> Result<S::
     s.serialize_str(value.as_ref().map_or("", |v| v.name()))
 }
 
+fn frame_time_name<S: Serializer>(time: &FrameTime, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(time.name())
+}
+
 fn wheel_or_minus_one<S: Serializer>(wheel: &Option<WheelId>, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_i32(WheelId::index_or_minus_one(*wheel))
 }
@@ -171,6 +186,8 @@ pub fn diagnostics_json_schema() -> String {
         ("qp_count", r#"{"type":"integer"}"#),
         ("mode_transitions", r#"{"type":"integer"}"#),
         ("fault", string),
+        ("frame_time", string),
+        ("rejected_frames", r#"{"type":"integer"}"#),
         ("fallback", string),
         ("fallback_cycles", r#"{"type":"integer"}"#),
         ("sensor_rejected", boolean),

@@ -3,7 +3,9 @@
 
 use omnimpc_hw_interface::SensorFrame;
 use omnimpc_model::{RobotModel, WheelId};
-use omnimpc_observer::{AppliedCommand, EstimatedState, Observer, ObserverReset, ObserverSettings};
+use omnimpc_observer::{
+    AppliedCommand, EstimatedState, FrameTime, Observer, ObserverReset, ObserverSettings,
+};
 use omnimpc_supervisor::{MachineInput, Mode, ModeMachine, SupervisorSettings, TiltObservation};
 
 use crate::diagnostics::CycleFault;
@@ -72,6 +74,12 @@ impl Estimation {
     /// The observer's last estimate.
     pub fn last_estimate(&self) -> &EstimatedState {
         self.observer.last_estimate()
+    }
+
+    /// How the last frame's timestamp was judged, and the frames rejected in
+    /// a row up to it.
+    pub fn frame_time(&self) -> (FrameTime, u32) {
+        (self.observer.frame_time(), self.observer.rejected_frames())
     }
 
     /// Restart the observer at a known pose.

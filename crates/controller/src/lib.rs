@@ -23,4 +23,5 @@ pub use controller::{Clock, Controller};
 pub use course::{Course, CourseLeg, RateLimitedReference};
 pub use diagnostics::{CycleFault, DIAGNOSTICS_SCHEMA_NAME, Diagnostics, diagnostics_json_schema};
 pub use error::ControllerError;
+pub use omnimpc_observer::FrameTime;
 pub use safety::{FallbackState, MotionSample, SafetySettings, decelerate};

@@ -5,9 +5,10 @@
 /// Sensor values that are NaN, infinite or out of range are *not* errors: the
 /// observer holds its prediction for the affected quantity and flags it in
 /// [`crate::ObserverFlags`]. Errors are for what the observer cannot
-/// interpret at all (a timestamp going backwards, a non-finite command from the
+/// interpret at all (an implausible timestamp, a non-finite command from the
 /// controller itself) and for invalid settings; an error leaves the observer's
-/// state unchanged.
+/// estimate unchanged (a rejected timestamp only advances the count of the
+/// resynchronisation policy, see [`crate::FrameTime`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ObserverError {
     /// A setting is outside its valid range.
@@ -21,8 +22,8 @@ pub enum ObserverError {
         expected: &'static str,
     },
     /// A sensor frame's timestamp is not after the previous frame's: the frame
-    /// is rejected (a duplicated or reordered frame, or a clock reset; call
-    /// [`crate::Observer::reset`] after a clock reset).
+    /// is rejected (a duplicated or reordered frame, or a clock reset, which
+    /// the observer follows after `resync_regular_frames` regular frames).
     #[error(
         "sensor frame timestamp {current_ns} ns is not after the previous frame's {previous_ns} ns"
     )]
@@ -43,6 +44,20 @@ pub enum ObserverError {
         interval_ns: u64,
         /// The configured minimum, ns.
         minimum_ns: u64,
+    },
+    /// A sensor frame's timestamp is further ahead of the previous accepted
+    /// frame's than [`crate::ObserverSettings::max_time_jump_s`]: the frame is
+    /// rejected as a clock glitch and is not the reference of the next one.
+    #[error(
+        "sensor frame timestamp {current_ns} ns is more than {maximum_ns} ns after the previous frame's {previous_ns} ns (a clock glitch)"
+    )]
+    TimeJump {
+        /// Timestamp of the last accepted frame, ns.
+        previous_ns: u64,
+        /// Timestamp of the rejected frame, ns.
+        current_ns: u64,
+        /// The configured `max_time_jump_s`, ns.
+        maximum_ns: u64,
     },
     /// The applied command handed to [`crate::Observer::update`] holds a NaN or
     /// infinite value: the frame is rejected (a bug upstream, not a sensor fault).

@@ -18,8 +18,9 @@
 //! - **delay compensation**: the estimate is extrapolated over the sensor latency.
 //!
 //! Bad sensor values never poison the state: the affected quantity is held at
-//! its prediction and flagged ([`ObserverFlags`]); only a timestamp going
-//! backwards or a non-finite command is an error ([`ObserverError`]).
+//! its prediction and flagged ([`ObserverFlags`]); only an implausible
+//! timestamp or a non-finite command is an error ([`ObserverError`]); a run of
+//! rejected timestamps ends by resynchronisation ([`FrameTime`]).
 //! `docs/observer.md` gives the equations, the choices and the failure modes.
 
 mod error;
@@ -29,6 +30,7 @@ mod observer;
 mod odometry;
 mod settings;
 mod state;
+mod timing;
 
 pub use error::ObserverError;
 pub use filter::FeedbackGains;
@@ -39,3 +41,4 @@ pub use state::{
     AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset,
     SlopeEstimate, TiltEstimate,
 };
+pub use timing::FrameTime;

@@ -13,6 +13,7 @@ use crate::state::{
     AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset,
     SlopeEstimate, TiltEstimate,
 };
+use crate::timing::{FrameClock, FrameTime, Verdict};
 
 /// State of both masses, per coordinate `[x, y]` of `[position, velocity, acceleration]`.
 type MassAxes = [[f64; 3]; 2];
@@ -85,7 +86,8 @@ pub struct Observer {
     upper_body_gains: FeedbackGains,
     inclination_settings: InclinationSettings,
     // --- state ---
-    last_timestamp_ns: Option<u64>,
+    /// The frames' time base (the last accepted timestamp, the run of rejected ones).
+    clock: FrameClock,
     /// Whether a slope has been learnt since the last reset (kept across frame gaps).
     started: bool,
     pending_slope_lean: Option<[f64; 2]>,
@@ -144,7 +146,7 @@ impl Observer {
             base_height_m: base_com[2],
             upper_body_mass_kg: model.leg.upper_body_mass_kg(),
             gravity_m_s2: model.gravity_m_s2,
-            last_timestamp_ns: None,
+            clock: FrameClock::default(),
             started: false,
             pending_slope_lean: None,
             pose: PlanarPose::default(),
@@ -180,6 +182,18 @@ impl Observer {
         &self.last
     }
 
+    /// How the last frame given to [`update`](Self::update) was judged for its
+    /// timestamp (also for a rejected one; `Regular` before the first).
+    pub fn frame_time(&self) -> FrameTime {
+        self.clock.last()
+    }
+
+    /// Frames rejected in a row for their timestamps, up to the last one given
+    /// to [`update`](Self::update) (0 after an accepted frame).
+    pub fn rejected_frames(&self) -> u32 {
+        self.clock.rejected()
+    }
+
     /// Restart from a known pose (and slope, if given): the next frame
     /// re-initialises the velocities, accelerations, posture and inclination
     /// from its measurements, and its timestamp becomes the time reference.
@@ -195,7 +209,7 @@ impl Observer {
             (inclination.is_finite() && heading.is_finite())
                 .then(|| [inclination * heading.cos(), inclination * heading.sin()])
         });
-        self.last_timestamp_ns = None;
+        self.clock.reset();
         self.started = false;
         self.twist = BaseTwist::default();
     }
@@ -284,20 +298,26 @@ impl Observer {
     /// inclination), the sanitizing of the state, and the estimate at
     /// measurement time + latency (delay compensation).
     ///
-    /// Errors (the state is then unchanged): the timestamp is not after the
-    /// previous frame's, or less than the minimum frame interval after it;
-    /// `applied` holds a non-finite value. Bad sensor values
-    /// are not errors: see [`ObserverFlags`].
+    /// Errors (the estimate is then unchanged): `applied` holds a non-finite
+    /// value; the timestamp is implausible (not after the last accepted
+    /// frame's, less than the minimum frame interval or more than
+    /// `max_time_jump_s` after it) and does not end a run of rejected frames
+    /// by the resynchronisation policy ([`FrameTime`], docs/observer.md "Time
+    /// faults"). A rejected frame is not the reference of the next one. Bad
+    /// sensor values are not errors: see [`ObserverFlags`].
     pub fn update(
         &mut self,
         frame: &SensorFrame,
         applied: &AppliedCommand,
     ) -> Result<EstimatedState, ObserverError> {
         Self::check_command(applied)?;
-        let dt_s = self.frame_interval_s(frame.timestamp_ns)?;
-        self.last_timestamp_ns = Some(frame.timestamp_ns);
+        let dt_s = match self.clock.judge(frame.timestamp_ns, &self.settings) {
+            Verdict::Accept(_, dt) => dt,
+            Verdict::Reject(_, error) => return Err(error),
+        };
 
         let mut flags = self.screen(frame);
+        flags.frame_time = self.clock.last();
         let readings = self.readings(frame, &flags, applied);
         let mut diagnostics = ObserverDiagnostics {
             odometry_twist: readings.twist,
@@ -345,32 +365,6 @@ impl Observer {
         );
         self.last = state;
         Ok(state)
-    }
-
-    /// The interval since the previous frame, s: `None` on the first frame
-    /// (after a reset) and after a gap longer than the maximum interval.
-    /// Errors on a timestamp not after the previous one or too close to it.
-    fn frame_interval_s(&self, timestamp_ns: u64) -> Result<Option<f64>, ObserverError> {
-        match self.last_timestamp_ns {
-            None => Ok(None),
-            Some(previous_ns) if timestamp_ns <= previous_ns => {
-                Err(ObserverError::NonIncreasingTimestamp {
-                    previous_ns,
-                    current_ns: timestamp_ns,
-                })
-            }
-            Some(previous_ns) => {
-                let interval_ns = timestamp_ns - previous_ns;
-                let dt = interval_ns as f64 * 1e-9;
-                if dt < self.settings.min_frame_interval_s {
-                    return Err(ObserverError::FrameIntervalTooShort {
-                        interval_ns,
-                        minimum_ns: (self.settings.min_frame_interval_s * 1e9).round() as u64,
-                    });
-                }
-                Ok((dt <= self.settings.max_frame_interval_s).then_some(dt))
-            }
-        }
     }
 
     /// Sensor screening: which of the frame's readings are rejected.

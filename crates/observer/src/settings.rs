@@ -153,6 +153,21 @@ pub struct ObserverSettings {
     /// `max_frame_interval_s`. Default `0.001`. A frame sooner than this is
     /// rejected with [`crate::ObserverError::FrameIntervalTooShort`].
     pub min_frame_interval_s: f64,
+    /// Largest plausible time between two frames, s, >= `max_frame_interval_s`.
+    /// Default `5.0`. A frame further ahead of the last accepted one is a clock
+    /// glitch: rejected ([`crate::ObserverError::TimeJump`]), and not the
+    /// reference of the next frame (docs/observer.md, "Time faults").
+    pub max_time_jump_s: f64,
+    /// Regular intervals (within `[min_frame_interval_s, max_frame_interval_s]`)
+    /// in a row between rejected frames after which their time base is taken as
+    /// the new one (a driver restart, a stepped clock): the frame completing them
+    /// is accepted and re-initialises the observer. >= 1. Default `3`.
+    pub resync_regular_frames: u32,
+    /// Frames rejected in a row (for their timestamps) after which the next
+    /// frame is accepted whatever its timestamp and re-initialises the
+    /// observer. >= 1. Default `5` (below `safety.hold_cycles`, so a time fault
+    /// alone never brings the fallback to its stop).
+    pub max_rejected_frames: u32,
     /// Largest accepted |wheel speed|, rad/s, > 0. Default `25.0` (as the
     /// hw-interface's sensor limits: 1.75 m/s at the rim).
     pub max_wheel_speed_rad_s: f64,
@@ -198,6 +213,9 @@ impl Default for ObserverSettings {
             sensor_latency_s: 0.0,
             max_frame_interval_s: 0.1,
             min_frame_interval_s: 0.001,
+            max_time_jump_s: 5.0,
+            resync_regular_frames: 3,
+            max_rejected_frames: 5,
             max_wheel_speed_rad_s: 25.0,
             leg_joint_tolerance_rad: 0.05,
             max_accelerometer_m_s2: 16.0 * 9.80665,
@@ -272,6 +290,7 @@ impl ObserverSettings {
             ("slope_quiet_time_s", self.slope_quiet_time_s),
             ("max_frame_interval_s", self.max_frame_interval_s),
             ("min_frame_interval_s", self.min_frame_interval_s),
+            ("max_time_jump_s", self.max_time_jump_s),
             ("max_wheel_speed_rad_s", self.max_wheel_speed_rad_s),
             ("max_accelerometer_m_s2", self.max_accelerometer_m_s2),
             ("max_gyroscope_rad_s", self.max_gyroscope_rad_s),
@@ -296,6 +315,18 @@ impl ObserverSettings {
             self.min_frame_interval_s < self.max_frame_interval_s,
             "less than max_frame_interval_s",
         )?;
+        check(
+            "max_time_jump_s",
+            self.max_time_jump_s,
+            self.max_time_jump_s >= self.max_frame_interval_s,
+            "at least max_frame_interval_s",
+        )?;
+        for (field, v) in [
+            ("resync_regular_frames", self.resync_regular_frames),
+            ("max_rejected_frames", self.max_rejected_frames),
+        ] {
+            check(field, f64::from(v), v >= 1, "at least 1")?;
+        }
         check(
             "slope_fast_time_constant_s",
             self.slope_fast_time_constant_s,

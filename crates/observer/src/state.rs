@@ -1,5 +1,6 @@
 //! What goes into and comes out of the observer.
 
+use crate::timing::FrameTime;
 use omnimpc_model::BaseTwist;
 
 /// The command applied during the interval that ends at the frame being
@@ -98,8 +99,12 @@ pub struct ObserverFlags {
     /// band of the held value and was ignored (the backlash play absorbed it).
     pub dead_band_active: [bool; 2],
     /// This frame (re)started the observer: the first frame after construction or
-    /// reset, or the first after a gap longer than the maximum frame interval.
+    /// reset, the first after a gap longer than the maximum frame interval, or
+    /// a frame resynchronising the time base ([`FrameTime::restarts`]).
     pub reinitialized: bool,
+    /// How the frame's timestamp was judged (an accepted frame's:
+    /// `Regular`, `First`, `Gap`, `ResyncTimeline` or `ResyncLimit`).
+    pub frame_time: FrameTime,
 }
 
 /// Intermediate quantities, for logging and for measuring the observer's
