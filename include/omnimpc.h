@@ -15,7 +15,7 @@
 #define OMNIMPC_ERROR_TEXT_CAPACITY 1024
 
 // Version of this ABI; bumped whenever a type or function signature changes.
-#define OMNIMPC_ABI_VERSION 1
+#define OMNIMPC_ABI_VERSION 2
 
 // Index of the front-left wheel (`WheelFL`) in the wheel arrays.
 #define OMNIMPC_WHEEL_FL 0
@@ -122,7 +122,7 @@ enum OmnimpcFault
  {
   // A fresh plan was computed and applied.
   OMNIMPC_FAULT_NONE = 0,
-  // The observer rejected the frame (timestamp going backwards or too close).
+  // The observer rejected the frame for its timestamp (see `frame_time`).
   OMNIMPC_FAULT_OBSERVER_REJECTED = 1,
   // The QP data could not be formed (non-finite state).
   OMNIMPC_FAULT_FORMULATION_FAILED = 2,
@@ -159,6 +159,41 @@ enum OmnimpcFallback
 typedef enum OmnimpcFallback OmnimpcFallback;
 #else
 typedef int32_t OmnimpcFallback;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+// How the observer judged the last frame's timestamp (the resynchronisation
+// policy of docs/observer.md, "Time faults").
+enum OmnimpcFrameTime
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : int32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // Accepted: a regular interval after the previous accepted frame.
+  OMNIMPC_FRAME_TIME_REGULAR = 0,
+  // Accepted, re-initialising: the first frame after creation or a reset.
+  OMNIMPC_FRAME_TIME_FIRST = 1,
+  // Accepted, re-initialising: after a gap longer than `observer.max_frame_interval_s`.
+  OMNIMPC_FRAME_TIME_GAP = 2,
+  // Rejected: before the previous accepted frame.
+  OMNIMPC_FRAME_TIME_BACKWARDS = 3,
+  // Rejected: the previous accepted frame's timestamp again.
+  OMNIMPC_FRAME_TIME_REPEATED = 4,
+  // Rejected: less than `observer.min_frame_interval_s` after it.
+  OMNIMPC_FRAME_TIME_TOO_SOON = 5,
+  // Rejected: more than `observer.max_time_jump_s` after it (a clock glitch).
+  OMNIMPC_FRAME_TIME_JUMP = 6,
+  // Accepted, re-initialising: the rejected frames before it advanced
+  // regularly (a driver restart); their time base is the new one.
+  OMNIMPC_FRAME_TIME_RESYNC_TIMELINE = 7,
+  // Accepted, re-initialising: `observer.max_rejected_frames` frames in a row were rejected.
+  OMNIMPC_FRAME_TIME_RESYNC_LIMIT = 8,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum OmnimpcFrameTime OmnimpcFrameTime;
+#else
+typedef int32_t OmnimpcFrameTime;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
@@ -241,6 +276,10 @@ typedef struct OmnimpcDiagnostics {
   OmnimpcFallback fallback;
   // Lifted wheel of the estimated tilt (`OMNIMPC_WHEEL_*`), -1 on three wheels.
   int32_t tilt_lifted_wheel;
+  // How the observer judged the last frame's timestamp.
+  OmnimpcFrameTime frame_time;
+  // Frames rejected in a row for their timestamps, up to the last one (0 after an accepted frame).
+  uint32_t rejected_frames;
   // Whether the observer rejected a sensor group in the last cycle.
   bool sensor_rejected;
   // The leg inverse kinematics failed and the previous joint targets were held.
@@ -306,8 +345,11 @@ OmnimpcStatus omnimpc_controller_set_velocity(struct OmnimpcController *ctl,
 // - `OMNIMPC_STATUS_SENSOR_REJECTED`: some values were NaN, infinite or out of
 //   range; the cycle ran with those sensor groups held at the observer's
 //   prediction and `*out` holds its finite commands (send them);
-// - `OMNIMPC_STATUS_FRAME_REJECTED`: the timestamp did not advance enough;
-//   `*out` holds the controller's fallback commands (send them);
+// - `OMNIMPC_STATUS_FRAME_REJECTED`: the timestamp is implausible (backwards,
+//   repeated, too soon, or further ahead than `observer.max_time_jump_s`);
+//   `*out` holds the controller's fallback commands (send them). The frame is
+//   not the reference of the next one, and the controller resynchronises by
+//   itself (docs/observer.md, "Time faults");
 // - `OMNIMPC_STATUS_PANIC`, `OMNIMPC_STATUS_POISONED`, `OMNIMPC_STATUS_INTERNAL`:
 //   `*out` holds the emergency commands (zero wheel speeds, last leg targets).
 //
@@ -353,6 +395,41 @@ const char *omnimpc_status_name(int32_t status);
 
 // The ABI version of the library (`OMNIMPC_ABI_VERSION` of the header it was built with).
 uint32_t omnimpc_abi_version(void);
+
+// The library's version (the omnimpc release, e.g. `"0.1.0"`). A static string.
+const char *omnimpc_version(void);
+
+// `sizeof(OmnimpcSensors)` as the library was built.
+size_t omnimpc_sizeof_sensors(void);
+
+// `sizeof(OmnimpcCommands)` as the library was built.
+size_t omnimpc_sizeof_commands(void);
+
+// `sizeof(OmnimpcDiagnostics)` as the library was built.
+size_t omnimpc_sizeof_diagnostics(void);
+
+// Whether the caller's header matches the library: call it with
+// `OMNIMPC_ABI_VERSION, sizeof(OmnimpcSensors), sizeof(OmnimpcCommands),
+// sizeof(OmnimpcDiagnostics)` as the caller compiled them. On a mismatch
+// returns false and `omnimpc_last_global_error()` names the first
+// difference; on a match clears it. Does not allocate on a match.
+bool omnimpc_abi_compatible(uint32_t abi_version,
+                            size_t sizeof_sensors,
+                            size_t sizeof_commands,
+                            size_t sizeof_diagnostics);
+
+// Re-initialise the controller: the observer (the next frame is a first
+// frame, whatever its timestamp; pose back to the origin), the mode machine,
+// the plan and the safe fallback. The configuration and the velocity
+// reference are kept. Use it after the caller's own restart (a driver
+// restart, the robot put down elsewhere). Does not allocate.
+//
+// Returns `OMNIMPC_STATUS_OK`, `OMNIMPC_STATUS_NULL_POINTER` or
+// `OMNIMPC_STATUS_POISONED` (a handle poisoned by a panic stays poisoned).
+//
+// # Safety
+// `ctl` is NULL or a live handle, not used concurrently by another thread.
+OmnimpcStatus omnimpc_controller_reset(struct OmnimpcController *ctl);
 
 #ifdef __cplusplus
 }  // extern "C"

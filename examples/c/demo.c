@@ -31,10 +31,16 @@ int main(void) {
     double max_wheel_rad_s = 0.0;
     int k, i;
 
-    if (omnimpc_abi_version() != OMNIMPC_ABI_VERSION) {
-        fprintf(stderr, "library ABI %u, header ABI %u\n", (unsigned)omnimpc_abi_version(), (unsigned)OMNIMPC_ABI_VERSION);
+    /* The header this file was compiled with must match the library. */
+    if (!omnimpc_abi_compatible(OMNIMPC_ABI_VERSION, sizeof(OmnimpcSensors), sizeof(OmnimpcCommands),
+                                sizeof(OmnimpcDiagnostics))) {
+        fprintf(stderr, "%s (library ABI %u, header ABI %u)\n", omnimpc_last_global_error(),
+                (unsigned)omnimpc_abi_version(), (unsigned)OMNIMPC_ABI_VERSION);
         return 1;
     }
+    printf("omnimpc %s, ABI %u, sizeof sensors %zu commands %zu diagnostics %zu\n", omnimpc_version(),
+           (unsigned)omnimpc_abi_version(), omnimpc_sizeof_sensors(), omnimpc_sizeof_commands(),
+           omnimpc_sizeof_diagnostics());
     ctl = omnimpc_controller_new(NULL, NULL);
     if (ctl == NULL) {
         fprintf(stderr, "omnimpc_controller_new: %s\n", omnimpc_last_global_error());
@@ -99,6 +105,30 @@ int main(void) {
     if (status != OMNIMPC_STATUS_SENSOR_REJECTED || !commands_finite(&out)) {
         omnimpc_controller_free(ctl);
         return 1;
+    }
+    in.imu_gyroscope_rad_s[2] = 0.0;
+
+    /* A clock glitch (one frame 10 s ahead) is rejected; the next ordinary
+     * frame is accepted. After the caller's own restart, reset: the next frame
+     * starts afresh whatever its timestamp. */
+    {
+        OmnimpcStatus glitch, next, after_reset;
+        in.timestamp_ns = (uint64_t)(CYCLES + 2) * PERIOD_NS + 10000000000ULL;
+        glitch = omnimpc_controller_step(ctl, &in, &out);
+        in.timestamp_ns = (uint64_t)(CYCLES + 3) * PERIOD_NS;
+        next = omnimpc_controller_step(ctl, &in, &out);
+        if (omnimpc_controller_reset(ctl) != OMNIMPC_STATUS_OK) {
+            omnimpc_controller_free(ctl);
+            return 1;
+        }
+        in.timestamp_ns = PERIOD_NS;
+        after_reset = omnimpc_controller_step(ctl, &in, &out);
+        printf("clock glitch: %s, then %s; after reset: %s\n", omnimpc_status_name(glitch), omnimpc_status_name(next),
+               omnimpc_status_name(after_reset));
+        if (!commands_finite(&out)) {
+            omnimpc_controller_free(ctl);
+            return 1;
+        }
     }
 
     omnimpc_controller_free(ctl);

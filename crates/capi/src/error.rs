@@ -149,13 +149,25 @@ pub enum CapiError {
     },
     /// The observer refused the whole frame.
     #[error(
-        "sensor frame at {timestamp_ns} ns rejected by the observer (last accepted frame: {previous}): the timestamp must increase by at least observer.min_frame_interval_s; the commands are the controller's fallback"
+        "sensor frame at {timestamp_ns} ns rejected by the observer (last accepted frame: {previous}): the timestamp is implausible (backwards, repeated, sooner than observer.min_frame_interval_s or later than observer.max_time_jump_s); the commands are the controller's fallback"
     )]
     FrameRejected {
         /// The frame's timestamp.
         timestamp_ns: u64,
         /// The last accepted frame's timestamp, as text (`none` before the first).
         previous: LastTimestamp,
+    },
+    /// The caller's header does not match the library (`omnimpc_abi_compatible`).
+    #[error(
+        "ABI mismatch: the caller's {what} is {caller}, the library's {library}; rebuild against the library's include/omnimpc.h"
+    )]
+    AbiMismatch {
+        /// What differs (`OMNIMPC_ABI_VERSION`, `sizeof(OmnimpcSensors)`, ...).
+        what: &'static str,
+        /// The caller's value.
+        caller: usize,
+        /// The library's value.
+        library: usize,
     },
     /// A panic was caught.
     #[error("panic caught in {function}: {payload}; the handle is poisoned")]
@@ -208,6 +220,7 @@ impl CapiError {
                 OmnimpcStatus::SensorRejected
             }
             Self::FrameRejected { .. } => OmnimpcStatus::FrameRejected,
+            Self::AbiMismatch { .. } => OmnimpcStatus::InvalidArgument,
             Self::Panic { .. } => OmnimpcStatus::Panic,
             Self::Poisoned => OmnimpcStatus::Poisoned,
             Self::NonFiniteCommand => OmnimpcStatus::Internal,

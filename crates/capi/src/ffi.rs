@@ -195,8 +195,11 @@ pub unsafe extern "C" fn omnimpc_controller_set_velocity(
 /// - `OMNIMPC_STATUS_SENSOR_REJECTED`: some values were NaN, infinite or out of
 ///   range; the cycle ran with those sensor groups held at the observer's
 ///   prediction and `*out` holds its finite commands (send them);
-/// - `OMNIMPC_STATUS_FRAME_REJECTED`: the timestamp did not advance enough;
-///   `*out` holds the controller's fallback commands (send them);
+/// - `OMNIMPC_STATUS_FRAME_REJECTED`: the timestamp is implausible (backwards,
+///   repeated, too soon, or further ahead than `observer.max_time_jump_s`);
+///   `*out` holds the controller's fallback commands (send them). The frame is
+///   not the reference of the next one, and the controller resynchronises by
+///   itself (docs/observer.md, "Time faults");
 /// - `OMNIMPC_STATUS_PANIC`, `OMNIMPC_STATUS_POISONED`, `OMNIMPC_STATUS_INTERNAL`:
 ///   `*out` holds the emergency commands (zero wheel speeds, last leg targets).
 ///
@@ -345,6 +348,110 @@ fn text_or_unknown(name: Result<&'static CStr, CapiError>) -> *const c_char {
 #[unsafe(no_mangle)]
 pub extern "C" fn omnimpc_abi_version() -> u32 {
     crate::types::OMNIMPC_ABI_VERSION
+}
+
+/// The library's version (the omnimpc release, e.g. `"0.1.0"`). A static string.
+#[unsafe(no_mangle)]
+pub extern "C" fn omnimpc_version() -> *const c_char {
+    VERSION.as_ptr()
+}
+
+const VERSION: &CStr =
+    match CStr::from_bytes_with_nul(concat!(env!("CARGO_PKG_VERSION"), "\0").as_bytes()) {
+        Ok(v) => v,
+        Err(_) => c"unknown",
+    };
+
+/// `sizeof(OmnimpcSensors)` as the library was built.
+#[unsafe(no_mangle)]
+pub extern "C" fn omnimpc_sizeof_sensors() -> usize {
+    size_of::<OmnimpcSensors>()
+}
+
+/// `sizeof(OmnimpcCommands)` as the library was built.
+#[unsafe(no_mangle)]
+pub extern "C" fn omnimpc_sizeof_commands() -> usize {
+    size_of::<OmnimpcCommands>()
+}
+
+/// `sizeof(OmnimpcDiagnostics)` as the library was built.
+#[unsafe(no_mangle)]
+pub extern "C" fn omnimpc_sizeof_diagnostics() -> usize {
+    size_of::<OmnimpcDiagnostics>()
+}
+
+/// Whether the caller's header matches the library: call it with
+/// `OMNIMPC_ABI_VERSION, sizeof(OmnimpcSensors), sizeof(OmnimpcCommands),
+/// sizeof(OmnimpcDiagnostics)` as the caller compiled them. On a mismatch
+/// returns false and `omnimpc_last_global_error()` names the first
+/// difference; on a match clears it. Does not allocate on a match.
+#[unsafe(no_mangle)]
+pub extern "C" fn omnimpc_abi_compatible(
+    abi_version: u32,
+    sizeof_sensors: usize,
+    sizeof_commands: usize,
+    sizeof_diagnostics: usize,
+) -> bool {
+    let checks = [
+        (
+            "OMNIMPC_ABI_VERSION",
+            abi_version as usize,
+            crate::types::OMNIMPC_ABI_VERSION as usize,
+        ),
+        (
+            "sizeof(OmnimpcSensors)",
+            sizeof_sensors,
+            omnimpc_sizeof_sensors(),
+        ),
+        (
+            "sizeof(OmnimpcCommands)",
+            sizeof_commands,
+            omnimpc_sizeof_commands(),
+        ),
+        (
+            "sizeof(OmnimpcDiagnostics)",
+            sizeof_diagnostics,
+            omnimpc_sizeof_diagnostics(),
+        ),
+    ];
+    match checks.iter().find(|(_, caller, library)| caller != library) {
+        None => {
+            clear_global_error();
+            true
+        }
+        Some((what, caller, library)) => {
+            set_global_error(&CapiError::AbiMismatch {
+                what,
+                caller: *caller,
+                library: *library,
+            });
+            false
+        }
+    }
+}
+
+/// Re-initialise the controller: the observer (the next frame is a first
+/// frame, whatever its timestamp; pose back to the origin), the mode machine,
+/// the plan and the safe fallback. The configuration and the velocity
+/// reference are kept. Use it after the caller's own restart (a driver
+/// restart, the robot put down elsewhere). Does not allocate.
+///
+/// Returns `OMNIMPC_STATUS_OK`, `OMNIMPC_STATUS_NULL_POINTER` or
+/// `OMNIMPC_STATUS_POISONED` (a handle poisoned by a panic stays poisoned).
+///
+/// # Safety
+/// `ctl` is NULL or a live handle, not used concurrently by another thread.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn omnimpc_controller_reset(ctl: *mut OmnimpcController) -> OmnimpcStatus {
+    if let Err(e) = non_null(ctl, "omnimpc_controller_reset", "ctl") {
+        return finish(Err(e), None);
+    }
+    // SAFETY: a live handle used by this thread only (contract).
+    let handle = unsafe { &mut *ctl };
+    handle.error.clear();
+    let result = catch_panic("omnimpc_controller_reset", || handle.reset());
+    // SAFETY: as above; the closure's borrow has ended.
+    finish(result, Some(unsafe { &mut *ctl }))
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use omnimpc_controller::{Controller, CycleFault};
 use omnimpc_hw_interface::{SensorFrame, SensorLimits};
+use omnimpc_observer::ObserverReset;
 
 use crate::error::{CapiError, LastTimestamp, PanicPayload, SensorGroups};
 use crate::text::ErrorText;
@@ -223,6 +224,19 @@ impl OmnimpcController {
             self.last_accepted_ns = Some(sensors.timestamp_ns);
         }
         (commands, result)
+    }
+
+    /// Re-initialise the estimation, the mode machine, the plan and the
+    /// fallback; the configuration and the velocity reference are kept, and
+    /// the next frame starts afresh (any timestamp, leg targets from its
+    /// measured joints). Refused on a poisoned handle. Does not allocate.
+    pub fn reset(&mut self) -> Result<(), CapiError> {
+        if self.poisoned {
+            return Err(CapiError::Poisoned);
+        }
+        self.controller.reset(&ObserverReset::default());
+        self.last_accepted_ns = None;
+        Ok(())
     }
 
     /// The diagnostics of the last cycle.

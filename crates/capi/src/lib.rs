@@ -10,7 +10,10 @@
 //!   [`omnimpc_controller_new`] from configuration and URDF text;
 //! - [`omnimpc_controller_step`]: [`OmnimpcSensors`] in, [`OmnimpcCommands`]
 //!   out, an [`OmnimpcStatus`] back;
-//! - [`omnimpc_controller_diagnostics`], [`omnimpc_last_error`].
+//! - [`omnimpc_controller_diagnostics`], [`omnimpc_last_error`];
+//! - [`omnimpc_controller_reset`];
+//! - the header check: [`omnimpc_abi_compatible`], [`omnimpc_abi_version`],
+//!   [`omnimpc_version`], `omnimpc_sizeof_*`.
 //!
 //! No export lets a panic cross the ABI: each body runs in [`catch_panic`].
 //! This needs the default `panic = "unwind"`; with `panic = "abort"` a bug
@@ -24,14 +27,16 @@ mod types;
 
 pub use error::{CapiError, LastTimestamp, PanicPayload, SensorGroups, TextArgument};
 pub use ffi::{
-    omnimpc_abi_version, omnimpc_controller_create, omnimpc_controller_diagnostics,
-    omnimpc_controller_free, omnimpc_controller_new, omnimpc_controller_set_velocity,
-    omnimpc_controller_step, omnimpc_last_error, omnimpc_last_global_error, omnimpc_status_name,
+    omnimpc_abi_compatible, omnimpc_abi_version, omnimpc_controller_create,
+    omnimpc_controller_diagnostics, omnimpc_controller_free, omnimpc_controller_new,
+    omnimpc_controller_reset, omnimpc_controller_set_velocity, omnimpc_controller_step,
+    omnimpc_last_error, omnimpc_last_global_error, omnimpc_sizeof_commands,
+    omnimpc_sizeof_diagnostics, omnimpc_sizeof_sensors, omnimpc_status_name, omnimpc_version,
 };
 pub use handle::{OmnimpcController, catch_panic};
 pub use text::OMNIMPC_ERROR_TEXT_CAPACITY;
 pub use types::{
     OMNIMPC_ABI_VERSION, OMNIMPC_HIP_PITCH, OMNIMPC_HIP_ROLL, OMNIMPC_KNEE_PITCH, OMNIMPC_WHEEL_B,
     OMNIMPC_WHEEL_FL, OMNIMPC_WHEEL_FR, OmnimpcCommands, OmnimpcDiagnostics, OmnimpcFallback,
-    OmnimpcFault, OmnimpcMode, OmnimpcSensors, OmnimpcStatus,
+    OmnimpcFault, OmnimpcFrameTime, OmnimpcMode, OmnimpcSensors, OmnimpcStatus,
 };

@@ -1,13 +1,13 @@
 //! The `#[repr(C)]` types of the ABI and their conversions from and to the
 //! controller's frames and diagnostics.
 
-use omnimpc_controller::{CycleFault, Diagnostics, FallbackState};
+use omnimpc_controller::{CycleFault, Diagnostics, FallbackState, FrameTime};
 use omnimpc_hw_interface::{CommandFrame, SensorFrame};
 use omnimpc_model::WheelId;
 use omnimpc_supervisor::Mode;
 
 /// Version of this ABI; bumped whenever a type or function signature changes.
-pub const OMNIMPC_ABI_VERSION: u32 = 1;
+pub const OMNIMPC_ABI_VERSION: u32 = 2;
 
 /// Index of the front-left wheel (`WheelFL`) in the wheel arrays.
 pub const OMNIMPC_WHEEL_FL: usize = 0;
@@ -139,7 +139,7 @@ impl From<Option<Mode>> for OmnimpcMode {
 pub enum OmnimpcFault {
     /// A fresh plan was computed and applied.
     None = 0,
-    /// The observer rejected the frame (timestamp going backwards or too close).
+    /// The observer rejected the frame for its timestamp (see `frame_time`).
     ObserverRejected = 1,
     /// The QP data could not be formed (non-finite state).
     FormulationFailed = 2,
@@ -157,6 +157,48 @@ impl From<CycleFault> for OmnimpcFault {
             CycleFault::FormulationFailed => Self::FormulationFailed,
             CycleFault::SolverFailed => Self::SolverFailed,
             CycleFault::PlanInvalid => Self::PlanInvalid,
+        }
+    }
+}
+
+/// How the observer judged the last frame's timestamp (the resynchronisation
+/// policy of docs/observer.md, "Time faults").
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OmnimpcFrameTime {
+    /// Accepted: a regular interval after the previous accepted frame.
+    Regular = 0,
+    /// Accepted, re-initialising: the first frame after creation or a reset.
+    First = 1,
+    /// Accepted, re-initialising: after a gap longer than `observer.max_frame_interval_s`.
+    Gap = 2,
+    /// Rejected: before the previous accepted frame.
+    Backwards = 3,
+    /// Rejected: the previous accepted frame's timestamp again.
+    Repeated = 4,
+    /// Rejected: less than `observer.min_frame_interval_s` after it.
+    TooSoon = 5,
+    /// Rejected: more than `observer.max_time_jump_s` after it (a clock glitch).
+    Jump = 6,
+    /// Accepted, re-initialising: the rejected frames before it advanced
+    /// regularly (a driver restart); their time base is the new one.
+    ResyncTimeline = 7,
+    /// Accepted, re-initialising: `observer.max_rejected_frames` frames in a row were rejected.
+    ResyncLimit = 8,
+}
+
+impl From<FrameTime> for OmnimpcFrameTime {
+    fn from(time: FrameTime) -> Self {
+        match time {
+            FrameTime::Regular => Self::Regular,
+            FrameTime::First => Self::First,
+            FrameTime::Gap => Self::Gap,
+            FrameTime::Backwards => Self::Backwards,
+            FrameTime::Repeated => Self::Repeated,
+            FrameTime::TooSoon => Self::TooSoon,
+            FrameTime::Jump => Self::Jump,
+            FrameTime::ResyncTimeline => Self::ResyncTimeline,
+            FrameTime::ResyncLimit => Self::ResyncLimit,
         }
     }
 }
@@ -297,6 +339,10 @@ pub struct OmnimpcDiagnostics {
     pub fallback: OmnimpcFallback,
     /// Lifted wheel of the estimated tilt (`OMNIMPC_WHEEL_*`), -1 on three wheels.
     pub tilt_lifted_wheel: i32,
+    /// How the observer judged the last frame's timestamp.
+    pub frame_time: OmnimpcFrameTime,
+    /// Frames rejected in a row for their timestamps, up to the last one (0 after an accepted frame).
+    pub rejected_frames: u32,
     /// Whether the observer rejected a sensor group in the last cycle.
     pub sensor_rejected: bool,
     /// The leg inverse kinematics failed and the previous joint targets were held.
@@ -328,6 +374,8 @@ impl From<&Diagnostics> for OmnimpcDiagnostics {
             fault: d.fault.into(),
             fallback: d.fallback.into(),
             tilt_lifted_wheel: WheelId::index_or_minus_one(d.tilt_lifted_wheel),
+            frame_time: d.frame_time.into(),
+            rejected_frames: d.rejected_frames,
             sensor_rejected: d.sensor_rejected,
             leg_ik_failed: d.leg_ik_failed,
         }

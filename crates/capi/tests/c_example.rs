@@ -197,6 +197,15 @@ fn check_demo_output(stdout: &str) {
     );
     assert!(bad.contains("imu_gyroscope_rad_s[2] (GyroscopeZ)"), "{bad}");
     assert!(bad.ends_with("commands finite"), "{bad}");
+    let glitch = stdout
+        .lines()
+        .find(|l| l.starts_with("clock glitch: "))
+        .expect(stdout);
+    assert_eq!(
+        glitch,
+        "clock glitch: OMNIMPC_STATUS_FRAME_REJECTED, then OMNIMPC_STATUS_OK; after reset: OMNIMPC_STATUS_OK",
+    );
+    assert!(stdout.starts_with("omnimpc "), "{stdout}");
 }
 
 #[test]
@@ -265,6 +274,29 @@ fn a_cpp_program_links_against_the_library() {
 }
 
 #[test]
+fn the_dcm_module_example_builds_as_cpp_and_runs_on_a_jittered_cycle() {
+    let cxx = tool("CXX", "c++");
+    if let Err(e) = Command::new(&cxx).arg("--version").output() {
+        eprintln!("note: no C++ compiler `{cxx}` ({e}); the DCM module example is skipped");
+        return;
+    }
+    let exe = out_dir().join("dcm-module");
+    run(strict(&cxx, "c++11")
+        .arg("-I")
+        .arg(include_dir())
+        .arg(workspace().join("examples/c/dcm_module.cpp"))
+        .arg(library("libomnimpc.a"))
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&exe));
+    let out = run(&mut Command::new(&exe));
+    // 800 cycles of 11-13 ms (9.4 s) at 0.2 m/s: no warning, nominal, tracking.
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        "dcm module: 800 jittered cycles, 0 warnings, fallback 0, vx 0.20 m/s\n"
+    );
+}
+
+#[test]
 fn the_c_layout_of_every_struct_matches_rust() {
     let exe = build_c_static(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c/layout.c"),
@@ -293,7 +325,7 @@ fn the_c_layout_of_every_struct_matches_rust() {
     layout!(OmnimpcDiagnostics: timestamp_ns, tilt_angle_rad, slope_rad, slope_heading_rad, cop_x_m, cop_y_m,
         min_planned_cop_margin_m, max_slack, qp_time_us, base_velocity_x_m_s, base_velocity_y_m_s, yaw_rad,
         commanded_vx_m_s, commanded_vy_m_s, commanded_wz_rad_s, wheel_scale, qp_iterations, fallback_cycles, mode,
-        fault, fallback, tilt_lifted_wheel, sensor_rejected, leg_ik_failed);
+        fault, fallback, tilt_lifted_wheel, frame_time, rejected_frames, sensor_rejected, leg_ik_failed);
     rust.insert("sizeof OmnimpcStatus".into(), size_of::<OmnimpcStatus>());
     rust.insert("sizeof OmnimpcMode".into(), size_of::<OmnimpcMode>());
     assert_eq!(c, rust);

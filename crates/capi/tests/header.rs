@@ -92,6 +92,12 @@ fn generated_header_has_the_c_and_cpp_scaffolding_and_every_export() {
         "omnimpc_last_global_error",
         "omnimpc_status_name",
         "omnimpc_abi_version",
+        "omnimpc_abi_compatible",
+        "omnimpc_version",
+        "omnimpc_sizeof_sensors",
+        "omnimpc_sizeof_commands",
+        "omnimpc_sizeof_diagnostics",
+        "omnimpc_controller_reset",
     ] {
         assert!(
             h.contains(&format!("{function}(")),

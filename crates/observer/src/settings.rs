@@ -164,7 +164,8 @@ pub struct ObserverSettings {
     /// is accepted and re-initialises the observer. >= 1. Default `3`.
     pub resync_regular_frames: u32,
     /// Frames rejected in a row (for their timestamps) after which the next
-    /// frame is accepted whatever its timestamp and re-initialises the
+    /// frame is accepted whatever its timestamp (unless it repeats the last
+    /// accepted one's: a frozen clock is never followed) and re-initialises the
     /// observer. >= 1. Default `5` (below `safety.hold_cycles`, so a time fault
     /// alone never brings the fallback to its stop).
     pub max_rejected_frames: u32,

@@ -7,8 +7,10 @@
 //! reference. The rejected frames are watched as a timeline of their own: once
 //! `resync_regular_frames` consecutive intervals between them are regular (a
 //! driver restart, a clock stepped back or forward), or once
-//! `max_rejected_frames` frames in a row were rejected, the next frame is
-//! accepted as a new start (the observer re-initialises from it).
+//! `max_rejected_frames` frames in a row were rejected, the next frame with a
+//! timestamp other than the reference's is accepted as a new start (the
+//! observer re-initialises from it). A frozen clock (the reference's timestamp
+//! again and again) is never accepted: the safety stage's fallback stops.
 
 use serde::{Deserialize, Serialize};
 
@@ -40,7 +42,7 @@ pub enum FrameTime {
     /// driver restart or a stepped clock): their time base is the new one.
     ResyncTimeline,
     /// Accepted, re-initialising: `max_rejected_frames` frames in a row had
-    /// been rejected.
+    /// been rejected (and this one does not repeat the reference's timestamp).
     ResyncLimit,
 }
 
@@ -199,7 +201,9 @@ impl FrameClock {
             };
             if run >= settings.resync_regular_frames {
                 verdict = Verdict::Accept(FrameTime::ResyncTimeline, None);
-            } else if self.rejected >= settings.max_rejected_frames {
+            } else if self.rejected >= settings.max_rejected_frames
+                && !matches!(verdict, Verdict::Reject(FrameTime::Repeated, _))
+            {
                 verdict = Verdict::Accept(FrameTime::ResyncLimit, None);
             }
         }
@@ -260,16 +264,22 @@ mod tests {
     }
 
     #[test]
-    fn irregular_rejections_end_at_the_limit() {
+    fn irregular_rejections_end_at_the_limit_but_a_frozen_clock_never_does() {
         let settings = ObserverSettings::default();
         let mut clock = FrameClock::default();
         judge_all(&mut clock, &[500 * MS]);
-        // Repeated timestamps never form a regular timeline.
-        let stamps = vec![500 * MS; settings.max_rejected_frames as usize + 1];
+        // Timestamps in the past jumping to and fro: no regular timeline.
+        let n = settings.max_rejected_frames as u64;
+        let stamps: Vec<u64> = (0..=n).map(|k| (1 + (k % 2) * 200 + k) * MS).collect();
         let got = judge_all(&mut clock, &stamps);
         let last = got.len() - 1;
-        assert!(got[..last].iter().all(|t| *t == FrameTime::Repeated));
+        assert!(got[..last].iter().all(|t| *t == FrameTime::Backwards));
         assert_eq!(got[last], FrameTime::ResyncLimit);
+        // The reference's timestamp again and again stays rejected.
+        let frozen = vec![stamps[last]; 3 * n as usize];
+        let got = judge_all(&mut clock, &frozen);
+        assert!(got.iter().all(|t| *t == FrameTime::Repeated));
+        assert_eq!(clock.rejected(), 3 * n as u32);
     }
 
     #[test]

@@ -49,6 +49,8 @@ int main(void) {
     OFFSET(OmnimpcDiagnostics, fault);
     OFFSET(OmnimpcDiagnostics, fallback);
     OFFSET(OmnimpcDiagnostics, tilt_lifted_wheel);
+    OFFSET(OmnimpcDiagnostics, frame_time);
+    OFFSET(OmnimpcDiagnostics, rejected_frames);
     OFFSET(OmnimpcDiagnostics, sensor_rejected);
     OFFSET(OmnimpcDiagnostics, leg_ik_failed);
 
