@@ -7,6 +7,7 @@ mod observer;
 mod odometry;
 mod settings;
 mod state;
+mod timing;
 
 pub use error::ObserverError;
 pub use filter::FeedbackGains;
@@ -17,3 +18,4 @@ pub use state::{
     AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset,
     SlopeEstimate, TiltEstimate,
 };
+pub use timing::FrameTime;
