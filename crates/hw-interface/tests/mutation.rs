@@ -1,6 +1,6 @@
 //! Mutated copies of a valid log (bit flips, truncations at every length
 //! class, byte insertions and deletions, records swapped, dropped or
-//! repeated): the reader never panics, its error text is readable, and a log
+//! repeated): the reader never panics, its error text names the file, and a log
 //! it reads without complaint holds exactly the recorded frames.
 
 mod common;
@@ -25,7 +25,7 @@ fn check(bytes: &[u8], original: &LogRead, what: &str) {
         Some(e) => {
             let text = e.to_string();
             assert!(!text.trim().is_empty(), "{what}: empty error text");
-            assert!(!text.contains('\x1b'), "{what}: ANSI escape in {text:?}");
+            assert!(text.contains("mutated.mcap"), "{what}: {text} names no file");
         }
         None => {
             // Nothing reported: nothing may have changed silently.
