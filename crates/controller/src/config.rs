@@ -193,7 +193,7 @@ impl Config {
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ControllerError> {
         let config: Self = toml::from_str(text).map_err(|e| ControllerError::ConfigParse {
             source_name: source_name.to_string(),
-            reason: e.to_string().trim_end().to_string(),
+            reason: printable(e.to_string().trim_end()),
         })?;
         config.validate()?;
         Ok(config)
@@ -208,4 +208,19 @@ impl Config {
         })?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
+}
+
+/// `text` with every control character other than a line break written as
+/// its escape (`\u{1b}`): the parser quotes the offending line, and raw
+/// control bytes from the input must not reach a terminal.
+fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' {
+                c.escape_unicode().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }

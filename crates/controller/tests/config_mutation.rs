@@ -19,7 +19,10 @@ fn parse(text: &str, what: &str) -> Option<Config> {
             let text = e.to_string();
             assert!(!text.trim().is_empty(), "{what}: empty error text");
             assert!(!text.contains('\x1b'), "{what}: ANSI escape in {text:?}");
-            assert!(text.contains("mutated.toml"), "{what}: {text} names no file");
+            assert!(
+                text.contains("mutated.toml"),
+                "{what}: {text} names no file"
+            );
             None
         }
     }
@@ -42,13 +45,28 @@ fn values() -> Vec<(usize, usize, usize)> {
 fn with_line(i: usize, f: impl Fn(&str) -> Option<String>) -> String {
     let mut out = String::new();
     for (k, line) in PEPPER.lines().enumerate() {
-        let replaced = if k == i { f(line) } else { Some(line.to_owned()) };
+        let replaced = if k == i {
+            f(line)
+        } else {
+            Some(line.to_owned())
+        };
         if let Some(l) = replaced {
             out.push_str(&l);
             out.push('\n');
         }
     }
     out
+}
+
+#[test]
+fn control_characters_of_the_input_are_escaped_in_the_error() {
+    // Found by the `config_toml` fuzzer: the parser quotes the offending
+    // line, raw ESC byte included.
+    let text = PEPPER.replacen("# every", "# \x1b[31mevery", 1);
+    let e = Config::from_toml_str(&text, "esc.toml").expect_err("ESC in a comment");
+    let message = e.to_string();
+    assert!(!message.contains('\x1b'), "{message:?}");
+    assert!(message.contains("\\u{1b}"), "{message:?}");
 }
 
 #[test]
@@ -65,12 +83,26 @@ fn dropping_any_key_line_gives_the_defaults() {
 #[test]
 fn extreme_values_are_accepted_only_when_valid() {
     let extremes = [
-        "nan", "inf", "-inf", "-1", "0", "-0.0", "1e308", "5e-324", "9223372036854775807",
-        "-9223372036854775808", "\"\"", "true", "[]", "{}",
+        "nan",
+        "inf",
+        "-inf",
+        "-1",
+        "0",
+        "-0.0",
+        "1e308",
+        "5e-324",
+        "9223372036854775807",
+        "-9223372036854775808",
+        "\"\"",
+        "true",
+        "[]",
+        "{}",
     ];
     for (i, start, end) in values() {
         for x in extremes {
-            let text = with_line(i, |line| Some(format!("{}{x}{}", &line[..start], &line[end..])));
+            let text = with_line(i, |line| {
+                Some(format!("{}{x}{}", &line[..start], &line[end..]))
+            });
             let what = format!("line {} = {x}", i + 1);
             if let Some(config) = parse(&text, &what) {
                 // A non-finite number is never a valid setting.

@@ -25,7 +25,10 @@ fn check(bytes: &[u8], original: &LogRead, what: &str) {
         Some(e) => {
             let text = e.to_string();
             assert!(!text.trim().is_empty(), "{what}: empty error text");
-            assert!(text.contains("mutated.mcap"), "{what}: {text} names no file");
+            assert!(
+                text.contains("mutated.mcap"),
+                "{what}: {text} names no file"
+            );
         }
         None => {
             // Nothing reported: nothing may have changed silently.
@@ -41,7 +44,10 @@ fn check(bytes: &[u8], original: &LogRead, what: &str) {
         }
     }
     if let Err(e) = McapReplay::from_log_read(read) {
-        assert!(!e.to_string().trim().is_empty(), "{what}: empty replay error");
+        assert!(
+            !e.to_string().trim().is_empty(),
+            "{what}: empty replay error"
+        );
     }
 }
 
@@ -103,12 +109,26 @@ fn swapping_dropping_or_repeating_records_is_read_without_panic() {
 /// One edit of a byte string.
 #[derive(Clone, Debug)]
 enum Edit {
-    Flip { at: usize, bit: u8 },
-    Insert { at: usize, byte: u8 },
-    Delete { at: usize, len: usize },
-    Truncate { at: usize },
+    Flip {
+        at: usize,
+        bit: u8,
+    },
+    Insert {
+        at: usize,
+        byte: u8,
+    },
+    Delete {
+        at: usize,
+        len: usize,
+    },
+    Truncate {
+        at: usize,
+    },
     /// A record length field set to an extreme value.
-    Length { record: usize, value: u64 },
+    Length {
+        record: usize,
+        value: u64,
+    },
 }
 
 fn edit() -> impl Strategy<Value = Edit> {

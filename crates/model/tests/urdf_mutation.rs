@@ -18,7 +18,10 @@ fn readable(e: &ModelError, what: &str) {
 fn load(urdf: &str, what: &str) -> Result<RobotModel, ()> {
     let description = RobotDescription::from_urdf_str(urdf, "mutated.urdf").map_err(|e| {
         readable(&e, what);
-        assert!(e.to_string().contains("mutated.urdf"), "{what}: {e} names no file");
+        assert!(
+            e.to_string().contains("mutated.urdf"),
+            "{what}: {e} names no file"
+        );
     })?;
     RobotModel::from_description(
         description,
@@ -65,7 +68,9 @@ fn the_number_scan_finds_the_masses_and_inertias() {
 fn extreme_numbers_never_reach_an_accepted_model_as_non_finite() {
     let mut accepted_non_finite = Vec::new();
     for (s, e) in numbers() {
-        for x in ["nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "5e-324", ""] {
+        for x in [
+            "nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "5e-324", "",
+        ] {
             let urdf = format!("{}{x}{}", &PEPPER_URDF[..s], &PEPPER_URDF[e..]);
             let what = format!("{} at byte {s} -> {x:?}", &PEPPER_URDF[s..e]);
             if let Ok(model) = load(&urdf, &what)
@@ -104,8 +109,16 @@ fn every_cut_loads_or_names_the_problem() {
 
 /// Pieces of XML and URDF that break structure when spliced in anywhere.
 const SPLICES: [&str; 10] = [
-    "<", "/>", "\"", "&amp;", "&bogus;", "<![CDATA[", "<link name=\"torso\"/>",
-    "</joint>", "<!--", "\u{1F916}",
+    "<",
+    "/>",
+    "\"",
+    "&amp;",
+    "&bogus;",
+    "<![CDATA[",
+    "<link name=\"torso\"/>",
+    "</joint>",
+    "<!--",
+    "\u{1F916}",
 ];
 
 proptest! {
