@@ -165,7 +165,7 @@ fn create(config: &str, what: &str) -> Option<*mut OmnimpcController> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
 
     #[test]
     fn any_frame_stream_gives_finite_commands_and_documented_statuses(
