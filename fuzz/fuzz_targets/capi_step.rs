@@ -149,7 +149,10 @@ fn step(ctl: *mut OmnimpcController, frame: &OmnimpcSensors) {
         ),
         "step: status {status:?} for {frame:?}"
     );
-    assert!(out.is_finite(), "step: non-finite commands {out:?} for {frame:?}");
+    assert!(
+        out.is_finite(),
+        "step: non-finite commands {out:?} for {frame:?}"
+    );
     if status != OmnimpcStatus::Ok {
         // SAFETY: a live handle.
         let text = error_text(unsafe { omnimpc_last_error(ctl) }, "step");

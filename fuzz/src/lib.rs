@@ -11,6 +11,9 @@ pub fn assert_readable(error: &dyn Display, what: &str) {
     let text = error.to_string();
     assert!(!text.trim().is_empty(), "{what}: empty error text");
     if std::env::var_os("OMNIMPC_FUZZ_ALLOW_ANSI").is_none() {
-        assert!(!text.contains('\x1b'), "{what}: ANSI escape in the error text: {text:?}");
+        assert!(
+            !text.contains('\x1b'),
+            "{what}: ANSI escape in the error text: {text:?}"
+        );
     }
 }
