@@ -29,6 +29,10 @@ fn check(bytes: &[u8], original: &LogRead, what: &str) {
                 text.contains("mutated.mcap"),
                 "{what}: {text} names no file"
             );
+            assert!(
+                !text.contains('\x1b') && !text.contains('\n'),
+                "{what}: {text:?} is not one plain line"
+            );
         }
         None => {
             // Nothing reported: nothing may have changed silently.
