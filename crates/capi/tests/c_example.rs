@@ -147,9 +147,11 @@ fn strict(compiler: &str, std: &str) -> Command {
     command
 }
 
-fn build_c_static(source: &Path, std: &str, exe_name: &str) -> PathBuf {
+/// Compile `source` with `compiler` (strict flags, standard `std`) and link
+/// it against the static library as `exe_name`.
+fn build_static(compiler: &str, source: &Path, std: &str, exe_name: &str) -> PathBuf {
     let exe = out_dir().join(exe_name);
-    run(strict(&tool("CC", "cc"), std)
+    run(strict(compiler, std)
         .arg("-I")
         .arg(include_dir())
         .arg(source)
@@ -157,6 +159,10 @@ fn build_c_static(source: &Path, std: &str, exe_name: &str) -> PathBuf {
         .args(["-lpthread", "-ldl", "-lm", "-o"])
         .arg(&exe));
     exe
+}
+
+fn build_c_static(source: &Path, std: &str, exe_name: &str) -> PathBuf {
+    build_static(&tool("CC", "cc"), source, std, exe_name)
 }
 
 fn check_demo_output(stdout: &str) {
@@ -251,49 +257,37 @@ fn the_header_compiles_as_c99_and_as_cpp() {
     }
 }
 
-#[test]
-fn a_cpp_program_links_against_the_library() {
+/// Build the C++ program `source` against the static library as `name` and
+/// run it; `None` (with a note) when there is no C++ compiler.
+fn build_and_run_cpp(source: &Path, name: &str) -> Option<String> {
     let cxx = tool("CXX", "c++");
     if let Err(e) = Command::new(&cxx).arg("--version").output() {
-        eprintln!("note: no C++ compiler `{cxx}` ({e}); the C++ link check is skipped");
-        return;
+        eprintln!("note: no C++ compiler `{cxx}` ({e}); {name} is skipped");
+        return None;
     }
-    let exe = out_dir().join("hook-cpp");
-    run(strict(&cxx, "c++11")
-        .arg("-I")
-        .arg(include_dir())
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c/hook.cpp"))
-        .arg(library("libomnimpc.a"))
-        .args(["-lpthread", "-ldl", "-lm", "-o"])
-        .arg(&exe));
+    let exe = build_static(&cxx, source, "c++11", name);
     let out = run(&mut Command::new(&exe));
-    assert_eq!(
-        String::from_utf8_lossy(&out.stdout),
-        "c++ hook: 100 cycles OK\n"
-    );
+    Some(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+#[test]
+fn a_cpp_program_links_against_the_library() {
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c/hook.cpp");
+    if let Some(stdout) = build_and_run_cpp(&source, "hook-cpp") {
+        assert_eq!(stdout, "c++ hook: 100 cycles OK\n");
+    }
 }
 
 #[test]
 fn the_dcm_module_example_builds_as_cpp_and_runs_on_a_jittered_cycle() {
-    let cxx = tool("CXX", "c++");
-    if let Err(e) = Command::new(&cxx).arg("--version").output() {
-        eprintln!("note: no C++ compiler `{cxx}` ({e}); the DCM module example is skipped");
-        return;
+    let source = workspace().join("examples/c/dcm_module.cpp");
+    if let Some(stdout) = build_and_run_cpp(&source, "dcm-module") {
+        // 800 cycles of 11-13 ms (9.4 s) at 0.2 m/s: no warning, nominal, tracking.
+        assert_eq!(
+            stdout,
+            "dcm module: 800 jittered cycles, 0 warnings, fallback 0, vx 0.20 m/s\n"
+        );
     }
-    let exe = out_dir().join("dcm-module");
-    run(strict(&cxx, "c++11")
-        .arg("-I")
-        .arg(include_dir())
-        .arg(workspace().join("examples/c/dcm_module.cpp"))
-        .arg(library("libomnimpc.a"))
-        .args(["-lpthread", "-ldl", "-lm", "-o"])
-        .arg(&exe));
-    let out = run(&mut Command::new(&exe));
-    // 800 cycles of 11-13 ms (9.4 s) at 0.2 m/s: no warning, nominal, tracking.
-    assert_eq!(
-        String::from_utf8_lossy(&out.stdout),
-        "dcm module: 800 jittered cycles, 0 warnings, fallback 0, vx 0.20 m/s\n"
-    );
 }
 
 #[test]

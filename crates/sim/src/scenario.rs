@@ -69,15 +69,9 @@ impl Scenario {
                 slope_pitch_deg: 5.0,
                 ..SimSettings::default()
             },
+            // `Push::default()`: 60 N for 0.15 s at 0.9 m, forward, from 1 s.
             Scenario::Push => SimSettings {
-                pushes: vec![Push {
-                    force_n: 60.0,
-                    duration_s: 0.15,
-                    height_m: 0.9,
-                    direction_deg: 0.0,
-                    start_s: 1.0,
-                    ramp_s: 0.0,
-                }],
+                pushes: vec![Push::default()],
                 ..SimSettings::default()
             },
         }

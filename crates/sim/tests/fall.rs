@@ -5,7 +5,8 @@ use omnimpc_sim::{PepperSim, Push, SimSettings};
 
 const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.urdf");
 
-fn pushed(force_n: f64, duration_s: f64, seconds: f64) -> (bool, f64) {
+/// The simulated robot with one forward push at 0.9 m from 0.2 s.
+fn pushed_robot(force_n: f64, duration_s: f64) -> PepperSim {
     let settings = SimSettings {
         pushes: vec![Push {
             force_n,
@@ -17,7 +18,11 @@ fn pushed(force_n: f64, duration_s: f64, seconds: f64) -> (bool, f64) {
         }],
         ..SimSettings::default()
     };
-    let mut sim = PepperSim::from_urdf_file(URDF, settings).unwrap();
+    PepperSim::from_urdf_file(URDF, settings).unwrap()
+}
+
+fn pushed(force_n: f64, duration_s: f64, seconds: f64) -> (bool, f64) {
+    let mut sim = pushed_robot(force_n, duration_s);
     let mut max_tilt: f64 = 0.0;
     while sim.time_s() < seconds {
         sim.step(&CommandFrame::default()).unwrap();
@@ -49,18 +54,7 @@ fn a_short_light_push_tilts_a_little_and_the_robot_lands_back() {
 
 #[test]
 fn a_fallen_robot_comes_to_rest_on_the_ground() {
-    let settings = SimSettings {
-        pushes: vec![Push {
-            force_n: 80.0,
-            duration_s: 0.2,
-            height_m: 0.9,
-            direction_deg: 0.0,
-            start_s: 0.2,
-            ramp_s: 0.0,
-        }],
-        ..SimSettings::default()
-    };
-    let mut sim = PepperSim::from_urdf_file(URDF, settings).unwrap();
+    let mut sim = pushed_robot(80.0, 0.2);
     while sim.time_s() < 4.0 {
         sim.step(&CommandFrame::default()).unwrap();
     }
