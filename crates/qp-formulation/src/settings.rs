@@ -83,6 +83,11 @@ pub struct LimitSettings {
     pub body_offset_y_m: f64,
     /// Sides of the polygon that approximates the speed and acceleration disks from inside. Default 8.
     pub polygon_sides: usize,
+    /// Tilt recovery: while tilting, the CoP stays on the segment between the
+    /// two grounded wheels shrunk by this at each end, m; a plan whose CoP
+    /// leaves the segment itself (it would rock over one wheel) is
+    /// infeasible. Default 0.02.
+    pub edge_cop_margin_m: f64,
 }
 
 impl Default for LimitSettings {
@@ -97,6 +102,7 @@ impl Default for LimitSettings {
             body_offset_x_m: 0.08,
             body_offset_y_m: 0.04,
             polygon_sides: 8,
+            edge_cop_margin_m: 0.02,
         }
     }
 }
@@ -207,6 +213,12 @@ impl LimitSettings {
         ] {
             check(key, v, v > 0.0, "must be > 0")?;
         }
+        check(
+            "limits.edge_cop_margin_m",
+            self.edge_cop_margin_m,
+            self.edge_cop_margin_m >= 0.0,
+            "must be >= 0",
+        )?;
         if !(3..=64).contains(&self.polygon_sides) {
             return Err(FormulationError::Setting {
                 key: "limits.polygon_sides".into(),

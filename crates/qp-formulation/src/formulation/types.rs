@@ -160,6 +160,8 @@ pub struct SlackReport {
     pub body_offset_m: f64,
     /// Tilt recovery: the `psi = 0` row at the impact sample, rad.
     pub terminal_tilt_rad: f64,
+    /// Tilt recovery: the CoP along the edge, up to the impact, m.
+    pub edge_cop_m: f64,
 }
 
 impl SlackReport {
@@ -173,6 +175,7 @@ impl SlackReport {
             self.wheel_speed_rad_s,
             self.body_offset_m,
             self.terminal_tilt_rad,
+            self.edge_cop_m,
         ]
         .into_iter()
         .fold(0.0, f64::max)
@@ -308,5 +311,16 @@ pub enum FormulationError {
         terminal_tilt_rad: f64,
         /// The largest `psi >= 0` slack, rad.
         negative_tilt_rad: f64,
+    },
+    /// The tilt-recovery plan's CoP leaves the segment between the two
+    /// grounded wheels: the robot would rock over one of them.
+    #[error(
+        "the planned CoP leaves the tilting edge's segment by {edge_cop_m:.4} m (margin {margin_m:.4} m): it would rock over one wheel"
+    )]
+    RocksOverWheel {
+        /// The slack of the CoP rows along the edge, m.
+        edge_cop_m: f64,
+        /// `limits.edge_cop_margin_m`.
+        margin_m: f64,
     },
 }

@@ -55,6 +55,11 @@ impl MpcProblem {
                 [cop(0, k), cop(1, k), fi(pos, 0, 0, k), fi(pos, 0, 1, k)],
                 [n[0], n[1], -n[0], -n[1]],
             ),
+            Row::EdgeCop(sign, k) => (
+                self.edge_cop_row(sign).1,
+                [cop(0, k), cop(1, k), fi(pos, 0, 0, k), fi(pos, 0, 1, k)],
+                [n[0], n[1], -n[0], -n[1]],
+            ),
             Row::Velocity(_, k) | Row::Acceleration(_, k) => {
                 let (q, limit) = match r {
                     Row::Velocity(..) => (Quantity::Velocity, self.velocity_apothem_m_s),
@@ -109,8 +114,12 @@ impl MpcProblem {
     #[cfg(test)]
     pub(super) fn row_upper(&self, r: Row, n: [f64; 2]) -> f64 {
         match r {
-            Row::Cop(e, k) => {
-                let bound = self.edge_rows[e].1;
+            Row::Cop(..) | Row::EdgeCop(..) => {
+                let (bound, k) = match r {
+                    Row::Cop(e, k) => (self.edge_rows[e].1, k),
+                    Row::EdgeCop(sign, k) => (self.edge_cop_row(sign).1, k),
+                    _ => (0.0, 0),
+                };
                 let mut free = 0.0;
                 for a in 0..2 {
                     free += n[a]

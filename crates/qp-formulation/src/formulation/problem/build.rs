@@ -53,7 +53,13 @@ impl MpcProblem {
         };
         let (objectives, objective_weights) =
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
-        let rows = row_list(steps, masses, sides, impact, tilt.is_some());
+        let rows = row_list(
+            steps,
+            masses,
+            sides,
+            impact,
+            tilt.as_ref().map(|t| t.lifted_wheel),
+        );
         let m = rows.len();
         let base = model.base_mass_position_m();
         let cop_markov = cop
@@ -160,6 +166,17 @@ fn tilt_part(
             let edge = *triangle
                 .edge_lifting(lifted_wheel)
                 .ok_or(FormulationError::UnknownEdge(lifted_wheel))?;
+            let margin = config.limits.edge_cop_margin_m;
+            if 2.0 * margin >= edge.length_m {
+                return Err(FormulationError::Setting {
+                    key: "limits.edge_cop_margin_m".into(),
+                    value: margin.to_string(),
+                    problem: format!(
+                        "leaves nothing of the {:.3} m edge lifting wheel {lifted_wheel}",
+                        edge.length_m
+                    ),
+                });
+            }
             let tilt_model = model
                 .tilt_model(lifted_wheel, gravity_m_s2)
                 .ok_or(FormulationError::UnknownEdge(lifted_wheel))?;
@@ -169,6 +186,8 @@ fn tilt_part(
             let s = control_step.state_dimension();
             Some(TiltPart {
                 delta_m: edge.normal[0] * edge.start_m[0] + edge.normal[1] * edge.start_m[1],
+                edge_cop_rows: edge_cop_rows(&edge, config.limits.edge_cop_margin_m),
+                lifted_wheel,
                 model: tilt_model,
                 prediction,
                 control_step,
@@ -181,6 +200,24 @@ fn tilt_part(
         _ => None,
     };
     Ok(tilt)
+}
+
+/// The rows of the CoP along `edge` (relative to the base mass, base yaw
+/// frame): with the tangent `t` from the start vertex `s` to the end `e`,
+/// `t . x <= t . e - margin` and `-t . x <= -t . s - margin` (docs/math.md
+/// §7.2, the CoP on the edge).
+fn edge_cop_rows(edge: &omnimpc_model::TriangleEdge, margin_m: f64) -> [([f64; 2], f64); 2] {
+    let d = [
+        edge.end_m[0] - edge.start_m[0],
+        edge.end_m[1] - edge.start_m[1],
+    ];
+    let length = (d[0] * d[0] + d[1] * d[1]).sqrt().max(f64::MIN_POSITIVE);
+    let t = [d[0] / length, d[1] / length];
+    let dot = |v: [f64; 2]| t[0] * v[0] + t[1] * v[1];
+    [
+        (t, dot(edge.end_m) - margin_m),
+        ([-t[0], -t[1]], -dot(edge.start_m) - margin_m),
+    ]
 }
 
 /// The outward normals of the velocity and acceleration polygons' sides.
@@ -210,11 +247,11 @@ fn slack_layout(jerk_variables: usize, steps: usize, tilt: bool) -> (Slacks, usi
     count += steps;
     let (velocity, acceleration, wheel, body) = (count, count + 1, count + 2, count + 3);
     count += 4;
-    let terminal = if tilt {
-        count += 1;
-        Some(count - 1)
+    let (terminal, edge_cop) = if tilt {
+        count += 2;
+        (Some(count - 2), Some(count - 1))
     } else {
-        None
+        (None, None)
     };
     let slacks = Slacks {
         support,
@@ -223,6 +260,7 @@ fn slack_layout(jerk_variables: usize, steps: usize, tilt: bool) -> (Slacks, usi
         wheel,
         body,
         terminal,
+        edge_cop,
     };
     let n = count;
     (slacks, n)
@@ -284,12 +322,24 @@ fn objective_list(
 }
 
 /// The constraint rows of the problem, sample after sample; `impact` is the
-/// 0-based impact sample of a tilt recovery.
-fn row_list(steps: usize, masses: usize, sides: usize, impact: usize, tilt: bool) -> Vec<Row> {
+/// 0-based impact sample of a tilt recovery and `lifted` the wheel it lifts
+/// (`None` for the other problems). Up to the impact the CoP rows are those
+/// along the edge, and the lifted wheel has no speed rows (it is in the air:
+/// the actuation commands it for its landing, docs/math.md §7.2).
+fn row_list(
+    steps: usize,
+    masses: usize,
+    sides: usize,
+    impact: usize,
+    lifted: Option<usize>,
+) -> Vec<Row> {
     let body_rows = masses > 1;
     let mut rows = Vec::new();
     for k in 0..steps {
-        if tilt && k <= impact {
+        let tilted = lifted.is_some() && k <= impact;
+        if tilted {
+            rows.push(Row::EdgeCop(0, k));
+            rows.push(Row::EdgeCop(1, k));
             // psi >= 0 up to the impact sample and psi <= 0 at it: psi = 0
             // there. An impact at the first sample (k = 0) keeps only
             // psi <= 0: the robot may land anywhere within that first
@@ -313,6 +363,9 @@ fn row_list(steps: usize, masses: usize, sides: usize, impact: usize, tilt: bool
             rows.push(Row::Acceleration(i, k));
         }
         for wheel_index in 0..3 {
+            if tilted && lifted == Some(wheel_index) {
+                continue;
+            }
             for sign in 0..2 {
                 rows.push(Row::Wheel(wheel_index, sign, k));
             }

@@ -52,6 +52,17 @@ impl MpcProblem {
                 row[self.slacks.body] = -1.0;
                 (k, Some(self.slacks.body))
             }
+            Row::EdgeCop(sign, k) => {
+                let n = rot(k, self.edge_cop_row(sign).0);
+                for a in 0..2 {
+                    self.add_cop(row, a, k, n[a]);
+                    self.add_mass(row, Quantity::Position, 0, a, k, -n[a]);
+                }
+                if let Some(e) = self.slacks.edge_cop {
+                    row[e] = -1.0;
+                }
+                (k, self.slacks.edge_cop)
+            }
             Row::TiltNonNegative(k) => {
                 self.add_tilt(row, false, k, -1.0);
                 row[self.slacks.support + k] = -1.0;
@@ -67,11 +78,21 @@ impl MpcProblem {
         }
     }
 
+    /// The row `t . (d - b) <= bound` (base yaw frame) of the CoP along the
+    /// tilting edge, `sign` 0 towards its end vertex, 1 towards its start
+    /// (zero without a tilt part).
+    pub(super) fn edge_cop_row(&self, sign: usize) -> ([f64; 2], f64) {
+        self.tilt
+            .as_ref()
+            .map_or(([0.0; 2], 0.0), |t| t.edge_cop_rows[sign.min(1)])
+    }
+
     /// The direction of row `r`'s bound, rotated by the yaw plan in use.
     pub(super) fn row_direction(&self, r: Row) -> [f64; 2] {
         let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
         match r {
             Row::Cop(e, k) => rot(k, self.edge_rows[e].0),
+            Row::EdgeCop(sign, k) => rot(k, self.edge_cop_row(sign).0),
             Row::Velocity(i, k) | Row::Acceleration(i, k) => rot(k, self.polygon_normals[i]),
             Row::Wheel(w, _, k) => rot(k, [self.wheel_rows[w][0], self.wheel_rows[w][1]]),
             Row::Body(_, axis, _, k) => {

@@ -67,12 +67,21 @@ impl MpcProblem {
     /// zero when the recovery is feasible
     /// (and `weights.slack_linear` exceeds their multipliers; near the limit
     /// the test is conservative). A slack above `tolerance_rad` gives
-    /// [`FormulationError::HorizonTooShort`]. Always `Ok` for the other problems.
+    /// [`FormulationError::HorizonTooShort`]; a CoP that leaves the segment
+    /// between the two grounded wheels (its slack above
+    /// `limits.edge_cop_margin_m`: the robot would rock over one wheel)
+    /// [`FormulationError::RocksOverWheel`]. Always `Ok` for the other problems.
     pub fn check_recovery(&self, plan: &Plan, tolerance_rad: f64) -> Result<(), FormulationError> {
         if self.tilt.is_none() {
             return Ok(());
         }
         let s = plan.slacks;
+        if s.edge_cop_m > self.limits.edge_cop_margin_m {
+            return Err(FormulationError::RocksOverWheel {
+                edge_cop_m: s.edge_cop_m,
+                margin_m: self.limits.edge_cop_margin_m,
+            });
+        }
         if s.terminal_tilt_rad > tolerance_rad || s.negative_tilt_rad > tolerance_rad {
             return Err(FormulationError::HorizonTooShort {
                 steps: self.steps,
@@ -213,6 +222,7 @@ impl MpcProblem {
             wheel_speed_rad_s: solution[sl.wheel],
             body_offset_m: solution[sl.body],
             terminal_tilt_rad: sl.terminal.map_or(0.0, |t| solution[t]),
+            edge_cop_m: sl.edge_cop.map_or(0.0, |e| solution[e]),
         }
     }
 }

@@ -61,6 +61,10 @@ enum Row {
     TiltNonNegative(usize),
     /// `psi_N <= 0`.
     TiltTerminal,
+    /// Tilt recovery, up to the impact: the CoP along the tilting edge
+    /// between its two wheels (sign 0: towards the edge's end vertex, 1:
+    /// towards its start), sample.
+    EdgeCop(usize, usize),
 }
 
 /// Indices of the slack variables.
@@ -74,6 +78,8 @@ struct Slacks {
     body: usize,
     /// Tilt recovery only.
     terminal: Option<usize>,
+    /// Tilt recovery only: the CoP along the edge (shared over the tilt phase).
+    edge_cop: Option<usize>,
 }
 
 /// The tilt part of a tilt-recovery problem.
@@ -84,6 +90,12 @@ struct TiltPart {
     control_step: TiltDiscretization,
     /// `delta = n . (edge - b)`, m.
     delta_m: f64,
+    /// The rows `t . (d - b) <= bound` and `-t . (d - b) <= bound` of the CoP
+    /// along the edge (tangent `t` from the start vertex to the end, both
+    /// ends shrunk by `limits.edge_cop_margin_m`), base yaw frame.
+    edge_cop_rows: [([f64; 2], f64); 2],
+    /// The wheel that lifts off (out of the wheel rows up to the impact).
+    lifted_wheel: usize,
     /// Augmented initial state buffer.
     x0: Vec<f64>,
     /// Free responses (N each).

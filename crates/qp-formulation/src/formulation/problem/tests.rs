@@ -224,3 +224,113 @@ fn tilt_rows_are_the_decoded_tilt_at_their_samples() {
         assert_eq!(checked, expected_rows);
     }
 }
+
+/// Up to the impact the lifted wheel has no speed rows and the CoP rows are
+/// the two along the edge; evaluated at an arbitrary decision vector they
+/// are the decoded plan's CoP along the edge (ground frame, turned by the
+/// yaw) against the segment between the two grounded wheels shrunk by
+/// `limits.edge_cop_margin_m`.
+#[test]
+fn tilting_rows_put_the_cop_on_the_edge_and_drop_the_lifted_wheel() {
+    let model = RobotModel::pepper().unwrap();
+    let config = MpcSettings::default();
+    let margin = config.limits.edge_cop_margin_m;
+    let steps = config.horizon.steps;
+    let yaw = 0.4;
+    let mut state = MpcState::at_rest(&model, [0.3, -0.1], yaw);
+    state.masses[0].velocity_m_s = [0.2, 0.1];
+    for lifted_wheel in 0..3 {
+        let edge = *model.support_triangle().edge_lifting(lifted_wheel).unwrap();
+        let impact_step = 6;
+        let kind = ProblemKind::TiltRecovery {
+            lifted_wheel,
+            impact_step,
+        };
+        let mut p = MpcProblem::new(&model, &config, kind, model.flat_gravity()).unwrap();
+        state.tilt = Some(TiltState {
+            lifted_wheel,
+            angle_rad: 0.05,
+            rate_rad_s: 0.4,
+        });
+        p.update(&state, &Reference::default()).unwrap();
+        for k in 0..steps {
+            let tilted = k < impact_step;
+            let lifted_rows = p
+                .rows
+                .iter()
+                .filter(|r| matches!(r, Row::Wheel(w, _, kk) if *w == lifted_wheel && *kk == k))
+                .count();
+            let edge_rows = p
+                .rows
+                .iter()
+                .filter(|r| matches!(r, Row::EdgeCop(_, kk) if *kk == k))
+                .count();
+            assert_eq!(
+                (lifted_rows, edge_rows),
+                if tilted { (0, 2) } else { (2, 0) },
+                "wheel {lifted_wheel}, sample {k}"
+            );
+        }
+        let n = p.qp().n();
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                if i < p.jerk_variables() {
+                    ((i * 5 % 13) as f64 - 6.0) * 0.2
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut plan = p.new_plan();
+        p.decode(&x, &state, &mut plan).unwrap();
+        let (s, c) = yaw.sin_cos();
+        let length = edge.length_m;
+        let t = [
+            (edge.end_m[0] - edge.start_m[0]) / length,
+            (edge.end_m[1] - edge.start_m[1]) / length,
+        ];
+        let t_ground = [c * t[0] - s * t[1], s * t[0] + c * t[1]];
+        let along = |v: [f64; 2]| t[0] * v[0] + t[1] * v[1];
+        let mut checked = 0;
+        for (r, row) in p.rows.iter().enumerate() {
+            let Row::EdgeCop(sign, k) = *row else {
+                continue;
+            };
+            let sample = &plan.samples[k];
+            let b = sample.masses[0].position_m;
+            let rel = [sample.cop_m[0] - b[0], sample.cop_m[1] - b[1]];
+            let cop_along = t_ground[0] * rel[0] + t_ground[1] * rel[1];
+            let expected = if sign == 0 {
+                cop_along - (along(edge.end_m) - margin)
+            } else {
+                (along(edge.start_m) + margin) - cop_along
+            };
+            let got: f64 = (0..n)
+                .map(|i| p.qp().constraints[(r, i)] * x[i])
+                .sum::<f64>()
+                - p.qp().upper[r];
+            assert!(
+                (got - expected).abs() <= 1e-9 * expected.abs().max(1.0),
+                "wheel {lifted_wheel}, {row:?}: row value {got}, decoded {expected}"
+            );
+            checked += 1;
+        }
+        assert_eq!(checked, 2 * impact_step);
+    }
+}
+
+/// A margin that leaves nothing of an edge is a typed error naming the key.
+#[test]
+fn an_edge_cop_margin_wider_than_the_edge_is_rejected() {
+    let model = RobotModel::pepper().unwrap();
+    let mut config = MpcSettings::default();
+    config.limits.edge_cop_margin_m = 0.5;
+    let kind = ProblemKind::TiltRecovery {
+        lifted_wheel: 0,
+        impact_step: 3,
+    };
+    match MpcProblem::new(&model, &config, kind, model.flat_gravity()) {
+        Err(FormulationError::Setting { key, .. }) => assert_eq!(key, "limits.edge_cop_margin_m"),
+        other => panic!("expected a setting error, got {other:?}"),
+    }
+}
