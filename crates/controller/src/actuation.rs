@@ -2,7 +2,7 @@
 //! body offset `c - b` -> leg joint targets (docs/math.md §12).
 
 use omnimpc_hw_interface::{CommandFrame, SensorFrame};
-use omnimpc_model::{BaseTwist, LegAngles, ModelError, RobotModel};
+use omnimpc_model::{BaseTwist, LegAngles, ModelError, RobotModel, WheelId};
 use omnimpc_observer::AppliedCommand;
 
 use crate::safety::MotionSample;
@@ -78,6 +78,40 @@ impl Actuation {
         } else {
             (w, 1.0)
         }
+    }
+
+    /// Wheel speed targets (rad/s, driver order) for `twist` while the robot
+    /// tilts on the two wheels other than `lifted` (docs/math.md §11, "On two
+    /// wheels"): the two grounded wheels realise the twist and are scaled
+    /// down together (the direction of their motion kept) if one would exceed
+    /// the limit; the lifted wheel is commanded for its landing, its rim speed
+    /// the ground speed at its contact point under the twist (the full
+    /// omniwheel map), clamped to the limit on its own, so it never scales
+    /// the grounded pair. Returns the speeds and the grounded pair's scale.
+    /// Non-finite twists give zero speeds and scale 0.
+    pub fn wheel_speeds_on_two(&self, twist: &BaseTwist, lifted: WheelId) -> ([f64; 3], f64) {
+        let mut w = self.model.omniwheel.wheel_speeds(twist);
+        if w.iter().any(|v| !v.is_finite()) {
+            return ([0.0; 3], 0.0);
+        }
+        let lifted = lifted.index();
+        let limit = self.wheel_speed_limit_rad_s;
+        let largest = (0..3)
+            .filter(|&i| i != lifted)
+            .fold(0.0f64, |m, i| m.max(w[i].abs()));
+        let k = if largest > limit {
+            limit / largest
+        } else {
+            1.0
+        };
+        for (i, v) in w.iter_mut().enumerate() {
+            if i == lifted {
+                *v = v.clamp(-limit, limit);
+            } else {
+                *v *= k;
+            }
+        }
+        (w, k)
     }
 
     /// Leg joint targets (rad, driver order) that put the upper body at the
@@ -169,19 +203,25 @@ impl Actuator {
     }
 
     /// Command `motion`; `jerks` are the fresh plan's first jerks (base,
-    /// upper body), `None` in the fallback (the observer is then told zero jerk).
+    /// upper body), `None` in the fallback (the observer is then told zero
+    /// jerk); `lifted` the wheel in the air while the mode is tilting (the
+    /// wheels are then commanded on two, [`Actuation::wheel_speeds_on_two`]).
     pub fn actuate(
         &mut self,
         timestamp_ns: u64,
         motion: &MotionSample,
         jerks: Option<[[f64; 2]; 2]>,
+        lifted: Option<WheelId>,
     ) -> Actuated {
         let twist = self.actuation.base_twist(
             motion.base_velocity_m_s,
             motion.yaw_rad,
             motion.yaw_rate_rad_s,
         );
-        let (wheels, wheel_scale) = self.actuation.wheel_speeds(&twist);
+        let (wheels, wheel_scale) = match lifted {
+            Some(wheel) => self.actuation.wheel_speeds_on_two(&twist, wheel),
+            None => self.actuation.wheel_speeds(&twist),
+        };
         let (legs, ik_error) = self
             .actuation
             .leg_targets(motion.body_offset_m, motion.yaw_rad);
@@ -237,6 +277,49 @@ mod tests {
         assert!(k < 0.51 && w.iter().all(|v| v.abs() <= 6.28319 + 1e-12));
         // Direction is kept: the back wheel stays at zero and FL = -FR.
         assert!(w[2].abs() < 1e-9 && (w[0] + w[1]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_saturated_lifted_wheel_does_not_scale_the_two_grounded_wheels() {
+        let a = actuation();
+        let limit = 6.28319;
+        // Along the edge of FR lifted (from B to FL) at 0.6 m/s: the full
+        // map asks FR for more than the limit, FL and B for less.
+        let model = a.model();
+        let edge = *model.support_triangle().edge_lifting(1).expect("edge");
+        let d = [
+            edge.end_m[0] - edge.start_m[0],
+            edge.end_m[1] - edge.start_m[1],
+        ];
+        let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        let twist = BaseTwist {
+            vx_m_s: 0.6 * d[0] / l,
+            vy_m_s: 0.6 * d[1] / l,
+            wz_rad_s: 0.0,
+        };
+        let full = model.omniwheel.wheel_speeds(&twist);
+        assert!(full[1].abs() > limit, "{full:?}");
+        assert!(full[0].abs() < limit && full[2].abs() < limit, "{full:?}");
+        // Uniform scaling (three wheels) would shrink the grounded ones.
+        let (uniform, k) = a.wheel_speeds(&twist);
+        assert!(k < 0.95 && (uniform[0] - full[0]).abs() > 0.05);
+        let (w, k) = a.wheel_speeds_on_two(&twist, WheelId::from_index(1).expect("FR"));
+        assert_eq!(k, 1.0);
+        assert_eq!((w[0], w[2]), (full[0], full[2]));
+        assert_eq!(w[1], limit * full[1].signum());
+        // Grounded wheels over the limit are scaled together, the lifted
+        // one clamped alone.
+        let fast = BaseTwist {
+            vx_m_s: 3.0 * twist.vx_m_s,
+            vy_m_s: 3.0 * twist.vy_m_s,
+            wz_rad_s: 0.0,
+        };
+        let full = model.omniwheel.wheel_speeds(&fast);
+        let (w, k) = a.wheel_speeds_on_two(&fast, WheelId::from_index(1).expect("FR"));
+        let expected_k = limit / full[0].abs().max(full[2].abs());
+        assert!((k - expected_k).abs() < 1e-12 && k < 1.0);
+        assert!((w[0] - k * full[0]).abs() < 1e-12 && (w[2] - k * full[2]).abs() < 1e-12);
+        assert_eq!(w[1].abs(), limit);
     }
 
     #[test]

@@ -235,7 +235,10 @@ impl Controller {
         cycle.fault = fault;
         let nominal = self.safety.state() == FallbackState::Nominal;
         let jerks = nominal.then(|| self.planner.first_jerks());
-        let actuated = self.actuator.actuate(sensors.timestamp_ns, &motion, jerks);
+        let lifted = self.modes.mode().lifted_wheel();
+        let actuated = self
+            .actuator
+            .actuate(sensors.timestamp_ns, &motion, jerks, lifted);
         let after = After {
             mode: self.modes.mode(),
             strategy: self.config.supervisor.strategy,

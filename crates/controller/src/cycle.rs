@@ -63,6 +63,7 @@ impl Cycle {
             impact_time_s: plan.impact_time_s,
             impact_rate_rad_s: plan.impact_rate_rad_s,
             recovery_feasible: plan.recovery_feasible,
+            recovery_decision: plan.recovery_decision,
             qp_count: plan.qp_count,
             mode_transitions: self.decision.map_or(0, |m| m.transitions),
             fault: self.fault,

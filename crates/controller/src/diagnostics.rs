@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize, Serializer};
 
 use crate::config::SolverBackend;
 use crate::safety::FallbackState;
+use crate::tilt_decision::RecoveryDecision;
 
 /// Why the cycle did not use a fresh plan, if it did not.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -52,6 +53,11 @@ pub struct Diagnostics {
     pub impact_rate_rad_s: f64,
     /// While tilting: whether the chosen plan recovers within the tolerance.
     pub recovery_feasible: bool,
+    /// Whether the tilt-recovery plan was used or declined for the balanced
+    /// plan, and why, written as its name (`"not_tilting"`, `"used"`,
+    /// `"declined_no_better"`, `"declined_infeasible"`,
+    /// `"used_no_balanced_plan"`; [`RecoveryDecision`]).
+    pub recovery_decision: RecoveryDecision,
     /// QPs solved this cycle.
     pub qp_count: u32,
     /// Mode transitions since start.
@@ -154,7 +160,7 @@ fn wheel_or_minus_one<S: Serializer>(wheel: &Option<WheelId>, s: S) -> Result<S:
 
 /// The JSON schema of [`Diagnostics`] for the MCAP `/diagnostics` channel
 /// (flat, versioned, so Foxglove plots every field).
-pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v2";
+pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v3";
 
 /// The schema text.
 pub fn diagnostics_json_schema() -> String {
@@ -172,6 +178,7 @@ pub fn diagnostics_json_schema() -> String {
         ("impact_time_s", number),
         ("impact_rate_rad_s", number),
         ("recovery_feasible", boolean),
+        ("recovery_decision", string),
         ("qp_count", r#"{"type":"integer"}"#),
         ("mode_transitions", r#"{"type":"integer"}"#),
         ("fault", string),
@@ -219,6 +226,7 @@ mod tests {
             strategy: Some(RecoveryStrategy::UnifiedSearch),
             mode_lifted_wheel: Some(WheelId::Back),
             impact_step: 4,
+            recovery_decision: RecoveryDecision::DeclinedNoBetter,
             qp_count: 16,
             fault: CycleFault::SolverFailed,
             fallback: Some(FallbackState::Holding(3)),
@@ -242,8 +250,13 @@ mod tests {
     }
 
     #[test]
-    fn enums_are_written_as_the_names_and_indices_of_the_v2_schema() {
+    fn enums_are_written_as_the_names_and_indices_of_the_v3_schema() {
         let v = serde_json::to_value(sample()).expect("json");
+        assert_eq!(v["recovery_decision"], "declined_no_better");
+        assert_eq!(
+            serde_json::to_value(Diagnostics::default()).expect("json")["recovery_decision"],
+            "not_tilting"
+        );
         assert_eq!(v["mode"], "tilting");
         assert_eq!(v["strategy"], "unified_search");
         assert_eq!(v["mode_lifted_wheel"], 2);

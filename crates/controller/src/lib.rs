@@ -10,6 +10,7 @@ mod error;
 mod estimation;
 mod planner;
 mod safety;
+mod tilt_decision;
 
 pub use actuation::{Actuation, ActuationReport};
 pub use config::{Config, SolverBackend, SolverSettings};
@@ -19,3 +20,4 @@ pub use diagnostics::{CycleFault, DIAGNOSTICS_SCHEMA_NAME, Diagnostics, diagnost
 pub use error::ControllerError;
 pub use omnimpc_observer::FrameTime;
 pub use safety::{FallbackState, MotionSample, SafetySettings, decelerate};
+pub use tilt_decision::RecoveryDecision;

@@ -17,6 +17,7 @@ use crate::diagnostics::CycleFault;
 use crate::error::ControllerError;
 use crate::estimation::{CycleEstimate, ModeDecision};
 use crate::safety::MotionSample;
+use crate::tilt_decision::{RecoveryDecision, TiltPredictor, decide};
 
 /// What the planner did this cycle (zero where it did not get that far).
 #[derive(Clone, Copy, Debug, Default)]
@@ -41,6 +42,8 @@ pub(crate) struct PlanReport {
     pub max_slack: f64,
     /// Time of the QP solves, µs.
     pub qp_time_us: f64,
+    /// While tilting: whether the recovery plan was used, and why.
+    pub recovery_decision: RecoveryDecision,
 }
 
 /// Stage 3: the MPC problems, their solvers and the plans.
@@ -58,6 +61,12 @@ pub(crate) struct Planner {
     plan: Plan,
     good_plan: Plan,
     have_good_plan: bool,
+    /// While tilting: the balanced plan of the cycle, the alternative to the
+    /// recovery plan.
+    balanced_plan: Plan,
+    predictor: TiltPredictor,
+    better_margin: f64,
+    edge_cop_margin_m: f64,
 }
 
 fn solver_error(key: &'static str) -> impl Fn(QpError) -> ControllerError {
@@ -115,6 +124,11 @@ impl Planner {
         let search = Self::impact_search(model, config)?;
         let plan = problem.new_plan();
         let good_plan = problem.new_plan();
+        let balanced_plan = problem.new_plan();
+        let predictor = TiltPredictor::new(model).ok_or(ControllerError::Formulation {
+            problem: "tilt prediction",
+            source: omnimpc_qp_formulation::FormulationError::UnknownEdge(3),
+        })?;
         Ok(Self {
             backend: config.solver.backend,
             problem,
@@ -128,6 +142,10 @@ impl Planner {
             plan,
             good_plan,
             have_good_plan: false,
+            balanced_plan,
+            predictor,
+            better_margin: config.supervisor.recovery_better_margin,
+            edge_cop_margin_m: config.mpc.limits.edge_cop_margin_m,
         })
     }
 
@@ -245,7 +263,7 @@ impl Planner {
                 {
                     search.start_episode(lifted_wheel.index());
                 }
-                self.plan_tilting(lifted_wheel, report)
+                self.plan_tilting(lifted_wheel, reference, report)
             }
             (Mode::Landing | Mode::SafeStop, None) => self.plan_landing(report),
             _ => self.plan_balanced(reference, report),
@@ -365,9 +383,54 @@ impl Planner {
             .map_err(|_| CycleFault::PlanInvalid)
     }
 
-    /// The tilt-recovery QPs of the strategy into the working plan (the
-    /// state's tilt is the mode's edge's).
+    /// The tilt-recovery QPs of the strategy and the balanced QP; the
+    /// recovery plan goes into the working plan only when it predicts a
+    /// better outcome on the tilt model than the balanced plan (the state's
+    /// tilt is the mode's edge's; `tilt_decision`).
     fn plan_tilting(
+        &mut self,
+        lifted_wheel: WheelId,
+        reference: &Reference,
+        report: &mut PlanReport,
+    ) -> Result<(), CycleFault> {
+        if self.search.is_none() {
+            return Err(CycleFault::SolverFailed);
+        }
+        let mut balanced = PlanReport::default();
+        let balanced_ok = self.plan_balanced(reference, &mut balanced).is_ok();
+        if balanced_ok {
+            std::mem::swap(&mut self.plan, &mut self.balanced_plan);
+        }
+        let recovered = self.plan_recovery(lifted_wheel, report);
+        report.qp_count += balanced.qp_count;
+        report.qp_iterations += balanced.qp_iterations;
+        if !balanced_ok {
+            report.recovery_decision = RecoveryDecision::UsedNoBalancedPlan;
+            return recovered;
+        }
+        let decision = match recovered {
+            Ok(()) => {
+                let rocks = self.plan.slacks.edge_cop_m > self.edge_cop_margin_m;
+                decide(
+                    self.predictor.outcome(&self.state, &self.plan),
+                    self.predictor.outcome(&self.state, &self.balanced_plan),
+                    report.recovery_feasible,
+                    rocks,
+                    self.better_margin,
+                )
+            }
+            Err(_) => RecoveryDecision::DeclinedInfeasible,
+        };
+        report.recovery_decision = decision;
+        if !decision.used() {
+            std::mem::swap(&mut self.plan, &mut self.balanced_plan);
+            report.used_fallback_solver = balanced.used_fallback_solver;
+        }
+        Ok(())
+    }
+
+    /// The tilt-recovery QPs of the strategy into the working plan.
+    fn plan_recovery(
         &mut self,
         lifted_wheel: WheelId,
         report: &mut PlanReport,

@@ -119,6 +119,12 @@ pub struct SupervisorSettings {
     /// another feasible one is cheaper by this fraction of its objective
     /// (against chattering between nearly equal plans). Default 0.05.
     pub impact_switch_margin: f64,
+    /// Never worse: the tilt-recovery plan is used only when its predicted
+    /// outcome on the tilt model beats the balanced plan's by more than this
+    /// (both landing: a smaller impact rate, rad/s; neither landing within
+    /// the horizon: a smaller divergent tilt `psi + psi'/omega`, rad; or a
+    /// better class: landing beats still tilted beats falling). Default 0.01.
+    pub recovery_better_margin: f64,
 }
 
 impl Default for SupervisorSettings {
@@ -143,6 +149,7 @@ impl Default for SupervisorSettings {
             recovery_base_acceleration_m_s2: 2.0,
             recovery_base_jerk_m_s3: 40.0,
             impact_switch_margin: 0.05,
+            recovery_better_margin: 0.01,
         }
     }
 }
@@ -189,8 +196,9 @@ impl SupervisorSettings {
                 });
             }
         }
-        let non_negative: [(&'static str, f64); 4] = [
+        let non_negative: [(&'static str, f64); 5] = [
             ("impact_switch_margin", self.impact_switch_margin),
+            ("recovery_better_margin", self.recovery_better_margin),
             ("tilt_enter_rate_rad_s", self.tilt_enter_rate_rad_s),
             ("min_tilting_dwell_s", self.min_tilting_dwell_s),
             ("min_landing_dwell_s", self.min_landing_dwell_s),
