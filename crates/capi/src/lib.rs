@@ -19,5 +19,6 @@ pub use text::OMNIMPC_ERROR_TEXT_CAPACITY;
 pub use types::{
     OMNIMPC_ABI_VERSION, OMNIMPC_HIP_PITCH, OMNIMPC_HIP_ROLL, OMNIMPC_KNEE_PITCH, OMNIMPC_WHEEL_B,
     OMNIMPC_WHEEL_FL, OMNIMPC_WHEEL_FR, OmnimpcCommands, OmnimpcDiagnostics, OmnimpcFallback,
-    OmnimpcFault, OmnimpcFrameTime, OmnimpcMode, OmnimpcSensors, OmnimpcStatus,
+    OmnimpcFault, OmnimpcFrameTime, OmnimpcMode, OmnimpcRecoveryDecision, OmnimpcSensors,
+    OmnimpcStatus,
 };

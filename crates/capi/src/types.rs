@@ -1,13 +1,13 @@
 //! The `#[repr(C)]` types of the ABI and their conversions from and to the
 //! controller's frames and diagnostics.
 
-use omnimpc_controller::{CycleFault, Diagnostics, FallbackState, FrameTime};
+use omnimpc_controller::{CycleFault, Diagnostics, FallbackState, FrameTime, RecoveryDecision};
 use omnimpc_hw_interface::{CommandFrame, SensorFrame};
 use omnimpc_model::WheelId;
 use omnimpc_supervisor::Mode;
 
 /// Version of this ABI; bumped whenever a type or function signature changes.
-pub const OMNIMPC_ABI_VERSION: u32 = 2;
+pub const OMNIMPC_ABI_VERSION: u32 = 3;
 
 /// Index of the front-left wheel (`WheelFL`) in the wheel arrays.
 pub const OMNIMPC_WHEEL_FL: usize = 0;
@@ -129,6 +129,36 @@ impl From<Option<Mode>> for OmnimpcMode {
             Some(Mode::Tilting { .. }) => Self::TiltRecovery,
             Some(Mode::Landing) => Self::Landing,
             Some(Mode::SafeStop) => Self::SafeStop,
+        }
+    }
+}
+
+/// Whether the last cycle used its tilt-recovery plan or declined it for the
+/// balanced plan, and why (mirrors the controller's `RecoveryDecision`).
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OmnimpcRecoveryDecision {
+    /// No tilt recovery was planned (not tilting, or `strategy = "balanced_only"`).
+    NotTilting = 0,
+    /// The recovery plan predicted a better outcome than the balanced plan and was used.
+    Used = 1,
+    /// The recovery plan predicted no better outcome: the balanced plan was used.
+    DeclinedNoBetter = 2,
+    /// The recovery plan was infeasible (it would rock over a wheel, or no
+    /// impact lands within the horizon) and no better: the balanced plan was used.
+    DeclinedInfeasible = 3,
+    /// The balanced QP failed: the recovery plan was used.
+    UsedNoBalancedPlan = 4,
+}
+
+impl From<RecoveryDecision> for OmnimpcRecoveryDecision {
+    fn from(decision: RecoveryDecision) -> Self {
+        match decision {
+            RecoveryDecision::NotTilting => Self::NotTilting,
+            RecoveryDecision::Used => Self::Used,
+            RecoveryDecision::DeclinedNoBetter => Self::DeclinedNoBetter,
+            RecoveryDecision::DeclinedInfeasible => Self::DeclinedInfeasible,
+            RecoveryDecision::UsedNoBalancedPlan => Self::UsedNoBalancedPlan,
         }
     }
 }
@@ -347,6 +377,8 @@ pub struct OmnimpcDiagnostics {
     pub sensor_rejected: bool,
     /// The leg inverse kinematics failed and the previous joint targets were held.
     pub leg_ik_failed: bool,
+    /// Whether the tilt-recovery plan was used or declined, and why.
+    pub recovery_decision: OmnimpcRecoveryDecision,
 }
 
 impl From<&Diagnostics> for OmnimpcDiagnostics {
@@ -378,6 +410,7 @@ impl From<&Diagnostics> for OmnimpcDiagnostics {
             rejected_frames: d.rejected_frames,
             sensor_rejected: d.sensor_rejected,
             leg_ik_failed: d.leg_ik_failed,
+            recovery_decision: d.recovery_decision.into(),
         }
     }
 }
@@ -414,6 +447,20 @@ mod tests {
             .map(|m| OmnimpcMode::from(m) as i32)
             .collect();
         assert_eq!(abi, [0, 1, 2, 3, 4]);
+    }
+
+    #[test]
+    fn every_recovery_decision_maps_to_its_abi_value() {
+        let decisions = [
+            RecoveryDecision::NotTilting,
+            RecoveryDecision::Used,
+            RecoveryDecision::DeclinedNoBetter,
+            RecoveryDecision::DeclinedInfeasible,
+            RecoveryDecision::UsedNoBalancedPlan,
+        ];
+        for d in decisions {
+            assert_eq!(OmnimpcRecoveryDecision::from(d) as i32 as u32, d.code());
+        }
     }
 
     #[test]
@@ -488,9 +535,14 @@ mod tests {
             qp_iterations: 12,
             qp_time_us: 85.5,
             commanded_twist: [0.2, 0.0, 0.3],
+            recovery_decision: RecoveryDecision::DeclinedInfeasible,
             ..Diagnostics::default()
         };
         let c = OmnimpcDiagnostics::from(&d);
+        assert_eq!(
+            c.recovery_decision,
+            OmnimpcRecoveryDecision::DeclinedInfeasible
+        );
         assert_eq!(c.timestamp_ns, 11);
         assert_eq!(c.mode, OmnimpcMode::Balanced);
         assert_eq!(c.fault, OmnimpcFault::SolverFailed);

@@ -319,7 +319,8 @@ fn the_c_layout_of_every_struct_matches_rust() {
     layout!(OmnimpcDiagnostics: timestamp_ns, tilt_angle_rad, slope_rad, slope_heading_rad, cop_x_m, cop_y_m,
         min_planned_cop_margin_m, max_slack, qp_time_us, base_velocity_x_m_s, base_velocity_y_m_s, yaw_rad,
         commanded_vx_m_s, commanded_vy_m_s, commanded_wz_rad_s, wheel_scale, qp_iterations, fallback_cycles, mode,
-        fault, fallback, tilt_lifted_wheel, frame_time, rejected_frames, sensor_rejected, leg_ik_failed);
+        fault, fallback, tilt_lifted_wheel, frame_time, rejected_frames, sensor_rejected, leg_ik_failed,
+        recovery_decision);
     rust.insert("sizeof OmnimpcStatus".into(), size_of::<OmnimpcStatus>());
     rust.insert("sizeof OmnimpcMode".into(), size_of::<OmnimpcMode>());
     assert_eq!(c, rust);

@@ -53,6 +53,7 @@ int main(void) {
     OFFSET(OmnimpcDiagnostics, rejected_frames);
     OFFSET(OmnimpcDiagnostics, sensor_rejected);
     OFFSET(OmnimpcDiagnostics, leg_ik_failed);
+    OFFSET(OmnimpcDiagnostics, recovery_decision);
 
     SIZE(OmnimpcStatus);
     SIZE(OmnimpcMode);
