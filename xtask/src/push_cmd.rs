@@ -128,7 +128,7 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
 }
 
 /// The columns of `--trace`.
-const TRACE_HEADER: &str = "time_s,true_tilt_deg,wheels_touching,est_tilt_deg,est_tilt_rate_rad_s,est_lifted_wheel,mode,impact_step,feasible,qp_count,qp_iterations,plan_time_us,fault,vx_cmd_m_s,vy_cmd_m_s,base_vx_m_s,base_vy_m_s";
+const TRACE_HEADER: &str = "time_s,true_tilt_deg,wheels_touching,est_tilt_deg,est_tilt_rate_rad_s,est_lifted_wheel,mode,impact_step,feasible,qp_count,qp_iterations,plan_time_us,fault,vx_cmd_m_s,vy_cmd_m_s,base_vx_m_s,base_vy_m_s,recovery_decision,wheel_scale";
 
 /// One `--trace` line.
 fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
@@ -141,7 +141,7 @@ fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
         Some(c) => {
             let d = c.diagnostics();
             format!(
-                "{:.3},{:.3},{touching},{:.3},{:.3},{},{},{},{},{},{},{:.0},{:?},{:.3},{:.3},{:.3},{:.3}",
+                "{:.3},{:.3},{touching},{:.3},{:.3},{},{},{},{},{},{},{:.0},{:?},{:.3},{:.3},{:.3},{:.3},{},{:.3}",
                 truth.time_s,
                 truth.tilt_rad.to_degrees(),
                 d.tilt_angle_rad.to_degrees(),
@@ -158,10 +158,12 @@ fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
                 d.commanded_twist[1],
                 truth.base_velocity_m_s[0],
                 truth.base_velocity_m_s[1],
+                d.recovery_decision.name(),
+                d.wheel_scale,
             )
         }
         None => format!(
-            "{:.3},{:.3},{touching},,,,,,,,,,,,,{:.3},{:.3}",
+            "{:.3},{:.3},{touching},,,,,,,,,,,,,{:.3},{:.3},,",
             truth.time_s,
             truth.tilt_rad.to_degrees(),
             truth.base_velocity_m_s[0],

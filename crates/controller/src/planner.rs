@@ -67,6 +67,7 @@ pub(crate) struct Planner {
     predictor: TiltPredictor,
     better_margin: f64,
     edge_cop_margin_m: f64,
+    period_s: f64,
 }
 
 fn solver_error(key: &'static str) -> impl Fn(QpError) -> ControllerError {
@@ -146,6 +147,7 @@ impl Planner {
             predictor,
             better_margin: config.supervisor.recovery_better_margin,
             edge_cop_margin_m: config.mpc.limits.edge_cop_margin_m,
+            period_s: config.mpc.horizon.sampling_period_s,
         })
     }
 
@@ -411,9 +413,13 @@ impl Planner {
         let decision = match recovered {
             Ok(()) => {
                 let rocks = self.plan.slacks.edge_cop_m > self.edge_cop_margin_m;
+                // Both judged over the recovery's tilt phase and one sample
+                // more: after its impact the recovery plan is a three-wheel
+                // plan, which the tilt model does not describe.
+                let until_s = report.impact_time_s + self.period_s;
                 decide(
-                    self.predictor.outcome(&self.state, &self.plan),
-                    self.predictor.outcome(&self.state, &self.balanced_plan),
+                    self.predictor.outcome(&self.state, &self.plan, until_s),
+                    self.predictor.outcome(&self.state, &self.balanced_plan, until_s),
                     report.recovery_feasible,
                     rocks,
                     self.better_margin,

@@ -43,6 +43,18 @@ impl RecoveryDecision {
         }
     }
 
+    /// Its name as the diagnostics write it (`"not_tilting"`, `"used"`,
+    /// `"declined_no_better"`, `"declined_infeasible"`, `"used_no_balanced_plan"`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::NotTilting => "not_tilting",
+            Self::Used => "used",
+            Self::DeclinedNoBetter => "declined_no_better",
+            Self::DeclinedInfeasible => "declined_infeasible",
+            Self::UsedNoBalancedPlan => "used_no_balanced_plan",
+        }
+    }
+
     /// Whether the recovery plan was used.
     pub fn used(&self) -> bool {
         matches!(self, Self::Used | Self::UsedNoBalancedPlan)
@@ -150,11 +162,12 @@ impl TiltPredictor {
     }
 
     /// The outcome of `plan`'s motion from `state` (whose tilt names the
-    /// edge and gives the initial angle and rate) on the linear tilt model:
-    /// the masses' positions and accelerations interpolated linearly between
-    /// the plan's samples, `psi'' = omega^2 psi + u` integrated exactly over
-    /// each substep with `u` held. Allocates nothing.
-    pub fn outcome(&self, state: &MpcState, plan: &Plan) -> TiltOutcome {
+    /// edge and gives the initial angle and rate) on the linear tilt model,
+    /// over the plan's samples up to `until_s`: the masses' positions and
+    /// accelerations interpolated linearly between the samples, `psi'' =
+    /// omega^2 psi + u` integrated exactly over each substep with `u` held.
+    /// Allocates nothing.
+    pub fn outcome(&self, state: &MpcState, plan: &Plan, until_s: f64) -> TiltOutcome {
         let Some(tilt) = state.tilt else {
             return TiltOutcome::Tilted { divergent_rad: 0.0 };
         };
@@ -175,7 +188,7 @@ impl TiltPredictor {
         let mut previous = at(&state.masses, state.yaw_rad);
         let mut previous_time = 0.0;
         for sample in &plan.samples {
-            if sample.masses.len() < 2 {
+            if sample.masses.len() < 2 || previous_time >= until_s - 1e-9 {
                 break;
             }
             let next = at(&sample.masses, sample.yaw_rad);
@@ -270,7 +283,7 @@ mod tests {
         assert!(psi_eq > 0.0, "the robot at rest tips back: {psi_eq}");
         // Below the balance angle at rest the tilt comes back and lands.
         let state = tilted(&model, 0.5 * psi_eq, 0.0);
-        let TiltOutcome::Lands { rate_rad_s } = predictor.outcome(&state, &plan) else {
+        let TiltOutcome::Lands { rate_rad_s } = predictor.outcome(&state, &plan, 1.6) else {
             panic!("expected a landing");
         };
         // Energy of the linear system: rate^2 = omega^2 ((psi0 - eq)^2 - eq^2).
@@ -282,7 +295,25 @@ mod tests {
         );
         // Above it, the tilt diverges and falls.
         let state = tilted(&model, 1.2 * psi_eq, 0.3);
-        assert_eq!(predictor.outcome(&state, &plan), TiltOutcome::Falls);
+        assert_eq!(predictor.outcome(&state, &plan, 1.6), TiltOutcome::Falls);
+        // Over a short window the same tilt is still tilted, diverging.
+        let TiltOutcome::Tilted { divergent_rad } = predictor.outcome(&state, &plan, 0.1) else {
+            panic!("expected a tilt still growing");
+        };
+        assert!(divergent_rad > 1.2 * psi_eq);
+    }
+
+    #[test]
+    fn names_are_the_serialized_ones() {
+        for d in [
+            RecoveryDecision::NotTilting,
+            RecoveryDecision::Used,
+            RecoveryDecision::DeclinedNoBetter,
+            RecoveryDecision::DeclinedInfeasible,
+            RecoveryDecision::UsedNoBalancedPlan,
+        ] {
+            assert_eq!(serde_json::to_value(d).expect("json"), d.name());
+        }
     }
 
     #[test]

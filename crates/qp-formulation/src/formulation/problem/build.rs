@@ -310,7 +310,13 @@ fn objective_list(
                         push(Objective::Posture(j, a, k), w.posture);
                     }
                 }
-                ProblemKind::TiltRecovery { .. } => {}
+                ProblemKind::TiltRecovery { .. } => {
+                    // tilted: the base velocity weighted as after the
+                    // impact, so that every impact sample's plan pays for
+                    // the same motion (a late impact would otherwise save
+                    // the landing's cost by hovering on the edge)
+                    push(Objective::BaseVelocity(a, k), w.landing_velocity);
+                }
             }
         }
         if tilt && k <= impact {
