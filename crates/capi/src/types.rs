@@ -149,6 +149,9 @@ pub enum OmnimpcRecoveryDecision {
     DeclinedInfeasible = 3,
     /// The balanced QP failed: the recovery plan was used.
     UsedNoBalancedPlan = 4,
+    /// The robot rocks over one wheel, not about the mode's edge: the
+    /// balanced plan was used, on three-wheel actuation.
+    DeclinedOffEdge = 5,
 }
 
 impl From<RecoveryDecision> for OmnimpcRecoveryDecision {
@@ -159,6 +162,7 @@ impl From<RecoveryDecision> for OmnimpcRecoveryDecision {
             RecoveryDecision::DeclinedNoBetter => Self::DeclinedNoBetter,
             RecoveryDecision::DeclinedInfeasible => Self::DeclinedInfeasible,
             RecoveryDecision::UsedNoBalancedPlan => Self::UsedNoBalancedPlan,
+            RecoveryDecision::DeclinedOffEdge => Self::DeclinedOffEdge,
         }
     }
 }
@@ -457,6 +461,7 @@ mod tests {
             RecoveryDecision::DeclinedNoBetter,
             RecoveryDecision::DeclinedInfeasible,
             RecoveryDecision::UsedNoBalancedPlan,
+            RecoveryDecision::DeclinedOffEdge,
         ];
         for d in decisions {
             assert_eq!(OmnimpcRecoveryDecision::from(d) as i32 as u32, d.code());

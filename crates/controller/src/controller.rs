@@ -17,6 +17,7 @@ use crate::error::ControllerError;
 use crate::estimation::{Estimation, ModeStage};
 use crate::planner::Planner;
 use crate::safety::{FallbackState, MotionSample, Safety};
+use crate::tilt_decision::RecoveryDecision;
 
 /// A monotonic clock in nanoseconds, injected by the runtime (only used to
 /// time the QP for diagnostics; the commands never depend on it).
@@ -235,7 +236,12 @@ impl Controller {
         cycle.fault = fault;
         let nominal = self.safety.state() == FallbackState::Nominal;
         let jerks = nominal.then(|| self.planner.first_jerks());
-        let lifted = self.modes.mode().lifted_wheel();
+        // On two wheels while tilting about an edge (not when rocking over a vertex).
+        let lifted = self
+            .modes
+            .mode()
+            .lifted_wheel()
+            .filter(|_| cycle.plan.recovery_decision != RecoveryDecision::DeclinedOffEdge);
         let actuated = self
             .actuator
             .actuate(sensors.timestamp_ns, &motion, jerks, lifted);

@@ -68,6 +68,8 @@ pub(crate) struct Planner {
     better_margin: f64,
     edge_cop_margin_m: f64,
     period_s: f64,
+    tilt_enter_angle_rad: f64,
+    edge_lean_tolerance_rad: f64,
 }
 
 fn solver_error(key: &'static str) -> impl Fn(QpError) -> ControllerError {
@@ -148,6 +150,8 @@ impl Planner {
             better_margin: config.supervisor.recovery_better_margin,
             edge_cop_margin_m: config.mpc.limits.edge_cop_margin_m,
             period_s: config.mpc.horizon.sampling_period_s,
+            tilt_enter_angle_rad: config.supervisor.tilt_enter_angle_rad,
+            edge_lean_tolerance_rad: config.supervisor.edge_lean_tolerance_rad,
         })
     }
 
@@ -265,7 +269,8 @@ impl Planner {
                 {
                     search.start_episode(lifted_wheel.index());
                 }
-                self.plan_tilting(lifted_wheel, reference, report)
+                let lean = estimate.state.diagnostics.tilt_lean_rad;
+                self.plan_tilting(lifted_wheel, lean, reference, report)
             }
             (Mode::Landing | Mode::SafeStop, None) => self.plan_landing(report),
             _ => self.plan_balanced(reference, report),
@@ -392,6 +397,7 @@ impl Planner {
     fn plan_tilting(
         &mut self,
         lifted_wheel: WheelId,
+        lean_rad: [f64; 2],
         reference: &Reference,
         report: &mut PlanReport,
     ) -> Result<(), CycleFault> {
@@ -399,6 +405,18 @@ impl Planner {
             return Err(CycleFault::SolverFailed);
         }
         let mut balanced = PlanReport::default();
+        if self.predictor.off_edge(
+            lifted_wheel.index(),
+            lean_rad,
+            self.tilt_enter_angle_rad,
+            self.edge_lean_tolerance_rad,
+        ) {
+            // Not the one-edge tilt the recovery is planned for: the
+            // balanced plan alone, as if there were no tilt mode.
+            let solved = self.plan_balanced(reference, report);
+            report.recovery_decision = RecoveryDecision::DeclinedOffEdge;
+            return solved;
+        }
         let balanced_ok = self.plan_balanced(reference, &mut balanced).is_ok();
         if balanced_ok {
             std::mem::swap(&mut self.plan, &mut self.balanced_plan);

@@ -29,6 +29,12 @@ pub enum RecoveryDecision {
     DeclinedInfeasible,
     /// The balanced QP failed this cycle: the recovery plan is used (4).
     UsedNoBalancedPlan,
+    /// The base does not lean across the mode's edge: its lean direction
+    /// is off the edge's normal by more than
+    /// `supervisor.edge_lean_tolerance_rad`, so the robot rocks over one
+    /// wheel (a vertex of the support triangle), outside the one-edge tilt
+    /// model. The balanced plan is used, with the three-wheel actuation (5).
+    DeclinedOffEdge,
 }
 
 impl RecoveryDecision {
@@ -40,11 +46,13 @@ impl RecoveryDecision {
             Self::DeclinedNoBetter => 2,
             Self::DeclinedInfeasible => 3,
             Self::UsedNoBalancedPlan => 4,
+            Self::DeclinedOffEdge => 5,
         }
     }
 
     /// Its name as the diagnostics write it (`"not_tilting"`, `"used"`,
-    /// `"declined_no_better"`, `"declined_infeasible"`, `"used_no_balanced_plan"`).
+    /// `"declined_no_better"`, `"declined_infeasible"`, `"used_no_balanced_plan"`,
+    /// `"declined_off_edge"`).
     pub fn name(&self) -> &'static str {
         match self {
             Self::NotTilting => "not_tilting",
@@ -52,6 +60,7 @@ impl RecoveryDecision {
             Self::DeclinedNoBetter => "declined_no_better",
             Self::DeclinedInfeasible => "declined_infeasible",
             Self::UsedNoBalancedPlan => "used_no_balanced_plan",
+            Self::DeclinedOffEdge => "declined_off_edge",
         }
     }
 
@@ -159,6 +168,28 @@ impl TiltPredictor {
             tip_angle_rad,
             substeps: 20,
         })
+    }
+
+    /// Whether the lean vector `lean_rad` (base frame, rad) is off the normal
+    /// of the edge lifting `lifted_wheel` by more than `tolerance_rad`
+    /// (leans below `min_lean_rad` are not judged).
+    pub fn off_edge(
+        &self,
+        lifted_wheel: usize,
+        lean_rad: [f64; 2],
+        min_lean_rad: f64,
+        tolerance_rad: f64,
+    ) -> bool {
+        let Some(model) = self.models.get(lifted_wheel) else {
+            return false;
+        };
+        let size = (lean_rad[0] * lean_rad[0] + lean_rad[1] * lean_rad[1]).sqrt();
+        if !(size > min_lean_rad) {
+            return false;
+        }
+        let n = model.edge.normal;
+        let cos = (n[0] * lean_rad[0] + n[1] * lean_rad[1]) / size;
+        cos < tolerance_rad.cos()
     }
 
     /// The outcome of `plan`'s motion from `state` (whose tilt names the
@@ -303,6 +334,21 @@ mod tests {
         assert!(divergent_rad > 1.2 * psi_eq);
     }
 
+    /// Backwards the robot can rock over the back wheel alone: the lean is
+    /// straight back, 59° off either rear edge's normal.
+    #[test]
+    fn a_lean_over_the_back_wheel_is_off_both_rear_edges() {
+        let model = RobotModel::pepper().expect("model");
+        let p = TiltPredictor::new(&model).expect("predictor");
+        for wheel in [0, 1] {
+            assert!(p.off_edge(wheel, [-0.05, 0.0], 0.01, 0.35));
+            let n = model.support_triangle().edge_lifting(wheel).expect("edge").normal;
+            assert!(!p.off_edge(wheel, [0.05 * n[0], 0.05 * n[1]], 0.01, 0.35));
+            // too small a lean is not judged
+            assert!(!p.off_edge(wheel, [-0.005, 0.0], 0.01, 0.35));
+        }
+    }
+
     #[test]
     fn names_are_the_serialized_ones() {
         for d in [
@@ -311,6 +357,7 @@ mod tests {
             RecoveryDecision::DeclinedNoBetter,
             RecoveryDecision::DeclinedInfeasible,
             RecoveryDecision::UsedNoBalancedPlan,
+            RecoveryDecision::DeclinedOffEdge,
         ] {
             assert_eq!(serde_json::to_value(d).expect("json"), d.name());
         }

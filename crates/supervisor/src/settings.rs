@@ -125,6 +125,13 @@ pub struct SupervisorSettings {
     /// the horizon: a smaller divergent tilt `psi + psi'/omega`, rad; or a
     /// better class: landing beats still tilted beats falling). Default 0.01.
     pub recovery_better_margin: f64,
+    /// While tilting, the base's lean direction must be within this angle
+    /// of the mode's edge normal for the tilt-recovery plan to be used;
+    /// further off, the robot rocks over one wheel (a vertex of the
+    /// triangle, where the one-edge tilt model does not hold) and the
+    /// balanced plan is used, rad. Default 0.35 (20°; over the back wheel
+    /// alone the lean is 59° off both rear edges' normals).
+    pub edge_lean_tolerance_rad: f64,
 }
 
 impl Default for SupervisorSettings {
@@ -150,6 +157,7 @@ impl Default for SupervisorSettings {
             recovery_base_jerk_m_s3: 40.0,
             impact_switch_margin: 0.05,
             recovery_better_margin: 0.01,
+            edge_lean_tolerance_rad: 0.35,
         }
     }
 }
@@ -169,7 +177,8 @@ impl SupervisorSettings {
 
     /// Check ranges; the error names the key.
     pub fn validate(&self) -> Result<(), SupervisorError> {
-        let positive: [(&'static str, f64); 11] = [
+        let positive: [(&'static str, f64); 12] = [
+            ("edge_lean_tolerance_rad", self.edge_lean_tolerance_rad),
             (
                 "recovery_base_acceleration_m_s2",
                 self.recovery_base_acceleration_m_s2,
