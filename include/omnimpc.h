@@ -15,7 +15,7 @@
 #define OMNIMPC_ERROR_TEXT_CAPACITY 1024
 
 // Version of this ABI; bumped whenever a type or function signature changes.
-#define OMNIMPC_ABI_VERSION 2
+#define OMNIMPC_ABI_VERSION 3
 
 // Index of the front-left wheel (`WheelFL`) in the wheel arrays.
 #define OMNIMPC_WHEEL_FL 0
@@ -197,6 +197,36 @@ typedef int32_t OmnimpcFrameTime;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// Whether the last cycle used its tilt-recovery plan or declined it for the
+// balanced plan, and why (mirrors the controller's `RecoveryDecision`).
+enum OmnimpcRecoveryDecision
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : int32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // No tilt recovery was planned (not tilting, or `strategy = "balanced_only"`).
+  OMNIMPC_RECOVERY_DECISION_NOT_TILTING = 0,
+  // The recovery plan predicted a better outcome than the balanced plan and was used.
+  OMNIMPC_RECOVERY_DECISION_USED = 1,
+  // The recovery plan predicted no better outcome: the balanced plan was used.
+  OMNIMPC_RECOVERY_DECISION_DECLINED_NO_BETTER = 2,
+  // The recovery plan was infeasible (it would rock over a wheel, or no
+  // impact lands within the horizon) and no better: the balanced plan was used.
+  OMNIMPC_RECOVERY_DECISION_DECLINED_INFEASIBLE = 3,
+  // The balanced QP failed: the recovery plan was used.
+  OMNIMPC_RECOVERY_DECISION_USED_NO_BALANCED_PLAN = 4,
+  // The robot rocks over one wheel, not about the mode's edge: the
+  // balanced plan was used, on three-wheel actuation.
+  OMNIMPC_RECOVERY_DECISION_DECLINED_OFF_EDGE = 5,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum OmnimpcRecoveryDecision OmnimpcRecoveryDecision;
+#else
+typedef int32_t OmnimpcRecoveryDecision;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 // An omnimpc controller as seen through the C ABI (opaque to C).
 //
 // Create it with `omnimpc_controller_new`, release it with
@@ -284,6 +314,8 @@ typedef struct OmnimpcDiagnostics {
   bool sensor_rejected;
   // The leg inverse kinematics failed and the previous joint targets were held.
   bool leg_ik_failed;
+  // Whether the tilt-recovery plan was used or declined, and why.
+  OmnimpcRecoveryDecision recovery_decision;
 } OmnimpcDiagnostics;
 
 #ifdef __cplusplus
