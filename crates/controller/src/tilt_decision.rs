@@ -327,11 +327,14 @@ mod tests {
         // Above it, the tilt diverges and falls.
         let state = tilted(&model, 1.2 * psi_eq, 0.3);
         assert_eq!(predictor.outcome(&state, &plan, 1.6), TiltOutcome::Falls);
-        // Over a short window the same tilt is still tilted, diverging.
+        // Over a window shorter than its return, the tilt that lands later
+        // is still tilted there, coming back (its divergent part below the
+        // start).
+        let state = tilted(&model, 0.5 * psi_eq, 0.0);
         let TiltOutcome::Tilted { divergent_rad } = predictor.outcome(&state, &plan, 0.1) else {
-            panic!("expected a tilt still growing");
+            panic!("expected a tilt still coming back");
         };
-        assert!(divergent_rad > 1.2 * psi_eq);
+        assert!(divergent_rad < 0.5 * psi_eq, "{divergent_rad} vs {psi_eq}");
     }
 
     /// Backwards the robot can rock over the back wheel alone: the lean is
