@@ -437,7 +437,8 @@ impl Planner {
                 let until_s = report.impact_time_s + self.period_s;
                 decide(
                     self.predictor.outcome(&self.state, &self.plan, until_s),
-                    self.predictor.outcome(&self.state, &self.balanced_plan, until_s),
+                    self.predictor
+                        .outcome(&self.state, &self.balanced_plan, until_s),
                     report.recovery_feasible,
                     rocks,
                     self.better_margin,

@@ -345,7 +345,11 @@ mod tests {
         let p = TiltPredictor::new(&model).expect("predictor");
         for wheel in [0, 1] {
             assert!(p.off_edge(wheel, [-0.05, 0.0], 0.01, 0.35));
-            let n = model.support_triangle().edge_lifting(wheel).expect("edge").normal;
+            let n = model
+                .support_triangle()
+                .edge_lifting(wheel)
+                .expect("edge")
+                .normal;
             assert!(!p.off_edge(wheel, [0.05 * n[0], 0.05 * n[1]], 0.01, 0.35));
             // too small a lean is not judged
             assert!(!p.off_edge(wheel, [-0.005, 0.0], 0.01, 0.35));
