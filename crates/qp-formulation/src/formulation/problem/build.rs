@@ -53,13 +53,7 @@ impl MpcProblem {
         };
         let (objectives, objective_weights) =
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
-        let rows = row_list(
-            steps,
-            masses,
-            sides,
-            impact,
-            tilt.as_ref().map(|t| t.lifted_wheel),
-        );
+        let rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
         let m = rows.len();
         let base = model.base_mass_position_m();
         let cop_markov = cop
@@ -200,6 +194,11 @@ fn tilt_part(
         _ => None,
     };
     Ok(tilt)
+}
+
+/// The lifted wheel of a tilt part.
+fn lifted_of(tilt: &Option<TiltPart>) -> Option<usize> {
+    tilt.as_ref().map(|t| t.lifted_wheel)
 }
 
 /// The rows of the CoP along `edge` (relative to the base mass, base yaw
