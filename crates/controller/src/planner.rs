@@ -68,7 +68,7 @@ pub(crate) struct Planner {
     better_margin: f64,
     edge_cop_margin_m: f64,
     period_s: f64,
-    tilt_enter_angle_rad: f64,
+    edge_lean_min_rad: f64,
     edge_lean_tolerance_rad: f64,
 }
 
@@ -150,7 +150,7 @@ impl Planner {
             better_margin: config.supervisor.recovery_better_margin,
             edge_cop_margin_m: config.mpc.limits.edge_cop_margin_m,
             period_s: config.mpc.horizon.sampling_period_s,
-            tilt_enter_angle_rad: config.supervisor.tilt_enter_angle_rad,
+            edge_lean_min_rad: config.supervisor.edge_lean_min_rad,
             edge_lean_tolerance_rad: config.supervisor.edge_lean_tolerance_rad,
         })
     }
@@ -408,7 +408,7 @@ impl Planner {
         if self.predictor.off_edge(
             lifted_wheel.index(),
             lean_rad,
-            self.tilt_enter_angle_rad,
+            self.edge_lean_min_rad,
             self.edge_lean_tolerance_rad,
         ) {
             // Not the one-edge tilt the recovery is planned for: the

@@ -104,6 +104,8 @@ impl TiltOutcome {
 /// The three edges' tilt models (flat ground) and their tip-over angles.
 pub(crate) struct TiltPredictor {
     models: Vec<TiltModel>,
+    /// `S = sum_j m_j h_j`, kg m (the slope's moment, `S g_n / I_e`).
+    sum_mass_height: f64,
     tip_angle_rad: [f64; 3],
     /// Integration steps per sampling period.
     substeps: usize,
@@ -165,6 +167,7 @@ impl TiltPredictor {
         }
         Some(Self {
             models,
+            sum_mass_height: model.reduced.sum_mass_height(),
             tip_angle_rad,
             substeps: 20,
         })
@@ -215,6 +218,14 @@ impl TiltPredictor {
         if state.masses.len() < 2 {
             return TiltOutcome::Tilted { divergent_rad: 0.0 };
         }
+        // The models are built for flat ground: the slope's moment
+        // `S g_n / I_e` (gravity turned into the base's yaw frame) is added.
+        let (sy, cy) = state.yaw_rad.sin_cos();
+        let g = state.gravity_m_s2;
+        let g_local = [cy * g[0] + sy * g[1], -sy * g[0] + cy * g[1]];
+        let n = model.edge.normal;
+        let slope =
+            self.sum_mass_height * (n[0] * g_local[0] + n[1] * g_local[1]) / model.inertia_kg_m2;
         let (mut psi, mut rate) = (tilt.angle_rad, tilt.rate_rad_s);
         let mut previous = at(&state.masses, state.yaw_rad);
         let mut previous_time = 0.0;
@@ -227,7 +238,7 @@ impl TiltPredictor {
             let (ch, sh) = ((omega * dt).cosh(), (omega * dt).sinh());
             for i in 0..self.substeps {
                 let f = (i as f64 + 0.5) / self.substeps as f64;
-                let u = Instant::lerp(&previous, &next, f).tilt_acceleration(model, 0.0);
+                let u = Instant::lerp(&previous, &next, f).tilt_acceleration(model, 0.0) + slope;
                 // psi'' = omega^2 (psi + u / omega^2): exact for u held.
                 let shifted = psi + u / model.omega_sq;
                 let new_shifted = shifted * ch + rate / omega * sh;

@@ -132,6 +132,10 @@ pub struct SupervisorSettings {
     /// balanced plan is used, rad. Default 0.35 (20°; over the back wheel
     /// alone the lean is 59° off both rear edges' normals).
     pub edge_lean_tolerance_rad: f64,
+    /// The lean direction is judged against the edge only for leans above
+    /// this, rad (below it the direction is the estimate's noise and a
+    /// slope's residue). Default 0.035 (2°).
+    pub edge_lean_min_rad: f64,
 }
 
 impl Default for SupervisorSettings {
@@ -158,6 +162,7 @@ impl Default for SupervisorSettings {
             impact_switch_margin: 0.05,
             recovery_better_margin: 0.01,
             edge_lean_tolerance_rad: 0.35,
+            edge_lean_min_rad: 0.035,
         }
     }
 }
@@ -177,8 +182,9 @@ impl SupervisorSettings {
 
     /// Check ranges; the error names the key.
     pub fn validate(&self) -> Result<(), SupervisorError> {
-        let positive: [(&'static str, f64); 12] = [
+        let positive: [(&'static str, f64); 13] = [
             ("edge_lean_tolerance_rad", self.edge_lean_tolerance_rad),
+            ("edge_lean_min_rad", self.edge_lean_min_rad),
             (
                 "recovery_base_acceleration_m_s2",
                 self.recovery_base_acceleration_m_s2,
