@@ -455,15 +455,7 @@ mod tests {
 
     #[test]
     fn every_recovery_decision_maps_to_its_abi_value() {
-        let decisions = [
-            RecoveryDecision::NotTilting,
-            RecoveryDecision::Used,
-            RecoveryDecision::DeclinedNoBetter,
-            RecoveryDecision::DeclinedInfeasible,
-            RecoveryDecision::UsedNoBalancedPlan,
-            RecoveryDecision::DeclinedOffEdge,
-        ];
-        for d in decisions {
+        for d in RecoveryDecision::ALL {
             assert_eq!(OmnimpcRecoveryDecision::from(d) as i32 as u32, d.code());
         }
     }

@@ -56,7 +56,7 @@ pub struct Diagnostics {
     /// Whether the tilt-recovery plan was used or declined for the balanced
     /// plan, and why, written as its name (`"not_tilting"`, `"used"`,
     /// `"declined_no_better"`, `"declined_infeasible"`,
-    /// `"used_no_balanced_plan"`; [`RecoveryDecision`]).
+    /// `"used_no_balanced_plan"`, `"declined_off_edge"`; [`RecoveryDecision`]).
     pub recovery_decision: RecoveryDecision,
     /// QPs solved this cycle.
     pub qp_count: u32,

@@ -38,6 +38,16 @@ pub enum RecoveryDecision {
 }
 
 impl RecoveryDecision {
+    /// Every decision, in the order of their codes.
+    pub const ALL: [Self; 6] = [
+        Self::NotTilting,
+        Self::Used,
+        Self::DeclinedNoBetter,
+        Self::DeclinedInfeasible,
+        Self::UsedNoBalancedPlan,
+        Self::DeclinedOffEdge,
+    ];
+
     /// The small integer code of the C ABI (in the variants' documentation).
     pub fn code(&self) -> u32 {
         match self {
@@ -369,15 +379,9 @@ mod tests {
 
     #[test]
     fn names_are_the_serialized_ones() {
-        for d in [
-            RecoveryDecision::NotTilting,
-            RecoveryDecision::Used,
-            RecoveryDecision::DeclinedNoBetter,
-            RecoveryDecision::DeclinedInfeasible,
-            RecoveryDecision::UsedNoBalancedPlan,
-            RecoveryDecision::DeclinedOffEdge,
-        ] {
+        for (code, d) in RecoveryDecision::ALL.iter().enumerate() {
             assert_eq!(serde_json::to_value(d).expect("json"), d.name());
+            assert_eq!(d.code(), code as u32);
         }
     }
 
