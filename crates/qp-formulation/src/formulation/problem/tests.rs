@@ -108,9 +108,13 @@ fn tilt_problems_check_edge_impact_and_state() {
         rate_rad_s: 0.0,
     });
     p.update(&state, &Reference::default()).unwrap();
-    // rows: 4 x (psi >= 0) + 1 terminal + 12 x 3 CoP, plus the limits
+    // rows: 4 x (psi >= 0) + 1 terminal + 4 x 2 along the edge + 12 x 3
+    // CoP, plus the limits, less the lifted wheel's 2 rows in 4 samples
     let per_sample_limits = 8 + 8 + 6 + 4;
-    assert_eq!(p.qp().m(), 4 + 1 + 12 * 3 + 16 * per_sample_limits);
+    assert_eq!(
+        p.qp().m(),
+        4 + 1 + 4 * 2 + 12 * 3 + 16 * per_sample_limits - 4 * 2
+    );
 }
 
 #[test]
