@@ -385,6 +385,44 @@ mod tests {
         }
     }
 
+    /// The slope's moment moves the balance angle: a tilt that comes back
+    /// on flat ground falls on a slope that pulls across the edge.
+    #[test]
+    fn the_slope_across_the_edge_moves_the_balance_angle() {
+        let model = RobotModel::pepper().expect("model");
+        let predictor = TiltPredictor::new(&model).expect("predictor");
+        let problem = MpcProblem::new(
+            &model,
+            &MpcSettings::default(),
+            ProblemKind::Balanced,
+            model.flat_gravity(),
+        )
+        .expect("problem");
+        let mut plan = problem.new_plan();
+        let rest = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
+        for (k, s) in plan.samples.iter_mut().enumerate() {
+            s.time_s = 0.1 * (k + 1) as f64;
+            s.masses.clone_from(&rest.masses);
+        }
+        let tilt = model.tilt_model(0, model.flat_gravity()).expect("tilt");
+        let offsets = model.reference_offsets_m();
+        let psi_eq = -tilt.tilt_acceleration(0.0, &offsets, &[[0.0; 2]; 2]) / tilt.omega_sq;
+        let mut state = tilted(&model, 0.75 * psi_eq, 0.0);
+        assert!(matches!(
+            predictor.outcome(&state, &plan, 1.6),
+            TiltOutcome::Lands { .. }
+        ));
+        // g_n such that the balance angle halves: S g_n / I = omega^2 psi_eq / 2.
+        let g_n =
+            0.5 * tilt.omega_sq * psi_eq * tilt.inertia_kg_m2 / model.reduced.sum_mass_height();
+        let n = tilt.edge.normal;
+        state.gravity_m_s2 = [g_n * n[0], g_n * n[1], -9.81];
+        assert!(!matches!(
+            predictor.outcome(&state, &plan, 1.6),
+            TiltOutcome::Lands { .. }
+        ));
+    }
+
     #[test]
     fn the_recovery_is_used_only_when_strictly_better() {
         let lands = |r: f64| TiltOutcome::Lands { rate_rad_s: r };
