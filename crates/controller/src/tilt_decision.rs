@@ -310,10 +310,9 @@ mod tests {
         state
     }
 
-    /// A plan that stands still (every sample at rest) lets a tilt fall or
-    /// come back exactly as the closed form of `psi'' = omega^2 psi + k`.
-    #[test]
-    fn a_plan_at_rest_follows_the_closed_form_of_the_tilt() {
+    /// Pepper, its predictor, a plan that stands still over the horizon, the
+    /// tilt model of the edge lifting FL and its balance angle at rest.
+    fn at_rest() -> (RobotModel, TiltPredictor, Plan, TiltModel, f64) {
         let model = RobotModel::pepper().expect("model");
         let predictor = TiltPredictor::new(&model).expect("predictor");
         let problem = MpcProblem::new(
@@ -332,6 +331,14 @@ mod tests {
         let tilt = model.tilt_model(0, model.flat_gravity()).expect("tilt");
         let offsets = model.reference_offsets_m();
         let psi_eq = -tilt.tilt_acceleration(0.0, &offsets, &[[0.0; 2]; 2]) / tilt.omega_sq;
+        (model, predictor, plan, tilt, psi_eq)
+    }
+
+    /// A plan that stands still (every sample at rest) lets a tilt fall or
+    /// come back exactly as the closed form of `psi'' = omega^2 psi + k`.
+    #[test]
+    fn a_plan_at_rest_follows_the_closed_form_of_the_tilt() {
+        let (model, predictor, plan, tilt, psi_eq) = at_rest();
         assert!(psi_eq > 0.0, "the robot at rest tips back: {psi_eq}");
         // Below the balance angle at rest the tilt comes back and lands.
         let state = tilted(&model, 0.5 * psi_eq, 0.0);
@@ -389,24 +396,7 @@ mod tests {
     /// on flat ground falls on a slope that pulls across the edge.
     #[test]
     fn the_slope_across_the_edge_moves_the_balance_angle() {
-        let model = RobotModel::pepper().expect("model");
-        let predictor = TiltPredictor::new(&model).expect("predictor");
-        let problem = MpcProblem::new(
-            &model,
-            &MpcSettings::default(),
-            ProblemKind::Balanced,
-            model.flat_gravity(),
-        )
-        .expect("problem");
-        let mut plan = problem.new_plan();
-        let rest = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
-        for (k, s) in plan.samples.iter_mut().enumerate() {
-            s.time_s = 0.1 * (k + 1) as f64;
-            s.masses.clone_from(&rest.masses);
-        }
-        let tilt = model.tilt_model(0, model.flat_gravity()).expect("tilt");
-        let offsets = model.reference_offsets_m();
-        let psi_eq = -tilt.tilt_acceleration(0.0, &offsets, &[[0.0; 2]; 2]) / tilt.omega_sq;
+        let (model, predictor, plan, tilt, psi_eq) = at_rest();
         let mut state = tilted(&model, 0.75 * psi_eq, 0.0);
         assert!(matches!(
             predictor.outcome(&state, &plan, 1.6),
