@@ -5,6 +5,7 @@ use crate::description::RobotDescription;
 use crate::error::ModelError;
 use crate::kinematics::LegKinematics;
 use crate::omniwheel::{OmniwheelKinematics, Wheel};
+use crate::reach::LegReach;
 use crate::reduced::{PointMass, ReducedModel};
 use crate::spatial::{Vec3, add, scale};
 use crate::support::SupportTriangle;
@@ -122,6 +123,25 @@ impl RobotModel {
     /// [`support_triangle`](Self::support_triangle)), m.
     pub fn base_mass_position_m(&self) -> [f64; 2] {
         self.base_position_m
+    }
+
+    /// The box of upper-body offsets `c - b` (base frame, around the
+    /// reference offset) the leg reaches at the torso posture, no larger than
+    /// `requested_half_widths_m` ([`LegReach::inscribed_box`]). For a model of
+    /// more than two masses the requested box around the second mass's
+    /// reference offset, unchecked (the leg IK places the whole upper body).
+    pub fn leg_reach(&self, requested_half_widths_m: [f64; 2]) -> Result<LegReach, ModelError> {
+        let centre = self.reference_offsets_m().get(1).copied().unwrap_or([0.0; 2]);
+        if self.reduced.len() == 2 {
+            LegReach::inscribed_box(
+                &self.leg,
+                self.torso_pitch_rad,
+                centre,
+                requested_half_widths_m,
+            )
+        } else {
+            Ok(LegReach::unchecked(centre, requested_half_widths_m))
+        }
     }
 
     /// Reference horizontal offset of each point mass from the base mass, m (base first, 0).

@@ -86,7 +86,7 @@ impl MpcProblem {
             wheel_rows: model.omniwheel.twist_to_wheels,
             base_mass_offset_m: base,
             weights: config.weights.clone(),
-            limits: config.limits.clone(),
+            limits: reach_limits(model, &config.limits)?,
             yaw_tolerance_rad: config.horizon.yaw_replan_tolerance_rad,
             polygon_normals,
             velocity_apothem_m_s: config.limits.base_velocity_m_s * apothem,
@@ -137,6 +137,22 @@ impl MpcProblem {
         problem.build_constraints();
         Ok(problem)
     }
+}
+
+/// `limits` with the body offset's half widths those of the box the leg
+/// reaches ([`RobotModel::leg_reach`]): the planned `c - b` stays where the
+/// leg IK solves it, in every mode.
+fn reach_limits(
+    model: &RobotModel,
+    limits: &crate::settings::LimitSettings,
+) -> Result<crate::settings::LimitSettings, FormulationError> {
+    let reach = model.leg_reach([limits.body_offset_x_m, limits.body_offset_y_m])?;
+    let [x, y] = reach.half_widths_m();
+    Ok(crate::settings::LimitSettings {
+        body_offset_x_m: x,
+        body_offset_y_m: y,
+        ..limits.clone()
+    })
 }
 
 /// The tilt part of a tilt-recovery problem `kind` (`None` for the others).
