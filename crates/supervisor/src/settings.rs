@@ -119,6 +119,12 @@ pub struct SupervisorSettings {
     /// another feasible one is cheaper by this fraction of its objective
     /// (against chattering between nearly equal plans). Default 0.05.
     pub impact_switch_margin: f64,
+    /// Hard time budget of a tilting cycle (observer, impact search,
+    /// actuation), µs: the search starts no candidate it expects to finish
+    /// after it and keeps the best plan found so far (measured by the clock
+    /// the runtime injects; without one the search is never cut). Default
+    /// 2000 (2 ms at N = 16 on one core).
+    pub tilting_budget_us: f64,
 }
 
 impl Default for SupervisorSettings {
@@ -143,6 +149,7 @@ impl Default for SupervisorSettings {
             recovery_base_acceleration_m_s2: 2.0,
             recovery_base_jerk_m_s3: 40.0,
             impact_switch_margin: 0.05,
+            tilting_budget_us: 2000.0,
         }
     }
 }
@@ -162,7 +169,8 @@ impl SupervisorSettings {
 
     /// Check ranges; the error names the key.
     pub fn validate(&self) -> Result<(), SupervisorError> {
-        let positive: [(&'static str, f64); 11] = [
+        let positive: [(&'static str, f64); 12] = [
+            ("tilting_budget_us", self.tilting_budget_us),
             (
                 "recovery_base_acceleration_m_s2",
                 self.recovery_base_acceleration_m_s2,

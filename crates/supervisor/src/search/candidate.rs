@@ -65,9 +65,17 @@ pub(super) struct Candidate {
     pub(super) solver: SendSolver,
     pub(super) plan: Plan,
     pub(super) outcome: CandidateOutcome,
+    /// Solved in the current cycle (reset when the cycle is posted).
+    pub(super) fresh: bool,
 }
 
 impl Candidate {
+    /// Not solved this cycle (the budget was spent): no outcome to compare.
+    pub(super) fn skip(&mut self) {
+        self.outcome = CandidateOutcome::default();
+        self.fresh = false;
+    }
+
     fn solve(&mut self, state: &MpcState, tolerance_rad: f64) {
         self.outcome = CandidateOutcome::default();
         if self.problem.update(state, &Reference::default()).is_err() {
@@ -124,6 +132,7 @@ pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 /// search must answer every cycle).
 pub(super) fn solve_guarded(candidate: &Mutex<Candidate>, state: &MpcState, tolerance_rad: f64) {
     let mut c = lock(candidate);
+    c.fresh = true;
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         c.solve(state, tolerance_rad);
     }));
@@ -192,6 +201,7 @@ pub(super) fn build_candidates(
                 solver,
                 plan,
                 outcome: CandidateOutcome::default(),
+                fresh: false,
             }));
         }
     }

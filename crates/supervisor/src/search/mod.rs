@@ -33,6 +33,7 @@ use omnimpc_qp_formulation::{MpcState, Plan, QpSolver};
 pub use candidate::CandidateOutcome;
 pub use result::SearchResult;
 
+use crate::clock::Deadline;
 use crate::error::SupervisorError;
 use crate::settings::RecoveryStrategy;
 use candidate::lock;
@@ -64,6 +65,8 @@ pub struct ImpactSearch {
     switch_margin: f64,
     edges: Vec<EdgeDynamics>,
     evaluated: Vec<bool>,
+    /// The cycle's order of the candidates (exhaustive strategy).
+    order: Vec<usize>,
     episode: Option<Episode>,
 }
 
@@ -138,6 +141,7 @@ impl ImpactSearch {
             switch_margin,
             edges,
             evaluated: vec![false; steps],
+            order: Vec::with_capacity(steps),
             episode: None,
         };
         search.spawn_workers(threads, &rest)?;
@@ -210,7 +214,20 @@ impl ImpactSearch {
     /// One cycle of the strategy for `state` (whose `tilt` names the edge;
     /// a state without a tilt is treated as `psi = 0` about the episode's
     /// edge). Starts an episode if none is running or the edge changed.
+    /// Without a deadline: every candidate the strategy asks for is solved.
     pub fn solve(&mut self, state: &MpcState) -> SearchResult {
+        self.solve_within(state, None)
+    }
+
+    /// [`solve`](Self::solve) within a time budget (the anytime search):
+    /// the candidates are taken best first (the previous choice, or the
+    /// impact sample the state schedules, then outward from it), none is
+    /// started that is expected to end after `deadline` (the first always
+    /// is), and the best plan among those solved is chosen
+    /// ([`SearchResult::budget_spent`] says when some were skipped). With
+    /// `None`, or a deadline not reached, the result is that of
+    /// [`solve`](Self::solve).
+    pub fn solve_within(&mut self, state: &MpcState, deadline: Option<&Deadline>) -> SearchResult {
         let edge = match (state.tilt, self.episode) {
             (Some(t), _) => t.lifted_wheel.min(2),
             (None, Some(e)) => e.lifted_wheel,
@@ -221,21 +238,28 @@ impl ImpactSearch {
         }
         let mut episode = self.episode.unwrap_or_default();
         self.evaluated.iter_mut().for_each(|e| *e = false);
+        self.shared
+            .cut
+            .store(false, std::sync::atomic::Ordering::Relaxed);
         let mut count = 0u32;
         let chosen = match self.strategy {
             RecoveryStrategy::Unified | RecoveryStrategy::BalancedOnly => {
-                count = self.steps as u32;
-                self.choose_exhaustive(edge, state, episode.previous_index)
+                let chosen =
+                    self.choose_exhaustive(edge, state, episode.previous_index, deadline);
+                count = self.evaluated.iter().filter(|&&e| e).count() as u32;
+                chosen
             }
             RecoveryStrategy::UnifiedSearch => {
-                self.choose_by_descent(edge, state, &episode, &mut count)
+                self.choose_by_descent(edge, state, &episode, &mut count, deadline)
             }
             RecoveryStrategy::Supervisor => {
-                self.choose_scheduled(edge, state, &mut episode, &mut count)
+                self.choose_scheduled(edge, state, &mut episode, &mut count, deadline)
             }
         };
         episode.previous_index = Some(chosen);
         self.episode = Some(episode);
-        self.result(edge, chosen, count)
+        let mut result = self.result(edge, chosen, count);
+        result.budget_spent = self.shared.cut.load(std::sync::atomic::Ordering::Relaxed);
+        result
     }
 }

@@ -1,12 +1,16 @@
-//! The thread pool of the exhaustive search: `threads - 1` workers, each
-//! solving every `threads`-th candidate of the tilting edge, woken per cycle.
+//! The thread pool of the exhaustive search: `threads - 1` workers and the
+//! caller, woken per cycle, each taking the next candidate of the cycle's
+//! order until the order is done or the time budget would be overrun (the
+//! anytime search: the best candidates come first).
 
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 
 use omnimpc_qp_formulation::MpcState;
 
 use super::ImpactSearch;
 use super::candidate::{Candidate, lock, solve_guarded};
+use crate::clock::Deadline;
 use crate::error::SupervisorError;
 
 pub(super) struct Job {
@@ -15,6 +19,10 @@ pub(super) struct Job {
     pub(super) busy_workers: usize,
     pub(super) tolerance_rad: f64,
     pub(super) quit: bool,
+    /// The cycle's deadline (none: solve the whole order).
+    pub(super) deadline: Option<Deadline>,
+    /// The candidates of the edge in the order they are taken.
+    pub(super) order: Vec<usize>,
 }
 
 pub(super) struct Shared {
@@ -26,12 +34,56 @@ pub(super) struct Shared {
     pub(super) job: Mutex<Job>,
     pub(super) start: Condvar,
     pub(super) done: Condvar,
+    /// Next position of the order to take.
+    pub(super) cursor: AtomicUsize,
+    /// Some candidate was skipped this cycle for the budget.
+    pub(super) cut: AtomicBool,
+    /// Duration of the latest solve, ns (0 before any timed solve).
+    pub(super) recent_solve_ns: AtomicU64,
 }
 
-fn worker(shared: Arc<Shared>, index: usize, mut state: MpcState) {
-    let mut seen = 0;
+/// Take candidates of `order` (positions from the shared cursor) and solve
+/// them for `state`, until the order is done; with a `deadline`, a candidate
+/// expected to end after it (the longest solve of this thread so far, or the
+/// latest solve of any, from now) is skipped, except the first of the order.
+pub(super) fn take_candidates(
+    shared: &Shared,
+    edge: usize,
+    state: &MpcState,
+    tolerance_rad: f64,
+    order: &[usize],
+    deadline: Option<&Deadline>,
+) {
+    let mut expected_ns = shared.recent_solve_ns.load(Ordering::Relaxed);
     loop {
-        let (edge, tolerance) = {
+        let position = shared.cursor.fetch_add(1, Ordering::SeqCst);
+        let Some(&index) = order.get(position) else {
+            break;
+        };
+        let cell = &shared.candidates[edge * shared.steps + index];
+        let started_ns = deadline.map(Deadline::now_ns);
+        if let (Some(d), Some(now)) = (deadline, started_ns)
+            && position > 0
+            && d.would_overrun(now, expected_ns)
+        {
+            shared.cut.store(true, Ordering::Relaxed);
+            lock(cell).skip();
+            continue;
+        }
+        solve_guarded(cell, state, tolerance_rad);
+        if let (Some(d), Some(start)) = (deadline, started_ns) {
+            let took = d.now_ns().saturating_sub(start);
+            expected_ns = expected_ns.max(took);
+            shared.recent_solve_ns.store(took, Ordering::Relaxed);
+        }
+    }
+}
+
+fn worker(shared: Arc<Shared>, mut state: MpcState) {
+    let mut seen = 0;
+    let mut order = Vec::with_capacity(shared.steps);
+    loop {
+        let (edge, tolerance, deadline) = {
             let mut job = lock(&shared.job);
             while job.generation == seen && !job.quit {
                 job = shared
@@ -43,16 +95,19 @@ fn worker(shared: Arc<Shared>, index: usize, mut state: MpcState) {
                 return;
             }
             seen = job.generation;
-            (job.edge, job.tolerance_rad)
+            order.clear();
+            order.extend_from_slice(&job.order);
+            (job.edge, job.tolerance_rad, job.deadline.clone())
         };
         state.copy_from(&lock(&shared.state));
-        for i in (index..shared.steps).step_by(shared.threads) {
-            solve_guarded(
-                &shared.candidates[edge * shared.steps + i],
-                &state,
-                tolerance,
-            );
-        }
+        take_candidates(
+            &shared,
+            edge,
+            &state,
+            tolerance,
+            &order,
+            deadline.as_ref(),
+        );
         let mut job = lock(&shared.job);
         job.busy_workers -= 1;
         if job.busy_workers == 0 {
@@ -82,9 +137,14 @@ impl Shared {
                 busy_workers: 0,
                 tolerance_rad,
                 quit: false,
+                deadline: None,
+                order: Vec::with_capacity(steps),
             }),
             start: Condvar::new(),
             done: Condvar::new(),
+            cursor: AtomicUsize::new(0),
+            cut: AtomicBool::new(false),
+            recent_solve_ns: AtomicU64::new(0),
         }
     }
 }
@@ -101,7 +161,7 @@ impl ImpactSearch {
             let state = rest.clone();
             let handle = std::thread::Builder::new()
                 .name(format!("omnimpc-impact-{index}"))
-                .spawn(move || worker(shared, index, state))
+                .spawn(move || worker(shared, state))
                 .map_err(|e| SupervisorError::Thread {
                     index,
                     reason: e.to_string(),
@@ -111,9 +171,21 @@ impl ImpactSearch {
         Ok(())
     }
 
-    /// Solve every candidate of `edge` (on the pool when it has workers).
-    pub(super) fn solve_all(&mut self, edge: usize, state: &MpcState) {
+    /// Solve the candidates of `edge` in the order of `self.order` (on the
+    /// pool when it has workers) until done or, with a `deadline`, until the
+    /// budget would be overrun; `self.evaluated` marks those solved.
+    pub(super) fn solve_ordered(
+        &mut self,
+        edge: usize,
+        state: &MpcState,
+        deadline: Option<&Deadline>,
+    ) {
         let threads = self.shared.threads;
+        for i in 0..self.steps {
+            lock(&self.shared.candidates[edge * self.steps + i]).fresh = false;
+        }
+        self.shared.cursor.store(0, Ordering::SeqCst);
+        self.shared.cut.store(false, Ordering::Relaxed);
         if threads > 1 {
             lock(&self.shared.state).copy_from(state);
             let mut job = lock(&self.shared.job);
@@ -121,16 +193,20 @@ impl ImpactSearch {
             job.edge = edge;
             job.busy_workers = threads - 1;
             job.tolerance_rad = self.tolerance_rad;
+            job.deadline = deadline.cloned();
+            job.order.clear();
+            job.order.extend_from_slice(&self.order);
             drop(job);
             self.shared.start.notify_all();
         }
-        for i in (0..self.steps).step_by(threads) {
-            solve_guarded(
-                &self.shared.candidates[edge * self.steps + i],
-                state,
-                self.tolerance_rad,
-            );
-        }
+        take_candidates(
+            &self.shared,
+            edge,
+            state,
+            self.tolerance_rad,
+            &self.order,
+            deadline,
+        );
         if threads > 1 {
             let mut job = lock(&self.shared.job);
             while job.busy_workers > 0 {
@@ -140,7 +216,17 @@ impl ImpactSearch {
                     .wait(job)
                     .unwrap_or_else(|poisoned| poisoned.into_inner());
             }
+            job.deadline = None;
         }
-        self.evaluated.iter_mut().for_each(|e| *e = true);
+        for i in 0..self.steps {
+            self.evaluated[i] = lock(&self.shared.candidates[edge * self.steps + i]).fresh;
+        }
+    }
+
+    /// Solve every candidate of `edge` in index order, without a deadline.
+    pub(super) fn solve_all(&mut self, edge: usize, state: &MpcState) {
+        self.order.clear();
+        self.order.extend(0..self.steps);
+        self.solve_ordered(edge, state, None);
     }
 }

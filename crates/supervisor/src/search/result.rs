@@ -24,6 +24,9 @@ pub struct SearchResult {
     pub qp_count: u32,
     /// Solver iterations summed over them.
     pub iterations: usize,
+    /// The time budget cut the search: some candidate the strategy would
+    /// have solved was skipped.
+    pub budget_spent: bool,
 }
 
 impl ImpactSearch {
@@ -54,6 +57,7 @@ impl ImpactSearch {
             impact_rate_rad_s,
             qp_count: count,
             iterations,
+            budget_spent: false,
         };
         drop(c);
         result

@@ -1,22 +1,39 @@
 //! The strategies over the candidates of the tilting edge: which ones are
 //! solved in a cycle, and which one is chosen.
 
+use std::sync::atomic::Ordering;
+
 use omnimpc_qp_formulation::MpcState;
 
 use super::candidate::{CandidateOutcome, lock, solve_guarded};
 use super::{Episode, ImpactSearch};
+use crate::clock::Deadline;
 
 impl ImpactSearch {
-    /// Exhaustive (the unified treatment): every candidate of `edge`, the
-    /// best one (with hysteresis on the `previous` choice).
+    /// Exhaustive (the unified treatment): every candidate of `edge` (best
+    /// first: outward from the previous choice, or from the impact sample
+    /// the state schedules, until the `deadline`), the best one (with
+    /// hysteresis on the `previous` choice).
     pub(super) fn choose_exhaustive(
         &mut self,
         edge: usize,
         state: &MpcState,
         previous: Option<usize>,
+        deadline: Option<&Deadline>,
     ) -> usize {
         let n = self.steps;
-        self.solve_all(edge, state);
+        let centre = previous.map_or_else(|| self.scheduled_index(edge, state), |p| p.min(n - 1));
+        self.order.clear();
+        self.order.push(centre);
+        for d in 1..n {
+            if centre + d < n {
+                self.order.push(centre + d);
+            }
+            if d <= centre {
+                self.order.push(centre - d);
+            }
+        }
+        self.solve_ordered(edge, state, deadline);
         let best = (0..n).fold(0, |best, i| {
             if self
                 .outcome_of(edge, i)
@@ -37,6 +54,7 @@ impl ImpactSearch {
         state: &MpcState,
         episode: &Episode,
         count: &mut u32,
+        deadline: Option<&Deadline>,
     ) -> usize {
         let n = self.steps;
         // a coarse scan of four evenly spread samples, every cycle
@@ -46,11 +64,11 @@ impl ImpactSearch {
         let probes = 4.min(n);
         let mut center = episode.previous_index.map_or(0, |i| i.min(n - 1));
         if episode.previous_index.is_some() {
-            self.evaluate(edge, center, state, count);
+            self.evaluate(edge, center, state, count, deadline);
         }
         for j in 0..probes {
             let i = ((2 * j + 1) * n) / (2 * probes);
-            self.evaluate(edge, i, state, count);
+            self.evaluate(edge, i, state, count, deadline);
             if (episode.previous_index.is_none() && j == 0)
                 || self
                     .outcome_of(edge, i)
@@ -64,7 +82,7 @@ impl ImpactSearch {
             let hi = (center + 1).min(n - 1);
             let mut best = center;
             for i in lo..=hi {
-                self.evaluate(edge, i, state, count);
+                self.evaluate(edge, i, state, count, deadline);
             }
             for i in lo..=hi {
                 if self
@@ -90,6 +108,7 @@ impl ImpactSearch {
         state: &MpcState,
         episode: &mut Episode,
         count: &mut u32,
+        deadline: Option<&Deadline>,
     ) -> usize {
         let n = self.steps;
         // the impact time from the state: the earliest soft landing
@@ -110,11 +129,11 @@ impl ImpactSearch {
             horizon_s
         };
         let index = ((t / self.period_s).ceil() as usize).clamp(1, n) - 1;
-        self.evaluate(edge, index, state, count);
+        self.evaluate(edge, index, state, count, deadline);
         let mut chosen = index;
         let mut scheduled = t;
         if !self.outcome_of(edge, index).feasible && index + 1 < n {
-            self.evaluate(edge, index + 1, state, count);
+            self.evaluate(edge, index + 1, state, count, deadline);
             if self
                 .outcome_of(edge, index + 1)
                 .better_than(&self.outcome_of(edge, index))
@@ -127,16 +146,51 @@ impl ImpactSearch {
         chosen
     }
 
-    fn evaluate(&mut self, edge: usize, index: usize, state: &MpcState, count: &mut u32) {
-        if !self.evaluated[index] {
-            solve_guarded(
-                &self.shared.candidates[edge * self.steps + index],
-                state,
-                self.tolerance_rad,
-            );
-            self.evaluated[index] = true;
-            *count += 1;
+    /// Solve candidate `index` unless it was this cycle; with a `deadline`,
+    /// skip it (outcome unsolved) when a solve as long as the latest one
+    /// would end after it, except for the cycle's first solve.
+    fn evaluate(
+        &mut self,
+        edge: usize,
+        index: usize,
+        state: &MpcState,
+        count: &mut u32,
+        deadline: Option<&Deadline>,
+    ) {
+        if self.evaluated[index] {
+            return;
         }
+        let cell = &self.shared.candidates[edge * self.steps + index];
+        let started_ns = deadline.map(Deadline::now_ns);
+        let recent = &self.shared.recent_solve_ns;
+        if let (Some(d), Some(now)) = (deadline, started_ns)
+            && *count > 0
+            && d.would_overrun(now, recent.load(Ordering::Relaxed))
+        {
+            self.shared.cut.store(true, Ordering::Relaxed);
+            lock(cell).skip();
+            return;
+        }
+        solve_guarded(cell, state, self.tolerance_rad);
+        if let (Some(d), Some(start)) = (deadline, started_ns) {
+            recent.store(d.now_ns().saturating_sub(start), Ordering::Relaxed);
+        }
+        self.evaluated[index] = true;
+        *count += 1;
+    }
+
+    /// The impact sample (0-based) the supervisor strategy schedules from
+    /// the state alone: the closed-form earliest return plus the margin.
+    fn scheduled_index(&self, edge: usize, state: &MpcState) -> usize {
+        let n = self.steps;
+        let horizon_s = n as f64 * self.period_s;
+        let t = self.edges[edge].earliest_return_s(state) + self.supervisor_margin_s;
+        let t = if t.is_finite() {
+            t.clamp(0.0, horizon_s)
+        } else {
+            horizon_s
+        };
+        ((t / self.period_s).ceil() as usize).clamp(1, n) - 1
     }
 
     pub(super) fn outcome_of(&self, edge: usize, index: usize) -> CandidateOutcome {
