@@ -3,9 +3,8 @@
 //! Rust; the `extern "C"` wrappers are in `ffi.rs`.
 
 use std::panic::{self, AssertUnwindSafe};
-use std::time::Instant;
 
-use omnimpc_controller::{Controller, CycleFault};
+use omnimpc_controller::{Controller, CycleFault, StdClock};
 use omnimpc_hw_interface::{SensorFrame, SensorLimits};
 use omnimpc_observer::ObserverReset;
 
@@ -77,10 +76,7 @@ impl OmnimpcController {
     pub fn from_text(config_toml: Option<&str>, urdf: Option<&str>) -> Result<Self, CapiError> {
         let mut controller =
             Controller::from_text(config_toml, urdf).map_err(CapiError::from_construction)?;
-        let origin = Instant::now();
-        controller.set_clock(Box::new(move || {
-            u64::try_from(origin.elapsed().as_nanos()).unwrap_or(u64::MAX)
-        }));
+        controller.set_clock(std::sync::Arc::new(StdClock::new()));
         Ok(Self {
             controller,
             limits: SensorLimits::default(),

@@ -501,9 +501,15 @@ fn a_panic_inside_the_controller_is_caught_and_poisons_the_handle() {
     // panics (the controller calls it around the QP solve).
     // SAFETY: a live handle created by this crate, used by this thread only.
     let handle = unsafe { &mut *l.ctl };
+    struct PanickingClock;
+    impl omnimpc_controller::MonotonicClock for PanickingClock {
+        fn now_ns(&self) -> u64 {
+            panic!("deliberate panic from the test clock")
+        }
+    }
     handle
         .controller_mut()
-        .set_clock(Box::new(|| panic!("deliberate panic from the test clock")));
+        .set_clock(std::sync::Arc::new(PanickingClock));
     let (s, out) = l.step();
     assert_eq!(s, OmnimpcStatus::Panic);
     let e = last_error(l.ctl);
@@ -518,7 +524,9 @@ fn a_panic_inside_the_controller_is_caught_and_poisons_the_handle() {
     // Poisoned from now on, even with a good clock again.
     // SAFETY: as above.
     let handle = unsafe { &mut *l.ctl };
-    handle.controller_mut().set_clock(Box::new(|| 0));
+    handle
+        .controller_mut()
+        .set_clock(std::sync::Arc::new(omnimpc_controller::FakeClock::new(0, 0)));
     assert!(handle.is_poisoned());
     let (s, out) = l.step();
     assert_eq!(s, OmnimpcStatus::Poisoned);

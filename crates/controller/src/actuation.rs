@@ -2,7 +2,7 @@
 //! body offset `c - b` -> leg joint targets (docs/math.md §12).
 
 use omnimpc_hw_interface::{CommandFrame, SensorFrame};
-use omnimpc_model::{BaseTwist, LegAngles, ModelError, RobotModel};
+use omnimpc_model::{BaseTwist, LegAngles, LegReach, ModelError, RobotModel};
 use omnimpc_observer::AppliedCommand;
 
 use crate::safety::MotionSample;
@@ -14,6 +14,9 @@ pub struct ActuationReport {
     pub wheel_scale: f64,
     /// The leg IK could not reach the target: the previous joint targets were held.
     pub leg_ik_failed: bool,
+    /// How far the body offset target was moved into the reach box, m (0
+    /// when the plan kept inside it).
+    pub body_clamp_m: f64,
 }
 
 /// Turns planned base velocities and body offsets into wheel and joint targets.
@@ -22,6 +25,8 @@ pub struct Actuation {
     model: RobotModel,
     wheel_speed_limit_rad_s: f64,
     last_leg_targets_rad: LegAngles,
+    reach: Option<LegReach>,
+    body_clamp_m: f64,
 }
 
 impl Actuation {
@@ -31,7 +36,21 @@ impl Actuation {
             model,
             wheel_speed_limit_rad_s,
             last_leg_targets_rad: [0.0; 3],
+            reach: None,
+            body_clamp_m: 0.0,
         }
+    }
+
+    /// Clamp the body offset targets to `reach` (base frame) before the leg
+    /// IK: the box the MPC bounds the plan by, so the IK solves every target.
+    pub fn set_reach(&mut self, reach: LegReach) {
+        self.reach = Some(reach);
+    }
+
+    /// How far the last [`leg_targets`](Self::leg_targets) moved its target
+    /// into the reach box, m.
+    pub fn body_clamp_m(&self) -> f64 {
+        self.body_clamp_m
     }
 
     /// The robot model used.
@@ -82,18 +101,25 @@ impl Actuation {
 
     /// Leg joint targets (rad, driver order) that put the upper body at the
     /// offset `body_offset_m` = `c - b` (world frame) with the base at yaw
-    /// `yaw_rad`. On an unreachable or non-finite target the previous targets are
-    /// held and the error returned alongside.
+    /// `yaw_rad`, the offset first clamped to the reach box if one is set. On
+    /// an unreachable or non-finite target the previous targets are held and
+    /// the error returned alongside.
     pub fn leg_targets(
         &mut self,
         body_offset_m: [f64; 2],
         yaw_rad: f64,
     ) -> (LegAngles, Option<ModelError>) {
         let (s, c) = yaw_rad.sin_cos();
-        let local = [
+        let mut local = [
             c * body_offset_m[0] + s * body_offset_m[1],
             -s * body_offset_m[0] + c * body_offset_m[1],
         ];
+        self.body_clamp_m = 0.0;
+        if let Some(reach) = &self.reach
+            && local.iter().all(|v| v.is_finite())
+        {
+            (local, self.body_clamp_m) = reach.clamp(local);
+        }
         match self
             .model
             .leg
@@ -155,6 +181,11 @@ impl Actuator {
         self.actuation.model()
     }
 
+    /// Clamp the body offset targets to `reach` ([`Actuation::set_reach`]).
+    pub fn set_reach(&mut self, reach: LegReach) {
+        self.actuation.set_reach(reach);
+    }
+
     /// The command applied since the last frame (the observer's input).
     pub fn applied(&self) -> &AppliedCommand {
         &self.applied
@@ -201,6 +232,7 @@ impl Actuator {
             report: ActuationReport {
                 wheel_scale,
                 leg_ik_failed: ik_error.is_some(),
+                body_clamp_m: self.actuation.body_clamp_m(),
             },
         }
     }
@@ -255,5 +287,27 @@ mod tests {
         assert!((offset[0] - 0.03).abs() < 1e-10 && (offset[1] + 0.01).abs() < 1e-10);
         let (held, e) = a.leg_targets([f64::NAN, 0.0], 0.0);
         assert!(e.is_some() && held == q);
+    }
+
+    #[test]
+    fn targets_outside_the_reach_box_are_clamped_onto_it_and_solved() {
+        let mut a = actuation();
+        // 0.1 m to the side is beyond HipRoll's limit without the box.
+        assert!(a.leg_targets([0.0, 0.1], 0.0).1.is_some());
+        let reach = a.model().leg_reach([0.08, 0.04]).expect("reach");
+        a.set_reach(reach);
+        let (q, e) = a.leg_targets([0.0, 0.1], 0.0);
+        assert!(e.is_none());
+        let (offset, _) = a.model().leg.body_offset(&q);
+        let c = reach.centre_m();
+        assert!((offset[1] - 0.04).abs() < 1e-10 && (offset[0] - 0.0).abs() < 1e-10);
+        assert!((a.body_clamp_m() - 0.06).abs() < 1e-12 && c[1] == 0.0);
+        // Rotated: a world offset of +0.2 m in y at yaw 90° is +0.2 m forward.
+        let (q, e) = a.leg_targets([0.0, 0.2], std::f64::consts::FRAC_PI_2);
+        let (offset, _) = a.model().leg.body_offset(&q);
+        assert!(e.is_none() && (offset[0] - (c[0] + 0.08)).abs() < 1e-9);
+        // Inside the box nothing moves.
+        let _ = a.leg_targets([0.03, -0.01], 0.0);
+        assert_eq!(a.body_clamp_m(), 0.0);
     }
 }

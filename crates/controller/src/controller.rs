@@ -7,7 +7,7 @@ use omnimpc_hw_interface::{CommandFrame, SensorFrame};
 use omnimpc_model::{RobotDescription, RobotModel};
 use omnimpc_observer::{EstimatedState, ObserverReset};
 use omnimpc_qp_formulation::{Plan, Reference};
-use omnimpc_supervisor::{Mode, ModeMachine};
+use omnimpc_supervisor::{Deadline, Mode, ModeMachine, MonotonicClock};
 
 use crate::actuation::Actuator;
 use crate::config::Config;
@@ -18,9 +18,16 @@ use crate::estimation::{Estimation, ModeStage};
 use crate::planner::Planner;
 use crate::safety::{FallbackState, MotionSample, Safety};
 
-/// A monotonic clock in nanoseconds, injected by the runtime (only used to
-/// time the QP for diagnostics; the commands never depend on it).
-pub type Clock = Box<dyn FnMut() -> u64 + Send>;
+/// A monotonic clock, injected by the runtime ([`crate::StdClock`]; a
+/// [`crate::FakeClock`] in tests): it times the QP solves for the diagnostics
+/// and bounds the impact search of a tilting cycle by
+/// `supervisor.tilting_budget_us`. Without one nothing is timed or cut, and
+/// the commands depend on the frames alone.
+pub type Clock = std::sync::Arc<dyn MonotonicClock>;
+
+/// Part of the tilting budget kept for what follows the impact search
+/// (decoding, the checks, the actuation's IK), ns.
+const AFTER_SEARCH_RESERVE_NS: u64 = 100_000;
 
 /// The controller: observer, MPC, solver and actuation, stepped once per cycle.
 ///
@@ -104,7 +111,10 @@ impl Controller {
         let planner = Planner::new(&model, &config)?;
         let modes = ModeStage::new(config.supervisor.clone());
         let safety = Safety::new(config.safety.clone(), config.mpc.horizon.control_period_s);
-        let actuator = Actuator::new(model, config.mpc.limits.wheel_speed_rad_s);
+        let limits = &config.mpc.limits;
+        let reach = model.leg_reach([limits.body_offset_x_m, limits.body_offset_y_m])?;
+        let mut actuator = Actuator::new(model, limits.wheel_speed_rad_s);
+        actuator.set_reach(reach);
         Ok(Self {
             config,
             estimation,
@@ -128,7 +138,8 @@ impl Controller {
         self.actuator.model()
     }
 
-    /// Inject a monotonic nanosecond clock used to time the QP solves in the diagnostics.
+    /// Inject the monotonic clock that times the QP solves in the
+    /// diagnostics and bounds the tilting cycles' search ([`Clock`]).
     pub fn set_clock(&mut self, clock: Clock) {
         self.clock = Some(clock);
     }
@@ -221,13 +232,19 @@ impl Controller {
         self.modes.machine()
     }
 
-    fn now_ns(&mut self) -> u64 {
-        self.clock.as_mut().map_or(0, |c| c())
+    fn now_ns(&self) -> u64 {
+        self.clock.as_ref().map_or(0, |c| c.now_ns())
     }
 
     /// One control cycle: sensors in, commands out. Never panics, never returns
     /// a non-finite command, allocates nothing.
     pub fn step(&mut self, sensors: &SensorFrame) -> CommandFrame {
+        let deadline = self.clock.as_ref().map(|clock| {
+            let budget_ns = (self.config.supervisor.tilting_budget_us * 1e3) as u64;
+            let at = clock.now_ns().saturating_add(budget_ns);
+            Deadline::new(clock.clone(), at.saturating_sub(AFTER_SEARCH_RESERVE_NS))
+        });
+        self.planner.set_deadline(deadline);
         self.actuator.begin(sensors);
         let mut cycle = Cycle::default();
         let planned = self.estimate_and_plan(sensors, &mut cycle);

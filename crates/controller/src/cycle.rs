@@ -86,6 +86,8 @@ impl Cycle {
             ],
             wheel_scale: actuated.report.wheel_scale,
             leg_ik_failed: actuated.report.leg_ik_failed,
+            body_clamp_m: actuated.report.body_clamp_m,
+            search_budget_spent: plan.budget_spent,
             ..Diagnostics::default()
         };
         if let Some(estimate) = &self.estimate {

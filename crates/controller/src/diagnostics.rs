@@ -113,6 +113,12 @@ pub struct Diagnostics {
     pub wheel_scale: f64,
     /// The leg IK failed and the previous joint targets were held.
     pub leg_ik_failed: bool,
+    /// How far the planned body offset was moved into the leg's reach box
+    /// before the IK, m (0 when the plan kept inside it).
+    pub body_clamp_m: f64,
+    /// While tilting: the time budget (`supervisor.tilting_budget_us`) cut
+    /// the impact search, which kept the best plan of the candidates solved.
+    pub search_budget_spent: bool,
 }
 
 impl Diagnostics {
@@ -197,6 +203,8 @@ pub fn diagnostics_json_schema() -> String {
         ("commanded_twist", triple),
         ("wheel_scale", number),
         ("leg_ik_failed", boolean),
+        ("body_clamp_m", number),
+        ("search_budget_spent", boolean),
     ];
     let body: Vec<String> = fields.iter().map(|(k, v)| format!("\"{k}\":{v}")).collect();
     format!(

@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 
 mod actuation;
+mod clock;
 mod config;
 mod controller;
 mod course;
@@ -12,10 +13,12 @@ mod planner;
 mod safety;
 
 pub use actuation::{Actuation, ActuationReport};
+pub use clock::StdClock;
 pub use config::{Config, SolverBackend, SolverSettings};
 pub use controller::{Clock, Controller};
 pub use course::{Course, CourseLeg, RateLimitedReference};
 pub use diagnostics::{CycleFault, DIAGNOSTICS_SCHEMA_NAME, Diagnostics, diagnostics_json_schema};
 pub use error::ControllerError;
 pub use omnimpc_observer::FrameTime;
+pub use omnimpc_supervisor::{FakeClock, MonotonicClock};
 pub use safety::{FallbackState, MotionSample, SafetySettings, decelerate};

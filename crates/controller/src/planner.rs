@@ -9,7 +9,7 @@ use omnimpc_qp_formulation::{
     Reference, TiltState,
 };
 use omnimpc_supervisor::{
-    ImpactSearch, Mode, RecoveryStrategy, SearchResult, SendSolver, TiltObservation,
+    Deadline, ImpactSearch, Mode, RecoveryStrategy, SearchResult, SendSolver, TiltObservation,
 };
 
 use crate::config::{Config, SolverBackend};
@@ -41,6 +41,8 @@ pub(crate) struct PlanReport {
     pub max_slack: f64,
     /// Time of the QP solves, µs.
     pub qp_time_us: f64,
+    /// While tilting: the time budget cut the impact search.
+    pub budget_spent: bool,
 }
 
 /// Stage 3: the MPC problems, their solvers and the plans.
@@ -58,6 +60,8 @@ pub(crate) struct Planner {
     plan: Plan,
     good_plan: Plan,
     have_good_plan: bool,
+    /// The cycle's deadline for the impact search (none: not cut).
+    deadline: Option<Deadline>,
 }
 
 fn solver_error(key: &'static str) -> impl Fn(QpError) -> ControllerError {
@@ -128,6 +132,7 @@ impl Planner {
             plan,
             good_plan,
             have_good_plan: false,
+            deadline: None,
         })
     }
 
@@ -204,6 +209,11 @@ impl Planner {
             self.good_plan.first_jerks_m_s3[0],
             self.good_plan.first_jerks_m_s3[1],
         ]
+    }
+
+    /// The deadline of this cycle's impact search (`None`: unbounded).
+    pub fn set_deadline(&mut self, deadline: Option<Deadline>) {
+        self.deadline = deadline;
     }
 
     /// Forget the plan and the solvers' warm starts.
@@ -375,8 +385,9 @@ impl Planner {
         let Some(search) = self.search.as_mut() else {
             return Err(CycleFault::SolverFailed);
         };
-        let result: SearchResult = search.solve(&self.state);
+        let result: SearchResult = search.solve_within(&self.state, self.deadline.as_ref());
         report.qp_count = result.qp_count;
+        report.budget_spent = result.budget_spent;
         report.qp_iterations = result.iterations as u32;
         if !result.objective.is_finite() {
             return Err(CycleFault::SolverFailed);

@@ -7,7 +7,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use omnimpc_controller::{Config, Controller};
+use omnimpc_controller::{Config, Controller, StdClock};
 use omnimpc_hw_interface::RobotDriver;
 use omnimpc_sim::{PepperSim, Push, SimSettings};
 use omnimpc_supervisor::RecoveryStrategy;
@@ -61,6 +61,9 @@ fn step_allocates_nothing_while_tilting_and_landing_on_any_thread() {
     config.supervisor.strategy = RecoveryStrategy::Unified;
     config.supervisor.threads = 2;
     let mut controller = Controller::new(config).expect("controller");
+    // The real clock: the tilting cycles' search runs against its deadline
+    // (and skips candidates when the budget is spent) without allocating.
+    controller.set_clock(std::sync::Arc::new(StdClock::new()));
     let mut allocating = Vec::new();
     let mut modes_seen = Vec::new();
     for k in 0..300u32 {

@@ -13,6 +13,7 @@ pub mod replay;
 pub mod run_loop;
 pub mod script;
 pub mod stats;
+pub mod tilting_bench;
 
 pub use error::TestbenchError;
 pub use run_loop::{Cycle, HoldPosture, Meter, Pilot, Plant, run};

@@ -124,6 +124,12 @@ pub struct PushSummary {
     pub max_qp_count: u32,
     /// Cycles without a fresh plan.
     pub fault_cycles: u64,
+    /// Cycles whose leg IK failed (the previous joint targets held).
+    #[serde(default)]
+    pub leg_ik_failures: u64,
+    /// Cycles whose planned body offset was clamped into the leg's reach box.
+    #[serde(default)]
+    pub body_clamp_cycles: u64,
 }
 
 /// Percentile of a sorted slice: [`crate::stats::percentile`] (nearest rank).
@@ -169,8 +175,7 @@ pub fn run_push_observed(
             config.supervisor.strategy = strategy;
             let mut c = Controller::new(config)?;
             if run.time_planning {
-                let origin = std::time::Instant::now();
-                c.set_clock(Box::new(move || origin.elapsed().as_nanos() as u64));
+                c.set_clock(std::sync::Arc::new(omnimpc_controller::StdClock::new()));
             }
             crate::run(&mut c, &mut sim, &script, meters)?;
         }

@@ -167,7 +167,7 @@ pub fn replay_observed(
     };
     let mut controller = Controller::new(config)?;
     let start = Instant::now();
-    controller.set_clock(Box::new(move || start.elapsed().as_nanos() as u64));
+    controller.set_clock(std::sync::Arc::new(omnimpc_controller::StdClock::new()));
     let mut recording = match out {
         Some(path) => Some(Recording::create(
             path,

@@ -94,6 +94,8 @@ impl PushMeter {
         if d.fault != CycleFault::None {
             s.fault_cycles += 1;
         }
+        s.leg_ik_failures += u64::from(d.leg_ik_failed);
+        s.body_clamp_cycles += u64::from(d.body_clamp_m > 0.0);
         self.tilting.cycle(cycle)
     }
 }
