@@ -27,6 +27,12 @@ pub struct Args {
     /// One JSON object per line instead of the table.
     #[arg(long)]
     json: bool,
+    /// Instead of the QP table: the whole `Controller::step` in tilting
+    /// cycles, every strategy with a search, one thread and two
+    /// (`omnimpc_testbench::tilting_bench`; Markdown, or JSON with `--json`;
+    /// `--repeat` passes): the table of docs/supervisor.md.
+    #[arg(long)]
+    tilting: bool,
     /// The benchmark page in Markdown (the machine, the settings and one
     /// table): `cargo xtask bench --markdown > docs/benchmarks.md`.
     #[arg(long, conflicts_with = "json")]
@@ -341,6 +347,9 @@ fn bench_case(
 
 /// Run the benchmark.
 pub fn run(args: &Args) -> Result<(), TaskError> {
+    if args.tilting {
+        return run_tilting(args);
+    }
     let scenarios = parse_scenarios(&args.scenarios)?;
     let horizons = parse_horizons(&args.horizons)?;
     if args.repeat == 0 {
@@ -385,6 +394,23 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
     }
     if args.markdown {
         markdown::print_footer(&mut out)?;
+    }
+    Ok(())
+}
+
+/// `--tilting`: the tilting-step table.
+fn run_tilting(args: &Args) -> Result<(), TaskError> {
+    let rows = omnimpc_testbench::tilting_bench::run(args.repeat.max(1))?;
+    if args.json {
+        for r in &rows {
+            println!("{}", serde_json::to_string(r)?);
+        }
+    } else {
+        let budget = Config::default().supervisor.tilting_budget_us;
+        print!(
+            "{}",
+            omnimpc_testbench::tilting_bench::markdown(&rows, budget)
+        );
     }
     Ok(())
 }

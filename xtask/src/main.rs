@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod bench;
 mod demo;
+mod episode_plot;
 mod experiments;
 mod model;
 mod push_cmd;

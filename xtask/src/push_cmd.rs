@@ -9,7 +9,7 @@ use omnimpc_controller::Config;
 use omnimpc_controller::Controller;
 use omnimpc_sim::GroundTruth;
 use omnimpc_supervisor::RecoveryStrategy;
-use omnimpc_testbench::push::{PushRun, PushSummary, run_push_observed};
+use omnimpc_testbench::push::{PushRun, PushSummary, run_push_cycles};
 
 /// Arguments of `cargo xtask push`.
 #[derive(clap::Args, Debug)]
@@ -54,6 +54,12 @@ pub struct Args {
     /// planned impact, QPs, commanded twist) to standard error.
     #[arg(long)]
     trace: bool,
+    /// Draw the run as `tilting-episode.png` and `.svg` in this directory
+    /// (tilt, wheel commands, CoP along the edge, mode, planning time):
+    /// docs/supervisor.md's figure is `--direction 0 --force 60 --plot
+    /// docs/supervisor`.
+    #[arg(long)]
+    plot: Option<PathBuf>,
 }
 
 /// The strategy `--strategy` names (`None`: no controller).
@@ -114,11 +120,25 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         eprintln!("{TRACE_HEADER}");
     }
     let trace = args.trace;
-    let s = run_push_observed(&run, |controller, truth| {
-        if trace {
-            eprintln!("{}", trace_line(controller, truth));
+    let mut episode = crate::episode_plot::EpisodeTrace::new(run.config.supervisor.tilting_budget_us);
+    let s = run_push_cycles(&run, |cycle| {
+        if let Some(truth) = cycle.truth
+            && trace
+        {
+            eprintln!("{}", trace_line(cycle.controller, truth));
         }
+        episode.push(cycle);
     })?;
+    if let Some(dir) = &args.plot {
+        let title = format!(
+            "{} N for {} s from {}°, strategy {}",
+            args.force,
+            args.duration,
+            args.direction,
+            s.strategy
+        );
+        episode.render(dir, &title)?;
+    }
     if args.json {
         println!("{}", summary_json(&s));
     } else {

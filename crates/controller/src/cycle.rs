@@ -88,6 +88,7 @@ impl Cycle {
             leg_ik_failed: actuated.report.leg_ik_failed,
             body_clamp_m: actuated.report.body_clamp_m,
             search_budget_spent: plan.budget_spent,
+            landing_handover: plan.landing_handover,
             ..Diagnostics::default()
         };
         if let Some(estimate) = &self.estimate {

@@ -119,6 +119,10 @@ pub struct Diagnostics {
     /// While tilting: the time budget (`supervisor.tilting_budget_us`) cut
     /// the impact search, which kept the best plan of the candidates solved.
     pub search_budget_spent: bool,
+    /// While tilting: the impact was predicted closer than one sampling
+    /// period and the landing plan was used instead of the impact search
+    /// (`impact_time_s` is that prediction, `impact_step` 0).
+    pub landing_handover: bool,
 }
 
 impl Diagnostics {
@@ -205,6 +209,7 @@ pub fn diagnostics_json_schema() -> String {
         ("leg_ik_failed", boolean),
         ("body_clamp_m", number),
         ("search_budget_spent", boolean),
+        ("landing_handover", boolean),
     ];
     let body: Vec<String> = fields.iter().map(|(k, v)| format!("\"{k}\":{v}")).collect();
     format!(

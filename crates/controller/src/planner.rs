@@ -43,6 +43,9 @@ pub(crate) struct PlanReport {
     pub qp_time_us: f64,
     /// While tilting: the time budget cut the impact search.
     pub budget_spent: bool,
+    /// While tilting: the impact is closer than one sample and the landing
+    /// plan was used.
+    pub landing_handover: bool,
 }
 
 /// Stage 3: the MPC problems, their solvers and the plans.
@@ -382,6 +385,15 @@ impl Planner {
         lifted_wheel: WheelId,
         report: &mut PlanReport,
     ) -> Result<(), CycleFault> {
+        // An impact closer than one sample: no sampled impact time fits, the
+        // landing plan takes over (docs/supervisor.md, "Impacts between samples").
+        let sub_sample = self.search.as_ref().and_then(|s| s.sub_sample_impact_s(&self.state));
+        if let Some(impact_s) = sub_sample {
+            report.impact_time_s = impact_s;
+            report.recovery_feasible = true;
+            report.landing_handover = true;
+            return self.plan_landing(report);
+        }
         let Some(search) = self.search.as_mut() else {
             return Err(CycleFault::SolverFailed);
         };

@@ -135,3 +135,61 @@ fn the_descent_and_the_schedule_stop_at_the_budget_too() {
         assert!(free.qp_count > 1 || !cut.budget_spent, "{strategy:?}");
     }
 }
+
+/// Time for `psi'' = w2 psi + u` from `(psi, rate)` to reach 0, by RK4 at
+/// 0.1 ms (the reference for the search's closed form), within `max_s`.
+fn integrated_impact_s(w2: f64, u: f64, psi: f64, rate: f64, max_s: f64) -> Option<f64> {
+    let h = 1e-4;
+    let f = |x: f64, v: f64| (v, w2 * x + u);
+    let (mut t, mut x, mut v) = (0.0, psi, rate);
+    while t < max_s {
+        let (k1x, k1v) = f(x, v);
+        let (k2x, k2v) = f(x + 0.5 * h * k1x, v + 0.5 * h * k1v);
+        let (k3x, k3v) = f(x + 0.5 * h * k2x, v + 0.5 * h * k2v);
+        let (k4x, k4v) = f(x + h * k3x, v + h * k3v);
+        let nx = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        let nv = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        if nx <= 0.0 {
+            return Some(t + h * x / (x - nx));
+        }
+        (t, x, v) = (t + h, nx, nv);
+    }
+    None
+}
+
+#[test]
+fn an_impact_closer_than_one_sample_is_detected_from_the_tilt_model() {
+    let model = RobotModel::pepper().unwrap();
+    let s = search(&model, RecoveryStrategy::Unified, 1);
+    let tilt = model.tilt_model(2, model.flat_gravity()).expect("edge");
+    let period_s = MpcSettings::default().horizon.sampling_period_s;
+    // At rest, posture at the reference: the input of TiltModel's equation
+    // is its constant plus the position terms of the masses' offsets.
+    let rest = tilted_state(&model, 0.0, 0.0);
+    let n = tilt.edge.normal;
+    let b = rest.masses[0].position_m;
+    let u = tilt.constant
+        + rest
+            .masses
+            .iter()
+            .zip(&tilt.position_gain)
+            .map(|(m, g)| {
+                g * (n[0] * (m.position_m[0] - b[0]) + n[1] * (m.position_m[1] - b[1]))
+            })
+            .sum::<f64>();
+    for (psi, rate) in [(0.01, -0.3), (0.02, -0.6), (0.004, 0.0), (0.03, -0.2), (0.02, 0.1)] {
+        let state = tilted_state(&model, psi, rate);
+        let expected = integrated_impact_s(tilt.omega_sq, u, psi, rate, period_s);
+        let got = s.sub_sample_impact_s(&state);
+        match (expected, got) {
+            (Some(e), Some(g)) => assert!((e - g).abs() < 1e-4, "{psi} {rate}: {e} vs {g}"),
+            (None, None) => {}
+            other => panic!("{psi} {rate}: integrated vs search {other:?}"),
+        }
+    }
+    // Both kinds occur among the cases above.
+    assert!(s.sub_sample_impact_s(&tilted_state(&model, 0.01, -0.3)).is_some());
+    assert!(s.sub_sample_impact_s(&tilted_state(&model, 0.02, 0.1)).is_none());
+    // Three wheels down: the impact is now.
+    assert_eq!(s.sub_sample_impact_s(&tilted_state(&model, 0.0, 0.0)), Some(0.0));
+}

@@ -145,6 +145,19 @@ pub fn run_push_observed(
     run: &PushRun,
     mut on_cycle: impl FnMut(Option<&Controller>, &omnimpc_sim::GroundTruth),
 ) -> Result<PushSummary, RunError> {
+    run_push_cycles(run, |cycle| {
+        if let Some(truth) = cycle.truth {
+            on_cycle(cycle.controller, truth);
+        }
+    })
+}
+
+/// [`run_push`], calling `on_cycle` with every cycle (sensors, commands,
+/// controller, ground truth).
+pub fn run_push_cycles(
+    run: &PushRun,
+    mut on_cycle: impl FnMut(&Cycle<'_>),
+) -> Result<PushSummary, RunError> {
     let push_start = run.push.start_s;
     let script = Script {
         references: References::None,
@@ -163,11 +176,7 @@ pub fn run_push_observed(
     };
     let strategy = run.strategy.map_or("none", |s| s.name());
     let mut meter = PushMeter::new(&run.push, run.sim.slope_pitch_deg, strategy);
-    let mut observer = Observer(|cycle: &Cycle<'_>| {
-        if let Some(truth) = cycle.truth {
-            on_cycle(cycle.controller, truth);
-        }
-    });
+    let mut observer = Observer(|cycle: &Cycle<'_>| on_cycle(cycle));
     let meters: &mut [&mut dyn Meter] = &mut [&mut observer, &mut meter];
     match run.strategy {
         Some(strategy) => {

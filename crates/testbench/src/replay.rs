@@ -166,7 +166,6 @@ pub fn replay_observed(
         ..Script::default()
     };
     let mut controller = Controller::new(config)?;
-    let start = Instant::now();
     controller.set_clock(std::sync::Arc::new(omnimpc_controller::StdClock::new()));
     let mut recording = match out {
         Some(path) => Some(Recording::create(

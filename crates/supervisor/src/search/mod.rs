@@ -187,6 +187,21 @@ impl ImpactSearch {
             .then(|| lock(&self.shared.candidates[lifted_wheel * self.steps + index]).outcome)
     }
 
+    /// The impact closer than one sampling period: when the tilt of `state`
+    /// (about its edge) returns to 0 within the first sample with the
+    /// present accelerations held (the linear tilt model), s from now.
+    /// Then no sampled impact time fits (the earliest the QPs place the
+    /// impact is one sample away): the caller hands over to the landing
+    /// plan instead of asking a tilt-recovery plan to absorb the difference
+    /// in its slacks. `None` when the impact is further away or the state
+    /// has no tilt.
+    pub fn sub_sample_impact_s(&self, state: &MpcState) -> Option<f64> {
+        let edge = state.tilt?.lifted_wheel;
+        self.edges
+            .get(edge)?
+            .free_impact_within_s(state, self.period_s)
+    }
+
     /// Copy the plan of a candidate into `plan` (allocation-free when `plan`
     /// came from a problem of the same configuration).
     pub fn copy_plan(&self, lifted_wheel: usize, index: usize, plan: &mut Plan) -> bool {

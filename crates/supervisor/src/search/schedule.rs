@@ -63,6 +63,49 @@ impl EdgeDynamics {
         })
     }
 
+    /// The tilt model's inputs at `state`: the constant input with the
+    /// posture held (slope, mass offsets), the masses' acceleration along the
+    /// normal as the tilt sees it (mass-weighted), and the base speed along
+    /// the normal. `None` without masses.
+    fn inputs(&self, state: &MpcState) -> Option<(f64, f64, f64)> {
+        let (sy, cy) = state.yaw_rad.sin_cos();
+        let n = [
+            cy * self.normal[0] - sy * self.normal[1],
+            sy * self.normal[0] + cy * self.normal[1],
+        ];
+        let dot = |v: [f64; 2]| n[0] * v[0] + n[1] * v[1];
+        let base = state.masses.first()?;
+        let mut c =
+            self.constant + self.slope_gain * dot([state.gravity_m_s2[0], state.gravity_m_s2[1]]);
+        let mut a0 = 0.0;
+        for (j, m) in state.masses.iter().enumerate() {
+            let offset = [
+                m.position_m[0] - base.position_m[0],
+                m.position_m[1] - base.position_m[1],
+            ];
+            c += self.position_gain.get(j).copied().unwrap_or(0.0) * dot(offset);
+            a0 += self.acceleration_gain.get(j).copied().unwrap_or(0.0) * dot(m.acceleration_m_s2)
+                / -self.gain_s_over_i;
+        }
+        Some((c, a0, dot(base.velocity_m_s)))
+    }
+
+    /// When the tilt of `state` returns to 0 with the present accelerations
+    /// held (the linear tilt model's free response), if it does within
+    /// `within_s`: s from now (0 when the tilt is already 0 or negative).
+    pub(super) fn free_impact_within_s(&self, state: &MpcState, within_s: f64) -> Option<f64> {
+        let tilt = state.tilt?;
+        let (psi, rate) = (tilt.angle_rad, tilt.rate_rad_s);
+        if !(psi.is_finite() && rate.is_finite()) {
+            return None;
+        }
+        if psi <= 0.0 {
+            return Some(0.0);
+        }
+        let (c, a0, _) = self.inputs(state)?;
+        first_zero(self.omega_sq, c - self.gain_s_over_i * a0, psi, rate, within_s)
+    }
+
     /// The impact time, s, the supervisor derives from the tilt of `state`
     /// under the recovery limits: the robot's acceleration along the edge's
     /// normal ramps up at the jerk limit to the acceleration limit and is
@@ -85,29 +128,9 @@ impl EdgeDynamics {
         if psi <= 0.0 {
             return 0.0;
         }
-        let (sy, cy) = state.yaw_rad.sin_cos();
-        let n = [
-            cy * self.normal[0] - sy * self.normal[1],
-            sy * self.normal[0] + cy * self.normal[1],
-        ];
-        let dot = |v: [f64; 2]| n[0] * v[0] + n[1] * v[1];
-        let Some(base) = state.masses.first() else {
+        let Some((c, a0, v0)) = self.inputs(state) else {
             return f64::INFINITY;
         };
-        // the constant input with the posture held: slope, mass offsets
-        let mut c =
-            self.constant + self.slope_gain * dot([state.gravity_m_s2[0], state.gravity_m_s2[1]]);
-        let mut a0 = 0.0;
-        for (j, m) in state.masses.iter().enumerate() {
-            let offset = [
-                m.position_m[0] - base.position_m[0],
-                m.position_m[1] - base.position_m[1],
-            ];
-            c += self.position_gain.get(j).copied().unwrap_or(0.0) * dot(offset);
-            a0 += self.acceleration_gain.get(j).copied().unwrap_or(0.0) * dot(m.acceleration_m_s2)
-                / -self.gain_s_over_i;
-        }
-        let v0 = dot(base.velocity_m_s);
         let a_max = self.acceleration_limit_m_s2;
         // phase 1: ramp from the current acceleration (mass-weighted as the
         // tilt sees it) to a_max at the jerk limit, taken at its mean
