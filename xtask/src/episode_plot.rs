@@ -99,17 +99,20 @@ impl EpisodeTrace {
     ) -> Result<(), crate::TaskError> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("plot: {e}");
         root.fill(&WHITE).map_err(e)?;
-        let root = root
-            .titled(title, ("sans-serif", 22))
-            .map_err(e)?;
+        let root = root.titled(title, ("sans-serif", 22)).map_err(e)?;
         let panels = root.split_evenly((5, 1));
-        let t_end = self.wheels_rad_s[0].last().map_or(1.0, |p| p.0);
+        // The episode: from 0.3 s before the first cycle out of `balanced`
+        // to 0.5 s after the last one.
+        let last = self.wheels_rad_s[0].last().map_or(1.0, |p| p.0);
+        let away = || self.mode.iter().filter(|p| p.1 != 0.0).map(|p| p.0);
+        let t_start = away().next().map_or(0.0, |t| (t - 0.3).max(0.0));
+        let t_end = away().last().map_or(last, |t| (t + 0.5).min(last));
         let h = self.edge_half_length_m;
         let edge_ends = vec![
-            ("wheel".to_string(), vec![(0.0, h), (t_end, h)], true),
-            ("wheel".to_string(), vec![(0.0, -h), (t_end, -h)], true),
+            ("wheel".to_string(), vec![(t_start, h), (t_end, h)], true),
+            ("wheel".to_string(), vec![(t_start, -h), (t_end, -h)], true),
         ];
-        let budget = vec![(0.0, self.budget_us), (t_end, self.budget_us)];
+        let budget = vec![(t_start, self.budget_us), (t_end, self.budget_us)];
         let wheel_names = ["front left", "front right", "back"];
         let plots: [(&str, Vec<(String, Vec<(f64, f64)>, bool)>); 5] = [
             (
@@ -122,7 +125,13 @@ impl EpisodeTrace {
             (
                 "wheel command, rad/s",
                 (0..3)
-                    .map(|k| (wheel_names[k].to_string(), self.wheels_rad_s[k].clone(), false))
+                    .map(|k| {
+                        (
+                            wheel_names[k].to_string(),
+                            self.wheels_rad_s[k].clone(),
+                            false,
+                        )
+                    })
                     .collect(),
             ),
             (
@@ -148,7 +157,7 @@ impl EpisodeTrace {
             ),
         ];
         for (area, (y_label, series)) in panels.iter().zip(plots.iter()) {
-            draw_panel(area, y_label, series, t_end).map_err(e)?;
+            draw_panel(area, y_label, series, (t_start, t_end)).map_err(e)?;
         }
         root.present().map_err(e)?;
         Ok(())
@@ -162,11 +171,12 @@ fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     y_label: &str,
     series: &[Line],
-    t_end: f64,
+    (t_start, t_end): (f64, f64),
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let shown = |t: f64| t >= t_start && t <= t_end;
     for (_, points, _) in series {
-        for &(_, y) in points.iter().filter(|p| p.1.is_finite()) {
+        for &(_, y) in points.iter().filter(|p| p.1.is_finite() && shown(p.0)) {
             lo = lo.min(y);
             hi = hi.max(y);
         }
@@ -179,7 +189,7 @@ fn draw_panel<DB: DrawingBackend>(
         .margin(8)
         .x_label_area_size(28)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))?;
+        .build_cartesian_2d(t_start..t_end, (lo - pad)..(hi + pad))?;
     chart
         .configure_mesh()
         .x_desc("time, s")
@@ -187,7 +197,11 @@ fn draw_panel<DB: DrawingBackend>(
         .label_style(("sans-serif", 13))
         .draw()?;
     for (i, (name, points, reference)) in series.iter().enumerate() {
-        let c = if *reference { RGBColor(120, 120, 120) } else { color(i) };
+        let c = if *reference {
+            RGBColor(120, 120, 120)
+        } else {
+            color(i)
+        };
         let style = if *reference {
             c.stroke_width(1)
         } else {
@@ -200,7 +214,10 @@ fn draw_panel<DB: DrawingBackend>(
         let drawn = if *reference {
             chart.draw_series(DashedLineSeries::new(points.iter().copied(), 6, 4, style))?
         } else {
-            chart.draw_series(LineSeries::new(points.iter().copied(), style))?
+            chart.draw_series(LineSeries::new(
+                points.iter().copied().filter(|p| shown(p.0)),
+                style,
+            ))?
         };
         drawn
             .label(name.as_str())

@@ -120,7 +120,8 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         eprintln!("{TRACE_HEADER}");
     }
     let trace = args.trace;
-    let mut episode = crate::episode_plot::EpisodeTrace::new(run.config.supervisor.tilting_budget_us);
+    let mut episode =
+        crate::episode_plot::EpisodeTrace::new(run.config.supervisor.tilting_budget_us);
     let s = run_push_cycles(&run, |cycle| {
         if let Some(truth) = cycle.truth
             && trace
@@ -132,10 +133,7 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
     if let Some(dir) = &args.plot {
         let title = format!(
             "{} N for {} s from {}°, strategy {}",
-            args.force,
-            args.duration,
-            args.direction,
-            s.strategy
+            args.force, args.duration, args.direction, s.strategy
         );
         episode.render(dir, &title)?;
     }

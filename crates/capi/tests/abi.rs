@@ -526,7 +526,9 @@ fn a_panic_inside_the_controller_is_caught_and_poisons_the_handle() {
     let handle = unsafe { &mut *l.ctl };
     handle
         .controller_mut()
-        .set_clock(std::sync::Arc::new(omnimpc_controller::FakeClock::new(0, 0)));
+        .set_clock(std::sync::Arc::new(omnimpc_controller::FakeClock::new(
+            0, 0,
+        )));
     assert!(handle.is_poisoned());
     let (s, out) = l.step();
     assert_eq!(s, OmnimpcStatus::Poisoned);

@@ -387,7 +387,10 @@ impl Planner {
     ) -> Result<(), CycleFault> {
         // An impact closer than one sample: no sampled impact time fits, the
         // landing plan takes over (docs/supervisor.md, "Impacts between samples").
-        let sub_sample = self.search.as_ref().and_then(|s| s.sub_sample_impact_s(&self.state));
+        let sub_sample = self
+            .search
+            .as_ref()
+            .and_then(|s| s.sub_sample_impact_s(&self.state));
         if let Some(impact_s) = sub_sample {
             report.impact_time_s = impact_s;
             report.recovery_feasible = true;

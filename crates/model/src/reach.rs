@@ -59,8 +59,13 @@ impl LegReach {
         let mut scale = 1.0;
         for trial in 0..MAX_TRIALS {
             let half = requested_half_widths_m.map(|h| h * scale);
-            if boundary_reachable(leg, torso_pitch_rad, centre_m, half, centre_solution.angles_rad)
-            {
+            if boundary_reachable(
+                leg,
+                torso_pitch_rad,
+                centre_m,
+                half,
+                centre_solution.angles_rad,
+            ) {
                 let kept = if trial == 0 { 1.0 } else { MARGIN };
                 return Ok(Self {
                     centre_m,
@@ -180,8 +185,8 @@ mod tests {
     #[test]
     fn clamp_moves_outside_points_to_the_boundary_only() {
         let model = RobotModel::pepper().expect("model");
-        let reach = LegReach::inscribed_box(&model.leg, 0.0, [0.01, 0.0], [0.08, 0.04])
-            .expect("reach");
+        let reach =
+            LegReach::inscribed_box(&model.leg, 0.0, [0.01, 0.0], [0.08, 0.04]).expect("reach");
         assert_eq!(reach.clamp([0.02, 0.01]), ([0.02, 0.01], 0.0));
         let (p, moved) = reach.clamp([0.2, -0.1]);
         assert!((p[0] - 0.09).abs() < 1e-15 && (p[1] + 0.04).abs() < 1e-15);

@@ -131,7 +131,11 @@ impl RobotModel {
     /// more than two masses the requested box around the second mass's
     /// reference offset, unchecked (the leg IK places the whole upper body).
     pub fn leg_reach(&self, requested_half_widths_m: [f64; 2]) -> Result<LegReach, ModelError> {
-        let centre = self.reference_offsets_m().get(1).copied().unwrap_or([0.0; 2]);
+        let centre = self
+            .reference_offsets_m()
+            .get(1)
+            .copied()
+            .unwrap_or([0.0; 2]);
         if self.reduced.len() == 2 {
             LegReach::inscribed_box(
                 &self.leg,

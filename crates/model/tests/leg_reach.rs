@@ -59,6 +59,9 @@ fn the_reach_box_is_tight_where_the_request_exceeds_the_leg() {
         lateral += 1e-3;
     }
     let h = reach.half_widths_m();
-    assert!(h[1] < lateral && h[1] > 0.85 * lateral, "{h:?} vs {lateral}");
+    assert!(
+        h[1] < lateral && h[1] > 0.85 * lateral,
+        "{h:?} vs {lateral}"
+    );
     assert!(LegReach::unchecked(c, h).contains([c[0] + h[0], c[1] - h[1]]));
 }

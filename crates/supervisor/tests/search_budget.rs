@@ -25,7 +25,9 @@ fn tilted_state(model: &RobotModel, angle: f64, rate: f64) -> MpcState {
 fn search(model: &RobotModel, strategy: RecoveryStrategy, threads: usize) -> ImpactSearch {
     let config = SupervisorSettings::default().recovery_config(&MpcSettings::default());
     let mut make = || -> Result<SendSolver, QpError> {
-        Ok(Box::new(ActiveSetSolver::new(ActiveSetSettings::default())?))
+        Ok(Box::new(
+            ActiveSetSolver::new(ActiveSetSettings::default())?,
+        ))
     };
     ImpactSearch::new(
         model,
@@ -125,7 +127,10 @@ fn a_spent_budget_keeps_the_best_of_the_candidates_solved_best_first() {
 fn the_descent_and_the_schedule_stop_at_the_budget_too() {
     let model = RobotModel::pepper().unwrap();
     let state = tilted_state(&model, 0.04, 0.4);
-    for strategy in [RecoveryStrategy::UnifiedSearch, RecoveryStrategy::Supervisor] {
+    for strategy in [
+        RecoveryStrategy::UnifiedSearch,
+        RecoveryStrategy::Supervisor,
+    ] {
         let mut s = search(&model, strategy, 1);
         let free = s.solve(&state);
         let mut s = search(&model, strategy, 1);
@@ -173,11 +178,15 @@ fn an_impact_closer_than_one_sample_is_detected_from_the_tilt_model() {
             .masses
             .iter()
             .zip(&tilt.position_gain)
-            .map(|(m, g)| {
-                g * (n[0] * (m.position_m[0] - b[0]) + n[1] * (m.position_m[1] - b[1]))
-            })
+            .map(|(m, g)| g * (n[0] * (m.position_m[0] - b[0]) + n[1] * (m.position_m[1] - b[1])))
             .sum::<f64>();
-    for (psi, rate) in [(0.01, -0.3), (0.02, -0.6), (0.004, 0.0), (0.03, -0.2), (0.02, 0.1)] {
+    for (psi, rate) in [
+        (0.01, -0.3),
+        (0.02, -0.6),
+        (0.004, 0.0),
+        (0.03, -0.2),
+        (0.02, 0.1),
+    ] {
         let state = tilted_state(&model, psi, rate);
         let expected = integrated_impact_s(tilt.omega_sq, u, psi, rate, period_s);
         let got = s.sub_sample_impact_s(&state);
@@ -188,8 +197,17 @@ fn an_impact_closer_than_one_sample_is_detected_from_the_tilt_model() {
         }
     }
     // Both kinds occur among the cases above.
-    assert!(s.sub_sample_impact_s(&tilted_state(&model, 0.01, -0.3)).is_some());
-    assert!(s.sub_sample_impact_s(&tilted_state(&model, 0.02, 0.1)).is_none());
+    assert!(
+        s.sub_sample_impact_s(&tilted_state(&model, 0.01, -0.3))
+            .is_some()
+    );
+    assert!(
+        s.sub_sample_impact_s(&tilted_state(&model, 0.02, 0.1))
+            .is_none()
+    );
     // Three wheels down: the impact is now.
-    assert_eq!(s.sub_sample_impact_s(&tilted_state(&model, 0.0, 0.0)), Some(0.0));
+    assert_eq!(
+        s.sub_sample_impact_s(&tilted_state(&model, 0.0, 0.0)),
+        Some(0.0)
+    );
 }

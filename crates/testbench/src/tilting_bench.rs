@@ -49,8 +49,7 @@ pub fn record_pushes() -> Result<Vec<PushFrames>, TestbenchError> {
                 }],
                 ..SimSettings::default()
             };
-            let mut sim =
-                PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", settings)?;
+            let mut sim = PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", settings)?;
             let mut controller = Controller::new(Config::default())?;
             let mut frames = Vec::with_capacity(300);
             for _ in 0..300 {
@@ -145,7 +144,11 @@ pub struct TiltingTimes {
 }
 
 /// The figures of `steps`.
-pub fn summarize(strategy: RecoveryStrategy, threads: usize, steps: &[TiltingStep]) -> TiltingTimes {
+pub fn summarize(
+    strategy: RecoveryStrategy,
+    threads: usize,
+    steps: &[TiltingStep],
+) -> TiltingTimes {
     let times = sorted(steps.iter().map(|s| s.step_us).collect());
     let n = steps.len().max(1) as f64;
     TiltingTimes {

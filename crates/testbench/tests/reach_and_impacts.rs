@@ -36,7 +36,13 @@ fn an_impact_closer_than_one_sample_hands_over_to_the_landing_plan() {
     let period_s = Config::default().mpc.horizon.sampling_period_s;
     let mut handovers = 0;
     for direction_deg in [0.0, 90.0, 135.0] {
-        let run = PushRun::new(60.0, 0.2, direction_deg, 0.0, Some(RecoveryStrategy::Unified));
+        let run = PushRun::new(
+            60.0,
+            0.2,
+            direction_deg,
+            0.0,
+            Some(RecoveryStrategy::Unified),
+        );
         let mut largest_true_tilt_rad: f64 = 0.0;
         let summary = run_push_observed(&run, |controller, truth| {
             let Some(c) = controller else { return };
@@ -60,5 +66,8 @@ fn an_impact_closer_than_one_sample_hands_over_to_the_landing_plan() {
             "{direction_deg}°: true tilt {largest_true_tilt_rad} rad at a handover"
         );
     }
-    assert!(handovers > 0, "no tilting cycle was within a sample of its impact");
+    assert!(
+        handovers > 0,
+        "no tilting cycle was within a sample of its impact"
+    );
 }

@@ -259,8 +259,7 @@ impl ImpactSearch {
         let mut count = 0u32;
         let chosen = match self.strategy {
             RecoveryStrategy::Unified | RecoveryStrategy::BalancedOnly => {
-                let chosen =
-                    self.choose_exhaustive(edge, state, episode.previous_index, deadline);
+                let chosen = self.choose_exhaustive(edge, state, episode.previous_index, deadline);
                 count = self.evaluated.iter().filter(|&&e| e).count() as u32;
                 chosen
             }

@@ -100,14 +100,7 @@ fn worker(shared: Arc<Shared>, mut state: MpcState) {
             (job.edge, job.tolerance_rad, job.deadline.clone())
         };
         state.copy_from(&lock(&shared.state));
-        take_candidates(
-            &shared,
-            edge,
-            &state,
-            tolerance,
-            &order,
-            deadline.as_ref(),
-        );
+        take_candidates(&shared, edge, &state, tolerance, &order, deadline.as_ref());
         let mut job = lock(&shared.job);
         job.busy_workers -= 1;
         if job.busy_workers == 0 {

@@ -103,7 +103,13 @@ impl EdgeDynamics {
             return Some(0.0);
         }
         let (c, a0, _) = self.inputs(state)?;
-        first_zero(self.omega_sq, c - self.gain_s_over_i * a0, psi, rate, within_s)
+        first_zero(
+            self.omega_sq,
+            c - self.gain_s_over_i * a0,
+            psi,
+            rate,
+            within_s,
+        )
     }
 
     /// The impact time, s, the supervisor derives from the tilt of `state`
