@@ -21,14 +21,20 @@ fn tilting_step(c: &mut Criterion) {
     group.warm_up_time(Duration::from_millis(500));
     group.measurement_time(Duration::from_secs(3));
     let mut rows = Vec::new();
-    for (strategy, threads) in cases() {
+    for case in cases() {
         let mut all: Vec<TiltingStep> = Vec::new();
-        group.bench_function(format!("{}/{threads}", strategy.name()), |b| {
+        let name = format!(
+            "{}/{}{}",
+            case.strategy.name(),
+            case.threads,
+            if case.budgeted { "" } else { "/no-budget" }
+        );
+        group.bench_function(name, |b| {
             b.iter_custom(|iters| {
                 let mut total = Duration::ZERO;
                 let mut counted = 0u64;
                 while counted < iters {
-                    let steps = time_tilting_steps(strategy, threads, &pushes).expect("replay");
+                    let steps = time_tilting_steps(case, &pushes).expect("replay");
                     for s in &steps {
                         if counted < iters {
                             total += Duration::from_secs_f64(s.step_us * 1e-6);
@@ -43,7 +49,7 @@ fn tilting_step(c: &mut Criterion) {
                 total
             });
         });
-        rows.push(summarize(strategy, threads, &all));
+        rows.push(summarize(case, &all));
     }
     group.finish();
     let budget = omnimpc_controller::Config::default()

@@ -66,16 +66,21 @@ pub fn record_pushes() -> Result<Vec<PushFrames>, TestbenchError> {
         .collect()
 }
 
-/// A controller of `strategy` on `threads` threads, with the real clock.
+/// A controller of `strategy` on `threads` threads, with the real clock
+/// (the budget in force) if `budgeted`, without a clock otherwise (every
+/// candidate solved, `qp_time_us` 0).
 pub fn timed_controller(
     strategy: RecoveryStrategy,
     threads: usize,
+    budgeted: bool,
 ) -> Result<Controller, TestbenchError> {
     let mut config = Config::default();
     config.supervisor.strategy = strategy;
     config.supervisor.threads = threads;
     let mut controller = Controller::new(config)?;
-    controller.set_clock(Arc::new(StdClock::new()));
+    if budgeted {
+        controller.set_clock(Arc::new(StdClock::new()));
+    }
     Ok(controller)
 }
 
@@ -84,6 +89,10 @@ pub fn timed_controller(
 pub struct TiltingStep {
     /// `Controller::step`, µs.
     pub step_us: f64,
+    /// CPU time of the calling thread in the step, µs (NaN where the
+    /// platform does not tell): the step's own cost on a loaded machine
+    /// (the search's workers excluded).
+    pub cpu_us: f64,
     /// The diagnostics' `qp_time_us`.
     pub qp_time_us: f64,
     /// QPs solved.
@@ -95,21 +104,26 @@ pub struct TiltingStep {
 /// Replay each of `pushes` into a fresh [`timed_controller`] and time every
 /// step whose mode after the step is `tilting`.
 pub fn time_tilting_steps(
-    strategy: RecoveryStrategy,
-    threads: usize,
+    case: BenchCase,
     pushes: &[PushFrames],
 ) -> Result<Vec<TiltingStep>, TestbenchError> {
     let mut steps = Vec::new();
     for push in pushes {
-        let mut controller = timed_controller(strategy, threads)?;
+        let mut controller = timed_controller(case.strategy, case.threads, case.budgeted)?;
         for frame in &push.frames {
+            let cpu_start = thread_cpu_ns();
             let start = Instant::now();
             let _ = controller.step(frame);
             let step_us = start.elapsed().as_secs_f64() * 1e6;
+            let cpu_us = match (cpu_start, thread_cpu_ns()) {
+                (Some(a), Some(b)) => b.saturating_sub(a) as f64 * 1e-3,
+                _ => f64::NAN,
+            };
             let d = controller.diagnostics();
             if d.mode_name() == "tilting" {
                 steps.push(TiltingStep {
                     step_us,
+                    cpu_us,
                     qp_time_us: d.qp_time_us,
                     qp_count: d.qp_count,
                     budget_spent: d.search_budget_spent,
@@ -120,6 +134,18 @@ pub fn time_tilting_steps(
     Ok(steps)
 }
 
+/// CPU time of the calling thread, ns (`clock_gettime` with
+/// `CLOCK_THREAD_CPUTIME_ID`; `None` where it fails).
+fn thread_cpu_ns() -> Option<u64> {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid, writable timespec; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    (rc == 0).then(|| t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64)
+}
+
 /// The figures of one strategy and thread count.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TiltingTimes {
@@ -127,6 +153,8 @@ pub struct TiltingTimes {
     pub strategy: String,
     /// Threads of the search (the unified strategy only uses more than one).
     pub threads: usize,
+    /// With the clock and the budget (otherwise every candidate is solved).
+    pub budgeted: bool,
     /// Tilting steps timed.
     pub cycles: usize,
     /// Median of the whole step, µs.
@@ -135,6 +163,10 @@ pub struct TiltingTimes {
     pub p99_us: f64,
     /// Longest step, µs.
     pub max_us: f64,
+    /// Median CPU time of the calling thread per step, µs.
+    pub cpu_median_us: f64,
+    /// Its 99th percentile, µs.
+    pub cpu_p99_us: f64,
     /// Longest `qp_time_us`.
     pub max_qp_time_us: f64,
     /// Cycles the budget cut the search.
@@ -144,28 +176,40 @@ pub struct TiltingTimes {
 }
 
 /// The figures of `steps`.
-pub fn summarize(
-    strategy: RecoveryStrategy,
-    threads: usize,
-    steps: &[TiltingStep],
-) -> TiltingTimes {
+pub fn summarize(case: BenchCase, steps: &[TiltingStep]) -> TiltingTimes {
     let times = sorted(steps.iter().map(|s| s.step_us).collect());
+    let cpu = sorted(steps.iter().map(|s| s.cpu_us).collect());
     let n = steps.len().max(1) as f64;
     TiltingTimes {
-        strategy: strategy.name().to_string(),
-        threads,
+        strategy: case.strategy.name().to_string(),
+        threads: case.threads,
+        budgeted: case.budgeted,
         cycles: steps.len(),
         median_us: percentile(&times, 50.0),
         p99_us: percentile(&times, 99.0),
         max_us: times.last().copied().unwrap_or(0.0),
+        cpu_median_us: percentile(&cpu, 50.0),
+        cpu_p99_us: percentile(&cpu, 99.0),
         max_qp_time_us: steps.iter().fold(0.0, |m, s| m.max(s.qp_time_us)),
         budget_spent_cycles: steps.iter().filter(|s| s.budget_spent).count(),
         mean_qp_count: steps.iter().map(|s| f64::from(s.qp_count)).sum::<f64>() / n,
     }
 }
 
-/// The strategies with a search, and the thread counts, of the benchmark.
-pub fn cases() -> Vec<(RecoveryStrategy, usize)> {
+/// One configuration of the benchmark.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BenchCase {
+    /// The strategy.
+    pub strategy: RecoveryStrategy,
+    /// Its threads.
+    pub threads: usize,
+    /// With the clock and the budget.
+    pub budgeted: bool,
+}
+
+/// The strategies with a search, one thread and two, with the budget; then
+/// the unified strategy without it (every candidate, the search's full cost).
+pub fn cases() -> Vec<BenchCase> {
     let mut cases = Vec::new();
     for strategy in [
         RecoveryStrategy::Unified,
@@ -173,8 +217,19 @@ pub fn cases() -> Vec<(RecoveryStrategy, usize)> {
         RecoveryStrategy::Supervisor,
     ] {
         for threads in [1, 2] {
-            cases.push((strategy, threads));
+            cases.push(BenchCase {
+                strategy,
+                threads,
+                budgeted: true,
+            });
         }
+    }
+    for threads in [1, 2] {
+        cases.push(BenchCase {
+            strategy: RecoveryStrategy::Unified,
+            threads,
+            budgeted: false,
+        });
     }
     cases
 }
@@ -184,12 +239,12 @@ pub fn cases() -> Vec<(RecoveryStrategy, usize)> {
 pub fn run(passes: usize) -> Result<Vec<TiltingTimes>, TestbenchError> {
     let pushes = record_pushes()?;
     let mut out = Vec::new();
-    for (strategy, threads) in cases() {
+    for case in cases() {
         let mut steps = Vec::new();
         for _ in 0..passes.max(1) {
-            steps.extend(time_tilting_steps(strategy, threads, &pushes)?);
+            steps.extend(time_tilting_steps(case, &pushes)?);
         }
-        out.push(summarize(strategy, threads, &steps));
+        out.push(summarize(case, &steps));
     }
     Ok(out)
 }
@@ -198,20 +253,24 @@ pub fn run(passes: usize) -> Result<Vec<TiltingTimes>, TestbenchError> {
 pub fn markdown(rows: &[TiltingTimes], budget_us: f64) -> String {
     let mut s = format!(
         "Whole `Controller::step` in tilting cycles (the frames of 60 N pushes for 0.2 s from \
-         0°, 90° and 135°, replayed), N = 16, budget {budget_us:.0} µs; µs, wall clock, \
+         0°, 90° and 135°, replayed), N = 16, budget {budget_us:.0} µs; µs, wall clock \
+         (median, p99, max) and CPU time of the calling thread (cpu median, cpu p99), \
          percentiles by nearest rank.\n\n\
-         | strategy | threads | cycles | median | p99 | max | max qp_time_us | budget cut | QPs per cycle |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+         | strategy | threads | budget | cycles | median | p99 | max | cpu median | cpu p99 | max qp_time_us | budget cut | QPs per cycle |\n\
+         |---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     );
     for r in rows {
         s.push_str(&format!(
-            "| {} | {} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {} | {:.1} |\n",
+            "| {} | {} | {} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {} | {:.1} |\n",
             r.strategy,
             r.threads,
+            if r.budgeted { "yes" } else { "no" },
             r.cycles,
             r.median_us,
             r.p99_us,
             r.max_us,
+            r.cpu_median_us,
+            r.cpu_p99_us,
             r.max_qp_time_us,
             r.budget_spent_cycles,
             r.mean_qp_count
