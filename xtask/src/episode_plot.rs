@@ -106,7 +106,7 @@ impl EpisodeTrace {
         let last = self.wheels_rad_s[0].last().map_or(1.0, |p| p.0);
         let away = || self.mode.iter().filter(|p| p.1 != 0.0).map(|p| p.0);
         let t_start = away().next().map_or(0.0, |t| (t - 0.3).max(0.0));
-        let t_end = away().last().map_or(last, |t| (t + 0.5).min(last));
+        let t_end = away().next_back().map_or(last, |t| (t + 0.5).min(last));
         let h = self.edge_half_length_m;
         let edge_ends = vec![
             ("wheel".to_string(), vec![(t_start, h), (t_end, h)], true),
@@ -114,7 +114,7 @@ impl EpisodeTrace {
         ];
         let budget = vec![(t_start, self.budget_us), (t_end, self.budget_us)];
         let wheel_names = ["front left", "front right", "back"];
-        let plots: [(&str, Vec<(String, Vec<(f64, f64)>, bool)>); 5] = [
+        let plots: [(&str, Vec<Line>); 5] = [
             (
                 "tilt, deg",
                 vec![
