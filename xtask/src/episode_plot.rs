@@ -194,6 +194,7 @@ fn draw_panel<DB: DrawingBackend>(
         .configure_mesh()
         .x_desc("time, s")
         .y_desc(y_label)
+        .light_line_style(WHITE)
         .label_style(("sans-serif", 13))
         .draw()?;
     for (i, (name, points, reference)) in series.iter().enumerate() {
