@@ -9,7 +9,7 @@ use omnimpc_qp_formulation::{
     Reference, TiltState,
 };
 use omnimpc_supervisor::{
-    ImpactSearch, Mode, RecoveryStrategy, SearchResult, SendSolver, TiltObservation,
+    Deadline, ImpactSearch, Mode, RecoveryStrategy, SearchResult, SendSolver, TiltObservation,
 };
 
 use crate::config::{Config, SolverBackend};
@@ -44,6 +44,11 @@ pub(crate) struct PlanReport {
     pub qp_time_us: f64,
     /// While tilting: whether the recovery plan was used, and why.
     pub recovery_decision: RecoveryDecision,
+    /// While tilting: the time budget cut the impact search.
+    pub budget_spent: bool,
+    /// While tilting: the impact is closer than one sample and the landing
+    /// plan was used.
+    pub landing_handover: bool,
 }
 
 /// Stage 3: the MPC problems, their solvers and the plans.
@@ -70,6 +75,8 @@ pub(crate) struct Planner {
     period_s: f64,
     edge_lean_min_rad: f64,
     edge_lean_tolerance_rad: f64,
+    /// The cycle's deadline for the impact search (none: not cut).
+    deadline: Option<Deadline>,
 }
 
 fn solver_error(key: &'static str) -> impl Fn(QpError) -> ControllerError {
@@ -152,6 +159,7 @@ impl Planner {
             period_s: config.mpc.horizon.sampling_period_s,
             edge_lean_min_rad: config.supervisor.edge_lean_min_rad,
             edge_lean_tolerance_rad: config.supervisor.edge_lean_tolerance_rad,
+            deadline: None,
         })
     }
 
@@ -228,6 +236,11 @@ impl Planner {
             self.good_plan.first_jerks_m_s3[0],
             self.good_plan.first_jerks_m_s3[1],
         ]
+    }
+
+    /// The deadline of this cycle's impact search (`None`: unbounded).
+    pub fn set_deadline(&mut self, deadline: Option<Deadline>) {
+        self.deadline = deadline;
     }
 
     /// Forget the plan and the solvers' warm starts.
@@ -460,11 +473,24 @@ impl Planner {
         lifted_wheel: WheelId,
         report: &mut PlanReport,
     ) -> Result<(), CycleFault> {
+        // An impact closer than one sample: no sampled impact time fits, the
+        // landing plan takes over (docs/supervisor.md, "Impacts between samples").
+        let sub_sample = self
+            .search
+            .as_ref()
+            .and_then(|s| s.sub_sample_impact_s(&self.state));
+        if let Some(impact_s) = sub_sample {
+            report.impact_time_s = impact_s;
+            report.recovery_feasible = true;
+            report.landing_handover = true;
+            return self.plan_landing(report);
+        }
         let Some(search) = self.search.as_mut() else {
             return Err(CycleFault::SolverFailed);
         };
-        let result: SearchResult = search.solve(&self.state);
+        let result: SearchResult = search.solve_within(&self.state, self.deadline.as_ref());
         report.qp_count = result.qp_count;
+        report.budget_spent = result.budget_spent;
         report.qp_iterations = result.iterations as u32;
         if !result.objective.is_finite() {
             return Err(CycleFault::SolverFailed);

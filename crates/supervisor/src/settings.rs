@@ -136,6 +136,12 @@ pub struct SupervisorSettings {
     /// this, rad (below it the direction is the estimate's noise and a
     /// slope's residue). Default 0.035 (2°).
     pub edge_lean_min_rad: f64,
+    /// Hard time budget of a tilting cycle (observer, impact search,
+    /// actuation), µs: the search starts no candidate it expects to finish
+    /// after it and keeps the best plan found so far (measured by the clock
+    /// the runtime injects; without one the search is never cut). Default
+    /// 2000 (2 ms at N = 16 on one core).
+    pub tilting_budget_us: f64,
 }
 
 impl Default for SupervisorSettings {
@@ -163,6 +169,7 @@ impl Default for SupervisorSettings {
             recovery_better_margin: 0.01,
             edge_lean_tolerance_rad: 0.35,
             edge_lean_min_rad: 0.035,
+            tilting_budget_us: 2000.0,
         }
     }
 }
@@ -182,9 +189,10 @@ impl SupervisorSettings {
 
     /// Check ranges; the error names the key.
     pub fn validate(&self) -> Result<(), SupervisorError> {
-        let positive: [(&'static str, f64); 13] = [
+        let positive: [(&'static str, f64); 14] = [
             ("edge_lean_tolerance_rad", self.edge_lean_tolerance_rad),
             ("edge_lean_min_rad", self.edge_lean_min_rad),
+            ("tilting_budget_us", self.tilting_budget_us),
             (
                 "recovery_base_acceleration_m_s2",
                 self.recovery_base_acceleration_m_s2,

@@ -124,6 +124,12 @@ pub struct PushSummary {
     pub max_qp_count: u32,
     /// Cycles without a fresh plan.
     pub fault_cycles: u64,
+    /// Cycles whose leg IK failed (the previous joint targets held).
+    #[serde(default)]
+    pub leg_ik_failures: u64,
+    /// Cycles whose planned body offset was clamped into the leg's reach box.
+    #[serde(default)]
+    pub body_clamp_cycles: u64,
 }
 
 /// Percentile of a sorted slice: [`crate::stats::percentile`] (nearest rank).
@@ -138,6 +144,19 @@ pub fn run_push(run: &PushRun) -> Result<PushSummary, RunError> {
 pub fn run_push_observed(
     run: &PushRun,
     mut on_cycle: impl FnMut(Option<&Controller>, &omnimpc_sim::GroundTruth),
+) -> Result<PushSummary, RunError> {
+    run_push_cycles(run, |cycle| {
+        if let Some(truth) = cycle.truth {
+            on_cycle(cycle.controller, truth);
+        }
+    })
+}
+
+/// [`run_push`], calling `on_cycle` with every cycle (sensors, commands,
+/// controller, ground truth).
+pub fn run_push_cycles(
+    run: &PushRun,
+    mut on_cycle: impl FnMut(&Cycle<'_>),
 ) -> Result<PushSummary, RunError> {
     let push_start = run.push.start_s;
     let script = Script {
@@ -157,11 +176,7 @@ pub fn run_push_observed(
     };
     let strategy = run.strategy.map_or("none", |s| s.name());
     let mut meter = PushMeter::new(&run.push, run.sim.slope_pitch_deg, strategy);
-    let mut observer = Observer(|cycle: &Cycle<'_>| {
-        if let Some(truth) = cycle.truth {
-            on_cycle(cycle.controller, truth);
-        }
-    });
+    let mut observer = Observer(|cycle: &Cycle<'_>| on_cycle(cycle));
     let meters: &mut [&mut dyn Meter] = &mut [&mut observer, &mut meter];
     match run.strategy {
         Some(strategy) => {
@@ -169,8 +184,7 @@ pub fn run_push_observed(
             config.supervisor.strategy = strategy;
             let mut c = Controller::new(config)?;
             if run.time_planning {
-                let origin = std::time::Instant::now();
-                c.set_clock(Box::new(move || origin.elapsed().as_nanos() as u64));
+                c.set_clock(std::sync::Arc::new(omnimpc_controller::StdClock::new()));
             }
             crate::run(&mut c, &mut sim, &script, meters)?;
         }
