@@ -296,9 +296,15 @@ impl Planner {
             .update(&self.state, reference)
             .map_err(|_| CycleFault::FormulationFailed)?;
         if self.problem.constraints_changed() {
-            self.primary
-                .update_constraints(self.problem.qp())
-                .map_err(|_| CycleFault::SolverFailed)?;
+            let qp = self.problem.qp();
+            // a yaw replan that turns the rows without changing their
+            // pattern keeps the solver's row structure
+            if self.problem.constraint_pattern_changed() {
+                self.primary.update_constraints(qp)
+            } else {
+                self.primary.update_constraint_values(qp)
+            }
+            .map_err(|_| CycleFault::SolverFailed)?;
             // The fallback is brought up to date only when it is needed (it
             // allocates, on the failure path only).
             self.fallback_stale = true;
@@ -347,9 +353,13 @@ impl Planner {
             .update(&self.state, &Reference::default())
             .map_err(|_| CycleFault::FormulationFailed)?;
         if self.landing.constraints_changed() {
-            self.landing_solver
-                .update_constraints(self.landing.qp())
-                .map_err(|_| CycleFault::SolverFailed)?;
+            let qp = self.landing.qp();
+            if self.landing.constraint_pattern_changed() {
+                self.landing_solver.update_constraints(qp)
+            } else {
+                self.landing_solver.update_constraint_values(qp)
+            }
+            .map_err(|_| CycleFault::SolverFailed)?;
         }
         report.qp_count = 1;
         let info = match self.landing_solver.solve(self.landing.qp()) {

@@ -400,6 +400,17 @@ pub trait QpSolver {
     fn update_constraints(&mut self, qp: &DenseQp) -> Result<(), QpError> {
         self.prepare(qp)
     }
+    /// Take new values of `C` whose nonzero pattern (which entries are
+    /// exactly zero) is that of the `C` of the last
+    /// [`prepare`](Self::prepare) or [`update_constraints`](Self::update_constraints)
+    /// (or of this call since): e.g. the rows turned by a new yaw plan, with
+    /// no entry crossing zero. The caller guarantees the pattern; a backend
+    /// may rely on it to skip finding the rows' structure again, with the
+    /// same result as [`update_constraints`](Self::update_constraints). The
+    /// default calls that.
+    fn update_constraint_values(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        self.update_constraints(qp)
+    }
 }
 
 #[cfg(test)]

@@ -78,7 +78,7 @@ pub(super) struct SlackElimination {
     /// The hard problem (its `H` and `C` fixed at prepare /
     /// `update_constraints`, its vectors written every solve).
     hard_qp: DenseQp,
-    hard: ActiveSetSolver,
+    pub(super) hard: ActiveSetSolver,
     soft: ActiveSetSolver,
     /// Solution and multipliers in the softened problem's layout.
     solution: Vec<f64>,
@@ -105,6 +105,14 @@ pub(super) struct SlackElimination {
     /// Solves answered by the hard problem / by the softened one.
     hard_solves: u64,
     soft_solves: u64,
+}
+
+/// The error for a non-finite entry `(r, j)` of `C`.
+fn non_finite_entry(r: usize, j: usize, v: f64) -> QpError {
+    QpError::InvalidData {
+        solver: super::NAME,
+        detail: format!("constraints: entry ({r}, {j}) is {v}"),
+    }
 }
 
 /// The slack variables of `qp`: bound `[0, inf)`, a positive diagonal
@@ -291,10 +299,7 @@ impl SlackElimination {
             for (r, &v) in c.col_as_slice(j)[..m].iter().enumerate() {
                 if v != 0.0 {
                     if !v.is_finite() {
-                        return Err(QpError::InvalidData {
-                            solver: super::NAME,
-                            detail: format!("constraints: entry ({r}, {j}) is {v}"),
-                        });
+                        return Err(non_finite_entry(r, j, v));
                     }
                     self.column.push((r as u32, v));
                 }
@@ -310,11 +315,17 @@ impl SlackElimination {
         for r in 0..m {
             self.row_slack_start[r + 1] += self.row_slack_start[r];
         }
+        self.row_slacks.clear();
+        self.row_slacks.resize(self.column.len(), (0, 0.0));
+        self.fill_row_slacks(m);
+        Ok(())
+    }
+
+    /// `row_slacks` from `column` (the counts in `row_slack_start` given).
+    fn fill_row_slacks(&mut self, m: usize) {
         self.row_cursor.clear();
         self.row_cursor
             .extend_from_slice(&self.row_slack_start[..m]);
-        self.row_slacks.clear();
-        self.row_slacks.resize(self.column.len(), (0, 0.0));
         for t in 0..self.slacks.len() {
             for &(r, v) in &self.column[self.column_start[t]..self.column_start[t + 1]] {
                 let pos = &mut self.row_cursor[r as usize];
@@ -322,7 +333,69 @@ impl SlackElimination {
                 *pos += 1;
             }
         }
+    }
+
+    /// New values of the slack columns' nonzeros (same pattern).
+    fn refresh_slack_values(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        let c = &qp.constraints;
+        for (t, &j) in self.slacks.iter().enumerate() {
+            let col = c.col_as_slice(j);
+            for e in &mut self.column[self.column_start[t]..self.column_start[t + 1]] {
+                let v = col[e.0 as usize];
+                if !v.is_finite() {
+                    return Err(non_finite_entry(e.0 as usize, j, v));
+                }
+                e.1 = v;
+            }
+        }
+        self.fill_row_slacks(qp.m());
         Ok(())
+    }
+
+    /// New values of `C`, its nonzero pattern that of the last load (see
+    /// [`QpSolver::update_constraint_values`](crate::QpSolver::update_constraint_values)):
+    /// the hard problem's entries are copied over the hard solver's runs
+    /// only (the rest are zero), the merged pairs checked there, the slack
+    /// columns' values refreshed; the same result as
+    /// [`update_constraints`](Self::update_constraints), to which it falls
+    /// back when the hard problem is stale or a pair is no longer an exact
+    /// negative pair.
+    pub(super) fn update_constraint_values(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        if self.soft_first {
+            // as in `update_constraints`: the softened problem first
+            if self.soft_stale {
+                self.soft.update_constraints(qp)?;
+            } else {
+                self.soft.update_constraint_values(qp)?;
+            }
+            self.soft_stale = false;
+            self.hard_stale = true;
+            return Ok(());
+        }
+        if self.hard_stale || !self.hard.prepared {
+            return self.update_constraints(qp);
+        }
+        self.refresh_slack_values(qp)?;
+        let c = &qp.constraints;
+        let (rows, core) = (&self.rows, &self.core);
+        let mut paired = true;
+        // `hard_qp`'s `C` is left as it is: the hard solver reads it only
+        // when it loads its rows in full, and every full load copies the
+        // rows again first (`load_rows`)
+        let loaded = self.hard.reload_row_values(|i, col| {
+            let hr = rows[i];
+            let src = c.col_as_slice(core[col]);
+            let v = src[hr.row as usize];
+            if hr.twin != NO_TWIN {
+                paired &= src[hr.twin as usize] == -v;
+            }
+            v
+        });
+        if loaded && !paired {
+            return self.update_constraints(qp);
+        }
+        self.soft_stale = true;
+        self.hard.take_rows(loaded)
     }
 
     /// New rows (same dimensions, same `H`): both solvers keep their

@@ -219,28 +219,69 @@ impl ActiveSetSolver {
                 j = self.next_bit(i, end, true);
             }
             self.segment_start[i + 1] = n_runs as u32;
-            // gather the runs' entries from the columns of `C`
-            let mut sq = 0.0;
-            for run in &mut self.segments[first..n_runs] {
-                let (s, e) = (run.start as usize, run.end as usize);
-                run.offset = n_packed as u32;
-                let dst = &mut self.packed[n_packed..n_packed + e - s];
-                for (d, col) in dst.iter_mut().zip(s..e) {
-                    *d = qp.constraints.col_as_slice(col)[i];
-                }
-                sq += dot(dst, dst);
-                n_packed += e - s;
+            let c = &qp.constraints;
+            match self.pack_row(i, first_packed, |col| c.col_as_slice(col)[i]) {
+                Some(end) => n_packed = end,
+                None => return false,
             }
-            if !sq.is_finite() {
-                // an infinite or NaN entry (zeros are finite: only the
-                // packed entries can be), or an overflowing square
-                let row = &self.packed[first_packed..n_packed];
-                if !row.iter().all(|v| v.is_finite()) {
-                    return false;
-                }
+        }
+        self.find_blocks();
+        true
+    }
+
+    /// Gather row `i`'s entries over its runs (`entry(col)` is `C[i, col]`)
+    /// into `packed` from offset `first_packed` on, setting the runs'
+    /// offsets, and its inverse norm. Returns the end of its entries in
+    /// `packed`, `None` when an entry is not finite.
+    #[inline]
+    fn pack_row(
+        &mut self,
+        i: usize,
+        first_packed: usize,
+        mut entry: impl FnMut(usize) -> f64,
+    ) -> Option<usize> {
+        let runs = self.segment_start[i] as usize..self.segment_start[i + 1] as usize;
+        let mut n_packed = first_packed;
+        let mut sq = 0.0;
+        for run in &mut self.segments[runs] {
+            let (s, e) = (run.start as usize, run.end as usize);
+            run.offset = n_packed as u32;
+            let dst = &mut self.packed[n_packed..n_packed + e - s];
+            for (d, col) in dst.iter_mut().zip(s..e) {
+                *d = entry(col);
             }
-            let norm = sq.sqrt();
-            self.inv_norm[n + i] = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+            sq += dot(dst, dst);
+            n_packed += e - s;
+        }
+        if !sq.is_finite() {
+            // an infinite or NaN entry (zeros are finite: only the
+            // packed entries can be), or an overflowing square
+            let row = &self.packed[first_packed..n_packed];
+            if !row.iter().all(|v| v.is_finite()) {
+                return None;
+            }
+        }
+        let norm = sq.sqrt();
+        self.inv_norm[self.n + i] = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+        Some(n_packed)
+    }
+
+    /// New values of the rows over their kept runs (the nonzero pattern is
+    /// that of the last load: entries outside the runs are zero), their
+    /// norms and the blocks' entries: the row data a full
+    /// [`load_constraints`](Self::load_constraints) would give, without
+    /// finding the masks and runs again. `entry(i, col)` is `C[i, col]`.
+    ///
+    /// Returns `false` (the row data is then unusable) when an entry is not
+    /// finite.
+    pub(super) fn reload_row_values(&mut self, mut entry: impl FnMut(usize, usize) -> f64) -> bool {
+        self.scan_valid = false;
+        let mut n_packed = 0;
+        for i in 0..self.m {
+            match self.pack_row(i, n_packed, |col| entry(i, col)) {
+                Some(end) => n_packed = end,
+                None => return false,
+            }
         }
         self.find_blocks();
         true

@@ -141,22 +141,30 @@ impl QpSolver for ActiveSetSolver {
             }
             return result;
         }
-        if !self.load_constraints(qp, false) {
-            self.prepared = false;
-            self.warm = false;
-            return Err(QpError::InvalidData {
-                solver: NAME,
-                detail: "constraints have a non-finite entry".into(),
-            });
+        let loaded = self.load_constraints(qp, false);
+        self.take_rows(loaded)
+    }
+
+    /// Keeps the factor of `H`, the rows' runs and blocks, and the warm
+    /// start: only the entries, the row norms and the working set's
+    /// factorization are recomputed (bit-identical to `update_constraints`
+    /// when the pattern is unchanged, as required); allocates nothing.
+    fn update_constraint_values(&mut self, qp: &DenseQp) -> Result<(), QpError> {
+        if !self.prepared || qp.n() != self.n || qp.m() != self.m {
+            return self.prepare(qp);
         }
-        if self.warm {
-            // Keep the working set: rebuild its factorization for the new
-            // normals (the same path as the periodic refactorization).
-            self.refactor();
-        } else {
-            self.cold();
+        qp.check_dimensions(NAME)?;
+        qp.check_vectors(NAME)?;
+        if let Some(e) = self.elastic.as_mut() {
+            let result = e.update_constraint_values(qp);
+            if result.is_err() {
+                self.prepared = false;
+            }
+            return result;
         }
-        Ok(())
+        let c = &qp.constraints;
+        let loaded = self.reload_row_values(|i, col| c.col_as_slice(col)[i]);
+        self.take_rows(loaded)
     }
 
     fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
@@ -225,6 +233,26 @@ impl QpSolver for ActiveSetSolver {
 }
 
 impl ActiveSetSolver {
+    /// After new rows were `loaded` (`false`: a non-finite entry), keep the
+    /// working set and rebuild its factorization for the new normals (the
+    /// same path as the periodic refactorization), or start cold.
+    pub(super) fn take_rows(&mut self, loaded: bool) -> Result<(), QpError> {
+        if !loaded {
+            self.prepared = false;
+            self.warm = false;
+            return Err(QpError::InvalidData {
+                solver: NAME,
+                detail: "constraints have a non-finite entry".into(),
+            });
+        }
+        if self.warm {
+            self.refactor();
+        } else {
+            self.cold();
+        }
+        Ok(())
+    }
+
     /// Solve `qp` after `solve`'s checks (dimensions, finite vectors,
     /// uncrossed limits), keeping the warm start on success. Allocates
     /// nothing, also on failure.

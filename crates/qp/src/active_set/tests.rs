@@ -451,3 +451,88 @@ fn update_constraints_matches_a_fresh_solve() {
         }
     }
 }
+
+/// A QP whose rows turn with `angle` without changing their pattern:
+/// `n - slacks` core variables, `slacks` slack columns (bound `[0, inf)`,
+/// decoupled in `H`), row pairs that are exact negatives on the core.
+fn turning_qp(n: usize, slacks: usize, angle: f64) -> DenseQp {
+    let m = 16;
+    let core = n - slacks;
+    let mut qp = DenseQp::zeros(n, m);
+    qp.hessian = Mat::from_fn(n, n, |i, j| {
+        if i >= core || j >= core {
+            if i == j { 10.0 } else { 0.0 }
+        } else {
+            spd(core)[(i, j)]
+        }
+    });
+    qp.gradient = (0..n).map(|i| -2.0 + 0.5 * i as f64).collect();
+    let (s, c) = angle.sin_cos();
+    qp.constraints = Mat::from_fn(m, n, |i, j| {
+        let pair = i / 2;
+        let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+        if j >= core {
+            return if slacks > 0 && j - core == pair % slacks {
+                -1.0
+            } else {
+                0.0
+            };
+        }
+        // sample `pair % 4` touches columns 0..=k of two blocks
+        let k = pair % 4;
+        let half = core / 2;
+        let (block, t) = (j / half, j % half);
+        if t > k {
+            0.0
+        } else {
+            let u = 0.5 + 0.1 * (k - t) as f64;
+            sign * u * if block == 0 { c } else { s + 0.3 }
+        }
+    });
+    qp.upper = (0..m).map(|i| 0.05 + 0.02 * i as f64).collect();
+    qp.lower = vec![f64::NEG_INFINITY; m];
+    for j in core..n {
+        qp.bounds_lower[j] = 0.0;
+    }
+    qp
+}
+
+#[test]
+fn update_constraint_values_equals_a_full_update() {
+    for slacks in [0, 2] {
+        let n = 10;
+        let mut qp = turning_qp(n, slacks, 0.1);
+        let mut values = ActiveSetSolver::default();
+        values.prepare(&qp).unwrap();
+        values.solve(&qp).unwrap();
+        assert_eq!(values.elastic.is_some(), slacks > 0);
+        let mut full = values.clone();
+        for step in 1..8 {
+            qp = turning_qp(n, slacks, 0.1 + 0.2 * step as f64);
+            qp.gradient[step] += 0.3;
+            values.update_constraint_values(&qp).unwrap();
+            full.update_constraints(&qp).unwrap();
+            // the row data a full load gives
+            let (a, b) = match (&values.elastic, &full.elastic) {
+                (Some(a), Some(b)) => (&a.hard, &b.hard),
+                _ => (&values, &full),
+            };
+            assert_eq!(a.packed, b.packed, "slacks {slacks}, step {step}");
+            assert_eq!(a.inv_norm, b.inv_norm);
+            assert_eq!(a.interleaved, b.interleaved);
+            assert_eq!(a.jt, b.jt);
+            assert_eq!(a.r, b.r);
+            let x = values.solve(&qp).unwrap();
+            let y = full.solve(&qp).unwrap();
+            assert_eq!(x.objective.to_bits(), y.objective.to_bits());
+            assert_eq!(values.solution(), full.solution());
+            // and the answer of a solver prepared from scratch
+            let (fresh, info) = solve(&qp);
+            let info = info.unwrap();
+            assert!((x.objective - info.objective).abs() <= 1e-10 * info.objective.abs().max(1.0));
+            for (p, q) in values.solution().iter().zip(fresh.solution()) {
+                assert!((p - q).abs() < 1e-9, "slacks {slacks}, step {step}");
+            }
+        }
+    }
+}

@@ -119,6 +119,7 @@ impl MpcProblem {
             candidate_rate: vec![0.0; steps],
             candidate_yaw: vec![0.0; steps],
             constraints_changed: true,
+            pattern_changed: true,
             updated_once: false,
             origin_m: [0.0; 2],
             yaw0_rad: 0.0,

@@ -161,6 +161,9 @@ pub struct MpcProblem {
     candidate_rate: Vec<f64>,
     candidate_yaw: Vec<f64>,
     constraints_changed: bool,
+    /// The last rebuild of `C` turned an entry zero or nonzero (or it is
+    /// the first): see [`constraint_pattern_changed`](Self::constraint_pattern_changed).
+    pattern_changed: bool,
     updated_once: bool,
     // per-cycle buffers (horizon frame: ground frame rotated by the current yaw,
     // origin at the current base mass)
@@ -240,6 +243,18 @@ impl MpcProblem {
     /// again before solving. Always `true` before the first update.
     pub fn constraints_changed(&self) -> bool {
         self.constraints_changed
+    }
+
+    /// Whether the last [`update`](Self::update) that rebuilt `C` (see
+    /// [`constraints_changed`](Self::constraints_changed)) changed its
+    /// nonzero pattern: an entry turned zero or nonzero (e.g. a row along an
+    /// axis turned off it), or it was the first build. When `false`, the
+    /// solver may take the new `C` by
+    /// [`update_constraint_values`](omnimpc_qp::QpSolver::update_constraint_values),
+    /// which keeps the rows' structure. Meaningful only when
+    /// `constraints_changed()` is `true`.
+    pub fn constraint_pattern_changed(&self) -> bool {
+        self.pattern_changed
     }
 
     /// Index of the jerk of `mass` along `axis` (0 = x, 1 = y of the horizon

@@ -77,6 +77,9 @@ impl MpcProblem {
             .zip(&self.plan_yaw)
             .any(|(a, b)| (a - b).abs() > self.yaw_tolerance_rad);
         if moved || !self.updated_once {
+            // the first update's rebuild counts as a new pattern (the
+            // solver was prepared for the construction's `C`, or not at all)
+            self.pattern_changed = !self.updated_once;
             self.updated_once = true;
             self.plan_yaw.copy_from_slice(&self.candidate_yaw);
             for k in 0..self.steps {

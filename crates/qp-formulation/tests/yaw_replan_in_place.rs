@@ -1,0 +1,110 @@
+//! A yaw replan turns the rows of `C` in place: the updated problem equals
+//! a fresh build for the same state, `constraint_pattern_changed` says
+//! exactly whether an entry turned zero or nonzero, and a solver taking
+//! the new values by `update_constraint_values` answers bit for bit as one
+//! taking them by `update_constraints` (and as a fresh prepare, to
+//! rounding).
+
+use omnimpc_model::RobotModel;
+use omnimpc_qp_formulation::MpcSettings;
+use omnimpc_qp_formulation::{
+    ActiveSetSolver, MpcProblem, MpcState, ProblemKind, QpSolver, Reference,
+};
+
+fn zero_pattern(problem: &MpcProblem) -> Vec<bool> {
+    let c = &problem.qp().constraints;
+    (0..c.ncols())
+        .flat_map(|j| {
+            c.col_as_slice(j)
+                .iter()
+                .map(|v| *v == 0.0)
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+#[test]
+fn yaw_replans_update_the_rows_in_place() {
+    let model = RobotModel::pepper().expect("model");
+    let config = MpcSettings::default();
+    let gravity = model.flat_gravity();
+    let mut problem =
+        MpcProblem::new(&model, &config, ProblemKind::Balanced, gravity).expect("problem");
+    let (mut values, mut full) = (ActiveSetSolver::default(), ActiveSetSolver::default());
+    let mut plan = problem.new_plan();
+    let mut state = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
+    let mut previous = zero_pattern(&problem);
+    let (mut in_place, mut new_pattern) = (0, 0);
+    for k in 0..140 {
+        // straight, a left turn, straight again, a right turn
+        let yaw_rate_rad_s = match k {
+            30..60 => 0.8,
+            90..120 => -0.6,
+            _ => 0.0,
+        };
+        let reference = Reference {
+            velocity_m_s: [0.3, 0.05],
+            yaw_rate_rad_s,
+            position_m: None,
+        };
+        problem.update(&state, &reference).expect("update");
+        if k == 0 {
+            values.prepare(problem.qp()).expect("prepare");
+            full.prepare(problem.qp()).expect("prepare");
+        } else if problem.constraints_changed() {
+            // the rows equal those of a problem built for this state
+            let mut fresh =
+                MpcProblem::new(&model, &config, ProblemKind::Balanced, gravity).expect("fresh");
+            fresh.update(&state, &reference).expect("fresh update");
+            assert_eq!(
+                fresh.planned_yaw_change_rad(),
+                problem.planned_yaw_change_rad()
+            );
+            let (a, b) = (&problem.qp().constraints, &fresh.qp().constraints);
+            for j in 0..a.ncols() {
+                for (x, y) in a.col_as_slice(j).iter().zip(b.col_as_slice(j)) {
+                    assert_eq!(x.to_bits(), y.to_bits(), "cycle {k}, column {j}");
+                }
+            }
+            assert_eq!(problem.qp().upper, fresh.qp().upper, "cycle {k}");
+            let pattern = zero_pattern(&problem);
+            assert_eq!(
+                problem.constraint_pattern_changed(),
+                pattern != previous,
+                "cycle {k}"
+            );
+            previous = pattern;
+            if problem.constraint_pattern_changed() {
+                new_pattern += 1;
+                values.update_constraints(problem.qp()).expect("rows");
+            } else {
+                in_place += 1;
+                values
+                    .update_constraint_values(problem.qp())
+                    .expect("values");
+            }
+            full.update_constraints(problem.qp()).expect("rows");
+        }
+        let a = values.solve(problem.qp()).expect("solve");
+        let b = full.solve(problem.qp()).expect("solve");
+        assert_eq!(a.objective.to_bits(), b.objective.to_bits(), "cycle {k}");
+        assert_eq!(values.solution(), full.solution(), "cycle {k}");
+        let mut fresh = ActiveSetSolver::default();
+        fresh.prepare(problem.qp()).expect("fresh prepare");
+        let c = fresh.solve(problem.qp()).expect("fresh solve");
+        assert!(
+            (a.objective - c.objective).abs() <= 1e-8 * c.objective.abs().max(1.0),
+            "cycle {k}: {} vs {}",
+            a.objective,
+            c.objective
+        );
+        problem
+            .decode(values.solution(), &state, &mut plan)
+            .expect("decode");
+        state = plan.next_state.clone();
+    }
+    // the turns replan in place; leaving yaw 0 (rows along an axis turn
+    // off it) changes the pattern
+    assert!(in_place >= 10, "{in_place} in-place replans");
+    assert!(new_pattern >= 1, "{new_pattern} pattern changes");
+}
