@@ -1,6 +1,7 @@
 //! The constraint rows `a.J - slack <= upper` and `C`, built in place for
 //! the yaw plan in use.
 
+use super::turn::is_zero;
 use super::{MpcProblem, Quantity, ROW_GROUP, Row, rotate};
 
 impl MpcProblem {
@@ -138,10 +139,4 @@ impl MpcProblem {
         self.pattern_changed |= moved != 0;
         self.constraints_changed = true;
     }
-}
-
-/// 1 when `v` is zero (of either sign), else 0: branch-free on the bits.
-#[inline(always)]
-fn is_zero(v: f64) -> u64 {
-    u64::from(v.to_bits() << 1 == 0)
 }

@@ -14,6 +14,7 @@ mod build;
 mod constraints;
 mod decode;
 mod objective;
+mod turn;
 mod update;
 
 #[cfg(test)]
@@ -144,6 +145,9 @@ pub struct MpcProblem {
     /// the others' by the adjoint recurrence of the triple integrator).
     tilt_objectives: Vec<usize>,
     rows: Vec<Row>,
+    /// Per sample `t`, the first row of a sample `>= t` (rows are listed
+    /// sample after sample), and `m` last.
+    sample_rows: Vec<usize>,
     /// Per row, its direction rotated by the yaw plan in use (built with `C`).
     row_normal: Vec<[f64; 2]>,
     /// Per row, its right-hand side as a linear function of this cycle's

@@ -79,7 +79,8 @@ impl MpcProblem {
         if moved || !self.updated_once {
             // the first update's rebuild counts as a new pattern (the
             // solver was prepared for the construction's `C`, or not at all)
-            self.pattern_changed = !self.updated_once;
+            let first = !self.updated_once;
+            self.pattern_changed = first;
             self.updated_once = true;
             self.plan_yaw.copy_from_slice(&self.candidate_yaw);
             for k in 0..self.steps {
@@ -87,7 +88,11 @@ impl MpcProblem {
                 self.plan_sin[k] = s;
                 self.plan_cos[k] = c;
             }
-            self.build_constraints();
+            if first {
+                self.build_constraints();
+            } else {
+                self.turn_constraints();
+            }
         }
         // the yaw rates are not in C: use this cycle's plan for the wheel bounds
         self.plan_rate.copy_from_slice(&self.candidate_rate);
