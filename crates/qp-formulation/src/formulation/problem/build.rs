@@ -55,7 +55,6 @@ impl MpcProblem {
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
         let rows = row_list(steps, masses, sides, impact, tilt.is_some());
         let m = rows.len();
-        let base = model.base_mass_position_m();
         let cop_markov = cop
             .forced
             .iter()
@@ -84,7 +83,7 @@ impl MpcProblem {
             edge_rows,
             incentre_m: triangle.incircle().0,
             wheel_rows: model.omniwheel.twist_to_wheels,
-            base_mass_offset_m: base,
+            base_mass_offset_m: model.base_mass_position_m(),
             weights: config.weights.clone(),
             limits: config.limits.clone(),
             yaw_tolerance_rad: config.horizon.yaw_replan_tolerance_rad,
