@@ -283,8 +283,37 @@ impl ActiveSetSolver {
                 None => return false,
             }
         }
-        self.find_blocks();
+        self.refill_blocks();
         true
+    }
+
+    /// The interleaved entries of the blocks found by
+    /// [`find_blocks`](Self::find_blocks) from the rows' new packed entries
+    /// (the same blocks, runs and offsets; the unused lanes stay zero).
+    fn refill_blocks(&mut self) {
+        for b in &self.blocks[..self.n_blocks] {
+            let (first, count) = (b.first as usize, b.count as usize);
+            if count < 2 {
+                continue;
+            }
+            let mut offset = b.offset as usize;
+            let runs = self.segment_start[first] as usize..self.segment_start[first + 1] as usize;
+            for r in runs.clone().map(|r| r - runs.start) {
+                let len = {
+                    let run = self.segments[runs.start + r];
+                    (run.end - run.start) as usize
+                };
+                let dst = &mut self.interleaved[offset..offset + 4 * len];
+                for t in 0..count {
+                    let o =
+                        self.segments[self.segment_start[first + t] as usize + r].offset as usize;
+                    for (d, &v) in dst.chunks_exact_mut(4).zip(&self.packed[o..o + len]) {
+                        d[t] = v;
+                    }
+                }
+                offset += 4 * len;
+            }
+        }
     }
 
     /// Group consecutive rows with identical runs, four at most, and

@@ -24,6 +24,8 @@ impl MpcProblem {
                 for t in 0..self.steps {
                     let col = self.var(j, a, t);
                     let first = self.sample_rows[t];
+                    let (cop, position) = (&self.cop_markov[j][..], &self.markov[0][..]);
+                    let (velocity, acceleration) = (&self.markov[1][..], &self.markov[2][..]);
                     let column = &mut self.qp.constraints.col_as_slice_mut(col)[first..];
                     for ((c, &row), normal) in column
                         .iter_mut()
@@ -33,23 +35,19 @@ impl MpcProblem {
                         let n = normal[a];
                         let v = match row {
                             Row::Cop(_, k) => {
-                                let v = 0.0 + n * self.cop_markov[j][k - t];
-                                if j == 0 {
-                                    v + -n * self.markov[0][k - t]
-                                } else {
-                                    v
-                                }
+                                let v = 0.0 + n * cop[k - t];
+                                if j == 0 { v + -n * position[k - t] } else { v }
                             }
-                            Row::Velocity(_, k) if j == 0 => 0.0 + n * self.markov[1][k - t],
-                            Row::Acceleration(_, k) if j == 0 => 0.0 + n * self.markov[2][k - t],
+                            Row::Velocity(_, k) if j == 0 => 0.0 + n * velocity[k - t],
+                            Row::Acceleration(_, k) if j == 0 => 0.0 + n * acceleration[k - t],
                             Row::Wheel(_, sign, k) if j == 0 => {
                                 let s = if sign == 0 { 1.0 } else { -1.0 };
-                                0.0 + (s * n) * self.markov[1][k - t]
+                                0.0 + (s * n) * velocity[k - t]
                             }
                             Row::Body(jj, _, sign, k) if j == 0 || j == jj => {
                                 let s = if sign == 0 { 1.0 } else { -1.0 };
                                 let scale = if j == 0 { -s * n } else { s * n };
-                                0.0 + scale * self.markov[0][k - t]
+                                0.0 + scale * position[k - t]
                             }
                             // not in this column, or not turned (tilt rows)
                             _ => continue,
