@@ -107,6 +107,7 @@ impl MpcProblem {
             objectives,
             objective_weights,
             sample_rows: sample_rows(&rows, steps),
+            turn_terms: super::turn::turn_terms(&rows, masses),
             rows,
             row_normal: vec![[0.0; 2]; m],
             bound_recipes: vec![BoundRecipe::default(); m],

@@ -148,6 +148,9 @@ pub struct MpcProblem {
     /// Per sample `t`, the first row of a sample `>= t` (rows are listed
     /// sample after sample), and `m` last.
     sample_rows: Vec<usize>,
+    /// Per mass and row, how a yaw replan rewrites the row's entries in the
+    /// mass's columns (see [`turn::TurnTerm`]).
+    turn_terms: Vec<turn::TurnTerm>,
     /// Per row, its direction rotated by the yaw plan in use (built with `C`).
     row_normal: Vec<[f64; 2]>,
     /// Per row, its right-hand side as a linear function of this cycle's
