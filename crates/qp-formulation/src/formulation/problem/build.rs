@@ -106,8 +106,7 @@ impl MpcProblem {
             target_position: vec![[0.0; 2]; steps],
             objectives,
             objective_weights,
-            sample_rows: sample_rows(&rows, steps),
-            turn_terms: super::turn::turn_terms(&rows, masses),
+            turn: super::turn::TurnLayout::new(&rows, masses, steps),
             rows,
             row_normal: vec![[0.0; 2]; m],
             bound_recipes: vec![BoundRecipe::default(); m],
@@ -330,28 +329,4 @@ fn row_list(steps: usize, masses: usize, sides: usize, impact: usize, tilt: bool
         }
     }
     rows
-}
-
-/// Per sample `t`, the first of `rows` of a sample `>= t`, then `rows.len()`.
-fn sample_rows(rows: &[Row], steps: usize) -> Vec<usize> {
-    let sample = |r: &Row| match *r {
-        Row::Cop(_, k)
-        | Row::Velocity(_, k)
-        | Row::Acceleration(_, k)
-        | Row::Wheel(_, _, k)
-        | Row::Body(_, _, _, k)
-        | Row::TiltNonNegative(k) => k,
-        Row::TiltTerminal => usize::MAX,
-    };
-    let mut first = vec![rows.len(); steps + 1];
-    for t in 0..steps {
-        first[t] = rows
-            .iter()
-            .position(|r| {
-                let k = sample(r);
-                k != usize::MAX && k >= t
-            })
-            .unwrap_or(rows.len());
-    }
-    first
 }

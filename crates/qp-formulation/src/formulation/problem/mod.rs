@@ -145,12 +145,8 @@ pub struct MpcProblem {
     /// the others' by the adjoint recurrence of the triple integrator).
     tilt_objectives: Vec<usize>,
     rows: Vec<Row>,
-    /// Per sample `t`, the first row of a sample `>= t` (rows are listed
-    /// sample after sample), and `m` last.
-    sample_rows: Vec<usize>,
-    /// Per mass and row, how a yaw replan rewrites the row's entries in the
-    /// mass's columns (see [`turn::TurnTerm`]).
-    turn_terms: Vec<turn::TurnTerm>,
+    /// The rows' layout for a yaw replan in place.
+    turn: turn::TurnLayout,
     /// Per row, its direction rotated by the yaw plan in use (built with `C`).
     row_normal: Vec<[f64; 2]>,
     /// Per row, its right-hand side as a linear function of this cycle's

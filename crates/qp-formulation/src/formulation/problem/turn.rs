@@ -9,8 +9,7 @@ use super::{MpcProblem, Row};
 /// with `u` the coefficient of `response` (0 CoP, 1 position, 2 velocity,
 /// 3 acceleration) at the row's sample, plus `(base (-n)) u_position`
 /// (`base` 1 for the CoP rows' base mass, 0 otherwise), `n` the component of
-/// the row's rotated direction along the column's axis. `scale` 0: not in
-/// these columns (the entries stay 0). Each entry is the same sum of the same
+/// the row's rotated direction along the column's axis. Each entry is the same sum of the same
 /// products as the row [`constraint_row`](MpcProblem::constraint_row) builds
 /// (a zero term adds nothing).
 #[derive(Clone, Copy, Debug, Default)]
@@ -20,30 +19,90 @@ pub(super) struct TurnTerm {
     base: f64,
 }
 
-/// Per mass `j` (outer) and row, the [`TurnTerm`] of `rows`.
-pub(super) fn turn_terms(rows: &[Row], masses: usize) -> Vec<TurnTerm> {
-    let sign = |s: usize| if s == 0 { 1.0 } else { -1.0 };
-    let term = |scale: f64, response: u8| TurnTerm {
-        scale,
-        response,
-        base: 0.0,
-    };
-    let mut terms = Vec::with_capacity(rows.len() * masses);
-    for j in 0..masses {
-        terms.extend(rows.iter().map(|&r| match r {
-            Row::Cop(..) => TurnTerm {
-                base: if j == 0 { 1.0 } else { 0.0 },
-                ..term(1.0, 0)
-            },
-            Row::Velocity(..) if j == 0 => term(1.0, 2),
-            Row::Acceleration(..) if j == 0 => term(1.0, 3),
-            Row::Wheel(_, s, _) if j == 0 => term(sign(s), 2),
-            Row::Body(_, _, s, _) if j == 0 => term(-sign(s), 1),
-            Row::Body(jj, _, s, _) if j == jj => term(sign(s), 1),
-            _ => TurnTerm::default(),
-        }));
+/// What a yaw replan needs of the row layout (built with the problem).
+#[derive(Clone, Debug)]
+pub(super) struct TurnLayout {
+    /// Per mass, the rows with entries in its columns and their terms (see
+    /// [`turn_terms`]), and where each sample's start (`steps + 1` per mass).
+    terms: Vec<(u32, TurnTerm)>,
+    start: Vec<usize>,
+}
+
+impl TurnLayout {
+    /// The layout of `rows` (`masses`, `steps` samples).
+    pub(super) fn new(rows: &[Row], masses: usize, steps: usize) -> Self {
+        let sample_rows = sample_rows(rows, steps);
+        let (terms, start) = turn_terms(rows, masses, &sample_rows);
+        Self { terms, start }
     }
-    terms
+}
+/// Per sample `t`, the first of `rows` of a sample `>= t`, then `rows.len()`.
+fn sample_rows(rows: &[Row], steps: usize) -> Vec<usize> {
+    let sample = |r: &Row| match *r {
+        Row::Cop(_, k)
+        | Row::Velocity(_, k)
+        | Row::Acceleration(_, k)
+        | Row::Wheel(_, _, k)
+        | Row::Body(_, _, _, k)
+        | Row::TiltNonNegative(k) => k,
+        Row::TiltTerminal => usize::MAX,
+    };
+    let mut first = vec![rows.len(); steps + 1];
+    for t in 0..steps {
+        first[t] = rows
+            .iter()
+            .position(|r| {
+                let k = sample(r);
+                k != usize::MAX && k >= t
+            })
+            .unwrap_or(rows.len());
+    }
+    first
+}
+
+/// Per mass `j` (outer), the rows with entries in its columns and their
+/// [`TurnTerm`]s, in row order, and per mass and sample `k` (`steps + 1`
+/// each) the first of them of a sample `>= k`. `sample_rows` as
+/// [`sample_rows`].
+fn turn_terms(
+    rows: &[Row],
+    masses: usize,
+    sample_rows: &[usize],
+) -> (Vec<(u32, TurnTerm)>, Vec<usize>) {
+    let sign = |s: usize| if s == 0 { 1.0 } else { -1.0 };
+    let term = |scale: f64, response: u8| {
+        Some(TurnTerm {
+            scale,
+            response,
+            base: 0.0,
+        })
+    };
+    let mut terms = Vec::new();
+    let mut starts = Vec::with_capacity(masses * sample_rows.len());
+    for j in 0..masses {
+        for (k, &first) in sample_rows.iter().enumerate() {
+            let end = sample_rows.get(k + 1).copied().unwrap_or(rows.len());
+            starts.push(terms.len());
+            for (r, &row) in rows.iter().enumerate().take(end).skip(first) {
+                let t = match row {
+                    Row::Cop(..) => Some(TurnTerm {
+                        base: if j == 0 { 1.0 } else { 0.0 },
+                        ..term(1.0, 0).unwrap_or_default()
+                    }),
+                    Row::Velocity(..) if j == 0 => term(1.0, 2),
+                    Row::Acceleration(..) if j == 0 => term(1.0, 3),
+                    Row::Wheel(_, s, _) if j == 0 => term(sign(s), 2),
+                    Row::Body(_, _, s, _) if j == 0 => term(-sign(s), 1),
+                    Row::Body(jj, _, s, _) if j == jj => term(sign(s), 1),
+                    _ => None,
+                };
+                if let Some(t) = t {
+                    terms.push((r as u32, t));
+                }
+            }
+        }
+    }
+    (terms, starts)
 }
 
 impl MpcProblem {
@@ -65,9 +124,9 @@ impl MpcProblem {
             return;
         }
         let mut moved = 0u64;
-        let m = self.rows.len();
+        let samples = self.steps + 1;
         for j in 0..self.masses {
-            let terms = &self.turn_terms[j * m..(j + 1) * m];
+            let starts = &self.turn.start[j * samples..(j + 1) * samples];
             let (cop, position) = (&self.cop_markov[j][..], &self.markov[0][..]);
             let (velocity, acceleration) = (&self.markov[1][..], &self.markov[2][..]);
             for a in 0..2 {
@@ -75,17 +134,14 @@ impl MpcProblem {
                     let col = self.var(j, a, t);
                     let column = self.qp.constraints.col_as_slice_mut(col);
                     for k in t..self.steps {
-                        // the rows of sample k: one coefficient of each response
+                        // the rows of sample k in these columns: one
+                        // coefficient of each response
                         let u = [cop, position, velocity, acceleration].map(|c| c[k - t]);
-                        let rows = self.sample_rows[k]..self.sample_rows[k + 1];
-                        for ((c, term), normal) in column[rows.clone()]
-                            .iter_mut()
-                            .zip(&terms[rows.clone()])
-                            .zip(&self.row_normal[rows])
-                        {
-                            let n = normal[a];
+                        for &(r, term) in &self.turn.terms[starts[k]..starts[k + 1]] {
+                            let n = self.row_normal[r as usize][a];
                             let v = (0.0 + (term.scale * n) * u[term.response as usize])
                                 + (term.base * -n) * u[1];
+                            let c = &mut column[r as usize];
                             moved |= is_zero(*c) ^ is_zero(v);
                             *c = v;
                         }
