@@ -28,14 +28,26 @@ fn update_constraints_allocates_nothing_after_prepare() {
             yaw_rate_rad_s: if k < 30 { 0.0 } else { 0.8 },
             position_m: None,
         };
-        problem.update(&state, &reference).expect("update");
+        // a replan turns the rows in place
+        let (result, allocations) = count_allocations(|| problem.update(&state, &reference));
+        result.expect("update");
+        if k > 0 {
+            assert_eq!(allocations, 0, "cycle {k}: update allocated");
+        }
         if k == 0 {
             solver.prepare(problem.qp()).expect("prepare");
         } else if problem.constraints_changed() {
-            let (result, allocations) =
-                count_allocations(|| solver.update_constraints(problem.qp()));
+            // the path the controller takes: the values only when the
+            // pattern of `C` is unchanged
+            let (result, allocations) = count_allocations(|| {
+                if problem.constraint_pattern_changed() {
+                    solver.update_constraints(problem.qp())
+                } else {
+                    solver.update_constraint_values(problem.qp())
+                }
+            });
             result.expect("update rows");
-            assert_eq!(allocations, 0, "cycle {k}: update_constraints allocated");
+            assert_eq!(allocations, 0, "cycle {k}: updating the rows allocated");
             changes += 1;
         }
         let (result, allocations) = count_allocations(|| solver.solve(problem.qp()));
