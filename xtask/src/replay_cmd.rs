@@ -215,6 +215,10 @@ fn print_summary(
         s.qp_time_median_us, s.qp_time_p99_us
     );
     println!(
+        "  step time median / p99 / max  {:.1} / {:.1} / {:.1} µs",
+        s.step_time_median_us, s.step_time_p99_us, s.step_time_max_us
+    );
+    println!(
         "  real-time factor      {:.0}x (the replay loop; set-up before it {:.2} s)",
         s.realtime_factor, s.setup_s
     );

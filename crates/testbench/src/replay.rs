@@ -3,9 +3,9 @@
 use std::path::Path;
 use std::time::Instant;
 
-use omnimpc_controller::{Config, Controller};
+use omnimpc_controller::{Config, Controller, ControllerError};
 use omnimpc_hw_interface::log::{McapReplay, RecordedLog};
-use omnimpc_hw_interface::{CommandFrame, RobotDriver};
+use omnimpc_hw_interface::{CommandFrame, RobotDriver, SensorFrame};
 use serde::Serialize;
 
 use crate::closed_loop::RunError;
@@ -14,8 +14,9 @@ use crate::recording::{
     CONFIG_METADATA_NAME, CONFIG_TOML_KEY, REFERENCE_TOPIC, Recording, RecordingContent,
     ReferenceMessage,
 };
-use crate::run_loop::{Cycle, Meter, Observer};
+use crate::run_loop::{Cycle, Meter, Observer, Pilot};
 use crate::script::{References, Script};
+use crate::stats::{median, percentile, sorted};
 
 /// What a replay did.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -35,6 +36,14 @@ pub struct ReplaySummary {
     pub qp_time_median_us: f64,
     /// 99th percentile QP solve time, µs.
     pub qp_time_p99_us: f64,
+    /// Median wall time of `Controller::step` per cycle, µs (the whole
+    /// cycle: estimation, mode, formulation, solve, decode, actuation,
+    /// diagnostics).
+    pub step_time_median_us: f64,
+    /// 99th percentile of the step's wall time, µs.
+    pub step_time_p99_us: f64,
+    /// Largest step wall time, µs.
+    pub step_time_max_us: f64,
     /// Log duration divided by the wall time of the replay loop (reading
     /// each frame, stepping the controller, comparing and writing); the
     /// set-up before it is [`setup_s`](Self::setup_s).
@@ -149,6 +158,30 @@ pub fn replay(
     replay_observed(log, config, out, |_, _| {})
 }
 
+/// The controller with the wall time of each step, µs (room for every
+/// frame reserved before the loop).
+struct TimedPilot<'a> {
+    controller: &'a mut Controller,
+    times_us: Vec<f64>,
+}
+
+impl Pilot for TimedPilot<'_> {
+    fn set_velocity_reference(&mut self, r: [f64; 3]) -> Result<(), ControllerError> {
+        Pilot::set_velocity_reference(self.controller, r)
+    }
+
+    fn step(&mut self, _time_s: f64, sensors: &SensorFrame) -> CommandFrame {
+        let start = Instant::now();
+        let command = self.controller.step(sensors);
+        self.times_us.push(start.elapsed().as_secs_f64() * 1e6);
+        command
+    }
+
+    fn controller(&self) -> Option<&Controller> {
+        Some(self.controller)
+    }
+}
+
 /// [`replay`], calling `on_frame(replayed, total)` after every frame (a
 /// progress display).
 pub fn replay_observed(
@@ -186,6 +219,10 @@ pub fn replay_observed(
         frames: 0,
     };
     let mut progress = Observer(|cycle: &Cycle<'_>| on_frame(cycle.index + 1, frames));
+    let mut timed = TimedPilot {
+        controller: &mut controller,
+        times_us: Vec::with_capacity(frames as usize),
+    };
     let setup_s = setup.elapsed().as_secs_f64();
     let wall = Instant::now();
     {
@@ -194,8 +231,9 @@ pub fn replay_observed(
             meters.push(r);
         }
         meters.push(&mut progress);
-        crate::run(&mut controller, &mut replay, &script, &mut meters)?;
+        crate::run(&mut timed, &mut replay, &script, &mut meters)?;
     }
+    let steps = sorted(std::mem::take(&mut timed.times_us));
     let wall_s = wall.elapsed().as_secs_f64();
     let sensor = &recorded_log.sensor_frames;
     let duration_s = match (sensor.first(), sensor.last()) {
@@ -213,6 +251,9 @@ pub fn replay_observed(
         bit_identical: comparison.identical && recorded_log.command_frames.len() == index,
         qp_time_median_us: timing.median_us(),
         qp_time_p99_us: timing.p99_us(),
+        step_time_median_us: median(&steps),
+        step_time_p99_us: percentile(&steps, 99.0),
+        step_time_max_us: steps.last().copied().unwrap_or(0.0),
         realtime_factor: if wall_s > 0.0 {
             duration_s / wall_s
         } else {

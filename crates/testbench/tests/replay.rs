@@ -38,6 +38,10 @@ fn replaying_a_recorded_run_reproduces_its_commands_bit_for_bit() {
     // from the loop the real-time factor is over
     assert!(same.setup_s > 0.0 && same.setup_s.is_finite());
     assert!(same.realtime_factor > 0.0 && same.realtime_factor.is_finite());
+    // every step is timed: ordered statistics of positive times
+    assert!(same.step_time_median_us > 0.0);
+    assert!(same.step_time_median_us <= same.step_time_p99_us);
+    assert!(same.step_time_p99_us <= same.step_time_max_us && same.step_time_max_us.is_finite());
     // The comparison can fail: another configuration gives other commands.
     let mut other = Config::default();
     other.mpc.weights.cop_centering *= 10.0;
