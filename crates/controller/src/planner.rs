@@ -296,15 +296,7 @@ impl Planner {
             .update(&self.state, reference)
             .map_err(|_| CycleFault::FormulationFailed)?;
         if self.problem.constraints_changed() {
-            let qp = self.problem.qp();
-            // a yaw replan that turns the rows without changing their
-            // pattern keeps the solver's row structure
-            if self.problem.constraint_pattern_changed() {
-                self.primary.update_constraints(qp)
-            } else {
-                self.primary.update_constraint_values(qp)
-            }
-            .map_err(|_| CycleFault::SolverFailed)?;
+            update_rows(&mut *self.primary, &self.problem)?;
             // The fallback is brought up to date only when it is needed (it
             // allocates, on the failure path only).
             self.fallback_stale = true;
@@ -353,13 +345,7 @@ impl Planner {
             .update(&self.state, &Reference::default())
             .map_err(|_| CycleFault::FormulationFailed)?;
         if self.landing.constraints_changed() {
-            let qp = self.landing.qp();
-            if self.landing.constraint_pattern_changed() {
-                self.landing_solver.update_constraints(qp)
-            } else {
-                self.landing_solver.update_constraint_values(qp)
-            }
-            .map_err(|_| CycleFault::SolverFailed)?;
+            update_rows(&mut *self.landing_solver, &self.landing)?;
         }
         report.qp_count = 1;
         let info = match self.landing_solver.solve(self.landing.qp()) {
@@ -413,4 +399,16 @@ fn tilt_of_edge(lifted_wheel: WheelId, tilt: Option<TiltObservation>) -> TiltSta
         angle_rad: angle,
         rate_rad_s: rate,
     }
+}
+
+/// Hand `problem`'s new rows to `solver`: a yaw replan that turns the rows
+/// without changing their pattern keeps the solver's row structure.
+fn update_rows(solver: &mut dyn QpSolver, problem: &MpcProblem) -> Result<(), CycleFault> {
+    let qp = problem.qp();
+    if problem.constraint_pattern_changed() {
+        solver.update_constraints(qp)
+    } else {
+        solver.update_constraint_values(qp)
+    }
+    .map_err(|_| CycleFault::SolverFailed)
 }

@@ -127,19 +127,9 @@ impl QpSolver for ActiveSetSolver {
     /// Keeps the Cholesky factor of `H` and the warm start (the working set
     /// is refactored for the new rows); allocates nothing.
     fn update_constraints(&mut self, qp: &DenseQp) -> Result<(), QpError> {
-        if !self.prepared || qp.n() != self.n || qp.m() != self.m {
-            return self.prepare(qp);
-        }
-        // `H` is not read (its factor is kept): check the rest; the entries
-        // of `C` are checked while they are copied.
-        qp.check_dimensions(NAME)?;
-        qp.check_vectors(NAME)?;
-        if let Some(e) = self.elastic.as_mut() {
-            let result = e.update_constraints(qp);
-            if result.is_err() {
-                self.prepared = false;
-            }
-            return result;
+        if let Some(done) = self.start_row_update(qp, elastic::SlackElimination::update_constraints)
+        {
+            return done;
         }
         let loaded = self.load_constraints(qp, false);
         self.take_rows(loaded)
@@ -150,17 +140,10 @@ impl QpSolver for ActiveSetSolver {
     /// factorization are recomputed (bit-identical to `update_constraints`
     /// when the pattern is unchanged, as required); allocates nothing.
     fn update_constraint_values(&mut self, qp: &DenseQp) -> Result<(), QpError> {
-        if !self.prepared || qp.n() != self.n || qp.m() != self.m {
-            return self.prepare(qp);
-        }
-        qp.check_dimensions(NAME)?;
-        qp.check_vectors(NAME)?;
-        if let Some(e) = self.elastic.as_mut() {
-            let result = e.update_constraint_values(qp);
-            if result.is_err() {
-                self.prepared = false;
-            }
-            return result;
+        if let Some(done) =
+            self.start_row_update(qp, elastic::SlackElimination::update_constraint_values)
+        {
+            return done;
         }
         let c = &qp.constraints;
         let loaded = self.reload_row_values(|i, col| c.col_as_slice(col)[i]);
@@ -233,6 +216,32 @@ impl QpSolver for ActiveSetSolver {
 }
 
 impl ActiveSetSolver {
+    /// The start of a row update: `prepare` when not prepared for these
+    /// dimensions, the checks (`H` is not read, its factor is kept; the
+    /// entries of `C` are checked while they are copied), the slack
+    /// elimination's `elastic` update. `None`: the plain solver takes the rows.
+    fn start_row_update(
+        &mut self,
+        qp: &DenseQp,
+        elastic: impl FnOnce(&mut elastic::SlackElimination, &DenseQp) -> Result<(), QpError>,
+    ) -> Option<Result<(), QpError>> {
+        if !self.prepared || qp.n() != self.n || qp.m() != self.m {
+            return Some(self.prepare(qp));
+        }
+        if let Err(e) = qp
+            .check_dimensions(NAME)
+            .and_then(|()| qp.check_vectors(NAME))
+        {
+            return Some(Err(e));
+        }
+        let e = self.elastic.as_mut()?;
+        let result = elastic(e, qp);
+        if result.is_err() {
+            self.prepared = false;
+        }
+        Some(result)
+    }
+
     /// After new rows were `loaded` (`false`: a non-finite entry), keep the
     /// working set and rebuild its factorization for the new normals (the
     /// same path as the periodic refactorization), or start cold.
