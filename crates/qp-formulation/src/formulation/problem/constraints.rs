@@ -1,7 +1,6 @@
 //! The constraint rows `a.J - slack <= upper` and `C`, built in place for
 //! the yaw plan in use.
 
-use super::turn::is_zero;
 use super::{MpcProblem, Quantity, ROW_GROUP, Row, rotate};
 
 impl MpcProblem {
@@ -84,9 +83,9 @@ impl MpcProblem {
         }
     }
 
-    /// (Re)builds `C` in place for the yaw plan in use, noting in
-    /// `pattern_changed` whether an entry turned zero or nonzero. Allocates
-    /// nothing.
+    /// (Re)builds `C` in place for the yaw plan in use (a new pattern for
+    /// [`constraint_pattern_changed`](Self::constraint_pattern_changed)).
+    /// Allocates nothing.
     /// Writes only the entries that can be nonzero (jerks of samples `0..=k`
     /// and the row's slack; in a group of [`ROW_GROUP`] rows, the jerks up
     /// to the group's largest `k`, zeros included): the others are zero
@@ -96,8 +95,6 @@ impl MpcProblem {
         let mut rows = std::mem::take(&mut self.row_scratch);
         rows.iter_mut().for_each(|v| *v = 0.0);
         let m = self.rows.len();
-        // an entry turning zero or nonzero changes the pattern of `C`
-        let mut moved = 0u64;
         let mut first = 0;
         while first < m {
             let count = (m - first).min(ROW_GROUP);
@@ -118,7 +115,6 @@ impl MpcProblem {
                     let dst = &mut self.qp.constraints.col_as_slice_mut(col)[first..first + count];
                     for (t, d) in dst.iter_mut().enumerate() {
                         let v = &mut rows[t * n + col];
-                        moved |= is_zero(*d) ^ is_zero(*v);
                         *d = *v;
                         *v = 0.0;
                     }
@@ -127,16 +123,15 @@ impl MpcProblem {
             for (t, slack) in slacks[..count].iter().enumerate() {
                 if let Some(i) = *slack {
                     let v = &mut rows[t * n + i];
-                    let d = &mut self.qp.constraints[(first + t, i)];
-                    moved |= is_zero(*d) ^ is_zero(*v);
-                    *d = *v;
+                    self.qp.constraints[(first + t, i)] = *v;
                     *v = 0.0;
                 }
             }
             first += count;
         }
         self.row_scratch = rows;
-        self.pattern_changed |= moved != 0;
+        // a full build counts as a new pattern
+        self.pattern_changed = true;
         self.constraints_changed = true;
     }
 }

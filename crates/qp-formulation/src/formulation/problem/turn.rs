@@ -156,6 +156,6 @@ impl MpcProblem {
 
 /// 1 when `v` is zero (of either sign), else 0: branch-free on the bits.
 #[inline(always)]
-pub(super) fn is_zero(v: f64) -> u64 {
+fn is_zero(v: f64) -> u64 {
     u64::from(v.to_bits() << 1 == 0)
 }
