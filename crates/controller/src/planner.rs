@@ -334,9 +334,7 @@ impl Planner {
             .update(&self.state, reference)
             .map_err(|_| CycleFault::FormulationFailed)?;
         if self.problem.constraints_changed() {
-            self.primary
-                .update_constraints(self.problem.qp())
-                .map_err(|_| CycleFault::SolverFailed)?;
+            update_rows(&mut *self.primary, &self.problem)?;
             // The fallback is brought up to date only when it is needed (it
             // allocates, on the failure path only).
             self.fallback_stale = true;
@@ -385,9 +383,7 @@ impl Planner {
             .update(&self.state, &Reference::default())
             .map_err(|_| CycleFault::FormulationFailed)?;
         if self.landing.constraints_changed() {
-            self.landing_solver
-                .update_constraints(self.landing.qp())
-                .map_err(|_| CycleFault::SolverFailed)?;
+            update_rows(&mut *self.landing_solver, &self.landing)?;
         }
         report.qp_count = 1;
         let info = match self.landing_solver.solve(self.landing.qp()) {
@@ -517,4 +513,16 @@ fn tilt_of_edge(lifted_wheel: WheelId, tilt: Option<TiltObservation>) -> TiltSta
         angle_rad: angle,
         rate_rad_s: rate,
     }
+}
+
+/// Hand `problem`'s new rows to `solver`: a yaw replan that turns the rows
+/// without changing their pattern keeps the solver's row structure.
+fn update_rows(solver: &mut dyn QpSolver, problem: &MpcProblem) -> Result<(), CycleFault> {
+    let qp = problem.qp();
+    if problem.constraint_pattern_changed() {
+        solver.update_constraints(qp)
+    } else {
+        solver.update_constraint_values(qp)
+    }
+    .map_err(|_| CycleFault::SolverFailed)
 }

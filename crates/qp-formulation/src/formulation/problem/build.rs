@@ -55,7 +55,6 @@ impl MpcProblem {
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
         let rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
         let m = rows.len();
-        let base = model.base_mass_position_m();
         let cop_markov = cop
             .forced
             .iter()
@@ -84,7 +83,7 @@ impl MpcProblem {
             edge_rows,
             incentre_m: triangle.incircle().0,
             wheel_rows: model.omniwheel.twist_to_wheels,
-            base_mass_offset_m: base,
+            base_mass_offset_m: model.base_mass_position_m(),
             weights: config.weights.clone(),
             limits: reach_limits(model, &config.limits)?,
             yaw_tolerance_rad: config.horizon.yaw_replan_tolerance_rad,
@@ -107,6 +106,7 @@ impl MpcProblem {
             target_position: vec![[0.0; 2]; steps],
             objectives,
             objective_weights,
+            turn: super::turn::TurnLayout::new(&rows, masses, steps),
             rows,
             row_normal: vec![[0.0; 2]; m],
             bound_recipes: vec![BoundRecipe::default(); m],
@@ -119,6 +119,7 @@ impl MpcProblem {
             candidate_rate: vec![0.0; steps],
             candidate_yaw: vec![0.0; steps],
             constraints_changed: true,
+            pattern_changed: true,
             updated_once: false,
             origin_m: [0.0; 2],
             yaw0_rad: 0.0,

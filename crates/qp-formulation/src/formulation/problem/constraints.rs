@@ -104,7 +104,9 @@ impl MpcProblem {
         }
     }
 
-    /// (Re)builds `C` in place for the yaw plan in use. Allocates nothing.
+    /// (Re)builds `C` in place for the yaw plan in use (a new pattern for
+    /// [`constraint_pattern_changed`](Self::constraint_pattern_changed)).
+    /// Allocates nothing.
     /// Writes only the entries that can be nonzero (jerks of samples `0..=k`
     /// and the row's slack; in a group of [`ROW_GROUP`] rows, the jerks up
     /// to the group's largest `k`, zeros included): the others are zero
@@ -149,6 +151,8 @@ impl MpcProblem {
             first += count;
         }
         self.row_scratch = rows;
+        // a full build counts as a new pattern
+        self.pattern_changed = true;
         self.constraints_changed = true;
     }
 }
