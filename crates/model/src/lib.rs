@@ -5,6 +5,7 @@ mod description;
 mod error;
 mod kinematics;
 mod omniwheel;
+mod wheel_priority;
 mod recovery_limit;
 mod reduced;
 mod robot;
@@ -20,6 +21,7 @@ pub use description::{
 pub use error::ModelError;
 pub use kinematics::{LegAngles, LegKinematics, LegSolution, MAX_CHAIN_JOINTS};
 pub use omniwheel::{BaseTwist, OmniwheelKinematics, Wheel};
+pub use wheel_priority::WheelPriority;
 pub use recovery_limit::{
     BaseMotion, DirectionLimit, LegShift, PivotKind, RecoveryLimit, RecoveryLimitSettings, TiltRun,
     TipAxis, table_directions_deg,
