@@ -3,6 +3,7 @@
 //! problems use them. Every field has a default that reproduces Pepper
 //! (`data/pepper.toml` writes them out); unknown keys are errors.
 
+use omnimpc_model::WheelPriority;
 use serde::{Deserialize, Serialize};
 
 use crate::formulation::FormulationError;
@@ -83,6 +84,11 @@ pub struct LimitSettings {
     pub body_offset_y_m: f64,
     /// Sides of the polygon that approximates the speed and acceleration disks from inside. Default 8.
     pub polygon_sides: usize,
+    /// What keeps its value when the reference twist needs more than
+    /// `wheel_speed_rad_s` (the balanced problem tracks the best feasible
+    /// twist, [`WheelPriority`]): `"yaw_first"`, `"linear_first"` or
+    /// `"uniform"`. Default `"yaw_first"`.
+    pub wheel_priority: WheelPriority,
 }
 
 impl Default for LimitSettings {
@@ -97,6 +103,7 @@ impl Default for LimitSettings {
             body_offset_x_m: 0.08,
             body_offset_y_m: 0.04,
             polygon_sides: 8,
+            wheel_priority: WheelPriority::YawFirst,
         }
     }
 }

@@ -28,6 +28,37 @@ pub struct CourseSummary {
     pub tracking_rms_m_s: f64,
     /// Largest such error, m/s.
     pub tracking_max_m_s: f64,
+    /// RMS of the true base velocity (heading frame, vx and vy) minus the
+    /// reference as given (no rate limit): the error a user sees, m/s.
+    #[serde(default)]
+    pub raw_tracking_rms_m_s: f64,
+    /// The causal floor of that error: the RMS of the fastest approach the
+    /// configured limits allow to each new reference value minus the
+    /// reference as given ([`crate::meters::CausalFloor`]), m/s.
+    #[serde(default)]
+    pub floor_rms_m_s: f64,
+    /// `raw_tracking_rms_m_s / floor_rms_m_s`: 1 at the floor (0 when the
+    /// floor is 0, a reference that never changes).
+    #[serde(default)]
+    pub floor_ratio: f64,
+    /// RMS of the true yaw rate minus the reference as given, rad/s.
+    #[serde(default)]
+    pub raw_yaw_rate_rms_rad_s: f64,
+    /// Its causal floor, rad/s.
+    #[serde(default)]
+    pub floor_yaw_rate_rms_rad_s: f64,
+    /// Largest overshoot of the true vx or vy past a new reference value,
+    /// away from the value before it, m/s (after a step stop: the reverse
+    /// motion, the undershoot).
+    #[serde(default)]
+    pub max_overshoot_m_s: f64,
+    /// The same of the yaw rate, rad/s.
+    #[serde(default)]
+    pub max_yaw_rate_overshoot_rad_s: f64,
+    /// Largest true base velocity across the direction of a nonzero linear
+    /// reference (sideways drift nobody asked for), m/s.
+    #[serde(default)]
+    pub max_sideways_drift_m_s: f64,
     /// RMS yaw-rate error against the rate-limited reference, rad/s.
     pub yaw_rate_rms_rad_s: f64,
     /// Smallest distance of the true CoP (from the contact forces) inside the

@@ -4,14 +4,15 @@
 use omnimpc_controller::{Controller, CycleFault, RateLimitedReference};
 use omnimpc_model::LegKinematics;
 
-use super::true_cop_margin;
+use super::{CausalFloor, true_cop_margin};
 use crate::TestbenchError;
 use crate::closed_loop::CourseSummary;
 use crate::run_loop::{Boundary, Cycle, Meter};
 use crate::stats::Rms;
 
 /// Measures a [`CourseSummary`]: tracking of the reference rate-limited at
-/// the configured accelerations, the true CoP margin, lifted wheels, tilt,
+/// the configured accelerations and of the reference as given next to its
+/// causal floor ([`CausalFloor`]), overshoot and sideways drift, the true CoP margin, lifted wheels, tilt,
 /// falls, speeds, the true body offset and the faults. Cycles without a
 /// ground truth (a log) are skipped.
 #[derive(Clone, Debug)]
@@ -20,6 +21,14 @@ pub struct CourseMeter {
     yaw_acceleration_rad_s2: f64,
     leg: LegKinematics,
     limited: RateLimitedReference,
+    floor: Option<CausalFloor>,
+    raw: Rms,
+    floor_rms: Rms,
+    raw_yaw: Rms,
+    floor_yaw: Rms,
+    /// Per axis: the direction of the last change of the reference and the value it went to.
+    last_change: [(f64, f64); 3],
+    previous_target: [f64; 3],
     summary: CourseSummary,
     lifted: [bool; 3],
     tracking: Rms,
@@ -40,6 +49,13 @@ impl CourseMeter {
             yaw_acceleration_rad_s2,
             leg,
             limited: RateLimitedReference::default(),
+            floor: None,
+            raw: Rms::default(),
+            floor_rms: Rms::default(),
+            raw_yaw: Rms::default(),
+            floor_yaw: Rms::default(),
+            last_change: [(0.0, 0.0); 3],
+            previous_target: [0.0; 3],
             summary: CourseSummary {
                 min_cop_margin_m: f64::INFINITY,
                 ..CourseSummary::default()
@@ -54,7 +70,8 @@ impl CourseMeter {
         }
     }
 
-    /// A meter with `controller`'s acceleration limits and leg kinematics.
+    /// A meter with `controller`'s limits (the rate limit and the causal
+    /// floor) and leg kinematics.
     pub fn for_controller(controller: &Controller) -> Self {
         let limits = &controller.config().mpc.limits;
         Self::new(
@@ -62,6 +79,46 @@ impl CourseMeter {
             limits.yaw_acceleration_rad_s2,
             controller.model().leg.clone(),
         )
+        .with_floor(CausalFloor::for_controller(controller))
+    }
+
+    /// The meter judging the raw error against `floor` too (without one the
+    /// floor reads 0).
+    pub fn with_floor(mut self, floor: CausalFloor) -> Self {
+        self.floor = Some(floor);
+        self
+    }
+
+    /// The raw error, the floor, overshoot and drift of one cycle.
+    fn raw_cycle(&mut self, target: [f64; 3], v: [f64; 3], dt: f64) {
+        let s = &mut self.summary;
+        let norm = |x: f64, y: f64| (x * x + y * y).sqrt();
+        self.raw.add(norm(v[0] - target[0], v[1] - target[1]));
+        self.raw_yaw.add(v[2] - target[2]);
+        if let Some(floor) = self.floor.as_mut() {
+            let f = floor.step(target, dt);
+            self.floor_rms.add(norm(f[0] - target[0], f[1] - target[1]));
+            self.floor_yaw.add(f[2] - target[2]);
+        }
+        for i in 0..3 {
+            let change = target[i] - self.previous_target[i];
+            if change.abs() > 1e-12 {
+                self.last_change[i] = (change.signum(), target[i]);
+            }
+            let (direction, to) = self.last_change[i];
+            let over = direction * (v[i] - to);
+            if i < 2 {
+                s.max_overshoot_m_s = s.max_overshoot_m_s.max(over);
+            } else {
+                s.max_yaw_rate_overshoot_rad_s = s.max_yaw_rate_overshoot_rad_s.max(over);
+            }
+        }
+        self.previous_target = target;
+        let speed = norm(target[0], target[1]);
+        if speed > 1e-9 {
+            let across = (target[0] * v[1] - target[1] * v[0]).abs() / speed;
+            s.max_sideways_drift_m_s = s.max_sideways_drift_m_s.max(across);
+        }
     }
 
     /// The summary (complete once the run has finished).
@@ -87,7 +144,7 @@ impl Meter for CourseMeter {
         let Some(truth) = cycle.truth else {
             return Ok(());
         };
-        let (dt, s) = (cycle.dt_s, &mut self.summary);
+        let dt = cycle.dt_s;
         let expected = self.limited.step(
             cycle.target,
             dt,
@@ -95,6 +152,8 @@ impl Meter for CourseMeter {
             self.yaw_acceleration_rad_s2,
         );
         let v = truth.base_twist_in_heading;
+        self.raw_cycle(cycle.target, v, dt);
+        let s = &mut self.summary;
         let e = [v[0] - expected[0], v[1] - expected[1]];
         let e_norm = (e[0] * e[0] + e[1] * e[1]).sqrt();
         self.tracking.add(e_norm);
@@ -134,6 +193,15 @@ impl Meter for CourseMeter {
         s.duration_s = s.cycles as f64 * end.dt_s;
         s.tracking_rms_m_s = self.tracking.value();
         s.yaw_rate_rms_rad_s = self.yaw_rate.value();
+        s.raw_tracking_rms_m_s = self.raw.value();
+        s.floor_rms_m_s = self.floor_rms.value();
+        s.floor_ratio = if s.floor_rms_m_s > 0.0 {
+            s.raw_tracking_rms_m_s / s.floor_rms_m_s
+        } else {
+            0.0
+        };
+        s.raw_yaw_rate_rms_rad_s = self.raw_yaw.value();
+        s.floor_yaw_rate_rms_rad_s = self.floor_yaw.value();
         s.mean_body_offset_base_m = [self.offset_sum[0] / nf, self.offset_sum[1] / nf];
         s.wheels_lifted = self.lifted.iter().filter(|&&l| l).count();
         s.wheels_lifted_names = (0..3)

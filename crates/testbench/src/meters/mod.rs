@@ -1,17 +1,20 @@
 //! Meters: observers of the loop ([`crate::run_loop::Meter`]) that judge a
 //! run, mostly from the simulator's ground truth.
 //!
-//! - [`CourseMeter`]: tracking against the rate-limited reference, the true
+//! - [`CourseMeter`]: tracking against the reference as given and against
+//!   its limit-respecting causal floor ([`CausalFloor`]), the true
 //!   CoP margin, lifted wheels, tilt, falls ([`crate::closed_loop::CourseSummary`]);
 //! - [`PushMeter`]: what a push did ([`crate::push::PushSummary`]);
 //! - [`TimingMeter`]: the planning time of the cycles (diagnostics `qp_time_us`);
 //! - [`true_cop_margin`]: the one definition of the CoP margin from the ground truth.
 
 mod course;
+mod floor;
 mod push;
 mod timing;
 
 pub use course::CourseMeter;
+pub use floor::{AxisLimits, CausalFloor, JerkLimitedAxis};
 pub use push::PushMeter;
 pub use timing::TimingMeter;
 

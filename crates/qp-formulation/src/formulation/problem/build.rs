@@ -84,6 +84,7 @@ impl MpcProblem {
             edge_rows,
             incentre_m: triangle.incircle().0,
             wheel_rows: model.omniwheel.twist_to_wheels,
+            omniwheel: model.omniwheel.clone(),
             base_mass_offset_m: base,
             weights: config.weights.clone(),
             limits: config.limits.clone(),

@@ -126,6 +126,7 @@ pub struct MpcProblem {
     edge_rows: [([f64; 2], f64); 3],
     incentre_m: [f64; 2],
     wheel_rows: [[f64; 3]; 3],
+    omniwheel: omnimpc_model::OmniwheelKinematics,
     base_mass_offset_m: [f64; 2],
     // settings
     weights: crate::settings::WeightSettings,

@@ -46,7 +46,10 @@ impl MpcProblem {
     ) -> Result<(), FormulationError> {
         self.check_input(state, reference)?;
         self.constraints_changed = false;
-        self.reference = *reference;
+        self.reference = match self.kind {
+            ProblemKind::Balanced => self.feasible_reference(reference),
+            _ => *reference,
+        };
         // horizon frame
         let (s0, c0) = state.yaw_rad.sin_cos();
         self.yaw0_rad = state.yaw_rad;
@@ -95,6 +98,31 @@ impl MpcProblem {
         self.update_gradient();
         self.update_bounds();
         Ok(())
+    }
+
+    /// `reference` with its twist made feasible for the wheels under the
+    /// configured priority ([`omnimpc_model::WheelPriority`]): the balanced
+    /// problem tracks the best twist the wheels can give, so the wheel rows
+    /// do not pick one by least squares (which turns the linear velocity
+    /// sideways). The yaw rate is first clamped to its limit.
+    fn feasible_reference(&self, reference: &Reference) -> Reference {
+        let limit = self.limits.yaw_rate_rad_s;
+        let [vx, vy] = reference.velocity_m_s;
+        let twist = omnimpc_model::BaseTwist {
+            vx_m_s: vx,
+            vy_m_s: vy,
+            wz_rad_s: reference.yaw_rate_rad_s.clamp(-limit, limit),
+        };
+        let t = self.omniwheel.feasible_twist(
+            &twist,
+            self.limits.wheel_speed_rad_s,
+            self.limits.wheel_priority,
+        );
+        Reference {
+            velocity_m_s: [t.vx_m_s, t.vy_m_s],
+            yaw_rate_rad_s: t.wz_rad_s,
+            ..*reference
+        }
     }
 
     pub(super) fn check_input(
