@@ -58,6 +58,9 @@ pub(crate) struct Planner {
     plan: Plan,
     good_plan: Plan,
     have_good_plan: bool,
+    /// Partial feedback of the measured yaw rate into the MPC's initial
+    /// yaw rate (the observer's `base_velocity_feedback`).
+    yaw_rate_feedback: f64,
 }
 
 fn solver_error(key: &'static str) -> impl Fn(QpError) -> ControllerError {
@@ -128,6 +131,7 @@ impl Planner {
             plan,
             good_plan,
             have_good_plan: false,
+            yaw_rate_feedback: config.observer.base_velocity_feedback,
         })
     }
 
@@ -219,7 +223,15 @@ impl Planner {
         self.state.masses[0] = estimate.base;
         self.state.masses[1] = estimate.upper_body;
         self.state.yaw_rad = estimate.yaw_rad;
-        self.state.yaw_rate_rad_s = estimate.yaw_rate_rad_s;
+        // The yaw rate as the base velocity: the plan's own, corrected
+        // partially towards the odometry's, which lags the commands by the
+        // wheel servos' response (full feedback overshoots every change).
+        self.state.yaw_rate_rad_s = if self.have_good_plan {
+            let planned = self.good_plan.next_state.yaw_rate_rad_s;
+            planned + self.yaw_rate_feedback * (estimate.yaw_rate_rad_s - planned)
+        } else {
+            estimate.yaw_rate_rad_s
+        };
         self.state.gravity_m_s2 = estimate.slope.gravity_m_s2;
         self.state.tilt = tilt;
     }

@@ -34,10 +34,14 @@ pub struct ObserverSettings {
     /// makes the estimate lag the odometry.
     pub base_position_feedback: f64,
     /// Partial feedback of the base velocity on the odometry velocity, in (0, 1].
-    /// Default `0.5`: halves the variance of the wheel-speed noise
-    /// (`alpha / (2 - alpha)` = 1/3 of it in steady state) while a model error is
-    /// absorbed within a few cycles (error time constant about 3 cycles, 30 ms
-    /// at 10 ms). The seed (V.2.2) reports that the full sensor value is too noisy.
+    /// Default `0.05`: the odometry velocity lags the commanded one by the wheel
+    /// servos' response, so a larger share pulls the MPC's initial state
+    /// behind its own plan at every change of speed and the plan then asks for
+    /// more than it needs: 0.5 reversed a 0.5 m/s step stop at 4 cm/s, 0.05 at
+    /// under 1 cm/s (docs/observer.md). A model error is still absorbed (error
+    /// time constant about 20 cycles, 0.2 s at 10 ms), and the wheel-speed noise
+    /// reaches the state at `alpha / (2 - alpha)` = 2.6 % of its variance. The
+    /// MPC's initial yaw rate takes the same share of the odometry's.
     pub base_velocity_feedback: f64,
     /// Share, in [0, 1], of the critically damped acceleration correction that the
     /// base velocity's innovation drives (1 = the full gain derived from
@@ -197,7 +201,7 @@ impl Default for ObserverSettings {
     fn default() -> Self {
         Self {
             base_position_feedback: 1.0,
-            base_velocity_feedback: 0.5,
+            base_velocity_feedback: 0.05,
             base_acceleration_feedback: 0.0,
             upper_body_position_feedback: 0.05,
             dead_band_m: [0.003, 0.003],

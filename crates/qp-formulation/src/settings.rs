@@ -121,7 +121,9 @@ pub struct WeightSettings {
     pub cop_centering: f64,
     /// Posture `c - b` to its reference. Default 1.0.
     pub posture: f64,
-    /// Jerk of every mass. Default 1e-4.
+    /// Jerk of every mass. Default 1e-5 (1e-4 held the start of a step
+    /// back: 1.07x the causal floor of the limits course against 1.06x,
+    /// 1.35x against 1.22x at the looser limits; docs/formulation.md).
     pub jerk: f64,
     /// Tilt angle in recovery. Default 100.0.
     pub tilt_angle: f64,
@@ -143,7 +145,7 @@ impl Default for WeightSettings {
             position_tracking: 0.0,
             cop_centering: 0.1,
             posture: 1.0,
-            jerk: 1e-4,
+            jerk: 1e-5,
             tilt_angle: 100.0,
             tilt_rate: 10.0,
             landing_velocity: 1.0,

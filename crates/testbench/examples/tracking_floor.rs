@@ -25,7 +25,28 @@ fn run(v: &NamedVariant, config: Config, sim: SimSettings, course: Course) -> Co
         sim,
         course,
     };
-    run_course_on_plant(&run, &urdf, v.name, None, |_, _, _| {}).expect("run")
+    let trace = std::env::var("TRACE").is_ok();
+    run_course_on_plant(&run, &urdf, v.name, None, |t, c, truth| {
+        let k = (t * 100.0).round() as i64;
+        if trace && k % 5 == 0 {
+            let v = truth.base_twist_in_heading;
+            let d = c.diagnostics();
+            println!(
+                "t {t:.2} v {:+.3} {:+.3} {:+.3} cmd {:+.3} {:+.3} {:+.3} scale {:.3} off {:+.3} slope {:.3}",
+                v[0],
+                v[1],
+                v[2],
+                d.commanded_twist[0],
+                d.commanded_twist[1],
+                d.commanded_twist[2],
+                d.wheel_scale,
+                d.body_offset_m[0],
+                d.slope_rad.to_degrees()
+
+            );
+        }
+    })
+    .expect("run")
 }
 
 fn print(name: &str, course: &str, s: &CourseSummary) {
@@ -59,7 +80,11 @@ fn main() {
             print(v.name, "default", &s);
         }
         if which.contains('l') {
-            let s = run(&v, loose(config.clone()), v.sim.clone(), limits_course());
+            let sim = SimSettings {
+                wheel_speed_limit_rad_s: 12.0,
+                ..v.sim.clone()
+            };
+            let s = run(&v, loose(config.clone()), sim, limits_course());
             print(v.name, "loose", &s);
         }
         if which.contains('s') {

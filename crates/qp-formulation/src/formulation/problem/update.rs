@@ -23,8 +23,15 @@ impl MpcProblem {
         let step = self.limits.yaw_acceleration_rad_s2 * self.period_s;
         let mut rate = state.yaw_rate_rad_s;
         let mut yaw = 0.0;
+        let v0 = [self.x0[0][1], self.x0[1][1]];
+        let lag_s = self.limits.base_acceleration_m_s2 / (2.0 * self.limits.base_jerk_m_s3);
         for k in 0..self.steps {
-            let next = rate + (target - rate).clamp(-step, step);
+            let t = (k + 1) as f64 * self.period_s - lag_s;
+            let cap = match self.kind {
+                ProblemKind::Balanced => self.yaw_room(v0, target, t),
+                _ => target,
+            };
+            let next = rate + (cap - rate).clamp(-step, step);
             if k == 0 {
                 self.yaw_acceleration0_rad_s2 = (next - rate) / self.period_s;
             }
@@ -98,6 +105,31 @@ impl MpcProblem {
         self.update_gradient();
         self.update_bounds();
         Ok(())
+    }
+
+    /// The yaw rate towards `target` the wheels leave at time `t_s` from now
+    /// while the linear velocity goes from `v0` (horizon frame) to the
+    /// reference's at the acceleration limit: the yaw rate waits for the
+    /// linear velocity to make room (else the wheel rows turn the linear
+    /// velocity sideways during the change). Never beyond `target`.
+    fn yaw_room(&self, v0: [f64; 2], target: f64, t_s: f64) -> f64 {
+        let r = self.reference.velocity_m_s;
+        let d = [r[0] - v0[0], r[1] - v0[1]];
+        let norm = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        let reach = self.acceleration_apothem_m_s2 * t_s.max(0.0);
+        let s = if norm <= reach { 1.0 } else { reach / norm };
+        let twist = omnimpc_model::BaseTwist {
+            vx_m_s: v0[0] + s * d[0],
+            vy_m_s: v0[1] + s * d[1],
+            wz_rad_s: target,
+        };
+        self.omniwheel
+            .feasible_twist(
+                &twist,
+                self.limits.wheel_speed_rad_s,
+                omnimpc_model::WheelPriority::LinearFirst,
+            )
+            .wz_rad_s
     }
 
     /// `reference` with its twist made feasible for the wheels under the
