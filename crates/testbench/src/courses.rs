@@ -2,7 +2,12 @@
 //! references for [`crate::Script::course`]; the standard course of the
 //! demo is [`Course::standard`].
 
-use omnimpc_controller::{Course, CourseLeg};
+use omnimpc_controller::{Config, Course, CourseLeg};
+use omnimpc_sim::SimSettings;
+
+use crate::TestbenchError;
+use crate::closed_loop::{CourseRun, CourseSummary, run_course_on_plant};
+use crate::plant_variant::NamedVariant;
 
 /// The control period the ramps are sampled at, s.
 const RAMP_STEP_S: f64 = 0.01;
@@ -47,6 +52,71 @@ pub fn slope_course() -> Course {
         ],
         duration_s: 8.0,
     }
+}
+
+/// `config` with the looser limits of issue 23: 0.8 m/s, 1.5 m/s², 20 m/s³,
+/// wheels 12 rad/s ([`loose_plant`] gives the plant the same wheels).
+pub fn loose_limits(config: &Config) -> Config {
+    let mut config = config.clone();
+    let l = &mut config.mpc.limits;
+    l.base_velocity_m_s = 0.8;
+    l.base_acceleration_m_s2 = 1.5;
+    l.base_jerk_m_s3 = 20.0;
+    l.wheel_speed_rad_s = LOOSE_WHEEL_SPEED_RAD_S;
+    config
+}
+
+/// The wheel-speed limit of the looser limits, rad/s.
+pub const LOOSE_WHEEL_SPEED_RAD_S: f64 = 12.0;
+
+/// `sim` with wheels that turn up to [`LOOSE_WHEEL_SPEED_RAD_S`].
+pub fn loose_plant(sim: &SimSettings) -> SimSettings {
+    SimSettings {
+        wheel_speed_limit_rad_s: LOOSE_WHEEL_SPEED_RAD_S,
+        ..sim.clone()
+    }
+}
+
+/// A course run on a plant variant and the slope estimate's largest error.
+#[derive(Clone, Debug)]
+pub struct VariantRun {
+    /// What the course meter measured.
+    pub summary: CourseSummary,
+    /// Largest |estimated slope - the plant's slope| from 0.5 s on, rad
+    /// (the controller's `slope_rad` against the slope of `sim`'s pitch and roll).
+    pub max_slope_error_rad: f64,
+}
+
+/// The start of the slope estimate's judgement, s.
+pub const SLOPE_SETTLE_S: f64 = 0.5;
+
+/// Run `config` over `course` on `variant`'s robot with the plant settings
+/// `sim` (the variant's own, or changed from them).
+pub fn run_on_variant(
+    variant: &NamedVariant,
+    config: &Config,
+    sim: &SimSettings,
+    course: &Course,
+) -> Result<VariantRun, TestbenchError> {
+    let urdf = variant.plant.urdf()?;
+    let (p, r) = (sim.slope_pitch_deg.to_radians(), sim.slope_roll_deg.to_radians());
+    let slope = (p.cos() * r.cos()).clamp(-1.0, 1.0).acos();
+    let mut max_slope_error_rad: f64 = 0.0;
+    let run = CourseRun {
+        config: config.clone(),
+        sim: sim.clone(),
+        course: course.clone(),
+    };
+    let summary = run_course_on_plant(&run, &urdf, variant.name, None, |t, c, _| {
+        if t >= SLOPE_SETTLE_S {
+            let e = (c.diagnostics().slope_rad - slope).abs();
+            max_slope_error_rad = max_slope_error_rad.max(e);
+        }
+    })?;
+    Ok(VariantRun {
+        summary,
+        max_slope_error_rad,
+    })
 }
 
 #[cfg(test)]

@@ -247,9 +247,9 @@ mod tests {
         assert!((at(0.05) - 2.5 * 0.05f64.powi(2)).abs() < 1e-12);
         assert!((at(0.11) - 0.03025).abs() < 1e-12, "{}", at(0.11));
         assert!((at(0.5) - (0.03025 + 0.55 * 0.39)).abs() < 1e-12);
-        let t3 = 0.11 + 0.4395 / 0.55;
+        let t3: f64 = 0.11 + 0.4395 / 0.55;
         let tau = 1.0 - t3;
-        let expected = 0.5 - 2.5 * (0.11 - tau).powi(2);
+        let expected = 0.5 - 2.5 * (0.11f64 - tau).powi(2);
         assert!((at(1.0) - expected).abs() < 1e-12, "{} vs {expected}", at(1.0));
         assert!(at(1.01) < 0.5);
         assert_eq!(at(1.02), 0.5);
