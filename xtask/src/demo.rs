@@ -98,20 +98,37 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         "omnimpc demo: the standard course (stand, 0.5 m/s, turn at 0.3 m/s and 0.6 rad/s, stop)"
     );
     println!(
-        "{:<18} {:>10} {:>12} {:>13} {:>9} {:>8} {:>7} {:>9}",
-        "run", "track RMS", "track max", "min CoP marg", "lifted", "tilt°", "fallen", "travel"
+        "track: against the reference rate-limited at the configured acceleration; raw: against \
+         the reference as given; floor: the causal floor of the limits (ratio = raw / floor)"
     );
     println!(
-        "{:<18} {:>10} {:>12} {:>13} {:>9} {:>8} {:>7} {:>9}",
-        "", "m/s", "m/s", "m", "wheels", "max", "", "m"
+        "{:<18} {:>10} {:>12} {:>9} {:>9} {:>6} {:>13} {:>9} {:>8} {:>7} {:>9}",
+        "run",
+        "track RMS",
+        "track max",
+        "raw RMS",
+        "floor",
+        "ratio",
+        "min CoP marg",
+        "lifted",
+        "tilt°",
+        "fallen",
+        "travel"
+    );
+    println!(
+        "{:<18} {:>10} {:>12} {:>9} {:>9} {:>6} {:>13} {:>9} {:>8} {:>7} {:>9}",
+        "", "m/s", "m/s", "m/s", "m/s", "", "m", "wheels", "max", "", "m"
     );
     for p in &out.parts {
         let s = &p.summary;
         println!(
-            "{:<18} {:>10.4} {:>12.4} {:>13.4} {:>9} {:>8.3} {:>7} {:>9.3}",
+            "{:<18} {:>10.4} {:>12.4} {:>9.4} {:>9.4} {:>6.3} {:>13.4} {:>9} {:>8.3} {:>7} {:>9.3}",
             p.name,
             s.tracking_rms_m_s,
             s.tracking_max_m_s,
+            s.raw_tracking_rms_m_s,
+            s.floor_rms_m_s,
+            s.floor_ratio,
             s.min_cop_margin_m,
             s.wheels_lifted,
             s.max_tilt_deg,

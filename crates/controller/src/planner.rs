@@ -59,7 +59,7 @@ pub(crate) struct Planner {
     good_plan: Plan,
     have_good_plan: bool,
     /// Partial feedback of the measured yaw rate into the MPC's initial
-    /// yaw rate (the observer's `base_velocity_feedback`).
+    /// yaw rate (the observer's `base_velocity_small_feedback`).
     yaw_rate_feedback: f64,
 }
 
@@ -131,7 +131,7 @@ impl Planner {
             plan,
             good_plan,
             have_good_plan: false,
-            yaw_rate_feedback: config.observer.base_velocity_feedback,
+            yaw_rate_feedback: config.observer.base_velocity_small_feedback,
         })
     }
 

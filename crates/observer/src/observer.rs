@@ -498,11 +498,12 @@ impl Observer {
         self.last_odometry_velocity_m_s = measured.then_some(vb_measured);
         for k in 0..2 {
             self.base[k] = if measured {
+                let p = base_predicted[k];
                 correct_position_velocity(
-                    base_predicted[k],
+                    p,
                     b_measured[k],
                     self.settings.base_position_feedback,
-                    vb_measured[k],
+                    p[1] + self.banded_innovation(vb_measured[k] - p[1]),
                     &self.base_gains,
                     dt,
                 )
@@ -511,6 +512,17 @@ impl Observer {
             };
         }
         odometry_acceleration
+    }
+
+    /// The velocity innovation `e` as the base gains should see it: the part
+    /// within `base_velocity_band_m_s` (the odometry's lag behind a planned
+    /// change of speed) scaled to `base_velocity_small_feedback`, the rest (a
+    /// push, a model error) at the full `base_velocity_feedback`.
+    fn banded_innovation(&self, e: f64) -> f64 {
+        let s = &self.settings;
+        let band = s.base_velocity_band_m_s;
+        let inside = e.clamp(-band, band);
+        inside * (s.base_velocity_small_feedback / s.base_velocity_feedback) + (e - inside)
     }
 
     /// The upper body relative to the base: prediction under `j_c - j_b`,

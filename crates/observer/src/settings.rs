@@ -33,16 +33,28 @@ pub struct ObserverSettings {
     /// independent information about the absolute position; a lower value only
     /// makes the estimate lag the odometry.
     pub base_position_feedback: f64,
-    /// Partial feedback of the base velocity on the odometry velocity, in (0, 1].
-    /// Default `0.05`: the odometry velocity lags the commanded one by the wheel
-    /// servos' response, so a larger share pulls the MPC's initial state
-    /// behind its own plan at every change of speed and the plan then asks for
-    /// more than it needs: 0.5 reversed a 0.5 m/s step stop at 4 cm/s, 0.05 at
-    /// under 1 cm/s (docs/observer.md). A model error is still absorbed (error
-    /// time constant about 20 cycles, 0.2 s at 10 ms), and the wheel-speed noise
-    /// reaches the state at `alpha / (2 - alpha)` = 2.6 % of its variance. The
-    /// MPC's initial yaw rate takes the same share of the odometry's.
+    /// Partial feedback of the base velocity on the odometry velocity, in (0, 1],
+    /// for the part of the innovation beyond `base_velocity_band_m_s`.
+    /// Default `0.5`: halves the variance of the wheel-speed noise
+    /// (`alpha / (2 - alpha)` = 1/3 of it in steady state) while a model error is
+    /// absorbed within a few cycles (error time constant about 3 cycles, 30 ms
+    /// at 10 ms). The seed (V.2.2) reports that the full sensor value is too noisy.
     pub base_velocity_feedback: f64,
+    /// Partial feedback of the base velocity, in (0, 1], for the part of the
+    /// innovation within `base_velocity_band_m_s`. Default `0.05`. The
+    /// odometry lags the commanded velocity by the wheel servos' response,
+    /// and a large share of that small, systematic difference pulls the MPC's
+    /// initial state behind its own plan at every change of speed: with a band
+    /// of 0.02 m/s a 0.5 m/s step stop reverses at 0.75 cm/s instead of
+    /// 3.4 cm/s (docs/observer.md). The MPC's initial yaw rate takes this
+    /// share of the odometry's difference from the plan (whatever the band).
+    pub base_velocity_small_feedback: f64,
+    /// Innovation of the base velocity (per axis) up to which
+    /// `base_velocity_small_feedback` applies, m/s; beyond it a push or a
+    /// model error is taken at `base_velocity_feedback`. Default `0.0` (off):
+    /// 0.02 stops without reversing but lets a 3 N·s push lift a wheel by
+    /// 0.03° (the experiments' push-recovery check), and so does 0.005.
+    pub base_velocity_band_m_s: f64,
     /// Share, in [0, 1], of the critically damped acceleration correction that the
     /// base velocity's innovation drives (1 = the full gain derived from
     /// `base_velocity_feedback`, 0 = the base acceleration is the model's).
@@ -201,7 +213,9 @@ impl Default for ObserverSettings {
     fn default() -> Self {
         Self {
             base_position_feedback: 1.0,
-            base_velocity_feedback: 0.05,
+            base_velocity_feedback: 0.5,
+            base_velocity_small_feedback: 0.05,
+            base_velocity_band_m_s: 0.0,
             base_acceleration_feedback: 0.0,
             upper_body_position_feedback: 0.05,
             dead_band_m: [0.003, 0.003],
@@ -264,6 +278,18 @@ impl ObserverSettings {
                 "a partial-feedback factor in (0, 1]",
             )?;
         }
+        check(
+            "base_velocity_small_feedback",
+            self.base_velocity_small_feedback,
+            self.base_velocity_small_feedback > 0.0 && self.base_velocity_small_feedback <= 1.0,
+            "a partial-feedback factor in (0, 1]",
+        )?;
+        check(
+            "base_velocity_band_m_s",
+            self.base_velocity_band_m_s,
+            (0.0..1.0).contains(&self.base_velocity_band_m_s),
+            "a band in [0, 1) m/s",
+        )?;
         check(
             "base_acceleration_feedback",
             self.base_acceleration_feedback,

@@ -361,7 +361,7 @@ fn feasible_plots(
 
 // ---------------------------------------------------------------- (c)
 
-const WEIGHT_SETS: [(&str, &str, &str); 4] = [
+const WEIGHT_SETS: [(&str, &str, &str); 5] = [
     ("default", "", "data/pepper.toml"),
     (
         "tracking",
@@ -374,10 +374,19 @@ const WEIGHT_SETS: [(&str, &str, &str); 4] = [
         "CoP centring 2.0",
     ),
     ("smooth", "[weights]\njerk = 0.01\n", "jerk 0.01"),
+    (
+        "before",
+        "[weights]\njerk = 1e-4\n[observer]\nbase_velocity_small_feedback = 0.5\n",
+        "jerk 1e-4, velocity feedback 0.5 (the defaults before issue 23)",
+    ),
 ];
 
 fn weight_courses(quick: bool) -> Vec<&'static str> {
-    grid(quick, vec!["step05"], vec!["step05", "standard"])
+    grid(
+        quick,
+        vec!["step05", "limits"],
+        vec!["step05", "standard", "limits"],
+    )
 }
 
 fn weights_cases(quick: bool) -> Vec<Case> {
@@ -410,6 +419,10 @@ fn weights_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
                 name.into(),
                 what.into(),
                 f(s.tracking_rms_m_s, 4),
+                f(s.raw_tracking_rms_m_s, 4),
+                f(s.floor_rms_m_s, 4),
+                f(s.floor_ratio, 3),
+                f(s.max_overshoot_m_s, 4),
                 f(s.min_cop_margin_m, 4),
                 f(o.extra.jerk_rms_m_s3, 3),
                 f(s.mean_body_offset_base_m[0], 4),

@@ -624,6 +624,7 @@ fn forward_back(vx1: f64, vx2: f64, times: [f64; 3], duration_s: f64) -> Course 
 pub fn named_course(name: &str) -> Result<Course, ExpError> {
     Ok(match name {
         "standard" => Course::standard(),
+        "limits" => crate::courses::limits_course(),
         "stand" => course(&[(0.0, 0.0, 0.0, 0.0)], 6.0),
         "stand-long" => course(&[(0.0, 0.0, 0.0, 0.0)], 10.0),
         "step03" => pulse([0.3, 0.0, 0.0], 0.5, 4.5, 7.0),
