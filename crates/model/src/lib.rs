@@ -5,7 +5,6 @@ mod description;
 mod error;
 mod kinematics;
 mod omniwheel;
-mod wheel_priority;
 mod recovery_limit;
 mod reduced;
 mod robot;
@@ -13,6 +12,7 @@ pub mod spatial;
 mod support;
 mod tilt;
 mod wheel_id;
+mod wheel_priority;
 
 pub use config::{MassGroup, MassModel, RobotSettings, SupportSettings};
 pub use description::{
@@ -21,7 +21,6 @@ pub use description::{
 pub use error::ModelError;
 pub use kinematics::{LegAngles, LegKinematics, LegSolution, MAX_CHAIN_JOINTS};
 pub use omniwheel::{BaseTwist, OmniwheelKinematics, Wheel};
-pub use wheel_priority::WheelPriority;
 pub use recovery_limit::{
     BaseMotion, DirectionLimit, LegShift, PivotKind, RecoveryLimit, RecoveryLimitSettings, TiltRun,
     TipAxis, table_directions_deg,
@@ -31,3 +30,4 @@ pub use robot::RobotModel;
 pub use support::{SupportTriangle, TriangleEdge};
 pub use tilt::{TiltInertia, TiltModel};
 pub use wheel_id::WheelId;
+pub use wheel_priority::WheelPriority;

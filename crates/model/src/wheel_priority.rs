@@ -135,12 +135,18 @@ mod tests {
         // yaw first: wheel 2 needs l * 0.6 * s120 / 0.1 + 2 <= 6
         let y = b.feasible_twist(&t, 6.0, WheelPriority::YawFirst);
         let l = 4.0 / (6.0 * s120);
-        assert!((y.vx_m_s - 0.6 * l).abs() < 1e-12 && y.vy_m_s == 0.0, "{y:?}");
+        assert!(
+            (y.vx_m_s - 0.6 * l).abs() < 1e-12 && y.vy_m_s == 0.0,
+            "{y:?}"
+        );
         assert_eq!(y.wz_rad_s, 1.0);
         // linear first: 5.196 + 2 wz <= 6
         let x = b.feasible_twist(&t, 6.0, WheelPriority::LinearFirst);
         assert_eq!((x.vx_m_s, x.vy_m_s), (0.6, 0.0));
-        assert!((x.wz_rad_s - (6.0 - 6.0 * s120) / 2.0).abs() < 1e-12, "{x:?}");
+        assert!(
+            (x.wz_rad_s - (6.0 - 6.0 * s120) / 2.0).abs() < 1e-12,
+            "{x:?}"
+        );
         // uniform: s * 7.196 = 6
         let u = b.feasible_twist(&t, 6.0, WheelPriority::Uniform);
         let s = 6.0 / (6.0 * s120 + 2.0);

@@ -99,7 +99,10 @@ pub fn run_on_variant(
     course: &Course,
 ) -> Result<VariantRun, TestbenchError> {
     let urdf = variant.plant.urdf()?;
-    let (p, r) = (sim.slope_pitch_deg.to_radians(), sim.slope_roll_deg.to_radians());
+    let (p, r) = (
+        sim.slope_pitch_deg.to_radians(),
+        sim.slope_roll_deg.to_radians(),
+    );
     let slope = (p.cos() * r.cos()).clamp(-1.0, 1.0).acos();
     let mut max_slope_error_rad: f64 = 0.0;
     let run = CourseRun {

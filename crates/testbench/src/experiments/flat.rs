@@ -376,8 +376,8 @@ const WEIGHT_SETS: [(&str, &str, &str); 5] = [
     ("smooth", "[weights]\njerk = 0.01\n", "jerk 0.01"),
     (
         "before",
-        "[weights]\njerk = 1e-4\n[observer]\nbase_velocity_small_feedback = 0.5\n",
-        "jerk 1e-4, velocity feedback 0.5 (the defaults before issue 23)",
+        "[weights]\njerk = 1e-4\n[observer]\nbase_velocity_small_feedback = 1.0\n",
+        "jerk 1e-4, the odometry yaw rate as is (the defaults before issue 23)",
     ),
 ];
 

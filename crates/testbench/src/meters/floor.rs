@@ -250,7 +250,11 @@ mod tests {
         let t3: f64 = 0.11 + 0.4395 / 0.55;
         let tau = 1.0 - t3;
         let expected = 0.5 - 2.5 * (0.11f64 - tau).powi(2);
-        assert!((at(1.0) - expected).abs() < 1e-12, "{} vs {expected}", at(1.0));
+        assert!(
+            (at(1.0) - expected).abs() < 1e-12,
+            "{} vs {expected}",
+            at(1.0)
+        );
         assert!(at(1.01) < 0.5);
         assert_eq!(at(1.02), 0.5);
         assert_eq!(axis.acceleration(), 0.0);
