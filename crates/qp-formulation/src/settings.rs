@@ -122,8 +122,8 @@ pub struct WeightSettings {
     /// Posture `c - b` to its reference. Default 1.0.
     pub posture: f64,
     /// Jerk of every mass. Default 1e-5 (1e-4 held the start of a step
-    /// back: 1.07x the causal floor of the limits course against 1.06x,
-    /// 1.35x against 1.22x at the looser limits; docs/formulation.md).
+    /// back: 1.06x the causal floor of issue 23's limits course against
+    /// 1.03x, 1.34x against 1.25x at its looser limits; docs/formulation.md).
     pub jerk: f64,
     /// Tilt angle in recovery. Default 100.0.
     pub tilt_angle: f64,
