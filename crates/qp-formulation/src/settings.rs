@@ -121,10 +121,14 @@ pub struct WeightSettings {
     pub cop_centering: f64,
     /// Posture `c - b` to its reference. Default 1.0.
     pub posture: f64,
-    /// Jerk of every mass. Default 1e-5 (1e-4 held the start of a step
-    /// back: 1.06x the causal floor of issue 23's limits course against
-    /// 1.03x, 1.34x against 1.25x at its looser limits; docs/formulation.md).
+    /// Jerk of every mass in the tilt-recovery and landing problems.
+    /// Default 1e-4.
     pub jerk: f64,
+    /// Jerk of every mass in the balanced problem. Default 1e-5 (1e-4 held
+    /// the start of a step back: 1.06x the causal floor of issue 23's limits
+    /// course against 1.03x, 1.34x against 1.25x at its looser limits;
+    /// docs/formulation.md).
+    pub balanced_jerk: f64,
     /// Tilt angle in recovery. Default 100.0.
     pub tilt_angle: f64,
     /// Tilt rate in recovery. Default 10.0.
@@ -145,7 +149,8 @@ impl Default for WeightSettings {
             position_tracking: 0.0,
             cop_centering: 0.1,
             posture: 1.0,
-            jerk: 1e-5,
+            jerk: 1e-4,
+            balanced_jerk: 1e-5,
             tilt_angle: 100.0,
             tilt_rate: 10.0,
             landing_velocity: 1.0,
@@ -245,6 +250,12 @@ impl WeightSettings {
             "weights.jerk",
             self.jerk,
             self.jerk > 0.0,
+            "must be > 0 (keeps the QP strictly convex)",
+        )?;
+        check(
+            "weights.balanced_jerk",
+            self.balanced_jerk,
+            self.balanced_jerk > 0.0,
             "must be > 0 (keeps the QP strictly convex)",
         )?;
         check("weights.slack", self.slack, self.slack > 0.0, "must be > 0")?;

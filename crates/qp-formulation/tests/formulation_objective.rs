@@ -57,7 +57,7 @@ fn direct_cost(
             }
         }
     }
-    cost + 0.5 * w.jerk * jerks.iter().map(|j| j * j).sum::<f64>()
+    cost + 0.5 * w.balanced_jerk * jerks.iter().map(|j| j * j).sum::<f64>()
 }
 
 proptest! {

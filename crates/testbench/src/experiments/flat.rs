@@ -373,10 +373,10 @@ const WEIGHT_SETS: [(&str, &str, &str); 5] = [
         "[weights]\ncop_centering = 2.0\n",
         "CoP centring 2.0",
     ),
-    ("smooth", "[weights]\njerk = 0.01\n", "jerk 0.01"),
+    ("smooth", "[weights]\nbalanced_jerk = 0.01\n", "jerk 0.01"),
     (
         "before",
-        "[weights]\njerk = 1e-4\n[observer]\nbase_velocity_small_feedback = 1.0\n",
+        "[weights]\nbalanced_jerk = 1e-4\n[observer]\nbase_velocity_small_feedback = 1.0\n",
         "jerk 1e-4, the odometry yaw rate as is (the defaults before issue 23)",
     ),
 ];

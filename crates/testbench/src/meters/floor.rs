@@ -65,7 +65,7 @@ impl JerkLimitedAxis {
             }
             let (jerk, duration) = self.phase(target, limits);
             let t = duration.min(left);
-            if jerk.is_infinite() || duration.is_infinite() && jerk == 0.0 {
+            if jerk.is_infinite() || (duration.is_infinite() && jerk == 0.0) {
                 // first order (no jerk limit), or at rest on the target
                 self.step_first_order(target, t, limits);
             } else {

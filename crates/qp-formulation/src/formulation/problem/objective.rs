@@ -106,8 +106,12 @@ impl MpcProblem {
                 }
             }
         }
+        let jerk = match self.kind {
+            ProblemKind::Balanced => self.weights.balanced_jerk,
+            _ => self.weights.jerk,
+        };
         for i in 0..self.jerk_variables {
-            h[(i, i)] += self.weights.jerk;
+            h[(i, i)] += jerk;
         }
         for i in self.jerk_variables..n {
             h[(i, i)] += self.weights.slack;
