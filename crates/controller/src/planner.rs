@@ -77,6 +77,9 @@ pub(crate) struct Planner {
     edge_lean_tolerance_rad: f64,
     /// The cycle's deadline for the impact search (none: not cut).
     deadline: Option<Deadline>,
+    /// Partial feedback of the measured yaw rate into the MPC's initial
+    /// yaw rate (the observer's `base_velocity_small_feedback`).
+    yaw_rate_feedback: f64,
 }
 
 fn solver_error(key: &'static str) -> impl Fn(QpError) -> ControllerError {
@@ -160,6 +163,7 @@ impl Planner {
             edge_lean_min_rad: config.supervisor.edge_lean_min_rad,
             edge_lean_tolerance_rad: config.supervisor.edge_lean_tolerance_rad,
             deadline: None,
+            yaw_rate_feedback: config.observer.base_velocity_small_feedback,
         })
     }
 
@@ -256,7 +260,15 @@ impl Planner {
         self.state.masses[0] = estimate.base;
         self.state.masses[1] = estimate.upper_body;
         self.state.yaw_rad = estimate.yaw_rad;
-        self.state.yaw_rate_rad_s = estimate.yaw_rate_rad_s;
+        // The yaw rate as the base velocity: the plan's own, corrected
+        // partially towards the odometry's, which lags the commands by the
+        // wheel servos' response (full feedback overshoots every change).
+        self.state.yaw_rate_rad_s = if self.have_good_plan {
+            let planned = self.good_plan.next_state.yaw_rate_rad_s;
+            planned + self.yaw_rate_feedback * (estimate.yaw_rate_rad_s - planned)
+        } else {
+            estimate.yaw_rate_rad_s
+        };
         self.state.gravity_m_s2 = estimate.slope.gravity_m_s2;
         self.state.tilt = tilt;
     }

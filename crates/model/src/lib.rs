@@ -13,6 +13,7 @@ pub mod spatial;
 mod support;
 mod tilt;
 mod wheel_id;
+mod wheel_priority;
 
 pub use config::{MassGroup, MassModel, RobotSettings, SupportSettings};
 pub use description::{
@@ -31,3 +32,4 @@ pub use robot::RobotModel;
 pub use support::{SupportTriangle, TriangleEdge};
 pub use tilt::{TiltInertia, TiltModel};
 pub use wheel_id::WheelId;
+pub use wheel_priority::WheelPriority;

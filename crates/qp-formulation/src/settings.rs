@@ -3,6 +3,7 @@
 //! problems use them. Every field has a default that reproduces Pepper
 //! (`data/pepper.toml` writes them out); unknown keys are errors.
 
+use omnimpc_model::WheelPriority;
 use serde::{Deserialize, Serialize};
 
 use crate::formulation::FormulationError;
@@ -88,6 +89,11 @@ pub struct LimitSettings {
     /// leaves the segment itself (it would rock over one wheel) is
     /// infeasible. Default 0.02.
     pub edge_cop_margin_m: f64,
+    /// What keeps its value when the reference twist needs more than
+    /// `wheel_speed_rad_s` (the balanced problem tracks the best feasible
+    /// twist, [`WheelPriority`]): `"yaw_first"`, `"linear_first"` or
+    /// `"uniform"`. Default `"yaw_first"`.
+    pub wheel_priority: WheelPriority,
 }
 
 impl Default for LimitSettings {
@@ -103,6 +109,7 @@ impl Default for LimitSettings {
             body_offset_y_m: 0.04,
             polygon_sides: 8,
             edge_cop_margin_m: 0.02,
+            wheel_priority: WheelPriority::YawFirst,
         }
     }
 }
@@ -120,8 +127,14 @@ pub struct WeightSettings {
     pub cop_centering: f64,
     /// Posture `c - b` to its reference. Default 1.0.
     pub posture: f64,
-    /// Jerk of every mass. Default 1e-4.
+    /// Jerk of every mass in the tilt-recovery and landing problems.
+    /// Default 1e-4.
     pub jerk: f64,
+    /// Jerk of every mass in the balanced problem. Default 1e-5 (1e-4 held
+    /// the start of a step back: 1.06x the causal floor of issue 23's limits
+    /// course against 1.03x, 1.34x against 1.25x at its looser limits;
+    /// docs/formulation.md).
+    pub balanced_jerk: f64,
     /// Tilt angle in recovery. Default 100.0.
     pub tilt_angle: f64,
     /// Tilt rate in recovery. Default 10.0.
@@ -143,6 +156,7 @@ impl Default for WeightSettings {
             cop_centering: 0.1,
             posture: 1.0,
             jerk: 1e-4,
+            balanced_jerk: 1e-5,
             tilt_angle: 100.0,
             tilt_rate: 10.0,
             landing_velocity: 1.0,
@@ -248,6 +262,12 @@ impl WeightSettings {
             "weights.jerk",
             self.jerk,
             self.jerk > 0.0,
+            "must be > 0 (keeps the QP strictly convex)",
+        )?;
+        check(
+            "weights.balanced_jerk",
+            self.balanced_jerk,
+            self.balanced_jerk > 0.0,
             "must be > 0 (keeps the QP strictly convex)",
         )?;
         check("weights.slack", self.slack, self.slack > 0.0, "must be > 0")?;

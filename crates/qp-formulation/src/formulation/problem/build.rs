@@ -83,6 +83,7 @@ impl MpcProblem {
             edge_rows,
             incentre_m: triangle.incircle().0,
             wheel_rows: model.omniwheel.twist_to_wheels,
+            omniwheel: model.omniwheel.clone(),
             base_mass_offset_m: model.base_mass_position_m(),
             weights: config.weights.clone(),
             limits: reach_limits(model, &config.limits)?,

@@ -40,6 +40,7 @@ impl TurnLayout {
 fn sample_rows(rows: &[Row], steps: usize) -> Vec<usize> {
     let sample = |r: &Row| match *r {
         Row::Cop(_, k)
+        | Row::EdgeCop(_, k)
         | Row::Velocity(_, k)
         | Row::Acceleration(_, k)
         | Row::Wheel(_, _, k)
@@ -85,7 +86,7 @@ fn turn_terms(
             starts.push(terms.len());
             for (r, &row) in rows.iter().enumerate().take(end).skip(first) {
                 let t = match row {
-                    Row::Cop(..) => Some(TurnTerm {
+                    Row::Cop(..) | Row::EdgeCop(..) => Some(TurnTerm {
                         base: if j == 0 { 1.0 } else { 0.0 },
                         ..term(1.0, 0).unwrap_or_default()
                     }),
