@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod bench;
 mod demo;
 mod experiments;
+mod faults_cmd;
 mod model;
 mod push_cmd;
 mod push_sweep_cmd;
@@ -43,6 +44,8 @@ enum Command {
     Bench(bench::Args),
     /// One closed-loop push on the simulated Pepper: max tilt, time on two wheels, impact velocity, base travel, recovered or fallen.
     Push(push_cmd::Args),
+    /// The closed loop on the simulated robot under each fault (dropouts, NaN bursts, stuck encoders, IMU faults, jitter, clock glitches, slip, saturation, solver cap, extreme limits): outcome, worst command, diagnostics.
+    Faults(faults_cmd::Args),
     /// Reproduce the thesis's chapter V experiments on the simulated Pepper and regenerate docs/experiments.md.
     Experiments(experiments::Args),
 }
@@ -58,6 +61,7 @@ fn main() -> std::process::ExitCode {
         Command::Bench(args) => bench::run(&args),
         Command::Push(args) => push_cmd::run(&args),
         Command::Experiments(args) => experiments::run(&args),
+        Command::Faults(args) => faults_cmd::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -429,6 +429,12 @@ impl PepperSim {
         Ok(())
     }
 
+    /// Change the wheel/ground friction coefficient from now on (a patch of
+    /// slippery floor: the fault runs' wheel slip); the other settings stay.
+    pub fn set_wheel_friction_mu(&mut self, mu: f64) {
+        self.settings.wheel_friction_mu = mu;
+    }
+
     /// Advance one control period with the given commands (clamped to the
     /// wheel speed limit and the leg joints' URDF limits).
     pub fn step(&mut self, commands: &CommandFrame) -> Result<(), SimError> {

@@ -3,6 +3,7 @@
 pub mod closed_loop;
 mod error;
 pub mod experiments;
+pub mod faults;
 pub mod meters;
 pub mod plant_variant;
 pub mod push;
