@@ -6,6 +6,7 @@
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod bench_cpu_cmd;
 mod demo;
 mod experiments;
 mod faults_cmd;
@@ -42,6 +43,8 @@ enum Command {
     Sim(sim::Args),
     /// Time both QP backends on the export scenarios' QP sequences (warm-started) and compare them.
     Bench(bench::Args),
+    /// This build's figures for its CPU target (solver and whole step, µs), or the table comparing several builds (docs/benchmarks.md).
+    BenchCpu(bench_cpu_cmd::Args),
     /// One closed-loop push on the simulated Pepper: max tilt, time on two wheels, impact velocity, base travel, recovered or fallen.
     Push(push_cmd::Args),
     /// The closed loop on the simulated robot under each fault (dropouts, NaN bursts, stuck encoders, IMU faults, jitter, clock glitches, slip, saturation, solver cap, extreme limits): outcome, worst command, diagnostics.
@@ -59,6 +62,7 @@ fn main() -> std::process::ExitCode {
         Command::QpExport(args) => qp_export::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::BenchCpu(args) => bench_cpu_cmd::run(&args),
         Command::Push(args) => push_cmd::run(&args),
         Command::Experiments(args) => experiments::run(&args),
         Command::Faults(args) => faults_cmd::run(&args),

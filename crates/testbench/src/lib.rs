@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 
 pub mod closed_loop;
+pub mod cpu_bench;
 mod error;
 pub mod experiments;
 pub mod faults;
