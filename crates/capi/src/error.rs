@@ -230,7 +230,7 @@ impl CapiError {
     /// Classify an error of `Controller::from_text`: problems of the robot
     /// description are URDF errors, everything else configuration errors.
     pub fn from_construction(error: ControllerError) -> Self {
-        match &error {
+        match error.cause() {
             ControllerError::Model(
                 ModelError::UrdfParse { .. }
                 | ModelError::UrdfContent { .. }

@@ -52,7 +52,9 @@ pub struct SolverSettings {
     /// `[solver.active_set]`: the active-set solver's settings. Defaults as in
     /// its docs except `max_iterations = 5000`: a cold solve from a strongly
     /// disturbed state can take over 1000 iterations (docs/solver.md), and the
-    /// clarabel fallback costs milliseconds.
+    /// clarabel fallback costs milliseconds. A key left out of the table
+    /// takes this default too ([`active_set_over_defaults`]).
+    #[serde(deserialize_with = "active_set_over_defaults")]
     pub active_set: ActiveSetSettings,
     /// `[solver.clarabel]`: clarabel's settings (defaults in its docs).
     pub clarabel: ClarabelSettings,
@@ -70,6 +72,22 @@ impl Default for SolverSettings {
             clarabel: ClarabelSettings::default(),
         }
     }
+}
+
+/// `[solver.active_set]` read over the controller's defaults: without this
+/// a table holding some keys would give the others `ActiveSetSettings`'s
+/// own defaults (its `max_iterations = 1000`, not the controller's 5000).
+fn active_set_over_defaults<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<ActiveSetSettings, D::Error> {
+    use serde::de::Error;
+    let given = toml::Table::deserialize(deserializer)?;
+    let mut merged = toml::Table::try_from(SolverSettings::default().active_set)
+        .map_err(|e| D::Error::custom(format!("the active-set defaults as TOML: {e}")))?;
+    merged.extend(given);
+    toml::Value::Table(merged)
+        .try_into()
+        .map_err(|e: toml::de::Error| D::Error::custom(e.message()))
 }
 
 /// The whole configuration.
@@ -189,13 +207,19 @@ impl Config {
         self.safety.validate()
     }
 
-    /// Parse TOML text (`source_name` names it in errors) and validate it.
+    /// Parse TOML text (`source_name` names it in errors, validation errors
+    /// included: [`ControllerError::InFile`]) and validate it.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ControllerError> {
         let config: Self = toml::from_str(text).map_err(|e| ControllerError::ConfigParse {
             source_name: source_name.to_string(),
             reason: printable(e.to_string().trim_end()),
         })?;
-        config.validate()?;
+        config
+            .validate()
+            .map_err(|source| ControllerError::InFile {
+                source_name: source_name.to_string(),
+                source: Box::new(source),
+            })?;
         Ok(config)
     }
 

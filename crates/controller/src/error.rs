@@ -57,6 +57,16 @@ pub enum ControllerError {
         /// Parser message naming the key, line and column.
         reason: String,
     },
+    /// A configuration read from a file or text named `source_name` is
+    /// invalid: the validation error, with the name in front.
+    #[error("{source_name}: {source}")]
+    InFile {
+        /// File name or `<string>`.
+        source_name: String,
+        /// The validation error (never another `InFile`).
+        #[source]
+        source: Box<ControllerError>,
+    },
     /// The configuration file could not be read.
     #[error("{path}: {source}")]
     Io {
@@ -69,4 +79,15 @@ pub enum ControllerError {
     /// The driver failed.
     #[error("driver: {0}")]
     Driver(#[from] HwError),
+}
+
+impl ControllerError {
+    /// The error itself, without the file name of [`ControllerError::InFile`]
+    /// (for matching on what went wrong).
+    pub fn cause(&self) -> &ControllerError {
+        match self {
+            ControllerError::InFile { source, .. } => source,
+            other => other,
+        }
+    }
 }

@@ -19,12 +19,14 @@ fn parse(text: &str, what: &str) -> Option<Config> {
             let text = e.to_string();
             assert!(!text.trim().is_empty(), "{what}: empty error text");
             assert!(!text.contains('\x1b'), "{what}: ANSI escape in {text:?}");
-            if matches!(e, ControllerError::ConfigParse { .. }) {
-                assert!(
-                    text.contains("mutated.toml"),
-                    "{what}: {text} names no file"
-                );
-            }
+            // Parse and validation errors alike name the file.
+            assert!(
+                matches!(
+                    e,
+                    ControllerError::ConfigParse { .. } | ControllerError::InFile { .. }
+                ) && text.starts_with("mutated.toml: "),
+                "{what}: {text} names no file"
+            );
             None
         }
     }

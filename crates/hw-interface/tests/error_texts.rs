@@ -133,3 +133,43 @@ fn a_field_the_mcap_parser_refuses_gives_its_first_line_only() {
     );
     assert!(text.contains("utf-8"), "{text}");
 }
+
+#[test]
+fn a_metadata_string_running_past_its_map_is_refused_before_parsing() {
+    // The record and its map fit, but a value claims 4 GiB (the fuzzer's
+    // finding: the mcap crate reserved the claimed length before reading).
+    for (opcode, name, prefix) in [
+        (0x0C, "Metadata", b"\x01\x00\x00\x00m".to_vec()),
+        (0x04, "Channel", {
+            let mut p = vec![1u8, 0, 0, 0];
+            p.extend(1u32.to_le_bytes());
+            p.push(b't');
+            p.extend(0u32.to_le_bytes());
+            p
+        }),
+    ] {
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend(record(0x01, &[0u8; 8]));
+        let mut body = prefix.clone();
+        let mut map = Vec::new();
+        map.extend(1u32.to_le_bytes());
+        map.push(b'k');
+        map.extend(u32::MAX.to_le_bytes());
+        map.extend(b"v");
+        body.extend((map.len() as u32).to_le_bytes());
+        body.extend(&map);
+        bytes.extend(record(opcode, &body));
+        let text = read_log_bytes(&bytes, "meta.mcap")
+            .error
+            .unwrap()
+            .to_string();
+        let map_at = 25 + 9 + prefix.len() + 4;
+        assert_eq!(
+            text,
+            format!(
+                "meta.mcap: malformed {name} record at byte offset 25: field metadata: entry 0's value length 4294967295 at byte offset {} runs past the map's end (1 bytes remain)",
+                map_at + 5
+            )
+        );
+    }
+}

@@ -91,8 +91,9 @@ fn content_error(source_name: &str, element: String, problem: String) -> ModelEr
     }
 }
 
-/// One link and its inertial properties, checked: mass, centre of mass and
-/// inertia finite, mass and diagonal of the inertia non-negative.
+/// One link and its inertial properties, checked: mass, inertial origin and
+/// inertia finite, mass and diagonal of the inertia non-negative, collision
+/// shapes finite ([`check_collision`]).
 fn read_link(link: &urdf_rs::Link, source_name: &str) -> Result<LinkInfo, ModelError> {
     let err = |element: String, problem: String| content_error(source_name, element, problem);
     let element = format!("link '{}'", link.name);
@@ -104,8 +105,17 @@ fn read_link(link: &urdf_rs::Link, source_name: &str) -> Result<LinkInfo, ModelE
         ));
     }
     let com = link.inertial.origin.xyz.0;
-    if com.iter().any(|v| !v.is_finite()) {
-        return Err(err(element, "inertial origin is not finite".into()));
+    let origin = &link.inertial.origin;
+    for (field, v) in [("xyz", origin.xyz.0), ("rpy", origin.rpy.0)] {
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(err(
+                element,
+                format!("inertial origin {field} {v:?} is not finite"),
+            ));
+        }
+    }
+    for (k, collision) in link.collision.iter().enumerate() {
+        check_collision(collision, k).map_err(|problem| err(element.clone(), problem))?;
     }
     let i = &link.inertial.inertia;
     let inertia = [i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz];
@@ -130,9 +140,40 @@ fn read_link(link: &urdf_rs::Link, source_name: &str) -> Result<LinkInfo, ModelE
     })
 }
 
+/// Collision element number `k`: a finite origin and finite, non-negative
+/// sizes; the problem otherwise.
+fn check_collision(collision: &urdf_rs::Collision, k: usize) -> Result<(), String> {
+    let origin = &collision.origin;
+    for (field, v) in [("xyz", origin.xyz.0), ("rpy", origin.rpy.0)] {
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(format!("collision {k} origin {field} {v:?} is not finite"));
+        }
+    }
+    let sizes: Vec<(&str, f64)> = match &collision.geometry {
+        urdf_rs::Geometry::Sphere { radius } => vec![("radius", *radius)],
+        urdf_rs::Geometry::Cylinder { radius, length }
+        | urdf_rs::Geometry::Capsule { radius, length } => {
+            vec![("radius", *radius), ("length", *length)]
+        }
+        urdf_rs::Geometry::Box { size } => size.0.iter().map(|&v| ("box size", v)).collect(),
+        urdf_rs::Geometry::Mesh { scale, .. } => scale
+            .iter()
+            .flat_map(|s| s.0)
+            .map(|v| ("mesh scale", v))
+            .collect(),
+    };
+    match sizes.iter().find(|(_, v)| !v.is_finite() || *v < 0.0) {
+        Some((field, v)) => Err(format!(
+            "collision {k} {field} {v} is negative or not finite"
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Joint number `index`, checked: a supported type, links that exist, a child
 /// without another parent joint (recorded in `parent_joint`), a finite
-/// origin, a non-zero axis, ordered limits.
+/// origin, a non-zero axis, finite ordered limits (revolute), finite
+/// non-negative velocity and effort limits.
 fn read_joint(
     joint: &urdf_rs::Joint,
     index: usize,
@@ -191,6 +232,24 @@ fn read_joint(
         JointKind::Revolute => (joint.limit.lower, joint.limit.upper),
         _ => (f64::NEG_INFINITY, f64::INFINITY),
     };
+    if kind == JointKind::Revolute {
+        for (field, v) in [("lower", lower), ("upper", upper)] {
+            if !v.is_finite() {
+                return Err(err(element, format!("limit {field} {v} is not finite")));
+            }
+        }
+    }
+    for (field, v) in [
+        ("velocity", joint.limit.velocity),
+        ("effort", joint.limit.effort),
+    ] {
+        if !v.is_finite() || v < 0.0 {
+            return Err(err(
+                element,
+                format!("limit {field} {v} is negative or not finite"),
+            ));
+        }
+    }
     if kind == JointKind::Revolute && !(lower <= upper) {
         return Err(err(
             element,

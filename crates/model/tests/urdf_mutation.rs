@@ -1,8 +1,9 @@
 //! Mutated copies of the shipped Pepper URDF (numbers replaced by extremes,
 //! lines dropped, cuts at every length, XML pieces spliced in): the loader and
 //! the model derivation either succeed or return a readable `ModelError`;
-//! nothing panics, and a non-finite mass, inertia or joint frame never
-//! reaches an accepted model.
+//! nothing panics, and every non-finite number of the file (masses,
+//! inertias, origins, axes, collision shapes, joint limits) is refused with
+//! an error naming the file, the link or joint and the field.
 
 use omnimpc_model::{
     ModelError, PEPPER_URDF, RobotDescription, RobotModel, RobotSettings, SupportSettings,
@@ -59,26 +60,70 @@ fn numbers() -> Vec<(usize, usize)> {
 }
 
 /// Whether the number at byte `at` is one the loader checks for finiteness:
-/// a mass, an inertia, or a joint's origin or axis. Collision shapes, the
-/// inertial frame's origin and the joint limits are not (yet) checked.
+/// every number of data/pepper.urdf's elements (masses, inertias, inertial,
+/// joint and collision origins, axes, collision shapes, joint limits).
 fn guarded(at: usize) -> bool {
     let before = &PEPPER_URDF[..at];
-    let inside = |open: &str, close: &str| {
-        before
-            .rfind(open)
-            .is_some_and(|o| before.rfind(close).is_none_or(|c| c < o))
-    };
     let tag = before[before.rfind('<').unwrap_or(0)..]
         .split_whitespace()
         .next()
         .unwrap_or("");
-    match tag {
-        "<mass" | "<inertia" => true,
-        "<origin" | "<axis" => {
-            inside("<joint", "</joint>") && !inside("<collision>", "</collision>")
+    matches!(
+        tag,
+        "<mass" | "<inertia" | "<origin" | "<axis" | "<limit" | "<box" | "<cylinder" | "<sphere"
+    )
+}
+
+/// The element (`link 'X'` or `joint 'X'`) the byte `at` is inside.
+fn element_at(at: usize) -> String {
+    let before = &PEPPER_URDF[..at];
+    let open = before.rfind("<link ").max(before.rfind("<joint "));
+    let start = open.expect("inside an element");
+    let kind = if before[start..].starts_with("<link") {
+        "link"
+    } else {
+        "joint"
+    };
+    let name_at = before[start..].find("name=\"").expect("a name") + start + 6;
+    let end = PEPPER_URDF[name_at..].find('"').unwrap() + name_at;
+    format!("{kind} '{}'", &PEPPER_URDF[name_at..end])
+}
+
+/// Every non-finite number the loader checks is refused, and the error names
+/// the link or joint.
+#[test]
+fn non_finite_numbers_are_refused_naming_the_link_or_joint() {
+    let mut accepted = Vec::new();
+    let mut unnamed = Vec::new();
+    let mut checked = 0;
+    for (s, e) in numbers() {
+        if !guarded(s) {
+            continue;
         }
-        _ => false,
+        for x in ["nan", "inf", "-inf"] {
+            let urdf = format!("{}{x}{}", &PEPPER_URDF[..s], &PEPPER_URDF[e..]);
+            let what = format!("{} at byte {s} -> {x:?}", &PEPPER_URDF[s..e]);
+            checked += 1;
+            match RobotDescription::from_urdf_str(&urdf, "nan.urdf") {
+                Ok(_) => accepted.push(what),
+                Err(error) => {
+                    let text = error.to_string();
+                    if !text.contains("nan.urdf") || !text.contains(&element_at(s)) {
+                        unnamed.push(format!("{what}: {text}"));
+                    }
+                }
+            }
+        }
     }
+    assert!(checked > 300, "{checked} cases");
+    assert!(
+        accepted.is_empty(),
+        "accepted non-finite values: {accepted:?}"
+    );
+    assert!(
+        unnamed.is_empty(),
+        "errors not naming the file and element: {unnamed:?}"
+    );
 }
 
 #[test]

@@ -15,11 +15,15 @@ enum Field {
     Len32(&'static str),
     /// A u64 byte length, then that many bytes.
     Len64(&'static str),
+    /// A u32 byte length, then a map of strings: entries of a u32-length
+    /// key and a u32-length value that must fit in those bytes (the `mcap`
+    /// crate reserves a string's claimed length before it reads it).
+    Map32(&'static str),
     /// The rest of the body.
     Rest,
 }
 
-use Field::{Fixed, Len32, Len64, Rest};
+use Field::{Fixed, Len32, Len64, Map32, Rest};
 
 const HEADER: &[Field] = &[Len32("profile"), Len32("library")];
 const FOOTER: &[Field] = &[
@@ -38,7 +42,7 @@ const CHANNEL: &[Field] = &[
     Fixed("schema_id", 2),
     Len32("topic"),
     Len32("message_encoding"),
-    Len32("metadata"),
+    Map32("metadata"),
 ];
 const MESSAGE: &[Field] = &[
     Fixed("channel_id", 2),
@@ -95,7 +99,7 @@ const STATISTICS: &[Field] = &[
     Fixed("message_end_time", 8),
     Len32("channel_message_counts"),
 ];
-const METADATA: &[Field] = &[Len32("name"), Len32("metadata")];
+const METADATA: &[Field] = &[Len32("name"), Map32("metadata")];
 const METADATA_INDEX: &[Field] = &[Fixed("offset", 8), Fixed("length", 8), Len32("name")];
 const SUMMARY_OFFSET: &[Field] = &[
     Fixed("group_opcode", 1),
@@ -136,8 +140,8 @@ pub(crate) fn check(opcode: u8, body: &[u8], body_offset: usize) -> Result<usize
         let (name, prefix, len) = match field {
             Rest => return Ok(body.len()),
             Fixed(name, size) => (name, 0, size as u64),
-            Len32(name) | Len64(name) => {
-                let prefix = if matches!(field, Len32(_)) { 4 } else { 8 };
+            Len32(name) | Len64(name) | Map32(name) => {
+                let prefix = if matches!(field, Len64(_)) { 8 } else { 4 };
                 if remaining < prefix {
                     return Err(format!(
                         "field {name}: its {prefix}-byte length at byte offset {at} runs past the record's end ({remaining} bytes remain)"
@@ -161,7 +165,44 @@ pub(crate) fn check(opcode: u8, body: &[u8], body_offset: usize) -> Result<usize
             });
         }
         // len <= available here.
+        if matches!(field, Map32(_)) {
+            let start = pos + prefix;
+            check_map(
+                name,
+                &body[start..start + len as usize],
+                body_offset + start,
+            )?;
+        }
         pos += prefix + len as usize;
     }
     Ok(pos)
+}
+
+/// Checks that the entries of the string map `map` (field `name`, at byte
+/// offset `map_offset`) tile it: each key and value length fits in what
+/// remains of the map.
+fn check_map(name: &str, map: &[u8], map_offset: usize) -> Result<(), String> {
+    let mut pos = 0usize;
+    let mut entry = 0usize;
+    while pos < map.len() {
+        for part in ["key", "value"] {
+            let remaining = map.len() - pos;
+            let at = map_offset + pos;
+            if remaining < 4 {
+                return Err(format!(
+                    "field {name}: entry {entry}'s {part} length at byte offset {at} runs past the map's end ({remaining} bytes remain)"
+                ));
+            }
+            let len = u32::from_le_bytes([map[pos], map[pos + 1], map[pos + 2], map[pos + 3]]);
+            let available = remaining - 4;
+            if len as usize > available {
+                return Err(format!(
+                    "field {name}: entry {entry}'s {part} length {len} at byte offset {at} runs past the map's end ({available} bytes remain)"
+                ));
+            }
+            pos += 4 + len as usize;
+        }
+        entry += 1;
+    }
+    Ok(())
 }
