@@ -213,7 +213,9 @@ impl Meter for FaultMeter {
             self.row.last_fault_cycle = cycle.index - start + 1;
             self.count(format!("fault:{}", serde_name(&d.fault)));
         }
-        if !matches!(d.frame_time, FrameTime::Regular) {
+        // The first frame of a run is `first` by definition: not a finding.
+        let first = cycle.index == 0 && d.frame_time == FrameTime::First;
+        if d.frame_time != FrameTime::Regular && !first {
             self.count(format!("frame_time:{}", d.frame_time.name()));
         }
         match d.fallback {
