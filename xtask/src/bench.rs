@@ -385,6 +385,7 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
     }
     if args.markdown {
         markdown::print_footer(&mut out)?;
+        crate::bench_cpu_cmd::print_page_section(&mut out)?;
     }
     Ok(())
 }

@@ -13,7 +13,9 @@ use omnimpc_sim::{PepperSim, SimSettings};
 use omnimpc_supervisor::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 
-use crate::qp_bench::{BenchError, QpSequence, TimeStats, bench_active_set};
+use omnimpc_qp_formulation::{ActiveSetSettings, ActiveSetSolver};
+
+use crate::qp_bench::{ACTIVE_SET_MAX_ITERATIONS, BenchError, QpSequence, TimeStats};
 use crate::run_loop::Pilot;
 use crate::script::Script;
 
@@ -22,14 +24,26 @@ use crate::script::Script;
 pub struct CpuFigures {
     /// The x86 extensions the build was compiled for (`sse2`, `sse4.2`, `avx`, `avx2`, `fma`).
     pub target_features: Vec<String>,
-    /// One entry per solver sequence.
+    /// Whether this machine's CPU has AVX2 (the solver's run-time kernels).
+    pub cpu_has_avx2: bool,
+    /// One entry per solver sequence and kernel choice.
     pub solver: Vec<SolverFigure>,
-    /// The controller's `step` on the standard course, µs.
-    pub step_median_us: f64,
-    /// Its 99th percentile, µs.
-    pub step_p99_us: f64,
-    /// Its largest, µs.
-    pub step_max_us: f64,
+    /// The controller's `step` on the standard course (the AVX2 kernels
+    /// allowed).
+    pub step: StepFigure,
+    /// The same with `vector_extensions = false`.
+    pub step_without_vector_extensions: StepFigure,
+}
+
+/// `Controller::step` over a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepFigure {
+    /// Median, µs.
+    pub median_us: f64,
+    /// 99th percentile, µs.
+    pub p99_us: f64,
+    /// Largest, µs.
+    pub max_us: f64,
     /// Steps timed.
     pub steps: usize,
 }
@@ -41,6 +55,9 @@ pub struct SolverFigure {
     pub scenario: String,
     /// Horizon N.
     pub horizon: usize,
+    /// `ActiveSetSettings::vector_extensions`: the AVX2 kernels allowed
+    /// (used when the CPU has AVX2); off, the code any x86 CPU runs.
+    pub vector_extensions: bool,
     /// Median warm solve, µs.
     pub median_us: f64,
     /// 99th percentile of the warm solves, µs.
@@ -66,6 +83,18 @@ pub fn target_features() -> Vec<String> {
         out.push("fma".to_owned());
     }
     out
+}
+
+/// Whether the CPU running this has AVX2.
+fn cpu_has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// The controller, its `step` timed (the times preallocated).
@@ -103,16 +132,41 @@ pub fn measure(
         let horizon = config.mpc.horizon.steps;
         let sequence = QpSequence::generate(scenario, config, horizon)?;
         let positions: Vec<usize> = (0..sequence.len()).collect();
-        let mut solver = bench_active_set()?;
-        let run = sequence.solve_with(&mut solver, &positions, passes)?;
-        let warm = run.warm_times();
-        solver_figures.push(SolverFigure {
-            scenario: scenario.name().to_owned(),
-            horizon,
-            median_us: warm.median_us,
-            p99_us: warm.p99_us,
-        });
+        for vector_extensions in [true, false] {
+            let mut solver = ActiveSetSolver::new(ActiveSetSettings {
+                max_iterations: ACTIVE_SET_MAX_ITERATIONS,
+                vector_extensions,
+                ..ActiveSetSettings::default()
+            })
+            .map_err(BenchError::Settings)?;
+            let run = sequence.solve_with(&mut solver, &positions, passes)?;
+            let warm = run.warm_times();
+            solver_figures.push(SolverFigure {
+                scenario: scenario.name().to_owned(),
+                horizon,
+                vector_extensions,
+                median_us: warm.median_us,
+                p99_us: warm.p99_us,
+            });
+        }
     }
+    let mut steps = Vec::new();
+    for vector_extensions in [true, false] {
+        let mut config = config.clone();
+        config.solver.active_set.vector_extensions = vector_extensions;
+        steps.push(time_steps(&config)?);
+    }
+    Ok(CpuFigures {
+        target_features: target_features(),
+        cpu_has_avx2: cpu_has_avx2(),
+        solver: solver_figures,
+        step: steps[0],
+        step_without_vector_extensions: steps[1],
+    })
+}
+
+/// `Controller::step` timed over the standard course on flat ground.
+fn time_steps(config: &Config) -> Result<StepFigure, BenchError> {
     let course = Course::standard();
     let script = Script::course(&course);
     let mut sim = PepperSim::from_urdf_str(
@@ -128,12 +182,10 @@ pub fn measure(
     crate::run(&mut pilot, &mut sim, &script, &mut [])
         .map_err(|e| BenchError::Argument(format!("closed loop: {e}")))?;
     let step = TimeStats::from_ns(&pilot.times_ns);
-    Ok(CpuFigures {
-        target_features: target_features(),
-        solver: solver_figures,
-        step_median_us: step.median_us,
-        step_p99_us: step.p99_us,
-        step_max_us: step.max_us,
+    Ok(StepFigure {
+        median_us: step.median_us,
+        p99_us: step.p99_us,
+        max_us: step.max_us,
         steps: step.count,
     })
 }
@@ -154,35 +206,53 @@ pub fn cpu_table(builds: &[(String, CpuFigures)]) -> String {
         }
         out.push('\n');
     };
-    line("x86 extensions".into(), &|f| f.target_features.join(" "));
+    line("x86 extensions compiled in".into(), &|f| {
+        f.target_features.join(" ")
+    });
+    line("CPU has AVX2".into(), &|f| {
+        if f.cpu_has_avx2 { "yes" } else { "no" }.to_owned()
+    });
     if let Some((_, first)) = builds.first() {
         for (i, s) in first.solver.iter().enumerate() {
+            let kernels = if s.vector_extensions {
+                "AVX2 kernels"
+            } else {
+                "no vector kernels"
+            };
             let pick = |f: &CpuFigures, p99: bool| {
                 f.solver.get(i).map_or("-".to_owned(), |s| {
                     format!("{:.1}", if p99 { s.p99_us } else { s.median_us })
                 })
             };
-            line(
-                format!(
-                    "active set {} N={}: warm median (µs)",
-                    s.scenario, s.horizon
-                ),
-                &|f| pick(f, false),
-            );
-            line(
-                format!("active set {} N={}: warm p99 (µs)", s.scenario, s.horizon),
-                &|f| pick(f, true),
-            );
+            for (stat, p99) in [("median", false), ("p99", true)] {
+                line(
+                    format!(
+                        "active set {} N={}, {kernels}: warm {stat} (µs)",
+                        s.scenario, s.horizon
+                    ),
+                    &|f| pick(f, p99),
+                );
+            }
         }
     }
-    line("step, standard course: median (µs)".into(), &|f| {
-        format!("{:.1}", f.step_median_us)
-    });
-    line("step: p99 (µs)".into(), &|f| {
-        format!("{:.1}", f.step_p99_us)
-    });
-    line("step: max (µs)".into(), &|f| {
-        format!("{:.1}", f.step_max_us)
-    });
+    for (kernels, pick) in [
+        (
+            "AVX2 kernels",
+            (|f: &CpuFigures| f.step) as fn(&CpuFigures) -> StepFigure,
+        ),
+        ("no vector kernels", |f: &CpuFigures| {
+            f.step_without_vector_extensions
+        }),
+    ] {
+        line(format!("step, {kernels}: median (µs)"), &|f| {
+            format!("{:.1}", pick(f).median_us)
+        });
+        line(format!("step, {kernels}: p99 (µs)"), &|f| {
+            format!("{:.1}", pick(f).p99_us)
+        });
+        line(format!("step, {kernels}: max (µs)"), &|f| {
+            format!("{:.1}", pick(f).max_us)
+        });
+    }
     out
 }
