@@ -50,7 +50,14 @@ fn build_c_artefacts() -> Result<(), String> {
     let dir = profile_dir();
     let profile = dir.file_name().unwrap().to_str().unwrap().to_string();
     let parent = dir.parent().unwrap();
-    let (target_dir, triple) = if parent.join("CACHEDIR.TAG").exists() {
+    // `<target>/<triple>/<profile>`: the parent is a target triple (two
+    // dashes or more; cargo may put a CACHEDIR.TAG in it too).
+    let name = parent.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let is_triple = name.matches('-').count() >= 2
+        && parent
+            .parent()
+            .is_some_and(|p| p.join("CACHEDIR.TAG").exists());
+    let (target_dir, triple) = if !is_triple {
         (parent.to_path_buf(), None)
     } else {
         let root = parent.parent().unwrap().to_path_buf();
