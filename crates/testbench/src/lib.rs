@@ -2,8 +2,10 @@
 
 pub mod closed_loop;
 pub mod courses;
+pub mod cpu_bench;
 mod error;
 pub mod experiments;
+pub mod faults;
 pub mod meters;
 pub mod plant_variant;
 pub mod push;
