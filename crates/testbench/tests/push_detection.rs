@@ -36,14 +36,14 @@ fn a_bump_in_sensor_noise_does_not_trigger_tilting() {
 }
 
 #[test]
-fn a_slow_push_is_taken_for_a_slope_the_documented_failure_mode() {
+fn a_slow_push_is_recovered_and_not_taken_for_a_slope() {
     // 24 N ramped over 4 s at 0.9 m: about the static tip force (25 N), so
-    // the back wheel lifts slowly. The observer's slope filter absorbs part of
-    // the slow tilt, so the estimated tilt lags the true one: the failure
-    // mode documented in docs/observer.md and docs/supervisor.md. The test
-    // pins the mechanism down (it fails if the failure mode disappears
-    // unnoticed); whether the robot stands is printed and documented (it
-    // falls with this controller: an open problem, not hidden).
+    // the back wheel lifts slowly. The observer's slope filter can absorb a
+    // slow tilt as slope (docs/observer.md, "The failure mode"): the tilt
+    // estimate then lags the true one and the recovery starts late. The
+    // ground is flat, so the physics says: slope 0, tilt estimate close to
+    // the true tilt, and (the push staying below the recovery limit) the
+    // robot back on three wheels.
     let mut run = PushRun::new(24.0, 5.0, 0.0, 0.0, Some(RecoveryStrategy::Unified));
     run.push = Push {
         force_n: 24.0,
@@ -74,9 +74,15 @@ fn a_slow_push_is_taken_for_a_slope_the_documented_failure_mode() {
         worst_lag.to_degrees(),
         s.fallen
     );
+    assert!(!s.fallen, "the slow push was not recovered: {s:?}");
     assert!(
-        largest_slope.to_degrees() > 0.3,
-        "the slope estimate stayed at {:.2} deg: the failure mode is gone; update the docs",
+        largest_slope.to_degrees() < 0.5,
+        "the slow tilt was taken for a {:.2} deg slope on flat ground",
         largest_slope.to_degrees()
+    );
+    assert!(
+        worst_lag.to_degrees() < 1.0,
+        "the tilt estimate lagged the true tilt by {:.2} deg",
+        worst_lag.to_degrees()
     );
 }
