@@ -45,7 +45,6 @@ impl MpcProblem {
         let apothem = (std::f64::consts::PI / sides as f64).cos();
         let jerk_variables = 2 * masses * steps;
         let (slacks, n) = slack_layout(jerk_variables, steps, tilt.is_some());
-
         // 0-based sample of the impact (tilt recovery), past the horizon otherwise
         let impact = match kind {
             ProblemKind::TiltRecovery { impact_step, .. } => impact_step - 1,
