@@ -257,6 +257,7 @@ fn the_chunked_writer_option_writes_an_indexed_file_that_reads_the_same() {
     let plain = record(LogWriterOptions::default());
     let chunked = record(LogWriterOptions {
         chunk_size: Some(4096),
+        ..LogWriterOptions::default()
     });
     assert!(chunks(&plain).is_empty());
     let found = chunks(&chunked);
@@ -280,6 +281,7 @@ fn compress_log_writes_indexed_zstd_and_lz4_files_that_read_the_same() {
     let sink = std::io::Cursor::new(Vec::new());
     let options = LogWriterOptions {
         chunk_size: Some(3000),
+        ..LogWriterOptions::default()
     };
     let mut rec = McapRecorder::with_options(driver, sink, "mem", options).unwrap();
     for _ in 0..frames.len() {
@@ -309,6 +311,48 @@ fn compress_log_writes_indexed_zstd_and_lz4_files_that_read_the_same() {
     }
 }
 
+#[test]
+fn the_compressed_writer_option_writes_indexed_zstd_and_lz4_files_that_read_the_same() {
+    use omnimpc_hw_interface::log::{ChunkCompression, LogWriterOptions, McapRecorder};
+    let frames = common::awkward_frames(50, 10_000_000);
+    let record = |options: LogWriterOptions| {
+        let driver = common::FakeDriver::new(frames.clone(), 10_000_000);
+        let sink = std::io::Cursor::new(Vec::new());
+        let mut rec = McapRecorder::with_options(driver, sink, "mem", options).unwrap();
+        for _ in 0..frames.len() {
+            let s = rec.read_sensors().unwrap();
+            rec.write_commands(&common::command_for(&s)).unwrap();
+        }
+        rec.finish().unwrap().into_inner()
+    };
+    let plain_bytes = record(LogWriterOptions::default());
+    let plain = read_log_bytes(&plain_bytes, "plain").into_result().unwrap();
+    for compression in [ChunkCompression::Zstd, ChunkCompression::Lz4] {
+        let packed = record(LogWriterOptions {
+            chunk_size: Some(2500),
+            compression: Some(compression),
+        });
+        let found = chunks(&packed);
+        assert!(found.len() >= 3, "{compression:?}: {} chunks", found.len());
+        assert!(found.iter().all(|(_, c)| c == compression.name()));
+        // Indexed: the mcap crate's summary reader finds every chunk.
+        let summary = mcap::Summary::read(&packed).unwrap().unwrap();
+        assert_eq!(summary.chunk_indexes.len(), found.len());
+        assert_eq!(summary.stats.unwrap().message_count, 100);
+        let read = read_log_bytes(&packed, "packed").into_result().unwrap();
+        assert_same_frames(&plain, &read);
+        assert_eq!(plain.metadata, read.metadata);
+    }
+    // Compression without a chunk size: chunked at the default size.
+    let packed = record(LogWriterOptions {
+        chunk_size: None,
+        compression: Some(ChunkCompression::Lz4),
+    });
+    assert!(!chunks(&packed).is_empty());
+    let read = read_log_bytes(&packed, "packed").into_result().unwrap();
+    assert_same_frames(&plain, &read);
+}
+
 /// The same frames, bit for bit, in the same order.
 fn assert_same_frames(a: &RecordedLog, b: &RecordedLog) {
     assert_eq!(a.sensor_frames.len(), b.sensor_frames.len());
@@ -329,6 +373,7 @@ fn compress_log_refuses_damaged_input_without_panicking() {
     let sink = std::io::Cursor::new(Vec::new());
     let options = LogWriterOptions {
         chunk_size: Some(1000),
+        ..LogWriterOptions::default()
     };
     let mut rec =
         omnimpc_hw_interface::log::McapRecorder::with_options(driver, sink, "m", options).unwrap();

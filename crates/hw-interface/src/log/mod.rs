@@ -38,4 +38,7 @@ pub use schema::{
     SENSOR_FRAME_SCHEMA_NAME, SENSORS_TOPIC, TimeJson, command_frame_json,
     parse_command_frame_json, parse_sensor_frame_json, sensor_frame_json,
 };
-pub use writer::{ChannelHandle, LIBRARY, LogWriterOptions, McapLogWriter, McapRecorder};
+pub use writer::{
+    ChannelHandle, DEFAULT_COMPRESSED_CHUNK_SIZE, LIBRARY, LogWriterOptions, McapLogWriter,
+    McapRecorder,
+};

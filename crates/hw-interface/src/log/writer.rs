@@ -3,7 +3,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Seek, Write};
+use std::io::{BufWriter, Cursor, Seek, SeekFrom, Write};
 use std::path::Path;
 
 use mcap::records::{MessageHeader, Metadata};
@@ -11,6 +11,7 @@ use mcap::{WriteOptions, Writer};
 use serde::Serialize;
 
 use super::LogError;
+use super::compress::{ChunkCompression, compress_log};
 use super::schema::{
     COMMAND_FRAME_JSON_SCHEMA, COMMAND_FRAME_SCHEMA_NAME, COMMANDS_TOPIC, CYCLE_PERIOD_KEY,
     FORMAT_VERSION, FORMAT_VERSION_KEY, LOG_METADATA_NAME, MESSAGE_ENCODING, PROFILE,
@@ -37,6 +38,51 @@ pub struct LogWriterOptions {
     /// indexed file, as the official MCAP writers make). A crash loses the
     /// chunk being filled.
     pub chunk_size: Option<u64>,
+    /// `None` (default): chunks stay uncompressed. `Some(c)`: the file is
+    /// chunked (`chunk_size`, or [`DEFAULT_COMPRESSED_CHUNK_SIZE`] if that is
+    /// `None`) and every chunk is compressed with `c` when the log is
+    /// finished: the log is kept in memory until
+    /// [`finish`](McapLogWriter::finish), which writes the compressed,
+    /// indexed file ([`compress_log`]) to the sink. A crash before `finish`
+    /// loses the whole log: use it for logs that are finished normally
+    /// (recorded runs to share), not for a robot's flight recorder.
+    pub compression: Option<ChunkCompression>,
+}
+
+/// Chunk size of a compressed log whose [`LogWriterOptions::chunk_size`] is
+/// `None`, bytes (1 MiB).
+pub const DEFAULT_COMPRESSED_CHUNK_SIZE: u64 = 1 << 20;
+
+/// Where the MCAP writer's bytes go: straight to the sink, or into memory
+/// until the log is finished and compressed.
+enum Sink<W> {
+    Direct(W),
+    Buffered { buffer: Cursor<Vec<u8>>, sink: W },
+}
+
+impl<W: Write> Write for Sink<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            Self::Direct(w) => w.write(buf),
+            Self::Buffered { buffer, .. } => buffer.write(buf),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            Self::Direct(w) => w.flush(),
+            Self::Buffered { .. } => Ok(()),
+        }
+    }
+}
+
+impl<W: Seek> Seek for Sink<W> {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        match self {
+            Self::Direct(w) => w.seek(pos),
+            Self::Buffered { buffer, .. } => buffer.seek(pos),
+        }
+    }
 }
 
 /// A channel registered with [`McapLogWriter::register_channel`].
@@ -85,7 +131,8 @@ struct ExtraChannel {
 /// # Ok::<(), omnimpc_hw_interface::log::LogError>(())
 /// ```
 pub struct McapLogWriter<W: Write + Seek> {
-    writer: Writer<W>,
+    writer: Writer<Sink<W>>,
+    compression: Option<ChunkCompression>,
     target: String,
     scratch: Vec<u8>,
     sensors_channel: u16,
@@ -147,12 +194,23 @@ impl<W: Write + Seek> McapLogWriter<W> {
                 source,
             }
         };
+        let chunk_size = match layout.compression {
+            Some(_) => Some(layout.chunk_size.unwrap_or(DEFAULT_COMPRESSED_CHUNK_SIZE)),
+            None => layout.chunk_size,
+        };
         let options = WriteOptions::new()
             .compression(None)
-            .use_chunks(layout.chunk_size.is_some())
-            .chunk_size(layout.chunk_size)
+            .use_chunks(chunk_size.is_some())
+            .chunk_size(chunk_size)
             .profile(PROFILE)
             .library(LIBRARY);
+        let sink = match layout.compression {
+            Some(_) => Sink::Buffered {
+                buffer: Cursor::new(Vec::new()),
+                sink,
+            },
+            None => Sink::Direct(sink),
+        };
         let mut writer = Writer::with_options(sink, options).map_err(werr("header"))?;
         let empty = BTreeMap::new();
         // A JSON schema and one channel of it on `topic`.
@@ -190,6 +248,7 @@ impl<W: Write + Seek> McapLogWriter<W> {
             .map_err(werr("metadata omnimpc.log"))?;
         Ok(Self {
             writer,
+            compression: layout.compression,
             target,
             scratch: Vec::with_capacity(SCRATCH_CAPACITY),
             sensors_channel,
@@ -412,7 +471,9 @@ impl<W: Write + Seek> McapLogWriter<W> {
         }
     }
 
-    /// Writes the data end, summary and footer, flushes the sink and returns it.
+    /// Writes the data end, summary and footer (and, with
+    /// [`LogWriterOptions::compression`], the compressed file), flushes the
+    /// sink and returns it.
     pub fn finish(mut self) -> Result<W, LogError> {
         if let Err(source) = self.writer.finish() {
             return Err(LogError::Write {
@@ -421,7 +482,19 @@ impl<W: Write + Seek> McapLogWriter<W> {
                 source,
             });
         }
-        let mut sink = self.writer.into_inner();
+        let mut sink = match (self.writer.into_inner(), self.compression) {
+            (Sink::Direct(sink), _) => sink,
+            (Sink::Buffered { buffer, mut sink }, Some(compression)) => {
+                let packed = compress_log(buffer.get_ref(), &self.target, compression)?;
+                sink.write_all(&packed).map_err(|source| LogError::Write {
+                    target: self.target.clone(),
+                    what: format!("{} chunks", compression.name()),
+                    source: mcap::McapError::Io(source),
+                })?;
+                sink
+            }
+            (Sink::Buffered { sink, .. }, None) => sink,
+        };
         sink.flush().map_err(|source| LogError::Flush {
             target: self.target,
             source,
