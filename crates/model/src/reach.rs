@@ -15,6 +15,10 @@ const POINTS_PER_SIDE: usize = 12;
 const SHRINK: f64 = 0.9;
 /// Trials before giving up (0.9^40: about 1.5 % of the requested box).
 const MAX_TRIALS: usize = 40;
+/// Half widths a search starts from at most, m: far beyond any leg of a
+/// robot of this kind (Pepper's reaches about 0.08 m), so a request of
+/// "no limit" (e.g. 1000 m) is searched from here, not given up.
+const MAX_HALF_WIDTH_M: f64 = 2.0;
 /// Fraction kept of the box that passed the check: the check samples the
 /// boundary, the margin covers what lies between the samples.
 const MARGIN: f64 = 0.97;
@@ -33,8 +37,9 @@ impl LegReach {
     /// base frame), no larger than the request, whose boundary the IK of
     /// `leg` reaches at `torso_pitch_rad`, walking along it from the centre's
     /// solution (as a control loop moves), shrunk by a 3 % margin when the
-    /// request itself did not fit. An error when the inputs are not finite
-    /// or not even 1.5 % of the request is reachable.
+    /// request itself did not fit. A request wider than 2 m is searched from
+    /// 2 m. An error when the inputs are not finite or not even 1.5 % of
+    /// the searched box is reachable.
     pub fn inscribed_box(
         leg: &LegKinematics,
         torso_pitch_rad: f64,
@@ -56,7 +61,12 @@ impl LegReach {
             }
         }
         let centre_solution = leg.inverse(centre_m, torso_pitch_rad, [0.0; 3])?;
-        let mut scale = 1.0;
+        let largest = requested_half_widths_m[0].max(requested_half_widths_m[1]);
+        let mut scale = if largest > MAX_HALF_WIDTH_M {
+            MAX_HALF_WIDTH_M / largest
+        } else {
+            1.0
+        };
         for trial in 0..MAX_TRIALS {
             let half = requested_half_widths_m.map(|h| h * scale);
             if boundary_reachable(
@@ -66,7 +76,11 @@ impl LegReach {
                 half,
                 centre_solution.angles_rad,
             ) {
-                let kept = if trial == 0 { 1.0 } else { MARGIN };
+                let kept = if trial == 0 && scale == 1.0 {
+                    1.0
+                } else {
+                    MARGIN
+                };
                 return Ok(Self {
                     centre_m,
                     half_widths_m: half.map(|h| h * kept),
@@ -180,6 +194,13 @@ mod tests {
                 .inverse([centre[0], centre[1] + 0.08], 0.0, [0.0; 3])
                 .is_err()
         );
+        // "No limit" (the largest limits of the fault runs): the box the leg
+        // reaches, as for any too-large request.
+        let huge =
+            LegReach::inscribed_box(&model.leg, model.torso_pitch_rad, centre, [1000.0, 1000.0])
+                .expect("reach");
+        let h = huge.half_widths_m();
+        assert!(h[1] < 0.075 && h[1] > 0.04 && (h[0] / h[1] - 1.0).abs() < 1e-12);
     }
 
     #[test]
