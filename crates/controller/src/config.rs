@@ -53,7 +53,7 @@ pub struct SolverSettings {
     /// its docs except `max_iterations = 5000`: a cold solve from a strongly
     /// disturbed state can take over 1000 iterations (docs/solver.md), and the
     /// clarabel fallback costs milliseconds. A key left out of the table
-    /// takes this default too ([`active_set_over_defaults`]).
+    /// takes this default too (`active_set_over_defaults`).
     #[serde(deserialize_with = "active_set_over_defaults")]
     pub active_set: ActiveSetSettings,
     /// `[solver.clarabel]`: clarabel's settings (defaults in its docs).
