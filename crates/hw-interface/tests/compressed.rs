@@ -242,18 +242,9 @@ fn a_chunk_that_decodes_to_less_than_it_claims_is_refused() {
 
 #[test]
 fn the_chunked_writer_option_writes_an_indexed_file_that_reads_the_same() {
-    use omnimpc_hw_interface::log::{LogWriterOptions, McapRecorder};
+    use omnimpc_hw_interface::log::LogWriterOptions;
     let frames = common::awkward_frames(40, 10_000_000);
-    let record = |options: LogWriterOptions| {
-        let driver = common::FakeDriver::new(frames.clone(), 10_000_000);
-        let sink = std::io::Cursor::new(Vec::new());
-        let mut rec = McapRecorder::with_options(driver, sink, "mem", options).unwrap();
-        for _ in 0..frames.len() {
-            let s = rec.read_sensors().unwrap();
-            rec.write_commands(&common::command_for(&s)).unwrap();
-        }
-        rec.finish().unwrap().into_inner()
-    };
+    let record = |options: LogWriterOptions| record_frames(&frames, options);
     let plain = record(LogWriterOptions::default());
     let chunked = record(LogWriterOptions {
         chunk_size: Some(4096),
@@ -313,18 +304,9 @@ fn compress_log_writes_indexed_zstd_and_lz4_files_that_read_the_same() {
 
 #[test]
 fn the_compressed_writer_option_writes_indexed_zstd_and_lz4_files_that_read_the_same() {
-    use omnimpc_hw_interface::log::{ChunkCompression, LogWriterOptions, McapRecorder};
+    use omnimpc_hw_interface::log::{ChunkCompression, LogWriterOptions};
     let frames = common::awkward_frames(50, 10_000_000);
-    let record = |options: LogWriterOptions| {
-        let driver = common::FakeDriver::new(frames.clone(), 10_000_000);
-        let sink = std::io::Cursor::new(Vec::new());
-        let mut rec = McapRecorder::with_options(driver, sink, "mem", options).unwrap();
-        for _ in 0..frames.len() {
-            let s = rec.read_sensors().unwrap();
-            rec.write_commands(&common::command_for(&s)).unwrap();
-        }
-        rec.finish().unwrap().into_inner()
-    };
+    let record = |options: LogWriterOptions| record_frames(&frames, options);
     let plain_bytes = record(LogWriterOptions::default());
     let plain = read_log_bytes(&plain_bytes, "plain").into_result().unwrap();
     for compression in [ChunkCompression::Zstd, ChunkCompression::Lz4] {
@@ -351,6 +333,24 @@ fn the_compressed_writer_option_writes_indexed_zstd_and_lz4_files_that_read_the_
     assert!(!chunks(&packed).is_empty());
     let read = read_log_bytes(&packed, "packed").into_result().unwrap();
     assert_same_frames(&plain, &read);
+}
+
+/// `frames` recorded through an `McapRecorder` with `options` (each answered
+/// by `common::command_for`): the log's bytes.
+fn record_frames(
+    frames: &[omnimpc_hw_interface::SensorFrame],
+    options: omnimpc_hw_interface::log::LogWriterOptions,
+) -> Vec<u8> {
+    let driver = common::FakeDriver::new(frames.to_vec(), 10_000_000);
+    let sink = std::io::Cursor::new(Vec::new());
+    let mut rec =
+        omnimpc_hw_interface::log::McapRecorder::with_options(driver, sink, "mem", options)
+            .unwrap();
+    for _ in 0..frames.len() {
+        let s = rec.read_sensors().unwrap();
+        rec.write_commands(&common::command_for(&s)).unwrap();
+    }
+    rec.finish().unwrap().into_inner()
 }
 
 /// The same frames, bit for bit, in the same order.
