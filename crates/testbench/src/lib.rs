@@ -6,6 +6,7 @@ pub mod cpu_bench;
 mod error;
 pub mod experiments;
 pub mod faults;
+pub mod horizon_study;
 pub mod meters;
 pub mod plant_variant;
 pub mod push;

@@ -22,6 +22,7 @@ use serde_json::Value;
 
 pub mod feedback;
 pub mod flat;
+pub mod horizon;
 pub mod mass_fit;
 pub mod push;
 pub mod report;
@@ -146,6 +147,7 @@ pub fn registry() -> Vec<Experiment> {
     all.insert(3, mass_fit::experiment());
     all.push(push::experiment());
     all.extend(slope::experiments());
+    all.push(horizon::experiment());
     all
 }
 
