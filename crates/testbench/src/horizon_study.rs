@@ -56,7 +56,7 @@ pub enum HorizonStudyError {
         /// The horizon.
         steps: usize,
         /// The loop's error.
-        source: crate::TestbenchError,
+        source: Box<crate::TestbenchError>,
     },
 }
 
@@ -302,7 +302,10 @@ pub fn course_study(
     course: &Course,
     steps: usize,
 ) -> Result<CourseAtHorizon, HorizonStudyError> {
-    let run_error = |source| HorizonStudyError::Run { steps, source };
+    let run_error = |source: crate::TestbenchError| HorizonStudyError::Run {
+        steps,
+        source: Box::new(source),
+    };
     let mut config = config.clone();
     config.mpc.horizon.steps = steps;
     let mut sim = PepperSim::from_urdf_str(
