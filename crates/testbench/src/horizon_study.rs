@@ -170,14 +170,13 @@ pub struct LimitRun {
     pub solve_us: [f64; 2],
 }
 
-/// Median and 99th percentile of `samples` (sorted in place).
-fn median_p99(samples: &mut [f64]) -> [f64; 2] {
-    if samples.is_empty() {
-        return [0.0; 2];
-    }
-    samples.sort_by(f64::total_cmp);
-    let at = |q: f64| samples[((samples.len() - 1) as f64 * q).round() as usize];
-    [at(0.5), at(0.99)]
+/// Median and 99th percentile of `samples` ([`crate::stats`], nearest rank).
+fn median_p99(samples: Vec<f64>) -> [f64; 2] {
+    let sorted = crate::stats::sorted(samples);
+    [
+        crate::stats::median(&sorted),
+        crate::stats::percentile(&sorted, 99.0),
+    ]
 }
 
 /// The executed CoP's margin inside the shrunk triangle, from the state
@@ -279,7 +278,7 @@ pub fn limit_acceleration(
             }
         }
     }
-    run.solve_us = median_p99(&mut solve_us);
+    run.solve_us = median_p99(solve_us);
     Ok(run)
 }
 
@@ -336,7 +335,7 @@ pub fn course_study(
     Ok(CourseAtHorizon {
         steps,
         summary,
-        qp_time_us: median_p99(&mut times),
+        qp_time_us: median_p99(times),
     })
 }
 
