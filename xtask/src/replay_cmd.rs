@@ -222,6 +222,9 @@ fn print_summary(
         "  real-time factor      {:.0}x (the replay loop; set-up before it {:.2} s)",
         s.realtime_factor, s.setup_s
     );
+    if let Some(cpu) = s.cpu_realtime_factor {
+        println!("  over thread CPU time  {cpu:.0}x (the loop, without the time other processes took)");
+    }
     println!("  configuration         {}", s.config_source);
     if let Some(d) = &s.damage {
         println!("  log damage            {d}");

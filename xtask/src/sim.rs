@@ -31,6 +31,15 @@ pub struct Args {
     /// The robot description.
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/pepper.urdf"))]
     urdf: PathBuf,
+    /// Instead of the scenarios: time the testbench's closed loop (the
+    /// controller on the nominal plant, the standard course on flat ground,
+    /// no recording) `--runs` times and print each run's real-time factor
+    /// (wall and thread CPU time, set-up apart) and the medians.
+    #[arg(long)]
+    bench: bool,
+    /// Runs of `--bench`.
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
 }
 
 fn out_path(base: &Path, scenario: Scenario, several: bool) -> PathBuf {
@@ -50,6 +59,9 @@ fn out_path(base: &Path, scenario: Scenario, several: bool) -> PathBuf {
 
 /// Run the scenarios and print the report.
 pub fn run(args: &Args) -> Result<(), TaskError> {
+    if args.bench {
+        return bench(args);
+    }
     let scenarios: Vec<Scenario> = if args.scenario == "all" {
         Scenario::ALL.to_vec()
     } else {
@@ -118,5 +130,39 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
             );
         }
     }
+    Ok(())
+}
+
+/// `--bench`: the closed loop's real-time factor, `--runs` times.
+fn bench(args: &Args) -> Result<(), TaskError> {
+    let run = omnimpc_testbench::closed_loop::CourseRun {
+        course: omnimpc_controller::Course::standard(),
+        ..Default::default()
+    };
+    let bench = omnimpc_testbench::throughput::closed_loop_bench(&run, args.runs)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&bench)?);
+        return Ok(());
+    }
+    let cpu = |f: Option<f64>| f.map_or_else(|| "-".to_owned(), |f| format!("{f:.0}x"));
+    for (i, r) in bench.runs.iter().enumerate() {
+        println!(
+            "run {}: {:.1} s simulated ({} cycles) in {:.3} s wall, {}x real time; thread CPU {} s, {}; set-up {:.3} s",
+            i + 1,
+            r.simulated_s,
+            r.cycles,
+            r.loop_wall_s,
+            format_args!("{:.0}", r.realtime_factor),
+            r.loop_cpu_s.map_or_else(|| "-".to_owned(), |c| format!("{c:.3}")),
+            cpu(r.cpu_realtime_factor),
+            r.setup_s
+        );
+    }
+    println!(
+        "median of {} runs: {:.0}x real time (wall), {} (thread CPU time)",
+        bench.runs.len(),
+        bench.median_realtime_factor,
+        cpu(bench.median_cpu_realtime_factor)
+    );
     Ok(())
 }

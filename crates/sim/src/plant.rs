@@ -77,6 +77,9 @@ pub struct PepperSim {
     wheel_targets_rad_s: [f64; 3],
     leg_targets_rad: [f64; 3],
     leg_motor_rad: [f64; 3],
+    /// The leg motors' (target, stiffness, damping, effort) last given to the
+    /// engine (NaN before the first step: never equal).
+    leg_motor_applied: [[f64; 4]; 3],
     wheel_slip_integral_m: [f64; 3],
     wheel_normal_force_n: [f64; 3],
     wheel_traction_n: [f64; 3],
@@ -353,11 +356,18 @@ impl PepperSim {
                 // giving it no torque at all.
                 (link_angle, 0.0, 0.0, 0.0)
             };
+            // Touching a joint invalidates the engine's joint assembly (it
+            // is rebuilt in the next step): only when the motor changed.
+            let motor_now = [target, stiffness, damping, effort];
+            if self.leg_motor_applied[j].map(f64::to_bits) == motor_now.map(f64::to_bits) {
+                continue;
+            }
             if let Some(joint) = self.impulse_joints.get_mut(self.leg_joints[j], false) {
                 joint
                     .data
                     .set_motor_position(JointAxis::AngX, target, stiffness, damping)
                     .set_motor_max_force(JointAxis::AngX, effort);
+                self.leg_motor_applied[j] = motor_now;
             }
         }
     }
@@ -384,7 +394,10 @@ impl PepperSim {
 
     fn physics_step(&mut self) -> Result<(), SimError> {
         let time_s = self.time_s();
-        self.update_contacts();
+        if self.steps_done == 0 {
+            // later steps have them from the end of the step before
+            self.update_contacts();
+        }
         for handle in &self.body_handles {
             let body = &mut self.bodies[*handle];
             body.reset_forces(false);

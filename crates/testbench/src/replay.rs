@@ -17,6 +17,7 @@ use crate::recording::{
 use crate::run_loop::{Cycle, Meter, Observer, Pilot};
 use crate::script::{References, Script};
 use crate::stats::{median, percentile, sorted};
+use crate::tilting_bench::thread_cpu_ns;
 
 /// What a replay did.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -48,6 +49,10 @@ pub struct ReplaySummary {
     /// each frame, stepping the controller, comparing and writing); the
     /// set-up before it is [`setup_s`](Self::setup_s).
     pub realtime_factor: f64,
+    /// Log duration divided by the CPU time the replaying thread spent in
+    /// that loop: the factor without the time other processes took the CPU
+    /// (`None` where the thread clock is unavailable).
+    pub cpu_realtime_factor: Option<f64>,
     /// Wall time before the replay loop, s: reading and checking the log,
     /// building the controller (its solvers, the tilt-recovery candidates and
     /// their first solves). Not in [`realtime_factor`](Self::realtime_factor).
@@ -61,7 +66,7 @@ pub struct ReplaySummary {
 /// Compares each cycle's commands with the recorded ones and notes the modes.
 struct CommandComparison<'a> {
     recorded: &'a [CommandFrame],
-    modes: Vec<String>,
+    modes: Vec<&'static str>,
     max_diff: Option<f64>,
     identical: bool,
     frames: usize,
@@ -71,8 +76,8 @@ impl Meter for CommandComparison<'_> {
     fn cycle(&mut self, cycle: &Cycle<'_>) -> Result<(), RunError> {
         if let Some(c) = cycle.controller {
             let mode = c.diagnostics().mode_name();
-            if !self.modes.iter().any(|m| m == mode) {
-                self.modes.push(mode.to_string());
+            if !self.modes.contains(&mode) {
+                self.modes.push(mode);
             }
         }
         let commands = cycle.commands;
@@ -192,11 +197,20 @@ pub fn replay_observed(
 ) -> Result<ReplaySummary, RunError> {
     let setup = Instant::now();
     let mut replay = McapReplay::open(log)?;
-    let recorded_log = replay.log().clone();
-    let (config, config_source) = replay_config(log, &recorded_log, config)?;
+    let (config, config_source) = replay_config(log, replay.log(), config)?;
     let script = Script {
-        references: References::Recorded(recorded_references(log, &recorded_log)?),
+        references: References::Recorded(recorded_references(log, replay.log())?),
         ..Script::default()
+    };
+    // what the loop compares with (the replay driver is borrowed by the loop)
+    let recorded_commands = replay.recorded_commands().to_vec();
+    let sensor = replay.sensor_frames();
+    let frames = sensor.len() as u64;
+    let duration_s = match (sensor.first(), sensor.last()) {
+        (Some(a), Some(b)) => {
+            (b.timestamp_ns - a.timestamp_ns) as f64 * 1e-9 + replay.cycle_period_ns() as f64 * 1e-9
+        }
+        _ => 0.0,
     };
     let mut controller = Controller::new(config)?;
     controller.set_clock(std::sync::Arc::new(omnimpc_controller::StdClock::new()));
@@ -208,11 +222,10 @@ pub fn replay_observed(
         )?),
         None => None,
     };
-    let frames = recorded_log.sensor_frames.len() as u64;
     let mut timing = TimingMeter::all().with_capacity(frames as usize);
     let mut comparison = CommandComparison {
-        recorded: &recorded_log.command_frames,
-        modes: Vec::new(),
+        recorded: &recorded_commands,
+        modes: Vec::with_capacity(8),
         max_diff: None,
         identical: true,
         frames: 0,
@@ -223,6 +236,7 @@ pub fn replay_observed(
         times_us: Vec::with_capacity(frames as usize),
     };
     let setup_s = setup.elapsed().as_secs_f64();
+    let cpu_start = thread_cpu_ns();
     let wall = Instant::now();
     {
         let mut meters: Vec<&mut dyn Meter> = vec![&mut timing, &mut comparison];
@@ -232,32 +246,33 @@ pub fn replay_observed(
         meters.push(&mut progress);
         crate::run(&mut timed, &mut replay, &script, &mut meters)?;
     }
-    let steps = sorted(std::mem::take(&mut timed.times_us));
     let wall_s = wall.elapsed().as_secs_f64();
-    let sensor = &recorded_log.sensor_frames;
-    let duration_s = match (sensor.first(), sensor.last()) {
-        (Some(a), Some(b)) => {
-            (b.timestamp_ns - a.timestamp_ns) as f64 * 1e-9 + replay.cycle_period_ns() as f64 * 1e-9
-        }
-        _ => 0.0,
+    let cpu_s = match (cpu_start, thread_cpu_ns()) {
+        (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
+        _ => None,
     };
+    let steps = sorted(std::mem::take(&mut timed.times_us));
     let index = comparison.frames;
+    let factor = |taken_s: f64| {
+        if taken_s > 0.0 {
+            duration_s / taken_s
+        } else {
+            f64::INFINITY
+        }
+    };
     Ok(ReplaySummary {
         frames: index as u64,
         duration_s,
-        modes: comparison.modes,
+        modes: comparison.modes.iter().map(|m| m.to_string()).collect(),
         max_command_diff: comparison.max_diff,
-        bit_identical: comparison.identical && recorded_log.command_frames.len() == index,
+        bit_identical: comparison.identical && recorded_commands.len() == index,
         qp_time_median_us: timing.median_us(),
         qp_time_p99_us: timing.p99_us(),
         step_time_median_us: median(&steps),
         step_time_p99_us: percentile(&steps, 99.0),
         step_time_max_us: steps.last().copied().unwrap_or(0.0),
-        realtime_factor: if wall_s > 0.0 {
-            duration_s / wall_s
-        } else {
-            f64::INFINITY
-        },
+        realtime_factor: factor(wall_s),
+        cpu_realtime_factor: cpu_s.map(factor),
         setup_s,
         config_source,
         damage: replay.damage().map(|d| d.to_string()),

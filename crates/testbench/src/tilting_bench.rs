@@ -136,7 +136,7 @@ pub fn time_tilting_steps(
 
 /// CPU time of the calling thread, ns (`clock_gettime` with
 /// `CLOCK_THREAD_CPUTIME_ID`; `None` where it fails).
-fn thread_cpu_ns() -> Option<u64> {
+pub(crate) fn thread_cpu_ns() -> Option<u64> {
     let mut t = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,

@@ -255,6 +255,7 @@ impl PepperSim {
             wheel_targets_rad_s: [0.0; 3],
             leg_targets_rad: q0,
             leg_motor_rad: q0,
+            leg_motor_applied: [[f64::NAN; 4]; 3],
             wheel_slip_integral_m: [0.0; 3],
             wheel_normal_force_n: [0.0; 3],
             wheel_traction_n: [0.0; 3],
