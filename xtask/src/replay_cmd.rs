@@ -223,7 +223,9 @@ fn print_summary(
         s.realtime_factor, s.setup_s
     );
     if let Some(cpu) = s.cpu_realtime_factor {
-        println!("  over thread CPU time  {cpu:.0}x (the loop, without the time other processes took)");
+        println!(
+            "  over thread CPU time  {cpu:.0}x (the loop, without the time other processes took)"
+        );
     }
     println!("  configuration         {}", s.config_source);
     if let Some(d) = &s.damage {

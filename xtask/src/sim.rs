@@ -153,7 +153,8 @@ fn bench(args: &Args) -> Result<(), TaskError> {
             r.cycles,
             r.loop_wall_s,
             format_args!("{:.0}", r.realtime_factor),
-            r.loop_cpu_s.map_or_else(|| "-".to_owned(), |c| format!("{c:.3}")),
+            r.loop_cpu_s
+                .map_or_else(|| "-".to_owned(), |c| format!("{c:.3}")),
             cpu(r.cpu_realtime_factor),
             r.setup_s
         );
