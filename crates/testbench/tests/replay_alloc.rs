@@ -41,15 +41,11 @@ fn replaying_a_frame_allocates_nothing() {
     .expect("replay");
     assert!(summary.bit_identical, "{:?}", summary.max_command_diff);
     assert_eq!(per_frame.len() as u64 + 1, summary.frames);
-    let allocating: Vec<(usize, usize)> = per_frame
-        .iter()
-        .copied()
-        .enumerate()
-        .filter(|&(_, n)| n > 0)
-        .collect();
-    assert!(
-        allocating.is_empty(),
-        "frames that allocated (frame after the first, count): {allocating:?}"
+    let total: usize = per_frame.iter().sum();
+    let first = per_frame.iter().position(|&n| n > 0).map(|k| k + 1);
+    assert_eq!(
+        total, 0,
+        "{total} allocation(s) over the frames; the first in frame {first:?} (0-based)"
     );
     std::fs::remove_dir_all(&dir).ok();
 }
