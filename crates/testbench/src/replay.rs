@@ -17,6 +17,7 @@ use crate::recording::{
 use crate::run_loop::{Cycle, Meter, Observer, Pilot};
 use crate::script::{References, Script};
 use crate::stats::{median, percentile, sorted};
+use crate::throughput::cpu_s_since;
 use crate::tilting_bench::thread_cpu_ns;
 
 /// What a replay did.
@@ -247,10 +248,7 @@ pub fn replay_observed(
         crate::run(&mut timed, &mut replay, &script, &mut meters)?;
     }
     let wall_s = wall.elapsed().as_secs_f64();
-    let cpu_s = match (cpu_start, thread_cpu_ns()) {
-        (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
-        _ => None,
-    };
+    let cpu_s = cpu_s_since(cpu_start);
     let steps = sorted(std::mem::take(&mut timed.times_us));
     let index = comparison.frames;
     let factor = |taken_s: f64| {

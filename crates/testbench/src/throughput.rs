@@ -50,6 +50,15 @@ pub struct ClosedLoopBench {
     pub median_cpu_realtime_factor: Option<f64>,
 }
 
+/// The calling thread's CPU time since the reading `start` of
+/// [`thread_cpu_ns`], s (`None` if either reading failed).
+pub(crate) fn cpu_s_since(start: Option<u64>) -> Option<f64> {
+    match (start, thread_cpu_ns()) {
+        (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
+        _ => None,
+    }
+}
+
 fn ratio(simulated_s: f64, taken_s: f64) -> f64 {
     if taken_s > 0.0 {
         simulated_s / taken_s
@@ -75,10 +84,7 @@ pub fn closed_loop_realtime_factor(run: &CourseRun) -> Result<ClosedLoopThroughp
     let wall = Instant::now();
     let cycles = crate::run(&mut controller, &mut sim, &script, &mut [&mut course])?;
     let loop_wall_s = wall.elapsed().as_secs_f64();
-    let loop_cpu_s = match (cpu_start, thread_cpu_ns()) {
-        (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
-        _ => None,
-    };
+    let loop_cpu_s = cpu_s_since(cpu_start);
     let summary = course.into_summary();
     let simulated_s = summary.duration_s;
     Ok(ClosedLoopThroughput {
