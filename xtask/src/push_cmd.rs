@@ -38,6 +38,13 @@ pub struct Args {
     /// rad/s (docs/pepper.md: 6.28319). For showing what the limit costs; not a tuning knob.
     #[arg(long)]
     wheel_speed_limit: Option<f64>,
+    /// Plant variant of the push sweep (`omnimpc_testbench::plant_variant`), e.g. `noise`.
+    #[arg(long, default_value = "nominal")]
+    variant: String,
+    /// No clock for the controller: the tilting cycles are not timed and the
+    /// search is never cut by its budget (as in the sweep: deterministic).
+    #[arg(long)]
+    untimed: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -108,7 +115,15 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
         strategy,
     );
     run.config = config;
-    run.time_planning = true;
+    run.time_planning = !args.untimed;
+    let variant = omnimpc_testbench::plant_variant::select_variants(&args.variant)?
+        .pop()
+        .ok_or_else(|| format!("--variant {}: no such plant", args.variant))?;
+    run.sim = omnimpc_sim::SimSettings {
+        slope_pitch_deg: args.slope,
+        ..variant.sim
+    };
+    run.plant = variant.plant;
     if let Some(limit) = args.wheel_speed_limit {
         if !(limit.is_finite() && limit > 0.0) {
             return Err(format!("--wheel-speed-limit {limit}: must be > 0").into());
@@ -146,7 +161,7 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
 }
 
 /// The columns of `--trace`.
-const TRACE_HEADER: &str = "time_s,true_tilt_deg,wheels_touching,est_tilt_deg,est_tilt_rate_rad_s,est_lifted_wheel,mode,impact_step,feasible,qp_count,qp_iterations,plan_time_us,fault,vx_cmd_m_s,vy_cmd_m_s,base_vx_m_s,base_vy_m_s,recovery_decision,wheel_scale";
+const TRACE_HEADER: &str = "time_s,true_tilt_deg,wheels_touching,est_tilt_deg,est_tilt_rate_rad_s,est_lifted_wheel,mode,impact_step,feasible,qp_count,qp_iterations,plan_time_us,fault,vx_cmd_m_s,vy_cmd_m_s,base_vx_m_s,base_vy_m_s,recovery_decision,wheel_scale,body_offset_x_m,body_offset_y_m,leg_ik_failed,body_clamp_m";
 
 /// One `--trace` line.
 fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
@@ -159,7 +174,7 @@ fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
         Some(c) => {
             let d = c.diagnostics();
             format!(
-                "{:.3},{:.3},{touching},{:.3},{:.3},{},{},{},{},{},{},{:.0},{:?},{:.3},{:.3},{:.3},{:.3},{},{:.3}",
+                "{:.3},{:.3},{touching},{:.3},{:.3},{},{},{},{},{},{},{:.0},{:?},{:.3},{:.3},{:.3},{:.3},{},{:.3},{:.3},{:.3},{},{:.3}",
                 truth.time_s,
                 truth.tilt_rad.to_degrees(),
                 d.tilt_angle_rad.to_degrees(),
@@ -178,10 +193,14 @@ fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
                 truth.base_velocity_m_s[1],
                 d.recovery_decision.name(),
                 d.wheel_scale,
+                d.body_offset_m[0],
+                d.body_offset_m[1],
+                d.leg_ik_failed,
+                d.body_clamp_m,
             )
         }
         None => format!(
-            "{:.3},{:.3},{touching},,,,,,,,,,,,,{:.3},{:.3},,",
+            "{:.3},{:.3},{touching},,,,,,,,,,,,,{:.3},{:.3},,,,,,",
             truth.time_s,
             truth.tilt_rad.to_degrees(),
             truth.base_velocity_m_s[0],
@@ -206,6 +225,8 @@ fn summary_json(s: &PushSummary) -> serde_json::Value {
         "mode_transitions": s.mode_transitions,
         "tilting_time_median_us": s.tilting_time_median_us,
         "tilting_time_p99_us": s.tilting_time_p99_us,
+        "leg_ik_failures": s.leg_ik_failures,
+        "body_clamp_cycles": s.body_clamp_cycles,
     })
 }
 

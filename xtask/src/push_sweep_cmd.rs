@@ -21,6 +21,9 @@ pub struct SweepArgs {
     /// Plant variants, comma-separated, or `all`.
     #[arg(long)]
     variants: Option<String>,
+    /// Push directions, degrees, comma-separated (default: the 8 of 45°).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    directions: Vec<f64>,
     /// Push durations, s, comma-separated.
     #[arg(long, value_delimiter = ',')]
     durations: Vec<f64>,
@@ -56,6 +59,9 @@ fn grid(args: &SweepArgs) -> Result<SweepGrid, ExpError> {
             .map(|v| v.name.to_string())
             .collect();
     }
+    if !args.directions.is_empty() {
+        grid.directions_deg = args.directions.clone();
+    }
     if !args.durations.is_empty() {
         grid.durations_s = args.durations.clone();
     }
@@ -74,6 +80,11 @@ fn grid(args: &SweepArgs) -> Result<SweepGrid, ExpError> {
         .durations_s
         .iter()
         .map(|&d| ("--durations", d, d > 0.0 && d < 2.0))
+        .chain(
+            grid.directions_deg
+                .iter()
+                .map(|&d| ("--directions", d, true)),
+        )
         .chain(
             grid.impulses_n_s
                 .iter()

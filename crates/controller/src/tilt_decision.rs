@@ -88,26 +88,27 @@ pub(crate) enum TiltOutcome {
     /// Still tilted at the end of the horizon, with this divergent component
     /// `psi + psi' / omega`, rad (negative: coming back).
     Tilted { divergent_rad: f64 },
-    /// The tilt passes the static tip-over angle within the horizon.
-    Falls,
+    /// The tilt passes the static tip-over angle within the horizon, this
+    /// long from now, s.
+    Falls { after_s: f64 },
 }
 
 impl TiltOutcome {
     /// Ordering key: landing by impact rate, then still tilted by the
-    /// divergent component, then falling.
+    /// divergent component, then falling, the later the better.
     fn key(&self) -> (u8, f64) {
         match *self {
             Self::Lands { rate_rad_s } => (0, rate_rad_s.abs()),
             Self::Tilted { divergent_rad } => (1, divergent_rad),
-            Self::Falls => (2, 0.0),
+            Self::Falls { after_s } => (2, -after_s),
         }
     }
 
     /// Strictly better than `other` by more than `margin` (in the key's
-    /// unit, rad/s or rad) within the same class.
+    /// unit: rad/s, rad, or s for two falls) within the same class.
     pub fn better_than(&self, other: &Self, margin: f64) -> bool {
         let (a, b) = (self.key(), other.key());
-        a.0 < b.0 || (a.0 == b.0 && a.0 < 2 && a.1 < b.1 - margin)
+        a.0 < b.0 || (a.0 == b.0 && a.1 < b.1 - margin)
     }
 }
 
@@ -263,7 +264,9 @@ impl TiltPredictor {
                     };
                 }
                 if psi >= tip {
-                    return TiltOutcome::Falls;
+                    return TiltOutcome::Falls {
+                        after_s: previous_time + (i + 1) as f64 * dt,
+                    };
                 }
             }
             previous = next;
@@ -354,7 +357,10 @@ mod tests {
         );
         // Above it, the tilt diverges and falls.
         let state = tilted(&model, 1.2 * psi_eq, 0.3);
-        assert_eq!(predictor.outcome(&state, &plan, 1.6), TiltOutcome::Falls);
+        assert!(matches!(
+            predictor.outcome(&state, &plan, 1.6),
+            TiltOutcome::Falls { after_s } if after_s > 0.0 && after_s <= 1.6
+        ));
         // Over a window shorter than its return, the tilt that lands later
         // is still tilted there, coming back (its divergent part below the
         // start).
@@ -416,20 +422,20 @@ mod tests {
     #[test]
     fn the_recovery_is_used_only_when_strictly_better() {
         let lands = |r: f64| TiltOutcome::Lands { rate_rad_s: r };
+        let falls = |t: f64| TiltOutcome::Falls { after_s: t };
         let d = |r, b, feasible| decide(r, b, feasible, false, 0.02);
-        assert_eq!(
-            d(lands(-0.1), TiltOutcome::Falls, true),
-            RecoveryDecision::Used
-        );
+        assert_eq!(d(lands(-0.1), falls(0.5), true), RecoveryDecision::Used);
         assert_eq!(d(lands(-0.1), lands(-0.3), true), RecoveryDecision::Used);
         assert_eq!(
             d(lands(-0.29), lands(-0.3), true),
             RecoveryDecision::DeclinedNoBetter
         );
         assert_eq!(
-            d(TiltOutcome::Falls, TiltOutcome::Falls, true),
+            d(falls(0.5), falls(0.51), true),
             RecoveryDecision::DeclinedNoBetter
         );
+        // of two falls, the later one is better
+        assert_eq!(d(falls(0.8), falls(0.5), true), RecoveryDecision::Used);
         assert_eq!(
             d(
                 TiltOutcome::Tilted { divergent_rad: 0.1 },
@@ -439,7 +445,7 @@ mod tests {
             RecoveryDecision::DeclinedInfeasible
         );
         assert_eq!(
-            decide(lands(-0.1), TiltOutcome::Falls, true, true, 0.02),
+            decide(lands(-0.1), falls(0.5), true, true, 0.02),
             RecoveryDecision::DeclinedInfeasible
         );
     }

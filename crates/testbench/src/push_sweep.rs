@@ -256,6 +256,9 @@ pub struct StrategyCell {
     pub recovered: usize,
     /// The pushes that made the robot fall.
     pub fallen: usize,
+    /// Control cycles, summed over the ladder's pushes, in which the leg IK
+    /// failed (`leg_ik_failures` of the push summaries; issue 19: none).
+    pub leg_ik_failures: u64,
 }
 
 /// One direction of one plant and push duration.
@@ -299,6 +302,17 @@ pub struct SweepTable {
     pub regressions: Vec<Regression>,
     /// Per variant: pushes recovered by each strategy.
     pub recovered_totals: BTreeMap<String, BTreeMap<String, usize>>,
+    /// The pushes with a leg IK failure in some cycle (issue 19: none).
+    pub leg_ik_failures: Vec<IkFailure>,
+}
+
+/// A push of the sweep in which the leg IK failed.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct IkFailure {
+    /// The push.
+    pub case: SweepCase,
+    /// Control cycles with a failed IK.
+    pub cycles: u64,
 }
 
 /// The physical limit per direction of `variant`'s robot for pushes of
@@ -365,6 +379,7 @@ pub fn sweep_table(records: &[Record]) -> Result<SweepTable, ExpError> {
         rows: Vec::new(),
         regressions: Vec::new(),
         recovered_totals: BTreeMap::new(),
+        leg_ik_failures: Vec::new(),
     };
     for (&(v, duration_bits, direction_bits), by_strategy) in &cells {
         let (duration_s, direction_deg) = (
@@ -388,6 +403,13 @@ pub fn sweep_table(records: &[Record]) -> Result<SweepTable, ExpError> {
             for (case, s) in ladder.values() {
                 cell.recovered += usize::from(s.recovered);
                 cell.fallen += usize::from(s.fallen);
+                cell.leg_ik_failures += s.leg_ik_failures;
+                if s.leg_ik_failures > 0 {
+                    table.leg_ik_failures.push(IkFailure {
+                        case: case.clone(),
+                        cycles: s.leg_ik_failures,
+                    });
+                }
                 unbroken &= s.recovered;
                 if unbroken {
                     cell.largest_n_s = case.impulse_n_s;
@@ -437,12 +459,12 @@ impl SweepTable {
             }
         }
         out.push_str(&format!(
-            "| plant | push s | direction | limit N·s | {} | {} / limit |\n",
+            "| plant | push s | direction | limit N·s | {} | {} / limit | IK failures |\n",
             strategies.join(" | "),
             self.default_strategy
         ));
         out.push_str(&format!(
-            "|---|---|---|---|{}---|\n",
+            "|---|---|---|---|{}---|---|\n",
             "---|".repeat(strategies.len())
         ));
         for row in &self.rows {
@@ -457,8 +479,9 @@ impl SweepTable {
             let ratio = row
                 .default_over_limit
                 .map_or("–".into(), |r| format!("{:.0} %", 100.0 * r));
+            let ik: u64 = row.strategies.values().map(|c| c.leg_ik_failures).sum();
             out.push_str(&format!(
-                "| {} | {:.2} | {:.0}° | {:.2} | {} | {ratio} |\n",
+                "| {} | {:.2} | {:.0}° | {:.2} | {} | {ratio} | {ik} |\n",
                 row.variant,
                 row.duration_s,
                 row.direction_deg,
@@ -479,6 +502,17 @@ impl SweepTable {
                 r.case.direction_deg,
                 r.case.impulse_n_s,
                 if r.fallen { "falls" } else { "unsettled" }
+            ));
+        }
+        out.push_str(&format!(
+            "\nPushes with a leg IK failure: {}\n",
+            self.leg_ik_failures.len()
+        ));
+        for f in &self.leg_ik_failures {
+            let c = &f.case;
+            out.push_str(&format!(
+                "- {} {:.2} s {:.0}° {:.1} N·s {}: {} cycle(s)\n",
+                c.variant, c.duration_s, c.direction_deg, c.impulse_n_s, c.strategy, f.cycles
             ));
         }
         out.push_str("\nRecovered pushes per plant:");
