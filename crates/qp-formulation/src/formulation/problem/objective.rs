@@ -7,6 +7,9 @@ use faer::Mat;
 use super::super::types::ProblemKind;
 use super::{MpcProblem, Objective, Quantity, add_toeplitz, rotate};
 
+/// [`MpcProblem::physical_slack_factor`] of the tilt-recovery problems.
+const PHYSICAL_SLACK_FACTOR: f64 = 100.0;
+
 impl MpcProblem {
     /// Adds `scale * q(mass, axis, sample k)`'s jerk coefficients to `row`.
     pub(super) fn add_mass(
@@ -87,6 +90,21 @@ impl MpcProblem {
         }
     }
 
+    /// The factor on the slack weights of the rows of physical limits (the
+    /// leg's reach box, the wheel speed limit) in a tilt-recovery problem:
+    /// there the terminal and `psi >= 0` rows are often out of reach, and
+    /// with equal weights the solver gave up the reach box (body slacks of
+    /// 0.2 m and more, a plan the leg cannot follow) to bring the tilt row
+    /// closer; the tilt rows are goals, the reach box and the wheel speed are
+    /// not. 1 in the other problems.
+    fn physical_slack_factor(&self) -> f64 {
+        if self.slacks.terminal.is_some() {
+            PHYSICAL_SLACK_FACTOR
+        } else {
+            1.0
+        }
+    }
+
     pub(super) fn build_objective(&mut self) {
         let n = self.qp.n();
         let mut row = std::mem::take(&mut self.scratch);
@@ -113,9 +131,15 @@ impl MpcProblem {
         for i in 0..self.jerk_variables {
             h[(i, i)] += jerk;
         }
+        let physical = self.physical_slack_factor();
         for i in self.jerk_variables..n {
-            h[(i, i)] += self.weights.slack;
-            self.qp.gradient[i] = self.weights.slack_linear;
+            let f = if i == self.slacks.body || i == self.slacks.wheel {
+                physical
+            } else {
+                1.0
+            };
+            h[(i, i)] += f * self.weights.slack;
+            self.qp.gradient[i] = f * self.weights.slack_linear;
         }
         // exact symmetry
         for j in 0..n {
