@@ -47,7 +47,7 @@ enum Command {
     /// This build's figures for its CPU target (solver and whole step, µs), or the table comparing several builds (docs/benchmarks.md).
     BenchCpu(bench_cpu_cmd::Args),
     /// One closed-loop push on the simulated Pepper: max tilt, time on two wheels, impact velocity, base travel, recovered or fallen.
-    Push(push_cmd::Args),
+    Push(Box<push_cmd::Args>),
     /// The closed loop on the simulated robot under each fault (dropouts, NaN bursts, stuck encoders, IMU faults, jitter, clock glitches, slip, saturation, solver cap, extreme limits): outcome, worst command, diagnostics.
     Faults(faults_cmd::Args),
     /// Reproduce the thesis's chapter V experiments on the simulated Pepper and regenerate docs/experiments.md.

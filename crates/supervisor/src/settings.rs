@@ -122,8 +122,9 @@ pub struct SupervisorSettings {
     /// Never worse: the tilt-recovery plan is used only when its predicted
     /// outcome on the tilt model beats the balanced plan's by more than this
     /// (both landing: a smaller impact rate, rad/s; neither landing within
-    /// the horizon: a smaller divergent tilt `psi + psi'/omega`, rad; or a
-    /// better class: landing beats still tilted beats falling). Default 0.01.
+    /// the horizon: a smaller divergent tilt `psi + psi'/omega`, rad; both
+    /// falling: a later fall, s; or a better class: landing beats still
+    /// tilted beats falling). Default 0.01.
     pub recovery_better_margin: f64,
     /// While tilting, the base's lean direction must be within this angle
     /// of the mode's edge normal for the tilt-recovery plan to be used;
