@@ -7,8 +7,8 @@ use faer::Mat;
 use super::super::types::ProblemKind;
 use super::{MpcProblem, Objective, Quantity, add_toeplitz, rotate};
 
-/// [`MpcProblem::physical_slack_factor`] of the tilt-recovery problems.
-const PHYSICAL_SLACK_FACTOR: f64 = 100.0;
+/// The factor of `MpcProblem::physical_slack_factor` in the tilt-recovery problems.
+pub(super) const PHYSICAL_SLACK_FACTOR: f64 = 100.0;
 
 impl MpcProblem {
     /// Adds `scale * q(mass, axis, sample k)`'s jerk coefficients to `row`.

@@ -5,6 +5,7 @@ use crate::formulation::types::{MpcState, TiltState};
 use omnimpc_model::RobotModel;
 
 use crate::settings::MpcSettings;
+use objective::PHYSICAL_SLACK_FACTOR;
 
 fn setup(kind: ProblemKind) -> (RobotModel, MpcProblem) {
     let model = RobotModel::pepper().unwrap();
@@ -336,5 +337,35 @@ fn an_edge_cop_margin_wider_than_the_edge_is_rejected() {
     match MpcProblem::new(&model, &config, kind, model.flat_gravity()) {
         Err(FormulationError::Setting { key, .. }) => assert_eq!(key, "limits.edge_cop_margin_m"),
         other => panic!("expected a setting error, got {other:?}"),
+    }
+}
+
+/// In a tilt-recovery problem the slacks of the physical limits (reach box,
+/// wheel speed) weigh `PHYSICAL_SLACK_FACTOR` times the others, the tilt
+/// goals' among them; in the balanced problem every slack weighs the same.
+#[test]
+fn tilt_recovery_weighs_the_physical_slacks_above_the_tilt_goals() {
+    let config = MpcSettings::default();
+    let (w, wl) = (config.weights.slack, config.weights.slack_linear);
+    let (_, balanced) = setup(ProblemKind::Balanced);
+    let (_, tilt) = setup(ProblemKind::TiltRecovery {
+        lifted_wheel: 1,
+        impact_step: 4,
+    });
+    let weight = |p: &MpcProblem, i: usize| (p.qp().hessian[(i, i)], p.qp().gradient[i]);
+    for i in [
+        balanced.slacks.body,
+        balanced.slacks.wheel,
+        balanced.slacks.velocity,
+    ] {
+        assert_eq!(weight(&balanced, i), (w, wl));
+    }
+    let f = PHYSICAL_SLACK_FACTOR;
+    for i in [tilt.slacks.body, tilt.slacks.wheel] {
+        assert_eq!(weight(&tilt, i), (f * w, f * wl));
+    }
+    let terminal = tilt.slacks.terminal.expect("a terminal slack");
+    for i in [terminal, tilt.slacks.support, tilt.slacks.velocity] {
+        assert_eq!(weight(&tilt, i), (w, wl));
     }
 }
