@@ -92,6 +92,29 @@ fn shards_limits_and_single_pushes_agree() {
                 row.direction_deg
             );
             assert_eq!(cell.recovered, outcomes.iter().filter(|&&o| o).count());
+            // the IK failures of the cell are those of its pushes' summaries
+            let ik: u64 = whole
+                .iter()
+                .filter(|r| {
+                    r.case.contains(&format!("_{:03.0}deg_", row.direction_deg))
+                        && r.case.ends_with(&format!("Ns_{strategy}"))
+                })
+                .map(|r| r.get::<PushSummary>().unwrap().leg_ik_failures)
+                .sum();
+            assert_eq!(
+                cell.leg_ik_failures, ik,
+                "{strategy} {}°",
+                row.direction_deg
+            );
         }
     }
+    let listed: u64 = table.leg_ik_failures.iter().map(|f| f.cycles).sum();
+    let total: u64 = table
+        .rows
+        .iter()
+        .flat_map(|r| r.strategies.values())
+        .map(|c| c.leg_ik_failures)
+        .sum();
+    assert_eq!(listed, total);
+    assert!(table.markdown().contains("| IK failures |"));
 }
