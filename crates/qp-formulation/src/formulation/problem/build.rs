@@ -132,7 +132,7 @@ impl MpcProblem {
             lean_m: [0.0; 2],
             scratch: vec![0.0; n],
             row_scratch: vec![0.0; ROW_GROUP * n],
-            reference: Reference::default(),
+            references: vec![Reference::default(); steps],
         };
         problem.build_objective();
         problem.build_constraints();

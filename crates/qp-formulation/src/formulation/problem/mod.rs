@@ -207,7 +207,9 @@ pub struct MpcProblem {
     /// [`ROW_GROUP`] dense rows, row after row: the rows of `C` are built
     /// here a group at a time.
     row_scratch: Vec<f64>,
-    reference: Reference,
+    /// This cycle's reference per sample (balanced: made feasible for the
+    /// wheels), `N` of them: the preview, its last sample held.
+    references: Vec<Reference>,
 }
 
 /// Rows of `C` built together: written column by column, one cache line of

@@ -171,7 +171,7 @@ impl MpcProblem {
     pub(super) fn reference_velocity(&self, k: usize) -> [f64; 2] {
         let wz = self.plan_rate[k];
         let r = self.base_mass_offset_m;
-        let v = self.reference.velocity_m_s;
+        let v = self.references[k].velocity_m_s;
         rotate(
             self.plan_cos[k],
             self.plan_sin[k],
@@ -180,15 +180,15 @@ impl MpcProblem {
     }
 
     /// This cycle's targets of the base mass (horizon frame): the reference
-    /// velocity per sample (balanced problem; zero otherwise) and the position
-    /// target, or the reference velocity's running integral.
+    /// velocity per sample (balanced problem; zero otherwise) and the
+    /// sample's position target, or the reference velocity's running integral.
     pub(super) fn update_targets(&mut self) {
-        let position = self.reference.position_m.map(|p| {
-            let (s0, c0) = self.yaw0_rad.sin_cos();
-            rotate(c0, -s0, [p[0] - self.origin_m[0], p[1] - self.origin_m[1]])
-        });
+        let (s0, c0) = self.yaw0_rad.sin_cos();
         let mut x = [0.0; 2];
         for k in 0..self.steps {
+            let position = self.references[k]
+                .position_m
+                .map(|p| rotate(c0, -s0, [p[0] - self.origin_m[0], p[1] - self.origin_m[1]]));
             let v = self.reference_velocity(k);
             self.target_velocity[k] = match self.kind {
                 ProblemKind::Balanced => v,

@@ -6,12 +6,17 @@ use super::super::types::{FormulationError, MpcState, ProblemKind, Reference};
 use super::{MpcProblem, finite2, rotate};
 
 impl MpcProblem {
-    /// The yaw plan for this cycle into the candidate buffers.
-    pub(super) fn plan_yaw(&mut self, state: &MpcState, reference: &Reference) {
+    /// The yaw plan for this cycle into the candidate buffers;
+    /// `preview` as [`update_previewed`](Self::update_previewed)'s.
+    pub(super) fn plan_yaw(&mut self, state: &MpcState, preview: &[Reference]) {
         let limit = self.limits.yaw_rate_rad_s;
-        let target = match self.kind {
-            ProblemKind::Balanced => reference.yaw_rate_rad_s.clamp(-limit, limit),
-            ProblemKind::Landing => 0.0,
+        let last = preview.len() - 1;
+        let target = |k: usize| match self.kind {
+            ProblemKind::Balanced => preview[k.min(last)].yaw_rate_rad_s.clamp(-limit, limit),
+            _ => 0.0,
+        };
+        match self.kind {
+            ProblemKind::Balanced | ProblemKind::Landing => {}
             ProblemKind::TiltRecovery { .. } => {
                 // the tilt model is time-invariant only at constant yaw
                 self.candidate_rate.iter_mut().for_each(|v| *v = 0.0);
@@ -28,8 +33,8 @@ impl MpcProblem {
         for k in 0..self.steps {
             let t = (k + 1) as f64 * self.period_s - lag_s;
             let cap = match self.kind {
-                ProblemKind::Balanced => self.yaw_room(v0, target, t),
-                _ => target,
+                ProblemKind::Balanced => self.yaw_room(v0, target(k), t, k),
+                _ => target(k),
             };
             let next = rate + (cap - rate).clamp(-step, step);
             if k == 0 {
@@ -51,12 +56,29 @@ impl MpcProblem {
         state: &MpcState,
         reference: &Reference,
     ) -> Result<(), FormulationError> {
-        self.check_input(state, reference)?;
+        self.update_previewed(state, std::slice::from_ref(reference))
+    }
+
+    /// [`update`](Self::update) with a previewed reference: `preview[k]` is
+    /// the reference at sample `k` of the horizon (`(k + 1) T` from now),
+    /// a shorter preview holds its last sample (one sample: the constant
+    /// reference of [`update`](Self::update), bit for bit). Between 1 and
+    /// `N` samples, each finite. Allocates nothing.
+    pub fn update_previewed(
+        &mut self,
+        state: &MpcState,
+        preview: &[Reference],
+    ) -> Result<(), FormulationError> {
+        self.check_input(state, preview)?;
         self.constraints_changed = false;
-        self.reference = match self.kind {
-            ProblemKind::Balanced => self.feasible_reference(reference),
-            _ => *reference,
-        };
+        let last = preview.len() - 1;
+        for k in 0..self.steps {
+            self.references[k] = match (k > last, self.kind) {
+                (true, _) => self.references[last],
+                (false, ProblemKind::Balanced) => self.feasible_reference(&preview[k]),
+                (false, _) => preview[k],
+            };
+        }
         // horizon frame
         let (s0, c0) = state.yaw_rad.sin_cos();
         self.yaw0_rad = state.yaw_rad;
@@ -80,7 +102,7 @@ impl MpcProblem {
         let g = rotate(c0, -s0, [state.gravity_m_s2[0], state.gravity_m_s2[1]]);
         self.gravity_h = [g[0], g[1], state.gravity_m_s2[2]];
         // yaw plan
-        self.plan_yaw(state, reference);
+        self.plan_yaw(state, preview);
         let moved = self
             .candidate_yaw
             .iter()
@@ -120,8 +142,8 @@ impl MpcProblem {
     /// reference's at the acceleration limit: the yaw rate waits for the
     /// linear velocity to make room (else the wheel rows turn the linear
     /// velocity sideways during the change). Never beyond `target`.
-    fn yaw_room(&self, v0: [f64; 2], target: f64, t_s: f64) -> f64 {
-        let r = self.reference.velocity_m_s;
+    fn yaw_room(&self, v0: [f64; 2], target: f64, t_s: f64, k: usize) -> f64 {
+        let r = self.references[k].velocity_m_s;
         let d = [r[0] - v0[0], r[1] - v0[1]];
         let norm = (d[0] * d[0] + d[1] * d[1]).sqrt();
         let reach = self.acceleration_apothem_m_s2 * t_s.max(0.0);
@@ -168,8 +190,18 @@ impl MpcProblem {
     pub(super) fn check_input(
         &self,
         state: &MpcState,
-        reference: &Reference,
+        preview: &[Reference],
     ) -> Result<(), FormulationError> {
+        if preview.is_empty() || preview.len() > self.steps {
+            return Err(FormulationError::InvalidInput {
+                field: "reference preview",
+                detail: format!(
+                    "{} samples: give 1 to {} (the horizon)",
+                    preview.len(),
+                    self.steps
+                ),
+            });
+        }
         if state.masses.len() != self.masses {
             return Err(FormulationError::InvalidInput {
                 field: "state.masses",
@@ -196,10 +228,12 @@ impl MpcProblem {
                 detail: format!("{g:?}: must be finite with gz < 0"),
             });
         }
-        finite2("reference.velocity_m_s", reference.velocity_m_s)?;
-        finite2("reference.yaw_rate_rad_s", [reference.yaw_rate_rad_s, 0.0])?;
-        if let Some(p) = reference.position_m {
-            finite2("reference.position_m", p)?;
+        for reference in preview {
+            finite2("reference.velocity_m_s", reference.velocity_m_s)?;
+            finite2("reference.yaw_rate_rad_s", [reference.yaw_rate_rad_s, 0.0])?;
+            if let Some(p) = reference.position_m {
+                finite2("reference.position_m", p)?;
+            }
         }
         if let ProblemKind::TiltRecovery { lifted_wheel, .. } = self.kind {
             match state.tilt {
