@@ -19,6 +19,8 @@ use crate::planner::Planner;
 use crate::safety::{FallbackState, MotionSample, Safety};
 use crate::tilt_decision::RecoveryDecision;
 
+mod trajectory;
+
 /// A monotonic clock, injected by the runtime ([`crate::StdClock`]; a
 /// [`crate::FakeClock`] in tests): it times the QP solves for the diagnostics
 /// and bounds the impact search of a tilting cycle by
@@ -54,6 +56,7 @@ pub struct Controller {
     safety: Safety,
     actuator: Actuator,
     reference: Reference,
+    trajectory: trajectory::Trajectory,
     diagnostics: Diagnostics,
     clock: Option<Clock>,
 }
@@ -116,6 +119,7 @@ impl Controller {
         let reach = model.leg_reach([limits.body_offset_x_m, limits.body_offset_y_m])?;
         let mut actuator = Actuator::new(model, limits.wheel_speed_rad_s);
         actuator.set_reach(reach);
+        let trajectory = trajectory::Trajectory::with_capacity(config.mpc.horizon.steps);
         Ok(Self {
             config,
             estimation,
@@ -124,6 +128,7 @@ impl Controller {
             safety,
             actuator,
             reference: Reference::default(),
+            trajectory,
             diagnostics: Diagnostics::default(),
             clock: None,
         })
@@ -165,6 +170,7 @@ impl Controller {
                 });
             }
         }
+        self.trajectory.clear();
         self.reference = Reference {
             velocity_m_s: [vx_m_s, vy_m_s],
             yaw_rate_rad_s: wz_rad_s,
@@ -182,6 +188,7 @@ impl Controller {
                 problem: format!("({x_m}, {y_m}) is not finite"),
             });
         }
+        self.trajectory.clear();
         self.reference = Reference {
             velocity_m_s: [0.0; 2],
             yaw_rate_rad_s: 0.0,
@@ -190,7 +197,8 @@ impl Controller {
         Ok(())
     }
 
-    /// The current reference.
+    /// The current reference (with a [trajectory](Self::set_trajectory):
+    /// its first sample).
     pub fn reference(&self) -> &Reference {
         &self.reference
     }
@@ -294,9 +302,12 @@ impl Controller {
         let decision = self.modes.choose(sensors, &estimate, self.safety.state());
         cycle.decision = Some(decision);
         let start = self.now_ns();
-        let solved = self
-            .planner
-            .solve(&estimate, &decision, &self.reference, &mut cycle.plan);
+        let solved = self.planner.solve(
+            &estimate,
+            &decision,
+            self.trajectory.preview(&self.reference),
+            &mut cycle.plan,
+        );
         let end = self.now_ns();
         cycle.plan.qp_time_us = end.saturating_sub(start) as f64 * 1e-3;
         solved?;

@@ -21,6 +21,7 @@ pub use course::{Course, CourseLeg, RateLimitedReference};
 pub use diagnostics::{CycleFault, DIAGNOSTICS_SCHEMA_NAME, Diagnostics, diagnostics_json_schema};
 pub use error::ControllerError;
 pub use omnimpc_observer::FrameTime;
+pub use omnimpc_qp_formulation::Reference;
 pub use omnimpc_supervisor::{FakeClock, MonotonicClock};
 pub use safety::{FallbackState, MotionSample, SafetySettings, decelerate};
 pub use tilt_decision::RecoveryDecision;

@@ -278,7 +278,7 @@ impl Planner {
         &mut self,
         estimate: &CycleEstimate,
         decision: &ModeDecision,
-        reference: &Reference,
+        reference: &[Reference],
         report: &mut PlanReport,
     ) -> Result<(), CycleFault> {
         let tilting = match (decision.mode, self.search.is_some()) {
@@ -339,11 +339,11 @@ impl Planner {
     /// The balanced QP (primary solver, clarabel fallback) into the working plan.
     fn plan_balanced(
         &mut self,
-        reference: &Reference,
+        reference: &[Reference],
         report: &mut PlanReport,
     ) -> Result<(), CycleFault> {
         self.problem
-            .update(&self.state, reference)
+            .update_previewed(&self.state, reference)
             .map_err(|_| CycleFault::FormulationFailed)?;
         if self.problem.constraints_changed() {
             update_rows(&mut *self.primary, &self.problem)?;
@@ -419,7 +419,7 @@ impl Planner {
         &mut self,
         lifted_wheel: WheelId,
         lean_rad: [f64; 2],
-        reference: &Reference,
+        reference: &[Reference],
         report: &mut PlanReport,
     ) -> Result<(), CycleFault> {
         if self.search.is_none() {

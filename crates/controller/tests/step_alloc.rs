@@ -5,6 +5,7 @@
 use omnimpc_alloc_counter::count_allocations;
 use omnimpc_controller::{Config, Controller, Course};
 use omnimpc_hw_interface::RobotDriver;
+use omnimpc_qp_formulation::Reference;
 use omnimpc_sim::{PepperSim, SimSettings};
 
 omnimpc_alloc_counter::install!();
@@ -38,4 +39,43 @@ fn step_allocates_nothing_over_a_course() {
         allocating.is_empty(),
         "cycles that allocated (cycle, count): {allocating:?}"
     );
+}
+
+/// The same with a previewed reference set every cycle (the course `(k + 1) T`
+/// ahead per sample, the full horizon, then half of it): the copy into the
+/// controller's storage and the previewed update allocate nothing.
+#[test]
+fn step_with_a_trajectory_allocates_nothing() {
+    let mut sim =
+        PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", SimSettings::default())
+            .expect("sim");
+    let config = Config::default();
+    let (steps, period) = (
+        config.mpc.horizon.steps,
+        config.mpc.horizon.sampling_period_s,
+    );
+    let mut controller = Controller::new(config).expect("controller");
+    let course = Course::standard();
+    let mut preview = vec![Reference::default(); steps];
+    let mut allocating = Vec::new();
+    for k in 0..1000u32 {
+        let t = f64::from(k) * 0.01;
+        for (i, sample) in preview.iter_mut().enumerate() {
+            let r = course.reference_at(t + (i + 1) as f64 * period);
+            sample.velocity_m_s = [r[0], r[1]];
+            sample.yaw_rate_rad_s = r[2];
+        }
+        let len = if k < 500 { steps } else { steps / 2 };
+        let frame = sim.read_sensors().expect("sensors");
+        let (commands, allocations) = count_allocations(|| {
+            controller.set_trajectory(&preview[..len]).expect("valid");
+            controller.step(&frame)
+        });
+        if allocations > 0 {
+            allocating.push((k, allocations));
+        }
+        sim.write_commands(&commands).expect("step");
+    }
+    assert_eq!(controller.trajectory().len(), steps / 2);
+    assert!(allocating.is_empty(), "(cycle, count): {allocating:?}");
 }
