@@ -13,7 +13,7 @@ pub use omnimpc_hw_interface::log::{
     CONFIG_METADATA_NAME, CONFIG_TOML_KEY, DIAGNOSTICS_TOPIC, REFERENCE_JSON_SCHEMA,
     REFERENCE_SCHEMA_NAME, REFERENCE_TOPIC, ReferenceMessage,
 };
-use omnimpc_hw_interface::log::{ChannelHandle, McapLogWriter};
+use omnimpc_hw_interface::log::{ChannelHandle, McapLogWriter, PreviewSample};
 
 use crate::TestbenchError;
 use crate::run_loop::{Boundary, Cycle, Meter};
@@ -36,6 +36,8 @@ pub struct Recording<W: Write + Seek> {
     sink: Option<W>,
     diagnostics: ChannelHandle,
     reference: Option<ChannelHandle>,
+    /// The reference message, reused every cycle.
+    message: ReferenceMessage,
 }
 
 impl Recording<BufWriter<File>> {
@@ -79,6 +81,7 @@ impl<W: Write + Seek> Recording<W> {
             sink: None,
             diagnostics,
             reference,
+            message: ReferenceMessage::default(),
         })
     }
 
@@ -99,13 +102,20 @@ impl<W: Write + Seek> Meter for Recording<W> {
             let stamp = c.diagnostics().timestamp_ns;
             if let Some(channel) = self.reference {
                 let r = c.reference();
-                let reference = ReferenceMessage {
-                    timestamp_ns: stamp,
-                    vx_m_s: r.velocity_m_s[0],
-                    vy_m_s: r.velocity_m_s[1],
-                    wz_rad_s: r.yaw_rate_rad_s,
-                };
-                log.write_message(channel, stamp, &reference)?;
+                self.message.timestamp_ns = stamp;
+                self.message.vx_m_s = r.velocity_m_s[0];
+                self.message.vy_m_s = r.velocity_m_s[1];
+                self.message.wz_rad_s = r.yaw_rate_rad_s;
+                self.message.preview.clear();
+                self.message
+                    .preview
+                    .extend(c.trajectory().iter().map(|s| PreviewSample {
+                        vx_m_s: s.velocity_m_s[0],
+                        vy_m_s: s.velocity_m_s[1],
+                        wz_rad_s: s.yaw_rate_rad_s,
+                        position_m: s.position_m,
+                    }));
+                log.write_message(channel, stamp, &self.message)?;
             }
             log.write_message(self.diagnostics, stamp, c.diagnostics())?;
         }

@@ -170,6 +170,13 @@ impl Pilot for TimedPilot<'_> {
         Pilot::set_velocity_reference(self.controller, r)
     }
 
+    fn set_trajectory(
+        &mut self,
+        samples: &[omnimpc_controller::Reference],
+    ) -> Result<(), ControllerError> {
+        self.controller.set_trajectory(samples)
+    }
+
     fn step(&mut self, _time_s: f64, sensors: &SensorFrame) -> CommandFrame {
         let start = Instant::now();
         let command = self.controller.step(sensors);

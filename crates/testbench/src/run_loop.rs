@@ -10,18 +10,25 @@
 //! ([`crate::push`]) and the replay ([`crate::replay`]) are this loop with
 //! different drivers, scripts and meters.
 
-use omnimpc_controller::{Controller, ControllerError};
+use omnimpc_controller::{Controller, ControllerError, Reference};
 use omnimpc_hw_interface::log::{McapRecorder, McapReplay};
 use omnimpc_hw_interface::{CommandFrame, HwError, RobotDriver, SensorFrame};
 use omnimpc_sim::{GroundTruth, PepperSim};
 
 use crate::TestbenchError;
-use crate::script::Script;
+use crate::script::{Script, SetReference};
 
 /// What computes the commands from the sensors each cycle.
 pub trait Pilot {
     /// Track the velocity reference `[vx, vy, wz]` (m/s, m/s, rad/s) from now on.
     fn set_velocity_reference(&mut self, reference: [f64; 3]) -> Result<(), ControllerError>;
+    /// Track a previewed reference from now on
+    /// ([`Controller::set_trajectory`]); a pilot without a preview tracks
+    /// its first sample.
+    fn set_trajectory(&mut self, samples: &[Reference]) -> Result<(), ControllerError> {
+        let r = samples.first().copied().unwrap_or_default();
+        self.set_velocity_reference([r.velocity_m_s[0], r.velocity_m_s[1], r.yaw_rate_rad_s])
+    }
     /// The commands for `sensors`, read at `time_s` from the start of the run.
     fn step(&mut self, time_s: f64, sensors: &SensorFrame) -> CommandFrame;
     /// The controller behind the pilot, if any (for the meters).
@@ -31,6 +38,10 @@ pub trait Pilot {
 impl Pilot for Controller {
     fn set_velocity_reference(&mut self, r: [f64; 3]) -> Result<(), ControllerError> {
         Controller::set_velocity_reference(self, r[0], r[1], r[2])
+    }
+
+    fn set_trajectory(&mut self, samples: &[Reference]) -> Result<(), ControllerError> {
+        Controller::set_trajectory(self, samples)
     }
 
     fn step(&mut self, _time_s: f64, sensors: &SensorFrame) -> CommandFrame {
@@ -80,6 +91,10 @@ pub struct WithSensorHook<P, F> {
 impl<P: Pilot, F: FnMut(f64, &mut SensorFrame)> Pilot for WithSensorHook<P, F> {
     fn set_velocity_reference(&mut self, reference: [f64; 3]) -> Result<(), ControllerError> {
         self.pilot.set_velocity_reference(reference)
+    }
+
+    fn set_trajectory(&mut self, samples: &[Reference]) -> Result<(), ControllerError> {
+        self.pilot.set_trajectory(samples)
     }
 
     fn step(&mut self, time_s: f64, sensors: &SensorFrame) -> CommandFrame {
@@ -196,7 +211,11 @@ pub fn run<P: Pilot + ?Sized, D: Plant + ?Sized>(
     for meter in meters.iter_mut() {
         meter.start(&start)?;
     }
-    let mut references = script.references.cursor();
+    let (steps, period) = pilot.controller().map_or((1, 0.0), |c| {
+        let h = &c.config().mpc.horizon;
+        (h.steps, h.sampling_period_s)
+    });
+    let mut references = script.references.cursor(steps, period);
     let mut k = 0u64;
     while cycles.is_none_or(|c| k < c) {
         let t = k as f64 * dt;
@@ -205,8 +224,10 @@ pub fn run<P: Pilot + ?Sized, D: Plant + ?Sized>(
             Err(HwError::EndOfData(_)) => break,
             Err(e) => return Err(e.into()),
         };
-        if let Some(reference) = references.advance(t, &sensors) {
-            pilot.set_velocity_reference(reference)?;
+        match references.advance(t, &sensors) {
+            Some(SetReference::Constant(r)) => pilot.set_velocity_reference(r)?,
+            Some(SetReference::Trajectory(samples)) => pilot.set_trajectory(samples)?,
+            None => {}
         }
         let commands = pilot.step(t, &sensors);
         driver.write_commands(&commands)?;

@@ -1,7 +1,7 @@
 //! What happens during a run besides the control: the velocity references
 //! over time, the pushes on the robot, and how long it lasts.
 
-use omnimpc_controller::Course;
+use omnimpc_controller::{Course, Reference};
 use omnimpc_hw_interface::SensorFrame;
 use omnimpc_hw_interface::log::ReferenceMessage;
 use omnimpc_sim::{Push, SimSettings};
@@ -14,6 +14,10 @@ pub enum References {
     None,
     /// A course, set at the start of every cycle (`reference_at(index * dt)`).
     Course(Course),
+    /// A course known ahead: at the start of every cycle, the trajectory
+    /// over the controller's horizon (sample `k`: `reference_at(t + (k + 1) T)`,
+    /// `T` the sampling period; [`omnimpc_controller::Controller::set_trajectory`]).
+    Previewed(Course),
     /// Recorded references (a log's `/reference` topic), each set before the
     /// first cycle whose sensor timestamp is at or after its own; sorted by
     /// timestamp.
@@ -21,14 +25,27 @@ pub enum References {
 }
 
 impl References {
-    /// A cursor over the references, for one run.
-    pub(crate) fn cursor(&self) -> ReferenceCursor<'_> {
+    /// A cursor over the references, for one run of a controller whose
+    /// horizon has `steps` samples of `period_s` (room for a preview of
+    /// `steps` samples is reserved here, before the loop).
+    pub(crate) fn cursor(&self, steps: usize, period_s: f64) -> ReferenceCursor<'_> {
         ReferenceCursor {
             references: self,
             next: 0,
             target: [0.0; 3],
+            preview: Vec::with_capacity(steps),
+            steps,
+            period_s,
         }
     }
+}
+
+/// What to set before a cycle.
+pub(crate) enum SetReference<'a> {
+    /// A constant velocity reference `[vx, vy, wz]`.
+    Constant([f64; 3]),
+    /// A previewed reference.
+    Trajectory(&'a [Reference]),
 }
 
 /// The references of one run, as it goes.
@@ -36,17 +53,33 @@ pub(crate) struct ReferenceCursor<'a> {
     references: &'a References,
     next: usize,
     target: [f64; 3],
+    preview: Vec<Reference>,
+    steps: usize,
+    period_s: f64,
 }
 
 impl ReferenceCursor<'_> {
     /// The reference to set for the cycle starting at `time_s` with
     /// `sensors`, if any.
-    pub(crate) fn advance(&mut self, time_s: f64, sensors: &SensorFrame) -> Option<[f64; 3]> {
+    pub(crate) fn advance(
+        &mut self,
+        time_s: f64,
+        sensors: &SensorFrame,
+    ) -> Option<SetReference<'_>> {
         match self.references {
             References::None => None,
             References::Course(course) => {
                 self.target = course.reference_at(time_s);
-                Some(self.target)
+                Some(SetReference::Constant(self.target))
+            }
+            References::Previewed(course) => {
+                self.target = course.reference_at(time_s);
+                self.preview.clear();
+                for k in 0..self.steps {
+                    let r = course.reference_at(time_s + (k + 1) as f64 * self.period_s);
+                    self.preview.push(reference(r, None));
+                }
+                Some(SetReference::Trajectory(&self.preview))
             }
             References::Recorded(list) => {
                 let mut set = None;
@@ -55,10 +88,20 @@ impl ReferenceCursor<'_> {
                         break;
                     }
                     self.target = [r.vx_m_s, r.vy_m_s, r.wz_rad_s];
-                    set = Some(self.target);
+                    set = Some(r);
                     self.next += 1;
                 }
-                set
+                let r = set?;
+                if r.preview.is_empty() {
+                    return Some(SetReference::Constant(self.target));
+                }
+                self.preview.clear();
+                self.preview.extend(
+                    r.preview
+                        .iter()
+                        .map(|s| reference([s.vx_m_s, s.vy_m_s, s.wz_rad_s], s.position_m)),
+                );
+                Some(SetReference::Trajectory(&self.preview))
             }
         }
     }
@@ -66,6 +109,15 @@ impl ReferenceCursor<'_> {
     /// The reference in effect (zero before the first).
     pub(crate) fn target(&self) -> [f64; 3] {
         self.target
+    }
+}
+
+/// The reference of `[vx, vy, wz]` and a position target.
+fn reference(r: [f64; 3], position_m: Option<[f64; 2]>) -> Reference {
+    Reference {
+        velocity_m_s: [r[0], r[1]],
+        yaw_rate_rad_s: r[2],
+        position_m,
     }
 }
 
@@ -89,6 +141,14 @@ impl Script {
             duration_s: Some(course.duration_s),
             references: References::Course(course.clone()),
             pushes: Vec::new(),
+        }
+    }
+
+    /// A course known ahead ([`References::Previewed`]) over its duration.
+    pub fn previewed_course(course: &Course) -> Self {
+        Self {
+            references: References::Previewed(course.clone()),
+            ..Self::course(course)
         }
     }
 

@@ -33,10 +33,10 @@ pub use replay::McapReplay;
 pub use schema::{
     COMMAND_FRAME_JSON_SCHEMA, COMMAND_FRAME_SCHEMA_NAME, COMMANDS_TOPIC, CONFIG_METADATA_NAME,
     CONFIG_TOML_KEY, CYCLE_PERIOD_KEY, DIAGNOSTICS_TOPIC, FORMAT_VERSION, FORMAT_VERSION_KEY,
-    LOG_METADATA_NAME, MESSAGE_ENCODING, PROFILE, REFERENCE_JSON_SCHEMA, REFERENCE_SCHEMA_NAME,
-    REFERENCE_TOPIC, ReferenceMessage, SCHEMA_ENCODING, SENSOR_FRAME_JSON_SCHEMA,
-    SENSOR_FRAME_SCHEMA_NAME, SENSORS_TOPIC, TimeJson, command_frame_json,
-    parse_command_frame_json, parse_sensor_frame_json, sensor_frame_json,
+    LOG_METADATA_NAME, MESSAGE_ENCODING, PROFILE, PreviewSample, REFERENCE_JSON_SCHEMA,
+    REFERENCE_SCHEMA_NAME, REFERENCE_TOPIC, ReferenceMessage, SCHEMA_ENCODING,
+    SENSOR_FRAME_JSON_SCHEMA, SENSOR_FRAME_SCHEMA_NAME, SENSORS_TOPIC, TimeJson,
+    command_frame_json, parse_command_frame_json, parse_sensor_frame_json, sensor_frame_json,
 };
 pub use writer::{
     ChannelHandle, DEFAULT_COMPRESSED_CHUNK_SIZE, LIBRARY, LogWriterOptions, McapLogWriter,

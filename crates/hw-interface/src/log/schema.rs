@@ -36,17 +36,18 @@ pub const PROFILE: &str = "omnimpc";
 pub const DIAGNOSTICS_TOPIC: &str = "/diagnostics";
 /// Topic of the velocity reference in effect for each cycle (needed to replay a run).
 pub const REFERENCE_TOPIC: &str = "/reference";
-/// Schema name of [`ReferenceMessage`].
-pub const REFERENCE_SCHEMA_NAME: &str = "omnimpc.Reference.v1";
+/// Schema name of [`ReferenceMessage`] (version 2: version 1 with the
+/// optional `preview`; a version-1 message reads as one without a preview).
+pub const REFERENCE_SCHEMA_NAME: &str = "omnimpc.Reference.v2";
 /// JSON schema of [`ReferenceMessage`] (flat).
-pub const REFERENCE_JSON_SCHEMA: &str = r#"{"title":"omnimpc.Reference.v1","type":"object","properties":{"timestamp_ns":{"type":"integer"},"vx_m_s":{"type":"number"},"vy_m_s":{"type":"number"},"wz_rad_s":{"type":"number"}},"required":["timestamp_ns","vx_m_s","vy_m_s","wz_rad_s"]}"#;
+pub const REFERENCE_JSON_SCHEMA: &str = r#"{"title":"omnimpc.Reference.v2","type":"object","properties":{"timestamp_ns":{"type":"integer"},"vx_m_s":{"type":"number"},"vy_m_s":{"type":"number"},"wz_rad_s":{"type":"number"},"preview":{"type":"array","items":{"type":"object","properties":{"vx_m_s":{"type":"number"},"vy_m_s":{"type":"number"},"wz_rad_s":{"type":"number"},"position_m":{"type":"array","items":{"type":"number"},"minItems":2,"maxItems":2}},"required":["vx_m_s","vy_m_s","wz_rad_s"]}}},"required":["timestamp_ns","vx_m_s","vy_m_s","wz_rad_s"]}"#;
 /// Metadata record holding the controller configuration of a recorded run.
 pub const CONFIG_METADATA_NAME: &str = "omnimpc.config";
 /// Key of the configuration (TOML text) in the [`CONFIG_METADATA_NAME`] record.
 pub const CONFIG_TOML_KEY: &str = "toml";
 
 /// The velocity reference of one cycle, as recorded on [`REFERENCE_TOPIC`].
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ReferenceMessage {
     /// The sensor frame's timestamp the reference applied to, ns.
     pub timestamp_ns: u64,
@@ -56,6 +57,26 @@ pub struct ReferenceMessage {
     pub vy_m_s: f64,
     /// Yaw rate, rad/s.
     pub wz_rad_s: f64,
+    /// The previewed reference in effect, sample `k` at `(k + 1) T` after
+    /// the cycle (empty, and not written: the constant reference above;
+    /// else its first sample is the one above).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub preview: Vec<PreviewSample>,
+}
+
+/// One sample of a previewed reference in a [`ReferenceMessage`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PreviewSample {
+    /// Forward velocity, base frame at the sample, m/s.
+    pub vx_m_s: f64,
+    /// Leftward velocity, base frame at the sample, m/s.
+    pub vy_m_s: f64,
+    /// Yaw rate, rad/s.
+    pub wz_rad_s: f64,
+    /// World-frame position target of the base mass, m (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_m: Option<[f64; 2]>,
 }
 
 /// The `timestamp` property of the frame schemas (a string literal, for `concat!`).

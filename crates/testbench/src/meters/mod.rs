@@ -4,17 +4,20 @@
 //! - [`CourseMeter`]: tracking against the reference as given and against
 //!   its limit-respecting causal floor ([`CausalFloor`]), the true
 //!   CoP margin, lifted wheels, tilt, falls ([`crate::closed_loop::CourseSummary`]);
+//! - [`preview_floor`]: the floor of a reference known ahead (a QP over the course);
 //! - [`PushMeter`]: what a push did ([`crate::push::PushSummary`]);
 //! - [`TimingMeter`]: the planning time of the cycles (diagnostics `qp_time_us`);
 //! - [`true_cop_margin`]: the one definition of the CoP margin from the ground truth.
 
 mod course;
 mod floor;
+mod preview_floor;
 mod push;
 mod timing;
 
 pub use course::CourseMeter;
 pub use floor::{AxisLimits, CausalFloor, JerkLimitedAxis};
+pub use preview_floor::{PreviewFloor, PreviewFloorLimits, preview_floor};
 pub use push::PushMeter;
 pub use timing::TimingMeter;
 
