@@ -171,11 +171,24 @@ pub fn run_course_on_plant(
     plant_urdf: &str,
     plant_source: &str,
     record: Option<&Path>,
+    on_cycle: impl FnMut(f64, &Controller, &GroundTruth),
+) -> Result<CourseSummary, RunError> {
+    let script = Script::course(&run.course);
+    run_script_on_plant(run, &script, plant_urdf, plant_source, record, on_cycle)
+}
+
+/// [`run_course_on_plant`] with `script` instead of `run.course`'s (e.g.
+/// [`Script::previewed_course`]).
+pub fn run_script_on_plant(
+    run: &CourseRun,
+    script: &Script,
+    plant_urdf: &str,
+    plant_source: &str,
+    record: Option<&Path>,
     mut on_cycle: impl FnMut(f64, &Controller, &GroundTruth),
 ) -> Result<CourseSummary, RunError> {
     let mut sim = PepperSim::from_urdf_str(plant_urdf, plant_source, run.sim.clone())?;
     let mut controller = Controller::new(run.config.clone())?;
-    let script = Script::course(&run.course);
     let mut course = CourseMeter::for_controller(&controller);
     let mut observer = Observer(|cycle: &Cycle<'_>| {
         if let (Some(c), Some(truth)) = (cycle.controller, cycle.truth) {
@@ -190,13 +203,13 @@ pub fn run_course_on_plant(
             };
             let mut recording = Recording::create(path, sim.cycle_period_ns(), content)?;
             let meters: &mut [&mut dyn Meter] = &mut [&mut observer, &mut recording, &mut course];
-            crate::run(&mut controller, &mut sim, &script, meters)?;
+            crate::run(&mut controller, &mut sim, script, meters)?;
         }
         None => {
             crate::run(
                 &mut controller,
                 &mut sim,
-                &script,
+                script,
                 &mut [&mut observer, &mut course],
             )?;
         }

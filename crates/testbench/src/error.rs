@@ -34,6 +34,9 @@ pub enum TestbenchError {
         /// serde_json's error.
         source: serde_json::Error,
     },
+    /// The preview floor's QP failed.
+    #[error("preview floor QP: {0}")]
+    PreviewFloor(#[from] omnimpc_qp_formulation::QpError),
     /// A plant variant could not be built.
     #[error(transparent)]
     PlantVariant(#[from] crate::plant_variant::PlantVariantError),

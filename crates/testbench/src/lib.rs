@@ -8,6 +8,7 @@ pub mod experiments;
 pub mod faults;
 pub mod meters;
 pub mod plant_variant;
+pub mod preview;
 pub mod push;
 pub mod push_sweep;
 pub mod qp_bench;

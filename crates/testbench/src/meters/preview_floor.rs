@@ -7,7 +7,10 @@
 //! integrator of a jerk held over steps of `step_s`: acceleration
 //! `a_(k+1) = a_k + h j_k`, velocity `v_(k+1) = v_k + h a_k + h²/2 j_k`.
 //! The QP minimises `sum_k |v_lin,k - r_lin,k|² + (w_k - r_wz,k)²` (m/s and
-//! rad/s taken alike) over the samples `k h`, `k = 1..M`, subject to
+//! rad/s taken alike) over the samples `k h`, `k = 1..M`, the reference
+//! taken at `k h - lag` (the course meter compares the velocity at the end
+//! of a control cycle with the reference at its start: `lag` = the control
+//! period), subject to
 //! `|j| <= jerk limit` (the linear axes; the yaw has none), `|v|` and `|a|`
 //! within their limits per axis (a box: the linear speed and acceleration
 //! limits are applied per axis, not to the norm, which can only lower the
@@ -71,11 +74,12 @@ impl PreviewFloorLimits {
 const ROWS: usize = 9;
 
 /// The preview floor of `course` under `limits`, jerk held over `step_s`
-/// (the course's duration in whole steps).
+/// (the course's duration in whole steps), the reference `lag_s` behind.
 pub fn preview_floor(
     course: &Course,
     limits: &PreviewFloorLimits,
     step_s: f64,
+    lag_s: f64,
 ) -> Result<PreviewFloor, QpError> {
     let h = step_s;
     let m = (course.duration_s / h).round() as usize;
@@ -93,7 +97,7 @@ pub fn preview_floor(
     });
     let axis_limits = [limits.linear, limits.linear, limits.yaw];
     for k in 1..=m {
-        let r = course.reference_at(k as f64 * h);
+        let r = course.reference_at(k as f64 * h - lag_s);
         let row = ROWS * (k - 1);
         for i in 0..3 {
             for t in 0..k {
@@ -137,7 +141,7 @@ pub fn preview_floor(
     let mut twists = Vec::with_capacity(m);
     let (mut lin, mut yaw) = (0.0, 0.0);
     for k in 1..=m {
-        let r = course.reference_at(k as f64 * h);
+        let r = course.reference_at(k as f64 * h - lag_s);
         let v: [f64; 3] =
             [0, 1, 2].map(|i| (0..k).map(|t| velocity(k, t) * x[i * m + t]).sum::<f64>());
         lin += (v[0] - r[0]).powi(2) + (v[1] - r[1]).powi(2);
@@ -170,7 +174,7 @@ mod tests {
         let course = Course::step(0.5, 0.0, 1.0, 4.0);
         let l = limits();
         let h = 0.02;
-        let floor = preview_floor(&course, &l, h).unwrap();
+        let floor = preview_floor(&course, &l, h, 0.0).unwrap();
         let c = Controller::new(omnimpc_controller::Config::default()).unwrap();
         let mut causal = CausalFloor::for_controller(&c);
         let mut sum = 0.0;
