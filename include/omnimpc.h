@@ -370,6 +370,30 @@ OmnimpcStatus omnimpc_controller_set_velocity(struct OmnimpcController *ctl,
                                               double vy_m_s,
                                               double wz_rad_s);
 
+// Set a previewed reference over the horizon: sample `k` (of `len`) is the
+// reference at `(k + 1) T` after the next cycle (`T` = `horizon.sampling_period_s`),
+// `vx_m_s[k]`, `vy_m_s[k]` in the base frame at that sample, m/s,
+// `wz_rad_s[k]` the yaw rate, rad/s; `x_m`, `y_m` (both NULL, or both
+// arrays of `len`) the world-frame position targets of the base (with
+// `weights.position_tracking > 0`), m. A shorter trajectory holds its last
+// sample. It stays in effect until the next `omnimpc_controller_set_trajectory`
+// or `omnimpc_controller_set_velocity` (a caller that follows a path sets it
+// every cycle). `len` must be 1 to `horizon.steps` and every value finite,
+// else `OMNIMPC_STATUS_INVALID_ARGUMENT` and the reference is kept (a NULL
+// array: `OMNIMPC_STATUS_NULL_POINTER`). Copies the arrays into storage
+// allocated with the handle: does not allocate.
+//
+// # Safety
+// `ctl` is NULL or a live handle, not used concurrently by another thread;
+// each non-NULL array points to `len` readable doubles.
+OmnimpcStatus omnimpc_controller_set_trajectory(struct OmnimpcController *ctl,
+                                                const double *vx_m_s,
+                                                const double *vy_m_s,
+                                                const double *wz_rad_s,
+                                                const double *x_m,
+                                                const double *y_m,
+                                                size_t len);
+
 // Run one control cycle: read `*in`, write `*out`.
 //
 // Returns `OMNIMPC_STATUS_OK`, or:

@@ -118,6 +118,24 @@ pub enum CapiError {
         /// The offending value.
         value: f64,
     },
+    /// A trajectory of no sample or longer than the horizon.
+    #[error("trajectory of {len} samples: give 1 to {steps} (horizon.steps); the reference is unchanged")]
+    TrajectoryLength {
+        /// The length given.
+        len: usize,
+        /// The horizon's samples.
+        steps: usize,
+    },
+    /// A trajectory value is NaN or infinite.
+    #[error("trajectory sample {sample} {component} = {value} is not finite; the reference is unchanged")]
+    NonFiniteTrajectory {
+        /// The sample's index.
+        sample: usize,
+        /// `vx_m_s`, `vy_m_s`, `wz_rad_s`, `x_m` or `y_m`.
+        component: &'static str,
+        /// The offending value.
+        value: f64,
+    },
     /// The configuration could not be used.
     #[error("invalid configuration: {0}")]
     Config(#[source] ControllerError),
@@ -215,7 +233,10 @@ impl CapiError {
                 ..
             }
             | Self::Urdf(_) => OmnimpcStatus::InvalidUrdf,
-            Self::NonFiniteVelocity { .. } | Self::Controller(_) => OmnimpcStatus::InvalidArgument,
+            Self::NonFiniteVelocity { .. }
+            | Self::TrajectoryLength { .. }
+            | Self::NonFiniteTrajectory { .. }
+            | Self::Controller(_) => OmnimpcStatus::InvalidArgument,
             Self::SensorRejected { .. } | Self::ObserverRejectedSensors { .. } => {
                 OmnimpcStatus::SensorRejected
             }

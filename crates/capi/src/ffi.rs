@@ -188,6 +188,61 @@ pub unsafe extern "C" fn omnimpc_controller_set_velocity(
     finish(result, Some(unsafe { &mut *ctl }))
 }
 
+/// Set a previewed reference over the horizon: sample `k` (of `len`) is the
+/// reference at `(k + 1) T` after the next cycle (`T` = `horizon.sampling_period_s`),
+/// `vx_m_s[k]`, `vy_m_s[k]` in the base frame at that sample, m/s,
+/// `wz_rad_s[k]` the yaw rate, rad/s; `x_m`, `y_m` (both NULL, or both
+/// arrays of `len`) the world-frame position targets of the base (with
+/// `weights.position_tracking > 0`), m. A shorter trajectory holds its last
+/// sample. It stays in effect until the next `omnimpc_controller_set_trajectory`
+/// or `omnimpc_controller_set_velocity` (a caller that follows a path sets it
+/// every cycle). `len` must be 1 to `horizon.steps` and every value finite,
+/// else `OMNIMPC_STATUS_INVALID_ARGUMENT` and the reference is kept (a NULL
+/// array: `OMNIMPC_STATUS_NULL_POINTER`). Copies the arrays into storage
+/// allocated with the handle: does not allocate.
+///
+/// # Safety
+/// `ctl` is NULL or a live handle, not used concurrently by another thread;
+/// each non-NULL array points to `len` readable doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn omnimpc_controller_set_trajectory(
+    ctl: *mut OmnimpcController,
+    vx_m_s: *const f64,
+    vy_m_s: *const f64,
+    wz_rad_s: *const f64,
+    x_m: *const f64,
+    y_m: *const f64,
+    len: usize,
+) -> OmnimpcStatus {
+    const NAME: &str = "omnimpc_controller_set_trajectory";
+    if let Err(e) = non_null(ctl, NAME, "ctl") {
+        return finish(Err(e), None);
+    }
+    // SAFETY: a live handle used by this thread only (contract).
+    let handle = unsafe { &mut *ctl };
+    handle.error.clear();
+    let result = catch_panic(NAME, || {
+        non_null(vx_m_s, NAME, "vx_m_s")?;
+        non_null(vy_m_s, NAME, "vy_m_s")?;
+        non_null(wz_rad_s, NAME, "wz_rad_s")?;
+        if x_m.is_null() != y_m.is_null() {
+            non_null(x_m, NAME, "x_m")?;
+            non_null(y_m, NAME, "y_m")?;
+        }
+        // a length outside the horizon is refused before reading the arrays
+        let steps = handle.controller().config().mpc.horizon.steps;
+        if len == 0 || len > steps {
+            return Err(CapiError::TrajectoryLength { len, steps });
+        }
+        // SAFETY: non-NULL arrays of `len` doubles (contract).
+        let slice = |p: *const f64| unsafe { std::slice::from_raw_parts(p, len) };
+        let position = (!x_m.is_null()).then(|| (slice(x_m), slice(y_m)));
+        handle.set_trajectory(slice(vx_m_s), slice(vy_m_s), slice(wz_rad_s), position)
+    });
+    // SAFETY: as above; the closure's borrow has ended.
+    finish(result, Some(unsafe { &mut *ctl }))
+}
+
 /// Run one control cycle: read `*in`, write `*out`.
 ///
 /// Returns `OMNIMPC_STATUS_OK`, or:

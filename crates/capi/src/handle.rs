@@ -4,7 +4,7 @@
 
 use std::panic::{self, AssertUnwindSafe};
 
-use omnimpc_controller::{Controller, CycleFault, StdClock};
+use omnimpc_controller::{Controller, CycleFault, Reference, StdClock};
 use omnimpc_hw_interface::{SensorFrame, SensorLimits};
 use omnimpc_observer::ObserverReset;
 
@@ -40,6 +40,8 @@ pub struct OmnimpcController {
     poisoned: bool,
     last_commands: Option<OmnimpcCommands>,
     last_accepted_ns: Option<u64>,
+    /// The samples of `set_trajectory`, room for the horizon.
+    trajectory: Vec<Reference>,
 }
 
 impl std::fmt::Debug for OmnimpcController {
@@ -77,7 +79,9 @@ impl OmnimpcController {
         let mut controller =
             Controller::from_text(config_toml, urdf).map_err(CapiError::from_construction)?;
         controller.set_clock(std::sync::Arc::new(StdClock::new()));
+        let trajectory = Vec::with_capacity(controller.config().mpc.horizon.steps);
         Ok(Self {
+            trajectory,
             controller,
             limits: SensorLimits::default(),
             error: ErrorText::new(),
@@ -130,6 +134,52 @@ impl OmnimpcController {
         }
         self.controller
             .set_velocity_reference(vx_m_s, vy_m_s, wz_rad_s)
+            .map_err(CapiError::Controller)
+    }
+
+    /// Set a previewed reference from per-sample arrays of one length
+    /// (`x_m`, `y_m`: position targets, both or neither); a length outside
+    /// `1..=horizon.steps` or a non-finite value is refused and the reference
+    /// kept. Copies into storage allocated with the handle: does not allocate.
+    pub fn set_trajectory(
+        &mut self,
+        vx_m_s: &[f64],
+        vy_m_s: &[f64],
+        wz_rad_s: &[f64],
+        position_m: Option<(&[f64], &[f64])>,
+    ) -> Result<(), CapiError> {
+        if self.poisoned {
+            return Err(CapiError::Poisoned);
+        }
+        let (len, steps) = (vx_m_s.len(), self.trajectory.capacity());
+        if len == 0 || len > steps {
+            return Err(CapiError::TrajectoryLength { len, steps });
+        }
+        let finite = |sample: usize, component: &'static str, value: f64| {
+            if value.is_finite() {
+                Ok(value)
+            } else {
+                Err(CapiError::NonFiniteTrajectory {
+                    sample,
+                    component,
+                    value,
+                })
+            }
+        };
+        self.trajectory.clear();
+        for k in 0..len {
+            let position = match position_m {
+                Some((x, y)) => Some([finite(k, "x_m", x[k])?, finite(k, "y_m", y[k])?]),
+                None => None,
+            };
+            self.trajectory.push(Reference {
+                velocity_m_s: [finite(k, "vx_m_s", vx_m_s[k])?, finite(k, "vy_m_s", vy_m_s[k])?],
+                yaw_rate_rad_s: finite(k, "wz_rad_s", wz_rad_s[k])?,
+                position_m: position,
+            });
+        }
+        self.controller
+            .set_trajectory(&self.trajectory)
             .map_err(CapiError::Controller)
     }
 

@@ -10,7 +10,8 @@ pub use error::{CapiError, LastTimestamp, PanicPayload, SensorGroups, TextArgume
 pub use ffi::{
     omnimpc_abi_compatible, omnimpc_abi_version, omnimpc_controller_create,
     omnimpc_controller_diagnostics, omnimpc_controller_free, omnimpc_controller_new,
-    omnimpc_controller_reset, omnimpc_controller_set_velocity, omnimpc_controller_step,
+    omnimpc_controller_reset, omnimpc_controller_set_trajectory, omnimpc_controller_set_velocity,
+    omnimpc_controller_step,
     omnimpc_last_error, omnimpc_last_global_error, omnimpc_sizeof_commands,
     omnimpc_sizeof_diagnostics, omnimpc_sizeof_sensors, omnimpc_status_name, omnimpc_version,
 };

@@ -332,3 +332,37 @@ fn the_c_layout_of_every_struct_matches_rust() {
     rust.insert("sizeof OmnimpcMode".into(), size_of::<OmnimpcMode>());
     assert_eq!(c, rust);
 }
+
+/// `tests/c/trajectory.c`: the previewed reference from C, its refusals
+/// with their status codes and texts, and steps with it.
+#[test]
+fn a_c_program_sets_a_trajectory() {
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c/trajectory.c");
+    let exe = build_c_static(&source, "c99", "trajectory-static");
+    let stdout = String::from_utf8_lossy(&run(&mut Command::new(&exe)).stdout).into_owned();
+    let lines: BTreeMap<&str, &str> = stdout
+        .lines()
+        .filter_map(|l| l.split_once(' '))
+        .collect();
+    for (name, status) in [
+        ("valid", "OMNIMPC_STATUS_OK"),
+        ("short", "OMNIMPC_STATUS_OK"),
+        ("positions", "OMNIMPC_STATUS_OK"),
+        ("too_long", "OMNIMPC_STATUS_INVALID_ARGUMENT"),
+        ("empty", "OMNIMPC_STATUS_INVALID_ARGUMENT"),
+        ("null", "OMNIMPC_STATUS_NULL_POINTER"),
+        ("one_position", "OMNIMPC_STATUS_NULL_POINTER"),
+        ("nan", "OMNIMPC_STATUS_INVALID_ARGUMENT"),
+        ("steps", "finite"),
+    ] {
+        assert_eq!(lines.get(name), Some(&status), "{name}: {stdout}");
+    }
+    assert!(
+        lines["too_long_error"].contains("trajectory of 17 samples: give 1 to 16"),
+        "{stdout}"
+    );
+    assert!(
+        lines["nan_error"].contains("trajectory sample 5 wz_rad_s = NaN"),
+        "{stdout}"
+    );
+}
