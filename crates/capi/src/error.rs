@@ -119,7 +119,9 @@ pub enum CapiError {
         value: f64,
     },
     /// A trajectory of no sample or longer than the horizon.
-    #[error("trajectory of {len} samples: give 1 to {steps} (horizon.steps); the reference is unchanged")]
+    #[error(
+        "trajectory of {len} samples: give 1 to {steps} (horizon.steps); the reference is unchanged"
+    )]
     TrajectoryLength {
         /// The length given.
         len: usize,
@@ -127,7 +129,9 @@ pub enum CapiError {
         steps: usize,
     },
     /// A trajectory value is NaN or infinite.
-    #[error("trajectory sample {sample} {component} = {value} is not finite; the reference is unchanged")]
+    #[error(
+        "trajectory sample {sample} {component} = {value} is not finite; the reference is unchanged"
+    )]
     NonFiniteTrajectory {
         /// The sample's index.
         sample: usize,

@@ -173,7 +173,10 @@ impl OmnimpcController {
                 None => None,
             };
             self.trajectory.push(Reference {
-                velocity_m_s: [finite(k, "vx_m_s", vx_m_s[k])?, finite(k, "vy_m_s", vy_m_s[k])?],
+                velocity_m_s: [
+                    finite(k, "vx_m_s", vx_m_s[k])?,
+                    finite(k, "vy_m_s", vy_m_s[k])?,
+                ],
                 yaw_rate_rad_s: finite(k, "wz_rad_s", wz_rad_s[k])?,
                 position_m: position,
             });

@@ -340,10 +340,7 @@ fn a_c_program_sets_a_trajectory() {
     let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c/trajectory.c");
     let exe = build_c_static(&source, "c99", "trajectory-static");
     let stdout = String::from_utf8_lossy(&run(&mut Command::new(&exe)).stdout).into_owned();
-    let lines: BTreeMap<&str, &str> = stdout
-        .lines()
-        .filter_map(|l| l.split_once(' '))
-        .collect();
+    let lines: BTreeMap<&str, &str> = stdout.lines().filter_map(|l| l.split_once(' ')).collect();
     for (name, status) in [
         ("valid", "OMNIMPC_STATUS_OK"),
         ("short", "OMNIMPC_STATUS_OK"),

@@ -1,5 +1,6 @@
 //! The real-time contract: after construction, `omnimpc_controller_step`
 //! (including its error paths), `omnimpc_controller_set_velocity`,
+//! `omnimpc_controller_set_trajectory`,
 //! `omnimpc_controller_diagnostics` and `omnimpc_last_error` do not touch the
 //! heap. Counted with `omnimpc-alloc-counter` (this thread's allocations only).
 
@@ -72,4 +73,69 @@ fn the_cycle_path_does_not_allocate() {
     assert_eq!(statuses[OmnimpcStatus::FrameRejected as usize], 1);
     assert_eq!(statuses[OmnimpcStatus::Ok as usize], 1 + 990 + 1000);
     assert_eq!(during, 0, "{during} heap allocations on the cycle path");
+}
+
+/// `omnimpc_controller_set_trajectory` of the first `len` samples.
+fn set_trajectory(ctl: *mut OmnimpcController, v: &[[f64; 17]; 3], len: usize) -> OmnimpcStatus {
+    // SAFETY: live handle, arrays of 17 doubles, no positions.
+    unsafe {
+        omnimpc_controller_set_trajectory(
+            ctl,
+            v[0].as_ptr(),
+            v[1].as_ptr(),
+            v[2].as_ptr(),
+            ptr::null(),
+            ptr::null(),
+            len.min(17),
+        )
+    }
+}
+
+/// `omnimpc_controller_set_trajectory` every cycle (full and shortened
+/// horizons, and its refusals: a NaN, a length beyond the horizon) with the
+/// steps does not touch the heap.
+#[test]
+fn a_trajectory_every_cycle_does_not_allocate() {
+    // SAFETY: defaults.
+    let ctl = unsafe { omnimpc_controller_new(ptr::null(), ptr::null()) };
+    assert!(!ctl.is_null());
+    let mut sensors = OmnimpcSensors {
+        imu_accelerometer_m_s2: [0.0, 0.0, 9.81],
+        ..OmnimpcSensors::default()
+    };
+    let mut out = OmnimpcCommands::default();
+    let mut v = [[0.0; 17], [0.0; 17], [0.1; 17]];
+    let mut statuses = [0_u32; 16];
+    let mut cycles = |from: u64, to: u64, v: &mut [[f64; 17]; 3], statuses: &mut [u32; 16]| {
+        for cycle in from..to {
+            for (k, x) in v[0].iter_mut().enumerate() {
+                *x = if (cycle / 100 + k as u64) % 3 == 0 {
+                    0.3
+                } else {
+                    0.0
+                };
+            }
+            let len = if cycle % 2 == 0 { 16 } else { 5 };
+            statuses[set_trajectory(ctl, v, len) as usize] += 1;
+            sensors.timestamp_ns = cycle * 10_000_000;
+            // SAFETY: live handle, valid frame and output.
+            let s = unsafe { omnimpc_controller_step(ctl, &sensors, &mut out) };
+            statuses[s as usize] += 1;
+            sensors.wheel_speeds_rad_s = out.wheel_speed_targets_rad_s;
+            sensors.leg_joint_positions_rad = out.leg_joint_targets_rad;
+        }
+    };
+    cycles(1, 21, &mut v, &mut statuses);
+    let ((), during) = count_allocations(|| {
+        cycles(21, 521, &mut v, &mut statuses);
+        v[2][3] = f64::NAN;
+        for len in [16, 17] {
+            statuses[set_trajectory(ctl, &v, len) as usize] += 1;
+        }
+    });
+    // SAFETY: live handle.
+    unsafe { omnimpc_controller_free(ctl) };
+    assert_eq!(statuses[OmnimpcStatus::InvalidArgument as usize], 2);
+    assert_eq!(statuses[OmnimpcStatus::Ok as usize], 2 * 520);
+    assert_eq!(during, 0, "{during} heap allocations");
 }
