@@ -109,13 +109,13 @@ fn a_trajectory_every_cycle_does_not_allocate() {
     let mut cycles = |from: u64, to: u64, v: &mut [[f64; 17]; 3], statuses: &mut [u32; 16]| {
         for cycle in from..to {
             for (k, x) in v[0].iter_mut().enumerate() {
-                *x = if (cycle / 100 + k as u64) % 3 == 0 {
+                *x = if (cycle / 100 + k as u64).is_multiple_of(3) {
                     0.3
                 } else {
                     0.0
                 };
             }
-            let len = if cycle % 2 == 0 { 16 } else { 5 };
+            let len = if cycle.is_multiple_of(2) { 16 } else { 5 };
             statuses[set_trajectory(ctl, v, len) as usize] += 1;
             sensors.timestamp_ns = cycle * 10_000_000;
             // SAFETY: live handle, valid frame and output.
