@@ -12,7 +12,8 @@ use crate::plant_variant::NamedVariant;
 /// The control period the ramps are sampled at, s.
 const RAMP_STEP_S: f64 = 0.01;
 
-fn leg(start_s: f64, vx_m_s: f64, wz_rad_s: f64) -> CourseLeg {
+/// A leg of forward velocity and yaw rate from `start_s`.
+pub(crate) fn leg(start_s: f64, vx_m_s: f64, wz_rad_s: f64) -> CourseLeg {
     CourseLeg {
         start_s,
         vx_m_s,

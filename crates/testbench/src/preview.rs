@@ -7,25 +7,17 @@
 
 use std::path::Path;
 
-use omnimpc_controller::{Controller, Course, CourseLeg};
+use omnimpc_controller::{Controller, Course};
 use serde::Serialize;
 
 use crate::TestbenchError;
 use crate::closed_loop::{CourseRun, CourseSummary, run_script_on_plant};
+use crate::courses::leg;
 use crate::meters::{PreviewFloorLimits, preview_floor};
 use crate::script::Script;
 
 /// The jerk step of the preview floor's QP, s.
 pub const FLOOR_STEP_S: f64 = 0.02;
-
-fn leg(start_s: f64, vx_m_s: f64, wz_rad_s: f64) -> CourseLeg {
-    CourseLeg {
-        start_s,
-        vx_m_s,
-        vy_m_s: 0.0,
-        wz_rad_s,
-    }
-}
 
 /// Stand 0.5 s, 0.4 m/s forward, stop at 3.5 s (the marked point 1.2 m
 /// ahead), stand to 6 s.
