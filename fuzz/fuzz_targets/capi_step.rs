@@ -11,8 +11,8 @@ use std::ptr;
 use libfuzzer_sys::fuzz_target;
 use omnimpc::{
     OmnimpcCommands, OmnimpcController, OmnimpcSensors, OmnimpcStatus, omnimpc_controller_create,
-    omnimpc_controller_free, omnimpc_controller_set_velocity, omnimpc_controller_step,
-    omnimpc_last_error, omnimpc_last_global_error,
+    omnimpc_controller_free, omnimpc_controller_set_trajectory, omnimpc_controller_set_velocity,
+    omnimpc_controller_step, omnimpc_last_error, omnimpc_last_global_error,
 };
 
 const PEPPER_TOML: &str = include_str!("../../data/pepper.toml");
@@ -134,6 +134,50 @@ fn set_velocity(ctl: *mut OmnimpcController, bytes: &mut Bytes, raw: bool) {
     }
 }
 
+/// A trajectory of 0 to 31 samples (beyond the configured horizon, 16 by
+/// default, it is refused), with position targets when asked.
+fn set_trajectory(ctl: *mut OmnimpcController, bytes: &mut Bytes, raw: bool, positions: bool) {
+    let len = usize::from(bytes.u8() % 32);
+    let mut v = [[0.0; 31]; 5];
+    for k in 0..len {
+        let [vx, vy, wz] = bytes.vec3(raw, [0.0; 3]);
+        let [x, y, _] = bytes.vec3(raw, [0.0; 3]);
+        for (array, value) in v.iter_mut().zip([vx, vy, wz, x, y]) {
+            array[k] = value;
+        }
+    }
+    let (x, y) = if positions {
+        (v[3].as_ptr(), v[4].as_ptr())
+    } else {
+        (std::ptr::null(), std::ptr::null())
+    };
+    // SAFETY: a live handle used by this thread only; arrays of 31 >= len doubles.
+    let status = unsafe {
+        omnimpc_controller_set_trajectory(
+            ctl,
+            v[0].as_ptr(),
+            v[1].as_ptr(),
+            v[2].as_ptr(),
+            x,
+            y,
+            len,
+        )
+    };
+    let used = if positions { 5 } else { 3 };
+    let finite = v[..used]
+        .iter()
+        .all(|a| a[..len].iter().all(|x| x.is_finite()));
+    match status {
+        OmnimpcStatus::Ok => assert!(finite && len >= 1, "set_trajectory: OK for {len} samples"),
+        OmnimpcStatus::InvalidArgument => {
+            // SAFETY: a live handle.
+            let text = error_text(unsafe { omnimpc_last_error(ctl) }, "set_trajectory");
+            assert!(!text.is_empty(), "set_trajectory: no error text");
+        }
+        other => panic!("set_trajectory: undocumented status {other:?}"),
+    }
+}
+
 fn step(ctl: *mut OmnimpcController, frame: &OmnimpcSensors) {
     let mut out = OmnimpcCommands {
         wheel_speed_targets_rad_s: [f64::NAN; 3],
@@ -174,6 +218,8 @@ fuzz_target!(|data: &[u8]| {
         let tag = bytes.u8();
         if tag & 0b1 != 0 && tag & 0b1000 != 0 {
             set_velocity(ctl, &mut bytes, tag & 0b10 != 0);
+        } else if tag & 0b1 != 0 && tag & 0b1_0000 != 0 {
+            set_trajectory(ctl, &mut bytes, tag & 0b10 != 0, tag & 0b10_0000 != 0);
         } else {
             let frame = sensors(&mut bytes, tag, last_ns);
             step(ctl, &frame);
