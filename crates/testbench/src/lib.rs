@@ -9,6 +9,7 @@ pub mod faults;
 pub mod horizon_study;
 pub mod meters;
 pub mod plant_variant;
+pub mod preview;
 pub mod push;
 pub mod push_sweep;
 pub mod qp_bench;
