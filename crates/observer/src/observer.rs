@@ -15,6 +15,12 @@ use crate::state::{
 };
 use crate::timing::{FrameClock, FrameTime, Verdict};
 
+/// The largest widening of the velocity band by the model's acceleration
+/// (`ObserverSettings::base_velocity_lag_band_s`), m/s: a planned change of
+/// speed at the configured 0.55 m/s² reaches it, a tilt recovery's
+/// accelerations of several m/s² do not widen it further.
+const LAG_BAND_MAX_M_S: f64 = 0.025;
+
 /// State of both masses, per coordinate `[x, y]` of `[position, velocity, acceleration]`.
 type MassAxes = [[f64; 3]; 2];
 
@@ -503,7 +509,7 @@ impl Observer {
                     p,
                     b_measured[k],
                     self.settings.base_position_feedback,
-                    p[1] + self.banded_innovation(vb_measured[k] - p[1]),
+                    p[1] + self.banded_innovation(vb_measured[k] - p[1], p[2]),
                     &self.base_gains,
                     dt,
                 )
@@ -516,11 +522,14 @@ impl Observer {
 
     /// The velocity innovation `e` as the base gains should see it: the part
     /// within `base_velocity_band_m_s` (the odometry's lag behind a planned
-    /// change of speed) scaled to `base_velocity_small_feedback`, the rest (a
-    /// push, a model error) at the full `base_velocity_feedback`.
-    fn banded_innovation(&self, e: f64) -> f64 {
+    /// change of speed), widened by `base_velocity_lag_band_s` times the
+    /// model's |acceleration|, scaled to `base_velocity_small_feedback`, the
+    /// rest (a push, a model error) at the full `base_velocity_feedback`.
+    fn banded_innovation(&self, e: f64, acceleration_m_s2: f64) -> f64 {
         let s = &self.settings;
         let band = s.base_velocity_band_m_s;
+        let band =
+            band + (s.base_velocity_lag_band_s * acceleration_m_s2.abs()).min(LAG_BAND_MAX_M_S);
         let inside = e.clamp(-band, band);
         inside * (s.base_velocity_small_feedback / s.base_velocity_feedback) + (e - inside)
     }

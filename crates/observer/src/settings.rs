@@ -55,6 +55,17 @@ pub struct ObserverSettings {
     /// 0.02 stops without reversing but lets a 3 N·s push lift a wheel by
     /// 0.03° (the experiments' push-recovery check), and so does 0.005.
     pub base_velocity_band_m_s: f64,
+    /// Widening of the velocity band with the model's acceleration `a`, s, in
+    /// [0, 0.1]: the part of the velocity innovation within
+    /// `base_velocity_band_m_s + base_velocity_lag_band_s * |a|` is taken at
+    /// `base_velocity_small_feedback`. The odometry runs ahead of or behind
+    /// the model by a few milliseconds times `a` while the speed changes (the
+    /// wheel servos' response, a sensor latency); standing or at a constant
+    /// speed the band is `base_velocity_band_m_s`, so a push is taken at the
+    /// full feedback from its first cycle. Default `0.04`: issue 23's 0.5 m/s
+    /// step stop reverses at 0.85 cm/s (3.4 cm/s without), a 20 ms sensor
+    /// latency tracks at 1.11x the causal floor (1.43x) (docs/observer.md).
+    pub base_velocity_lag_band_s: f64,
     /// Share, in [0, 1], of the critically damped acceleration correction that the
     /// base velocity's innovation drives (1 = the full gain derived from
     /// `base_velocity_feedback`, 0 = the base acceleration is the model's).
@@ -216,6 +227,7 @@ impl Default for ObserverSettings {
             base_velocity_feedback: 0.5,
             base_velocity_small_feedback: 0.05,
             base_velocity_band_m_s: 0.0,
+            base_velocity_lag_band_s: 0.04,
             base_acceleration_feedback: 0.0,
             upper_body_position_feedback: 0.05,
             dead_band_m: [0.003, 0.003],
@@ -289,6 +301,12 @@ impl ObserverSettings {
             self.base_velocity_band_m_s,
             (0.0..1.0).contains(&self.base_velocity_band_m_s),
             "a band in [0, 1) m/s",
+        )?;
+        check(
+            "base_velocity_lag_band_s",
+            self.base_velocity_lag_band_s,
+            (0.0..=0.1).contains(&self.base_velocity_lag_band_s),
+            "a lead in [0, 0.1] s",
         )?;
         check(
             "base_acceleration_feedback",

@@ -376,7 +376,7 @@ const WEIGHT_SETS: [(&str, &str, &str); 5] = [
     ("smooth", "[weights]\nbalanced_jerk = 0.01\n", "jerk 0.01"),
     (
         "before",
-        "[weights]\nbalanced_jerk = 1e-4\n[observer]\nbase_velocity_small_feedback = 1.0\n",
+        "[weights]\nbalanced_jerk = 1e-4\n[observer]\nbase_velocity_small_feedback = 1.0\nbase_velocity_lag_band_s = 0.0\n",
         "jerk 1e-4, the odometry yaw rate as is (the defaults before issue 23)",
     ),
 ];
@@ -436,12 +436,12 @@ fn weights_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         }
     }
     out.table(t.get("weights.table")?, &rows);
-    let get = |set: &str| data.get(&format!("step05-{set}")).map(|(_, o)| o);
+    let get = |course: &str, set: &str| data.get(&format!("{course}-{set}")).map(|(_, o)| o);
     if let (Some(t), Some(r), Some(d), Some(s)) = (
-        get("tracking"),
-        get("robust"),
-        get("default"),
-        get("smooth"),
+        get("limits", "tracking"),
+        get("limits", "robust"),
+        get("step05", "default"),
+        get("step05", "smooth"),
     ) {
         weights_checks(&mut out, [t, r, d, s]);
     }
@@ -455,7 +455,7 @@ fn weights_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         let cats: Vec<String> = WEIGHT_SETS.iter().map(|w| w.0.to_string()).collect();
         let jerks: Vec<f64> = WEIGHT_SETS
             .iter()
-            .map(|w| get(w.0).map_or(f64::NAN, |o| o.extra.jerk_rms_m_s3))
+            .map(|w| get("step05", w.0).map_or(f64::NAN, |o| o.extra.jerk_rms_m_s3))
             .collect();
         out.bars(
             ctx,
@@ -468,10 +468,12 @@ fn weights_summary(ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     Ok(out)
 }
 
-/// The checks of the weight sets on `step05`: tracking, robust, default, smooth.
+/// The checks of the weight sets: tracking and robust on the limits course
+/// (the raw error: on `step05` the limits, not the weights, set it within
+/// 0.1 %), default and smooth on `step05`.
 fn weights_checks(out: &mut Section, [t, r, d, s]: [&Outcome; 4]) {
     out.check(Check::new(
-        "step05: the robust set keeps a larger true CoP margin than the tracking set",
+        "limits: the robust set keeps a larger true CoP margin than the tracking set",
         r.summary.min_cop_margin_m > t.summary.min_cop_margin_m,
         format!(
             "{} m vs {} m",
@@ -480,12 +482,12 @@ fn weights_checks(out: &mut Section, [t, r, d, s]: [&Outcome; 4]) {
         ),
     ));
     out.check(Check::new(
-        "step05: ...and pays for it in tracking (trade-off)",
-        r.summary.tracking_rms_m_s > t.summary.tracking_rms_m_s,
+        "limits: ...and pays for it in raw tracking error (trade-off)",
+        r.summary.raw_tracking_rms_m_s > t.summary.raw_tracking_rms_m_s,
         format!(
             "{} m/s vs {} m/s",
-            f(r.summary.tracking_rms_m_s, 4),
-            f(t.summary.tracking_rms_m_s, 4)
+            f(r.summary.raw_tracking_rms_m_s, 4),
+            f(t.summary.raw_tracking_rms_m_s, 4)
         ),
     ));
     out.check(compare(
