@@ -2,12 +2,13 @@
 //! to the causal floor of the configured limits (crates/testbench/src/meters/floor.rs),
 //! stops without reversing, turns without yaw-rate overshoot or sideways
 //! drift, and estimates the slope, on the nominal plant and every plant
-//! variant. Run with `--release` (about 40 s of simulation).
+//! variant, with the default configuration. Run with `--release` (about a
+//! minute of simulation).
 //!
-//! The stops without reversing need the observer's velocity band
-//! (`observer.base_velocity_band_m_s = 0.02`, [`band`]), which is off by
-//! default because it lets a 3 N·s push lift a wheel (the experiments'
-//! push-recovery check); those tests say so in their names.
+//! The stops without reversing come from the observer's velocity band
+//! widened with the model's acceleration (`observer.base_velocity_lag_band_s`,
+//! 0.04 s): without it ([`no_lag_band`]) the 0.5 m/s step stop reverses at
+//! 3.4 cm/s.
 
 use omnimpc_controller::Config;
 use omnimpc_sim::SimSettings;
@@ -16,10 +17,10 @@ use omnimpc_testbench::courses::{
 };
 use omnimpc_testbench::plant_variant::{NamedVariant, sweep_variants};
 
-/// The defaults with the observer's velocity band on (0.02 m/s).
-fn band() -> Config {
+/// The defaults without the acceleration-widened velocity band.
+fn no_lag_band() -> Config {
     let mut config = Config::default();
-    config.observer.base_velocity_band_m_s = 0.02;
+    config.observer.base_velocity_lag_band_s = 0.0;
     config
 }
 
@@ -60,10 +61,11 @@ fn the_floors_are_the_issues() {
     assert!((0.064..0.070).contains(&f), "loose floor {f}");
 }
 
-/// The defaults: near the floor, balanced, no yaw-rate overshoot, 1.0 cm/s
-/// of sideways drift at most; the step stop reverses at 3.4 cm/s.
+/// The defaults: near the floor, balanced, no yaw-rate overshoot, no
+/// sideways drift beyond 1 cm/s, the step stop reverses below 1 cm/s (0.85
+/// measured); without the widened band it reverses at 3.4 cm/s.
 #[test]
-fn the_limits_course_on_the_nominal_plant_is_near_the_floor() {
+fn the_limits_course_on_the_nominal_plant_is_near_the_floor_and_stops_without_reversing() {
     let v = nominal();
     let run = run_on_variant(&v, &Config::default(), &v.sim, &limits_course()).unwrap();
     let s = &run.summary;
@@ -75,61 +77,43 @@ fn the_limits_course_on_the_nominal_plant_is_near_the_floor() {
         s.max_yaw_rate_overshoot_rad_s
     );
     assert!(
-        s.max_sideways_drift_m_s <= 0.0105,
+        s.max_sideways_drift_m_s <= 0.01,
         "{}",
         s.max_sideways_drift_m_s
     );
-    assert!(
-        s.max_overshoot_m_s <= 0.04,
-        "reverse {}",
-        s.max_overshoot_m_s
-    );
-}
-
-/// With the velocity band: the stop reverses below 1 cm/s, the drift stays
-/// below 1 cm/s, still near the floor.
-#[test]
-fn with_the_velocity_band_the_step_stop_does_not_reverse() {
-    let v = nominal();
-    let run = run_on_variant(&v, &band(), &v.sim, &limits_course()).unwrap();
-    let s = &run.summary;
-    assert!(s.floor_ratio <= 1.15, "ratio {}", s.floor_ratio);
-    check_balance("default limits, band", &run, 0.02);
     assert!(
         s.max_overshoot_m_s <= 0.01,
         "reverse {}",
         s.max_overshoot_m_s
     );
-    assert!(s.max_yaw_rate_overshoot_rad_s <= 0.01);
+    let before = run_on_variant(&v, &no_lag_band(), &v.sim, &limits_course()).unwrap();
     assert!(
-        s.max_sideways_drift_m_s <= 0.01,
-        "{}",
-        s.max_sideways_drift_m_s
+        before.summary.max_overshoot_m_s > 0.02,
+        "without the widened band: reverse {}",
+        before.summary.max_overshoot_m_s
     );
 }
 
-/// The issue asks 1.15x at the looser limits; 1.22x is reached with the
-/// velocity band (1.25x without it, with 1.0 cm of CoP margin): the CoP
-/// constraint binds while accelerating at 1.5 m/s², which the floor ignores.
-/// This asserts what is achieved.
+/// The issue asks 1.15x at the looser limits; 1.22x is reached (with 2.1 cm
+/// of true CoP margin), insensitive to the velocity, CoP-centring and
+/// posture weights: the plan does not reach 1.5 m/s² (about 1.0 starting,
+/// 1.4 stopping), which the floor assumes. This asserts what is achieved.
 #[test]
 fn the_limits_course_at_looser_limits() {
     let v = nominal();
     let plant = loose_plant(&v.sim);
-    let defaults = loose_limits(&Config::default());
-    let run = run_on_variant(&v, &defaults, &plant, &limits_course()).unwrap();
-    assert!(
-        run.summary.floor_ratio <= 1.3,
-        "ratio {}",
-        run.summary.floor_ratio
-    );
-    check_balance("looser limits", &run, 0.01);
-    let run = run_on_variant(&v, &loose_limits(&band()), &plant, &limits_course()).unwrap();
+    let run = run_on_variant(
+        &v,
+        &loose_limits(&Config::default()),
+        &plant,
+        &limits_course(),
+    )
+    .unwrap();
     let s = &run.summary;
     assert!(s.floor_ratio <= 1.25, "ratio {}", s.floor_ratio);
-    check_balance("looser limits, band", &run, 0.02);
+    check_balance("looser limits", &run, 0.02);
     assert!(
-        s.max_overshoot_m_s <= 0.02,
+        s.max_overshoot_m_s <= 0.025,
         "reverse {}",
         s.max_overshoot_m_s
     );
@@ -140,12 +124,27 @@ fn the_limits_course_at_looser_limits() {
     );
 }
 
+/// Slopes of 5° and 8° uphill, downhill and across (the slope rolled to
+/// the left): within 1.2x of the floor, no lift, the slope estimate within
+/// 0.3° from 0.5 s on, the stop reversing below 1 cm/s. The true CoP margin
+/// is asserted at 2 cm except 8° downhill, where gravity alone takes most of
+/// it (0.78 cm measured; a lift is still refused).
 #[test]
-fn the_slope_course_on_the_nominal_plant() {
+fn the_slope_course_on_the_nominal_plant_up_down_and_across() {
     let v = nominal();
-    let sim = slope_5_uphill(&v.sim);
-    for (name, config) in [("defaults", Config::default()), ("band", band())] {
-        let run = run_on_variant(&v, &config, &sim, &slope_course()).unwrap();
+    for (pitch, roll, min_margin) in [
+        (5.0, 0.0, 0.02),
+        (8.0, 0.0, 0.02),
+        (-8.0, 0.0, 0.005),
+        (0.0, 8.0, 0.02),
+    ] {
+        let name = format!("pitch {pitch}°, roll {roll}°");
+        let sim = SimSettings {
+            slope_pitch_deg: pitch,
+            slope_roll_deg: roll,
+            ..v.sim.clone()
+        };
+        let run = run_on_variant(&v, &Config::default(), &sim, &slope_course()).unwrap();
         let s = &run.summary;
         assert!(s.floor_ratio <= 1.2, "{name}: ratio {}", s.floor_ratio);
         assert!(
@@ -153,23 +152,22 @@ fn the_slope_course_on_the_nominal_plant() {
             "{name}: slope error {}°",
             run.max_slope_error_rad.to_degrees()
         );
-        check_balance(name, &run, 0.02);
-        let reverse = if name == "band" { 0.01 } else { 0.04 };
+        check_balance(&name, &run, min_margin);
         assert!(
-            s.max_overshoot_m_s <= reverse,
+            s.max_overshoot_m_s <= 0.01,
             "{name}: {}",
             s.max_overshoot_m_s
         );
     }
 }
 
-/// Every plant variant, with the velocity band (without it the 20 ms sensor
-/// latency gives 1.43x on the limits course and 1.35x on the slope): within
-/// 1.3x of the floor on the limits course and 1.2x on the 5° slope course,
-/// no lift, the slope estimate within 0.3°.
+/// Every plant variant with the defaults (without the widened band the 20
+/// ms sensor latency gave 1.43x on the limits course): within 1.3x of the
+/// floor on the limits course and 1.2x on the 5° slope course, no lift, the
+/// slope estimate within 0.3° from 0.5 s on.
 #[test]
 fn every_plant_variant_tracks_near_the_floor() {
-    let config = band();
+    let config = Config::default();
     let mut failures = Vec::new();
     for v in sweep_variants() {
         let flat = run_on_variant(&v, &config, &v.sim, &limits_course()).unwrap();
