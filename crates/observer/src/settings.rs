@@ -51,9 +51,10 @@ pub struct ObserverSettings {
     pub base_velocity_small_feedback: f64,
     /// Innovation of the base velocity (per axis) up to which
     /// `base_velocity_small_feedback` applies, m/s; beyond it a push or a
-    /// model error is taken at `base_velocity_feedback`. Default `0.0` (off):
-    /// 0.02 stops without reversing but lets a 3 N·s push lift a wheel by
-    /// 0.03° (the experiments' push-recovery check), and so does 0.005.
+    /// model error is taken at `base_velocity_feedback`; widened by
+    /// `base_velocity_lag_band_s`. Default `0.0` (only the widening): 0.02
+    /// stops without reversing but lets a 3 N·s push lift a wheel by 0.03°
+    /// (the experiments' push-recovery check), and so does 0.005.
     pub base_velocity_band_m_s: f64,
     /// Widening of the velocity band with the model's acceleration `a`, s, in
     /// [0, 0.1]: the part of the velocity innovation within
@@ -62,7 +63,8 @@ pub struct ObserverSettings {
     /// the model by a few milliseconds times `a` while the speed changes (the
     /// wheel servos' response, a sensor latency); standing or at a constant
     /// speed the band is `base_velocity_band_m_s`, so a push is taken at the
-    /// full feedback from its first cycle. Default `0.04`: issue 23's 0.5 m/s
+    /// full feedback from its first cycle. The widening is at most 0.025 m/s
+    /// (a tilt recovery's accelerations do not hide a push). Default `0.04`: issue 23's 0.5 m/s
     /// step stop reverses at 0.85 cm/s (3.4 cm/s without), a 20 ms sensor
     /// latency tracks at 1.11x the causal floor (1.43x) (docs/observer.md).
     pub base_velocity_lag_band_s: f64,
@@ -273,6 +275,35 @@ fn check(
 }
 
 impl ObserverSettings {
+    /// The base velocity's band and shares (part of [`Self::validate`]).
+    fn validate_velocity_feedback(&self) -> Result<(), ObserverError> {
+        check(
+            "base_velocity_small_feedback",
+            self.base_velocity_small_feedback,
+            self.base_velocity_small_feedback > 0.0 && self.base_velocity_small_feedback <= 1.0,
+            "a partial-feedback factor in (0, 1]",
+        )?;
+        check(
+            "base_velocity_band_m_s",
+            self.base_velocity_band_m_s,
+            (0.0..1.0).contains(&self.base_velocity_band_m_s),
+            "a band in [0, 1) m/s",
+        )?;
+        check(
+            "base_velocity_lag_band_s",
+            self.base_velocity_lag_band_s,
+            (0.0..=0.1).contains(&self.base_velocity_lag_band_s),
+            "a time in [0, 0.1] s",
+        )?;
+        check(
+            "base_acceleration_feedback",
+            self.base_acceleration_feedback,
+            (0.0..=1.0).contains(&self.base_acceleration_feedback),
+            "a share in [0, 1]",
+        )?;
+        Ok(())
+    }
+
     /// Check every field's range; the error names the first offending field.
     pub fn validate(&self) -> Result<(), ObserverError> {
         for (field, v) in [
@@ -290,30 +321,7 @@ impl ObserverSettings {
                 "a partial-feedback factor in (0, 1]",
             )?;
         }
-        check(
-            "base_velocity_small_feedback",
-            self.base_velocity_small_feedback,
-            self.base_velocity_small_feedback > 0.0 && self.base_velocity_small_feedback <= 1.0,
-            "a partial-feedback factor in (0, 1]",
-        )?;
-        check(
-            "base_velocity_band_m_s",
-            self.base_velocity_band_m_s,
-            (0.0..1.0).contains(&self.base_velocity_band_m_s),
-            "a band in [0, 1) m/s",
-        )?;
-        check(
-            "base_velocity_lag_band_s",
-            self.base_velocity_lag_band_s,
-            (0.0..=0.1).contains(&self.base_velocity_lag_band_s),
-            "a lead in [0, 0.1] s",
-        )?;
-        check(
-            "base_acceleration_feedback",
-            self.base_acceleration_feedback,
-            (0.0..=1.0).contains(&self.base_acceleration_feedback),
-            "a share in [0, 1]",
-        )?;
+        self.validate_velocity_feedback()?;
         for (field, v) in [
             ("dead_band_m[0]", self.dead_band_m[0]),
             ("dead_band_m[1]", self.dead_band_m[1]),
@@ -410,7 +418,11 @@ mod tests {
     #[test]
     fn each_bad_value_names_its_field() {
         type Spoil = fn(&mut ObserverSettings);
-        let cases: [(Spoil, &str); 11] = [
+        let cases: [(Spoil, &str); 12] = [
+            (
+                |s| s.base_velocity_lag_band_s = 0.2,
+                "base_velocity_lag_band_s",
+            ),
             (|s| s.base_velocity_feedback = 0.0, "base_velocity_feedback"),
             (
                 |s| s.upper_body_position_feedback = 1.5,

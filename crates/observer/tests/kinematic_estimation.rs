@@ -192,6 +192,8 @@ fn unknown_initial_acceleration_is_learnt_from_the_feedback() {
     // base); these tests exercise the filter with it on.
     let no_dead_band = ObserverSettings {
         base_acceleration_feedback: 1.0,
+        // The plain filter: no velocity band (docs/observer.md).
+        base_velocity_lag_band_s: 0.0,
         dead_band_m: [0.0, 0.0],
         ..ObserverSettings::default()
     };
@@ -213,6 +215,7 @@ fn unknown_initial_acceleration_is_learnt_from_the_feedback() {
         3.0,
         ObserverSettings {
             base_acceleration_feedback: 1.0,
+            base_velocity_lag_band_s: 0.0,
             ..ObserverSettings::default()
         },
     );
@@ -232,6 +235,8 @@ fn wrong_jerk_converges_to_the_closed_form_bias_under_feedback() {
     let wrong = [TRAJECTORY.jerk[0] + dj, TRAJECTORY.jerk[1] + dj];
     let settings = ObserverSettings {
         base_acceleration_feedback: 1.0,
+        // The plain filter: no velocity band (docs/observer.md).
+        base_velocity_lag_band_s: 0.0,
         upper_body_position_feedback: 0.5,
         ..ObserverSettings::default()
     };

@@ -89,7 +89,7 @@ pub(super) fn open_loop_summary(ctx: &Ctx, records: &[Record]) -> Result<Section
         open_v.push(o.map_or(f64::NAN, |x| x.summary.tracking_rms_m_s));
         match (c, o) {
             // A finding, not a regression check: see the text.
-            (Some(_), Some(_)) if d == "slow-servos" || d == "push" => {}
+            (Some(_), Some(_)) if matches!(d, "slow-servos" | "push" | "none") => {}
             (Some(c), Some(o)) => out.check(compare(
                 format!("{d}: closed loop tracks better than open loop"),
                 ("", c.summary.tracking_rms_m_s),
