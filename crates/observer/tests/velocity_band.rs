@@ -18,8 +18,8 @@ const DIFFERENCE_M_S: f64 = 0.005;
 
 /// The estimated forward velocity after one frame whose applied jerk is
 /// `jerk_m_s3` (from rest) and whose odometry reads the predicted velocity
-/// plus [`DIFFERENCE_M_S`]; and that predicted velocity.
-fn one_frame(settings: ObserverSettings, jerk_m_s3: f64) -> (f64, f64) {
+/// plus `difference_m_s`; and that predicted velocity.
+fn one_frame(settings: ObserverSettings, jerk_m_s3: f64, difference_m_s: f64) -> (f64, f64) {
     let model = pepper();
     let mut observer = Observer::new(&model, settings).unwrap();
     observer.reset(&ObserverReset {
@@ -39,7 +39,7 @@ fn one_frame(settings: ObserverSettings, jerk_m_s3: f64) -> (f64, f64) {
     // The exact prediction of a jerk held for one period from rest.
     let predicted = 0.5 * jerk_m_s3 * DT_S * DT_S;
     let twist = BaseTwist {
-        vx_m_s: predicted + DIFFERENCE_M_S,
+        vx_m_s: predicted + difference_m_s,
         ..BaseTwist::default()
     };
     let applied = AppliedCommand {
@@ -63,11 +63,11 @@ fn while_the_plan_accelerates_a_small_odometry_lead_is_taken_at_the_small_share(
     // 50 m/s³ for one period: the model accelerates at 0.5 m/s², the band is
     // 0.04 s x 0.5 m/s² = 0.02 m/s, wider than the 5 mm/s difference.
     let d = ObserverSettings::default();
-    let (v, predicted) = one_frame(d.clone(), 50.0);
+    let (v, predicted) = one_frame(d.clone(), 50.0, DIFFERENCE_M_S);
     let expected = predicted + d.base_velocity_small_feedback * DIFFERENCE_M_S;
     assert!((v - expected).abs() < 1e-9, "{v} vs {expected}");
     // Without the widening the whole difference is outside the (zero) band.
-    let (v, predicted) = one_frame(without_lag_band(), 50.0);
+    let (v, predicted) = one_frame(without_lag_band(), 50.0, DIFFERENCE_M_S);
     let expected = predicted + d.base_velocity_feedback * DIFFERENCE_M_S;
     assert!((v - expected).abs() < 1e-9, "{v} vs {expected}");
 }
@@ -76,7 +76,7 @@ fn while_the_plan_accelerates_a_small_odometry_lead_is_taken_at_the_small_share(
 fn standing_the_same_difference_is_taken_at_the_full_feedback() {
     let d = ObserverSettings::default();
     for settings in [d.clone(), without_lag_band()] {
-        let (v, predicted) = one_frame(settings, 0.0);
+        let (v, predicted) = one_frame(settings, 0.0, DIFFERENCE_M_S);
         assert_eq!(predicted, 0.0);
         let expected = d.base_velocity_feedback * DIFFERENCE_M_S;
         assert!((v - expected).abs() < 1e-9, "{v} vs {expected}");
@@ -89,33 +89,8 @@ fn the_widening_is_capped_for_large_accelerations() {
     // band; the cap keeps it at 0.025 m/s, so a 0.1 m/s difference is taken
     // at the small share up to 0.025 and at the full feedback beyond.
     let d = ObserverSettings::default();
-    let model = pepper();
-    let mut observer = Observer::new(&model, d.clone()).unwrap();
-    observer.reset(&ObserverReset {
-        slope: Some((0.0, 0.0)),
-        ..ObserverReset::default()
-    });
-    let level = [0.0, 0.0, model.gravity_m_s2];
-    let rest = wheel_speeds(&model, BaseTwist::default());
-    observer
-        .update(
-            &frame(0, rest, [0.0; 3], level, [0.0; 3]),
-            &AppliedCommand::default(),
-        )
-        .unwrap();
-    let jerk = 500.0;
-    let predicted = 0.5 * jerk * DT_S * DT_S;
     let difference = 0.1;
-    let twist = BaseTwist {
-        vx_m_s: predicted + difference,
-        ..BaseTwist::default()
-    };
-    let applied = AppliedCommand {
-        base_jerk_m_s3: [jerk, 0.0],
-        ..AppliedCommand::default()
-    };
-    let f = frame(1, wheel_speeds(&model, twist), [0.0; 3], level, [0.0; 3]);
-    let v = observer.update(&f, &applied).unwrap().base.velocity_m_s[0];
+    let (v, predicted) = one_frame(d.clone(), 500.0, difference);
     let cap = 0.025;
     let expected = predicted
         + d.base_velocity_small_feedback * cap
