@@ -54,11 +54,14 @@ impl MpcProblem {
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
         let rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
         let m = rows.len();
-        let cop_markov = cop
+        let cop_markov: Vec<Vec<f64>> = cop
             .forced
             .iter()
             .map(|u| (0..steps).map(|m| u[(m, 0)]).collect())
             .collect();
+        let markov = [&jerk.position, &jerk.velocity, &jerk.acceleration]
+            .map(|c| (0..steps).map(|m| c.forced[0][(m, 0)]).collect::<Vec<f64>>());
+        let turn = super::turn::TurnLayout::new(&rows, masses, steps, &cop_markov, &markov);
         let mut problem = Self {
             kind,
             steps,
@@ -68,8 +71,7 @@ impl MpcProblem {
             masses,
             control_step: JerkIntegrator::new(config.horizon.control_period_s),
             sample_step: JerkIntegrator::new(period_s),
-            markov: [&jerk.position, &jerk.velocity, &jerk.acceleration]
-                .map(|c| (0..steps).map(|m| c.forced[0][(m, 0)]).collect()),
+            markov,
             cop_markov,
             cop_position: coefficients.position.clone(),
             cop_acceleration: coefficients.acceleration.clone(),
@@ -106,7 +108,7 @@ impl MpcProblem {
             target_position: vec![[0.0; 2]; steps],
             objectives,
             objective_weights,
-            turn: super::turn::TurnLayout::new(&rows, masses, steps),
+            turn,
             rows,
             row_normal: vec![[0.0; 2]; m],
             bound_recipes: vec![BoundRecipe::default(); m],

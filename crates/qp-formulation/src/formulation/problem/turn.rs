@@ -1,19 +1,24 @@
 //! A yaw replan in place: the rows that depend on the yaw plan are
 //! rotations of fixed per-sample rows (Toeplitz rows of the jerk and CoP
-//! responses times the row's rotated direction), so their entries are
-//! rewritten column by column from those, without building dense rows.
+//! responses times the row's rotated direction). Each entry of such a row is
+//! `(0 + p u) + q w`: `u` and `w` are response coefficients that do not
+//! depend on the yaw (tabulated at construction, per mass, column sample and
+//! row), `p` and `q` the row's rotated direction times fixed factors (per
+//! row, axis and mass, once per replan). A replan is then one vectorizable
+//! pass per column over the rows that reach it.
 
 use super::{MpcProblem, Row};
 
-/// The entries of a turned row in the columns of one mass: `0 + (scale n) u`
-/// with `u` the coefficient of `response` (0 CoP, 1 position, 2 velocity,
-/// 3 acceleration) at the row's sample, plus `(base (-n)) u_position`
-/// (`base` 1 for the CoP rows' base mass, 0 otherwise), `n` the component of
-/// the row's rotated direction along the column's axis. Each entry is the same sum of the same
-/// products as the row [`constraint_row`](MpcProblem::constraint_row) builds
-/// (a zero term adds nothing).
+/// How row `r` enters the columns of one mass: `p = scale n`, `q = base
+/// (-n)` (`n` the component of the row's rotated direction along the
+/// column's axis) and `u` the coefficient of `response` (0 CoP, 1
+/// position, 2 velocity, 3 acceleration) at the row's sample, `w` the
+/// position coefficient (`base` 1 for the CoP rows' base mass, 0
+/// otherwise). Each entry is the same sum of the same products as the row
+/// [`constraint_row`](MpcProblem::constraint_row) builds (a zero term adds
+/// nothing); a row with no entries in the mass has `scale = base = 0`.
 #[derive(Clone, Copy, Debug, Default)]
-pub(super) struct TurnTerm {
+struct TurnTerm {
     scale: f64,
     response: u8,
     base: f64,
@@ -22,88 +27,122 @@ pub(super) struct TurnTerm {
 /// What a yaw replan needs of the row layout (built with the problem).
 #[derive(Clone, Debug)]
 pub(super) struct TurnLayout {
-    /// Per mass, the rows with entries in its columns and their terms (see
-    /// [`turn_terms`]), and where each sample's start (`steps + 1` per mass).
-    terms: Vec<(u32, TurnTerm)>,
-    start: Vec<usize>,
+    /// Per sample `t`, the first row of a sample `>= t` (`steps + 1`).
+    first: Vec<usize>,
+    /// Per mass and row, its [`TurnTerm`] (`masses * m`).
+    terms: Vec<TurnTerm>,
+    /// Per mass, column sample `t` and row `r` (index `(j steps + t) m +
+    /// r`): the coefficient `u` of the row's response at its sample `k`,
+    /// `response[k - t]` (0 for `k < t` or no term).
+    u: Vec<f64>,
+    /// Per column sample `t` and row `r` (index `t m + r`): the position
+    /// coefficient `w = position[k - t]` (0 for `k < t`).
+    w: Vec<f64>,
+    /// This replan's `p` and `q` per mass, axis and row (index
+    /// `(2 j + a) m + r`).
+    p: Vec<f64>,
+    q: Vec<f64>,
 }
 
 impl TurnLayout {
-    /// The layout of `rows` (`masses`, `steps` samples).
-    pub(super) fn new(rows: &[Row], masses: usize, steps: usize) -> Self {
-        let sample_rows = sample_rows(rows, steps);
-        let (terms, start) = turn_terms(rows, masses, &sample_rows);
-        Self { terms, start }
+    /// The layout of `rows` (`masses`, `steps` samples) with the responses'
+    /// first columns: `cop[j]` the CoP's per mass, `markov` the position,
+    /// velocity and acceleration ones.
+    pub(super) fn new(
+        rows: &[Row],
+        masses: usize,
+        steps: usize,
+        cop: &[Vec<f64>],
+        markov: &[Vec<f64>; 3],
+    ) -> Self {
+        let m = rows.len();
+        let first = sample_rows(rows, steps);
+        let terms = turn_terms(rows, masses);
+        let mut u = vec![0.0; masses * steps * m];
+        let mut w = vec![0.0; steps * m];
+        for (r, &row) in rows.iter().enumerate() {
+            let Some(k) = sample_of(row).filter(|&k| k < steps) else {
+                continue;
+            };
+            for t in 0..=k {
+                w[t * m + r] = markov[0][k - t];
+                for j in 0..masses {
+                    let term = terms[j * m + r];
+                    let response = match term.response {
+                        0 => &cop[j],
+                        i => &markov[usize::from(i) - 1],
+                    };
+                    if term.scale != 0.0 || term.base != 0.0 {
+                        u[(j * steps + t) * m + r] = response[k - t];
+                    }
+                }
+            }
+        }
+        Self {
+            first,
+            terms,
+            u,
+            w,
+            p: vec![0.0; 2 * masses * m],
+            q: vec![0.0; 2 * masses * m],
+        }
     }
 }
-/// Per sample `t`, the first of `rows` of a sample `>= t`, then `rows.len()`.
-fn sample_rows(rows: &[Row], steps: usize) -> Vec<usize> {
-    let sample = |r: &Row| match *r {
+
+/// The sample of a row (`None` for the tilt's terminal row).
+fn sample_of(r: Row) -> Option<usize> {
+    match r {
         Row::Cop(_, k)
         | Row::EdgeCop(_, k)
         | Row::Velocity(_, k)
         | Row::Acceleration(_, k)
         | Row::Wheel(_, _, k)
         | Row::Body(_, _, _, k)
-        | Row::TiltNonNegative(k) => k,
-        Row::TiltTerminal => usize::MAX,
-    };
+        | Row::TiltNonNegative(k) => Some(k),
+        Row::TiltTerminal => None,
+    }
+}
+
+/// Per sample `t`, the first of `rows` of a sample `>= t`, then `rows.len()`
+/// (the rows come sample after sample).
+fn sample_rows(rows: &[Row], steps: usize) -> Vec<usize> {
     let mut first = vec![rows.len(); steps + 1];
-    for t in 0..steps {
-        first[t] = rows
+    for (t, f) in first.iter_mut().enumerate().take(steps) {
+        *f = rows
             .iter()
-            .position(|r| {
-                let k = sample(r);
-                k != usize::MAX && k >= t
-            })
+            .position(|&r| sample_of(r).is_some_and(|k| k >= t))
             .unwrap_or(rows.len());
     }
     first
 }
 
-/// Per mass `j` (outer), the rows with entries in its columns and their
-/// [`TurnTerm`]s, in row order, and per mass and sample `k` (`steps + 1`
-/// each) the first of them of a sample `>= k`. `sample_rows` as
-/// [`sample_rows`].
-fn turn_terms(
-    rows: &[Row],
-    masses: usize,
-    sample_rows: &[usize],
-) -> (Vec<(u32, TurnTerm)>, Vec<usize>) {
+/// Per mass `j` (outer) and row, its [`TurnTerm`] (zero when the row has no
+/// entries in the mass's columns).
+fn turn_terms(rows: &[Row], masses: usize) -> Vec<TurnTerm> {
     let sign = |s: usize| if s == 0 { 1.0 } else { -1.0 };
-    let term = |scale: f64, response: u8| {
-        Some(TurnTerm {
-            scale,
-            response,
-            base: 0.0,
-        })
+    let term = |scale: f64, response: u8| TurnTerm {
+        scale,
+        response,
+        base: 0.0,
     };
-    let mut terms = Vec::new();
-    let mut starts = Vec::with_capacity(masses * sample_rows.len());
+    let mut terms = Vec::with_capacity(masses * rows.len());
     for j in 0..masses {
-        for (k, &first) in sample_rows.iter().enumerate() {
-            let end = sample_rows.get(k + 1).copied().unwrap_or(rows.len());
-            starts.push(terms.len());
-            for (r, &row) in rows.iter().enumerate().take(end).skip(first) {
-                let t = match row {
-                    Row::Cop(..) | Row::EdgeCop(..) => Some(TurnTerm {
-                        base: if j == 0 { 1.0 } else { 0.0 },
-                        ..term(1.0, 0).unwrap_or_default()
-                    }),
-                    Row::Velocity(..) if j == 0 => term(1.0, 2),
-                    Row::Acceleration(..) if j == 0 => term(1.0, 3),
-                    Row::Wheel(_, s, _) if j == 0 => term(sign(s), 2),
-                    Row::Body(_, _, s, _) if j == 0 => term(-sign(s), 1),
-                    Row::Body(jj, _, s, _) if j == jj => term(sign(s), 1),
-                    _ => None,
-                };
-                if let Some(t) = t {
-                    terms.push((r as u32, t));
-                }
-            }
+        for &row in rows {
+            terms.push(match row {
+                Row::Cop(..) | Row::EdgeCop(..) => TurnTerm {
+                    base: if j == 0 { 1.0 } else { 0.0 },
+                    ..term(1.0, 0)
+                },
+                Row::Velocity(..) if j == 0 => term(1.0, 2),
+                Row::Acceleration(..) if j == 0 => term(1.0, 3),
+                Row::Wheel(_, s, _) if j == 0 => term(sign(s), 2),
+                Row::Body(_, _, s, _) if j == 0 => term(-sign(s), 1),
+                Row::Body(jj, _, s, _) if j == jj => term(sign(s), 1),
+                _ => TurnTerm::default(),
+            });
         }
     }
-    (terms, starts)
+    terms
 }
 
 impl MpcProblem {
@@ -124,35 +163,51 @@ impl MpcProblem {
             self.build_constraints();
             return;
         }
-        let mut moved = 0u64;
-        let samples = self.steps + 1;
+        let (m, steps) = (self.rows.len(), self.steps);
+        let turn = &mut self.turn;
         for j in 0..self.masses {
-            let starts = &self.turn.start[j * samples..(j + 1) * samples];
-            let (cop, position) = (&self.cop_markov[j][..], &self.markov[0][..]);
-            let (velocity, acceleration) = (&self.markov[1][..], &self.markov[2][..]);
             for a in 0..2 {
-                for t in 0..self.steps {
-                    let col = self.var(j, a, t);
-                    let column = self.qp.constraints.col_as_slice_mut(col);
-                    for k in t..self.steps {
-                        // the rows of sample k in these columns: one
-                        // coefficient of each response
-                        let u = [cop, position, velocity, acceleration].map(|c| c[k - t]);
-                        for &(r, term) in &self.turn.terms[starts[k]..starts[k + 1]] {
-                            let n = self.row_normal[r as usize][a];
-                            let v = (0.0 + (term.scale * n) * u[term.response as usize])
-                                + (term.base * -n) * u[1];
-                            let c = &mut column[r as usize];
-                            moved |= is_zero(*c) ^ is_zero(v);
-                            *c = v;
-                        }
-                    }
+                let o = (2 * j + a) * m;
+                for r in 0..m {
+                    let term = turn.terms[j * m + r];
+                    let n = self.row_normal[r][a];
+                    turn.p[o + r] = term.scale * n;
+                    turn.q[o + r] = term.base * -n;
+                }
+            }
+        }
+        let turn = &self.turn;
+        let mut moved = 0u64;
+        for j in 0..self.masses {
+            for a in 0..2 {
+                let p = &turn.p[(2 * j + a) * m..][..m];
+                let q = &turn.q[(2 * j + a) * m..][..m];
+                for t in 0..steps {
+                    let lo = turn.first[t];
+                    let u = &turn.u[(j * steps + t) * m..][lo..m];
+                    let w = &turn.w[t * m..][lo..m];
+                    let col = (2 * j + a) * steps + t;
+                    let column = &mut self.qp.constraints.col_as_slice_mut(col)[lo..m];
+                    moved |= turn_column(column, &p[lo..], &q[lo..], u, w);
                 }
             }
         }
         self.pattern_changed |= moved != 0;
         self.constraints_changed = true;
     }
+}
+
+/// `column[r] = (0 + p[r] u[r]) + q[r] w[r]`; nonzero when an entry turned
+/// zero or nonzero.
+#[inline(always)]
+fn turn_column(column: &mut [f64], p: &[f64], q: &[f64], u: &[f64], w: &[f64]) -> u64 {
+    let mut moved = 0u64;
+    for ((((c, &p), &q), &u), &w) in column.iter_mut().zip(p).zip(q).zip(u).zip(w) {
+        let v = (0.0 + p * u) + q * w;
+        moved |= is_zero(*c) ^ is_zero(v);
+        *c = v;
+    }
+    moved
 }
 
 /// 1 when `v` is zero (of either sign), else 0: branch-free on the bits.
