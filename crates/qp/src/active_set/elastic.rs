@@ -43,7 +43,7 @@ struct HardRow {
     twin: u32,
 }
 
-const NO_TWIN: u32 = u32::MAX;
+use super::gather::NO_TWIN;
 
 /// The two problems and their solvers (see the module documentation).
 #[derive(Clone)]
@@ -378,19 +378,13 @@ impl SlackElimination {
         self.refresh_slack_values(qp)?;
         let c = &qp.constraints;
         let (rows, core) = (&self.rows, &self.core);
-        let mut paired = true;
         // `hard_qp`'s `C` is left as it is: the hard solver reads it only
         // when it loads its rows in full, and every full load copies the
-        // rows again first (`load_rows`)
-        let loaded = self.hard.reload_row_values(|i, col| {
-            let hr = rows[i];
-            let src = c.col_as_slice(core[col]);
-            let v = src[hr.row as usize];
-            if hr.twin != NO_TWIN {
-                paired &= src[hr.twin as usize] == -v;
-            }
-            v
-        });
+        // rows again first (`load_rows`); `NO_TWIN` is the gather's
+        let (loaded, paired) = self.hard.reload_by_columns(
+            |j| c.col_as_slice(core[j]),
+            |i| (rows[i].row, rows[i].twin),
+        );
         if loaded && !paired {
             return self.update_constraints(qp);
         }

@@ -124,6 +124,7 @@ impl ActiveSetSolver {
         size(&mut self.row_path, m);
         size(&mut self.open_rows, m.div_ceil(64));
         size(&mut self.block_of_row, m);
+        self.size_gather_buffers();
     }
 
     /// Find the rows' nonzero masks of `C` (column-major, as faer stores
@@ -266,31 +267,10 @@ impl ActiveSetSolver {
         Some(n_packed)
     }
 
-    /// New values of the rows over their kept runs (the nonzero pattern is
-    /// that of the last load: entries outside the runs are zero), their
-    /// norms and the blocks' entries: the row data a full
-    /// [`load_constraints`](Self::load_constraints) would give, without
-    /// finding the masks and runs again. `entry(i, col)` is `C[i, col]`.
-    ///
-    /// Returns `false` (the row data is then unusable) when an entry is not
-    /// finite.
-    pub(super) fn reload_row_values(&mut self, mut entry: impl FnMut(usize, usize) -> f64) -> bool {
-        self.scan_valid = false;
-        let mut n_packed = 0;
-        for i in 0..self.m {
-            match self.pack_row(i, n_packed, |col| entry(i, col)) {
-                Some(end) => n_packed = end,
-                None => return false,
-            }
-        }
-        self.refill_blocks();
-        true
-    }
-
     /// The interleaved entries of the blocks found by
     /// [`find_blocks`](Self::find_blocks) from the rows' new packed entries
     /// (the same blocks, runs and offsets; the unused lanes stay zero).
-    fn refill_blocks(&mut self) {
+    pub(super) fn refill_blocks(&mut self) {
         for b in &self.blocks[..self.n_blocks] {
             let (first, count) = (b.first as usize, b.count as usize);
             if count < 2 {

@@ -6,7 +6,7 @@ use faer::Side;
 use faer::linalg::solvers::Llt;
 
 use super::kernels::Isa;
-use super::{Active, ActiveSetSolver, NAME, Stop, elastic};
+use super::{Active, ActiveSetSolver, NAME, Stop, elastic, gather};
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
 
 impl QpSolver for ActiveSetSolver {
@@ -146,7 +146,8 @@ impl QpSolver for ActiveSetSolver {
             return done;
         }
         let c = &qp.constraints;
-        let loaded = self.reload_row_values(|i, col| c.col_as_slice(col)[i]);
+        let (loaded, _) =
+            self.reload_by_columns(|j| c.col_as_slice(j), |i| (i as u32, gather::NO_TWIN));
         self.take_rows(loaded)
     }
 
