@@ -195,6 +195,13 @@ impl Controller {
         &self.reference
     }
 
+    /// Whether the last cycle's balanced problem turned its rows for a new
+    /// yaw plan (a yaw replan: the constraint rows and the solver's row
+    /// data were updated; the benchmarks' "replan" cycles).
+    pub fn yaw_replanned(&self) -> bool {
+        self.planner.rows_turned()
+    }
+
     /// Diagnostics of the last cycle.
     pub fn diagnostics(&self) -> &Diagnostics {
         &self.diagnostics

@@ -228,6 +228,12 @@ impl Planner {
         self.backend
     }
 
+    /// Whether the balanced problem's last update turned its rows (a yaw
+    /// replan).
+    pub fn rows_turned(&self) -> bool {
+        self.problem.constraints_changed()
+    }
+
     /// The last good plan, if there is one.
     pub fn good_plan(&self) -> Option<&Plan> {
         self.have_good_plan.then_some(&self.good_plan)

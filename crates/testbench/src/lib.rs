@@ -16,6 +16,7 @@ pub mod replay;
 pub mod run_loop;
 pub mod script;
 pub mod stats;
+pub mod step_bench;
 pub mod tilting_bench;
 
 pub use error::TestbenchError;

@@ -204,14 +204,9 @@ fn turn_column(column: &mut [f64], p: &[f64], q: &[f64], u: &[f64], w: &[f64]) -
     let mut moved = 0u64;
     for ((((c, &p), &q), &u), &w) in column.iter_mut().zip(p).zip(q).zip(u).zip(w) {
         let v = (0.0 + p * u) + q * w;
-        moved |= is_zero(*c) ^ is_zero(v);
+        // zero of either sign (a float compare: it vectorizes)
+        moved |= u64::from((*c == 0.0) != (v == 0.0));
         *c = v;
     }
     moved
-}
-
-/// 1 when `v` is zero (of either sign), else 0: branch-free on the bits.
-#[inline(always)]
-fn is_zero(v: f64) -> u64 {
-    u64::from(v.to_bits() << 1 == 0)
 }

@@ -1,0 +1,181 @@
+//! The whole `Controller::step` over recorded courses (issue 21, the step
+//! profiled as a whole): the sensor frames and references of the standard
+//! course on flat ground (standing, straight, a turn, a stop) and on a 5°
+//! slope are recorded once (closed loop, defaults, no clock), and the
+//! frames of the pushes of [`crate::tilting_bench`] (tilting cycles); each
+//! is replayed into a fresh controller and every step is timed and
+//! classified by mode: `balanced` (no yaw replan), `replan` (the balanced
+//! problem turned its rows), `tilting`, `other` (landing, safe stop). The
+//! criterion benchmark `cargo bench -p omnimpc-testbench --bench step` and
+//! the benchmark page (`cargo xtask bench --markdown`) use it.
+
+use std::time::Instant;
+
+use omnimpc_controller::{Config, Controller, Course};
+use omnimpc_hw_interface::{CommandFrame, SensorFrame};
+use omnimpc_sim::{PepperSim, SimSettings};
+use omnimpc_supervisor::Mode;
+use serde::Serialize;
+
+use crate::TestbenchError;
+use crate::cpu_bench::StepFigure;
+use crate::run_loop::Pilot;
+use crate::script::Script;
+use crate::stats::{percentile, sorted};
+
+/// The frames of one recorded run, with the reference in force at each.
+#[derive(Clone, Debug)]
+pub struct RecordedRun {
+    /// `flat`, `slope` or `push <deg>°`.
+    pub name: String,
+    /// Per cycle: the velocity reference `[vx, vy, wz]` and the sensor frame.
+    pub frames: Vec<([f64; 3], SensorFrame)>,
+}
+
+/// The kind of a control cycle (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepMode {
+    /// Balanced, the rows as before.
+    Balanced,
+    /// Balanced with a yaw replan.
+    Replan,
+    /// Tilting (the impact search).
+    Tilting,
+    /// Landing or safe stop.
+    Other,
+}
+
+impl StepMode {
+    /// The modes in table order.
+    pub const ALL: [StepMode; 4] = [Self::Balanced, Self::Replan, Self::Tilting, Self::Other];
+
+    /// The name in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Balanced => "balanced",
+            Self::Replan => "replan",
+            Self::Tilting => "tilting",
+            Self::Other => "other",
+        }
+    }
+}
+
+/// A controller recording what it is given.
+struct Recorder {
+    controller: Controller,
+    reference: [f64; 3],
+    frames: Vec<([f64; 3], SensorFrame)>,
+}
+
+impl Pilot for Recorder {
+    fn set_velocity_reference(
+        &mut self,
+        r: [f64; 3],
+    ) -> Result<(), omnimpc_controller::ControllerError> {
+        self.reference = r;
+        Pilot::set_velocity_reference(&mut self.controller, r)
+    }
+
+    fn step(&mut self, time_s: f64, sensors: &SensorFrame) -> CommandFrame {
+        self.frames.push((self.reference, sensors.clone()));
+        Pilot::step(&mut self.controller, time_s, sensors)
+    }
+
+    fn controller(&self) -> Option<&Controller> {
+        Some(&self.controller)
+    }
+}
+
+/// Record the standard course on flat ground (`flat`) and on a 5° slope
+/// uphill (`slope`), and the tilting pushes (`push 0°`, ..).
+pub fn record_runs() -> Result<Vec<RecordedRun>, TestbenchError> {
+    let mut runs = Vec::new();
+    for (name, slope_pitch_deg) in [("flat", 0.0), ("slope", 5.0)] {
+        let settings = SimSettings {
+            slope_pitch_deg,
+            ..SimSettings::default()
+        };
+        let mut sim = PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", settings)?;
+        let mut recorder = Recorder {
+            controller: Controller::new(Config::default())?,
+            reference: [0.0; 3],
+            frames: Vec::with_capacity(1000),
+        };
+        crate::run(
+            &mut recorder,
+            &mut sim,
+            &Script::course(&Course::standard()),
+            &mut [],
+        )?;
+        runs.push(RecordedRun {
+            name: name.to_owned(),
+            frames: recorder.frames,
+        });
+    }
+    for push in crate::tilting_bench::record_pushes()? {
+        runs.push(RecordedRun {
+            name: format!("push {}°", push.direction_deg),
+            frames: push.frames.into_iter().map(|f| ([0.0; 3], f)).collect(),
+        });
+    }
+    Ok(runs)
+}
+
+/// One timed step.
+#[derive(Clone, Copy, Debug)]
+pub struct TimedStep {
+    /// Its kind.
+    pub mode: StepMode,
+    /// Wall time of `Controller::step`, µs.
+    pub step_us: f64,
+}
+
+/// Replay `run` into a fresh default controller (no clock: the commands are
+/// those recorded), timing every step.
+pub fn time_steps(run: &RecordedRun) -> Result<Vec<TimedStep>, TestbenchError> {
+    let mut controller = Controller::new(Config::default())?;
+    let mut out = Vec::with_capacity(run.frames.len());
+    for (reference, frame) in &run.frames {
+        Pilot::set_velocity_reference(&mut controller, *reference)?;
+        let start = Instant::now();
+        let commands = controller.step(frame);
+        let step_us = start.elapsed().as_secs_f64() * 1e6;
+        std::hint::black_box(&commands);
+        out.push(TimedStep {
+            mode: step_mode(&controller),
+            step_us,
+        });
+    }
+    Ok(out)
+}
+
+/// The kind of the controller's last cycle.
+pub fn step_mode(controller: &Controller) -> StepMode {
+    match controller.diagnostics().mode {
+        Some(Mode::Balanced) if controller.yaw_replanned() => StepMode::Replan,
+        Some(Mode::Balanced) => StepMode::Balanced,
+        Some(Mode::Tilting { .. }) => StepMode::Tilting,
+        _ => StepMode::Other,
+    }
+}
+
+/// The figures of the steps of `mode` (zero steps: all zero).
+pub fn figure(steps: &[TimedStep], mode: StepMode) -> StepFigure {
+    let times = sorted(
+        steps
+            .iter()
+            .filter(|s| s.mode == mode)
+            .map(|s| s.step_us)
+            .collect(),
+    );
+    if times.is_empty() {
+        return StepFigure::default();
+    }
+    StepFigure {
+        median_us: percentile(&times, 50.0),
+        p99_us: percentile(&times, 99.0),
+        max_us: times[times.len() - 1],
+        steps: times.len(),
+    }
+}
