@@ -19,6 +19,7 @@ use serde::Serialize;
 
 use crate::TaskError;
 
+mod cycle;
 mod markdown;
 
 /// Arguments of `bench`.
@@ -37,6 +38,11 @@ pub struct Args {
     /// table): `cargo xtask bench --markdown > docs/benchmarks.md`.
     #[arg(long, conflicts_with = "json")]
     markdown: bool,
+    /// With `--markdown`: a page in a minute or two (the QP scenarios
+    /// ramp and tilt at N = 16 unless given, one run of each real-time
+    /// factor, no instruction count).
+    #[arg(long, requires = "markdown")]
+    quick: bool,
     /// Comma-separated scenarios (ramp, infeasible, slope, tilt) or all.
     #[arg(long, default_value = "all")]
     scenarios: String,
@@ -350,8 +356,9 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
     if args.tilting {
         return run_tilting(args);
     }
-    let scenarios = parse_scenarios(&args.scenarios)?;
-    let horizons = parse_horizons(&args.horizons)?;
+    let quick = args.quick && args.scenarios == "all" && args.horizons == "16,20,30";
+    let scenarios = parse_scenarios(if quick { "ramp,tilt" } else { &args.scenarios })?;
+    let horizons = parse_horizons(if quick { "16" } else { &args.horizons })?;
     if args.repeat == 0 {
         return Err(BenchError::Argument("--repeat must be at least 1".into()).into());
     }
@@ -395,6 +402,7 @@ pub fn run(args: &Args) -> Result<(), TaskError> {
     if args.markdown {
         markdown::print_footer(&mut out)?;
         crate::bench_cpu_cmd::print_page_section(&mut out)?;
+        cycle::print_section(&mut out, args.quick)?;
     }
     Ok(())
 }

@@ -5,6 +5,10 @@
 
 use clap::{Parser, Subcommand};
 
+// Counts the allocations of `Controller::step` for the benchmark page
+// (`bench --markdown`); a thread-local increment per allocation otherwise.
+omnimpc_alloc_counter::install!();
+
 mod bench;
 mod bench_cpu_cmd;
 mod demo;

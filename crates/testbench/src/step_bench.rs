@@ -134,20 +134,33 @@ pub struct TimedStep {
 /// Replay `run` into a fresh default controller (no clock: the commands are
 /// those recorded), timing every step.
 pub fn time_steps(run: &RecordedRun) -> Result<Vec<TimedStep>, TestbenchError> {
+    time_steps_counted(run, &|| 0).map(|(steps, _)| steps)
+}
+
+/// [`time_steps`], also returning the allocations the steps made, from
+/// `allocations()` (the calling thread's count of a counting allocator, read
+/// before and after each step).
+pub fn time_steps_counted(
+    run: &RecordedRun,
+    allocations: &dyn Fn() -> usize,
+) -> Result<(Vec<TimedStep>, usize), TestbenchError> {
     let mut controller = Controller::new(Config::default())?;
     let mut out = Vec::with_capacity(run.frames.len());
+    let mut allocated = 0usize;
     for (reference, frame) in &run.frames {
         Pilot::set_velocity_reference(&mut controller, *reference)?;
+        let before = allocations();
         let start = Instant::now();
         let commands = controller.step(frame);
         let step_us = start.elapsed().as_secs_f64() * 1e6;
+        allocated += allocations().wrapping_sub(before);
         std::hint::black_box(&commands);
         out.push(TimedStep {
             mode: step_mode(&controller),
             step_us,
         });
     }
-    Ok(out)
+    Ok((out, allocated))
 }
 
 /// The kind of the controller's last cycle.

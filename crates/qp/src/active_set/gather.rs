@@ -2,7 +2,8 @@
 //! column: for each (source) column, the packed positions of its entries in
 //! the runs and the source rows they come from. A column-major `C` is read
 //! one column at a time (contiguous), each entry written once into the
-//! packed rows; the map is built on the first reload after the runs were
+//! packed rows and once into its block's interleaved lane (the layout of
+//! `find_blocks`); the map is built on the first reload after the runs were
 //! found, into buffers sized with the rows (no allocation on a reload).
 
 use super::ActiveSetSolver;
@@ -23,6 +24,9 @@ pub(super) struct GatherMap {
     twin_start: Vec<u32>,
     /// Per entry: its position in `packed`, its source row.
     entries: Vec<(u32, u32)>,
+    /// Per entry: its position in `interleaved` (its row's block's lane), or
+    /// the last slot of `interleaved` (never read) for a row in no block.
+    lanes: Vec<u32>,
     /// Per entry with a twin (from `twin_start[j]` on, in entry order): the
     /// twin's source row, whose entry must be the exact negative.
     twins: Vec<u32>,
@@ -46,6 +50,7 @@ impl ActiveSetSolver {
         }
         if g.entries.len() != m * n {
             g.entries = vec![(0, 0); m * n];
+            g.lanes = vec![0; m * n];
             g.twins = vec![0; m * n];
         }
     }
@@ -82,6 +87,7 @@ impl ActiveSetSolver {
             at += plain + twinned;
         }
         g.start[n] = at;
+        let unused = (self.interleaved.len() - 1) as u32;
         for i in 0..m {
             let (row, twin) = source(i);
             let cursors = if twin == NO_TWIN {
@@ -89,15 +95,22 @@ impl ActiveSetSolver {
             } else {
                 &mut g.twin_cursor
             };
+            // the row's lane in its block's interleaved entries (the
+            // layout of `find_blocks`)
+            let block = self.blocks[self.block_of_row[i] as usize];
+            let lane = i - block.first as usize;
+            let mut inter = (block.count >= 2).then_some(block.offset as usize);
             let runs = self.segment_start[i] as usize..self.segment_start[i + 1] as usize;
             for run in &self.segments[runs] {
                 let o = run.offset as usize;
                 for (t, j) in (run.start as usize..run.end as usize).enumerate() {
                     let e = cursors[j] as usize;
                     g.entries[e] = ((o + t) as u32, row);
+                    g.lanes[e] = inter.map_or(unused, |b| (b + 4 * t + lane) as u32);
                     g.twins[e] = twin;
                     cursors[j] += 1;
                 }
+                inter = inter.map(|b| b + 4 * (run.end - run.start) as usize);
             }
         }
         g.valid = true;
@@ -120,7 +133,7 @@ impl ActiveSetSolver {
             self.build_gather(&source);
         }
         let g = &self.gather;
-        let packed = &mut self.packed;
+        let (packed, interleaved) = (&mut self.packed, &mut self.interleaved);
         let mut paired = true;
         for j in 0..self.n {
             let src = column(j);
@@ -129,21 +142,28 @@ impl ActiveSetSolver {
                 g.twin_start[j] as usize,
                 g.start[j + 1] as usize,
             );
-            for &(dst, row) in &g.entries[s..mid] {
-                packed[dst as usize] = src[row as usize];
+            for (&(dst, row), &lane) in g.entries[s..mid].iter().zip(&g.lanes[s..mid]) {
+                let v = src[row as usize];
+                packed[dst as usize] = v;
+                interleaved[lane as usize] = v;
             }
-            for (&(dst, row), &twin) in g.entries[mid..e].iter().zip(&g.twins[mid..e]) {
+            let twinned = g.entries[mid..e].iter().zip(&g.lanes[mid..e]);
+            for ((&(dst, row), &lane), &twin) in twinned.zip(&g.twins[mid..e]) {
                 let v = src[row as usize];
                 paired &= src[twin as usize] == -v;
                 packed[dst as usize] = v;
+                interleaved[lane as usize] = v;
             }
+        }
+        // the slot of the rows in no block back to its zero
+        if let Some(last) = self.interleaved.last_mut() {
+            *last = 0.0;
         }
         for i in 0..self.m {
             if !self.row_norm(i) {
                 return (false, paired);
             }
         }
-        self.refill_blocks();
         (true, paired)
     }
 

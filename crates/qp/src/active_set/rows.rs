@@ -120,7 +120,8 @@ impl ActiveSetSolver {
         size(&mut self.segment_start, m + 1);
         size(&mut self.packed, m * n);
         size(&mut self.blocks, m);
-        size(&mut self.interleaved, 2 * m * n);
+        // (one more: the gather's slot for the entries of rows in no block)
+        size(&mut self.interleaved, 2 * m * n + 1);
         size(&mut self.row_path, m);
         size(&mut self.open_rows, m.div_ceil(64));
         size(&mut self.block_of_row, m);
@@ -265,35 +266,6 @@ impl ActiveSetSolver {
         let norm = sq.sqrt();
         self.inv_norm[self.n + i] = if norm > 0.0 { 1.0 / norm } else { 1.0 };
         Some(n_packed)
-    }
-
-    /// The interleaved entries of the blocks found by
-    /// [`find_blocks`](Self::find_blocks) from the rows' new packed entries
-    /// (the same blocks, runs and offsets; the unused lanes stay zero).
-    pub(super) fn refill_blocks(&mut self) {
-        for b in &self.blocks[..self.n_blocks] {
-            let (first, count) = (b.first as usize, b.count as usize);
-            if count < 2 {
-                continue;
-            }
-            let mut offset = b.offset as usize;
-            let runs = self.segment_start[first] as usize..self.segment_start[first + 1] as usize;
-            for r in runs.clone().map(|r| r - runs.start) {
-                let len = {
-                    let run = self.segments[runs.start + r];
-                    (run.end - run.start) as usize
-                };
-                let dst = &mut self.interleaved[offset..offset + 4 * len];
-                for t in 0..count {
-                    let o =
-                        self.segments[self.segment_start[first + t] as usize + r].offset as usize;
-                    for (d, &v) in dst.chunks_exact_mut(4).zip(&self.packed[o..o + len]) {
-                        d[t] = v;
-                    }
-                }
-                offset += 4 * len;
-            }
-        }
     }
 
     /// Group consecutive rows with identical runs, four at most, and

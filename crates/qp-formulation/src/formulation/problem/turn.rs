@@ -201,12 +201,14 @@ impl MpcProblem {
 /// zero or nonzero.
 #[inline(always)]
 fn turn_column(column: &mut [f64], p: &[f64], q: &[f64], u: &[f64], w: &[f64]) -> u64 {
+    let len = column.len();
+    let (p, q, u, w) = (&p[..len], &q[..len], &u[..len], &w[..len]);
     let mut moved = 0u64;
-    for ((((c, &p), &q), &u), &w) in column.iter_mut().zip(p).zip(q).zip(u).zip(w) {
-        let v = (0.0 + p * u) + q * w;
+    for i in 0..len {
+        let v = (0.0 + p[i] * u[i]) + q[i] * w[i];
         // zero of either sign (a float compare: it vectorizes)
-        moved |= u64::from((*c == 0.0) != (v == 0.0));
-        *c = v;
+        moved |= u64::from((column[i] == 0.0) != (v == 0.0));
+        column[i] = v;
     }
     moved
 }
