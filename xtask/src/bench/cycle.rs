@@ -11,8 +11,8 @@ use std::time::Instant;
 
 use omnimpc_controller::{Config, Course};
 use omnimpc_testbench::closed_loop::{CourseRun, run_course};
-use omnimpc_testbench::step_bench::{StepMode, TimedStep, figure, record_runs, time_steps_counted};
 use omnimpc_testbench::stats::{percentile, sorted};
+use omnimpc_testbench::step_bench::{StepMode, TimedStep, figure, record_runs, time_steps_counted};
 
 use crate::TaskError;
 
@@ -97,7 +97,10 @@ fn step_table(out: &mut impl Write) -> Result<(), TaskError> {
             all.len()
         )?;
     } else {
-        writeln!(out, "Allocations per step: not counted (no counting allocator).")?;
+        writeln!(
+            out,
+            "Allocations per step: not counted (no counting allocator)."
+        )?;
     }
     Ok(())
 }
@@ -182,7 +185,10 @@ fn instructions(out: &mut impl Write, log: &Path, dir: &Path) -> Result<(), Task
         .stderr(std::process::Stdio::null())
         .status();
     if !status.is_ok_and(|s| s.success()) {
-        writeln!(out, "Instructions per step: not counted (`valgrind` not available).")?;
+        writeln!(
+            out,
+            "Instructions per step: not counted (`valgrind` not available)."
+        )?;
         return Ok(());
     }
     let mut steps: Vec<(usize, f64, bool)> = Vec::new();

@@ -381,10 +381,9 @@ impl SlackElimination {
         // `hard_qp`'s `C` is left as it is: the hard solver reads it only
         // when it loads its rows in full, and every full load copies the
         // rows again first (`load_rows`); `NO_TWIN` is the gather's
-        let (loaded, paired) = self.hard.reload_by_columns(
-            |j| c.col_as_slice(core[j]),
-            |i| (rows[i].row, rows[i].twin),
-        );
+        let (loaded, paired) = self
+            .hard
+            .reload_by_columns(|j| c.col_as_slice(core[j]), |i| (rows[i].row, rows[i].twin));
         if loaded && !paired {
             return self.update_constraints(qp);
         }

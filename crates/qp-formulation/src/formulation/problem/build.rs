@@ -59,8 +59,11 @@ impl MpcProblem {
             .iter()
             .map(|u| (0..steps).map(|m| u[(m, 0)]).collect())
             .collect();
-        let markov = [&jerk.position, &jerk.velocity, &jerk.acceleration]
-            .map(|c| (0..steps).map(|m| c.forced[0][(m, 0)]).collect::<Vec<f64>>());
+        let markov = [&jerk.position, &jerk.velocity, &jerk.acceleration].map(|c| {
+            (0..steps)
+                .map(|m| c.forced[0][(m, 0)])
+                .collect::<Vec<f64>>()
+        });
         let turn = super::turn::TurnLayout::new(&rows, masses, steps, &cop_markov, &markov);
         let mut problem = Self {
             kind,

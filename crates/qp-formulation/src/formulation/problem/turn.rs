@@ -198,8 +198,9 @@ impl MpcProblem {
 }
 
 /// `column[r] = (0 + p[r] u[r]) + q[r] w[r]`; nonzero when an entry turned
-/// zero or nonzero.
-#[inline(always)]
+/// zero or nonzero. Not inlined: its slices stay known not to alias, so the
+/// loop vectorizes.
+#[inline(never)]
 fn turn_column(column: &mut [f64], p: &[f64], q: &[f64], u: &[f64], w: &[f64]) -> u64 {
     let len = column.len();
     let (p, q, u, w) = (&p[..len], &q[..len], &u[..len], &w[..len]);
