@@ -11,7 +11,7 @@
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use omnimpc_testbench::step_bench::{StepMode, TimedStep, figure, record_runs, time_steps};
+use omnimpc_testbench::step_bench::{StepMode, TimedStep, markdown_rows, record_runs, time_steps};
 
 fn step(c: &mut Criterion) {
     let runs = record_runs().expect("recording the runs");
@@ -19,7 +19,7 @@ fn step(c: &mut Criterion) {
     group.sample_size(10);
     group.warm_up_time(Duration::from_millis(500));
     group.measurement_time(Duration::from_secs(3));
-    let mut all: Vec<(String, StepMode, Vec<TimedStep>)> = Vec::new();
+    let mut all: Vec<(String, Vec<TimedStep>)> = Vec::new();
     for run in &runs {
         let first = time_steps(run).expect("replay");
         for mode in StepMode::ALL {
@@ -44,22 +44,14 @@ fn step(c: &mut Criterion) {
                     total
                 });
             });
-            all.push((run.name.clone(), mode, kept));
+            all.push((run.name.clone(), kept));
         }
     }
     group.finish();
     println!("| run | mode | steps | median µs | p99 µs | max µs |");
     println!("|---|---|---:|---:|---:|---:|");
-    for (name, mode, steps) in &all {
-        let f = figure(steps, *mode);
-        println!(
-            "| {name} | {} | {} | {:.1} | {:.1} | {:.1} |",
-            mode.name(),
-            f.steps,
-            f.median_us,
-            f.p99_us,
-            f.max_us
-        );
+    for (name, steps) in &all {
+        print!("{}", markdown_rows(name, steps));
     }
 }
 

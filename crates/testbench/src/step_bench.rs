@@ -78,7 +78,7 @@ impl Pilot for Recorder {
     }
 
     fn step(&mut self, time_s: f64, sensors: &SensorFrame) -> CommandFrame {
-        self.frames.push((self.reference, sensors.clone()));
+        self.frames.push((self.reference, *sensors));
         Pilot::step(&mut self.controller, time_s, sensors)
     }
 
@@ -191,4 +191,25 @@ pub fn figure(steps: &[TimedStep], mode: StepMode) -> StepFigure {
         max_us: times[times.len() - 1],
         steps: times.len(),
     }
+}
+
+/// The Markdown table rows (`| run | mode | steps | median | p99 | max |`,
+/// µs) of the kinds of cycle among `steps` of run `name` (none for a kind
+/// absent).
+pub fn markdown_rows(name: &str, steps: &[TimedStep]) -> String {
+    let mut out = String::new();
+    for mode in StepMode::ALL {
+        let f = figure(steps, mode);
+        if f.steps > 0 {
+            out += &format!(
+                "| {name} | {} | {} | {:.1} | {:.1} | {:.1} |\n",
+                mode.name(),
+                f.steps,
+                f.median_us,
+                f.p99_us,
+                f.max_us
+            );
+        }
+    }
+    out
 }

@@ -102,7 +102,8 @@ pub struct TiltingStep {
 }
 
 /// Replay each of `pushes` into a fresh [`timed_controller`] and time every
-/// step whose mode after the step is `tilting`.
+/// step whose mode after the step is `tilting` (for `balanced_only`, which
+/// never enters it: every step whose estimate has a wheel lifted).
 pub fn time_tilting_steps(
     case: BenchCase,
     pushes: &[PushFrames],
@@ -120,7 +121,11 @@ pub fn time_tilting_steps(
                 _ => f64::NAN,
             };
             let d = controller.diagnostics();
-            if d.mode_name() == "tilting" {
+            let tilted = match case.strategy {
+                RecoveryStrategy::BalancedOnly => d.tilt_lifted_wheel.is_some(),
+                _ => d.mode_name() == "tilting",
+            };
+            if tilted {
                 steps.push(TiltingStep {
                     step_us,
                     cpu_us,
@@ -207,10 +212,15 @@ pub struct BenchCase {
     pub budgeted: bool,
 }
 
-/// The strategies with a search, one thread and two, with the budget; then
-/// the unified strategy without it (every candidate, the search's full cost).
+/// `balanced_only` (one thread: it has no search), the strategies with a
+/// search, one thread and two, with the budget; then the unified strategy
+/// without it (every candidate, the search's full cost).
 pub fn cases() -> Vec<BenchCase> {
-    let mut cases = Vec::new();
+    let mut cases = vec![BenchCase {
+        strategy: RecoveryStrategy::BalancedOnly,
+        threads: 1,
+        budgeted: true,
+    }];
     for strategy in [
         RecoveryStrategy::Unified,
         RecoveryStrategy::UnifiedSearch,

@@ -12,7 +12,7 @@ use std::time::Instant;
 use omnimpc_controller::{Config, Course};
 use omnimpc_testbench::closed_loop::{CourseRun, run_course};
 use omnimpc_testbench::stats::{percentile, sorted};
-use omnimpc_testbench::step_bench::{StepMode, TimedStep, figure, record_runs, time_steps_counted};
+use omnimpc_testbench::step_bench::{TimedStep, markdown_rows, record_runs, time_steps_counted};
 
 use crate::TaskError;
 
@@ -58,37 +58,10 @@ fn step_table(out: &mut impl Write) -> Result<(), TaskError> {
         let (steps, allocated) =
             time_steps_counted(run, &omnimpc_alloc_counter::thread_allocations)?;
         allocations += allocated;
-        for mode in StepMode::ALL {
-            let f = figure(&steps, mode);
-            if f.steps > 0 {
-                writeln!(
-                    out,
-                    "| {} | {} | {} | {:.1} | {:.1} | {:.1} |",
-                    run.name,
-                    mode.name(),
-                    f.steps,
-                    f.median_us,
-                    f.p99_us,
-                    f.max_us
-                )?;
-            }
-        }
+        write!(out, "{}", markdown_rows(&run.name, &steps))?;
         all.extend(steps);
     }
-    for mode in StepMode::ALL {
-        let f = figure(&all, mode);
-        if f.steps > 0 {
-            writeln!(
-                out,
-                "| all | {} | {} | {:.1} | {:.1} | {:.1} |",
-                mode.name(),
-                f.steps,
-                f.median_us,
-                f.p99_us,
-                f.max_us
-            )?;
-        }
-    }
+    write!(out, "{}", markdown_rows("all", &all))?;
     writeln!(out)?;
     if counting {
         writeln!(

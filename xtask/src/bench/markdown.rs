@@ -25,7 +25,7 @@ fn cores() -> usize {
 
 /// The page's title, machine, settings and the table's head.
 pub fn print_header(out: &mut impl Write, args: &Args) -> std::io::Result<()> {
-    writeln!(out, "# QP solver benchmark")?;
+    writeln!(out, "# Benchmarks")?;
     writeln!(out)?;
     writeln!(
         out,
@@ -46,6 +46,13 @@ pub fn print_header(out: &mut impl Write, args: &Args) -> std::io::Result<()> {
     )?;
     writeln!(out)?;
     writeln!(out, "Machine: {}, {} cores.", cpu_model(), cores())?;
+    writeln!(out)?;
+    writeln!(
+        out,
+        "Wall-clock figures include whatever else the machine runs (on a shared machine the p99 and max hold its preemptions); the CPU-time columns and the instruction counts do not."
+    )?;
+    writeln!(out)?;
+    writeln!(out, "## QP per scenario and horizon")?;
     writeln!(out)?;
     let names: Vec<&str> = COLUMNS.iter().map(|c| c.0).collect();
     writeln!(out, "| {} |", names.join(" | "))?;

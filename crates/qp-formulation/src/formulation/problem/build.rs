@@ -54,16 +54,7 @@ impl MpcProblem {
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
         let rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
         let m = rows.len();
-        let cop_markov: Vec<Vec<f64>> = cop
-            .forced
-            .iter()
-            .map(|u| (0..steps).map(|m| u[(m, 0)]).collect())
-            .collect();
-        let markov = [&jerk.position, &jerk.velocity, &jerk.acceleration].map(|c| {
-            (0..steps)
-                .map(|m| c.forced[0][(m, 0)])
-                .collect::<Vec<f64>>()
-        });
+        let (cop_markov, markov) = first_columns(&cop, &jerk, steps);
         let turn = super::turn::TurnLayout::new(&rows, masses, steps, &cop_markov, &markov);
         let mut problem = Self {
             kind,
@@ -346,6 +337,23 @@ fn objective_list(
         }
     }
     (objectives, objective_weights)
+}
+
+/// The first columns of the CoP's forced response per mass and of the jerk
+/// integrator's position, velocity and acceleration ones (`steps` each).
+fn first_columns(
+    cop: &CopPrediction,
+    jerk: &JerkPrediction,
+    steps: usize,
+) -> (Vec<Vec<f64>>, [Vec<f64>; 3]) {
+    let cop_markov = cop
+        .forced
+        .iter()
+        .map(|u| (0..steps).map(|m| u[(m, 0)]).collect())
+        .collect();
+    let markov = [&jerk.position, &jerk.velocity, &jerk.acceleration]
+        .map(|c| (0..steps).map(|m| c.forced[0][(m, 0)]).collect());
+    (cop_markov, markov)
 }
 
 /// The constraint rows of the problem, sample after sample; `impact` is the
