@@ -117,9 +117,10 @@ impl ActiveSetSolver {
     }
 
     /// New values of the rows over their kept runs (the nonzero pattern is
-    /// that of the last load), their norms and the blocks' entries, as
-    /// [`reload_row_values`](Self::reload_row_values) gives them: entry `C[i,
-    /// j]` is `column(j)[row]` with `(row, twin) = source(i)`. Returns
+    /// that of the last load), their norms and the blocks' entries: the row
+    /// data a full [`load_constraints`](Self::load_constraints) would give,
+    /// without finding the masks and runs again. Entry `C[i, j]` is
+    /// `column(j)[row]` with `(row, twin) = source(i)`. Returns
     /// `(loaded, paired)`: `loaded` is `false` when an entry is not finite
     /// (the row data is then unusable), `paired` whether each twin's entry
     /// is the exact negative of its row's (over the runs).
