@@ -18,6 +18,7 @@ pub mod replay;
 pub mod run_loop;
 pub mod script;
 pub mod stats;
+pub mod step_bench;
 pub mod throughput;
 pub mod tilting_bench;
 

@@ -120,10 +120,12 @@ impl ActiveSetSolver {
         size(&mut self.segment_start, m + 1);
         size(&mut self.packed, m * n);
         size(&mut self.blocks, m);
-        size(&mut self.interleaved, 2 * m * n);
+        // (one more: the gather's slot for the entries of rows in no block)
+        size(&mut self.interleaved, 2 * m * n + 1);
         size(&mut self.row_path, m);
         size(&mut self.open_rows, m.div_ceil(64));
         size(&mut self.block_of_row, m);
+        self.size_gather_buffers();
     }
 
     /// Find the rows' nonzero masks of `C` (column-major, as faer stores
@@ -264,56 +266,6 @@ impl ActiveSetSolver {
         let norm = sq.sqrt();
         self.inv_norm[self.n + i] = if norm > 0.0 { 1.0 / norm } else { 1.0 };
         Some(n_packed)
-    }
-
-    /// New values of the rows over their kept runs (the nonzero pattern is
-    /// that of the last load: entries outside the runs are zero), their
-    /// norms and the blocks' entries: the row data a full
-    /// [`load_constraints`](Self::load_constraints) would give, without
-    /// finding the masks and runs again. `entry(i, col)` is `C[i, col]`.
-    ///
-    /// Returns `false` (the row data is then unusable) when an entry is not
-    /// finite.
-    pub(super) fn reload_row_values(&mut self, mut entry: impl FnMut(usize, usize) -> f64) -> bool {
-        self.scan_valid = false;
-        let mut n_packed = 0;
-        for i in 0..self.m {
-            match self.pack_row(i, n_packed, |col| entry(i, col)) {
-                Some(end) => n_packed = end,
-                None => return false,
-            }
-        }
-        self.refill_blocks();
-        true
-    }
-
-    /// The interleaved entries of the blocks found by
-    /// [`find_blocks`](Self::find_blocks) from the rows' new packed entries
-    /// (the same blocks, runs and offsets; the unused lanes stay zero).
-    fn refill_blocks(&mut self) {
-        for b in &self.blocks[..self.n_blocks] {
-            let (first, count) = (b.first as usize, b.count as usize);
-            if count < 2 {
-                continue;
-            }
-            let mut offset = b.offset as usize;
-            let runs = self.segment_start[first] as usize..self.segment_start[first + 1] as usize;
-            for r in runs.clone().map(|r| r - runs.start) {
-                let len = {
-                    let run = self.segments[runs.start + r];
-                    (run.end - run.start) as usize
-                };
-                let dst = &mut self.interleaved[offset..offset + 4 * len];
-                for t in 0..count {
-                    let o =
-                        self.segments[self.segment_start[first + t] as usize + r].offset as usize;
-                    for (d, &v) in dst.chunks_exact_mut(4).zip(&self.packed[o..o + len]) {
-                        d[t] = v;
-                    }
-                }
-                offset += 4 * len;
-            }
-        }
     }
 
     /// Group consecutive rows with identical runs, four at most, and

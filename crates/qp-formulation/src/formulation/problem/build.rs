@@ -54,11 +54,8 @@ impl MpcProblem {
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
         let rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
         let m = rows.len();
-        let cop_markov = cop
-            .forced
-            .iter()
-            .map(|u| (0..steps).map(|m| u[(m, 0)]).collect())
-            .collect();
+        let (cop_markov, markov) = first_columns(&cop, &jerk, steps);
+        let turn = super::turn::TurnLayout::new(&rows, masses, steps, &cop_markov, &markov);
         let mut problem = Self {
             kind,
             steps,
@@ -68,8 +65,7 @@ impl MpcProblem {
             masses,
             control_step: JerkIntegrator::new(config.horizon.control_period_s),
             sample_step: JerkIntegrator::new(period_s),
-            markov: [&jerk.position, &jerk.velocity, &jerk.acceleration]
-                .map(|c| (0..steps).map(|m| c.forced[0][(m, 0)]).collect()),
+            markov,
             cop_markov,
             cop_position: coefficients.position.clone(),
             cop_acceleration: coefficients.acceleration.clone(),
@@ -106,7 +102,7 @@ impl MpcProblem {
             target_position: vec![[0.0; 2]; steps],
             objectives,
             objective_weights,
-            turn: super::turn::TurnLayout::new(&rows, masses, steps),
+            turn,
             rows,
             row_normal: vec![[0.0; 2]; m],
             bound_recipes: vec![BoundRecipe::default(); m],
@@ -341,6 +337,23 @@ fn objective_list(
         }
     }
     (objectives, objective_weights)
+}
+
+/// The first columns of the CoP's forced response per mass and of the jerk
+/// integrator's position, velocity and acceleration ones (`steps` each).
+fn first_columns(
+    cop: &CopPrediction,
+    jerk: &JerkPrediction,
+    steps: usize,
+) -> (Vec<Vec<f64>>, [Vec<f64>; 3]) {
+    let cop_markov = cop
+        .forced
+        .iter()
+        .map(|u| (0..steps).map(|m| u[(m, 0)]).collect())
+        .collect();
+    let markov = [&jerk.position, &jerk.velocity, &jerk.acceleration]
+        .map(|c| (0..steps).map(|m| c.forced[0][(m, 0)]).collect());
+    (cop_markov, markov)
 }
 
 /// The constraint rows of the problem, sample after sample; `impact` is the
