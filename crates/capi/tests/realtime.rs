@@ -11,16 +11,22 @@ use omnimpc_alloc_counter::count_allocations;
 
 omnimpc_alloc_counter::install!();
 
-#[test]
-fn the_cycle_path_does_not_allocate() {
+/// A controller on the defaults, the sensors of a robot standing still and
+/// a command buffer.
+fn standing_controller() -> (*mut OmnimpcController, OmnimpcSensors, OmnimpcCommands) {
     // SAFETY: defaults.
     let ctl = unsafe { omnimpc_controller_new(ptr::null(), ptr::null()) };
     assert!(!ctl.is_null());
-    let mut sensors = OmnimpcSensors {
+    let sensors = OmnimpcSensors {
         imu_accelerometer_m_s2: [0.0, 0.0, 9.81],
         ..OmnimpcSensors::default()
     };
-    let mut out = OmnimpcCommands::default();
+    (ctl, sensors, OmnimpcCommands::default())
+}
+
+#[test]
+fn the_cycle_path_does_not_allocate() {
+    let (ctl, mut sensors, mut out) = standing_controller();
     // SAFETY: zeroed bytes are a valid `OmnimpcDiagnostics`.
     let mut diagnostics: OmnimpcDiagnostics = unsafe { std::mem::zeroed() };
     let mut statuses = [0_u32; 16];
@@ -96,14 +102,7 @@ fn set_trajectory(ctl: *mut OmnimpcController, v: &[[f64; 17]; 3], len: usize) -
 /// steps does not touch the heap.
 #[test]
 fn a_trajectory_every_cycle_does_not_allocate() {
-    // SAFETY: defaults.
-    let ctl = unsafe { omnimpc_controller_new(ptr::null(), ptr::null()) };
-    assert!(!ctl.is_null());
-    let mut sensors = OmnimpcSensors {
-        imu_accelerometer_m_s2: [0.0, 0.0, 9.81],
-        ..OmnimpcSensors::default()
-    };
-    let mut out = OmnimpcCommands::default();
+    let (ctl, mut sensors, mut out) = standing_controller();
     let mut v = [[0.0; 17], [0.0; 17], [0.1; 17]];
     let mut statuses = [0_u32; 16];
     let mut cycles = |from: u64, to: u64, v: &mut [[f64; 17]; 3], statuses: &mut [u32; 16]| {
