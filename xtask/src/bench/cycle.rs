@@ -7,7 +7,6 @@
 use std::io::Write;
 use std::path::Path;
 use std::process::Command;
-use std::time::Instant;
 
 use omnimpc_controller::{Config, Course};
 use omnimpc_testbench::closed_loop::{CourseRun, run_course};
@@ -98,18 +97,16 @@ fn factors(out: &mut impl Write, log: &Path, passes: usize) -> Result<(), TaskEr
         sim: Default::default(),
         course: Course::standard(),
     };
-    let mut sim = Vec::new();
-    for pass in 0..passes {
-        let start = Instant::now();
-        let summary = run_course(&run, (pass == 0).then_some(log))?;
-        sim.push(summary.duration_s / start.elapsed().as_secs_f64());
-    }
+    run_course(&run, Some(log))?;
+    let sim = omnimpc_testbench::throughput::closed_loop_bench(&run, passes)?;
     let mut replay = Vec::new();
+    let mut replay_cpu = Vec::new();
     let mut identical = true;
     for _ in 0..passes {
         let summary = omnimpc_testbench::replay::replay(log, None, None)?;
         identical &= summary.bit_identical;
         replay.push(summary.realtime_factor);
+        replay_cpu.extend(summary.cpu_realtime_factor);
     }
     let list = |v: &[f64]| {
         v.iter()
@@ -117,23 +114,42 @@ fn factors(out: &mut impl Write, log: &Path, passes: usize) -> Result<(), TaskEr
             .collect::<Vec<_>>()
             .join(", ")
     };
+    let median_of = |v: &[f64]| percentile(&sorted(v.to_vec()), 50.0);
     writeln!(out)?;
     writeln!(
         out,
-        "Replay (`omnimpc_testbench::replay::replay` of the standard course's log, flat, 10 s; the log's duration over the replay loop's wall time): median {:.0}× real time over {passes} run(s) ({}), commands bit-identical: {}.",
-        percentile(&sorted(replay.clone()), 50.0),
+        "Replay (`omnimpc_testbench::replay::replay` of the standard course's log, flat, 10 s; the log's duration over the replay loop's time): median {:.0}× real time over wall time in {passes} run(s) ({}); over the thread's CPU time {} ({}); commands bit-identical: {}.",
+        median_of(&replay),
         list(&replay),
+        if replay_cpu.len() == replay.len() {
+            format!("{:.0}×", median_of(&replay_cpu))
+        } else {
+            "not available".to_string()
+        },
+        list(&replay_cpu),
         if identical { "yes" } else { "no" }
     )?;
-    writeln!(out)?;
-    writeln!(
-        out,
-        "Simulation (the testbench's closed loop, `run_course`, on the standard course, flat, 10 s: simulated time over wall time, set-up included; the first run also records the log): median {:.1}× real time over {passes} run(s) ({}).",
-        percentile(&sorted(sim.clone()), 50.0),
-        sim.iter()
+    let wall: Vec<f64> = sim.runs.iter().map(|r| r.realtime_factor).collect();
+    let cpu: Vec<f64> = sim
+        .runs
+        .iter()
+        .filter_map(|r| r.cpu_realtime_factor)
+        .collect();
+    let list1 = |v: &[f64]| {
+        v.iter()
             .map(|x| format!("{x:.1}"))
             .collect::<Vec<_>>()
             .join(", ")
+    };
+    writeln!(out)?;
+    writeln!(
+        out,
+        "Simulation (the testbench's closed loop on the standard course, flat, 10 s, set-up apart: `omnimpc_testbench::throughput::closed_loop_bench`, also `cargo xtask sim --bench`): median {:.1}× real time over wall time in {passes} run(s) ({}); over the thread's CPU time {} ({}).",
+        sim.median_realtime_factor,
+        list1(&wall),
+        sim.median_cpu_realtime_factor
+            .map_or("not available".to_string(), |f| format!("{f:.1}×")),
+        list1(&cpu)
     )?;
     Ok(())
 }
