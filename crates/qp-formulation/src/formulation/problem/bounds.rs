@@ -16,6 +16,33 @@ pub(super) struct BoundRecipe {
     weight: [f64; 4],
 }
 
+impl BoundRecipe {
+    /// The weights for a new rotated direction `n`: weight `i` becomes
+    /// `factors[i] n[i % 2]` where `factors[i]` (of [`direction_factors`])
+    /// is nonzero, the others stay. Bit for bit the weights of
+    /// [`MpcProblem::bound_recipe`] (a factor of 1 or -1 is exact).
+    pub(super) fn turn(&mut self, factors: [f64; 4], n: [f64; 2]) {
+        for (i, (w, &f)) in self.weight.iter_mut().zip(&factors).enumerate() {
+            if f != 0.0 {
+                *w = f * n[i % 2];
+            }
+        }
+    }
+}
+
+/// Per weight of row `r`'s [`BoundRecipe`], its factor on the rotated
+/// direction's component `i % 2` (0: a weight that does not turn).
+pub(super) fn direction_factors(r: Row) -> [f64; 4] {
+    let s = |sign: usize| if sign == 0 { 1.0 } else { -1.0 };
+    match r {
+        Row::Cop(..) | Row::EdgeCop(..) => [1.0, 1.0, -1.0, -1.0],
+        Row::Velocity(..) | Row::Acceleration(..) => [1.0, 1.0, 0.0, 0.0],
+        Row::Wheel(_, sign, _) => [s(sign), s(sign), 0.0, 0.0],
+        Row::Body(_, _, sign, _) => [s(sign), s(sign), -s(sign), -s(sign)],
+        Row::TiltNonNegative(_) | Row::TiltTerminal => [0.0; 4],
+    }
+}
+
 impl MpcProblem {
     /// The rows' right-hand sides from their recipes (`O(1)` per row).
     pub(super) fn update_bounds(&mut self) {

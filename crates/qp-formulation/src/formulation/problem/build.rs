@@ -132,6 +132,7 @@ impl MpcProblem {
         };
         problem.build_objective();
         problem.build_constraints();
+        problem.tabulate_turn();
         Ok(problem)
     }
 }

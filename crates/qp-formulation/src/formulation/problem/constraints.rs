@@ -89,18 +89,26 @@ impl MpcProblem {
 
     /// The direction of row `r`'s bound, rotated by the yaw plan in use.
     pub(super) fn row_direction(&self, r: Row) -> [f64; 2] {
-        let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
+        self.row_base_direction(r).map_or([0.0; 2], |(v, k)| {
+            rotate(self.plan_cos[k], self.plan_sin[k], v)
+        })
+    }
+
+    /// The direction of row `r`'s bound before the yaw plan's rotation, and
+    /// the sample whose yaw turns it (`None` for the tilt rows, which do not
+    /// turn).
+    pub(super) fn row_base_direction(&self, r: Row) -> Option<([f64; 2], usize)> {
         match r {
-            Row::Cop(e, k) => rot(k, self.edge_rows[e].0),
-            Row::EdgeCop(sign, k) => rot(k, self.edge_cop_row(sign).0),
-            Row::Velocity(i, k) | Row::Acceleration(i, k) => rot(k, self.polygon_normals[i]),
-            Row::Wheel(w, _, k) => rot(k, [self.wheel_rows[w][0], self.wheel_rows[w][1]]),
+            Row::Cop(e, k) => Some((self.edge_rows[e].0, k)),
+            Row::EdgeCop(sign, k) => Some((self.edge_cop_row(sign).0, k)),
+            Row::Velocity(i, k) | Row::Acceleration(i, k) => Some((self.polygon_normals[i], k)),
+            Row::Wheel(w, _, k) => Some(([self.wheel_rows[w][0], self.wheel_rows[w][1]], k)),
             Row::Body(_, axis, _, k) => {
                 let mut e = [0.0; 2];
                 e[axis] = 1.0;
-                rot(k, e)
+                Some((e, k))
             }
-            Row::TiltNonNegative(_) | Row::TiltTerminal => [0.0; 2],
+            Row::TiltNonNegative(_) | Row::TiltTerminal => None,
         }
     }
 

@@ -7,7 +7,8 @@
 //! row, axis and mass, once per replan). A replan is then one vectorizable
 //! pass per column over the rows that reach it.
 
-use super::{MpcProblem, Row};
+use super::bounds::direction_factors;
+use super::{MpcProblem, Row, rotate};
 
 /// How row `r` enters the columns of one mass: `p = scale n`, `q = base
 /// (-n)` (`n` the component of the row's rotated direction along the
@@ -42,6 +43,12 @@ pub(super) struct TurnLayout {
     /// `(2 j + a) m + r`).
     p: Vec<f64>,
     q: Vec<f64>,
+    /// Per row, its direction before the yaw plan's rotation and the sample
+    /// that turns it ([`row_base_direction`](MpcProblem::row_base_direction),
+    /// tabulated by [`tabulate_turn`](MpcProblem::tabulate_turn)).
+    directions: Vec<Option<([f64; 2], usize)>>,
+    /// Per row, its bound recipe's [`direction_factors`].
+    factors: Vec<[f64; 4]>,
 }
 
 impl TurnLayout {
@@ -85,6 +92,8 @@ impl TurnLayout {
             w,
             p: vec![0.0; 2 * masses * m],
             q: vec![0.0; 2 * masses * m],
+            directions: Vec::new(),
+            factors: rows.iter().map(|&r| direction_factors(r)).collect(),
         }
     }
 }
@@ -154,14 +163,20 @@ impl MpcProblem {
     /// the samples that reach the column. Notes in `pattern_changed`
     /// whether an entry turned zero or nonzero. Allocates nothing.
     pub(super) fn turn_constraints(&mut self) {
-        for r in 0..self.rows.len() {
-            self.row_normal[r] = self.row_direction(self.rows[r]);
-            self.bound_recipes[r] = self.bound_recipe(self.rows[r], self.row_normal[r]);
-        }
         if self.tilt.is_some() {
             // the tilt rows do not turn (and the tilt problems keep yaw)
             self.build_constraints();
             return;
+        }
+        // the directions and the recipes' weights (their constants and
+        // indices do not depend on the yaw)
+        let turn = &self.turn;
+        for (r, direction) in turn.directions.iter().enumerate() {
+            let n = direction.map_or([0.0; 2], |(v, k)| {
+                rotate(self.plan_cos[k], self.plan_sin[k], v)
+            });
+            self.row_normal[r] = n;
+            self.bound_recipes[r].turn(turn.factors[r], n);
         }
         let (m, steps) = (self.rows.len(), self.steps);
         let turn = &mut self.turn;
@@ -194,6 +209,18 @@ impl MpcProblem {
         }
         self.pattern_changed |= moved != 0;
         self.constraints_changed = true;
+    }
+}
+
+impl MpcProblem {
+    /// Tabulate the rows' unrotated directions for
+    /// [`turn_constraints`](Self::turn_constraints) (at construction).
+    pub(super) fn tabulate_turn(&mut self) {
+        self.turn.directions = self
+            .rows
+            .iter()
+            .map(|&r| self.row_base_direction(r))
+            .collect();
     }
 }
 
