@@ -1,17 +1,121 @@
-//! New values of the general rows over their kept runs, gathered block by
-//! block (the blocks of `find_blocks`: up to four consecutive rows with the
-//! same runs): for each column of a run, the column of `C` is looked up once
-//! and each of the block's rows reads its entry there, written once into its
-//! packed run and once into its lane of the block's interleaved entries. No
-//! map: the runs, blocks and row sources say where each entry goes.
+//! New values of the general rows over their kept runs, gathered column by
+//! column: for each (source) column, the packed positions of its entries in
+//! the runs and the source rows they come from. A column-major `C` is read
+//! one column at a time (contiguous), each entry written once into the
+//! packed rows and once into its block's interleaved lane (the layout of
+//! `find_blocks`); the map is built on the first reload after the runs were
+//! found, into buffers sized with the rows (no allocation on a reload).
 
 use super::ActiveSetSolver;
 use super::kernels::dot;
 
-/// No twin row (see [`reload_by_columns`](ActiveSetSolver::reload_by_columns)).
+/// No twin row (see [`GatherMap`]).
 pub(super) const NO_TWIN: u32 = u32::MAX;
 
+/// The column-ordered map of the packed entries (see the module
+/// documentation).
+#[derive(Clone, Debug, Default)]
+pub(super) struct GatherMap {
+    /// Whether the map belongs to the current runs (and row sources).
+    valid: bool,
+    /// Per column `j`, its entries at `start[j]..twin_start[j]` (rows
+    /// without a twin) and `twin_start[j]..start[j + 1]` (with one).
+    start: Vec<u32>,
+    twin_start: Vec<u32>,
+    /// Per entry: its position in `packed`, its source row.
+    entries: Vec<(u32, u32)>,
+    /// Per entry: its position in `interleaved` (its row's block's lane), or
+    /// the last slot of `interleaved` (never read) for a row in no block.
+    lanes: Vec<u32>,
+    /// Per entry with a twin (from `twin_start[j]` on, in entry order): the
+    /// twin's source row, whose entry must be the exact negative.
+    twins: Vec<u32>,
+    /// Scratch of the build: per column, the next free entry of each part.
+    cursor: Vec<u32>,
+    twin_cursor: Vec<u32>,
+}
+
 impl ActiveSetSolver {
+    /// Size the map's buffers for `n`, `m` (allocates only when the sizes
+    /// change, i.e. in `prepare`).
+    pub(super) fn size_gather_buffers(&mut self) {
+        let (n, m) = (self.n, self.m);
+        let g = &mut self.gather;
+        g.valid = false;
+        if g.start.len() != n + 1 {
+            g.start = vec![0; n + 1];
+            g.twin_start = vec![0; n + 1];
+            g.cursor = vec![0; n];
+            g.twin_cursor = vec![0; n];
+        }
+        if g.entries.len() != m * n {
+            g.entries = vec![(0, 0); m * n];
+            g.lanes = vec![0; m * n];
+            g.twins = vec![0; m * n];
+        }
+    }
+
+    /// Build the map for the current runs: `source(i)` is row `i`'s source
+    /// row and its twin's ([`NO_TWIN`] for none).
+    fn build_gather(&mut self, source: &impl Fn(usize) -> (u32, u32)) {
+        let (n, m) = (self.n, self.m);
+        let g = &mut self.gather;
+        // count per column, without and with a twin
+        g.cursor.fill(0);
+        g.twin_cursor.fill(0);
+        for i in 0..m {
+            let counts = if source(i).1 == NO_TWIN {
+                &mut g.cursor
+            } else {
+                &mut g.twin_cursor
+            };
+            let runs = self.segment_start[i] as usize..self.segment_start[i + 1] as usize;
+            for run in &self.segments[runs] {
+                for c in &mut counts[run.start as usize..run.end as usize] {
+                    *c += 1;
+                }
+            }
+        }
+        // each column's plain part, then its twinned part
+        let mut at = 0u32;
+        for j in 0..n {
+            let (plain, twinned) = (g.cursor[j], g.twin_cursor[j]);
+            g.start[j] = at;
+            g.twin_start[j] = at + plain;
+            g.cursor[j] = at;
+            g.twin_cursor[j] = at + plain;
+            at += plain + twinned;
+        }
+        g.start[n] = at;
+        let unused = (self.interleaved.len() - 1) as u32;
+        for i in 0..m {
+            let (row, twin) = source(i);
+            let cursors = if twin == NO_TWIN {
+                &mut g.cursor
+            } else {
+                &mut g.twin_cursor
+            };
+            // the row's lane in its block's interleaved entries (the
+            // layout of `find_blocks`)
+            let block = self.blocks[self.block_of_row[i] as usize];
+            let lane = i - block.first as usize;
+            let mut inter = (block.count >= 2).then_some(block.offset as usize);
+            let runs = self.segment_start[i] as usize..self.segment_start[i + 1] as usize;
+            for run in &self.segments[runs] {
+                let o = run.offset as usize;
+                for (t, j) in (run.start as usize..run.end as usize).enumerate() {
+                    let e = cursors[j] as usize;
+                    g.entries[e] = ((o + t) as u32, row);
+                    g.lanes[e] = inter.map_or(unused, |b| (b + 4 * t + lane) as u32);
+                    g.twins[e] = twin;
+                    cursors[j] += 1;
+                }
+                inter = inter.map(|b| b + 4 * (run.end - run.start) as usize);
+            }
+        }
+        g.valid = true;
+    }
+
     /// New values of the rows over their kept runs (the nonzero pattern is
     /// that of the last load), their norms and the blocks' entries: the row
     /// data a full [`load_constraints`](Self::load_constraints) would give,
@@ -26,44 +130,35 @@ impl ActiveSetSolver {
         source: impl Fn(usize) -> (u32, u32),
     ) -> (bool, bool) {
         self.scan_valid = false;
+        if !self.gather.valid {
+            self.build_gather(&source);
+        }
+        let g = &self.gather;
+        let (packed, interleaved) = (&mut self.packed, &mut self.interleaved);
         let mut paired = true;
-        for b in 0..self.n_blocks {
-            let block = self.blocks[b];
-            let (first, count) = (block.first as usize, block.count as usize);
-            let mut rows = [(0usize, NO_TWIN); 4];
-            for (l, r) in rows.iter_mut().enumerate().take(count) {
-                let (row, twin) = source(first + l);
-                *r = (row as usize, twin);
+        for j in 0..self.n {
+            let src = column(j);
+            let (s, mid, e) = (
+                g.start[j] as usize,
+                g.twin_start[j] as usize,
+                g.start[j + 1] as usize,
+            );
+            for (&(dst, row), &lane) in g.entries[s..mid].iter().zip(&g.lanes[s..mid]) {
+                let v = src[row as usize];
+                packed[dst as usize] = v;
+                interleaved[lane as usize] = v;
             }
-            let rows = &rows[..count];
-            let twinned = rows.iter().any(|&(_, twin)| twin != NO_TWIN);
-            let runs = self.segment_start[first] as usize..self.segment_start[first + 1] as usize;
-            let mut inter = block.offset as usize;
-            for (r, run) in runs.enumerate() {
-                let (s, e) = (
-                    self.segments[run].start as usize,
-                    self.segments[run].end as usize,
-                );
-                let mut offsets = [0usize; 4];
-                for (l, o) in offsets.iter_mut().enumerate().take(count) {
-                    *o = self.segments[self.segment_start[first + l] as usize + r].offset as usize;
-                }
-                let lanes = BlockRun {
-                    rows,
-                    offsets: &offsets[..count],
-                    inter: (count >= 2).then_some(inter),
-                };
-                paired &= lanes.gather(
-                    s..e,
-                    &column,
-                    twinned,
-                    &mut self.packed,
-                    &mut self.interleaved,
-                );
-                if count >= 2 {
-                    inter += 4 * (e - s);
-                }
+            let twinned = g.entries[mid..e].iter().zip(&g.lanes[mid..e]);
+            for ((&(dst, row), &lane), &twin) in twinned.zip(&g.twins[mid..e]) {
+                let v = src[row as usize];
+                paired &= src[twin as usize] == -v;
+                packed[dst as usize] = v;
+                interleaved[lane as usize] = v;
             }
+        }
+        // the slot of the rows in no block back to its zero
+        if let Some(last) = self.interleaved.last_mut() {
+            *last = 0.0;
         }
         for i in 0..self.m {
             if !self.row_norm(i) {
@@ -99,45 +194,5 @@ impl ActiveSetSolver {
         let norm = sq.sqrt();
         self.inv_norm[self.n + i] = if norm > 0.0 { 1.0 / norm } else { 1.0 };
         true
-    }
-}
-
-/// One run of a block: its rows' sources `(row, twin)`, their packed runs'
-/// offsets, the block's interleaved entries of the run (`None` for a block
-/// of one row).
-struct BlockRun<'a> {
-    rows: &'a [(usize, u32)],
-    offsets: &'a [usize],
-    inter: Option<usize>,
-}
-
-impl BlockRun<'_> {
-    /// Copy columns `cols` of the rows into `packed` and their lanes of
-    /// `interleaved`; `false` when a twin's entry is not the exact negative
-    /// of its row's (checked only when `twinned`).
-    #[inline(always)]
-    fn gather<'c>(
-        &self,
-        cols: std::ops::Range<usize>,
-        column: &impl Fn(usize) -> &'c [f64],
-        twinned: bool,
-        packed: &mut [f64],
-        interleaved: &mut [f64],
-    ) -> bool {
-        let mut paired = true;
-        for (t, j) in cols.enumerate() {
-            let src = column(j);
-            for (l, (&(row, twin), &o)) in self.rows.iter().zip(self.offsets).enumerate() {
-                let v = src[row];
-                if twinned && twin != NO_TWIN {
-                    paired &= src[twin as usize] == -v;
-                }
-                packed[o + t] = v;
-                if let Some(b) = self.inter {
-                    interleaved[b + 4 * t + l] = v;
-                }
-            }
-        }
-        paired
     }
 }

@@ -176,6 +176,8 @@ pub struct ActiveSetSolver {
     open_rows: Vec<u64>,
     /// Per row, the index of its block in `blocks`.
     block_of_row: Vec<u32>,
+    /// The packed entries in column order, for a reload of new values.
+    gather: gather::GatherMap,
     d: Vec<f64>,
     z: Vec<f64>,
     rv: Vec<f64>,

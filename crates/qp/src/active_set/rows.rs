@@ -120,10 +120,12 @@ impl ActiveSetSolver {
         size(&mut self.segment_start, m + 1);
         size(&mut self.packed, m * n);
         size(&mut self.blocks, m);
-        size(&mut self.interleaved, 2 * m * n);
+        // (one more: the gather's slot for the entries of rows in no block)
+        size(&mut self.interleaved, 2 * m * n + 1);
         size(&mut self.row_path, m);
         size(&mut self.open_rows, m.div_ceil(64));
         size(&mut self.block_of_row, m);
+        self.size_gather_buffers();
     }
 
     /// Find the rows' nonzero masks of `C` (column-major, as faer stores
