@@ -1,14 +1,17 @@
 //! The tracking figures of issue 23: the limits course at the default (`d`)
-//! and the looser (`l`) limits and the slope course (`s`, 5° uphill unless
-//! `SLOPE_PITCH` / `SLOPE_ROLL` say otherwise, degrees) on the plant
+//! and the looser limits (`l`: with their 0.05 s horizon samples and 4 cm
+//! margins, `courses::loose_configuration`; `L`: the limits alone) and the
+//! slope course (`s`, 5° uphill unless `SLOPE_PITCH` / `SLOPE_ROLL` say
+//! otherwise, degrees) on the plant
 //! variants named in the first argument (`all` for every one):
-//! `cargo run --release -p omnimpc-testbench --example tracking_floor [VARIANTS] [dls]`.
+//! `cargo run --release -p omnimpc-testbench --example tracking_floor [VARIANTS] [dlLs]`.
 //! `OMNIMPC_CONFIG=file.toml` runs another configuration.
 
 use omnimpc_controller::Config;
 use omnimpc_sim::SimSettings;
 use omnimpc_testbench::courses::{
-    VariantRun, limits_course, loose_limits, loose_plant, run_on_variant, slope_course,
+    VariantRun, limits_course, loose_configuration, loose_limits, loose_plant, run_on_variant,
+    slope_course,
 };
 use omnimpc_testbench::plant_variant::select_variants;
 
@@ -49,11 +52,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if which.contains('l') {
             let run = run_on_variant(
                 &v,
-                &loose_limits(&config),
+                &loose_configuration(&config),
                 &loose_plant(&v.sim),
                 &limits_course(),
             )?;
             print(v.name, "loose", &run);
+        }
+        if which.contains('L') {
+            let run = run_on_variant(
+                &v,
+                &loose_limits(&config),
+                &loose_plant(&v.sim),
+                &limits_course(),
+            )?;
+            print(v.name, "loose-0.1s", &run);
         }
         if which.contains('s') {
             let sim = SimSettings {

@@ -67,6 +67,25 @@ pub fn loose_limits(config: &Config) -> Config {
     config
 }
 
+/// [`loose_limits`] with the horizon and margins that go with them: jerk
+/// samples of 0.05 s over the same 1.6 s (`horizon.sampling_period_s` 0.05,
+/// `horizon.steps` 32) and 4 cm support margins (`support.edge_margins_m`).
+///
+/// At 20 m/s³ a jerk held for the default 0.1 s sample moves the
+/// acceleration by 2 m/s², more than the whole 1.5 m/s² limit, so the plan
+/// can only approach a new reference as a smooth first-order lag (1.22x the
+/// floor on [`limits_course`]); 0.05 s samples let it use the jerk limit
+/// (1.10x). Braking at 1.5 m/s² puts the true CoP about 2 cm beyond the
+/// planned one (the servos' lag), hence the 4 cm margins for 2 cm of true
+/// margin.
+pub fn loose_configuration(config: &Config) -> Config {
+    let mut config = loose_limits(config);
+    config.mpc.horizon.sampling_period_s = 0.05;
+    config.mpc.horizon.steps = 32;
+    config.support.edge_margins_m = [0.04; 3];
+    config
+}
+
 /// The wheel-speed limit of the looser limits, rad/s.
 pub const LOOSE_WHEEL_SPEED_RAD_S: f64 = 12.0;
 

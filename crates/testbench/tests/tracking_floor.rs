@@ -13,7 +13,8 @@
 use omnimpc_controller::Config;
 use omnimpc_sim::SimSettings;
 use omnimpc_testbench::courses::{
-    VariantRun, limits_course, loose_limits, loose_plant, run_on_variant, slope_course,
+    VariantRun, limits_course, loose_configuration, loose_limits, loose_plant, run_on_variant,
+    slope_course,
 };
 use omnimpc_testbench::plant_variant::{NamedVariant, sweep_variants};
 
@@ -94,23 +95,27 @@ fn the_limits_course_on_the_nominal_plant_is_near_the_floor_and_stops_without_re
     );
 }
 
-/// The issue asks 1.15x at the looser limits; 1.22x is reached (with 2.1 cm
-/// of true CoP margin), insensitive to the velocity, CoP-centring and
-/// posture weights: the plan does not reach 1.5 m/s² (about 1.0 starting,
-/// 1.4 stopping), which the floor assumes. This asserts what is achieved.
+/// The looser limits with their horizon and margins
+/// ([`loose_configuration`]: 0.05 s jerk samples over the same 1.6 s, 4 cm
+/// support margins): within 1.15x of the floor (1.10 measured), 2 cm of true
+/// CoP margin, no lift. With only the limits changed (0.1 s samples, 2 cm
+/// margins) the plan approaches each new reference as a first-order lag and
+/// stays at about 1.22x: asserted worse, so the test shows what the sampling
+/// buys.
 #[test]
 fn the_limits_course_at_looser_limits() {
     let v = nominal();
     let plant = loose_plant(&v.sim);
+    let course = limits_course();
     let run = run_on_variant(
         &v,
-        &loose_limits(&Config::default()),
+        &loose_configuration(&Config::default()),
         &plant,
-        &limits_course(),
+        &course,
     )
     .unwrap();
     let s = &run.summary;
-    assert!(s.floor_ratio <= 1.25, "ratio {}", s.floor_ratio);
+    assert!(s.floor_ratio <= 1.15, "ratio {}", s.floor_ratio);
     check_balance("looser limits", &run, 0.02);
     assert!(
         s.max_overshoot_m_s <= 0.025,
@@ -122,6 +127,14 @@ fn the_limits_course_at_looser_limits() {
         "{}",
         s.max_sideways_drift_m_s
     );
+    let coarse = run_on_variant(&v, &loose_limits(&Config::default()), &plant, &course).unwrap();
+    assert!(
+        coarse.summary.floor_ratio > s.floor_ratio + 0.05,
+        "0.1 s samples {} against 0.05 s {}",
+        coarse.summary.floor_ratio,
+        s.floor_ratio
+    );
+    check_balance("looser limits, 0.1 s samples", &coarse, 0.02);
 }
 
 /// Slopes of 5° and 8° uphill, downhill and across (the slope rolled to
