@@ -163,6 +163,9 @@ fn instructions(out: &mut impl Write, log: &Path, dir: &Path) -> Result<(), Task
     let base = dir.join("cg.out");
     let status = Command::new("valgrind")
         .arg("--tool=callgrind")
+        // every dump names its functions in full (else a name is written
+        // once and later dumps refer to it by number)
+        .arg("--compress-strings=no")
         .arg(format!("--callgrind-out-file={}", base.display()))
         .arg(format!("--toggle-collect={STEP_SYMBOL}"))
         .arg(format!("--dump-after={STEP_SYMBOL}"))
