@@ -17,8 +17,7 @@ use crate::recording::{
 use crate::run_loop::{Cycle, Meter, Observer, Pilot};
 use crate::script::{References, Script};
 use crate::stats::{median, percentile, sorted};
-use crate::throughput::cpu_s_since;
-use crate::tilting_bench::thread_cpu_ns;
+use crate::tilting_bench::{cpu_s_since, thread_cpu_ns};
 
 /// What a replay did.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]

@@ -14,7 +14,7 @@ use crate::closed_loop::{CourseRun, CourseSummary, RunError};
 use crate::meters::CourseMeter;
 use crate::script::Script;
 use crate::stats::{median, sorted};
-use crate::tilting_bench::thread_cpu_ns;
+use crate::tilting_bench::{cpu_s_since, thread_cpu_ns};
 
 /// One timed run of the closed loop.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -48,15 +48,6 @@ pub struct ClosedLoopBench {
     pub median_realtime_factor: f64,
     /// Median of the runs' CPU-time factors (`None` if a run had none).
     pub median_cpu_realtime_factor: Option<f64>,
-}
-
-/// The calling thread's CPU time since the reading `start` of
-/// [`thread_cpu_ns`], s (`None` if either reading failed).
-pub(crate) fn cpu_s_since(start: Option<u64>) -> Option<f64> {
-    match (start, thread_cpu_ns()) {
-        (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
-        _ => None,
-    }
 }
 
 fn ratio(simulated_s: f64, taken_s: f64) -> f64 {

@@ -116,10 +116,7 @@ pub fn time_tilting_steps(
             let start = Instant::now();
             let _ = controller.step(frame);
             let step_us = start.elapsed().as_secs_f64() * 1e6;
-            let cpu_us = match (cpu_start, thread_cpu_ns()) {
-                (Some(a), Some(b)) => b.saturating_sub(a) as f64 * 1e-3,
-                _ => f64::NAN,
-            };
+            let cpu_us = cpu_s_since(cpu_start).map_or(f64::NAN, |s| s * 1e6);
             let d = controller.diagnostics();
             let tilted = match case.strategy {
                 RecoveryStrategy::BalancedOnly => d.tilt_lifted_wheel.is_some(),
@@ -149,6 +146,15 @@ pub(crate) fn thread_cpu_ns() -> Option<u64> {
     // SAFETY: `t` is a valid, writable timespec; the clock id is a constant.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
     (rc == 0).then(|| t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64)
+}
+
+/// The calling thread's CPU time since the reading `start` of
+/// [`thread_cpu_ns`], s (`None` if either reading failed).
+pub(crate) fn cpu_s_since(start: Option<u64>) -> Option<f64> {
+    match (start, thread_cpu_ns()) {
+        (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
+        _ => None,
+    }
 }
 
 /// The figures of one strategy and thread count.
