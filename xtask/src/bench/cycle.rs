@@ -108,9 +108,10 @@ fn factors(out: &mut impl Write, log: &Path, passes: usize) -> Result<(), TaskEr
         replay.push(summary.realtime_factor);
         replay_cpu.extend(summary.cpu_realtime_factor);
     }
-    let list = |v: &[f64]| {
+    // the runs' factors, `decimals` after the point
+    let list = |v: &[f64], decimals: usize| {
         v.iter()
-            .map(|x| format!("{x:.0}"))
+            .map(|x| format!("{x:.decimals$}"))
             .collect::<Vec<_>>()
             .join(", ")
     };
@@ -120,13 +121,13 @@ fn factors(out: &mut impl Write, log: &Path, passes: usize) -> Result<(), TaskEr
         out,
         "Replay (`omnimpc_testbench::replay::replay` of the standard course's log, flat, 10 s; the log's duration over the replay loop's time): median {:.0}× real time over wall time in {passes} run(s) ({}); over the thread's CPU time {} ({}); commands bit-identical: {}.",
         median_of(&replay),
-        list(&replay),
+        list(&replay, 0),
         if replay_cpu.len() == replay.len() {
             format!("{:.0}×", median_of(&replay_cpu))
         } else {
             "not available".to_string()
         },
-        list(&replay_cpu),
+        list(&replay_cpu, 0),
         if identical { "yes" } else { "no" }
     )?;
     let wall: Vec<f64> = sim.runs.iter().map(|r| r.realtime_factor).collect();
@@ -135,21 +136,15 @@ fn factors(out: &mut impl Write, log: &Path, passes: usize) -> Result<(), TaskEr
         .iter()
         .filter_map(|r| r.cpu_realtime_factor)
         .collect();
-    let list1 = |v: &[f64]| {
-        v.iter()
-            .map(|x| format!("{x:.1}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
     writeln!(out)?;
     writeln!(
         out,
         "Simulation (the testbench's closed loop on the standard course, flat, 10 s, set-up apart: `omnimpc_testbench::throughput::closed_loop_bench`, also `cargo xtask sim --bench`): median {:.1}× real time over wall time in {passes} run(s) ({}); over the thread's CPU time {} ({}).",
         sim.median_realtime_factor,
-        list1(&wall),
+        list(&wall, 1),
         sim.median_cpu_realtime_factor
             .map_or("not available".to_string(), |f| format!("{f:.1}×")),
-        list1(&cpu)
+        list(&cpu, 1)
     )?;
     Ok(())
 }
