@@ -56,9 +56,9 @@ pub struct PreviewRun {
     /// its velocity integrates to): past the marked point when positive, m
     /// (NaN for a course that turns).
     pub travel_past_reference_m: f64,
-    /// The preview floor's linear RMS, m/s.
+    /// The preview floor's linear RMS, m/s (NaN when not computed).
     pub preview_floor_rms_m_s: f64,
-    /// The preview floor's yaw-rate RMS, rad/s.
+    /// The preview floor's yaw-rate RMS, rad/s (NaN when not computed).
     pub preview_floor_yaw_rate_rms_rad_s: f64,
 }
 
@@ -74,11 +74,14 @@ fn reference_travel(course: &Course, dt_s: f64) -> f64 {
 }
 
 /// Run `run` (its course) with or without the preview, recording to
-/// `record` if given.
+/// `record` if given; with `floor` also compute the course's preview floor
+/// (one QP over the whole course: most of the case's time), else its fields
+/// are NaN.
 pub fn run_preview_case(
     name: &'static str,
     run: &CourseRun,
     previewed: bool,
+    floor: bool,
     record: Option<&Path>,
 ) -> Result<PreviewRun, TestbenchError> {
     let script = if previewed {
@@ -94,14 +97,19 @@ pub fn run_preview_case(
         record,
         |_, _, _| {},
     )?;
-    let controller = Controller::new(run.config.clone())?;
     let dt = run.config.mpc.horizon.control_period_s;
-    let floor = preview_floor(
-        &run.course,
-        &PreviewFloorLimits::for_controller(&controller),
-        FLOOR_STEP_S,
-        dt,
-    )?;
+    let (floor_rms, floor_yaw) = if floor {
+        let controller = Controller::new(run.config.clone())?;
+        let f = preview_floor(
+            &run.course,
+            &PreviewFloorLimits::for_controller(&controller),
+            FLOOR_STEP_S,
+            dt,
+        )?;
+        (f.linear_rms_m_s, f.yaw_rate_rms_rad_s)
+    } else {
+        (f64::NAN, f64::NAN)
+    };
     Ok(PreviewRun {
         course: name,
         previewed,
@@ -111,13 +119,14 @@ pub fn run_preview_case(
             summary.travel_m - reference_travel(&run.course, dt)
         },
         summary,
-        preview_floor_rms_m_s: floor.linear_rms_m_s,
-        preview_floor_yaw_rate_rms_rad_s: floor.yaw_rate_rms_rad_s,
+        preview_floor_rms_m_s: floor_rms,
+        preview_floor_yaw_rate_rms_rad_s: floor_yaw,
     })
 }
 
 /// The four runs: each course without and with the preview, on `base`'s
-/// configuration and plant.
+/// configuration and plant (the preview floor computed once per course and
+/// given to both runs).
 pub fn preview_experiment(base: &CourseRun) -> Result<Vec<PreviewRun>, TestbenchError> {
     let mut out = Vec::new();
     for (name, course) in [("stop", stop_course()), ("turn", turn_course())] {
@@ -125,9 +134,14 @@ pub fn preview_experiment(base: &CourseRun) -> Result<Vec<PreviewRun>, Testbench
             course,
             ..base.clone()
         };
-        for previewed in [false, true] {
-            out.push(run_preview_case(name, &run, previewed, None)?);
-        }
+        let ahead = run_preview_case(name, &run, true, true, None)?;
+        let plain = run_preview_case(name, &run, false, false, None)?;
+        out.push(PreviewRun {
+            preview_floor_rms_m_s: ahead.preview_floor_rms_m_s,
+            preview_floor_yaw_rate_rms_rad_s: ahead.preview_floor_yaw_rate_rms_rad_s,
+            ..plain
+        });
+        out.push(ahead);
     }
     Ok(out)
 }

@@ -53,7 +53,7 @@ fn a_previewed_run_records_its_preview_and_replays_bit_for_bit() {
         },
         ..CourseRun::default()
     };
-    run_preview_case("stop", &run, true, Some(&log)).expect("recorded run");
+    run_preview_case("stop", &run, true, false, Some(&log)).expect("recorded run");
     let recorded = read_log_file(&log).expect("log").log;
     let references: Vec<ReferenceMessage> = recorded
         .messages_on(REFERENCE_TOPIC)

@@ -24,6 +24,7 @@ pub mod feedback;
 pub mod flat;
 pub mod horizon;
 pub mod mass_fit;
+pub mod preview;
 pub mod push;
 pub mod report;
 pub mod run;
@@ -148,6 +149,7 @@ pub fn registry() -> Vec<Experiment> {
     all.push(push::experiment());
     all.extend(slope::experiments());
     all.push(horizon::experiment());
+    all.push(preview::experiment());
     all
 }
 
