@@ -161,7 +161,7 @@ pub fn run(args: &Args) -> Result<(), crate::TaskError> {
 }
 
 /// The columns of `--trace`.
-const TRACE_HEADER: &str = "time_s,true_tilt_deg,wheels_touching,est_tilt_deg,est_tilt_rate_rad_s,est_lifted_wheel,mode,impact_step,feasible,qp_count,qp_iterations,plan_time_us,fault,vx_cmd_m_s,vy_cmd_m_s,base_vx_m_s,base_vy_m_s,recovery_decision,wheel_scale,body_offset_x_m,body_offset_y_m,leg_ik_failed,body_clamp_m";
+const TRACE_HEADER: &str = "time_s,true_tilt_deg,wheels_touching,est_tilt_deg,est_tilt_rate_rad_s,est_lifted_wheel,mode,impact_step,feasible,qp_count,qp_iterations,plan_time_us,fault,vx_cmd_m_s,vy_cmd_m_s,base_vx_m_s,base_vy_m_s,recovery_decision,wheel_scale,body_offset_x_m,body_offset_y_m,leg_ik_failed,body_clamp_m,tilt_disturbance_rad_s2";
 
 /// One `--trace` line.
 fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
@@ -174,7 +174,7 @@ fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
         Some(c) => {
             let d = c.diagnostics();
             format!(
-                "{:.3},{:.3},{touching},{:.3},{:.3},{},{},{},{},{},{},{:.0},{:?},{:.3},{:.3},{:.3},{:.3},{},{:.3},{:.3},{:.3},{},{:.3}",
+                "{:.3},{:.3},{touching},{:.3},{:.3},{},{},{},{},{},{},{:.0},{:?},{:.3},{:.3},{:.3},{:.3},{},{:.3},{:.3},{:.3},{},{:.3},{:.2}",
                 truth.time_s,
                 truth.tilt_rad.to_degrees(),
                 d.tilt_angle_rad.to_degrees(),
@@ -197,10 +197,11 @@ fn trace_line(controller: Option<&Controller>, truth: &GroundTruth) -> String {
                 d.body_offset_m[1],
                 d.leg_ik_failed,
                 d.body_clamp_m,
+                d.tilt_disturbance_rad_s2,
             )
         }
         None => format!(
-            "{:.3},{:.3},{touching},,,,,,,,,,,,,{:.3},{:.3},,,,,,",
+            "{:.3},{:.3},{touching},,,,,,,,,,,,,{:.3},{:.3},,,,,,,",
             truth.time_s,
             truth.tilt_rad.to_degrees(),
             truth.base_velocity_m_s[0],

@@ -90,6 +90,7 @@ impl Cycle {
             body_clamp_m: actuated.report.body_clamp_m,
             search_budget_spent: plan.budget_spent,
             landing_handover: plan.landing_handover,
+            tilt_disturbance_rad_s2: plan.tilt_disturbance_rad_s2,
             ..Diagnostics::default()
         };
         if let Some(estimate) = &self.estimate {

@@ -129,6 +129,10 @@ pub struct Diagnostics {
     /// period and the landing plan was used instead of the impact search
     /// (`impact_time_s` is that prediction, `impact_step` 0).
     pub landing_handover: bool,
+    /// While tilting: the external tilt acceleration (a push still acting)
+    /// the tilt recovery's tilt model assumed now, rad/s² (0: none;
+    /// `supervisor.tilt_disturbance_persistence_s`).
+    pub tilt_disturbance_rad_s2: f64,
 }
 
 impl Diagnostics {
@@ -217,6 +221,7 @@ pub fn diagnostics_json_schema() -> String {
         ("body_clamp_m", number),
         ("search_budget_spent", boolean),
         ("landing_handover", boolean),
+        ("tilt_disturbance_rad_s2", number),
     ];
     let body: Vec<String> = fields.iter().map(|(k, v)| format!("\"{k}\":{v}")).collect();
     format!(

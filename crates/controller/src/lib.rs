@@ -12,6 +12,7 @@ mod estimation;
 mod planner;
 mod safety;
 mod tilt_decision;
+mod tilt_disturbance;
 
 pub use actuation::{Actuation, ActuationReport};
 pub use clock::StdClock;

@@ -18,6 +18,7 @@ use crate::error::ControllerError;
 use crate::estimation::{CycleEstimate, ModeDecision};
 use crate::safety::MotionSample;
 use crate::tilt_decision::{RecoveryDecision, TiltPredictor, decide};
+use crate::tilt_disturbance::DisturbanceEstimator;
 
 /// What the planner did this cycle (zero where it did not get that far).
 #[derive(Clone, Copy, Debug, Default)]
@@ -49,6 +50,8 @@ pub(crate) struct PlanReport {
     /// While tilting: the impact is closer than one sample and the landing
     /// plan was used.
     pub landing_handover: bool,
+    /// While tilting: the external tilt acceleration the recovery assumed, rad/s².
+    pub tilt_disturbance_rad_s2: f64,
 }
 
 /// Stage 3: the MPC problems, their solvers and the plans.
@@ -80,6 +83,9 @@ pub(crate) struct Planner {
     /// Partial feedback of the measured yaw rate into the MPC's initial
     /// yaw rate (the observer's `base_velocity_small_feedback`).
     yaw_rate_feedback: f64,
+    /// The external tilt acceleration (a push still acting) for the tilt
+    /// recovery's tilt model.
+    disturbance: DisturbanceEstimator,
 }
 
 fn solver_error(key: &'static str) -> impl Fn(QpError) -> ControllerError {
@@ -164,6 +170,10 @@ impl Planner {
             edge_lean_tolerance_rad: config.supervisor.edge_lean_tolerance_rad,
             deadline: None,
             yaw_rate_feedback: config.observer.base_velocity_small_feedback,
+            disturbance: DisturbanceEstimator::new(
+                config.supervisor.tilt_disturbance_persistence_s,
+                config.supervisor.tilt_disturbance_filter_s,
+            ),
         })
     }
 
@@ -256,6 +266,7 @@ impl Planner {
     /// Forget the plan and the solvers' warm starts.
     pub fn reset(&mut self) {
         self.have_good_plan = false;
+        self.disturbance.reset();
         self.primary.reset_warm_start();
         self.landing_solver.reset_warm_start();
     }
@@ -293,6 +304,18 @@ impl Planner {
         };
         let tilt = tilting.map(|wheel| tilt_of_edge(wheel, estimate.tilt()));
         self.load_state(&estimate.state, tilt);
+        let disturbance = self.disturbance.update(
+            estimate.tilt(),
+            estimate.state.measured_at_ns,
+            &self.state,
+            &self.predictor,
+        );
+        self.state.tilt_disturbance = if tilting.is_some() {
+            disturbance
+        } else {
+            Default::default()
+        };
+        report.tilt_disturbance_rad_s2 = self.state.tilt_disturbance.acceleration_rad_s2;
         match (decision.mode, tilting) {
             (_, Some(lifted_wheel)) => {
                 if decision.entered

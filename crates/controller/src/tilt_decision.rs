@@ -206,6 +206,37 @@ impl TiltPredictor {
         cos < tolerance_rad.cos()
     }
 
+    /// The models are built for flat ground: the slope's moment `S g_n /
+    /// I_e` on `model` for `state`'s gravity (turned into the base's yaw
+    /// frame), rad/s².
+    fn slope_term(&self, model: &TiltModel, state: &MpcState) -> f64 {
+        let (sy, cy) = state.yaw_rad.sin_cos();
+        let g = state.gravity_m_s2;
+        let g_local = [cy * g[0] + sy * g[1], -sy * g[0] + cy * g[1]];
+        let n = model.edge.normal;
+        self.sum_mass_height * (n[0] * g_local[0] + n[1] * g_local[1]) / model.inertia_kg_m2
+    }
+
+    /// `psi''` the linear tilt model gives about the edge lifting
+    /// `lifted_wheel` at tilt `psi_rad` for `state`'s masses (positions,
+    /// accelerations), yaw and gravity, rad/s² (`None`: no such edge, or
+    /// not two masses).
+    pub fn tilt_acceleration(
+        &self,
+        lifted_wheel: usize,
+        state: &MpcState,
+        psi_rad: f64,
+    ) -> Option<f64> {
+        let model = self.models.get(lifted_wheel)?;
+        let (base, upper) = (state.masses.first()?, state.masses.get(1)?);
+        let now = Instant {
+            position_m: [base.position_m, upper.position_m],
+            acceleration_m_s2: [base.acceleration_m_s2, upper.acceleration_m_s2],
+            yaw_rad: state.yaw_rad,
+        };
+        Some(now.tilt_acceleration(model, psi_rad) + self.slope_term(model, state))
+    }
+
     /// The outcome of `plan`'s motion from `state` (whose tilt names the
     /// edge and gives the initial angle and rate) on the linear tilt model,
     /// over the plan's samples up to `until_s`: the masses' positions and
@@ -229,14 +260,8 @@ impl TiltPredictor {
         if state.masses.len() < 2 {
             return TiltOutcome::Tilted { divergent_rad: 0.0 };
         }
-        // The models are built for flat ground: the slope's moment
-        // `S g_n / I_e` (gravity turned into the base's yaw frame) is added.
-        let (sy, cy) = state.yaw_rad.sin_cos();
-        let g = state.gravity_m_s2;
-        let g_local = [cy * g[0] + sy * g[1], -sy * g[0] + cy * g[1]];
-        let n = model.edge.normal;
-        let slope =
-            self.sum_mass_height * (n[0] * g_local[0] + n[1] * g_local[1]) / model.inertia_kg_m2;
+        let slope = self.slope_term(model, state);
+        let disturbance = state.tilt_disturbance;
         let (mut psi, mut rate) = (tilt.angle_rad, tilt.rate_rad_s);
         let mut previous = at(&state.masses, state.yaw_rad);
         let mut previous_time = 0.0;
@@ -249,7 +274,9 @@ impl TiltPredictor {
             let (ch, sh) = ((omega * dt).cosh(), (omega * dt).sinh());
             for i in 0..self.substeps {
                 let f = (i as f64 + 0.5) / self.substeps as f64;
-                let u = Instant::lerp(&previous, &next, f).tilt_acceleration(model, 0.0) + slope;
+                let u = Instant::lerp(&previous, &next, f).tilt_acceleration(model, 0.0)
+                    + slope
+                    + disturbance.mean_over(previous_time + i as f64 * dt, dt);
                 // psi'' = omega^2 (psi + u / omega^2): exact for u held.
                 let shifted = psi + u / model.omega_sq;
                 let new_shifted = shifted * ch + rate / omega * sh;

@@ -7,7 +7,7 @@ pub mod settings;
 // through this crate keep working.
 pub use formulation::{
     FormulationError, MassState, MpcProblem, MpcState, Plan, PlanSample, ProblemKind, Reference,
-    SlackReport, TiltState,
+    SlackReport, TiltDisturbance, TiltState,
 };
 pub use omnimpc_qp::{
     ActiveSetSettings, ActiveSetSolver, ClarabelSettings, ClarabelSolver, DenseQp, QpError,

@@ -143,6 +143,20 @@ pub struct SupervisorSettings {
     /// the runtime injects; without one the search is never cut). Default
     /// 2000 (2 ms at N = 16 on one core).
     pub tilting_budget_us: f64,
+    /// How long the tilt-recovery plan assumes the external disturbance
+    /// found in the tilt's motion (a push still acting when the tilt is
+    /// confirmed) keeps acting: it enters the tilt model's constant term
+    /// decaying as `exp(-t / this)`, s; 0 switches it off. Default 0.05
+    /// (a push's remaining part is unknown: the tilt is confirmed about
+    /// 50 ms before a 0.15 s push ends; a persistence of the estimate's own
+    /// filter lag would overshoot pushes that stop at the confirmation).
+    pub tilt_disturbance_persistence_s: f64,
+    /// Time constant of the low-pass on the disturbance's estimate (the
+    /// residual of the measured tilt acceleration against the tilt model's
+    /// for the estimated motion), s. Default 0.02 (two control periods: the
+    /// gyroscope's noise, differentiated, is cut to a few tenths of a
+    /// rad/s² while a push's 5-15 rad/s² is followed within 20 ms).
+    pub tilt_disturbance_filter_s: f64,
 }
 
 impl Default for SupervisorSettings {
@@ -171,6 +185,8 @@ impl Default for SupervisorSettings {
             edge_lean_tolerance_rad: 0.35,
             edge_lean_min_rad: 0.035,
             tilting_budget_us: 2000.0,
+            tilt_disturbance_persistence_s: 0.05,
+            tilt_disturbance_filter_s: 0.02,
         }
     }
 }
@@ -190,7 +206,8 @@ impl SupervisorSettings {
 
     /// Check ranges; the error names the key.
     pub fn validate(&self) -> Result<(), SupervisorError> {
-        let positive: [(&'static str, f64); 14] = [
+        let positive: [(&'static str, f64); 15] = [
+            ("tilt_disturbance_filter_s", self.tilt_disturbance_filter_s),
             ("edge_lean_tolerance_rad", self.edge_lean_tolerance_rad),
             ("edge_lean_min_rad", self.edge_lean_min_rad),
             ("tilting_budget_us", self.tilting_budget_us),
@@ -220,7 +237,11 @@ impl SupervisorSettings {
                 });
             }
         }
-        let non_negative: [(&'static str, f64); 5] = [
+        let non_negative: [(&'static str, f64); 6] = [
+            (
+                "tilt_disturbance_persistence_s",
+                self.tilt_disturbance_persistence_s,
+            ),
             ("impact_switch_margin", self.impact_switch_margin),
             ("recovery_better_margin", self.recovery_better_margin),
             ("tilt_enter_rate_rad_s", self.tilt_enter_rate_rad_s),

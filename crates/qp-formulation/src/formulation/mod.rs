@@ -51,5 +51,5 @@ mod types;
 pub use problem::MpcProblem;
 pub use types::{
     FormulationError, MassState, MpcState, Plan, PlanSample, ProblemKind, Reference, SlackReport,
-    TiltState,
+    TiltDisturbance, TiltState,
 };

@@ -50,6 +50,43 @@ pub struct TiltState {
     pub rate_rad_s: f64,
 }
 
+/// An external tilt acceleration acting now (a push still on), added to
+/// the tilt model's constant term over the tilt-recovery plan as
+/// `acceleration_rad_s2 * exp(-t / persistence_s)` (docs/math.md §6.2;
+/// each sample gets its interval's mean). Zero (the default) or a
+/// non-positive persistence: none.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TiltDisturbance {
+    /// The disturbance's `psi''` now, rad/s² (positive: tilting further).
+    pub acceleration_rad_s2: f64,
+    /// Its decay's time constant, s.
+    pub persistence_s: f64,
+}
+
+impl TiltDisturbance {
+    /// Whether it changes the prediction at all.
+    pub fn acts(&self) -> bool {
+        self.acceleration_rad_s2 != 0.0
+            && self.acceleration_rad_s2.is_finite()
+            && self.persistence_s > 0.0
+            && self.persistence_s.is_finite()
+    }
+
+    /// Its mean over `[start_s, start_s + length_s]` (0 when it does not act).
+    pub fn mean_over(&self, start_s: f64, length_s: f64) -> f64 {
+        if !self.acts() {
+            return 0.0;
+        }
+        let tau = self.persistence_s;
+        let fraction = if length_s > 0.0 {
+            tau / length_s * (1.0 - (-length_s / tau).exp())
+        } else {
+            1.0
+        };
+        self.acceleration_rad_s2 * (-start_s / tau).exp() * fraction
+    }
+}
+
 /// What the MPC starts from each cycle (ground frame).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MpcState {
@@ -63,6 +100,9 @@ pub struct MpcState {
     pub gravity_m_s2: [f64; 3],
     /// The tilt, when on two wheels (required by the tilt-recovery problem).
     pub tilt: Option<TiltState>,
+    /// The external tilt acceleration the tilt-recovery problems add to
+    /// their tilt model (ignored by the others).
+    pub tilt_disturbance: TiltDisturbance,
 }
 
 impl MpcState {
@@ -78,6 +118,7 @@ impl MpcState {
         self.yaw_rate_rad_s = other.yaw_rate_rad_s;
         self.gravity_m_s2 = other.gravity_m_s2;
         self.tilt = other.tilt;
+        self.tilt_disturbance = other.tilt_disturbance;
     }
 
     /// At rest at the reference posture of `model`, base mass at `base_position_m`,
@@ -105,6 +146,7 @@ impl MpcState {
             yaw_rate_rad_s: 0.0,
             gravity_m_s2: model.flat_gravity(),
             tilt: None,
+            tilt_disturbance: TiltDisturbance::default(),
         }
     }
 }

@@ -203,6 +203,7 @@ fn tilt_part(
                 angle_free: vec![0.0; steps],
                 rate_free: vec![0.0; steps],
                 constant: 0.0,
+                disturbance: Default::default(),
             })
         }
         _ => None,

@@ -24,6 +24,7 @@ impl MpcProblem {
                 yaw_rate_rad_s: 0.0,
                 gravity_m_s2: [0.0, 0.0, -9.81],
                 tilt: None,
+                tilt_disturbance: Default::default(),
             },
             slacks: SlackReport::default(),
         }
@@ -183,7 +184,8 @@ impl MpcProblem {
             // the two tilt rows of the exact one-period discretization
             let d = &t.control_step;
             let row = |r: usize| {
-                let mut v = t.constant * d.k_unit[r];
+                let constant = t.constant + t.disturbance.mean_over(0.0, self.control_period_s);
+                let mut v = constant * d.k_unit[r];
                 for (i, x) in t.x0.iter().enumerate() {
                     v += d.a[(r, i)] * x;
                 }

@@ -6,7 +6,7 @@ use omnimpc_model::TiltModel;
 use omnimpc_predictive_model::{JerkIntegrator, TiltDiscretization, TiltPrediction};
 use omnimpc_qp::DenseQp;
 
-use super::types::{FormulationError, ProblemKind, Reference};
+use super::types::{FormulationError, ProblemKind, Reference, TiltDisturbance};
 use bounds::BoundRecipe;
 
 mod bounds;
@@ -104,6 +104,8 @@ struct TiltPart {
     rate_free: Vec<f64>,
     /// Current constant term, rad/s².
     constant: f64,
+    /// This cycle's external tilt acceleration (on top of `constant`).
+    disturbance: TiltDisturbance,
 }
 
 /// One MPC problem (balanced, tilt recovery or landing) as a dense QP whose

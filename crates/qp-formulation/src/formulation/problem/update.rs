@@ -2,7 +2,7 @@
 //! yaw plan (rebuilding `C` when it moved), the free responses, then `g` and
 //! the bounds.
 
-use super::super::types::{FormulationError, MpcState, ProblemKind, Reference};
+use super::super::types::{FormulationError, MpcState, ProblemKind, Reference, TiltDisturbance};
 use super::{MpcProblem, finite2, rotate};
 
 impl MpcProblem {
@@ -130,7 +130,7 @@ impl MpcProblem {
         self.plan_rate.copy_from_slice(&self.candidate_rate);
         self.free_responses()?;
         if let Some(t) = state.tilt.filter(|_| self.tilt.is_some()) {
-            self.tilt_initial(t.angle_rad, t.rate_rad_s)?;
+            self.tilt_initial(t.angle_rad, t.rate_rad_s, state.tilt_disturbance)?;
         }
         self.update_gradient();
         self.update_bounds();
@@ -303,7 +303,13 @@ impl MpcProblem {
         Ok(())
     }
 
-    pub(super) fn tilt_initial(&mut self, angle: f64, rate: f64) -> Result<(), FormulationError> {
+    pub(super) fn tilt_initial(
+        &mut self,
+        angle: f64,
+        rate: f64,
+        disturbance: TiltDisturbance,
+    ) -> Result<(), FormulationError> {
+        let period_s = self.period_s;
         if let Some(tilt) = &mut self.tilt {
             let s = 3 * self.masses;
             tilt.x0[s] = angle;
@@ -314,6 +320,26 @@ impl MpcProblem {
             tilt.prediction
                 .rate
                 .apply_free(&tilt.x0, tilt.constant, &mut tilt.rate_free)?;
+            tilt.disturbance = disturbance;
+            if disturbance.acts() {
+                // Sample t's constant is the disturbance's mean over it; the
+                // response of sample k to a unit constant in sample t alone is
+                // the step response's increment `constant[k - t] - constant[k - t - 1]`.
+                for (free, response) in [
+                    (&mut tilt.angle_free, &tilt.prediction.angle.constant),
+                    (&mut tilt.rate_free, &tilt.prediction.rate.constant),
+                ] {
+                    for (k, out) in free.iter_mut().enumerate() {
+                        let mut v = 0.0;
+                        for t in 0..=k {
+                            let m = k - t;
+                            let increment = response[m] - if m > 0 { response[m - 1] } else { 0.0 };
+                            v += increment * disturbance.mean_over(t as f64 * period_s, period_s);
+                        }
+                        *out += v;
+                    }
+                }
+            }
         }
         Ok(())
     }
