@@ -174,7 +174,7 @@ fn wheel_or_minus_one<S: Serializer>(wheel: &Option<WheelId>, s: S) -> Result<S:
 
 /// The JSON schema of [`Diagnostics`] for the MCAP `/diagnostics` channel
 /// (flat, versioned, so Foxglove plots every field).
-pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v3";
+pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v4";
 
 /// The schema text.
 pub fn diagnostics_json_schema() -> String {

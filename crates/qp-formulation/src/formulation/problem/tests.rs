@@ -1,7 +1,7 @@
 //! Unit tests of the problems (layout, inputs, tilt rows, bound recipes).
 
 use super::*;
-use crate::formulation::types::{MpcState, TiltState};
+use crate::formulation::types::{MpcState, TiltDisturbance, TiltState};
 use omnimpc_model::RobotModel;
 
 use crate::settings::MpcSettings;
@@ -368,4 +368,63 @@ fn tilt_recovery_weighs_the_physical_slacks_above_the_tilt_goals() {
     for i in [terminal, tilt.slacks.support, tilt.slacks.velocity] {
         assert_eq!(weight(&tilt, i), (w, wl));
     }
+}
+
+/// The disturbance's part of the tilt's free response equals the exact
+/// one-period discretization stepped from rest with each sample's constant
+/// the disturbance's mean over that sample (an independent recurrence).
+#[test]
+fn a_tilt_disturbance_enters_the_free_response_as_its_sample_means() {
+    let model = RobotModel::pepper().unwrap();
+    let config = MpcSettings::default();
+    let kind = ProblemKind::TiltRecovery {
+        lifted_wheel: 2,
+        impact_step: 6,
+    };
+    let mut p = MpcProblem::new(&model, &config, kind, model.flat_gravity()).unwrap();
+    let mut state = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
+    state.tilt = Some(TiltState {
+        lifted_wheel: 2,
+        angle_rad: 0.02,
+        rate_rad_s: 0.5,
+    });
+    p.update(&state, &Reference::default()).unwrap();
+    let (angle0, rate0) = {
+        let t = p.tilt.as_ref().unwrap();
+        (t.angle_free.clone(), t.rate_free.clone())
+    };
+    let disturbance = TiltDisturbance {
+        acceleration_rad_s2: 8.0,
+        persistence_s: 0.05,
+    };
+    state.tilt_disturbance = disturbance;
+    p.update(&state, &Reference::default()).unwrap();
+    let t = p.tilt.as_ref().unwrap();
+    let d = &t.prediction.discretization;
+    let period = config.horizon.sampling_period_s;
+    let mut x = vec![0.0; d.state_dimension()];
+    let mut next = x.clone();
+    let jerks = vec![0.0; d.masses];
+    let mut total_angle = 0.0;
+    for k in 0..p.steps {
+        let mean = disturbance.mean_over(k as f64 * period, period);
+        d.step(&x, &jerks, mean, &mut next).unwrap();
+        x.copy_from_slice(&next);
+        let angle = t.angle_free[k] - angle0[k];
+        let rate = t.rate_free[k] - rate0[k];
+        assert!(
+            (angle - x[d.angle_index()]).abs() < 1e-9,
+            "sample {k}: angle {angle}"
+        );
+        assert!(
+            (rate - x[d.rate_index()]).abs() < 1e-9,
+            "sample {k}: rate {rate}"
+        );
+        total_angle += angle;
+    }
+    // it tilts further, and switched off it is gone
+    assert!(t.angle_free[0] > angle0[0] && total_angle > 0.0);
+    state.tilt_disturbance.persistence_s = 0.0;
+    p.update(&state, &Reference::default()).unwrap();
+    assert_eq!(p.tilt.as_ref().unwrap().angle_free, angle0);
 }
