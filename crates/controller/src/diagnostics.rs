@@ -129,6 +129,10 @@ pub struct Diagnostics {
     /// period and the landing plan was used instead of the impact search
     /// (`impact_time_s` is that prediction, `impact_step` 0).
     pub landing_handover: bool,
+    /// While tilting: the external tilt acceleration (a push still acting)
+    /// the tilt recovery's tilt model assumed now, rad/s² (0: none;
+    /// `supervisor.tilt_disturbance_persistence_s`).
+    pub tilt_disturbance_rad_s2: f64,
 }
 
 impl Diagnostics {
@@ -170,7 +174,7 @@ fn wheel_or_minus_one<S: Serializer>(wheel: &Option<WheelId>, s: S) -> Result<S:
 
 /// The JSON schema of [`Diagnostics`] for the MCAP `/diagnostics` channel
 /// (flat, versioned, so Foxglove plots every field).
-pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v3";
+pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v4";
 
 /// The schema text.
 pub fn diagnostics_json_schema() -> String {
@@ -217,6 +221,7 @@ pub fn diagnostics_json_schema() -> String {
         ("body_clamp_m", number),
         ("search_budget_spent", boolean),
         ("landing_handover", boolean),
+        ("tilt_disturbance_rad_s2", number),
     ];
     let body: Vec<String> = fields.iter().map(|(k, v)| format!("\"{k}\":{v}")).collect();
     format!(
