@@ -100,6 +100,7 @@ impl MpcProblem {
             adjoint: vec![[0.0; 3]; jerk_variables],
             target_velocity: vec![[0.0; 2]; steps],
             target_position: vec![[0.0; 2]; steps],
+            gradient_terms: super::gradient::terms(&objectives, steps, masses),
             objectives,
             objective_weights,
             turn,

@@ -13,6 +13,7 @@ mod bounds;
 mod build;
 mod constraints;
 mod decode;
+mod gradient;
 mod objective;
 mod turn;
 mod update;
@@ -210,6 +211,8 @@ pub struct MpcProblem {
     /// This cycle's reference per sample (balanced: made feasible for the
     /// wheels), `N` of them: the preview, its last sample held.
     references: Vec<Reference>,
+    /// Per objective row, its term (indices worked out at construction).
+    gradient_terms: Vec<gradient::Term>,
 }
 
 /// Rows of `C` built together: written column by column, one cache line of

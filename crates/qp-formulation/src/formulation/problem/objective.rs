@@ -68,6 +68,7 @@ impl MpcProblem {
         ((qi * self.masses + mass) * 2 + axis) * self.steps + k
     }
 
+    #[cfg(test)]
     pub(super) fn free_of(&self, q: Quantity, mass: usize, axis: usize, k: usize) -> f64 {
         self.free[self.free_index(q, mass, axis, k)]
     }
@@ -165,7 +166,10 @@ impl MpcProblem {
         }
     }
 
-    /// Residual `free - target` of objective row `o`.
+    /// Residual `free - target` of objective row `o` (the reference for the
+    /// per-row terms of [`residuals_into_adjoint`](Self::residuals_into_adjoint):
+    /// a unit test compares them).
+    #[cfg(test)]
     pub(super) fn objective_residual(&self, o: Objective) -> f64 {
         let rot = |k: usize, v: [f64; 2]| rotate(self.plan_cos[k], self.plan_sin[k], v);
         match o {
@@ -233,33 +237,8 @@ impl MpcProblem {
     /// coefficients.
     pub(super) fn update_gradient(&mut self) {
         self.update_targets();
-        self.adjoint.iter_mut().for_each(|e| *e = [0.0; 3]);
+        self.residuals_into_adjoint();
         let steps = self.steps;
-        let block = |j: usize, a: usize, k: usize| (2 * j + a) * steps + k;
-        for r in 0..self.objectives.len() {
-            let o = self.objectives[r];
-            let raw = self.objective_residual(o);
-            let w = self.objective_weights[r] * raw;
-            self.raw_residual[r] = raw;
-            self.residual[r] = w;
-            match o {
-                Objective::BaseVelocity(a, k) => self.adjoint[block(0, a, k)][1] += w,
-                Objective::BasePosition(a, k) => self.adjoint[block(0, a, k)][0] += w,
-                Objective::CopCentering(a, k) => {
-                    for j in 0..self.masses {
-                        let e = &mut self.adjoint[block(j, a, k)];
-                        e[0] += self.cop_position[j] * w;
-                        e[2] += self.cop_acceleration[j] * w;
-                    }
-                    self.adjoint[block(0, a, k)][0] -= w;
-                }
-                Objective::Posture(j, a, k) => {
-                    self.adjoint[block(j, a, k)][0] += w;
-                    self.adjoint[block(0, a, k)][0] -= w;
-                }
-                Objective::TiltAngle(_) | Objective::TiltRate(_) => {}
-            }
-        }
         let (ta, tb) = (self.sample_step.a, self.sample_step.b);
         let jerks = &mut self.qp.gradient[..self.jerk_variables];
         for (g, e) in jerks

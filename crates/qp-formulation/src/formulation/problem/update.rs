@@ -5,6 +5,14 @@
 use super::super::types::{FormulationError, MpcState, ProblemKind, Reference};
 use super::{MpcProblem, finite2, rotate};
 
+/// `a` and `b` bit for bit (a pure function of a twist gives the same
+/// answer for both).
+fn same_twist(a: &omnimpc_model::BaseTwist, b: &omnimpc_model::BaseTwist) -> bool {
+    a.vx_m_s.to_bits() == b.vx_m_s.to_bits()
+        && a.vy_m_s.to_bits() == b.vy_m_s.to_bits()
+        && a.wz_rad_s.to_bits() == b.wz_rad_s.to_bits()
+}
+
 impl MpcProblem {
     /// The yaw plan for this cycle into the candidate buffers;
     /// `preview` as [`update_previewed`](Self::update_previewed)'s.
@@ -30,10 +38,24 @@ impl MpcProblem {
         let mut yaw = 0.0;
         let v0 = [self.x0[0][1], self.x0[1][1]];
         let lag_s = self.limits.base_acceleration_m_s2 / (2.0 * self.limits.base_jerk_m_s3);
+        // the last twist asked of the wheels and their answer: once the
+        // linear velocity has reached the reference, the samples ask the
+        // same twist (the wheel limits are a pure function of it)
+        let mut asked: Option<(omnimpc_model::BaseTwist, f64)> = None;
         for k in 0..self.steps {
             let t = (k + 1) as f64 * self.period_s - lag_s;
             let cap = match self.kind {
-                ProblemKind::Balanced => self.yaw_room(v0, target(k), t, k),
+                ProblemKind::Balanced => {
+                    let twist = self.room_twist(v0, target(k), t, k);
+                    match asked {
+                        Some((last, wz)) if same_twist(&last, &twist) => wz,
+                        _ => {
+                            let wz = self.yaw_room(&twist);
+                            asked = Some((twist, wz));
+                            wz
+                        }
+                    }
+                }
                 _ => target(k),
             };
             let next = rate + (cap - rate).clamp(-step, step);
@@ -137,25 +159,37 @@ impl MpcProblem {
         Ok(())
     }
 
-    /// The yaw rate towards `target` the wheels leave at time `t_s` from now
-    /// while the linear velocity goes from `v0` (horizon frame) to the
-    /// reference's at the acceleration limit: the yaw rate waits for the
-    /// linear velocity to make room (else the wheel rows turn the linear
-    /// velocity sideways during the change). Never beyond `target`.
-    fn yaw_room(&self, v0: [f64; 2], target: f64, t_s: f64, k: usize) -> f64 {
+    /// The twist of [`yaw_room`](Self::yaw_room) at time `t_s` from now:
+    /// the linear velocity on its way from `v0` (horizon frame) to sample
+    /// `k`'s reference at the acceleration limit, with the yaw rate `target`.
+    fn room_twist(
+        &self,
+        v0: [f64; 2],
+        target: f64,
+        t_s: f64,
+        k: usize,
+    ) -> omnimpc_model::BaseTwist {
         let r = self.references[k].velocity_m_s;
         let d = [r[0] - v0[0], r[1] - v0[1]];
         let norm = (d[0] * d[0] + d[1] * d[1]).sqrt();
         let reach = self.acceleration_apothem_m_s2 * t_s.max(0.0);
         let s = if norm <= reach { 1.0 } else { reach / norm };
-        let twist = omnimpc_model::BaseTwist {
+        omnimpc_model::BaseTwist {
             vx_m_s: v0[0] + s * d[0],
             vy_m_s: v0[1] + s * d[1],
             wz_rad_s: target,
-        };
+        }
+    }
+
+    /// The yaw rate towards `twist`'s (of [`room_twist`](Self::room_twist))
+    /// the wheels leave while the linear velocity is `twist`'s: the yaw
+    /// rate waits for the linear velocity to make room (else the wheel rows
+    /// turn the linear velocity sideways during the change). Never beyond
+    /// the asked one.
+    fn yaw_room(&self, twist: &omnimpc_model::BaseTwist) -> f64 {
         self.omniwheel
             .feasible_twist(
-                &twist,
+                twist,
                 self.limits.wheel_speed_rad_s,
                 omnimpc_model::WheelPriority::LinearFirst,
             )
@@ -263,16 +297,25 @@ impl MpcProblem {
                 .iter_mut()
                 .for_each(|v| *v = offset);
         }
+        // `free` holds the positions, then the velocities, then the
+        // accelerations, each `(mass, axis)`-major with `n` samples
+        let quantity = 2 * self.masses * n;
+        let (positions, rest) = self.free.split_at_mut(quantity);
+        let (velocities, accelerations) = rest.split_at_mut(quantity);
         for j in 0..self.masses {
             let (weight_p, weight_a) = (self.cop_position[j], self.cop_acceleration[j]);
             for axis in 0..2 {
                 let mut x = self.x0[2 * j + axis];
-                for k in 0..n {
+                let span = (2 * j + axis) * n..(2 * j + axis + 1) * n;
+                let samples = positions[span.clone()]
+                    .iter_mut()
+                    .zip(&mut velocities[span.clone()])
+                    .zip(&mut accelerations[span])
+                    .zip(&mut self.cop_free[axis * n..(axis + 1) * n]);
+                for (((p, v), a), cop) in samples {
                     x = self.sample_step.step(x, 0.0);
-                    for (q, &v) in x.iter().enumerate() {
-                        self.free[((q * self.masses + j) * 2 + axis) * n + k] = v;
-                    }
-                    self.cop_free[axis * n + k] += weight_p * x[0] + weight_a * x[2];
+                    (*p, *v, *a) = (x[0], x[1], x[2]);
+                    *cop += weight_p * x[0] + weight_a * x[2];
                 }
             }
         }
