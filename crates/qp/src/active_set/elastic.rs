@@ -443,7 +443,9 @@ impl SlackElimination {
         }
         // (no NaN here: the caller checked the vectors, so plain comparisons
         // stand for `max` and `min`)
-        let (lower, upper) = (&qp.lower[..], &qp.upper[..]);
+        // (one length for both, so one range check per index)
+        let lower = &qp.lower[..];
+        let upper = &qp.upper[..lower.len()];
         let mut crossed = false;
         for ((hl, hu), hr) in h.lower.iter_mut().zip(&mut h.upper).zip(&self.rows) {
             let r = hr.row as usize;

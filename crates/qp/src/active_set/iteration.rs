@@ -167,7 +167,10 @@ impl ActiveSetSolver {
     }
 
     pub(super) fn finish(&mut self, qp: &DenseQp) -> Result<f64, Stop> {
-        self.multipliers.fill(0.0);
+        for &k in &self.multipliers_set {
+            self.multipliers[k] = 0.0;
+        }
+        self.multipliers_set.clear();
         let mut lambda_b = 0.0;
         for pos in 0..self.q {
             let e = self.active[pos];
@@ -176,6 +179,7 @@ impl ActiveSetSolver {
                 return Err(Stop::NotFinite);
             }
             self.multipliers[e.index] = e.side * lam;
+            self.multipliers_set.push(e.index);
             lambda_b += lam * self.rhs(qp, e.index, e.side);
         }
         if self.x.iter().any(|v| !v.is_finite()) {

@@ -196,6 +196,9 @@ pub struct ActiveSetSolver {
     /// [`ActiveSetSettings::eliminate_slacks`] is on: the solves go through
     /// it (and the fields above are unused).
     elastic: Option<Box<elastic::SlackElimination>>,
+    /// The entries of `multipliers` the last solve set (the others are
+    /// zero), cleared by the next one instead of all `n + m`; capacity `n`.
+    multipliers_set: Vec<usize>,
 }
 
 /// What the slack elimination did (see [`ActiveSetSettings::eliminate_slacks`]).

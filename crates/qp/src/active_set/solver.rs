@@ -113,6 +113,9 @@ impl QpSolver for ActiveSetSolver {
         vec_n(&mut self.scan_x);
         self.multipliers.clear();
         self.multipliers.resize(n + m, 0.0);
+        // (at most `n` entries in a working set)
+        self.multipliers_set.clear();
+        self.multipliers_set.reserve(n);
         self.state.clear();
         self.state.resize(n + m, 0);
         self.skipped.clear();
