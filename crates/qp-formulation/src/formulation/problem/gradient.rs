@@ -170,7 +170,7 @@ impl MpcProblem {
 #[cfg(test)]
 mod tests {
     use super::super::MpcProblem;
-    use crate::formulation::types::{MpcState, ProblemKind, Reference, TiltState};
+    use crate::formulation::types::{ProblemKind, Reference, TiltState};
     use crate::settings::MpcSettings;
     use omnimpc_model::RobotModel;
 
@@ -182,11 +182,7 @@ mod tests {
         let model = RobotModel::pepper().unwrap();
         let mut tracking = MpcSettings::default();
         tracking.weights.position_tracking = 2.0;
-        let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
-        state.masses[0].velocity_m_s = [0.3, 0.1];
-        state.masses[1].acceleration_m_s2 = [0.5, -0.3];
-        state.yaw_rate_rad_s = 0.3;
-        state.gravity_m_s2 = [0.4, -0.2, -9.78];
+        let mut state = super::super::tests::moving_on_a_slope(&model);
         let reference = Reference {
             velocity_m_s: [0.4, -0.1],
             yaw_rate_rad_s: 0.6,

@@ -118,17 +118,24 @@ fn tilt_problems_check_edge_impact_and_state() {
     );
 }
 
+/// A moving, accelerating, turning state on a slope (the problems' rows and
+/// objective rows all have nonzero free responses).
+pub(super) fn moving_on_a_slope(model: &RobotModel) -> MpcState {
+    let mut state = MpcState::at_rest(model, [0.3, -0.1], 0.4);
+    state.masses[0].velocity_m_s = [0.3, 0.1];
+    state.masses[1].acceleration_m_s2 = [0.5, -0.3];
+    state.yaw_rate_rad_s = 0.3;
+    state.gravity_m_s2 = [0.4, -0.2, -9.78];
+    state
+}
+
 #[test]
 fn bound_recipes_give_the_rows_right_hand_sides() {
     // every row kind (balanced, landing, tilt recovery), a moving and
     // turning state on a slope, a yaw plan that rotates the rows
     let model = RobotModel::pepper().unwrap();
     let config = MpcSettings::default();
-    let mut state = MpcState::at_rest(&model, [0.3, -0.1], 0.4);
-    state.masses[0].velocity_m_s = [0.3, 0.1];
-    state.masses[1].acceleration_m_s2 = [0.5, -0.3];
-    state.yaw_rate_rad_s = 0.3;
-    state.gravity_m_s2 = [0.4, -0.2, -9.78];
+    let mut state = moving_on_a_slope(&model);
     let reference = Reference {
         velocity_m_s: [0.4, -0.1],
         yaw_rate_rad_s: 0.6,
