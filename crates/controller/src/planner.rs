@@ -539,6 +539,8 @@ fn update_rows(solver: &mut dyn QpSolver, problem: &MpcProblem) -> Result<(), Cy
     let qp = problem.qp();
     if problem.constraint_pattern_changed() {
         solver.update_constraints(qp)
+    } else if let Some(turn) = problem.row_turn() {
+        solver.update_turned_rows(qp, turn)
     } else {
         solver.update_constraint_values(qp)
     }

@@ -11,7 +11,7 @@ pub use formulation::{
 };
 pub use omnimpc_qp::{
     ActiveSetSettings, ActiveSetSolver, ClarabelSettings, ClarabelSolver, DenseQp, QpError,
-    QpRecord, QpSolveInfo, QpSolver,
+    QpRecord, QpSolveInfo, QpSolver, RowTurn,
 };
 pub use omnimpc_qp::{active_set, clarabel_backend, export, qp};
 pub use settings::{HorizonSettings, LimitSettings, MpcSettings, WeightSettings};

@@ -42,6 +42,9 @@ fn update_constraints_allocates_nothing_after_prepare() {
             let (result, allocations) = count_allocations(|| {
                 if problem.constraint_pattern_changed() {
                     solver.update_constraints(problem.qp())
+                } else if let Some(turn) = problem.row_turn() {
+                    // the rows from the turn's bases
+                    solver.update_turned_rows(problem.qp(), turn)
                 } else {
                     solver.update_constraint_values(problem.qp())
                 }

@@ -3,7 +3,8 @@
 //! exactly whether an entry turned zero or nonzero, and a solver taking
 //! the new values by `update_constraint_values` answers bit for bit as one
 //! taking them by `update_constraints` (and as a fresh prepare, to
-//! rounding).
+//! rounding), and one computing them from the bases by
+//! `update_turned_rows` to rounding.
 
 use omnimpc_model::RobotModel;
 use omnimpc_qp_formulation::MpcSettings;
@@ -31,6 +32,8 @@ fn yaw_replans_update_the_rows_in_place() {
     let mut problem =
         MpcProblem::new(&model, &config, ProblemKind::Balanced, gravity).expect("problem");
     let (mut values, mut full) = (ActiveSetSolver::default(), ActiveSetSolver::default());
+    let mut turned = ActiveSetSolver::default();
+    let mut by_bases = 0;
     let mut plan = problem.new_plan();
     let mut state = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
     let mut previous = zero_pattern(&problem);
@@ -51,6 +54,7 @@ fn yaw_replans_update_the_rows_in_place() {
         if k == 0 {
             values.prepare(problem.qp()).expect("prepare");
             full.prepare(problem.qp()).expect("prepare");
+            turned.prepare(problem.qp()).expect("prepare");
         } else if problem.constraints_changed() {
             // the rows equal those of a problem built for this state
             let mut fresh =
@@ -60,10 +64,18 @@ fn yaw_replans_update_the_rows_in_place() {
                 fresh.planned_yaw_change_rad(),
                 problem.planned_yaw_change_rad()
             );
+            // to rounding: the turn forms each entry as `cos A + sin B` from
+            // bases, the build as the rotated direction times the response
+            // (a few ulps of the row's largest entry)
             let (a, b) = (&problem.qp().constraints, &fresh.qp().constraints);
-            for j in 0..a.ncols() {
-                for (x, y) in a.col_as_slice(j).iter().zip(b.col_as_slice(j)) {
-                    assert_eq!(x.to_bits(), y.to_bits(), "cycle {k}, column {j}");
+            for r in 0..a.nrows() {
+                let scale = (0..b.ncols()).fold(0.0f64, |s, j| s.max(b[(r, j)].abs()));
+                for j in 0..a.ncols() {
+                    let (x, y) = (a[(r, j)], b[(r, j)]);
+                    assert!(
+                        (x - y).abs() <= 1e-14 * scale,
+                        "cycle {k}, row {r}, column {j}: {x} vs {y}"
+                    );
                 }
             }
             assert_eq!(problem.qp().upper, fresh.qp().upper, "cycle {k}");
@@ -77,7 +89,13 @@ fn yaw_replans_update_the_rows_in_place() {
             if problem.constraint_pattern_changed() {
                 new_pattern += 1;
                 values.update_constraints(problem.qp()).expect("rows");
+                turned.update_constraints(problem.qp()).expect("rows");
             } else {
+                let turn = problem.row_turn().expect("a replan turns the rows");
+                turned
+                    .update_turned_rows(problem.qp(), turn)
+                    .expect("turned rows");
+                by_bases += 1;
                 in_place += 1;
                 values
                     .update_constraint_values(problem.qp())
@@ -89,6 +107,21 @@ fn yaw_replans_update_the_rows_in_place() {
         let b = full.solve(problem.qp()).expect("solve");
         assert_eq!(a.objective.to_bits(), b.objective.to_bits(), "cycle {k}");
         assert_eq!(values.solution(), full.solution(), "cycle {k}");
+        // the rows from the bases: the same entries, the row norms (which
+        // only rank violated rows) to rounding: the same answer to rounding
+        let t = turned.solve(problem.qp()).expect("solve");
+        assert!(
+            (t.objective - a.objective).abs() <= 1e-9 * a.objective.abs().max(1.0),
+            "cycle {k}: {} vs {}",
+            t.objective,
+            a.objective
+        );
+        for (x, y) in turned.solution().iter().zip(values.solution()) {
+            assert!(
+                (x - y).abs() <= 1e-9 * y.abs().max(1.0),
+                "cycle {k}: {x} vs {y}"
+            );
+        }
         let mut fresh = ActiveSetSolver::default();
         fresh.prepare(problem.qp()).expect("fresh prepare");
         let c = fresh.solve(problem.qp()).expect("fresh solve");
@@ -107,4 +140,5 @@ fn yaw_replans_update_the_rows_in_place() {
     // off it) changes the pattern
     assert!(in_place >= 10, "{in_place} in-place replans");
     assert!(new_pattern >= 1, "{new_pattern} pattern changes");
+    assert!(by_bases >= 10, "{by_bases} replans from the bases");
 }

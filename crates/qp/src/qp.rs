@@ -411,6 +411,21 @@ pub trait QpSolver {
     fn update_constraint_values(&mut self, qp: &DenseQp) -> Result<(), QpError> {
         self.update_constraints(qp)
     }
+    /// Take new values of `C` written by `turn`'s [`apply`](crate::RowTurn::apply)
+    /// (its turned columns; the other columns unchanged since the last
+    /// update), the nonzero pattern that of the last update as for
+    /// [`update_constraint_values`](Self::update_constraint_values). A
+    /// backend may compute its copy of the rows from `turn`'s bases instead
+    /// of reading `C`. The default calls
+    /// [`update_constraint_values`](Self::update_constraint_values).
+    fn update_turned_rows(
+        &mut self,
+        qp: &DenseQp,
+        turn: &crate::turn::RowTurn,
+    ) -> Result<(), QpError> {
+        let _ = turn;
+        self.update_constraint_values(qp)
+    }
 }
 
 #[cfg(test)]

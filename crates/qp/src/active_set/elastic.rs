@@ -194,6 +194,8 @@ impl SlackElimination {
             Mat::from_fn(nc, nc, |i, j| qp.hessian[(this.core[i], this.core[j])]);
         this.load_rows(qp)?;
         this.hard.prepare(&this.hard_qp)?;
+        // the hard rows may be turned from bases: their buffers now
+        this.hard.size_turned_buffers();
         this.soft.prepare(qp)?;
         Ok(this)
     }
@@ -384,6 +386,35 @@ impl SlackElimination {
         let (loaded, paired) = self
             .hard
             .reload_by_columns(|j| c.col_as_slice(core[j]), |i| (rows[i].row, rows[i].twin));
+        if loaded && !paired {
+            return self.update_constraints(qp);
+        }
+        self.soft_stale = true;
+        self.hard.take_rows(loaded)
+    }
+
+    /// [`update_constraint_values`](Self::update_constraint_values) for
+    /// rows written by `turn`: the hard solver computes its rows from
+    /// `turn`'s bases; the slack columns, which must not turn, keep their
+    /// values (not read again). Falls back as that one does, and to it when
+    /// a slack column is among `turn`'s columns.
+    pub(super) fn update_turned_rows(
+        &mut self,
+        qp: &DenseQp,
+        turn: &crate::turn::RowTurn,
+    ) -> Result<(), QpError> {
+        let slack_turns = self.slacks.iter().any(|&j| j < turn.columns());
+        if self.soft_first || self.hard_stale || !self.hard.prepared || slack_turns {
+            return self.update_constraint_values(qp);
+        }
+        let c = &qp.constraints;
+        let (rows, core) = (&self.rows, &self.core);
+        let (loaded, paired) = self.hard.turn_rows(
+            turn,
+            |j| c.col_as_slice(core[j]),
+            |j| core[j],
+            |i| (rows[i].row, rows[i].twin),
+        );
         if loaded && !paired {
             return self.update_constraints(qp);
         }

@@ -17,19 +17,19 @@ pub(super) const NO_TWIN: u32 = u32::MAX;
 #[derive(Clone, Debug, Default)]
 pub(super) struct GatherMap {
     /// Whether the map belongs to the current runs (and row sources).
-    valid: bool,
+    pub(super) valid: bool,
     /// Per column `j`, its entries at `start[j]..twin_start[j]` (rows
     /// without a twin) and `twin_start[j]..start[j + 1]` (with one).
-    start: Vec<u32>,
-    twin_start: Vec<u32>,
+    pub(super) start: Vec<u32>,
+    pub(super) twin_start: Vec<u32>,
     /// Per entry: its position in `packed`, its source row.
-    entries: Vec<(u32, u32)>,
+    pub(super) entries: Vec<(u32, u32)>,
     /// Per entry: its position in `interleaved` (its row's block's lane), or
     /// the last slot of `interleaved` (never read) for a row in no block.
-    lanes: Vec<u32>,
+    pub(super) lanes: Vec<u32>,
     /// Per entry with a twin (from `twin_start[j]` on, in entry order): the
     /// twin's source row, whose entry must be the exact negative.
-    twins: Vec<u32>,
+    pub(super) twins: Vec<u32>,
     /// Scratch of the build: per column, the next free entry of each part.
     cursor: Vec<u32>,
     twin_cursor: Vec<u32>,
@@ -40,6 +40,7 @@ impl ActiveSetSolver {
     /// change, i.e. in `prepare`).
     pub(super) fn size_gather_buffers(&mut self) {
         let (n, m) = (self.n, self.m);
+        self.turned.invalidate();
         let g = &mut self.gather;
         g.valid = false;
         if g.start.len() != n + 1 {

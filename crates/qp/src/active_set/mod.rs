@@ -178,6 +178,8 @@ pub struct ActiveSetSolver {
     block_of_row: Vec<u32>,
     /// The packed entries in column order, for a reload of new values.
     gather: gather::GatherMap,
+    /// The bases of turned rows over the packed entries (see `turned`).
+    turned: turned::TurnedBases,
     d: Vec<f64>,
     z: Vec<f64>,
     rv: Vec<f64>,
@@ -264,6 +266,7 @@ mod rows;
 mod screening;
 mod settings;
 mod solver;
+mod turned;
 mod warm;
 
 #[cfg(test)]

@@ -8,6 +8,7 @@ use faer::linalg::solvers::Llt;
 use super::kernels::Isa;
 use super::{Active, ActiveSetSolver, NAME, Stop, elastic, gather};
 use crate::qp::{DenseQp, QpError, QpSolveInfo, QpSolver};
+use crate::turn::RowTurn;
 
 impl QpSolver for ActiveSetSolver {
     fn name(&self) -> &'static str {
@@ -148,6 +149,25 @@ impl QpSolver for ActiveSetSolver {
         let c = &qp.constraints;
         let (loaded, _) =
             self.reload_by_columns(|j| c.col_as_slice(j), |i| (i as u32, gather::NO_TWIN));
+        self.take_rows(loaded)
+    }
+
+    /// [`update_constraint_values`](QpSolver::update_constraint_values)
+    /// with the rows computed from `turn`'s bases when every column of the
+    /// solver's rows is turned (the slack elimination's hard problem, whose
+    /// slack columns are left unread: they do not turn): the same entries,
+    /// the row norms to rounding; allocates nothing.
+    fn update_turned_rows(&mut self, qp: &DenseQp, turn: &RowTurn) -> Result<(), QpError> {
+        if let Some(done) = self.start_row_update(qp, |e, qp| e.update_turned_rows(qp, turn)) {
+            return done;
+        }
+        let c = &qp.constraints;
+        let (loaded, _) = self.turn_rows(
+            turn,
+            |j| c.col_as_slice(j),
+            |j| j,
+            |i| (i as u32, gather::NO_TWIN),
+        );
         self.take_rows(loaded)
     }
 

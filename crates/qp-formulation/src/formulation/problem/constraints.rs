@@ -161,6 +161,7 @@ impl MpcProblem {
         self.row_scratch = rows;
         // a full build counts as a new pattern
         self.pattern_changed = true;
+        self.turn.turned = false;
         self.constraints_changed = true;
     }
 }

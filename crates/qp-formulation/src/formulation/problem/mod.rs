@@ -275,6 +275,16 @@ impl MpcProblem {
         self.pattern_changed
     }
 
+    /// The bases and angles the last [`update`](Self::update) turned the
+    /// rows of `C` with, when it turned them (not after a rebuild): a solver
+    /// may take the new rows by
+    /// [`update_turned_rows`](omnimpc_qp::QpSolver::update_turned_rows)
+    /// (when the pattern is unchanged). Meaningful only when
+    /// `constraints_changed()` is `true`.
+    pub fn row_turn(&self) -> Option<&omnimpc_qp::RowTurn> {
+        self.turn.rows.as_ref().filter(|_| self.turn.turned)
+    }
+
     /// Index of the jerk of `mass` along `axis` (0 = x, 1 = y of the horizon
     /// frame) at step `step` in the decision vector.
     pub fn jerk_index(&self, mass: usize, axis: usize, step: usize) -> usize {

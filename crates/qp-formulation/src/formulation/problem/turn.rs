@@ -1,11 +1,16 @@
 //! A yaw replan in place: the rows that depend on the yaw plan are
 //! rotations of fixed per-sample rows (Toeplitz rows of the jerk and CoP
 //! responses times the row's rotated direction). Each entry of such a row is
-//! `(0 + p u) + q w`: `u` and `w` are response coefficients that do not
-//! depend on the yaw (tabulated at construction, per mass, column sample and
-//! row), `p` and `q` the row's rotated direction times fixed factors (per
-//! row, axis and mass, once per replan). A replan is then one vectorizable
-//! pass per column over the rows that reach it.
+//! `n_a E`: `E = scale u - base w` a response coefficient that does not
+//! depend on the yaw, `n` the row's direction `v` rotated by the yaw of its
+//! sample. With `n = (c v0 - s v1, s v0 + c v1)` that is `c A + s B` with
+//! fixed bases (`A = v0 E`, `B = -v1 E` on the x columns, `A = v1 E`,
+//! `B = v0 E` on the y ones), tabulated at construction in a
+//! [`RowTurn`]: a replan sets each row's angle and writes `C` in one
+//! vectorized pass per column, and a solver given the same [`RowTurn`]
+//! computes its packed rows from the bases with the same arithmetic.
+
+use omnimpc_qp::RowTurn;
 
 use super::bounds::direction_factors;
 use super::{MpcProblem, Row, rotate};
@@ -39,10 +44,12 @@ pub(super) struct TurnLayout {
     /// Per column sample `t` and row `r` (index `t m + r`): the position
     /// coefficient `w = position[k - t]` (0 for `k < t`).
     w: Vec<f64>,
-    /// This replan's `p` and `q` per mass, axis and row (index
-    /// `(2 j + a) m + r`).
-    p: Vec<f64>,
-    q: Vec<f64>,
+    /// The bases of the turned columns (the jerk columns), built with the
+    /// directions by [`tabulate_turn`](MpcProblem::tabulate_turn) (`u` and
+    /// `w` are emptied then).
+    pub(super) rows: Option<RowTurn>,
+    /// `C` was last written by a turn (not by a rebuild).
+    pub(super) turned: bool,
     /// Per row, its direction before the yaw plan's rotation and the sample
     /// that turns it ([`row_base_direction`](MpcProblem::row_base_direction),
     /// tabulated by [`tabulate_turn`](MpcProblem::tabulate_turn)).
@@ -90,8 +97,8 @@ impl TurnLayout {
             terms,
             u,
             w,
-            p: vec![0.0; 2 * masses * m],
-            q: vec![0.0; 2 * masses * m],
+            rows: None,
+            turned: false,
             directions: Vec::new(),
             factors: rows.iter().map(|&r| direction_factors(r)).collect(),
         }
@@ -163,51 +170,29 @@ impl MpcProblem {
     /// the samples that reach the column. Notes in `pattern_changed`
     /// whether an entry turned zero or nonzero. Allocates nothing.
     pub(super) fn turn_constraints(&mut self) {
-        if self.tilt.is_some() {
+        if self.tilt.is_some() || self.turn.rows.is_none() {
             // the tilt rows do not turn (and the tilt problems keep yaw)
             self.build_constraints();
             return;
         }
-        // the directions and the recipes' weights (their constants and
-        // indices do not depend on the yaw)
-        let turn = &self.turn;
+        // the directions, the recipes' weights (their constants and
+        // indices do not depend on the yaw) and the rows' angles
+        let turn = &mut self.turn;
+        let Some(rows) = turn.rows.as_mut() else {
+            return;
+        };
         for (r, direction) in turn.directions.iter().enumerate() {
-            let n = direction.map_or([0.0; 2], |(v, k)| {
-                rotate(self.plan_cos[k], self.plan_sin[k], v)
+            let (n, (c, s)) = direction.map_or(([0.0; 2], (1.0, 0.0)), |(v, k)| {
+                let (c, s) = (self.plan_cos[k], self.plan_sin[k]);
+                (rotate(c, s, v), (c, s))
             });
+            rows.set_angle(r, c, s);
             self.row_normal[r] = n;
             self.bound_recipes[r].turn(turn.factors[r], n);
         }
-        let (m, steps) = (self.rows.len(), self.steps);
-        let turn = &mut self.turn;
-        for j in 0..self.masses {
-            for a in 0..2 {
-                let o = (2 * j + a) * m;
-                for r in 0..m {
-                    let term = turn.terms[j * m + r];
-                    let n = self.row_normal[r][a];
-                    turn.p[o + r] = term.scale * n;
-                    turn.q[o + r] = term.base * -n;
-                }
-            }
-        }
-        let turn = &self.turn;
-        let mut moved = 0u64;
-        for j in 0..self.masses {
-            for a in 0..2 {
-                let p = &turn.p[(2 * j + a) * m..][..m];
-                let q = &turn.q[(2 * j + a) * m..][..m];
-                for t in 0..steps {
-                    let lo = turn.first[t];
-                    let u = &turn.u[(j * steps + t) * m..][lo..m];
-                    let w = &turn.w[t * m..][lo..m];
-                    let col = (2 * j + a) * steps + t;
-                    let column = &mut self.qp.constraints.col_as_slice_mut(col)[lo..m];
-                    moved |= turn_column(column, &p[lo..], &q[lo..], u, w);
-                }
-            }
-        }
-        self.pattern_changed |= moved != 0;
+        let moved = rows.apply(&mut self.qp.constraints);
+        turn.turned = true;
+        self.pattern_changed |= moved;
         self.constraints_changed = true;
     }
 }
@@ -221,22 +206,29 @@ impl MpcProblem {
             .iter()
             .map(|&r| self.row_base_direction(r))
             .collect();
+        if self.tilt.is_some() {
+            return;
+        }
+        let (m, steps, masses) = (self.rows.len(), self.steps, self.masses);
+        let t = &self.turn;
+        let first = (0..2 * masses * steps)
+            .map(|col| t.first[col % steps])
+            .collect();
+        let rows = RowTurn::new(m, 2 * masses * steps, first, |r, col| {
+            let (j, a, k) = (col / (2 * steps), (col / steps) % 2, col % steps);
+            let Some((v, _)) = t.directions[r] else {
+                return (0.0, 0.0);
+            };
+            let term = t.terms[j * m + r];
+            let e = term.scale * t.u[(j * steps + k) * m + r] - term.base * t.w[k * m + r];
+            if a == 0 {
+                (v[0] * e, -v[1] * e)
+            } else {
+                (v[1] * e, v[0] * e)
+            }
+        });
+        self.turn.rows = Some(rows);
+        self.turn.u = Vec::new();
+        self.turn.w = Vec::new();
     }
-}
-
-/// `column[r] = (0 + p[r] u[r]) + q[r] w[r]`; nonzero when an entry turned
-/// zero or nonzero. Not inlined: its slices stay known not to alias, so the
-/// loop vectorizes.
-#[inline(never)]
-fn turn_column(column: &mut [f64], p: &[f64], q: &[f64], u: &[f64], w: &[f64]) -> u64 {
-    let len = column.len();
-    let (p, q, u, w) = (&p[..len], &q[..len], &u[..len], &w[..len]);
-    let mut moved = 0u64;
-    for i in 0..len {
-        let v = (0.0 + p[i] * u[i]) + q[i] * w[i];
-        // zero of either sign (a float compare: it vectorizes)
-        moved |= u64::from((column[i] == 0.0) != (v == 0.0));
-        column[i] = v;
-    }
-    moved
 }

@@ -1,0 +1,222 @@
+//! Rows turned from fixed bases ([`RowTurn`]): the bases `A`, `B` gathered
+//! once over the packed entries and the blocks' interleaved lanes (through
+//! the column map of `gather`), with each row's Gram terms; a turn then
+//! writes each packed and interleaved entry as `cos A + sin B` (the same
+//! operations as [`RowTurn::apply`] on `C`, so the same bits as a reload from
+//! `C`) and each row's norm from its Gram terms, `cos^2 |a|^2 + 2 cos sin
+//! a.b + sin^2 |b|^2` (the norm of the entries to rounding: it only scales
+//! the ranking of violated rows).
+
+use super::ActiveSetSolver;
+use super::gather::NO_TWIN;
+use super::kernels::dot;
+use crate::turn::{RowTurn, turn_lanes, turn_span};
+
+/// The gathered bases (see the module documentation).
+#[derive(Clone, Debug, Default)]
+pub(super) struct TurnedBases {
+    /// Whether they belong to the current runs, blocks and map, for the
+    /// [`RowTurn`] of identity `id`.
+    valid: bool,
+    id: u64,
+    /// `A` and `B` at the positions of `packed` and of `interleaved`.
+    packed_a: Vec<f64>,
+    packed_b: Vec<f64>,
+    lanes_a: Vec<f64>,
+    lanes_b: Vec<f64>,
+    /// Per row, its entries' span in `packed`.
+    spans: Vec<(u32, u32)>,
+    /// Per row, `[|a|^2, a.b, |b|^2]` over its packed entries.
+    gram: Vec<[f64; 3]>,
+}
+
+impl TurnedBases {
+    /// The runs or the map changed: gather again before the next turn.
+    pub(super) fn invalidate(&mut self) {
+        self.valid = false;
+    }
+}
+
+/// Resize `v` to `len` zeros (allocates only when the length changes).
+fn zeroed(v: &mut Vec<f64>, len: usize) {
+    if v.len() != len {
+        v.clear();
+        v.resize(len, 0.0);
+    } else {
+        v.fill(0.0);
+    }
+}
+
+impl ActiveSetSolver {
+    /// Size the bases' buffers for the current rows (at construction of a
+    /// solver that will turn rows, so that the first gather does not
+    /// allocate).
+    pub(super) fn size_turned_buffers(&mut self) {
+        let t = &mut self.turned;
+        zeroed(&mut t.packed_a, self.packed.len());
+        zeroed(&mut t.packed_b, self.packed.len());
+        zeroed(&mut t.lanes_a, self.interleaved.len());
+        zeroed(&mut t.lanes_b, self.interleaved.len());
+        t.spans.resize(self.m, (0, 0));
+        t.gram.resize(self.m, [0.0; 3]);
+        t.valid = false;
+    }
+
+    /// Gather `turn`'s bases over the packed entries and lanes (the map is
+    /// valid): column `j` of the solver is `turn`'s column `col_index(j)`,
+    /// row `i` its row `source(i).0`. Leaves the bases invalid when they do
+    /// not cover the solver's columns, are not finite, or a twin's bases are
+    /// not the exact negatives of its row's.
+    fn gather_bases(
+        &mut self,
+        turn: &RowTurn,
+        col_index: &impl Fn(usize) -> usize,
+        source: &impl Fn(usize) -> (u32, u32),
+    ) {
+        let (n, m) = (self.n, self.m);
+        self.turned.valid = false;
+        let covered = (0..n).all(|j| col_index(j) < turn.columns())
+            && (0..m).all(|i| {
+                let (row, twin) = source(i);
+                (row as usize) < turn.rows() && (twin == NO_TWIN || (twin as usize) < turn.rows())
+            });
+        if !covered {
+            return;
+        }
+        if self.turned.packed_a.len() != self.packed.len()
+            || self.turned.lanes_a.len() != self.interleaved.len()
+            || self.turned.spans.len() != m
+        {
+            self.size_turned_buffers();
+        }
+        let g = &self.gather;
+        let t = &mut self.turned;
+        // every packed entry and used lane is in the map; a twin's bases
+        // must be the exact negatives of its row's there (outside the runs
+        // both entries stay zero: the pattern is kept)
+        let mut negated = true;
+        for j in 0..n {
+            let (a, b) = turn.bases(col_index(j));
+            let (s, mid, e) = (
+                g.start[j] as usize,
+                g.twin_start[j] as usize,
+                g.start[j + 1] as usize,
+            );
+            for (&(dst, row), &lane) in g.entries[s..e].iter().zip(&g.lanes[s..e]) {
+                let (x, y) = (a[row as usize], b[row as usize]);
+                t.packed_a[dst as usize] = x;
+                t.packed_b[dst as usize] = y;
+                t.lanes_a[lane as usize] = x;
+                t.lanes_b[lane as usize] = y;
+            }
+            for (&(_, row), &twin) in g.entries[mid..e].iter().zip(&g.twins[mid..e]) {
+                let (r, w) = (row as usize, twin as usize);
+                negated &= a[w] == -a[r] && b[w] == -b[r];
+            }
+        }
+        // the unused lanes of the blocks and the slot of the rows in no
+        // block are zero
+        for blk in &self.blocks[..self.n_blocks] {
+            let (first, count) = (blk.first as usize, blk.count as usize);
+            if count < 2 {
+                continue;
+            }
+            let runs = &self.segments
+                [self.segment_start[first] as usize..self.segment_start[first + 1] as usize];
+            let len: usize = runs.iter().map(|r| (r.end - r.start) as usize).sum();
+            let lo = blk.offset as usize;
+            for lane in count..4 {
+                for k in (lo + lane..lo + 4 * len).step_by(4) {
+                    t.lanes_a[k] = 0.0;
+                    t.lanes_b[k] = 0.0;
+                }
+            }
+        }
+        if let (Some(x), Some(y)) = (t.lanes_a.last_mut(), t.lanes_b.last_mut()) {
+            (*x, *y) = (0.0, 0.0);
+        }
+        for i in 0..m {
+            let runs =
+                &self.segments[self.segment_start[i] as usize..self.segment_start[i + 1] as usize];
+            let span = match (runs.first(), runs.last()) {
+                (Some(f), Some(l)) => (f.offset, l.offset + (l.end - l.start)),
+                _ => (0, 0),
+            };
+            let (lo, hi) = (span.0 as usize, span.1 as usize);
+            let (a, b) = (&t.packed_a[lo..hi], &t.packed_b[lo..hi]);
+            t.spans[i] = span;
+            t.gram[i] = [dot(a, a), dot(a, b), dot(b, b)];
+        }
+        // (the lanes hold the packed entries' values)
+        let finite = t.gram.iter().all(|g| g.iter().all(|x| x.is_finite()));
+        t.valid = negated && finite;
+        t.id = turn.id();
+    }
+
+    /// New values of the rows over their kept runs, turned by `turn` (see
+    /// [`reload_by_columns`](Self::reload_by_columns), whose result this is
+    /// up to the row norms' rounding; it falls back to it, reading
+    /// `column(j)`, on the first turn after the runs changed or when an
+    /// angle is not finite or a twin's angle is not its row's). Column `j`
+    /// of the solver is `turn`'s column `col_index(j)`.
+    pub(super) fn turn_rows<'c>(
+        &mut self,
+        turn: &RowTurn,
+        column: impl Fn(usize) -> &'c [f64],
+        col_index: impl Fn(usize) -> usize,
+        source: impl Fn(usize) -> (u32, u32),
+    ) -> (bool, bool) {
+        let m = self.m;
+        let ready = self.gather.valid && self.turned.valid && self.turned.id == turn.id();
+        let angles_ok = ready
+            && (0..m).all(|i| {
+                let (row, twin) = source(i);
+                let (c, s) = turn.angle(row as usize);
+                c.is_finite()
+                    && s.is_finite()
+                    && (twin == NO_TWIN || turn.angle(twin as usize) == (c, s))
+            });
+        if !angles_ok {
+            let result = self.reload_by_columns(column, &source);
+            if result.0 && !(self.turned.valid && self.turned.id == turn.id()) {
+                self.gather_bases(turn, &col_index, &source);
+            }
+            return result;
+        }
+        self.scan_valid = false;
+        let avx2 = turn.avx2();
+        let n = self.n;
+        let t = &self.turned;
+        for i in 0..m {
+            let (c, s) = turn.angle(source(i).0 as usize);
+            let (lo, hi) = (t.spans[i].0 as usize, t.spans[i].1 as usize);
+            let dst = &mut self.packed[lo..hi];
+            turn_span(avx2, dst, c, s, &t.packed_a[lo..hi], &t.packed_b[lo..hi]);
+            let [aa, ab, bb] = t.gram[i];
+            let sq = c * c * aa + 2.0 * c * s * ab + s * s * bb;
+            self.inv_norm[n + i] = if sq > 0.0 { 1.0 / sq.sqrt() } else { 1.0 };
+        }
+        for b in &self.blocks[..self.n_blocks] {
+            let (first, count) = (b.first as usize, b.count as usize);
+            if count < 2 {
+                continue;
+            }
+            let (mut c4, mut s4) = ([0.0; 4], [0.0; 4]);
+            for lane in 0..count {
+                (c4[lane], s4[lane]) = turn.angle(source(first + lane).0 as usize);
+            }
+            let len = 4 * (t.spans[first].1 - t.spans[first].0) as usize;
+            let lo = b.offset as usize;
+            let dst = &mut self.interleaved[lo..lo + len];
+            turn_lanes(
+                avx2,
+                dst,
+                c4,
+                s4,
+                &t.lanes_a[lo..lo + len],
+                &t.lanes_b[lo..lo + len],
+            );
+        }
+        (true, true)
+    }
+}
