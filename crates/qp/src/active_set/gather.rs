@@ -26,7 +26,7 @@ pub(super) struct GatherMap {
     pub(super) entries: Vec<(u32, u32)>,
     /// Per entry: its position in `interleaved` (its row's block's lane), or
     /// the last slot of `interleaved` (never read) for a row in no block.
-    pub(super) lanes: Vec<u32>,
+    lanes: Vec<u32>,
     /// Per entry with a twin (from `twin_start[j]` on, in entry order): the
     /// twin's source row, whose entry must be the exact negative.
     pub(super) twins: Vec<u32>,

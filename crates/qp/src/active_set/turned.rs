@@ -102,33 +102,41 @@ impl ActiveSetSolver {
                 g.twin_start[j] as usize,
                 g.start[j + 1] as usize,
             );
-            for (&(dst, row), &lane) in g.entries[s..e].iter().zip(&g.lanes[s..e]) {
-                let (x, y) = (a[row as usize], b[row as usize]);
-                t.packed_a[dst as usize] = x;
-                t.packed_b[dst as usize] = y;
-                t.lanes_a[lane as usize] = x;
-                t.lanes_b[lane as usize] = y;
+            for &(dst, row) in &g.entries[s..e] {
+                t.packed_a[dst as usize] = a[row as usize];
+                t.packed_b[dst as usize] = b[row as usize];
             }
             for (&(_, row), &twin) in g.entries[mid..e].iter().zip(&g.twins[mid..e]) {
                 let (r, w) = (row as usize, twin as usize);
                 negated &= a[w] == -a[r] && b[w] == -b[r];
             }
         }
-        // the unused lanes of the blocks and the slot of the rows in no
-        // block are zero
+        // the blocks' lanes from the packed bases (the layout of
+        // `find_blocks`: unused lanes zero)
         for blk in &self.blocks[..self.n_blocks] {
             let (first, count) = (blk.first as usize, blk.count as usize);
             if count < 2 {
                 continue;
             }
-            let runs = &self.segments
-                [self.segment_start[first] as usize..self.segment_start[first + 1] as usize];
-            let len: usize = runs.iter().map(|r| (r.end - r.start) as usize).sum();
+            let runs = |i: usize| {
+                &self.segments[self.segment_start[i] as usize..self.segment_start[i + 1] as usize]
+            };
+            let len: usize = runs(first).iter().map(|r| (r.end - r.start) as usize).sum();
             let lo = blk.offset as usize;
-            for lane in count..4 {
-                for k in (lo + lane..lo + 4 * len).step_by(4) {
-                    t.lanes_a[k] = 0.0;
-                    t.lanes_b[k] = 0.0;
+            for lane in 0..4 {
+                let (da, db) = (
+                    &mut t.lanes_a[lo..lo + 4 * len],
+                    &mut t.lanes_b[lo..lo + 4 * len],
+                );
+                let src = runs(first + lane.min(count - 1))
+                    .first()
+                    .map_or(0, |r| r.offset);
+                let src = src as usize..src as usize + len;
+                let (sa, sb) = (&t.packed_a[src.clone()], &t.packed_b[src]);
+                let used = lane < count;
+                for (k, (x, y)) in sa.iter().zip(sb).enumerate() {
+                    da[4 * k + lane] = if used { *x } else { 0.0 };
+                    db[4 * k + lane] = if used { *y } else { 0.0 };
                 }
             }
         }
@@ -218,5 +226,78 @@ impl ActiveSetSolver {
             );
         }
         (true, true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::active_set::ActiveSetSolver;
+    use crate::qp::{DenseQp, QpSolver};
+    use crate::turn::RowTurn;
+    use faer::Mat;
+
+    /// Rows `r` zero before column `r / 2` (runs and blocks of several
+    /// lengths), generic bases.
+    fn turn_and_qp(n: usize, m: usize) -> (RowTurn, DenseQp) {
+        let first = vec![0; n];
+        let turn = RowTurn::new(m, n, first, |r, j| {
+            if j < r / 2 {
+                (0.0, 0.0)
+            } else {
+                let x = (r * 7 + j * 3) as f64;
+                (1.0 + (0.37 * x).sin(), 0.5 - (0.23 * x).cos())
+            }
+        });
+        let mut qp = DenseQp::zeros(n, m);
+        qp.hessian = Mat::from_fn(n, n, |i, j| match i.abs_diff(j) {
+            0 => 4.0,
+            1 => 1.0,
+            _ => 0.0,
+        });
+        qp.gradient = (0..n).map(|i| (i as f64 * 0.7).sin() - 2.0).collect();
+        qp.upper = (0..m).map(|r| 0.1 + 0.01 * r as f64).collect();
+        (turn, qp)
+    }
+
+    fn set_angles(turn: &mut RowTurn, qp: &mut DenseQp, phase: f64) {
+        for r in 0..turn.rows() {
+            let (s, c) = (phase + 0.1 * r as f64).sin_cos();
+            turn.set_angle(r, c, s);
+        }
+        turn.apply(&mut qp.constraints);
+    }
+
+    #[test]
+    fn rows_from_the_bases_equal_the_rows_read_from_c() {
+        let (n, m) = (12, 20);
+        let (mut turn, mut qp) = turn_and_qp(n, m);
+        set_angles(&mut turn, &mut qp, 0.3);
+        let (mut turned, mut read) = (ActiveSetSolver::default(), ActiveSetSolver::default());
+        turned.prepare(&qp).unwrap();
+        read.prepare(&qp).unwrap();
+        for (k, phase) in [0.5, 0.9, -1.2].into_iter().enumerate() {
+            set_angles(&mut turn, &mut qp, phase);
+            turned.update_turned_rows(&qp, &turn).unwrap();
+            read.update_constraint_values(&qp).unwrap();
+            // the first turn reads C and gathers the bases, the next ones
+            // compute the rows from them
+            assert!(turned.turned.valid, "turn {k}: bases gathered");
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&turned.packed), bits(&read.packed), "turn {k}");
+            assert_eq!(
+                bits(&turned.interleaved),
+                bits(&read.interleaved),
+                "turn {k}"
+            );
+            for (a, b) in turned.inv_norm.iter().zip(&read.inv_norm) {
+                assert!((a - b).abs() <= 1e-14 * b.abs(), "turn {k}: {a} vs {b}");
+            }
+            let (a, b) = (turned.solve(&qp).unwrap(), read.solve(&qp).unwrap());
+            assert!((a.objective - b.objective).abs() <= 1e-12 * b.objective.abs().max(1.0));
+            for (x, y) in turned.solution().iter().zip(read.solution()) {
+                assert!((x - y).abs() <= 1e-12, "turn {k}: {x} vs {y}");
+            }
+        }
+        assert!(read.q > 0, "some row is active");
     }
 }
