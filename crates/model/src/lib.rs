@@ -12,6 +12,7 @@ mod robot;
 pub mod spatial;
 mod support;
 mod tilt;
+mod traction;
 mod wheel_id;
 mod wheel_priority;
 
@@ -31,5 +32,6 @@ pub use reduced::{CopCoefficients, PointMass, ReducedModel, gravity_on_slope};
 pub use robot::RobotModel;
 pub use support::{SupportTriangle, TriangleEdge};
 pub use tilt::{TiltInertia, TiltModel};
+pub use traction::{TractionModel, WheelForce};
 pub use wheel_id::WheelId;
 pub use wheel_priority::WheelPriority;

@@ -119,6 +119,13 @@ impl RobotModel {
         &self.support
     }
 
+    /// The per-wheel traction and normal-force maps relative to the base
+    /// mass ([`TractionModel`]); fails only when the wheels cannot push every
+    /// planar force and torque.
+    pub fn traction(&self) -> Result<crate::TractionModel, ModelError> {
+        crate::TractionModel::new(&self.wheels, self.base_position_m)
+    }
+
     /// Position of the base mass in the ground frame (the origin of
     /// [`support_triangle`](Self::support_triangle)), m.
     pub fn base_mass_position_m(&self) -> [f64; 2] {

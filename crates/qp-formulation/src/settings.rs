@@ -94,6 +94,18 @@ pub struct LimitSettings {
     /// twist, [`WheelPriority`]): `"yaw_first"`, `"linear_first"` or
     /// `"uniform"`. Default `"yaw_first"`.
     pub wheel_priority: WheelPriority,
+    /// Friction coefficient of the floor the traction rows assume: the
+    /// balanced problem keeps each wheel's planned traction within
+    /// `(traction_mu - traction_margin)` times its planned normal force
+    /// (docs/formulation.md "Traction rows"). 0 leaves the rows out.
+    /// Default 0 (off).
+    pub traction_mu: f64,
+    /// Subtracted from `traction_mu` in the traction rows (model error,
+    /// the yaw torque and the roller friction the rows leave out). Default 0.05.
+    pub traction_margin: f64,
+    /// Samples of the horizon, from the first, that carry traction rows
+    /// (six per sample: two per wheel; at most the horizon). Default 4.
+    pub traction_samples: usize,
 }
 
 impl Default for LimitSettings {
@@ -110,6 +122,9 @@ impl Default for LimitSettings {
             polygon_sides: 8,
             edge_cop_margin_m: 0.02,
             wheel_priority: WheelPriority::YawFirst,
+            traction_mu: 0.0,
+            traction_margin: 0.05,
+            traction_samples: 4,
         }
     }
 }
@@ -238,6 +253,35 @@ impl LimitSettings {
                 key: "limits.polygon_sides".into(),
                 value: self.polygon_sides.to_string(),
                 problem: "must be in 3..=64".into(),
+            });
+        }
+        self.validate_traction()
+    }
+
+    /// Whether the balanced problem carries traction rows.
+    pub fn traction_rows(&self) -> bool {
+        self.traction_mu > 0.0
+    }
+
+    fn validate_traction(&self) -> Result<(), FormulationError> {
+        check(
+            "limits.traction_mu",
+            self.traction_mu,
+            (0.0..=5.0).contains(&self.traction_mu),
+            "must be in [0, 5] (0: no traction rows)",
+        )?;
+        check(
+            "limits.traction_margin",
+            self.traction_margin,
+            self.traction_margin >= 0.0
+                && (!self.traction_rows() || self.traction_margin < self.traction_mu),
+            "must be >= 0 and below limits.traction_mu",
+        )?;
+        if self.traction_samples == 0 {
+            return Err(FormulationError::Setting {
+                key: "limits.traction_samples".into(),
+                value: "0".into(),
+                problem: "must be >= 1".into(),
             });
         }
         Ok(())

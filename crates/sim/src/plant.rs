@@ -632,6 +632,14 @@ impl PepperSim {
             leg_joint_positions_rad: [0, 1, 2].map(|j| self.leg_joint_angle_rad(j)),
             hull_touching_ground: self.hull_touching,
             fallen: self.fallen,
+            wheel_slip_m_s: [0, 1, 2].map(|w| {
+                if self.wheel_normal_force_n[w] > TOUCH_FORCE_N {
+                    self.desc.wheels[w].radius_m * self.wheel_targets_rad_s[w]
+                        - self.wheel_rim_speed_m_s(w)
+                } else {
+                    0.0
+                }
+            }),
         }
     }
 }

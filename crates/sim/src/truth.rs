@@ -58,4 +58,8 @@ pub struct GroundTruth {
     pub hull_touching_ground: bool,
     /// Latched: the tilt exceeded the fall threshold or the hull touched the ground.
     pub fallen: bool,
+    /// Each wheel's slip: its commanded rim speed minus the speed of the
+    /// ground under its contact along its drive direction, m/s (0 for a
+    /// wheel off the ground).
+    pub wheel_slip_m_s: [f64; 3],
 }

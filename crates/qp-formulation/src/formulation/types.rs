@@ -162,6 +162,9 @@ pub struct SlackReport {
     pub terminal_tilt_rad: f64,
     /// Tilt recovery: the CoP along the edge, up to the impact, m.
     pub edge_cop_m: f64,
+    /// Traction rows: the largest excess of a wheel's traction over its
+    /// cap, in units of the robot's normal load `M g_n`.
+    pub traction: f64,
 }
 
 impl SlackReport {
@@ -176,6 +179,7 @@ impl SlackReport {
             self.body_offset_m,
             self.terminal_tilt_rad,
             self.edge_cop_m,
+            self.traction,
         ]
         .into_iter()
         .fold(0.0, f64::max)

@@ -39,7 +39,7 @@ pub(super) fn direction_factors(r: Row) -> [f64; 4] {
         Row::Velocity(..) | Row::Acceleration(..) => [1.0, 1.0, 0.0, 0.0],
         Row::Wheel(_, sign, _) => [s(sign), s(sign), 0.0, 0.0],
         Row::Body(_, _, sign, _) => [s(sign), s(sign), -s(sign), -s(sign)],
-        Row::TiltNonNegative(_) | Row::TiltTerminal => [0.0; 4],
+        Row::TiltNonNegative(_) | Row::TiltTerminal | Row::Traction(..) => [0.0; 4],
     }
 }
 
@@ -126,6 +126,8 @@ impl MpcProblem {
             }
             Row::TiltNonNegative(k) => (0.0, [angle(k), 0, 0, 0], [-1.0, 0.0, 0.0, 0.0]),
             Row::TiltTerminal => (0.0, [angle(self.impact), 0, 0, 0], [1.0, 0.0, 0.0, 0.0]),
+            // evaluated by `update_traction_bounds` (eight terms)
+            Row::Traction(..) => (0.0, [0; 4], [0.0; 4]),
         };
         BoundRecipe {
             constant,
@@ -190,6 +192,7 @@ impl MpcProblem {
                 .tilt
                 .as_ref()
                 .map_or(0.0, |t| -t.angle_free[self.impact]),
+            Row::Traction(..) => f64::NAN,
         }
     }
 }

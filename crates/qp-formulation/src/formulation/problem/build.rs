@@ -44,7 +44,8 @@ impl MpcProblem {
         let polygon_normals = polygon_normals(sides);
         let apothem = (std::f64::consts::PI / sides as f64).cos();
         let jerk_variables = 2 * masses * steps;
-        let (slacks, n) = slack_layout(jerk_variables, steps, tilt.is_some());
+        let traction_rows = kind == ProblemKind::Balanced && config.limits.traction_rows();
+        let (slacks, n) = slack_layout(jerk_variables, steps, tilt.is_some(), traction_rows);
         // 0-based sample of the impact (tilt recovery), past the horizon otherwise
         let impact = match kind {
             ProblemKind::TiltRecovery { impact_step, .. } => impact_step - 1,
@@ -52,10 +53,28 @@ impl MpcProblem {
         };
         let (objectives, objective_weights) =
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
-        let rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
+        let mut rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
+        let traction = match slacks.traction {
+            Some(slack) => {
+                let first_row = rows.len();
+                let samples = config.limits.traction_samples.min(steps);
+                rows.extend(super::traction::traction_rows(samples));
+                let part = super::traction::TractionPart::new(
+                    &model.traction()?,
+                    &config.limits,
+                    first_row,
+                    slack,
+                    -gravity_m_s2[2],
+                );
+                Some(part)
+            }
+            None => None,
+        };
         let m = rows.len();
+        let turn_rows = traction.as_ref().map_or(m, |t| t.first_row);
         let (cop_markov, markov) = first_columns(&cop, &jerk, steps);
-        let turn = super::turn::TurnLayout::new(&rows, masses, steps, &cop_markov, &markov);
+        let turn =
+            super::turn::TurnLayout::new(&rows[..turn_rows], masses, steps, &cop_markov, &markov);
         let mut problem = Self {
             kind,
             steps,
@@ -71,6 +90,7 @@ impl MpcProblem {
             cop_acceleration: coefficients.acceleration.clone(),
             cop_offset_m: [0.0; 2],
             tilt,
+            traction,
             mass_kg: model.reduced.masses.iter().map(|p| p.mass_kg).collect(),
             total_mass_kg: model.reduced.total_mass_kg(),
             sum_mass_height: model.reduced.sum_mass_height(),
@@ -254,7 +274,12 @@ fn polygon_normals(sides: usize) -> Vec<[f64; 2]> {
 
 /// The slack variables after the `jerk_variables` jerks, and the number of
 /// variables.
-fn slack_layout(jerk_variables: usize, steps: usize, tilt: bool) -> (Slacks, usize) {
+fn slack_layout(
+    jerk_variables: usize,
+    steps: usize,
+    tilt: bool,
+    traction: bool,
+) -> (Slacks, usize) {
     let mut count = jerk_variables;
     let support = count;
     count += steps;
@@ -266,6 +291,10 @@ fn slack_layout(jerk_variables: usize, steps: usize, tilt: bool) -> (Slacks, usi
     } else {
         (None, None)
     };
+    let traction = traction.then(|| {
+        count += 1;
+        count - 1
+    });
     let slacks = Slacks {
         support,
         velocity,
@@ -274,6 +303,7 @@ fn slack_layout(jerk_variables: usize, steps: usize, tilt: bool) -> (Slacks, usi
         body,
         terminal,
         edge_cop,
+        traction,
     };
     let n = count;
     (slacks, n)

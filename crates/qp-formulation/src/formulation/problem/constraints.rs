@@ -68,6 +68,7 @@ impl MpcProblem {
                 row[self.slacks.support + k] = -1.0;
                 (k, Some(self.slacks.support + k))
             }
+            Row::Traction(wheel, sign, k) => (k, Some(self.traction_row(wheel, sign, k, row))),
             Row::TiltTerminal => {
                 self.add_tilt(row, false, self.impact, 1.0);
                 if let Some(t) = self.slacks.terminal {
@@ -108,7 +109,8 @@ impl MpcProblem {
                 e[axis] = 1.0;
                 Some((e, k))
             }
-            Row::TiltNonNegative(_) | Row::TiltTerminal => None,
+            // the traction rows turn by two directions: rebuilt, not turned
+            Row::TiltNonNegative(_) | Row::TiltTerminal | Row::Traction(..) => None,
         }
     }
 

@@ -223,6 +223,7 @@ impl MpcProblem {
             body_offset_m: solution[sl.body],
             terminal_tilt_rad: sl.terminal.map_or(0.0, |t| solution[t]),
             edge_cop_m: sl.edge_cop.map_or(0.0, |e| solution[e]),
+            traction: sl.traction.map_or(0.0, |t| solution[t]),
         }
     }
 }

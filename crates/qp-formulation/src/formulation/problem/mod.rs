@@ -14,6 +14,7 @@ mod build;
 mod constraints;
 mod decode;
 mod objective;
+mod traction;
 mod turn;
 mod update;
 
@@ -66,6 +67,9 @@ enum Row {
     /// between its two wheels (sign 0: towards the edge's end vertex, 1:
     /// towards its start), sample.
     EdgeCop(usize, usize),
+    /// Balanced problem with `limits.traction_mu > 0`: a wheel's traction
+    /// within its friction cap (sign 0: `+f`, 1: `-f`): wheel, sign, sample.
+    Traction(usize, usize, usize),
 }
 
 /// Indices of the slack variables.
@@ -81,6 +85,8 @@ struct Slacks {
     terminal: Option<usize>,
     /// Tilt recovery only: the CoP along the edge (shared over the tilt phase).
     edge_cop: Option<usize>,
+    /// Traction rows only (the last slack), in units of the normal load.
+    traction: Option<usize>,
 }
 
 /// The tilt part of a tilt-recovery problem.
@@ -131,6 +137,8 @@ pub struct MpcProblem {
     /// This cycle's slope offset of the CoP (horizon frame), m.
     cop_offset_m: [f64; 2],
     tilt: Option<TiltPart>,
+    /// The traction rows (balanced problem with `limits.traction_mu > 0`).
+    traction: Option<traction::TractionPart>,
     // model data (base yaw frame, relative to the base mass)
     mass_kg: Vec<f64>,
     total_mass_kg: f64,
@@ -289,6 +297,14 @@ impl MpcProblem {
     /// The yaw changes `phi_k - phi_0` at samples `1..=N` the constraint rows are built for, rad.
     pub fn planned_yaw_change_rad(&self) -> &[f64] {
         &self.plan_yaw
+    }
+
+    /// The rows the in-place yaw replan turns: all but the traction rows
+    /// (the last ones).
+    fn turn_rows(&self) -> usize {
+        self.traction
+            .as_ref()
+            .map_or(self.rows.len(), |t| t.first_row)
     }
 
     fn var(&self, mass: usize, axis: usize, t: usize) -> usize {

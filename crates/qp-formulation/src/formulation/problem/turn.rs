@@ -108,7 +108,8 @@ fn sample_of(r: Row) -> Option<usize> {
         | Row::Wheel(_, _, k)
         | Row::Body(_, _, _, k)
         | Row::TiltNonNegative(k) => Some(k),
-        Row::TiltTerminal => None,
+        // outside the turn layout (rebuilt after a replan)
+        Row::TiltTerminal | Row::Traction(..) => None,
     }
 }
 
@@ -178,7 +179,7 @@ impl MpcProblem {
             self.row_normal[r] = n;
             self.bound_recipes[r].turn(turn.factors[r], n);
         }
-        let (m, steps) = (self.rows.len(), self.steps);
+        let (m, steps) = (self.turn_rows(), self.steps);
         let turn = &mut self.turn;
         for j in 0..self.masses {
             for a in 0..2 {
@@ -209,6 +210,7 @@ impl MpcProblem {
         }
         self.pattern_changed |= moved != 0;
         self.constraints_changed = true;
+        self.rebuild_traction_rows();
     }
 }
 
@@ -216,8 +218,7 @@ impl MpcProblem {
     /// Tabulate the rows' unrotated directions for
     /// [`turn_constraints`](Self::turn_constraints) (at construction).
     pub(super) fn tabulate_turn(&mut self) {
-        self.turn.directions = self
-            .rows
+        self.turn.directions = self.rows[..self.turn_rows()]
             .iter()
             .map(|&r| self.row_base_direction(r))
             .collect();

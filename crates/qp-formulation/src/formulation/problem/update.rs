@@ -134,6 +134,7 @@ impl MpcProblem {
         }
         self.update_gradient();
         self.update_bounds();
+        self.update_traction_bounds();
         Ok(())
     }
 
