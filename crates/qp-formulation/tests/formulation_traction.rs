@@ -22,20 +22,10 @@ fn worst_excess(
 ) -> f64 {
     let traction = model.traction().unwrap();
     let masses: Vec<f64> = model.reduced.masses.iter().map(|p| p.mass_kg).collect();
-    let total: f64 = masses.iter().sum();
-    let load = -total * gravity[2];
+    let load = -masses.iter().sum::<f64>() * gravity[2];
     let mut worst = f64::NEG_INFINITY;
     for s in &plan.samples[..samples] {
-        let mut force = [-total * gravity[0], -total * gravity[1]];
-        for (m, state) in masses.iter().zip(&s.masses) {
-            force[0] += m * state.acceleration_m_s2[0];
-            force[1] += m * state.acceleration_m_s2[1];
-        }
-        let (sn, cs) = s.yaw_rad.sin_cos();
-        let to_base = |v: [f64; 2]| [cs * v[0] + sn * v[1], -sn * v[0] + cs * v[1]];
-        let b = s.masses[0].position_m;
-        let cop = to_base([s.cop_m[0] - b[0], s.cop_m[1] - b[1]]);
-        for w in traction.wheel_forces(to_base(force), 0.0, cop, load) {
+        for w in s.wheel_forces(&traction, &masses, gravity) {
             worst = worst.max((w.tangential_n.abs() - cap * w.normal_n) / load);
         }
     }

@@ -47,6 +47,7 @@
 
 mod problem;
 mod types;
+mod wheel_forces;
 
 pub use problem::MpcProblem;
 pub use types::{

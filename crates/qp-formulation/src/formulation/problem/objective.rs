@@ -7,6 +7,14 @@ use faer::Mat;
 use super::super::types::ProblemKind;
 use super::{MpcProblem, Objective, Quantity, add_toeplitz, rotate};
 
+/// The factor on the slack weights of the traction rows (their slack is in
+/// units of the normal load): a floor whose friction cannot hold the robot
+/// (standing on 8° needs `tan 8° = 0.14` of the load, more at a wheel)
+/// gives up traction before the support rows. With the support slack's
+/// weights the QP moved the CoP out of the triangle to shift the load (a
+/// fall on 8° at mu 0.3).
+const TRACTION_SLACK_FACTOR: f64 = 1e-3;
+
 /// The factor of `MpcProblem::physical_slack_factor` in the tilt-recovery problems.
 pub(super) const PHYSICAL_SLACK_FACTOR: f64 = 100.0;
 
@@ -135,6 +143,8 @@ impl MpcProblem {
         for i in self.jerk_variables..n {
             let f = if i == self.slacks.body || i == self.slacks.wheel {
                 physical
+            } else if Some(i) == self.slacks.traction {
+                TRACTION_SLACK_FACTOR
             } else {
                 1.0
             };
