@@ -8,12 +8,12 @@ use super::super::types::ProblemKind;
 use super::{MpcProblem, Objective, Quantity, add_toeplitz, rotate};
 
 /// The factor on the slack weights of the traction rows (their slack is in
-/// units of the normal load): a floor whose friction cannot hold the robot
-/// (standing on 8° needs `tan 8° = 0.14` of the load, more at a wheel)
-/// gives up traction before the support rows. With the support slack's
-/// weights the QP moved the CoP out of the triangle to shift the load (a
-/// fall on 8° at mu 0.3).
-const TRACTION_SLACK_FACTOR: f64 = 1e-3;
+/// units of the normal load, a larger quantity than the support slack's
+/// metres): a floor whose friction cannot hold the robot gives up traction
+/// before the support rows. At 0.1 the rows still hold exactly where they
+/// are feasible (tests/formulation_traction.rs); at 1e-3 the QP traded 5 %
+/// of the load of traction for tracking.
+const TRACTION_SLACK_FACTOR: f64 = 0.1;
 
 /// The factor of `MpcProblem::physical_slack_factor` in the tilt-recovery problems.
 pub(super) const PHYSICAL_SLACK_FACTOR: f64 = 100.0;
