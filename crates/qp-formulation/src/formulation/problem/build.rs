@@ -41,11 +41,10 @@ impl MpcProblem {
         let edge_rows = [0, 1, 2].map(|e| triangle.edges()[e].inside_row());
         let tilt = tilt_part(model, config, kind, gravity_m_s2)?;
         let sides = config.limits.polygon_sides;
-        let polygon_normals = polygon_normals(sides);
         let apothem = (std::f64::consts::PI / sides as f64).cos();
         let jerk_variables = 2 * masses * steps;
-        let traction_rows = kind == ProblemKind::Balanced && config.limits.traction_rows();
-        let (slacks, n) = slack_layout(jerk_variables, steps, tilt.is_some(), traction_rows);
+        let balanced = (kind == ProblemKind::Balanced).then_some(&config.limits);
+        let (slacks, n) = slack_layout(jerk_variables, steps, &tilt, balanced);
         // 0-based sample of the impact (tilt recovery), past the horizon otherwise
         let impact = match kind {
             ProblemKind::TiltRecovery { impact_step, .. } => impact_step - 1,
@@ -54,27 +53,11 @@ impl MpcProblem {
         let (objectives, objective_weights) =
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
         let mut rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
-        let traction = match slacks.traction {
-            Some(slack) => {
-                let first_row = rows.len();
-                let samples = config.limits.traction_samples.min(steps);
-                rows.extend(super::traction::traction_rows(samples));
-                let part = super::traction::TractionPart::new(
-                    &model.traction()?,
-                    &config.limits,
-                    first_row,
-                    slack,
-                    -gravity_m_s2[2],
-                );
-                Some(part)
-            }
-            None => None,
-        };
+        let traction = traction_part(model, config, &mut rows, slacks.traction, gravity_m_s2)?;
         let m = rows.len();
-        let turn_rows = traction.as_ref().map_or(m, |t| t.first_row);
         let (cop_markov, markov) = first_columns(&cop, &jerk, steps);
-        let turn =
-            super::turn::TurnLayout::new(&rows[..turn_rows], masses, steps, &cop_markov, &markov);
+        let turn_rows = &rows[..traction.as_ref().map_or(m, |t| t.first_row)];
+        let turn = super::turn::TurnLayout::new(turn_rows, masses, steps, &cop_markov, &markov);
         let mut problem = Self {
             kind,
             steps,
@@ -103,7 +86,7 @@ impl MpcProblem {
             weights: config.weights.clone(),
             limits: reach_limits(model, &config.limits)?,
             yaw_tolerance_rad: config.horizon.yaw_replan_tolerance_rad,
-            polygon_normals,
+            polygon_normals: polygon_normals(sides),
             velocity_apothem_m_s: config.limits.base_velocity_m_s * apothem,
             acceleration_apothem_m_s2: config.limits.base_acceleration_m_s2 * apothem,
             jerk_variables,
@@ -230,6 +213,30 @@ fn tilt_part(
     Ok(tilt)
 }
 
+/// The traction rows appended to `rows` and their part, with the traction
+/// `slack` (`None`: no traction rows).
+fn traction_part(
+    model: &RobotModel,
+    config: &MpcSettings,
+    rows: &mut Vec<Row>,
+    slack: Option<usize>,
+    gravity_m_s2: [f64; 3],
+) -> Result<Option<super::traction::TractionPart>, FormulationError> {
+    let Some(slack) = slack else {
+        return Ok(None);
+    };
+    let first_row = rows.len();
+    let samples = config.limits.traction_samples.min(config.horizon.steps);
+    rows.extend(super::traction::traction_rows(samples));
+    Ok(Some(super::traction::TractionPart::new(
+        &model.traction()?,
+        &config.limits,
+        first_row,
+        slack,
+        -gravity_m_s2[2],
+    )))
+}
+
 /// The lifted wheel of a tilt part.
 fn lifted_of(tilt: &Option<TiltPart>) -> Option<usize> {
     tilt.as_ref().map(|t| t.lifted_wheel)
@@ -274,12 +281,15 @@ fn polygon_normals(sides: usize) -> Vec<[f64; 2]> {
 
 /// The slack variables after the `jerk_variables` jerks, and the number of
 /// variables.
+/// `traction`: the balanced problem's limits (traction rows when
+/// [`traction_rows`](crate::settings::LimitSettings::traction_rows)).
 fn slack_layout(
     jerk_variables: usize,
     steps: usize,
-    tilt: bool,
-    traction: bool,
+    tilt: &Option<TiltPart>,
+    traction: Option<&crate::settings::LimitSettings>,
 ) -> (Slacks, usize) {
+    let (tilt, traction) = (tilt.is_some(), traction.is_some_and(|l| l.traction_rows()));
     let mut count = jerk_variables;
     let support = count;
     count += steps;
