@@ -4,6 +4,9 @@
 //! 10 ms), so the active-set solver is warm-started from the previous cycle as
 //! in the controller.
 //!
+//! At N = 16 also with the traction rows (`limits.traction_mu = 0.8`, on
+//! the first 4 samples and on all 16).
+//!
 //! Run: `cargo bench -p omnimpc-qp-formulation --bench cycle -- --measurement-time 3 --warm-up-time 1`
 
 use std::hint::black_box;
@@ -34,9 +37,15 @@ fn cycle(c: &mut Criterion) {
         Err(e) => panic!("model: {e}"),
     };
     let mut group = c.benchmark_group("balanced_cycle");
-    for steps in [16usize, 20] {
+    // (N, limits.traction_mu, limits.traction_samples): the traction rows
+    // (inactive on this flat ramp) at their default and at every sample
+    for (steps, traction_mu, traction_samples) in
+        [(16usize, 0.0, 4), (16, 0.8, 4), (16, 0.8, 16), (20, 0.0, 4)]
+    {
         let mut config = MpcSettings::default();
         config.horizon.steps = steps;
+        config.limits.traction_mu = traction_mu;
+        config.limits.traction_samples = traction_samples;
         let sequence = states(&model, &config);
         let solvers: [(&str, Box<dyn QpSolver>); 2] = [
             ("active-set", Box::new(ActiveSetSolver::default())),
