@@ -312,14 +312,7 @@ fn position_tracking_brings_the_base_to_the_target() {
         position_m: Some(target),
     };
     for cycle in 0..600 {
-        problem.update(&state, &reference).unwrap();
-        if problem.constraints_changed() {
-            solver.prepare(problem.qp()).unwrap();
-        }
-        solver.solve(problem.qp()).unwrap();
-        problem
-            .decode(solver.solution(), &state, &mut plan)
-            .unwrap();
+        common::solve_cycle(&mut problem, &mut solver, &state, &reference, &mut plan);
         cop_margin(&model, &plan, state.gravity_m_s2, cycle, 1e-6);
         state.clone_from(&plan.next_state);
     }

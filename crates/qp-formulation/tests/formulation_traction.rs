@@ -6,9 +6,11 @@
 //! plan without the rows exceeds it. A turning reference exercises the
 //! rows' rebuild after a yaw replan in place.
 
+mod common;
+
 use omnimpc_model::{RobotModel, gravity_on_slope};
 use omnimpc_qp_formulation::{
-    ActiveSetSolver, MpcProblem, MpcSettings, MpcState, Plan, ProblemKind, QpSolver, Reference,
+    ActiveSetSolver, MpcProblem, MpcSettings, MpcState, Plan, ProblemKind, Reference,
 };
 
 /// The largest `|f_i| - cap N_i` (per unit of the normal load) over the
@@ -53,14 +55,7 @@ fn drive(mu: f64, yaw_rate: f64, cycles: usize) -> (f64, f64) {
     let samples = config.limits.traction_samples;
     let (mut worst, mut slack) = (f64::NEG_INFINITY, 0.0f64);
     for _ in 0..cycles {
-        problem.update(&state, &reference).unwrap();
-        if problem.constraints_changed() {
-            solver.prepare(problem.qp()).unwrap();
-        }
-        solver.solve(problem.qp()).unwrap();
-        problem
-            .decode(solver.solution(), &state, &mut plan)
-            .unwrap();
+        common::solve_cycle(&mut problem, &mut solver, &state, &reference, &mut plan);
         worst = worst.max(worst_excess(&model, &plan, gravity, cap, samples));
         slack = slack.max(plan.slacks.traction);
         state = plan.next_state.clone();

@@ -26,6 +26,23 @@ pub fn balanced_with(config: &MpcSettings) -> (RobotModel, MpcProblem, ActiveSet
     (model, problem, ActiveSetSolver::default(), plan)
 }
 
+/// One cycle: update `problem` from `state` and `reference`, prepare
+/// `solver` when the constraints changed, solve and decode into `plan`.
+pub fn solve_cycle(
+    problem: &mut MpcProblem,
+    solver: &mut ActiveSetSolver,
+    state: &omnimpc_qp_formulation::MpcState,
+    reference: &omnimpc_qp_formulation::Reference,
+    plan: &mut Plan,
+) {
+    problem.update(state, reference).unwrap();
+    if problem.constraints_changed() {
+        solver.prepare(problem.qp()).unwrap();
+    }
+    solver.solve(problem.qp()).unwrap();
+    problem.decode(solver.solution(), state, plan).unwrap();
+}
+
 // The random instances of the solver tests (splitmix64 `Rng`, `random_spd`).
 #[path = "../../../qp/tests/common/mod.rs"]
 mod solver;
