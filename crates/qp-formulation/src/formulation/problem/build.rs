@@ -41,10 +41,10 @@ impl MpcProblem {
         let edge_rows = [0, 1, 2].map(|e| triangle.edges()[e].inside_row());
         let tilt = tilt_part(model, config, kind, gravity_m_s2)?;
         let sides = config.limits.polygon_sides;
-        let polygon_normals = polygon_normals(sides);
         let apothem = (std::f64::consts::PI / sides as f64).cos();
         let jerk_variables = 2 * masses * steps;
-        let (slacks, n) = slack_layout(jerk_variables, steps, tilt.is_some());
+        let balanced = (kind == ProblemKind::Balanced).then_some(&config.limits);
+        let (slacks, n) = slack_layout(jerk_variables, steps, &tilt, balanced);
         // 0-based sample of the impact (tilt recovery), past the horizon otherwise
         let impact = match kind {
             ProblemKind::TiltRecovery { impact_step, .. } => impact_step - 1,
@@ -52,10 +52,12 @@ impl MpcProblem {
         };
         let (objectives, objective_weights) =
             objective_list(kind, &config.weights, steps, masses, impact, tilt.is_some());
-        let rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
+        let mut rows = row_list(steps, masses, sides, impact, lifted_of(&tilt));
+        let traction = traction_part(model, config, &mut rows, slacks.traction, gravity_m_s2)?;
         let m = rows.len();
         let (cop_markov, markov) = first_columns(&cop, &jerk, steps);
-        let turn = super::turn::TurnLayout::new(&rows, masses, steps, &cop_markov, &markov);
+        let turn_rows = &rows[..traction.as_ref().map_or(m, |t| t.first_row)];
+        let turn = super::turn::TurnLayout::new(turn_rows, masses, steps, &cop_markov, &markov);
         let mut problem = Self {
             kind,
             steps,
@@ -71,6 +73,7 @@ impl MpcProblem {
             cop_acceleration: coefficients.acceleration.clone(),
             cop_offset_m: [0.0; 2],
             tilt,
+            traction,
             mass_kg: model.reduced.masses.iter().map(|p| p.mass_kg).collect(),
             total_mass_kg: model.reduced.total_mass_kg(),
             sum_mass_height: model.reduced.sum_mass_height(),
@@ -83,7 +86,7 @@ impl MpcProblem {
             weights: config.weights.clone(),
             limits: reach_limits(model, &config.limits)?,
             yaw_tolerance_rad: config.horizon.yaw_replan_tolerance_rad,
-            polygon_normals,
+            polygon_normals: polygon_normals(sides),
             velocity_apothem_m_s: config.limits.base_velocity_m_s * apothem,
             acceleration_apothem_m_s2: config.limits.base_acceleration_m_s2 * apothem,
             jerk_variables,
@@ -212,6 +215,30 @@ fn tilt_part(
     Ok(tilt)
 }
 
+/// The traction rows appended to `rows` and their part, with the traction
+/// `slack` (`None`: no traction rows).
+fn traction_part(
+    model: &RobotModel,
+    config: &MpcSettings,
+    rows: &mut Vec<Row>,
+    slack: Option<usize>,
+    gravity_m_s2: [f64; 3],
+) -> Result<Option<super::traction::TractionPart>, FormulationError> {
+    let Some(slack) = slack else {
+        return Ok(None);
+    };
+    let first_row = rows.len();
+    let samples = config.limits.traction_samples.min(config.horizon.steps);
+    rows.extend(super::traction::traction_rows(samples));
+    Ok(Some(super::traction::TractionPart::new(
+        &model.traction()?,
+        &config.limits,
+        first_row,
+        slack,
+        -gravity_m_s2[2],
+    )))
+}
+
 /// The lifted wheel of a tilt part.
 fn lifted_of(tilt: &Option<TiltPart>) -> Option<usize> {
     tilt.as_ref().map(|t| t.lifted_wheel)
@@ -256,7 +283,15 @@ fn polygon_normals(sides: usize) -> Vec<[f64; 2]> {
 
 /// The slack variables after the `jerk_variables` jerks, and the number of
 /// variables.
-fn slack_layout(jerk_variables: usize, steps: usize, tilt: bool) -> (Slacks, usize) {
+/// `traction`: the balanced problem's limits (traction rows when
+/// [`traction_rows`](crate::settings::LimitSettings::traction_rows)).
+fn slack_layout(
+    jerk_variables: usize,
+    steps: usize,
+    tilt: &Option<TiltPart>,
+    traction: Option<&crate::settings::LimitSettings>,
+) -> (Slacks, usize) {
+    let (tilt, traction) = (tilt.is_some(), traction.is_some_and(|l| l.traction_rows()));
     let mut count = jerk_variables;
     let support = count;
     count += steps;
@@ -268,6 +303,10 @@ fn slack_layout(jerk_variables: usize, steps: usize, tilt: bool) -> (Slacks, usi
     } else {
         (None, None)
     };
+    let traction = traction.then(|| {
+        count += 1;
+        count - 1
+    });
     let slacks = Slacks {
         support,
         velocity,
@@ -276,6 +315,7 @@ fn slack_layout(jerk_variables: usize, steps: usize, tilt: bool) -> (Slacks, usi
         body,
         terminal,
         edge_cop,
+        traction,
     };
     let n = count;
     (slacks, n)

@@ -7,6 +7,14 @@ use faer::Mat;
 use super::super::types::ProblemKind;
 use super::{MpcProblem, Objective, Quantity, add_toeplitz, rotate};
 
+/// The factor on the slack weights of the traction rows (their slack is in
+/// units of the normal load, a larger quantity than the support slack's
+/// metres): a floor whose friction cannot hold the robot gives up traction
+/// before the support rows. At 0.1 the rows still hold exactly where they
+/// are feasible (tests/formulation_traction.rs); at 1e-3 the QP traded 5 %
+/// of the load of traction for tracking.
+const TRACTION_SLACK_FACTOR: f64 = 0.1;
+
 /// The factor of `MpcProblem::physical_slack_factor` in the tilt-recovery problems.
 pub(super) const PHYSICAL_SLACK_FACTOR: f64 = 100.0;
 
@@ -68,7 +76,7 @@ impl MpcProblem {
         ((qi * self.masses + mass) * 2 + axis) * self.steps + k
     }
 
-    #[cfg(test)]
+    /// The free response of `q` of `mass` along `axis` at sample `k`.
     pub(super) fn free_of(&self, q: Quantity, mass: usize, axis: usize, k: usize) -> f64 {
         self.free[self.free_index(q, mass, axis, k)]
     }
@@ -136,6 +144,8 @@ impl MpcProblem {
         for i in self.jerk_variables..n {
             let f = if i == self.slacks.body || i == self.slacks.wheel {
                 physical
+            } else if Some(i) == self.slacks.traction {
+                TRACTION_SLACK_FACTOR
             } else {
                 1.0
             };

@@ -115,7 +115,8 @@ fn sample_of(r: Row) -> Option<usize> {
         | Row::Wheel(_, _, k)
         | Row::Body(_, _, _, k)
         | Row::TiltNonNegative(k) => Some(k),
-        Row::TiltTerminal => None,
+        // outside the turn layout (rebuilt after a replan)
+        Row::TiltTerminal | Row::Traction(..) => None,
     }
 }
 
@@ -194,6 +195,7 @@ impl MpcProblem {
         turn.turned = true;
         self.pattern_changed |= moved;
         self.constraints_changed = true;
+        self.rebuild_traction_rows();
     }
 }
 
@@ -201,12 +203,14 @@ impl MpcProblem {
     /// Tabulate the rows' unrotated directions for
     /// [`turn_constraints`](Self::turn_constraints) (at construction).
     pub(super) fn tabulate_turn(&mut self) {
-        self.turn.directions = self
-            .rows
+        self.turn.directions = self.rows[..self.turn_rows()]
             .iter()
             .map(|&r| self.row_base_direction(r))
             .collect();
-        if self.tilt.is_some() {
+        if self.tilt.is_some() || self.traction.is_some() {
+            // the tilt rows do not turn; the traction rows (the last rows,
+            // rebuilt after every replan) are not rotations of fixed rows, so
+            // with them a replan rebuilds `C` and the solver reloads it
             return;
         }
         let (m, steps, masses) = (self.rows.len(), self.steps, self.masses);
