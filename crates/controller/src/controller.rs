@@ -19,6 +19,7 @@ use crate::planner::Planner;
 use crate::safety::{FallbackState, MotionSample, Safety};
 use crate::tilt_decision::RecoveryDecision;
 
+mod arms;
 mod trajectory;
 
 /// A monotonic clock, injected by the runtime ([`crate::StdClock`]; a
@@ -57,6 +58,8 @@ pub struct Controller {
     actuator: Actuator,
     reference: Reference,
     trajectory: trajectory::Trajectory,
+    /// The arm offsets of [`Controller::set_arm_offsets`] (room for the horizon).
+    arm_offsets: Vec<[f64; 2]>,
     diagnostics: Diagnostics,
     clock: Option<Clock>,
 }
@@ -120,6 +123,7 @@ impl Controller {
         let mut actuator = Actuator::new(model, limits.wheel_speed_rad_s);
         actuator.set_reach(reach);
         let trajectory = trajectory::Trajectory::with_capacity(config.mpc.horizon.steps);
+        let arm_offsets = Vec::with_capacity(config.mpc.horizon.steps);
         Ok(Self {
             config,
             estimation,
@@ -129,6 +133,7 @@ impl Controller {
             actuator,
             reference: Reference::default(),
             trajectory,
+            arm_offsets,
             diagnostics: Diagnostics::default(),
             clock: None,
         })

@@ -248,6 +248,16 @@ impl Planner {
         ]
     }
 
+    /// The planned offset of the upper body's CoM (the arms), for the
+    /// balanced and landing problems (`MpcProblem::set_upper_body_offsets`).
+    pub fn set_upper_body_offsets(
+        &mut self,
+        offsets_m: &[[f64; 2]],
+    ) -> Result<(), omnimpc_qp_formulation::FormulationError> {
+        self.problem.set_upper_body_offsets(offsets_m)?;
+        self.landing.set_upper_body_offsets(offsets_m)
+    }
+
     /// The deadline of this cycle's impact search (`None`: unbounded).
     pub fn set_deadline(&mut self, deadline: Option<Deadline>) {
         self.deadline = deadline;

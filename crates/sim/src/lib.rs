@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 
 mod error;
+mod gesture;
 mod plant;
 mod robot;
 pub mod scenario;
@@ -8,6 +9,7 @@ mod settings;
 mod truth;
 
 pub use error::SimError;
+pub use gesture::ArmGesture;
 pub use plant::PepperSim;
 pub use settings::{Push, SensorNoise, SimSettings, SlopeRamp};
 pub use truth::{GroundTruth, SupportEdge};

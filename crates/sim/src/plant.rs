@@ -12,6 +12,7 @@ use rapier3d_f64::prelude::*;
 use crate::robot::RobotDesc;
 use crate::truth::{GroundTruth, SupportEdge};
 
+mod arms;
 mod build;
 use crate::{SimError, SimSettings};
 
@@ -90,12 +91,15 @@ pub struct PepperSim {
     delay_frames: usize,
     rng: ChaCha8Rng,
     fallen: bool,
+    /// The arms' body and joint while a gesture is scripted.
+    arms: Option<arms::ArmsBody>,
 }
 
 impl PepperSim {
     /// Build the plant from a URDF file (e.g. `data/pepper.urdf`).
     pub fn from_urdf_file(path: impl AsRef<Path>, settings: SimSettings) -> Result<Self, SimError> {
-        let desc = RobotDesc::from_urdf_file(path.as_ref())?;
+        let mut desc = RobotDesc::from_urdf_file(path.as_ref())?;
+        desc.split_arms_for(&settings)?;
         Self::from_description(desc, settings)
     }
 
@@ -105,7 +109,8 @@ impl PepperSim {
         source: &str,
         settings: SimSettings,
     ) -> Result<Self, SimError> {
-        let desc = RobotDesc::from_urdf_str(text, source)?;
+        let mut desc = RobotDesc::from_urdf_str(text, source)?;
+        desc.split_arms_for(&settings)?;
         Self::from_description(desc, settings)
     }
 
@@ -406,6 +411,7 @@ impl PepperSim {
         self.apply_wheel_drives();
         self.apply_pushes(time_s);
         self.apply_leg_servos();
+        self.drive_arms(time_s);
         if !self.settings.slope_ramps.is_empty() {
             self.follow_slope_ramps();
         }
@@ -600,6 +606,10 @@ impl PepperSim {
             let body_mass = self.desc.bodies[i].mass.mass();
             mass += body_mass;
             moment += self.body_com(*handle) * body_mass;
+        }
+        if let Some((arms_mass, arms_com)) = self.arms_com() {
+            mass += arms_mass;
+            moment += arms_com * arms_mass;
         }
         let com = moment / mass.max(f64::MIN_POSITIVE);
         let tilt_edge = match touching {

@@ -76,6 +76,23 @@ pub(crate) struct WheelDesc {
     pub torque_limit_n_m: f64,
 }
 
+/// The URDF links that make the arms (moved by an [`crate::ArmGesture`]).
+pub(crate) const ARM_LINKS: [&str; 2] = ["LArm", "RArm"];
+
+/// The arms' links as one body (both move together in a gesture): merged
+/// into their parent body until [`RobotDesc::split_arms`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ArmsDesc {
+    /// The body the arms hang from (the torso).
+    pub parent: usize,
+    /// Mass properties about the arms' centre of mass.
+    pub mass: MassProperties,
+    /// The arms' centre of mass at rest, in the parent body's frame.
+    pub com_in_parent: Vector,
+    /// Whether the arms are a body of their own (their mass out of the parent's).
+    pub split: bool,
+}
+
 /// Pepper's bodies, joints and wheels, as the plant needs them.
 #[derive(Clone)]
 pub(crate) struct RobotDesc {
@@ -87,6 +104,8 @@ pub(crate) struct RobotDesc {
     pub wheels: [WheelDesc; 3],
     /// Body index whose parent joint is each leg joint, order [`LEG_JOINT_NAMES`].
     pub leg_joint_bodies: [usize; 3],
+    /// The arms (`None`: the URDF has no [`ARM_LINKS`] with mass on one body).
+    pub arms: Option<ArmsDesc>,
 }
 
 fn urdf_pose(pose: &urdf_rs::Pose) -> Pose {
@@ -162,12 +181,14 @@ impl RobotDesc {
                 ));
             }
         };
+        let arms = arms_of(robot, &link_body);
         let mut desc = Self {
             bodies,
             base_body,
             footprint_in_base,
             wheels,
             leg_joint_bodies: leg,
+            arms,
         };
         desc.recentre_bodies();
         Ok(desc)
@@ -194,6 +215,9 @@ impl RobotDesc {
                 * body.pose_in_root
                 * Pose::from_translation(offsets[i]);
         }
+        if let Some(arms) = &mut self.arms {
+            arms.com_in_parent -= offsets[arms.parent];
+        }
         let base = Pose::from_translation(-offsets[self.base_body]);
         self.footprint_in_base = base * self.footprint_in_base;
         for wheel in &mut self.wheels {
@@ -203,8 +227,100 @@ impl RobotDesc {
 
     /// Total mass, kg.
     pub fn total_mass_kg(&self) -> f64 {
-        self.bodies.iter().map(|b| b.mass.mass()).sum()
+        let arms = self.arms.filter(|a| a.split).map_or(0.0, |a| a.mass.mass());
+        self.bodies.iter().map(|b| b.mass.mass()).sum::<f64>() + arms
     }
+
+    /// Take the arms' mass out of their parent body (re-centred on what is
+    /// left): the plant then makes them a body of their own. Once only;
+    /// `false` if the URDF has no arms.
+    pub fn split_arms(&mut self) -> bool {
+        let Some(arms) = self.arms.as_mut() else {
+            return false;
+        };
+        if !arms.split {
+            arms.split = true;
+            let in_parent = arms
+                .mass
+                .transform_by(&Pose::from_translation(arms.com_in_parent));
+            let parent = arms.parent;
+            self.bodies[parent].mass -= in_parent;
+            self.recentre_body(parent);
+        }
+        true
+    }
+
+    /// [`split_arms`](Self::split_arms) when `settings` script a gesture
+    /// (an error if the URDF has no arms to move).
+    pub fn split_arms_for(&mut self, settings: &crate::SimSettings) -> Result<(), SimError> {
+        if settings.arm_gestures.is_empty() || self.split_arms() {
+            return Ok(());
+        }
+        Err(SimError::InvalidSetting {
+            field: "arm_gestures".into(),
+            value: format!("{} gestures", settings.arm_gestures.len()),
+            reason: format!("the URDF has no arm links {ARM_LINKS:?} on one body"),
+        })
+    }
+
+    /// Move body `i`'s frame to its centre of mass again (after a change of
+    /// its mass), as [`recentre_bodies`](Self::recentre_bodies) does for all.
+    fn recentre_body(&mut self, i: usize) {
+        let offset = self.bodies[i].mass.local_com;
+        let to_new = Pose::from_translation(-offset);
+        let body = &mut self.bodies[i];
+        body.mass = body.mass.transform_by(&to_new);
+        for collider in &mut body.colliders {
+            collider.pose = to_new * collider.pose;
+        }
+        if let Some((_, joint)) = &mut body.parent {
+            joint.origin_in_child = to_new * joint.origin_in_child;
+        }
+        body.pose_in_root = body.pose_in_root * Pose::from_translation(offset);
+        let root_moved = self.bodies[i].parent.is_none();
+        for other in &mut self.bodies {
+            if let Some((parent, joint)) = &mut other.parent
+                && *parent == i
+            {
+                joint.origin = to_new * joint.origin;
+            }
+            if root_moved {
+                other.pose_in_root = to_new * other.pose_in_root;
+            }
+        }
+        if i == self.base_body {
+            self.footprint_in_base = to_new * self.footprint_in_base;
+            for wheel in &mut self.wheels {
+                wheel.centre_in_base -= offset;
+            }
+        }
+        if let Some(arms) = &mut self.arms
+            && arms.parent == i
+        {
+            arms.com_in_parent -= offset;
+        }
+    }
+}
+
+/// The arms' links ([`ARM_LINKS`], all of them on one body) as one mass.
+fn arms_of(robot: &urdf_rs::Robot, link_body: &BTreeMap<&str, (usize, Pose)>) -> Option<ArmsDesc> {
+    let mut parent = None;
+    let mut total = MassProperties::default();
+    for name in ARM_LINKS {
+        let (body, pose) = link_body.get(name)?;
+        if *parent.get_or_insert(*body) != *body {
+            return None;
+        }
+        let link = robot.links.iter().find(|l| l.name == name)?;
+        total += link_mass(link, pose)?;
+    }
+    let com = total.local_com;
+    Some(ArmsDesc {
+        parent: parent?,
+        mass: total.transform_by(&Pose::from_translation(-com)),
+        com_in_parent: com,
+        split: false,
+    })
 }
 
 /// An error in the content of the URDF `path`.

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::SimError;
+use crate::gesture::ArmGesture;
 
 /// A horizontal push on the robot (a hand, a bump), in the ground frame.
 ///
@@ -203,6 +204,10 @@ pub struct SimSettings {
     /// Tilt (base inclination from the ground normal) above which the robot
     /// counts as fallen, degrees. Default 25.
     pub fall_tilt_deg: f64,
+    /// Scripted arm gestures ([`ArmGesture`]); with any, the arms are a body
+    /// of their own that follows them. Default none (the arms rigid with
+    /// the torso).
+    pub arm_gestures: Vec<ArmGesture>,
 }
 
 impl Default for SimSettings {
@@ -228,6 +233,7 @@ impl Default for SimSettings {
             leg_servo_damping_n_m_s_rad: 100.0,
             initial_leg_joint_positions_rad: [0.0; 3],
             fall_tilt_deg: 25.0,
+            arm_gestures: Vec::new(),
         }
     }
 }
@@ -298,6 +304,9 @@ impl SimSettings {
         self.validate_timing()?;
         self.validate_ground()?;
         self.validate_pushes()?;
+        for (i, gesture) in self.arm_gestures.iter().enumerate() {
+            gesture.validate(i)?;
+        }
         self.validate_sensors()?;
         self.validate_drives()
     }
@@ -544,6 +553,7 @@ mod tests {
             SimSettings {
                 pushes: vec![Push::default()],
                 slope_ramps: vec![SlopeRamp::default()],
+                arm_gestures: vec![ArmGesture::default()],
                 ..SimSettings::default()
             }
         );

@@ -220,6 +220,15 @@ impl PepperSim {
         let root_world = base_world * rel[desc.base_body].inverse();
         let placed = insert_bodies(&desc, root_world, &rel, &mut bodies, &mut colliders, ground);
         let legs = insert_leg_joints(&desc, &settings, &placed.body_handles, &mut impulse_joints)?;
+        let arms = desc.arms.filter(|a| a.split).and_then(|a| {
+            super::arms::insert_arms(
+                &desc,
+                root_world * rel[a.parent],
+                placed.body_handles[a.parent],
+                &mut bodies,
+                &mut impulse_joints,
+            )
+        });
 
         let period_ns = settings.control_period_ns;
         let delay_frames = (settings.sensor_latency_ns / period_ns) as usize;
@@ -266,6 +275,7 @@ impl PepperSim {
             delay_frames,
             rng: ChaCha8Rng::seed_from_u64(seed),
             fallen: false,
+            arms,
         };
         sim.base_rotation_before_step = sim.base().position().rotation;
         let frame = sim.measure();

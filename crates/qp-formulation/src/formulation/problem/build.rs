@@ -129,6 +129,9 @@ impl MpcProblem {
             scratch: vec![0.0; n],
             row_scratch: vec![0.0; ROW_GROUP * n],
             references: vec![Reference::default(); steps],
+            arm_offsets_m: vec![[0.0; 2]; steps],
+            arm_active: false,
+            arm_cop_m: vec![[0.0; 2]; steps],
         };
         problem.build_objective();
         problem.build_constraints();

@@ -127,6 +127,11 @@ impl MpcProblem {
             }
         }
         for (k, sample) in plan.samples.iter_mut().enumerate() {
+            if self.arm_active {
+                // the known offset of the upper body (arms)
+                sample.cop_m[0] += self.arm_cop_m[k][0];
+                sample.cop_m[1] += self.arm_cop_m[k][1];
+            }
             let d = to_ground(sample.cop_m);
             sample.cop_m = [origin[0] + d[0], origin[1] + d[1]];
             sample.yaw_rad = self.yaw0_rad + self.plan_yaw[k];

@@ -9,6 +9,7 @@ use omnimpc_qp::DenseQp;
 use super::types::{FormulationError, ProblemKind, Reference};
 use bounds::BoundRecipe;
 
+mod arms;
 mod bounds;
 mod build;
 mod constraints;
@@ -210,6 +211,13 @@ pub struct MpcProblem {
     /// This cycle's reference per sample (balanced: made feasible for the
     /// wheels), `N` of them: the preview, its last sample held.
     references: Vec<Reference>,
+    /// The planned offset of the upper body's CoM per sample (base frame at
+    /// the sample, last given sample held), m: [`MpcProblem::set_upper_body_offsets`].
+    arm_offsets_m: Vec<[f64; 2]>,
+    /// Whether offsets are set (else the CoP has no arm term at all).
+    arm_active: bool,
+    /// This cycle's CoP term of the offsets per sample (horizon frame), m.
+    arm_cop_m: Vec<[f64; 2]>,
 }
 
 /// Rows of `C` built together: written column by column, one cache line of

@@ -276,6 +276,7 @@ impl MpcProblem {
                 }
             }
         }
+        self.add_upper_body_offsets();
         // slope lean of the non-base masses: cancels the CoP offset
         let upper_mass: f64 = self.mass_kg.iter().skip(1).sum();
         self.lean_m = [0.0; 2];
