@@ -1,5 +1,7 @@
 #![doc = include_str!("../README.md")]
 
+pub mod arm_offsets;
+pub mod arms;
 pub mod closed_loop;
 pub mod courses;
 pub mod cpu_bench;
@@ -22,6 +24,7 @@ pub mod step_bench;
 pub mod throughput;
 pub mod tilting_bench;
 
+pub use arm_offsets::ArmOffsets;
 pub use error::TestbenchError;
 pub use run_loop::{Cycle, HoldPosture, Meter, Pilot, Plant, run};
 pub use script::{References, Script};

@@ -163,6 +163,7 @@ pub fn run_push_cycles(
         references: References::None,
         pushes: vec![run.push.clone()],
         duration_s: Some(push_start + run.push.duration_s + run.after_s),
+        ..Script::default()
     };
     let settings = script.plant_settings(&run.sim);
     let mut sim = if run.plant == PlantVariant::default() {

@@ -9,11 +9,14 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
 use omnimpc_controller::{Config, DIAGNOSTICS_SCHEMA_NAME, diagnostics_json_schema};
+use omnimpc_hw_interface::log::{
+    ARM_OFFSET_JSON_SCHEMA, ARM_OFFSET_SCHEMA_NAME, ARM_OFFSET_TOPIC, ArmOffsetMessage,
+    ChannelHandle, McapLogWriter, PreviewSample,
+};
 pub use omnimpc_hw_interface::log::{
     CONFIG_METADATA_NAME, CONFIG_TOML_KEY, DIAGNOSTICS_TOPIC, REFERENCE_JSON_SCHEMA,
     REFERENCE_SCHEMA_NAME, REFERENCE_TOPIC, ReferenceMessage,
 };
-use omnimpc_hw_interface::log::{ChannelHandle, McapLogWriter, PreviewSample};
 
 use crate::TestbenchError;
 use crate::run_loop::{Boundary, Cycle, Meter};
@@ -21,8 +24,8 @@ use crate::run_loop::{Boundary, Cycle, Meter};
 /// What a recording holds besides the frames and the diagnostics.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RecordingContent<'a> {
-    /// Record each cycle's velocity reference on [`REFERENCE_TOPIC`] (needed
-    /// to replay the run).
+    /// Record each cycle's velocity reference on [`REFERENCE_TOPIC`] and its
+    /// arm offsets, if any, on `/arm_offset` (needed to replay the run).
     pub references: bool,
     /// Write this configuration in the [`CONFIG_METADATA_NAME`] record.
     pub config: Option<&'a Config>,
@@ -38,6 +41,10 @@ pub struct Recording<W: Write + Seek> {
     reference: Option<ChannelHandle>,
     /// The reference message, reused every cycle.
     message: ReferenceMessage,
+    /// The arm offsets' channel (with the references).
+    arm_offset: Option<ChannelHandle>,
+    /// The arm offset message, reused every cycle.
+    arm_message: ArmOffsetMessage,
 }
 
 impl Recording<BufWriter<File>> {
@@ -71,6 +78,15 @@ impl<W: Write + Seek> Recording<W> {
         } else {
             None
         };
+        let arm_offset = if content.references {
+            Some(log.register_channel(
+                ARM_OFFSET_TOPIC,
+                ARM_OFFSET_SCHEMA_NAME,
+                ARM_OFFSET_JSON_SCHEMA,
+            )?)
+        } else {
+            None
+        };
         if let Some(config) = content.config {
             let mut entry = BTreeMap::new();
             entry.insert(CONFIG_TOML_KEY.to_string(), toml::to_string(config)?);
@@ -82,6 +98,8 @@ impl<W: Write + Seek> Recording<W> {
             diagnostics,
             reference,
             message: ReferenceMessage::default(),
+            arm_offset,
+            arm_message: ArmOffsetMessage::default(),
         })
     }
 
@@ -116,6 +134,14 @@ impl<W: Write + Seek> Meter for Recording<W> {
                         position_m: s.position_m,
                     }));
                 log.write_message(channel, stamp, &self.message)?;
+            }
+            if let Some(channel) = self.arm_offset.filter(|_| !c.arm_offsets().is_empty()) {
+                self.arm_message.timestamp_ns = stamp;
+                self.arm_message.offsets_m.clear();
+                self.arm_message
+                    .offsets_m
+                    .extend_from_slice(c.arm_offsets());
+                log.write_message(channel, stamp, &self.arm_message)?;
             }
             log.write_message(self.diagnostics, stamp, c.diagnostics())?;
         }

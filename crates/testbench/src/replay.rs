@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use omnimpc_controller::{Config, Controller, ControllerError};
-use omnimpc_hw_interface::log::{McapReplay, RecordedLog};
+use omnimpc_hw_interface::log::{ARM_OFFSET_TOPIC, ArmOffsetMessage, McapReplay, RecordedLog};
 use omnimpc_hw_interface::{CommandFrame, RobotDriver, SensorFrame};
 use serde::Serialize;
 
@@ -153,6 +153,27 @@ fn recorded_references(
     Ok(references)
 }
 
+/// The recorded arm offsets of `recorded`, by timestamp.
+fn recorded_arm_offsets(
+    log: &Path,
+    recorded: &RecordedLog,
+) -> Result<Vec<ArmOffsetMessage>, RunError> {
+    let mut offsets: Vec<ArmOffsetMessage> = Vec::new();
+    for message in recorded.messages_on(ARM_OFFSET_TOPIC) {
+        let m: ArmOffsetMessage =
+            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
+                log: log.to_path_buf(),
+                topic: ARM_OFFSET_TOPIC,
+                sequence: message.sequence,
+                offset: message.offset,
+                source,
+            })?;
+        offsets.push(m);
+    }
+    offsets.sort_by_key(|m| m.timestamp_ns);
+    Ok(offsets)
+}
+
 /// Replay `log` with `config` (`None`: the configuration recorded in the log,
 /// else the defaults), writing recomputed commands and diagnostics to `out`.
 pub fn replay(
@@ -182,6 +203,10 @@ impl Pilot for TimedPilot<'_> {
         self.controller.set_trajectory(samples)
     }
 
+    fn set_arm_offsets(&mut self, offsets_m: &[[f64; 2]]) -> Result<(), ControllerError> {
+        self.controller.set_arm_offsets(offsets_m)
+    }
+
     fn step(&mut self, _time_s: f64, sensors: &SensorFrame) -> CommandFrame {
         let start = Instant::now();
         let command = self.controller.step(sensors);
@@ -207,6 +232,7 @@ pub fn replay_observed(
     let (config, config_source) = replay_config(log, replay.log(), config)?;
     let script = Script {
         references: References::Recorded(recorded_references(log, replay.log())?),
+        arm_offsets: crate::ArmOffsets::Recorded(recorded_arm_offsets(log, replay.log())?),
         ..Script::default()
     };
     // what the loop compares with (the replay driver is borrowed by the loop)

@@ -29,6 +29,12 @@ pub trait Pilot {
         let r = samples.first().copied().unwrap_or_default();
         self.set_velocity_reference([r.velocity_m_s[0], r.velocity_m_s[1], r.yaw_rate_rad_s])
     }
+    /// Tell the pilot the arms' planned offsets from now on
+    /// ([`Controller::set_arm_offsets`]); a pilot without a model of the
+    /// upper body ignores them.
+    fn set_arm_offsets(&mut self, _offsets_m: &[[f64; 2]]) -> Result<(), ControllerError> {
+        Ok(())
+    }
     /// The commands for `sensors`, read at `time_s` from the start of the run.
     fn step(&mut self, time_s: f64, sensors: &SensorFrame) -> CommandFrame;
     /// The controller behind the pilot, if any (for the meters).
@@ -42,6 +48,10 @@ impl Pilot for Controller {
 
     fn set_trajectory(&mut self, samples: &[Reference]) -> Result<(), ControllerError> {
         Controller::set_trajectory(self, samples)
+    }
+
+    fn set_arm_offsets(&mut self, offsets_m: &[[f64; 2]]) -> Result<(), ControllerError> {
+        Controller::set_arm_offsets(self, offsets_m)
     }
 
     fn step(&mut self, _time_s: f64, sensors: &SensorFrame) -> CommandFrame {
@@ -95,6 +105,10 @@ impl<P: Pilot, F: FnMut(f64, &mut SensorFrame)> Pilot for WithSensorHook<P, F> {
 
     fn set_trajectory(&mut self, samples: &[Reference]) -> Result<(), ControllerError> {
         self.pilot.set_trajectory(samples)
+    }
+
+    fn set_arm_offsets(&mut self, offsets_m: &[[f64; 2]]) -> Result<(), ControllerError> {
+        self.pilot.set_arm_offsets(offsets_m)
     }
 
     fn step(&mut self, time_s: f64, sensors: &SensorFrame) -> CommandFrame {
@@ -216,6 +230,7 @@ pub fn run<P: Pilot + ?Sized, D: Plant + ?Sized>(
         (h.steps, h.sampling_period_s)
     });
     let mut references = script.references.cursor(steps, period);
+    let mut arm_offsets = script.arm_offsets.cursor(steps, period);
     let mut k = 0u64;
     while cycles.is_none_or(|c| k < c) {
         let t = k as f64 * dt;
@@ -228,6 +243,9 @@ pub fn run<P: Pilot + ?Sized, D: Plant + ?Sized>(
             Some(SetReference::Constant(r)) => pilot.set_velocity_reference(r)?,
             Some(SetReference::Trajectory(samples)) => pilot.set_trajectory(samples)?,
             None => {}
+        }
+        if let Some(offsets) = arm_offsets.advance(t, &sensors) {
+            pilot.set_arm_offsets(offsets)?;
         }
         let commands = pilot.step(t, &sensors);
         driver.write_commands(&commands)?;

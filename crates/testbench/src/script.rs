@@ -4,7 +4,9 @@
 use omnimpc_controller::{Course, Reference};
 use omnimpc_hw_interface::SensorFrame;
 use omnimpc_hw_interface::log::ReferenceMessage;
-use omnimpc_sim::{Push, SimSettings};
+use omnimpc_sim::{ArmGesture, Push, SimSettings};
+
+use crate::arm_offsets::ArmOffsets;
 
 /// Where the velocity references of a run come from.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -132,6 +134,11 @@ pub struct Script {
     /// Length of the run, s (`round(duration / dt)` cycles); `None`: until
     /// the driver has no more data (a log). Default: `None`.
     pub duration_s: Option<f64>,
+    /// Arm gestures of the simulated robot; they act through the plant's
+    /// settings ([`Script::plant_settings`]). Default: none.
+    pub arm_gestures: Vec<ArmGesture>,
+    /// The arm offsets told to the controller. Default: none.
+    pub arm_offsets: ArmOffsets,
 }
 
 impl Script {
@@ -140,7 +147,7 @@ impl Script {
         Self {
             duration_s: Some(course.duration_s),
             references: References::Course(course.clone()),
-            pushes: Vec::new(),
+            ..Self::default()
         }
     }
 
@@ -152,10 +159,13 @@ impl Script {
         }
     }
 
-    /// `settings` with the script's pushes added to its own.
+    /// `settings` with the script's pushes and arm gestures added to its own.
     pub fn plant_settings(&self, settings: &SimSettings) -> SimSettings {
         let mut settings = settings.clone();
         settings.pushes.extend(self.pushes.iter().cloned());
+        settings
+            .arm_gestures
+            .extend(self.arm_gestures.iter().cloned());
         settings
     }
 

@@ -2,7 +2,8 @@
 //!
 //! - [`McapLogWriter`] writes a log: `/sensors` and `/commands` frames plus
 //!   extra channels registered by the controller (diagnostics) and the
-//!   run's velocity references ([`REFERENCE_TOPIC`], [`ReferenceMessage`]);
+//!   run's velocity references ([`REFERENCE_TOPIC`], [`ReferenceMessage`]) and
+//!   arm offsets ([`ARM_OFFSET_TOPIC`], [`ArmOffsetMessage`]);
 //!   a recorded run holds its configuration in [`CONFIG_METADATA_NAME`].
 //! - [`McapRecorder`] wraps any [`RobotDriver`](crate::RobotDriver) and records
 //!   every frame that passes through it.
@@ -17,6 +18,7 @@
 //! schemas with versioned names, and `log_time = publish_time = timestamp_ns`:
 //! there is no wall clock anywhere, so a recording is reproducible byte for byte.
 
+mod arm_offset;
 mod chunk;
 mod compress;
 mod error;
@@ -26,6 +28,9 @@ mod replay;
 mod schema;
 mod writer;
 
+pub use arm_offset::{
+    ARM_OFFSET_JSON_SCHEMA, ARM_OFFSET_SCHEMA_NAME, ARM_OFFSET_TOPIC, ArmOffsetMessage,
+};
 pub use compress::{ChunkCompression, compress_log};
 pub use error::LogError;
 pub use reader::{LogRead, LoggedMessage, RecordedLog, read_log_bytes, read_log_file};
