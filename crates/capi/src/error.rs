@@ -128,6 +128,28 @@ pub enum CapiError {
         /// The horizon's samples.
         steps: usize,
     },
+    /// Arm offsets longer than the horizon.
+    #[error(
+        "arm offsets of {len} samples: give 0 to {steps} (horizon.steps); the offsets are unchanged"
+    )]
+    ArmOffsetLength {
+        /// The length given.
+        len: usize,
+        /// The horizon's samples.
+        steps: usize,
+    },
+    /// An arm offset value is NaN or infinite.
+    #[error(
+        "arm offset sample {sample} {component} = {value} is not finite; the offsets are unchanged"
+    )]
+    NonFiniteArmOffset {
+        /// The sample index.
+        sample: usize,
+        /// `x_m` or `y_m`.
+        component: &'static str,
+        /// The offending value.
+        value: f64,
+    },
     /// A trajectory value is NaN or infinite.
     #[error(
         "trajectory sample {sample} {component} = {value} is not finite; the reference is unchanged"
@@ -239,6 +261,8 @@ impl CapiError {
             | Self::Urdf(_) => OmnimpcStatus::InvalidUrdf,
             Self::NonFiniteVelocity { .. }
             | Self::TrajectoryLength { .. }
+            | Self::ArmOffsetLength { .. }
+            | Self::NonFiniteArmOffset { .. }
             | Self::NonFiniteTrajectory { .. }
             | Self::Controller(_) => OmnimpcStatus::InvalidArgument,
             Self::SensorRejected { .. } | Self::ObserverRejectedSensors { .. } => {

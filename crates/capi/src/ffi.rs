@@ -243,6 +243,55 @@ pub unsafe extern "C" fn omnimpc_controller_set_trajectory(
     finish(result, Some(unsafe { &mut *ctl }))
 }
 
+/// Tell the controller how the arms will move the upper body's centre of
+/// mass: sample `k` (of `len`) is the planned offset at `(k + 1) T` after the
+/// next cycle (`T` = `horizon.sampling_period_s`), `x_m[k]`, `y_m[k]` in the
+/// base frame at that sample, m, of the upper body's CoM from its position
+/// with the arms at rest. A shorter list holds its last sample; `len` = 0
+/// (the arrays may then be NULL) is no offset, the default. The MPC's CoP
+/// prediction and rows take it into account; it stays in effect until the
+/// next call (a caller whose gesture moves sets it every cycle). `len` must
+/// be 0 to `horizon.steps` and every value finite, else
+/// `OMNIMPC_STATUS_INVALID_ARGUMENT` and the offsets are kept (a NULL array
+/// with `len` > 0: `OMNIMPC_STATUS_NULL_POINTER`). Copies the arrays into
+/// storage allocated with the handle: does not allocate.
+///
+/// # Safety
+/// `ctl` is NULL or a live handle, not used concurrently by another thread;
+/// with `len` > 0 each array points to `len` readable doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn omnimpc_controller_set_arm_offsets(
+    ctl: *mut OmnimpcController,
+    x_m: *const f64,
+    y_m: *const f64,
+    len: usize,
+) -> OmnimpcStatus {
+    const NAME: &str = "omnimpc_controller_set_arm_offsets";
+    if let Err(e) = non_null(ctl, NAME, "ctl") {
+        return finish(Err(e), None);
+    }
+    // SAFETY: a live handle used by this thread only (contract).
+    let handle = unsafe { &mut *ctl };
+    handle.error.clear();
+    let result = catch_panic(NAME, || {
+        if len == 0 {
+            return handle.set_arm_offsets(&[], &[]);
+        }
+        non_null(x_m, NAME, "x_m")?;
+        non_null(y_m, NAME, "y_m")?;
+        // a length outside the horizon is refused before reading the arrays
+        let steps = handle.controller().config().mpc.horizon.steps;
+        if len > steps {
+            return Err(CapiError::ArmOffsetLength { len, steps });
+        }
+        // SAFETY: non-NULL arrays of `len` doubles (contract).
+        let slice = |p: *const f64| unsafe { std::slice::from_raw_parts(p, len) };
+        handle.set_arm_offsets(slice(x_m), slice(y_m))
+    });
+    // SAFETY: as above; the closure's borrow has ended.
+    finish(result, Some(unsafe { &mut *ctl }))
+}
+
 /// Run one control cycle: read `*in`, write `*out`.
 ///
 /// Returns `OMNIMPC_STATUS_OK`, or:

@@ -42,6 +42,8 @@ pub struct OmnimpcController {
     last_accepted_ns: Option<u64>,
     /// The samples of `set_trajectory`, room for the horizon.
     trajectory: Vec<Reference>,
+    /// The samples of `set_arm_offsets`, room for the horizon.
+    arm_offsets: Vec<[f64; 2]>,
 }
 
 impl std::fmt::Debug for OmnimpcController {
@@ -80,8 +82,10 @@ impl OmnimpcController {
             Controller::from_text(config_toml, urdf).map_err(CapiError::from_construction)?;
         controller.set_clock(std::sync::Arc::new(StdClock::new()));
         let trajectory = Vec::with_capacity(controller.config().mpc.horizon.steps);
+        let arm_offsets = Vec::with_capacity(controller.config().mpc.horizon.steps);
         Ok(Self {
             trajectory,
+            arm_offsets,
             controller,
             limits: SensorLimits::default(),
             error: ErrorText::new(),
@@ -183,6 +187,37 @@ impl OmnimpcController {
         }
         self.controller
             .set_trajectory(&self.trajectory)
+            .map_err(CapiError::Controller)
+    }
+
+    /// Set the planned arm offsets from per-sample arrays of one length (0:
+    /// none); a length over `horizon.steps` or a non-finite value is refused
+    /// and the offsets kept. Copies into storage allocated with the handle:
+    /// does not allocate.
+    pub fn set_arm_offsets(&mut self, x_m: &[f64], y_m: &[f64]) -> Result<(), CapiError> {
+        if self.poisoned {
+            return Err(CapiError::Poisoned);
+        }
+        let (len, steps) = (x_m.len().max(y_m.len()), self.arm_offsets.capacity());
+        if len > steps || x_m.len() != y_m.len() {
+            return Err(CapiError::ArmOffsetLength { len, steps });
+        }
+        for (sample, (&x, &y)) in x_m.iter().zip(y_m).enumerate() {
+            for (component, value) in [("x_m", x), ("y_m", y)] {
+                if !value.is_finite() {
+                    return Err(CapiError::NonFiniteArmOffset {
+                        sample,
+                        component,
+                        value,
+                    });
+                }
+            }
+        }
+        self.arm_offsets.clear();
+        self.arm_offsets
+            .extend(x_m.iter().zip(y_m).map(|(&x, &y)| [x, y]));
+        self.controller
+            .set_arm_offsets(&self.arm_offsets)
             .map_err(CapiError::Controller)
     }
 

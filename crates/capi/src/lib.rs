@@ -10,10 +10,10 @@ pub use error::{CapiError, LastTimestamp, PanicPayload, SensorGroups, TextArgume
 pub use ffi::{
     omnimpc_abi_compatible, omnimpc_abi_version, omnimpc_controller_create,
     omnimpc_controller_diagnostics, omnimpc_controller_free, omnimpc_controller_new,
-    omnimpc_controller_reset, omnimpc_controller_set_trajectory, omnimpc_controller_set_velocity,
-    omnimpc_controller_step, omnimpc_last_error, omnimpc_last_global_error,
-    omnimpc_sizeof_commands, omnimpc_sizeof_diagnostics, omnimpc_sizeof_sensors,
-    omnimpc_status_name, omnimpc_version,
+    omnimpc_controller_reset, omnimpc_controller_set_arm_offsets,
+    omnimpc_controller_set_trajectory, omnimpc_controller_set_velocity, omnimpc_controller_step,
+    omnimpc_last_error, omnimpc_last_global_error, omnimpc_sizeof_commands,
+    omnimpc_sizeof_diagnostics, omnimpc_sizeof_sensors, omnimpc_status_name, omnimpc_version,
 };
 pub use handle::{OmnimpcController, catch_panic};
 pub use text::OMNIMPC_ERROR_TEXT_CAPACITY;

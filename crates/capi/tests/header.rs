@@ -88,6 +88,7 @@ fn generated_header_has_the_c_and_cpp_scaffolding_and_every_export() {
         "omnimpc_controller_create",
         "omnimpc_controller_set_velocity",
         "omnimpc_controller_set_trajectory",
+        "omnimpc_controller_set_arm_offsets",
         "omnimpc_controller_step",
         "omnimpc_controller_diagnostics",
         "omnimpc_last_global_error",

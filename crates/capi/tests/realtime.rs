@@ -138,3 +138,60 @@ fn a_trajectory_every_cycle_does_not_allocate() {
     assert_eq!(statuses[OmnimpcStatus::Ok as usize], 2 * 520);
     assert_eq!(during, 0, "{during} heap allocations");
 }
+
+/// `omnimpc_controller_set_arm_offsets` every cycle (a gesture over the
+/// horizon, shortened, none, and its refusals: a NaN, a length beyond the
+/// horizon) with the steps does not touch the heap, and the offsets reach
+/// the plan (the commands differ from those without).
+#[test]
+fn arm_offsets_every_cycle_do_not_allocate() {
+    let (ctl, mut sensors, mut out) = standing_controller();
+    let (plain, mut plain_sensors, mut plain_out) = standing_controller();
+    let mut x = [0.0; 17];
+    let y = [0.0; 17];
+    let mut statuses = [0_u32; 16];
+    let mut differ = false;
+    let mut cycles = |from: u64, to: u64, x: &mut [f64; 17], statuses: &mut [u32; 16]| {
+        for cycle in from..to {
+            for (k, v) in x.iter_mut().enumerate() {
+                let t = (cycle as f64) * 0.01 + (k + 1) as f64 * 0.1;
+                *v = 0.04 * (1.0 - (std::f64::consts::PI * t).cos());
+            }
+            let len = [16, 5, 0][(cycle % 3) as usize];
+            // SAFETY: live handle, arrays of 17 doubles.
+            let s = unsafe { omnimpc_controller_set_arm_offsets(ctl, x.as_ptr(), y.as_ptr(), len) };
+            statuses[s as usize] += 1;
+            sensors.timestamp_ns = cycle * 10_000_000;
+            plain_sensors.timestamp_ns = sensors.timestamp_ns;
+            // SAFETY: live handle, valid frame and output.
+            let s = unsafe { omnimpc_controller_step(ctl, &sensors, &mut out) };
+            statuses[s as usize] += 1;
+            // SAFETY: as above.
+            let _ = unsafe { omnimpc_controller_step(plain, &plain_sensors, &mut plain_out) };
+            differ |= out.leg_joint_targets_rad != plain_out.leg_joint_targets_rad;
+            sensors.wheel_speeds_rad_s = out.wheel_speed_targets_rad_s;
+            sensors.leg_joint_positions_rad = out.leg_joint_targets_rad;
+            plain_sensors.wheel_speeds_rad_s = plain_out.wheel_speed_targets_rad_s;
+            plain_sensors.leg_joint_positions_rad = plain_out.leg_joint_targets_rad;
+        }
+    };
+    cycles(1, 22, &mut x, &mut statuses);
+    let ((), during) = count_allocations(|| {
+        cycles(22, 322, &mut x, &mut statuses);
+        x[3] = f64::NAN;
+        for len in [16, 17] {
+            // SAFETY: live handle, arrays of 17 doubles.
+            let s = unsafe { omnimpc_controller_set_arm_offsets(ctl, x.as_ptr(), y.as_ptr(), len) };
+            statuses[s as usize] += 1;
+        }
+    });
+    // SAFETY: live handles.
+    unsafe {
+        omnimpc_controller_free(ctl);
+        omnimpc_controller_free(plain);
+    }
+    assert_eq!(statuses[OmnimpcStatus::InvalidArgument as usize], 2);
+    assert_eq!(statuses[OmnimpcStatus::Ok as usize], 2 * 321);
+    assert_eq!(during, 0, "{during} heap allocations");
+    assert!(differ, "the offsets did not reach the commands");
+}

@@ -41,8 +41,11 @@ pub struct Recording<W: Write + Seek> {
     reference: Option<ChannelHandle>,
     /// The reference message, reused every cycle.
     message: ReferenceMessage,
-    /// The arm offsets' channel (with the references).
+    /// The arm offsets' channel, registered at the first cycle with
+    /// offsets (a run without any writes the log it always did).
     arm_offset: Option<ChannelHandle>,
+    /// Whether to record the arm offsets (with the references).
+    arm_offsets_wanted: bool,
     /// The arm offset message, reused every cycle.
     arm_message: ArmOffsetMessage,
 }
@@ -78,15 +81,6 @@ impl<W: Write + Seek> Recording<W> {
         } else {
             None
         };
-        let arm_offset = if content.references {
-            Some(log.register_channel(
-                ARM_OFFSET_TOPIC,
-                ARM_OFFSET_SCHEMA_NAME,
-                ARM_OFFSET_JSON_SCHEMA,
-            )?)
-        } else {
-            None
-        };
         if let Some(config) = content.config {
             let mut entry = BTreeMap::new();
             entry.insert(CONFIG_TOML_KEY.to_string(), toml::to_string(config)?);
@@ -98,7 +92,8 @@ impl<W: Write + Seek> Recording<W> {
             diagnostics,
             reference,
             message: ReferenceMessage::default(),
-            arm_offset,
+            arm_offset: None,
+            arm_offsets_wanted: content.references,
             arm_message: ArmOffsetMessage::default(),
         })
     }
@@ -134,6 +129,13 @@ impl<W: Write + Seek> Meter for Recording<W> {
                         position_m: s.position_m,
                     }));
                 log.write_message(channel, stamp, &self.message)?;
+            }
+            if self.arm_offsets_wanted && self.arm_offset.is_none() && !c.arm_offsets().is_empty() {
+                self.arm_offset = Some(log.register_channel(
+                    ARM_OFFSET_TOPIC,
+                    ARM_OFFSET_SCHEMA_NAME,
+                    ARM_OFFSET_JSON_SCHEMA,
+                )?);
             }
             if let Some(channel) = self.arm_offset.filter(|_| !c.arm_offsets().is_empty()) {
                 self.arm_message.timestamp_ns = stamp;

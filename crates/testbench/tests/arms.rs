@@ -3,7 +3,9 @@
 //! when the gesture is unknown; a run with arm offsets records them and
 //! replays bit for bit.
 
-use omnimpc_hw_interface::log::{ARM_OFFSET_TOPIC, ArmOffsetMessage, read_log_file};
+use omnimpc_hw_interface::log::{
+    ARM_OFFSET_JSON_SCHEMA, ARM_OFFSET_TOPIC, ArmOffsetMessage, read_log_file,
+};
 use omnimpc_testbench::arms::{arm_share, arms_experiment, gestures, run_arms_case};
 use omnimpc_testbench::closed_loop::CourseRun;
 use omnimpc_testbench::replay::replay;
@@ -64,6 +66,17 @@ fn a_run_with_arm_offsets_records_them_and_replays_bit_for_bit() {
         offsets
             .iter()
             .any(|m| m.offsets_m.iter().any(|d| d[0] > 0.05))
+    );
+    // the channel's schema is the one docs/log-format.md documents
+    let doc = include_str!("../../../docs/log-format.md");
+    let schema: serde_json::Value = serde_json::from_str(ARM_OFFSET_JSON_SCHEMA).expect("schema");
+    let documented = doc.split("```json\n").skip(1).any(|block| {
+        let end = block.find("```").unwrap_or(block.len());
+        serde_json::from_str::<serde_json::Value>(block[..end].trim()).is_ok_and(|v| v == schema)
+    });
+    assert!(
+        documented,
+        "{ARM_OFFSET_JSON_SCHEMA} is not in docs/log-format.md"
     );
     let summary = replay(&log, None, None).expect("replay");
     assert!(summary.bit_identical, "{summary:?}");

@@ -100,3 +100,59 @@ impl PepperSim {
         self.desc.arms.map(|a| a.mass.mass())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use omnimpc_hw_interface::CommandFrame;
+
+    use crate::{ArmGesture, PepperSim, SimSettings};
+
+    const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pepper.urdf");
+
+    /// The true CoM after `seconds` standing (zero commands) with `gestures`.
+    fn com_after(gestures: Vec<ArmGesture>, seconds: f64) -> (PepperSim, [f64; 3]) {
+        let settings = SimSettings {
+            arm_gestures: gestures,
+            ..SimSettings::default()
+        };
+        let mut sim = PepperSim::from_urdf_file(URDF, settings).unwrap();
+        for _ in 0..(seconds / 0.01).round() as usize {
+            sim.step(&CommandFrame::default()).unwrap();
+        }
+        let com = sim.ground_truth().com_m;
+        (sim, com)
+    }
+
+    #[test]
+    fn a_gesture_moves_the_true_com_by_the_arms_share() {
+        let gesture = ArmGesture {
+            start_s: 0.2,
+            period_s: 2.0,
+            cycles: 1,
+            amplitude_m: [0.3, 0.1],
+        };
+        let (rest, rest_com) = com_after(Vec::new(), 1.2);
+        let (moved, com) = com_after(vec![gesture], 1.2);
+        let arms = moved.arm_mass_kg().unwrap();
+        let total = rest.total_mass_kg();
+        assert!((moved.total_mass_kg() - total).abs() < 1e-9);
+        assert!((arms - 2.0 * 1.5341).abs() < 1e-9, "{arms}");
+        // at mid-period the arms are out by the amplitude
+        let d = moved.arm_displacement_m();
+        assert!(
+            (d[0] - 0.3).abs() < 0.01 && (d[1] - 0.1).abs() < 0.01,
+            "{d:?}"
+        );
+        // the whole robot's CoM moves by the arms' share of it (the base is
+        // held by its wheels; the torso recoils a little on its legs)
+        for (axis, amplitude) in [(0, 0.3), (1, 0.1)] {
+            let expected = arms * amplitude / total;
+            let shift = com[axis] - rest_com[axis];
+            assert!(
+                (shift - expected).abs() < 0.15 * expected,
+                "{axis}: {shift} {expected}"
+            );
+        }
+        assert!(!moved.ground_truth().fallen);
+    }
+}
