@@ -394,6 +394,27 @@ OmnimpcStatus omnimpc_controller_set_trajectory(struct OmnimpcController *ctl,
                                                 const double *y_m,
                                                 size_t len);
 
+// Tell the controller how the arms will move the upper body's centre of
+// mass: sample `k` (of `len`) is the planned offset at `(k + 1) T` after the
+// next cycle (`T` = `horizon.sampling_period_s`), `x_m[k]`, `y_m[k]` in the
+// base frame at that sample, m, of the upper body's CoM from its position
+// with the arms at rest. A shorter list holds its last sample; `len` = 0
+// (the arrays may then be NULL) is no offset, the default. The MPC's CoP
+// prediction and rows take it into account; it stays in effect until the
+// next call (a caller whose gesture moves sets it every cycle). `len` must
+// be 0 to `horizon.steps` and every value finite, else
+// `OMNIMPC_STATUS_INVALID_ARGUMENT` and the offsets are kept (a NULL array
+// with `len` > 0: `OMNIMPC_STATUS_NULL_POINTER`). Copies the arrays into
+// storage allocated with the handle: does not allocate.
+//
+// # Safety
+// `ctl` is NULL or a live handle, not used concurrently by another thread;
+// with `len` > 0 each array points to `len` readable doubles.
+OmnimpcStatus omnimpc_controller_set_arm_offsets(struct OmnimpcController *ctl,
+                                                 const double *x_m,
+                                                 const double *y_m,
+                                                 size_t len);
+
 // Run one control cycle: read `*in`, write `*out`.
 //
 // Returns `OMNIMPC_STATUS_OK`, or:
