@@ -276,7 +276,7 @@ impl RobotDesc {
         if let Some((_, joint)) = &mut body.parent {
             joint.origin_in_child = to_new * joint.origin_in_child;
         }
-        body.pose_in_root = body.pose_in_root * Pose::from_translation(offset);
+        body.pose_in_root *= Pose::from_translation(offset);
         let root_moved = self.bodies[i].parent.is_none();
         for other in &mut self.bodies {
             if let Some((parent, joint)) = &mut other.parent
