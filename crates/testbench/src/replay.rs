@@ -132,23 +132,32 @@ fn replay_config(
     })
 }
 
+/// The messages of `recorded` on `topic`, decoded, in file order.
+fn recorded_messages<T: serde::de::DeserializeOwned>(
+    log: &Path,
+    recorded: &RecordedLog,
+    topic: &'static str,
+) -> Result<Vec<T>, RunError> {
+    recorded
+        .messages_on(topic)
+        .map(|message| {
+            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
+                log: log.to_path_buf(),
+                topic,
+                sequence: message.sequence,
+                offset: message.offset,
+                source,
+            })
+        })
+        .collect()
+}
+
 /// The recorded references of `recorded`, by timestamp.
 fn recorded_references(
     log: &Path,
     recorded: &RecordedLog,
 ) -> Result<Vec<ReferenceMessage>, RunError> {
-    let mut references: Vec<ReferenceMessage> = Vec::new();
-    for message in recorded.messages_on(REFERENCE_TOPIC) {
-        let r: ReferenceMessage =
-            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
-                log: log.to_path_buf(),
-                topic: REFERENCE_TOPIC,
-                sequence: message.sequence,
-                offset: message.offset,
-                source,
-            })?;
-        references.push(r);
-    }
+    let mut references: Vec<ReferenceMessage> = recorded_messages(log, recorded, REFERENCE_TOPIC)?;
     references.sort_by_key(|r| r.timestamp_ns);
     Ok(references)
 }
@@ -158,18 +167,7 @@ fn recorded_arm_offsets(
     log: &Path,
     recorded: &RecordedLog,
 ) -> Result<Vec<ArmOffsetMessage>, RunError> {
-    let mut offsets: Vec<ArmOffsetMessage> = Vec::new();
-    for message in recorded.messages_on(ARM_OFFSET_TOPIC) {
-        let m: ArmOffsetMessage =
-            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
-                log: log.to_path_buf(),
-                topic: ARM_OFFSET_TOPIC,
-                sequence: message.sequence,
-                offset: message.offset,
-                source,
-            })?;
-        offsets.push(m);
-    }
+    let mut offsets: Vec<ArmOffsetMessage> = recorded_messages(log, recorded, ARM_OFFSET_TOPIC)?;
     offsets.sort_by_key(|m| m.timestamp_ns);
     Ok(offsets)
 }
