@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use omnimpc_controller::{Config, Controller, ControllerError};
-use omnimpc_hw_interface::log::{McapReplay, RecordedLog};
+use omnimpc_hw_interface::log::{ARM_OFFSET_TOPIC, ArmOffsetMessage, McapReplay, RecordedLog};
 use omnimpc_hw_interface::{CommandFrame, RobotDriver, SensorFrame};
 use serde::Serialize;
 
@@ -132,25 +132,44 @@ fn replay_config(
     })
 }
 
+/// The messages of `recorded` on `topic`, decoded, in file order.
+fn recorded_messages<T: serde::de::DeserializeOwned>(
+    log: &Path,
+    recorded: &RecordedLog,
+    topic: &'static str,
+) -> Result<Vec<T>, RunError> {
+    recorded
+        .messages_on(topic)
+        .map(|message| {
+            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
+                log: log.to_path_buf(),
+                topic,
+                sequence: message.sequence,
+                offset: message.offset,
+                source,
+            })
+        })
+        .collect()
+}
+
 /// The recorded references of `recorded`, by timestamp.
 fn recorded_references(
     log: &Path,
     recorded: &RecordedLog,
 ) -> Result<Vec<ReferenceMessage>, RunError> {
-    let mut references: Vec<ReferenceMessage> = Vec::new();
-    for message in recorded.messages_on(REFERENCE_TOPIC) {
-        let r: ReferenceMessage =
-            serde_json::from_slice(&message.data).map_err(|source| RunError::Message {
-                log: log.to_path_buf(),
-                topic: REFERENCE_TOPIC,
-                sequence: message.sequence,
-                offset: message.offset,
-                source,
-            })?;
-        references.push(r);
-    }
+    let mut references: Vec<ReferenceMessage> = recorded_messages(log, recorded, REFERENCE_TOPIC)?;
     references.sort_by_key(|r| r.timestamp_ns);
     Ok(references)
+}
+
+/// The recorded arm offsets of `recorded`, by timestamp.
+fn recorded_arm_offsets(
+    log: &Path,
+    recorded: &RecordedLog,
+) -> Result<Vec<ArmOffsetMessage>, RunError> {
+    let mut offsets: Vec<ArmOffsetMessage> = recorded_messages(log, recorded, ARM_OFFSET_TOPIC)?;
+    offsets.sort_by_key(|m| m.timestamp_ns);
+    Ok(offsets)
 }
 
 /// Replay `log` with `config` (`None`: the configuration recorded in the log,
@@ -182,6 +201,10 @@ impl Pilot for TimedPilot<'_> {
         self.controller.set_trajectory(samples)
     }
 
+    fn set_arm_offsets(&mut self, offsets_m: &[[f64; 2]]) -> Result<(), ControllerError> {
+        self.controller.set_arm_offsets(offsets_m)
+    }
+
     fn step(&mut self, _time_s: f64, sensors: &SensorFrame) -> CommandFrame {
         let start = Instant::now();
         let command = self.controller.step(sensors);
@@ -207,6 +230,7 @@ pub fn replay_observed(
     let (config, config_source) = replay_config(log, replay.log(), config)?;
     let script = Script {
         references: References::Recorded(recorded_references(log, replay.log())?),
+        arm_offsets: crate::ArmOffsets::Recorded(recorded_arm_offsets(log, replay.log())?),
         ..Script::default()
     };
     // what the loop compares with (the replay driver is borrowed by the loop)

@@ -9,6 +9,7 @@ use omnimpc_qp::DenseQp;
 use super::types::{FormulationError, ProblemKind, Reference, TiltDisturbance};
 use bounds::BoundRecipe;
 
+mod arms;
 mod bounds;
 mod build;
 mod constraints;
@@ -223,6 +224,13 @@ pub struct MpcProblem {
     references: Vec<Reference>,
     /// Per objective row, its term (indices worked out at construction).
     gradient_terms: Vec<gradient::Term>,
+    /// The planned offset of the upper body's CoM per sample (base frame at
+    /// the sample, last given sample held), m: [`MpcProblem::set_upper_body_offsets`].
+    arm_offsets_m: Vec<[f64; 2]>,
+    /// Whether offsets are set (else the CoP has no arm term at all).
+    arm_active: bool,
+    /// This cycle's CoP term of the offsets per sample (horizon frame), m.
+    arm_cop_m: Vec<[f64; 2]>,
 }
 
 /// Rows of `C` built together: written column by column, one cache line of
