@@ -210,7 +210,7 @@ impl Planner {
         }
         let recovery_config = supervisor.recovery_config(&config.mpc);
         let mut make = || make_solver(config);
-        Ok(Some(ImpactSearch::new(
+        let mut search = ImpactSearch::new(
             model,
             &recovery_config,
             model.flat_gravity(),
@@ -220,7 +220,9 @@ impl Planner {
             supervisor.supervisor_recovery_time_s,
             supervisor.impact_switch_margin,
             &mut make,
-        )?))
+        )?;
+        search.set_infeasible_latest_impact(supervisor.infeasible_latest_impact);
+        Ok(Some(search))
     }
 
     /// The primary solver's backend.

@@ -94,6 +94,10 @@ pub struct LimitSettings {
     /// twist, [`WheelPriority`]): `"yaw_first"`, `"linear_first"` or
     /// `"uniform"`. Default `"yaw_first"`.
     pub wheel_priority: WheelPriority,
+    /// Largest jerk of each upper-body mass, m/s³ (a bound on its jerk
+    /// variables; the knee's torque limits how fast the leg shifts the
+    /// body). 0: unbounded. Default 0.
+    pub body_jerk_m_s3: f64,
 }
 
 impl Default for LimitSettings {
@@ -110,6 +114,7 @@ impl Default for LimitSettings {
             polygon_sides: 8,
             edge_cop_margin_m: 0.02,
             wheel_priority: WheelPriority::YawFirst,
+            body_jerk_m_s3: 0.0,
         }
     }
 }
@@ -146,6 +151,14 @@ pub struct WeightSettings {
     /// Linear weight of the slacks (makes the penalty exact: a slack stays 0
     /// whenever the hard problem is feasible and this exceeds the row's multiplier). Default 1e3.
     pub slack_linear: f64,
+    /// Tilt recovery, up to the impact: weight of the upper body's offset
+    /// `c - b` to the point of the leg's reach box furthest from the tilting
+    /// edge (along the edge's inward normal), the shift that raises the
+    /// static tip-over angle for a late landing (the physical limit's leg
+    /// motion). In a tilt-recovery problem the posture target after the
+    /// impact is shifted the same way (weight `posture`). 0 leaves the body
+    /// free up to the impact. Default 10.0.
+    pub tilt_body_shift: f64,
 }
 
 impl Default for WeightSettings {
@@ -162,6 +175,7 @@ impl Default for WeightSettings {
             landing_velocity: 1.0,
             slack: 1e5,
             slack_linear: 1e3,
+            tilt_body_shift: 10.0,
         }
     }
 }
@@ -233,6 +247,12 @@ impl LimitSettings {
             self.edge_cop_margin_m >= 0.0,
             "must be >= 0",
         )?;
+        check(
+            "limits.body_jerk_m_s3",
+            self.body_jerk_m_s3,
+            self.body_jerk_m_s3 >= 0.0,
+            "must be >= 0 (0: unbounded)",
+        )?;
         if !(3..=64).contains(&self.polygon_sides) {
             return Err(FormulationError::Setting {
                 key: "limits.polygon_sides".into(),
@@ -255,6 +275,7 @@ impl WeightSettings {
             ("weights.tilt_angle", self.tilt_angle),
             ("weights.tilt_rate", self.tilt_rate),
             ("weights.landing_velocity", self.landing_velocity),
+            ("weights.tilt_body_shift", self.tilt_body_shift),
         ] {
             check(key, v, v >= 0.0, "must be >= 0")?;
         }

@@ -143,6 +143,18 @@ pub struct SupervisorSettings {
     /// the runtime injects; without one the search is never cut). Default
     /// 2000 (2 ms at N = 16 on one core).
     pub tilting_budget_us: f64,
+    /// Exhaustive unified search: when no impact sample's plan is feasible,
+    /// take the last sample's (the plan that brings the tilt down as far as
+    /// it can at the horizon's end, a late landing) instead of the one of
+    /// least violation (in radians the earliest sample's, whose plan pulls
+    /// the tilt down for one sample only, by leaning the body into it).
+    /// Default true (the forward reach 12.5 -> 13 N·s, docs/supervisor.md).
+    pub infeasible_latest_impact: bool,
+    /// Jerk bound of the upper body in the tilt-recovery QPs, m/s³
+    /// (`limits.body_jerk_m_s3` there): the knee cannot kick the body
+    /// forward and back within a sample, which the unbounded plans did to
+    /// pull the tilt down for an instant. 0: unbounded. Default 40.
+    pub recovery_body_jerk_m_s3: f64,
 }
 
 impl Default for SupervisorSettings {
@@ -171,13 +183,16 @@ impl Default for SupervisorSettings {
             edge_lean_tolerance_rad: 0.35,
             edge_lean_min_rad: 0.035,
             tilting_budget_us: 2000.0,
+            infeasible_latest_impact: true,
+            recovery_body_jerk_m_s3: 40.0,
         }
     }
 }
 
 impl SupervisorSettings {
     /// The MPC settings of the tilt-recovery QPs:
-    /// `base` with the recovery acceleration and jerk limits.
+    /// `base` with the recovery acceleration and jerk limits and the upper body's
+    /// jerk bound.
     pub fn recovery_config(
         &self,
         base: &omnimpc_qp_formulation::MpcSettings,
@@ -185,6 +200,7 @@ impl SupervisorSettings {
         let mut config = base.clone();
         config.limits.base_acceleration_m_s2 = self.recovery_base_acceleration_m_s2;
         config.limits.base_jerk_m_s3 = self.recovery_base_jerk_m_s3;
+        config.limits.body_jerk_m_s3 = self.recovery_body_jerk_m_s3;
         config
     }
 

@@ -63,6 +63,8 @@ pub struct ImpactSearch {
     tolerance_rad: f64,
     supervisor_margin_s: f64,
     switch_margin: f64,
+    /// `SupervisorSettings::infeasible_latest_impact`.
+    infeasible_latest: bool,
     edges: Vec<EdgeDynamics>,
     evaluated: Vec<bool>,
     /// The cycle's order of the candidates (exhaustive strategy).
@@ -139,6 +141,7 @@ impl ImpactSearch {
             tolerance_rad,
             supervisor_margin_s,
             switch_margin,
+            infeasible_latest: false,
             edges,
             evaluated: vec![false; steps],
             order: Vec::with_capacity(steps),
@@ -153,6 +156,12 @@ impl ImpactSearch {
             search.solve_all(edge, &candidate::primer(&rest, edge));
         }
         Ok(search)
+    }
+
+    /// With `true`, the exhaustive search takes the last impact sample when
+    /// none is feasible (`SupervisorSettings::infeasible_latest_impact`).
+    pub fn set_infeasible_latest_impact(&mut self, latest: bool) {
+        self.infeasible_latest = latest;
     }
 
     /// The strategy in use.

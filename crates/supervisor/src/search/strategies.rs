@@ -44,7 +44,22 @@ impl ImpactSearch {
                 best
             }
         });
+        let best = self.latest_if_none_feasible(edge, best);
         self.keep_previous(edge, previous, best)
+    }
+
+    /// When no candidate is feasible, the last impact sample (if solved):
+    /// its plan brings the tilt down as far as it can at the horizon's end,
+    /// the motion of a late landing, where an early impact sample's plan
+    /// only pulls the tilt down for one sample (leaning the body into it).
+    fn latest_if_none_feasible(&self, edge: usize, best: usize) -> usize {
+        let last = self.steps - 1;
+        let (ob, ol) = (self.outcome_of(edge, best), self.outcome_of(edge, last));
+        if self.infeasible_latest && !ob.feasible && ol.solved {
+            last
+        } else {
+            best
+        }
     }
 
     /// Searched: a coarse scan, then a local descent over the impact sample.

@@ -126,10 +126,12 @@ impl MpcProblem {
             cop_free: vec![0.0; 2 * steps],
             gravity_h: gravity_m_s2,
             lean_m: [0.0; 2],
+            tilt_body_shift_m: [0.0; 2],
             scratch: vec![0.0; n],
             row_scratch: vec![0.0; ROW_GROUP * n],
             references: vec![Reference::default(); steps],
         };
+        problem.tilt_body_shift_m = problem.body_shift_from_edge();
         problem.build_objective();
         problem.build_constraints();
         problem.tabulate_turn();
@@ -329,6 +331,9 @@ fn objective_list(
                     // the same motion (a late impact would otherwise save
                     // the landing's cost by hovering on the edge)
                     push(Objective::BaseVelocity(a, k), w.landing_velocity);
+                    for j in 1..masses {
+                        push(Objective::Posture(j, a, k), w.tilt_body_shift);
+                    }
                 }
             }
         }

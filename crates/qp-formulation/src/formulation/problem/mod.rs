@@ -192,6 +192,10 @@ pub struct MpcProblem {
     cop_free: Vec<f64>,
     gravity_h: [f64; 3],
     lean_m: [f64; 2],
+    /// Tilt recovery: the posture targets' shift (every sample), the ray
+    /// from the reach box's centre against the edge's normal to the box's
+    /// border (base yaw frame), m; zero otherwise.
+    tilt_body_shift_m: [f64; 2],
     /// Weighted residual `w_r (free_r - target_r)` per objective row.
     residual: Vec<f64>,
     /// Residual `free_r - target_r` per objective row.

@@ -8,7 +8,7 @@ use super::super::types::ProblemKind;
 use super::{MpcProblem, Objective, Quantity, add_toeplitz, rotate};
 
 /// The factor of `MpcProblem::physical_slack_factor` in the tilt-recovery problems.
-pub(super) const PHYSICAL_SLACK_FACTOR: f64 = 100.0;
+pub(super) const PHYSICAL_SLACK_FACTOR: f64 = 1e4;
 
 impl MpcProblem {
     /// Adds `scale * q(mass, axis, sample k)`'s jerk coefficients to `row`.
@@ -96,7 +96,9 @@ impl MpcProblem {
     /// with equal weights the solver gave up the reach box (body slacks of
     /// 0.2 m and more, a plan the leg cannot follow) to bring the tilt row
     /// closer; the tilt rows are goals, the reach box and the wheel speed are
-    /// not. 1 in the other problems.
+    /// not. At 100 the plans of a late impact sample (a terminal slack of a
+    /// tenth of a radian and more) still left the box and commanded 0.7 m/s
+    /// where the wheels give 0.5; 1e4 keeps them within. 1 in the other problems.
     fn physical_slack_factor(&self) -> f64 {
         if self.slacks.terminal.is_some() {
             PHYSICAL_SLACK_FACTOR
@@ -163,6 +165,39 @@ impl MpcProblem {
                 self.qp.bounds_upper[i] = limit;
             }
         }
+        let body = self.limits.body_jerk_m_s3;
+        if body > 0.0 {
+            for j in 1..self.masses {
+                for a in 0..2 {
+                    for t in 0..self.steps {
+                        let i = self.var(j, a, t);
+                        self.qp.bounds_lower[i] = -body;
+                        self.qp.bounds_upper[i] = body;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The shift of the tilt phase's posture target: from the reach box's
+    /// centre along the tilting edge's inward normal `-n` to the box's
+    /// border (`-s n`, `s = min(h_x / |n_x|, h_y / |n_y|)`); zero outside tilt
+    /// recovery.
+    pub(super) fn body_shift_from_edge(&self) -> [f64; 2] {
+        let Some(tilt) = &self.tilt else {
+            return [0.0; 2];
+        };
+        let n = tilt.model.edge.normal;
+        let h = [self.limits.body_offset_x_m, self.limits.body_offset_y_m];
+        let s = (0..2)
+            .filter(|&a| n[a].abs() > 1e-9)
+            .map(|a| h[a] / n[a].abs())
+            .fold(f64::INFINITY, f64::min);
+        if s.is_finite() {
+            [-s * n[0], -s * n[1]]
+        } else {
+            [0.0; 2]
+        }
     }
 
     /// Residual `free - target` of objective row `o`.
@@ -181,7 +216,8 @@ impl MpcProblem {
                     - rot(k, self.incentre_m)[a]
             }
             Objective::Posture(j, a, k) => {
-                let target = rot(k, self.reference_offsets_m[j])[a] + self.lean_m[a];
+                let shift = rot(k, self.tilt_body_shift_m)[a];
+                let target = rot(k, self.reference_offsets_m[j])[a] + self.lean_m[a] + shift;
                 self.free_of(Quantity::Position, j, a, k)
                     - self.free_of(Quantity::Position, 0, a, k)
                     - target
