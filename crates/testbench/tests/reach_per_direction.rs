@@ -1,0 +1,65 @@
+//! The reach of the default strategy per push direction (issue 19): pushes
+//! of 0.15 s at 0.9 m on the nominal plant at the largest impulse of the
+//! 0.5 N·s ladder it recovers (docs/supervisor.md, "The push sweep over
+//! plant variants"), and the forward one falling without the choice of the
+//! last impact sample when none is feasible.
+
+use omnimpc_testbench::push::{PushRun, PushSummary, run_push};
+
+const DURATION_S: f64 = 0.15;
+
+fn push(direction_deg: f64, impulse_n_s: f64, latest: bool) -> PushRun {
+    let mut run = PushRun::new(
+        impulse_n_s / DURATION_S,
+        DURATION_S,
+        direction_deg,
+        0.0,
+        None,
+    );
+    run.config.supervisor.infeasible_latest_impact = latest;
+    run.time_planning = false;
+    run
+}
+
+fn line(s: &PushSummary) -> String {
+    format!(
+        "{:.0} deg, {:.1} N s: max tilt {:.2} deg, {:.2} s on two wheels, modes {:?}, recovered {}, fallen {}, IK failures {}",
+        s.direction_deg,
+        s.force_n * DURATION_S,
+        s.max_tilt_deg,
+        s.time_on_two_wheels_s,
+        s.modes,
+        s.recovered,
+        s.fallen,
+        s.leg_ik_failures
+    )
+}
+
+#[test]
+fn pushes_at_the_reach_of_each_direction_are_recovered_and_the_forward_one_needs_the_late_impact() {
+    let cases = [
+        (0.0, 13.0, true),
+        (45.0, 18.0, true),
+        (90.0, 16.0, true),
+        (135.0, 15.5, true),
+        (0.0, 13.0, false),
+    ];
+    let runs: Vec<PushRun> = cases.iter().map(|&(d, j, l)| push(d, j, l)).collect();
+    let (a, b) = runs.split_at(runs.len().div_ceil(2));
+    let summaries = std::thread::scope(|s| {
+        let left = s.spawn(|| a.iter().map(|r| run_push(r).unwrap()).collect::<Vec<_>>());
+        let right: Vec<_> = b.iter().map(|r| run_push(r).unwrap()).collect();
+        let mut out = left.join().unwrap();
+        out.extend(right);
+        out
+    });
+    for (s, &(_, _, latest)) in summaries.iter().zip(&cases) {
+        println!("latest {latest}: {}", line(s));
+        assert_eq!(s.leg_ik_failures, 0, "{}", line(s));
+        if latest {
+            assert!(s.recovered && !s.fallen, "not recovered: {}", line(s));
+        } else {
+            assert!(s.fallen, "recovered without the late impact: {}", line(s));
+        }
+    }
+}
