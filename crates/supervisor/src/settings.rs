@@ -236,7 +236,8 @@ impl SupervisorSettings {
                 });
             }
         }
-        let non_negative: [(&'static str, f64); 5] = [
+        let non_negative: [(&'static str, f64); 6] = [
+            ("recovery_body_jerk_m_s3", self.recovery_body_jerk_m_s3),
             ("impact_switch_margin", self.impact_switch_margin),
             ("recovery_better_margin", self.recovery_better_margin),
             ("tilt_enter_rate_rad_s", self.tilt_enter_rate_rad_s),
