@@ -4,6 +4,7 @@
 //! plant variants"), and the forward one falling without the choice of the
 //! last impact sample when none is feasible.
 
+use omnimpc_supervisor::RecoveryStrategy;
 use omnimpc_testbench::push::{PushRun, PushSummary, run_push};
 
 const DURATION_S: f64 = 0.15;
@@ -14,7 +15,7 @@ fn push(direction_deg: f64, impulse_n_s: f64, latest: bool) -> PushRun {
         DURATION_S,
         direction_deg,
         0.0,
-        None,
+        Some(RecoveryStrategy::Unified),
     );
     run.config.supervisor.infeasible_latest_impact = latest;
     run.time_planning = false;
