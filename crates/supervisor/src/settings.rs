@@ -157,6 +157,18 @@ pub struct SupervisorSettings {
     /// gyroscope's noise, differentiated, is cut to a few tenths of a
     /// rad/s² while a push's 5-15 rad/s² is followed within 20 ms).
     pub tilt_disturbance_filter_s: f64,
+    /// Exhaustive unified search: when no impact sample's plan is feasible,
+    /// take the last sample's (the plan that brings the tilt down as far as
+    /// it can at the horizon's end, a late landing) instead of the one of
+    /// least violation (in radians the earliest sample's, whose plan pulls
+    /// the tilt down for one sample only, by leaning the body into it).
+    /// Default true (the forward reach 12.5 -> 13 N·s, docs/supervisor.md).
+    pub infeasible_latest_impact: bool,
+    /// Jerk bound of the upper body in the tilt-recovery QPs, m/s³
+    /// (`limits.body_jerk_m_s3` there): the knee cannot kick the body
+    /// forward and back within a sample, which the unbounded plans did to
+    /// pull the tilt down for an instant. 0: unbounded. Default 40.
+    pub recovery_body_jerk_m_s3: f64,
 }
 
 impl Default for SupervisorSettings {
@@ -187,13 +199,16 @@ impl Default for SupervisorSettings {
             tilting_budget_us: 2000.0,
             tilt_disturbance_persistence_s: 0.05,
             tilt_disturbance_filter_s: 0.02,
+            infeasible_latest_impact: true,
+            recovery_body_jerk_m_s3: 40.0,
         }
     }
 }
 
 impl SupervisorSettings {
     /// The MPC settings of the tilt-recovery QPs:
-    /// `base` with the recovery acceleration and jerk limits.
+    /// `base` with the recovery acceleration and jerk limits and the upper body's
+    /// jerk bound.
     pub fn recovery_config(
         &self,
         base: &omnimpc_qp_formulation::MpcSettings,
@@ -201,6 +216,7 @@ impl SupervisorSettings {
         let mut config = base.clone();
         config.limits.base_acceleration_m_s2 = self.recovery_base_acceleration_m_s2;
         config.limits.base_jerk_m_s3 = self.recovery_base_jerk_m_s3;
+        config.limits.body_jerk_m_s3 = self.recovery_body_jerk_m_s3;
         config
     }
 
@@ -237,11 +253,12 @@ impl SupervisorSettings {
                 });
             }
         }
-        let non_negative: [(&'static str, f64); 6] = [
+        let non_negative: [(&'static str, f64); 7] = [
             (
                 "tilt_disturbance_persistence_s",
                 self.tilt_disturbance_persistence_s,
             ),
+            ("recovery_body_jerk_m_s3", self.recovery_body_jerk_m_s3),
             ("impact_switch_margin", self.impact_switch_margin),
             ("recovery_better_margin", self.recovery_better_margin),
             ("tilt_enter_rate_rad_s", self.tilt_enter_rate_rad_s),
