@@ -146,10 +146,11 @@ pub struct SupervisorSettings {
     /// How long the tilt-recovery plan assumes the external disturbance
     /// found in the tilt's motion (a push still acting when the tilt is
     /// confirmed) keeps acting: it enters the tilt model's constant term
-    /// decaying as `exp(-t / this)`, s; 0 switches it off. Default 0.05
+    /// decaying as `exp(-t / this)`, s; 0 switches it off. Default 0.1
     /// (a push's remaining part is unknown: the tilt is confirmed about
-    /// 50 ms before a 0.15 s push ends; a persistence of the estimate's own
-    /// filter lag would overshoot pushes that stop at the confirmation).
+    /// 50 ms before a 0.15 s push ends, and the estimate lags it by its
+    /// filter; 0.1 s recovered the most of the nominal push ladder,
+    /// docs/supervisor.md "A push still acting").
     pub tilt_disturbance_persistence_s: f64,
     /// Time constant of the low-pass on the disturbance's estimate (the
     /// residual of the measured tilt acceleration against the tilt model's
@@ -197,7 +198,7 @@ impl Default for SupervisorSettings {
             edge_lean_tolerance_rad: 0.35,
             edge_lean_min_rad: 0.035,
             tilting_budget_us: 2000.0,
-            tilt_disturbance_persistence_s: 0.05,
+            tilt_disturbance_persistence_s: 0.1,
             tilt_disturbance_filter_s: 0.02,
             infeasible_latest_impact: true,
             recovery_body_jerk_m_s3: 40.0,

@@ -1,11 +1,15 @@
-//! The reach of the default strategy per push direction (issue 19): pushes
-//! of 0.15 s at 0.9 m on the nominal plant at the largest impulse of the
-//! 0.5 N·s ladder it recovers (docs/supervisor.md, "The push sweep over
-//! plant variants"), and the forward one falling without the choice of the
-//! last impact sample when none is feasible.
+//! The reach of the default strategy per push direction (issue 19): on the
+//! nominal plant, a push of 0.15 s at 0.9 m of 80 % of the physical limit
+//! of its direction (`omnimpc_model::RecoveryLimit`, the time-optimal
+//! motion of the model, independent of the controller) is recovered in each
+//! of the eight directions (docs/supervisor.md, "The push sweep over plant
+//! variants"), and the forward one falls without the choice of the last
+//! impact sample when none is feasible.
 
 use omnimpc_supervisor::RecoveryStrategy;
+use omnimpc_testbench::plant_variant::select_variants;
 use omnimpc_testbench::push::{PushRun, PushSummary, run_push};
+use omnimpc_testbench::push_sweep::physical_limits;
 
 const DURATION_S: f64 = 0.15;
 
@@ -37,14 +41,17 @@ fn line(s: &PushSummary) -> String {
 }
 
 #[test]
-fn pushes_at_the_reach_of_each_direction_are_recovered_and_the_forward_one_needs_the_late_impact() {
-    let cases = [
-        (0.0, 13.0, true),
-        (45.0, 18.0, true),
-        (90.0, 16.0, true),
-        (135.0, 15.5, true),
-        (0.0, 13.0, false),
-    ];
+fn pushes_of_80_percent_of_the_limit_are_recovered_in_every_direction_and_the_forward_one_needs_the_late_impact()
+ {
+    let nominal = &select_variants("nominal").expect("the nominal plant")[0];
+    let directions = [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0];
+    let limits = physical_limits(nominal, DURATION_S, &directions).expect("limits");
+    let mut cases: Vec<(f64, f64, bool)> = directions
+        .iter()
+        .zip(&limits)
+        .map(|(&d, &(limit, _))| (d, 0.8 * limit, true))
+        .collect();
+    cases.push((0.0, 0.8 * limits[0].0, false));
     let runs: Vec<PushRun> = cases.iter().map(|&(d, j, l)| push(d, j, l)).collect();
     let (a, b) = runs.split_at(runs.len().div_ceil(2));
     let summaries = std::thread::scope(|s| {
@@ -54,7 +61,7 @@ fn pushes_at_the_reach_of_each_direction_are_recovered_and_the_forward_one_needs
         out.extend(right);
         out
     });
-    for (s, &(_, _, latest)) in summaries.iter().zip(&cases) {
+    for (s, &(_, _, latest)) in summaries.iter().zip(cases.iter()) {
         println!("latest {latest}: {}", line(s));
         assert_eq!(s.leg_ik_failures, 0, "{}", line(s));
         if latest {
