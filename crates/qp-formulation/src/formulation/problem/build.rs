@@ -25,12 +25,7 @@ impl MpcProblem {
         gravity_m_s2: [f64; 3],
     ) -> Result<Self, FormulationError> {
         config.validate()?;
-        if !(gravity_m_s2.iter().all(|g| g.is_finite()) && gravity_m_s2[2] < 0.0) {
-            return Err(FormulationError::InvalidInput {
-                field: "gravity_m_s2",
-                detail: format!("{gravity_m_s2:?}: must be finite with gz < 0"),
-            });
-        }
+        check_gravity(gravity_m_s2)?;
         let steps = config.horizon.steps;
         let period_s = config.horizon.sampling_period_s;
         let masses = model.reduced.len();
@@ -92,12 +87,7 @@ impl MpcProblem {
             jerk_variables,
             slacks,
             objective_rows: Mat::zeros(objectives.len(), n),
-            tilt_objectives: objectives
-                .iter()
-                .enumerate()
-                .filter(|(_, o)| matches!(o, Objective::TiltAngle(_) | Objective::TiltRate(_)))
-                .map(|(r, _)| r)
-                .collect(),
+            tilt_objectives: tilt_objective_rows(&objectives),
             residual: vec![0.0; objectives.len()],
             raw_residual: vec![0.0; objectives.len()],
             adjoint: vec![[0.0; 3]; jerk_variables],
@@ -144,6 +134,28 @@ impl MpcProblem {
         problem.tabulate_turn();
         Ok(problem)
     }
+}
+
+/// A gravity vector the CoP map can use: finite, pointing down.
+fn check_gravity(gravity_m_s2: [f64; 3]) -> Result<(), FormulationError> {
+    if gravity_m_s2.iter().all(|g| g.is_finite()) && gravity_m_s2[2] < 0.0 {
+        Ok(())
+    } else {
+        Err(FormulationError::InvalidInput {
+            field: "gravity_m_s2",
+            detail: format!("{gravity_m_s2:?}: must be finite with gz < 0"),
+        })
+    }
+}
+
+/// The indices of the tilt objectives (angle, rate) among `objectives`.
+fn tilt_objective_rows(objectives: &[Objective]) -> Vec<usize> {
+    objectives
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| matches!(o, Objective::TiltAngle(_) | Objective::TiltRate(_)))
+        .map(|(r, _)| r)
+        .collect()
 }
 
 /// `limits` with the body offset's half widths those of the box the leg
