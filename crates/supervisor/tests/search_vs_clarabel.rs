@@ -39,7 +39,14 @@ fn clarabel_costs(model: &RobotModel, config: &MpcSettings, state: &MpcState) ->
             )
             .unwrap();
             p.update(state, &Reference::default()).unwrap();
-            let mut c = ClarabelSolver::new(ClarabelSettings::default()).unwrap();
+            // polished: the recovery QPs weigh their physical slacks 1e4
+            // times the tilt goals, and clarabel's interior point alone
+            // stops about 1e-6 (relative) above the optimum there
+            let mut c = ClarabelSolver::new(ClarabelSettings {
+                polish: true,
+                ..ClarabelSettings::default()
+            })
+            .unwrap();
             c.prepare(p.qp()).unwrap();
             c.solve(p.qp()).unwrap().objective + p.objective_constant()
         })
