@@ -393,6 +393,14 @@ pub trait QpSolver {
     fn solution(&self) -> &[f64];
     /// Forget the warm start: the next solve starts cold.
     fn reset_warm_start(&mut self);
+    /// Cap the iterations of the following solves at `cap` (never above the
+    /// configured limit; `None`: the configured limit again), e.g. so that a
+    /// solve ends before a deadline. A solve that reaches the cap fails as
+    /// one at the configured limit does. Allocates nothing. The default
+    /// ignores the cap (a backend without an iteration count to bound).
+    fn set_iteration_cap(&mut self, cap: Option<usize>) {
+        let _ = cap;
+    }
     /// Take a new `C` (same dimensions, same `H` as the last
     /// [`prepare`](Self::prepare)), e.g. when the planned yaw rotates the CoP
     /// rows. The default prepares again; a backend that can keep its `H`

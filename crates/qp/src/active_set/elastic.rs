@@ -589,6 +589,13 @@ impl SlackElimination {
         }
     }
 
+    /// Cap the iterations of the following solves at `limit` (the hard
+    /// attempt at half of it, as at construction).
+    pub(super) fn set_iteration_limit(&mut self, limit: usize) {
+        self.max_iterations = limit;
+        self.hard.settings.max_iterations = (limit / 2).max(1);
+    }
+
     /// Solve the softened problem `qp` (already checked by the caller).
     pub(super) fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
         let mut hard_iterations = 0;

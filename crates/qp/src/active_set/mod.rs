@@ -198,6 +198,9 @@ pub struct ActiveSetSolver {
     /// [`ActiveSetSettings::eliminate_slacks`] is on: the solves go through
     /// it (and the fields above are unused).
     elastic: Option<Box<elastic::SlackElimination>>,
+    /// [`ActiveSetSettings::max_iterations`] as configured (the settings'
+    /// value is the cap in effect, [`QpSolver::set_iteration_cap`]).
+    configured_max_iterations: usize,
     /// The entries of `multipliers` the last solve set (the others are
     /// zero), cleared by the next one instead of all `n + m`; capacity `n`.
     multipliers_set: Vec<usize>,
@@ -280,6 +283,7 @@ impl ActiveSetSolver {
     pub fn new(settings: ActiveSetSettings) -> Result<Self, QpError> {
         settings.validate()?;
         Ok(Self {
+            configured_max_iterations: settings.max_iterations,
             settings,
             ..Self::default()
         })

@@ -174,6 +174,15 @@ impl QpSolver for ActiveSetSolver {
         self.take_rows(loaded)
     }
 
+    fn set_iteration_cap(&mut self, cap: Option<usize>) {
+        let configured = self.configured_max_iterations.max(1);
+        let limit = cap.map_or(configured, |c| c.clamp(1, configured));
+        self.settings.max_iterations = limit;
+        if let Some(e) = self.elastic.as_mut() {
+            e.set_iteration_limit(limit);
+        }
+    }
+
     fn solve(&mut self, qp: &DenseQp) -> Result<QpSolveInfo, QpError> {
         if !self.prepared {
             return Err(QpError::InvalidData {

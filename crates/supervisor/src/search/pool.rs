@@ -40,6 +40,54 @@ pub(super) struct Shared {
     pub(super) cut: AtomicBool,
     /// Duration of the latest solve, ns (0 before any timed solve).
     pub(super) recent_solve_ns: AtomicU64,
+    /// Largest time per solver iteration of the timed solves so far (the
+    /// whole solve's time over its iterations, so with its set-up), ns (0
+    /// before any).
+    pub(super) ns_per_iteration: AtomicU64,
+}
+
+/// Solve `cell` for `state`; with a deadline and `capped`, the solver's
+/// iterations capped at what the time left allows at the largest cost per
+/// iteration seen (`shared.ns_per_iteration`), so that a solve longer than
+/// expected fails at the deadline instead of running past it (the first
+/// solve of a cycle is never capped: every cycle has a plan). Returns the
+/// solve's duration, ns (0 without a deadline).
+pub(super) fn solve_timed(
+    shared: &Shared,
+    cell: &Mutex<Candidate>,
+    state: &MpcState,
+    tolerance_rad: f64,
+    deadline: Option<&Deadline>,
+    started_ns: Option<u64>,
+    capped: bool,
+) -> u64 {
+    let per = shared.ns_per_iteration.load(Ordering::Relaxed);
+    let cap = match (deadline, started_ns) {
+        (Some(d), Some(now)) if capped && per > 0 => {
+            Some((d.at_ns().saturating_sub(now) / per).max(1) as usize)
+        }
+        _ => None,
+    };
+    if cap.is_some() {
+        lock(cell).solver.set_iteration_cap(cap);
+    }
+    solve_guarded(cell, state, tolerance_rad);
+    let (Some(d), Some(start)) = (deadline, started_ns) else {
+        return 0;
+    };
+    let took = d.now_ns().saturating_sub(start);
+    let mut c = lock(cell);
+    if cap.is_some() {
+        c.solver.set_iteration_cap(None);
+    }
+    let iterations = c.outcome.iterations as u64;
+    drop(c);
+    if iterations > 0 {
+        shared
+            .ns_per_iteration
+            .fetch_max(took / iterations, Ordering::Relaxed);
+    }
+    took
 }
 
 /// Take candidates of `order` (positions from the shared cursor) and solve
@@ -70,9 +118,16 @@ pub(super) fn take_candidates(
             lock(cell).skip();
             continue;
         }
-        solve_guarded(cell, state, tolerance_rad);
-        if let (Some(d), Some(start)) = (deadline, started_ns) {
-            let took = d.now_ns().saturating_sub(start);
+        let took = solve_timed(
+            shared,
+            cell,
+            state,
+            tolerance_rad,
+            deadline,
+            started_ns,
+            position > 0,
+        );
+        if deadline.is_some() {
             expected_ns = expected_ns.max(took);
             shared.recent_solve_ns.store(took, Ordering::Relaxed);
         }
@@ -138,6 +193,7 @@ impl Shared {
             cursor: AtomicUsize::new(0),
             cut: AtomicBool::new(false),
             recent_solve_ns: AtomicU64::new(0),
+            ns_per_iteration: AtomicU64::new(0),
         }
     }
 }

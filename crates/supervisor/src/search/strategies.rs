@@ -5,7 +5,8 @@ use std::sync::atomic::Ordering;
 
 use omnimpc_qp_formulation::MpcState;
 
-use super::candidate::{CandidateOutcome, lock, solve_guarded};
+use super::candidate::{CandidateOutcome, lock};
+use super::pool::solve_timed;
 use super::{Episode, ImpactSearch};
 use crate::clock::Deadline;
 
@@ -186,9 +187,17 @@ impl ImpactSearch {
             lock(cell).skip();
             return;
         }
-        solve_guarded(cell, state, self.tolerance_rad);
-        if let (Some(d), Some(start)) = (deadline, started_ns) {
-            recent.store(d.now_ns().saturating_sub(start), Ordering::Relaxed);
+        let took = solve_timed(
+            &self.shared,
+            cell,
+            state,
+            self.tolerance_rad,
+            deadline,
+            started_ns,
+            *count > 0,
+        );
+        if deadline.is_some() {
+            recent.store(took, Ordering::Relaxed);
         }
         self.evaluated[index] = true;
         *count += 1;
