@@ -82,10 +82,8 @@ pub(super) fn solve_timed(
     }
     let iterations = c.outcome.iterations as u64;
     drop(c);
-    if iterations > 0 {
-        shared
-            .ns_per_iteration
-            .fetch_max(took / iterations, Ordering::Relaxed);
+    if let Some(per) = took.checked_div(iterations) {
+        shared.ns_per_iteration.fetch_max(per, Ordering::Relaxed);
     }
     took
 }
