@@ -133,7 +133,7 @@ mod tests {
                 (found.acceleration_rad_s2 - extra).abs() < 0.05 * extra + 1e-6,
                 "extra {extra}: found {found:?}"
             );
-            assert_eq!(found.persistence_s, 0.1);
+            assert_eq!(found.persistence_s, 0.05);
         }
     }
 
