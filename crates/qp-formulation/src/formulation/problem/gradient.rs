@@ -122,8 +122,10 @@ impl MpcProblem {
                 a,
                 ..
             } => {
-                let target =
-                    rot(k, self.reference_offsets_m[j as usize], a) + self.lean_m[a as usize];
+                let shift = rot(k, self.tilt_body_shift_m, a);
+                let target = rot(k, self.reference_offsets_m[j as usize], a)
+                    + self.lean_m[a as usize]
+                    + shift;
                 f[free as usize] - f[base as usize] - target
             }
             Term::TiltAngle(k) => self.tilt.as_ref().map_or(0.0, |t| t.angle_free[k as usize]),
