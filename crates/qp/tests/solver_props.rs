@@ -16,8 +16,9 @@
 //! <= 1e-7 relative); the objective equal to clarabel's to 1e-7 relative with
 //! an absolute floor of 1e-7 (plus the first-order effect of clarabel's own
 //! constraint violation); the same feasibility verdict. Where clarabel stops
-//! without a verdict (insufficient progress on duplicated equality rows) the
-//! case is discarded after the KKT check.
+//! without a verdict at 1e-9 (insufficient progress on duplicated equality
+//! rows, or "almost infeasible" on a feasible instance) it runs again at 1e-8;
+//! without a verdict there either, the case is discarded after the KKT check.
 //!
 //! Known limit (see docs/solver.md): with nearly parallel rows at relative
 //! angles of 1e-5 and below, active in a zero-slack wedge, multipliers reach
@@ -314,7 +315,28 @@ proptest! {
                 // Clarabel must not call a feasible QP infeasible; on the most
                 // degenerate instances (duplicated equality rows, zero-slack
                 // wedges) it may stop without a verdict (insufficient
-                // progress): the KKT check above is then the only reference.
+                // progress) or, at 1e-9, "almost primal infeasible" (seen
+                // with n = 24, m = 64: primal residual stuck at 3.3 while the
+                // instance is feasible by construction); it then runs again
+                // at 1e-8, and if that has no verdict either the KKT check
+                // above is the only reference.
+                let b = match b {
+                    Ok(s) => Ok(s),
+                    Err(_) => {
+                        let mut looser = ClarabelSolver::new(ClarabelSettings {
+                            accept_almost_solved: true,
+                            tolerance: 1e-8,
+                            ..ClarabelSettings::default()
+                        })
+                        .unwrap();
+                        looser.prepare(&qp).unwrap();
+                        let b = looser.solve(&qp);
+                        if b.is_ok() {
+                            reference = looser;
+                        }
+                        b
+                    }
+                };
                 prop_assert!(!matches!(b, Err(QpError::Infeasible { .. })), "clarabel: {b:?}");
                 prop_assume!(b.is_ok());
                 let b = b.map_err(|e| TestCaseError::fail(format!("clarabel: {e}")))?;
