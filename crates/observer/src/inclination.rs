@@ -126,6 +126,7 @@ pub(crate) struct InclinationSettings {
     pub slope_quiet_rate_rad_s: f64,
     pub slope_quiet_time_s: f64,
     pub slope_fast_min_cop_margin_m: f64,
+    pub slope_freeze_tilt_rad: f64,
 }
 
 impl InclinationFilter {
@@ -221,16 +222,19 @@ impl InclinationFilter {
         ];
         self.last_gyro = current_gyro;
         self.up = rotate_by(self.up, [-mean[0] * dt_s, -mean[1] * dt_s, -mean[2] * dt_s]);
+        let tilted = self.tilted(settings, yaw_rad, cop_margin_m);
         let mut accelerometer_gated = false;
-        // While the base rotates fast (a tilt in progress) the gyro carries the
-        // attitude alone: the accelerometer then also reads the push's and the
-        // rotation's own accelerations, which would drag the tilt estimate.
+        // While the base rotates fast (a tilt in progress), or stands tilted
+        // on two wheels, the gyro carries the attitude alone: the
+        // accelerometer then also reads the push's and the rotation's own
+        // accelerations (largest at a tilt's apex, where the rate passes
+        // zero), which would drag the tilt estimate.
         let rotating = (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1])
             .sqrt()
             > settings.slope_freeze_rate_rad_s;
         if let Some(f) = compensated_force {
             let magnitude = norm(f);
-            if rotating {
+            if rotating || tilted {
                 accelerometer_gated = true;
             } else if (magnitude - self.gravity_m_s2).abs() <= settings.accelerometer_gate_m_s2
                 && magnitude > 1e-6
@@ -255,7 +259,7 @@ impl InclinationFilter {
         let lean_world = rotate(lean_base, yaw_rad);
         let horizontal_rate =
             (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1]).sqrt();
-        let slope_frozen = horizontal_rate > settings.slope_freeze_rate_rad_s;
+        let rotating_about_edge = horizontal_rate > settings.slope_freeze_rate_rad_s;
         // Quiet gyro: the low-passed horizontal rate (white noise averages out,
         // a slow steady rotation does not) below the quiet rate, and no fast
         // rotation this cycle.
@@ -267,7 +271,7 @@ impl InclinationFilter {
         if !filtered_rate.is_finite() {
             self.filtered_rate = [0.0; 2];
         }
-        let quiet = !slope_frozen && filtered_rate < settings.slope_quiet_rate_rad_s;
+        let quiet = !rotating_about_edge && filtered_rate < settings.slope_quiet_rate_rad_s;
         self.quiet_for_s = if quiet {
             (self.quiet_for_s + dt_s).min(1e6)
         } else {
@@ -278,6 +282,7 @@ impl InclinationFilter {
         // wheel (CoP well inside the triangle).
         let slope_fast = self.quiet_for_s >= settings.slope_quiet_time_s
             && cop_margin_m.is_some_and(|m| m >= settings.slope_fast_min_cop_margin_m);
+        let slope_frozen = rotating_about_edge || tilted;
         let before = self.slope_lean_world;
         if !slope_frozen {
             let tau = if slope_fast {
@@ -316,6 +321,31 @@ impl InclinationFilter {
             },
             accelerometer_gated,
         }
+    }
+
+    /// Whether the base stands tilted on two wheels as far as the filter
+    /// can tell: the tilt (the gyro-propagated inclination minus the slope,
+    /// about the best-matching edge) beyond `slope_freeze_tilt_rad`, unless
+    /// the fast slope filter's conditions held (quiet gyro, CoP well inside
+    /// the triangle: three wheels, so a new inclination is the ground's).
+    fn tilted(
+        &self,
+        settings: &InclinationSettings,
+        yaw_rad: f64,
+        cop_margin_m: Option<f64>,
+    ) -> bool {
+        if settings.slope_freeze_tilt_rad <= 0.0 {
+            return false;
+        }
+        let three_wheels = self.quiet_for_s >= settings.slope_quiet_time_s
+            && cop_margin_m.is_some_and(|m| m >= settings.slope_fast_min_cop_margin_m);
+        let lean_world = rotate(lean_of_up(self.up), yaw_rad);
+        let tilt_world = [
+            lean_world[0] - self.slope_lean_world[0],
+            lean_world[1] - self.slope_lean_world[1],
+        ];
+        let psi = self.best_edge(rotate(tilt_world, -yaw_rad), [0.0; 2]).2;
+        !three_wheels && psi > settings.slope_freeze_tilt_rad
     }
 
     /// The output without moving the filter (a (re)initialising frame).

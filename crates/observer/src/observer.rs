@@ -133,6 +133,7 @@ impl Observer {
             slope_quiet_rate_rad_s: settings.slope_quiet_rate_rad_s,
             slope_quiet_time_s: settings.slope_quiet_time_s,
             slope_fast_min_cop_margin_m: settings.slope_fast_min_cop_margin_m,
+            slope_freeze_tilt_rad: settings.slope_freeze_tilt_rad,
         };
         let base_mass_kg = model.leg.base_mass_kg();
         let mut observer = Self {

@@ -208,6 +208,19 @@ pub struct ObserverSettings {
     pub max_accelerometer_m_s2: f64,
     /// Largest accepted |gyroscope component|, rad/s, > 0. Default `35.0`.
     pub max_gyroscope_rad_s: f64,
+    /// While the tilt (the gyro-propagated inclination minus the slope, about
+    /// the best-matching edge) exceeds this, the slope estimate is frozen and
+    /// the accelerometer is not used (the gyro alone carries the attitude),
+    /// unless the fast slope filter's conditions held (quiet gyro, CoP well
+    /// inside: the base stands on three wheels, so a new inclination is the
+    /// ground's); rad, >= 0. Default `0.01` (0.57°, above the inclination
+    /// noise of about 0.1°). At the apex of a tilt the gyro rate passes zero
+    /// (no freeze by `slope_freeze_rate_rad_s`) while the angular acceleration
+    /// is largest, and the accelerometer reads it: without this, a 1.6 s
+    /// rocking episode (latency-20ms plant, 18 N s from behind) left the
+    /// attitude about 1° off, and the robot back on three wheels was seen
+    /// tilted by that much (docs/observer.md). `0` disables it.
+    pub slope_freeze_tilt_rad: f64,
 }
 
 /// The base acceleration removed from the accelerometer reading
@@ -253,6 +266,7 @@ impl Default for ObserverSettings {
             leg_joint_tolerance_rad: 0.05,
             max_accelerometer_m_s2: 16.0 * 9.80665,
             max_gyroscope_rad_s: 35.0,
+            slope_freeze_tilt_rad: 0.01,
         }
     }
 }
@@ -356,6 +370,7 @@ impl ObserverSettings {
         }
         for (field, v) in [
             ("slope_freeze_rate_rad_s", self.slope_freeze_rate_rad_s),
+            ("slope_freeze_tilt_rad", self.slope_freeze_tilt_rad),
             ("tilt_report_threshold_rad", self.tilt_report_threshold_rad),
             ("leg_joint_tolerance_rad", self.leg_joint_tolerance_rad),
             ("slope_quiet_rate_rad_s", self.slope_quiet_rate_rad_s),
