@@ -4,7 +4,7 @@
 //! what they found forward, and the diagnostics are assembled from it once.
 
 use omnimpc_hw_interface::{CommandFrame, SensorFrame};
-use omnimpc_model::{RobotDescription, RobotModel};
+use omnimpc_model::{LegReach, RobotDescription, RobotModel};
 use omnimpc_observer::{EstimatedState, ObserverReset};
 use omnimpc_qp_formulation::{Plan, Reference};
 use omnimpc_supervisor::{Deadline, Mode, ModeMachine, MonotonicClock};
@@ -15,6 +15,7 @@ use crate::cycle::{After, Cycle};
 use crate::diagnostics::{CycleFault, Diagnostics};
 use crate::error::ControllerError;
 use crate::estimation::{Estimation, ModeStage};
+use crate::masses::MassMap;
 use crate::planner::Planner;
 use crate::safety::{FallbackState, MotionSample, Safety};
 use crate::tilt_decision::RecoveryDecision;
@@ -105,21 +106,16 @@ impl Controller {
     /// Build for an already derived robot model.
     pub fn with_model(config: Config, model: RobotModel) -> Result<Self, ControllerError> {
         config.validate()?;
-        if model.reduced.len() != 2 {
-            return Err(ControllerError::Config {
-                key: "robot.mass_model".into(),
-                problem: format!(
-                    "the closed-loop controller runs the two-mass model; this one has {} masses",
-                    model.reduced.len()
-                ),
-            });
-        }
         let estimation = Estimation::new(&model, config.observer.clone())?;
         let planner = Planner::new(&model, &config)?;
         let modes = ModeStage::new(config.supervisor.clone());
         let safety = Safety::new(config.safety.clone(), config.mpc.horizon.control_period_s);
         let limits = &config.mpc.limits;
-        let reach = model.leg_reach([limits.body_offset_x_m, limits.body_offset_y_m])?;
+        let reach = ik_reach(
+            &model,
+            estimation.masses(),
+            [limits.body_offset_x_m, limits.body_offset_y_m],
+        )?;
         let mut actuator = Actuator::new(model, limits.wheel_speed_rad_s);
         actuator.set_reach(reach);
         let trajectory = trajectory::Trajectory::with_capacity(config.mpc.horizon.steps);
@@ -269,10 +265,14 @@ impl Controller {
         self.actuator.begin(sensors);
         let mut cycle = Cycle::default();
         let planned = self.estimate_and_plan(sensors, &mut cycle);
-        let (motion, fault) = self.safety.motion(planned, self.planner.good_plan());
+        let (motion, fault) = self.safety.motion(
+            planned,
+            self.planner.good_plan(),
+            self.estimation.masses(),
+        );
         cycle.fault = fault;
         let nominal = self.safety.state() == FallbackState::Nominal;
-        let jerks = nominal.then(|| self.planner.first_jerks());
+        let jerks = nominal.then(|| self.planner.first_jerks(self.estimation.masses()));
         // On two wheels while tilting about an edge (not when rocking over a vertex).
         let lifted = self
             .modes
@@ -316,6 +316,7 @@ impl Controller {
         let start = self.now_ns();
         let solved = self.planner.solve(
             &estimate,
+            self.estimation.masses().states(),
             &decision,
             self.trajectory.preview(&self.reference),
             &mut cycle.plan,
@@ -323,6 +324,32 @@ impl Controller {
         let end = self.now_ns();
         cycle.plan.qp_time_us = end.saturating_sub(start) as f64 * 1e-3;
         solved?;
-        self.planner.accept(self.actuator.model(), &mut cycle.plan)
+        self.planner.accept(
+            self.actuator.model(),
+            self.estimation.masses(),
+            &mut cycle.plan,
+        )
     }
+}
+
+/// The box of upper-body offsets the leg IK is given (`half_widths_m` the
+/// MPC's body-offset limits): the model's for two masses; for any other
+/// count the box the leg reaches around the reference posture's upper-body
+/// offset (one mass: the IK holds that posture; three or more: the IK
+/// places the upper masses' weighted mean, the upper body's CoM).
+fn ik_reach(
+    model: &RobotModel,
+    masses: &MassMap,
+    half_widths_m: [f64; 2],
+) -> Result<LegReach, ControllerError> {
+    Ok(if model.reduced.len() == 2 {
+        model.leg_reach(half_widths_m)?
+    } else {
+        LegReach::inscribed_box(
+            &model.leg,
+            model.torso_pitch_rad,
+            masses.posture_offset_m(),
+            half_widths_m,
+        )?
+    })
 }

@@ -10,11 +10,14 @@ use omnimpc_supervisor::{MachineInput, Mode, ModeMachine, SupervisorSettings, Ti
 
 use crate::diagnostics::CycleFault;
 use crate::error::ControllerError;
+use crate::masses::MassMap;
 use crate::safety::FallbackState;
 
 /// Stage 1: the observer.
 pub(crate) struct Estimation {
     observer: Observer,
+    /// The model's masses from the observer's two bodies.
+    masses: MassMap,
 }
 
 /// What the estimation stage found this cycle.
@@ -45,11 +48,13 @@ impl Estimation {
     pub fn new(model: &RobotModel, settings: ObserverSettings) -> Result<Self, ControllerError> {
         Ok(Self {
             observer: Observer::new(model, settings)?,
+            masses: MassMap::new(model)?,
         })
     }
 
     /// Update the observer with the frame and the command applied since the
-    /// last one; the CoP of `model` at the estimate.
+    /// last one, and derive the model's masses from it ([`masses`](Self::masses));
+    /// the CoP of `model` at the estimate.
     pub fn estimate(
         &mut self,
         sensors: &SensorFrame,
@@ -60,15 +65,15 @@ impl Estimation {
             .observer
             .update(sensors, applied)
             .map_err(|_| CycleFault::ObserverRejected)?;
-        let positions = [state.base.position_m, state.upper_body.position_m];
-        let accelerations = [
-            state.base.acceleration_m_s2,
-            state.upper_body.acceleration_m_s2,
-        ];
-        let cop_m = model
-            .reduced
-            .cop(&positions, &accelerations, state.slope.gravity_m_s2);
+        self.masses.load(&state, sensors);
+        let cop_m = self.masses.cop(model, state.slope.gravity_m_s2);
         Ok(CycleEstimate { state, cop_m })
+    }
+
+    /// The translation between the observer's bodies and the model's
+    /// masses; its states are the last estimate's.
+    pub fn masses(&self) -> &MassMap {
+        &self.masses
     }
 
     /// The observer's last estimate.

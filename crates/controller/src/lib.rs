@@ -9,6 +9,7 @@ mod cycle;
 mod diagnostics;
 mod error;
 mod estimation;
+mod masses;
 mod planner;
 mod safety;
 mod tilt_decision;

@@ -5,7 +5,7 @@
 use omnimpc_model::{RobotModel, WheelId};
 use omnimpc_observer::EstimatedState;
 use omnimpc_qp_formulation::{
-    ActiveSetSolver, ClarabelSolver, MpcProblem, MpcState, Plan, ProblemKind, QpError, QpSolver,
+    ActiveSetSolver, ClarabelSolver, MassState, MpcProblem, MpcState, Plan, ProblemKind, QpError, QpSolver,
     Reference, TiltState,
 };
 use omnimpc_supervisor::{
@@ -16,6 +16,7 @@ use crate::config::{Config, SolverBackend};
 use crate::diagnostics::CycleFault;
 use crate::error::ControllerError;
 use crate::estimation::{CycleEstimate, ModeDecision};
+use crate::masses::MassMap;
 use crate::safety::MotionSample;
 use crate::tilt_decision::{RecoveryDecision, TiltPredictor, decide};
 use crate::tilt_disturbance::DisturbanceEstimator;
@@ -215,7 +216,9 @@ impl Planner {
         config: &Config,
     ) -> Result<Option<ImpactSearch>, ControllerError> {
         let supervisor = &config.supervisor;
-        if supervisor.strategy == RecoveryStrategy::BalancedOnly {
+        // Tilt recovery is planned for the two-mass model only; with any
+        // other mass count a tilt is handled by the balanced MPC.
+        if supervisor.strategy == RecoveryStrategy::BalancedOnly || model.reduced.len() != 2 {
             return Ok(None);
         }
         let recovery_config = supervisor.recovery_config(&config.mpc);
@@ -251,13 +254,10 @@ impl Planner {
         self.have_good_plan.then_some(&self.good_plan)
     }
 
-    /// The good plan's first jerks (base, upper body), m/s³: what is applied
-    /// while the plans are fresh.
-    pub fn first_jerks(&self) -> [[f64; 2]; 2] {
-        [
-            self.good_plan.first_jerks_m_s3[0],
-            self.good_plan.first_jerks_m_s3[1],
-        ]
+    /// The good plan's first jerks (base, upper body: `masses`' lumping of
+    /// the model's), m/s³: what is applied while the plans are fresh.
+    pub fn first_jerks(&self, masses: &MassMap) -> [[f64; 2]; 2] {
+        masses.jerks(&self.good_plan.first_jerks_m_s3)
     }
 
     /// The planned offset of the upper body's CoM (the arms), for the
@@ -283,11 +283,18 @@ impl Planner {
         self.landing_solver.reset_warm_start();
     }
 
-    /// The MPC's initial state from the estimate; the tilt only for the
-    /// tilt-recovery problems.
-    fn load_state(&mut self, estimate: &EstimatedState, tilt: Option<TiltState>) {
-        self.state.masses[0] = estimate.base;
-        self.state.masses[1] = estimate.upper_body;
+    /// The MPC's initial state from the estimate and the model's masses
+    /// derived from it; the tilt only for the tilt-recovery problems.
+    fn load_state(
+        &mut self,
+        estimate: &EstimatedState,
+        masses: &[MassState],
+        tilt: Option<TiltState>,
+    ) {
+        // The same length by construction (the model's mass count).
+        for (state, mass) in self.state.masses.iter_mut().zip(masses) {
+            *state = *mass;
+        }
         self.state.yaw_rad = estimate.yaw_rad;
         // The yaw rate as the base velocity: the plan's own, corrected
         // partially towards the odometry's, which lags the commands by the
@@ -306,6 +313,7 @@ impl Planner {
     pub fn solve(
         &mut self,
         estimate: &CycleEstimate,
+        masses: &[MassState],
         decision: &ModeDecision,
         reference: &[Reference],
         report: &mut PlanReport,
@@ -315,7 +323,7 @@ impl Planner {
             _ => None,
         };
         let tilt = tilting.map(|wheel| tilt_of_edge(wheel, estimate.tilt()));
-        self.load_state(&estimate.state, tilt);
+        self.load_state(&estimate.state, masses, tilt);
         let disturbance = self.disturbance.update(
             estimate.tilt(),
             estimate.state.measured_at_ns,
@@ -348,10 +356,11 @@ impl Planner {
     pub fn accept(
         &mut self,
         model: &RobotModel,
+        masses: &MassMap,
         report: &mut PlanReport,
     ) -> Result<MotionSample, CycleFault> {
         let next = &self.plan.next_state;
-        let sample = MotionSample::at(&next.masses, next.yaw_rad, next.yaw_rate_rad_s);
+        let sample = masses.motion(&next.masses, next.yaw_rad, next.yaw_rate_rad_s);
         let jerks_finite = self
             .plan
             .first_jerks_m_s3

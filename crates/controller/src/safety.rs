@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::diagnostics::CycleFault;
 use crate::error::ControllerError;
+use crate::masses::MassMap;
 
 /// One instant of commanded motion: what the actuation stage needs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -163,13 +164,14 @@ impl Safety {
         &mut self,
         planned: Result<MotionSample, CycleFault>,
         good_plan: Option<&Plan>,
+        masses: &MassMap,
     ) -> (MotionSample, CycleFault) {
         let (sample, fault) = match planned {
             Ok(sample) => {
                 self.state = FallbackState::Nominal;
                 (sample, CycleFault::None)
             }
-            Err(fault) => (self.fallback_motion(good_plan), fault),
+            Err(fault) => (self.fallback_motion(good_plan, masses), fault),
         };
         if sample.is_finite() {
             (sample, fault)
@@ -180,7 +182,7 @@ impl Safety {
 
     /// The motion when no fresh plan is available: follow the last good plan
     /// for `safety.hold_cycles`, then decelerate to a stop with the body upright.
-    fn fallback_motion(&mut self, good_plan: Option<&Plan>) -> MotionSample {
+    fn fallback_motion(&mut self, good_plan: Option<&Plan>, masses: &MassMap) -> MotionSample {
         let dt = self.control_period_s;
         let hold = self.settings.hold_cycles;
         let next_state = match self.state {
@@ -195,7 +197,7 @@ impl Safety {
         };
         let sample = match (self.state, good_plan) {
             (FallbackState::Holding(n), Some(plan)) => {
-                sample_plan(plan, n as f64 * dt + dt, self.control_period_s)
+                sample_plan(plan, n as f64 * dt + dt, self.control_period_s, masses)
             }
             _ => decelerate(&self.last_sample, &self.settings, dt),
         };
@@ -205,16 +207,17 @@ impl Safety {
 }
 
 /// `plan`'s motion at `time_s` after it was computed (linear interpolation
-/// between its samples; its state after one control period at `control_period_s`).
-fn sample_plan(plan: &Plan, time_s: f64, control_period_s: f64) -> MotionSample {
-    let first = MotionSample::at(
+/// between its samples; its state after one control period at
+/// `control_period_s`), its masses read by `masses`.
+fn sample_plan(plan: &Plan, time_s: f64, control_period_s: f64, masses: &MassMap) -> MotionSample {
+    let first = masses.motion(
         &plan.next_state.masses,
         plan.next_state.yaw_rad,
         plan.next_state.yaw_rate_rad_s,
     );
     let mut previous = (control_period_s, first);
     for s in &plan.samples {
-        let here = MotionSample::at(&s.masses, s.yaw_rad, s.yaw_rate_rad_s);
+        let here = masses.motion(&s.masses, s.yaw_rad, s.yaw_rate_rad_s);
         if time_s <= s.time_s {
             let span = s.time_s - previous.0;
             let w = if span > 0.0 {

@@ -1,0 +1,55 @@
+//! The standard course with the one-, two- and three-mass models (issue 22,
+//! "n masses in the closed loop"): prints the table of docs/model.md.
+//!
+//! `cargo run -p omnimpc-testbench --release --example masses`
+//!
+//! One mass: the whole robot rigid with the base (`mass_model = "one"`);
+//! two: base and upper body (the default); three: base, hip + thigh (the
+//! `Hip` and `Pelvis` links) and torso (`torso`, `Head`, the arms; the
+//! custom model's group `torso`). The plant is the simulator of the
+//! built-in URDF every time; only the controller's model changes.
+
+use omnimpc_controller::{Config, Course};
+use omnimpc_model::{MassGroup, MassModel};
+use omnimpc_testbench::horizon_study::course_study;
+
+/// The configurations compared: name and configuration.
+fn models() -> Vec<(&'static str, Config)> {
+    let mut one = Config::default();
+    one.robot.mass_model = MassModel::One;
+    let mut three = Config::default();
+    three.robot.mass_model = MassModel::Custom;
+    three.robot.mass_groups = vec![MassGroup {
+        name: "torso".into(),
+        links: ["torso", "Head", "LArm", "RArm"].map(String::from).to_vec(),
+    }];
+    vec![
+        ("1 (robot)", one),
+        ("2 (base, upper body)", Config::default()),
+        ("3 (base, hip + thigh, torso)", three),
+    ]
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    println!(
+        "| masses | tracking RMS, m/s | raw tracking RMS, m/s | yaw-rate RMS, rad/s | min true CoP margin, m | wheels lifted | fallen | QP time median / p99, µs |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for (name, config) in models() {
+        let steps = config.mpc.horizon.steps;
+        let run = course_study(&config, &Course::standard(), steps)?;
+        let s = &run.summary;
+        println!(
+            "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {} | {} | {:.0} / {:.0} |",
+            s.tracking_rms_m_s,
+            s.raw_tracking_rms_m_s,
+            s.yaw_rate_rms_rad_s,
+            s.min_cop_margin_m,
+            s.wheels_lifted,
+            if s.fallen { "yes" } else { "no" },
+            run.qp_time_us[0],
+            run.qp_time_us[1],
+        );
+    }
+    Ok(())
+}
