@@ -265,11 +265,9 @@ impl Controller {
         self.actuator.begin(sensors);
         let mut cycle = Cycle::default();
         let planned = self.estimate_and_plan(sensors, &mut cycle);
-        let (motion, fault) = self.safety.motion(
-            planned,
-            self.planner.good_plan(),
-            self.estimation.masses(),
-        );
+        let (motion, fault) =
+            self.safety
+                .motion(planned, self.planner.good_plan(), self.estimation.masses());
         cycle.fault = fault;
         let nominal = self.safety.state() == FallbackState::Nominal;
         let jerks = nominal.then(|| self.planner.first_jerks(self.estimation.masses()));

@@ -259,3 +259,146 @@ impl MassMap {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use omnimpc_model::{MassModel, RobotSettings, SupportSettings};
+
+    fn model(settings: &RobotSettings) -> RobotModel {
+        RobotModel::new(settings, &SupportSettings::default()).unwrap()
+    }
+
+    fn close(a: [f64; 2], b: [f64; 2]) -> bool {
+        (a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12
+    }
+
+    /// An estimate of a moving, turning robot: base `b` and upper body `c`
+    /// with `c - b` the offset `offset_base_m` (base frame) rotated by the yaw.
+    fn estimate(offset_base_m: [f64; 2]) -> EstimatedState {
+        let yaw = 0.7;
+        let b = MassState {
+            position_m: [1.2, -0.4],
+            velocity_m_s: [0.3, 0.1],
+            acceleration_m_s2: [0.2, -0.05],
+        };
+        let d = rotate(offset_base_m, yaw);
+        let c = MassState {
+            position_m: [b.position_m[0] + d[0], b.position_m[1] + d[1]],
+            velocity_m_s: [0.28, 0.12],
+            acceleration_m_s2: [0.5, 0.3],
+        };
+        EstimatedState {
+            base: b,
+            upper_body: c,
+            yaw_rad: yaw,
+            yaw_rate_rad_s: 0.4,
+            ..EstimatedState::default()
+        }
+    }
+
+    #[test]
+    fn two_masses_are_the_estimate_and_its_motion_unchanged() {
+        let model = model(&RobotSettings::default());
+        let mut map = MassMap::new(&model).unwrap();
+        let e = estimate([0.01, 0.0]);
+        let states = map.load(&e, &SensorFrame::default()).to_vec();
+        assert_eq!(states, vec![e.base, e.upper_body]);
+        let motion = map.motion(&states, 0.7, 0.4);
+        assert_eq!(motion, MotionSample::at(&states, 0.7, 0.4));
+        assert_eq!(
+            map.jerks(&[[1.0, 2.0], [3.0, 4.0]]),
+            [[1.0, 2.0], [3.0, 4.0]]
+        );
+    }
+
+    /// One mass: at the reference posture the rigid mass is the whole
+    /// robot's CoM, `(m_b b + m_c c) / M`, moving with the base
+    /// (`v_b + w x r`), and the leg is held at the reference posture.
+    #[test]
+    fn one_mass_is_the_whole_com_rigid_with_the_base() {
+        let settings = RobotSettings {
+            mass_model: MassModel::One,
+            ..RobotSettings::default()
+        };
+        let model = model(&settings);
+        let mut map = MassMap::new(&model).unwrap();
+        let posture = model.leg.body_offset(&[0.0; 3]).0;
+        let e = estimate(posture);
+        let one = map.load(&e, &SensorFrame::default())[0];
+        let (mb, mc) = (model.leg.base_mass_kg(), model.leg.upper_body_mass_kg());
+        let com =
+            |k: usize| (mb * e.base.position_m[k] + mc * e.upper_body.position_m[k]) / (mb + mc);
+        assert!(close(one.position_m, [com(0), com(1)]), "{one:?}");
+        let r = [
+            one.position_m[0] - e.base.position_m[0],
+            one.position_m[1] - e.base.position_m[1],
+        ];
+        let w = e.yaw_rate_rad_s;
+        let v = e.base.velocity_m_s;
+        assert!(close(one.velocity_m_s, [v[0] - w * r[1], v[1] + w * r[0]]));
+        assert_eq!(one.acceleration_m_s2, e.base.acceleration_m_s2);
+        let motion = map.motion(&[one], e.yaw_rad, w);
+        assert!(close(motion.body_offset_m, rotate(posture, e.yaw_rad)));
+        assert_eq!(motion.base_velocity_m_s, one.velocity_m_s);
+        assert_eq!(map.jerks(&[[1.0, 2.0]]), [[1.0, 2.0], [1.0, 2.0]]);
+        assert!(map.cop(&model, model.flat_gravity()).is_some());
+    }
+
+    /// Three masses: the base is the estimate's; the upper masses' weighted
+    /// mean is the estimated upper body and, at the zero posture, their
+    /// spacing the reduced model's reference spacing turned by the yaw; the
+    /// motion lumps them back into `c - b`, the jerks into their mean.
+    #[test]
+    fn three_masses_spread_the_upper_body_by_the_leg_kinematics() {
+        let model = model(&RobotSettings::pepper_three_masses());
+        assert_eq!(model.reduced.len(), 3);
+        let mut map = MassMap::new(&model).unwrap();
+        let e = estimate([0.02, -0.01]);
+        let states = map.load(&e, &SensorFrame::default()).to_vec();
+        assert_eq!(states[0], e.base);
+        let (m1, m2) = (
+            model.reduced.masses[1].mass_kg,
+            model.reduced.masses[2].mass_kg,
+        );
+        let mean =
+            |k: usize| (m1 * states[1].position_m[k] + m2 * states[2].position_m[k]) / (m1 + m2);
+        assert!(close([mean(0), mean(1)], e.upper_body.position_m));
+        let reference = |j: usize| model.reduced.masses[j].reference_position_m;
+        let spacing = rotate(
+            [
+                reference(2)[0] - reference(1)[0],
+                reference(2)[1] - reference(1)[1],
+            ],
+            e.yaw_rad,
+        );
+        let planned = [
+            states[2].position_m[0] - states[1].position_m[0],
+            states[2].position_m[1] - states[1].position_m[1],
+        ];
+        assert!(close(planned, spacing), "{planned:?} against {spacing:?}");
+        for s in &states[1..] {
+            assert_eq!(s.velocity_m_s, e.upper_body.velocity_m_s);
+            assert_eq!(s.acceleration_m_s2, e.upper_body.acceleration_m_s2);
+        }
+        let motion = map.motion(&states, e.yaw_rad, 0.0);
+        let offset = [
+            e.upper_body.position_m[0] - e.base.position_m[0],
+            e.upper_body.position_m[1] - e.base.position_m[1],
+        ];
+        assert!(close(motion.body_offset_m, offset));
+        let jerks = map.jerks(&[[1.0, 0.0], [2.0, 1.0], [4.0, -1.0]]);
+        let expected = (2.0 * m1 + 4.0 * m2) / (m1 + m2);
+        assert!((jerks[1][0] - expected).abs() < 1e-12 && jerks[0] == [1.0, 0.0]);
+        // A bent leg moves the masses apart differently: the encoders count.
+        let mut bent = SensorFrame::default();
+        bent.leg_joint_positions_rad = [0.2, -0.3, 0.05];
+        let moved = map.load(&e, &bent).to_vec();
+        assert!(!close(moved[2].position_m, states[2].position_m));
+        // A rejected reading keeps the last accepted angles.
+        let mut rejected = e;
+        rejected.flags.leg_joints_rejected = true;
+        let kept = map.load(&rejected, &SensorFrame::default()).to_vec();
+        assert_eq!(kept, moved);
+    }
+}

@@ -5,8 +5,8 @@
 use omnimpc_model::{RobotModel, WheelId};
 use omnimpc_observer::EstimatedState;
 use omnimpc_qp_formulation::{
-    ActiveSetSolver, ClarabelSolver, MassState, MpcProblem, MpcState, Plan, ProblemKind, QpError, QpSolver,
-    Reference, TiltState,
+    ActiveSetSolver, ClarabelSolver, MassState, MpcProblem, MpcState, Plan, ProblemKind, QpError,
+    QpSolver, Reference, TiltState,
 };
 use omnimpc_supervisor::{
     Deadline, ImpactSearch, Mode, RecoveryStrategy, SearchResult, SendSolver, TiltObservation,

@@ -5,17 +5,18 @@
 use omnimpc_alloc_counter::count_allocations;
 use omnimpc_controller::{Config, Controller, Course};
 use omnimpc_hw_interface::RobotDriver;
+use omnimpc_model::{MassModel, RobotSettings};
 use omnimpc_qp_formulation::Reference;
 use omnimpc_sim::{PepperSim, SimSettings};
 
 omnimpc_alloc_counter::install!();
 
-#[test]
-fn step_allocates_nothing_over_a_course() {
+/// The cycles of the standard course that allocated, (cycle, count), for `config`.
+fn allocating_cycles(config: Config) -> Vec<(usize, usize)> {
     let mut sim =
         PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", SimSettings::default())
             .expect("sim");
-    let mut controller = Controller::new(Config::default()).expect("controller");
+    let mut controller = Controller::new(config).expect("controller");
     let course = Course::standard();
     let mut per_cycle = Vec::with_capacity(1000);
     for k in 0..1000u32 {
@@ -29,16 +30,42 @@ fn step_allocates_nothing_over_a_course() {
         per_cycle.push(allocations);
         sim.write_commands(&commands).expect("step");
     }
-    let allocating: Vec<(usize, usize)> = per_cycle
+    per_cycle
         .iter()
         .copied()
         .enumerate()
         .filter(|&(_, n)| n > 0)
-        .collect();
+        .collect()
+}
+
+#[test]
+fn step_allocates_nothing_over_a_course() {
+    let allocating = allocating_cycles(Config::default());
     assert!(
         allocating.is_empty(),
         "cycles that allocated (cycle, count): {allocating:?}"
     );
+}
+
+/// The same with the one- and three-mass models (the masses derived from
+/// the observer's two bodies into preallocated storage).
+#[test]
+fn step_allocates_nothing_with_one_or_three_masses() {
+    let one = RobotSettings {
+        mass_model: MassModel::One,
+        ..RobotSettings::default()
+    };
+    for robot in [one, RobotSettings::pepper_three_masses()] {
+        let masses = format!("{:?}", robot.mass_model);
+        let allocating = allocating_cycles(Config {
+            robot,
+            ..Config::default()
+        });
+        assert!(
+            allocating.is_empty(),
+            "{masses}: cycles that allocated (cycle, count): {allocating:?}"
+        );
+    }
 }
 
 /// The same with a previewed reference set every cycle (the course `(k + 1) T`

@@ -111,6 +111,21 @@ fn check(key: &str, value: f64, ok: bool, problem: &str) -> Result<(), ModelErro
 }
 
 impl RobotSettings {
+    /// The defaults with Pepper's three-mass model (`mass_model = "custom"`):
+    /// the base, the hip and thigh (`Hip`, `Pelvis`: the upper body without
+    /// the group) and the torso (the group `torso`: `torso`, `Head`, `LArm`,
+    /// `RArm`), in that order, the torso the top mass.
+    pub fn pepper_three_masses() -> Self {
+        Self {
+            mass_model: MassModel::Custom,
+            mass_groups: vec![MassGroup {
+                name: "torso".into(),
+                links: ["torso", "Head", "LArm", "RArm"].map(String::from).to_vec(),
+            }],
+            ..Self::default()
+        }
+    }
+
     /// Check ranges.
     pub fn validate(&self) -> Result<(), ModelError> {
         if let Some(r) = self.wheel_radius_m {

@@ -5,24 +5,22 @@
 //!
 //! One mass: the whole robot rigid with the base (`mass_model = "one"`);
 //! two: base and upper body (the default); three: base, hip + thigh (the
-//! `Hip` and `Pelvis` links) and torso (`torso`, `Head`, the arms; the
-//! custom model's group `torso`). The plant is the simulator of the
+//! `Hip` and `Pelvis` links) and torso (`torso`, `Head`, the arms:
+//! `RobotSettings::pepper_three_masses`). The plant is the simulator of the
 //! built-in URDF every time; only the controller's model changes.
 
 use omnimpc_controller::{Config, Course};
-use omnimpc_model::{MassGroup, MassModel};
+use omnimpc_model::{MassModel, RobotSettings};
 use omnimpc_testbench::horizon_study::course_study;
 
 /// The configurations compared: name and configuration.
 fn models() -> Vec<(&'static str, Config)> {
     let mut one = Config::default();
     one.robot.mass_model = MassModel::One;
-    let mut three = Config::default();
-    three.robot.mass_model = MassModel::Custom;
-    three.robot.mass_groups = vec![MassGroup {
-        name: "torso".into(),
-        links: ["torso", "Head", "LArm", "RArm"].map(String::from).to_vec(),
-    }];
+    let three = Config {
+        robot: RobotSettings::pepper_three_masses(),
+        ..Config::default()
+    };
     vec![
         ("1 (robot)", one),
         ("2 (base, upper body)", Config::default()),
