@@ -1,6 +1,7 @@
 //! The problem is built from the reduced model it is given: the base mass's
 //! height `h_b` reaches the QP's Hessian (the CoP-centring rows) and its
-//! CoP rows, and nothing else of the problem's layout changes with it.
+//! CoP rows, and nothing else of the problem's layout changes with it; the
+//! rows change by the closed form of docs/math.md §4.
 
 mod common;
 
@@ -49,4 +50,67 @@ fn the_base_height_reaches_the_hessian_and_the_cop_rows() {
     let again = balanced_qp(&urdf);
     assert_eq!(entries(&a.hessian), entries(&again.hessian));
     assert_eq!(a.gradient, again.gradient);
+}
+
+/// The closed form of docs/math.md §4 for the CoP rows' change: the CoP
+/// `d_k = sum_j m_j (p_jk - h_j p_jk'' / g) / M` depends on `h_b` only
+/// through the base's acceleration, and a jerk `u_t` held over the sample
+/// period `T` adds `T u_t` to every later acceleration (`p_k'' = p_0'' +
+/// T sum_{t<k} u_t`). So changing `h_b` by `dh` changes a CoP row `n . d_k
+/// <= ...` (n a unit edge normal) only in the base's jerk columns, by
+/// `-(m_b dh / (M g)) T n` for `t < k` and 0 for `t >= k`: in every changed
+/// row, each earlier sample's pair of entries has the norm `m_b |dh| T / (M g)`.
+#[test]
+fn the_cop_rows_change_by_the_closed_form() {
+    let urdf = RobotModel::pepper().unwrap();
+    let mut fitted = urdf.clone();
+    let dh = 0.0707 - urdf.reduced.masses[0].height_m;
+    fitted.reduced.masses[0].height_m += dh;
+    let config = MpcSettings::default();
+    let (t, n) = (config.horizon.sampling_period_s, config.horizon.steps);
+    let problem =
+        MpcProblem::new(&urdf, &config, ProblemKind::Balanced, urdf.flat_gravity()).unwrap();
+    let (a, b) = (balanced_qp(&urdf), balanced_qp(&fitted));
+    let m_b = urdf.reduced.masses[0].mass_kg;
+    let expected = m_b * dh.abs() * t / (urdf.total_mass_kg * urdf.gravity_m_s2);
+    let base_columns: Vec<usize> = (0..2)
+        .flat_map(|axis| (0..n).map(move |k| (axis, k)))
+        .map(|(axis, k)| problem.jerk_index(0, axis, k))
+        .collect();
+    let mut earlier_counts = Vec::new();
+    for r in 0..a.m() {
+        let delta = |c: usize| b.constraints[(r, c)] - a.constraints[(r, c)];
+        for c in 0..a.n() {
+            if !base_columns.contains(&c) {
+                assert_eq!(delta(c), 0.0, "row {r}, column {c}: not a base jerk");
+            }
+        }
+        let norms: Vec<f64> = (0..n)
+            .map(|k| {
+                let (x, y) = (problem.jerk_index(0, 0, k), problem.jerk_index(0, 1, k));
+                delta(x).hypot(delta(y))
+            })
+            .collect();
+        if norms.iter().all(|&v| v == 0.0) {
+            continue;
+        }
+        // The changed entries: the first samples' jerks, each of the closed
+        // form's size; then none (the row's own sample and after).
+        let earlier = norms.iter().take_while(|&&v| v > 0.0).count();
+        earlier_counts.push(earlier);
+        for (k, v) in norms.iter().enumerate() {
+            if k < earlier {
+                assert!(
+                    (v - expected).abs() < 1e-12,
+                    "row {r}, jerk {k}: {v} against {expected}"
+                );
+            } else {
+                assert_eq!(*v, 0.0, "row {r}, jerk {k} at or after the row's sample");
+            }
+        }
+    }
+    // Three edges at each sample k = 1..N, each row changed in k jerks.
+    earlier_counts.sort_unstable();
+    let expected_counts: Vec<usize> = (1..=n).flat_map(|k| [k; 3]).collect();
+    assert_eq!(earlier_counts, expected_counts, "CoP rows changed");
 }
