@@ -30,19 +30,21 @@ fn models() -> Vec<(&'static str, Config)> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
-        "| masses | tracking RMS, m/s | raw tracking RMS, m/s | yaw-rate RMS, rad/s | min true CoP margin, m | wheels lifted | fallen | QP time median / p99, µs |"
+        "| masses | tracking RMS, m/s | raw tracking RMS, m/s | yaw-rate RMS, rad/s | min true CoP margin, mm | mean true c - b (base frame), mm | wheels lifted | fallen | QP time median / p99, µs |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for (name, config) in models() {
         let steps = config.mpc.horizon.steps;
         let run = course_study(&config, &Course::standard(), steps)?;
         let s = &run.summary;
         println!(
-            "| {name} | {:.4} | {:.4} | {:.4} | {:.4} | {} | {} | {:.0} / {:.0} |",
+            "| {name} | {:.5} | {:.5} | {:.5} | {:.2} | ({:.2}, {:.2}) | {} | {} | {:.1} / {:.1} |",
             s.tracking_rms_m_s,
             s.raw_tracking_rms_m_s,
             s.yaw_rate_rms_rad_s,
-            s.min_cop_margin_m,
+            s.min_cop_margin_m * 1e3,
+            s.mean_body_offset_base_m[0] * 1e3,
+            s.mean_body_offset_base_m[1] * 1e3,
             s.wheels_lifted,
             if s.fallen { "yes" } else { "no" },
             run.qp_time_us[0],
