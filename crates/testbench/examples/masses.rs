@@ -11,7 +11,9 @@
 
 use omnimpc_controller::{Config, Course};
 use omnimpc_model::{MassModel, RobotSettings};
+use omnimpc_testbench::courses::{limits_course, loose_configuration, loose_plant, run_on_variant};
 use omnimpc_testbench::horizon_study::course_study;
+use omnimpc_testbench::plant_variant::select_variants;
 
 /// The configurations compared: name and configuration.
 fn models() -> Vec<(&'static str, Config)> {
@@ -50,6 +52,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             run.qp_time_us[0],
             run.qp_time_us[1],
         );
+    }
+    println!();
+    println!(
+        "| plant | masses | raw tracking RMS, m/s | floor ratio | min true CoP margin, mm | wheels lifted | fallen |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for variant in select_variants("nominal,com-fwd-3cm,com-back-3cm")? {
+        for (name, config) in models() {
+            let sim = loose_plant(&variant.sim);
+            let run = run_on_variant(
+                &variant,
+                &loose_configuration(&config),
+                &sim,
+                &limits_course(),
+            )?;
+            let s = &run.summary;
+            println!(
+                "| {} | {name} | {:.5} | {:.3} | {:.2} | {} | {} |",
+                variant.name,
+                s.raw_tracking_rms_m_s,
+                s.floor_ratio,
+                s.min_cop_margin_m * 1e3,
+                s.wheels_lifted,
+                if s.fallen { "yes" } else { "no" },
+            );
+        }
     }
     Ok(())
 }
