@@ -391,8 +391,10 @@ mod tests {
         let expected = (2.0 * m1 + 4.0 * m2) / (m1 + m2);
         assert!((jerks[1][0] - expected).abs() < 1e-12 && jerks[0] == [1.0, 0.0]);
         // A bent leg moves the masses apart differently: the encoders count.
-        let mut bent = SensorFrame::default();
-        bent.leg_joint_positions_rad = [0.2, -0.3, 0.05];
+        let bent = SensorFrame {
+            leg_joint_positions_rad: [0.2, -0.3, 0.05],
+            ..SensorFrame::default()
+        };
         let moved = map.load(&e, &bent).to_vec();
         assert!(!close(moved[2].position_m, states[2].position_m));
         // A rejected reading keeps the last accepted angles.

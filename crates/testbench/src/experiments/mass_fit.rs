@@ -400,9 +400,7 @@ fn run(params: &Value) -> Result<Value, ExpError> {
     match case {
         MassCase::Motion { course, .. } => Ok(serde_json::to_value(record_motion(&course)?)?),
         MassCase::Closed { model, course } => {
-            let config = Config::default();
-            let mut robot = RobotModel::new(&config.robot, &config.support)?;
-            let total = robot.total_mass_kg;
+            let mut config = Config::default();
             let fit = match model.as_str() {
                 "two-urdf" => urdf_models()?.remove(0),
                 // The fit is redone inside the case (deterministic) so the
@@ -412,22 +410,22 @@ fn run(params: &Value) -> Result<Value, ExpError> {
                 "one-urdf" => urdf_models()?.remove(1),
                 other => return Err(format!("unknown model {other:?}").into()),
             };
+            if fit.upper_share.is_none() {
+                // One mass: the controller's one-mass model (the whole robot
+                // at its CoM, rigid with the base; the leg held at the
+                // reference posture).
+                config.robot.mass_model = omnimpc_model::MassModel::One;
+            }
+            let mut robot = RobotModel::new(&config.robot, &config.support)?;
+            let total = robot.total_mass_kg;
             let masses = &mut robot.reduced.masses;
-            match (fit.upper_share, fit.h_c) {
-                (Some(w), Some(hc)) => {
-                    masses[0].mass_kg = (1.0 - w) * total;
-                    masses[0].height_m = fit.h_b;
-                    masses[1].mass_kg = w * total;
-                    masses[1].height_m = hc;
-                }
-                _ => {
-                    // One mass: the whole mass on the base mass at the CoM's
-                    // height; the upper body a negligible 10 g, so the MPC can
-                    // no longer use its lean to move the CoP.
-                    masses[0].mass_kg = total - 0.01;
-                    masses[0].height_m = fit.h_b;
-                    masses[1].mass_kg = 0.01;
-                }
+            masses[0].height_m = fit.h_b;
+            if let (Some(w), Some(hc), [base, upper]) =
+                (fit.upper_share, fit.h_c, masses.as_mut_slice())
+            {
+                base.mass_kg = (1.0 - w) * total;
+                upper.mass_kg = w * total;
+                upper.height_m = hc;
             }
             let controller = Controller::with_model(config, robot)?;
             let outcome = closed_loop_custom(
