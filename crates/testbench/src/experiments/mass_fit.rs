@@ -709,13 +709,13 @@ fn closed_table(
     let find = |n: &str| closed.iter().find(|(m, _)| m == n).map(|x| &x.1);
     if let (Some(two), Some(one)) = (find("two-urdf"), find("one-urdf")) {
         let (a, b) = (
-            two.outcome.summary.min_cop_margin_m,
-            one.outcome.summary.min_cop_margin_m,
+            two.outcome.summary.tracking_rms_m_s,
+            one.outcome.summary.tracking_rms_m_s,
         );
         out.check(Check::new(
-            "closed loop: the two-mass MPC keeps the true CoP at least as far inside as the one-mass MPC",
-            a >= b - 0.002,
-            versus("", a, "", b, 4, "m"),
+            "closed loop: the two-mass MPC tracks at least as well as the one-mass MPC, which cannot lean",
+            a <= b,
+            versus("", a, "", b, 4, "m/s"),
         ));
     }
     Ok(())
