@@ -542,3 +542,33 @@ fn a_panic_inside_the_controller_is_caught_and_poisons_the_handle() {
     // Diagnostics stay readable, and `free` (in `Drop`) works.
     let _ = l.diagnostics();
 }
+
+/// The one- and three-mass models (issue 22) are reachable from the C ABI
+/// through the configuration text, and step like the default.
+#[test]
+fn one_and_three_mass_models_from_the_configuration_text() {
+    let one = b"[robot]\nmass_model = \"one\"\n".to_vec();
+    let three = b"[robot]\nmass_model = \"custom\"\n[[robot.mass_groups]]\nname = \"torso\"\nlinks = [\"torso\", \"Head\", \"LArm\", \"RArm\"]\n".to_vec();
+    for config in [one, three] {
+        let (status, ctl) = create(Some(&config), None);
+        assert_eq!(status, OmnimpcStatus::Ok, "{}", global_error());
+        // SAFETY: live handle.
+        assert_eq!(
+            unsafe { omnimpc_controller_set_velocity(ctl, 0.2, 0.0, 0.0) },
+            OmnimpcStatus::Ok
+        );
+        let mut sensors = at_rest(0);
+        for k in 1..=100 {
+            sensors.timestamp_ns = k * PERIOD_NS;
+            let mut out = OmnimpcCommands::default();
+            // SAFETY: live handle, valid frame and output.
+            let status = unsafe { omnimpc_controller_step(ctl, &sensors, &mut out) };
+            assert_eq!(status, OmnimpcStatus::Ok, "cycle {k}: {}", last_error(ctl));
+            assert_finite(&out, "one/three masses");
+            sensors.wheel_speeds_rad_s = out.wheel_speed_targets_rad_s;
+            sensors.leg_joint_positions_rad = out.leg_joint_targets_rad;
+        }
+        // SAFETY: live handle, not used afterwards.
+        unsafe { omnimpc_controller_free(ctl) };
+    }
+}
