@@ -224,17 +224,17 @@ impl InclinationFilter {
         self.up = rotate_by(self.up, [-mean[0] * dt_s, -mean[1] * dt_s, -mean[2] * dt_s]);
         let tilted = self.tilted(settings, yaw_rad, cop_margin_m);
         let mut accelerometer_gated = false;
-        // While the base rotates fast (a tilt in progress), or stands tilted
-        // on two wheels, the gyro carries the attitude alone: the
-        // accelerometer then also reads the push's and the rotation's own
-        // accelerations (largest at a tilt's apex, where the rate passes
-        // zero), which would drag the tilt estimate.
+        // While the base rotates fast (a tilt in progress) the gyro carries the
+        // attitude alone: the accelerometer then also reads the push's and the
+        // rotation's own accelerations, which would drag the tilt estimate.
+        // (Not gated by the tilt itself: with an attitude error above the
+        // tilt freeze the accelerometer is what brings it back.)
         let rotating = (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1])
             .sqrt()
             > settings.slope_freeze_rate_rad_s;
         if let Some(f) = compensated_force {
             let magnitude = norm(f);
-            if rotating || tilted {
+            if rotating {
                 accelerometer_gated = true;
             } else if (magnitude - self.gravity_m_s2).abs() <= settings.accelerometer_gate_m_s2
                 && magnitude > 1e-6

@@ -209,17 +209,17 @@ pub struct ObserverSettings {
     /// Largest accepted |gyroscope component|, rad/s, > 0. Default `35.0`.
     pub max_gyroscope_rad_s: f64,
     /// While the tilt (the gyro-propagated inclination minus the slope, about
-    /// the best-matching edge) exceeds this, the slope estimate is frozen and
-    /// the accelerometer is not used (the gyro alone carries the attitude),
+    /// the best-matching edge) exceeds this, the slope estimate is frozen,
     /// unless the fast slope filter's conditions held (quiet gyro, CoP well
     /// inside: the base stands on three wheels, so a new inclination is the
     /// ground's); rad, >= 0. Default `0.01` (0.57°, above the inclination
     /// noise of about 0.1°). At the apex of a tilt the gyro rate passes zero
-    /// (no freeze by `slope_freeze_rate_rad_s`) while the angular acceleration
-    /// is largest, and the accelerometer reads it: without this, a 1.6 s
-    /// rocking episode (latency-20ms plant, 18 N s from behind) left the
-    /// attitude about 1° off, and the robot back on three wheels was seen
-    /// tilted by that much (docs/observer.md). `0` disables it.
+    /// (no freeze by `slope_freeze_rate_rad_s`): without this the slow filter
+    /// took part of each rocking tilt into the slope, and after a 1.6 s
+    /// episode (latency-20ms plant, 18 N s from behind) the robot back on
+    /// three wheels was seen tilted by about 1° (docs/observer.md). The
+    /// accelerometer is not gated by it (with an attitude error above this
+    /// angle it is what brings the estimate back). `0` disables it.
     pub slope_freeze_tilt_rad: f64,
 }
 
