@@ -93,6 +93,11 @@ impl RowTurn {
         self.sin[r] = sin;
     }
 
+    /// Every row's cosine and sine, to set them all in one pass.
+    pub fn angles_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        (&mut self.cos, &mut self.sin)
+    }
+
     /// Row `r`'s cosine and sine.
     pub fn angle(&self, r: usize) -> (f64, f64) {
         (self.cos[r], self.sin[r])
@@ -102,12 +107,6 @@ impl RowTurn {
     pub fn bases(&self, j: usize) -> (&[f64], &[f64]) {
         let m = self.m;
         (&self.a[j * m..(j + 1) * m], &self.b[j * m..(j + 1) * m])
-    }
-
-    /// Whether the AVX2 kernels are used (bit-identical to the baseline's:
-    /// the same multiplications and additions, element by element).
-    pub(crate) fn avx2(&self) -> bool {
-        self.avx2
     }
 
     /// Write the turned columns of `c` (at least `rows()` rows and
@@ -164,24 +163,8 @@ fn turn_column_body(dst: &mut [f64], cos: &[f64], sin: &[f64], a: &[f64], b: &[f
 }
 
 /// `dst[i] = c a[i] + s b[i]` (one row's packed entries).
-pub(crate) fn turn_span(avx2: bool, dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: as in `turn_column`.
-        return unsafe { turn_span_avx2(dst, c, s, a, b) };
-    }
-    let _ = avx2;
-    turn_span_body(dst, c, s, a, b);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn turn_span_avx2(dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f64]) {
-    turn_span_body(dst, c, s, a, b);
-}
-
 #[inline(always)]
-fn turn_span_body(dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f64]) {
+pub(crate) fn turn_span_body(dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f64]) {
     let len = dst.len();
     let (a, b) = (&a[..len], &b[..len]);
     for i in 0..len {
@@ -191,31 +174,8 @@ fn turn_span_body(dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f64]) {
 
 /// `dst[i] = c[i % 4] a[i] + s[i % 4] b[i]` (a block's interleaved
 /// entries, four rows a column; `dst.len()` a multiple of 4).
-pub(crate) fn turn_lanes(
-    avx2: bool,
-    dst: &mut [f64],
-    c: [f64; 4],
-    s: [f64; 4],
-    a: &[f64],
-    b: &[f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: as in `turn_column`.
-        return unsafe { turn_lanes_avx2(dst, c, s, a, b) };
-    }
-    let _ = avx2;
-    turn_lanes_body(dst, c, s, a, b);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn turn_lanes_avx2(dst: &mut [f64], c: [f64; 4], s: [f64; 4], a: &[f64], b: &[f64]) {
-    turn_lanes_body(dst, c, s, a, b);
-}
-
 #[inline(always)]
-fn turn_lanes_body(dst: &mut [f64], c: [f64; 4], s: [f64; 4], a: &[f64], b: &[f64]) {
+pub(crate) fn turn_lanes_body(dst: &mut [f64], c: [f64; 4], s: [f64; 4], a: &[f64], b: &[f64]) {
     let len = dst.len();
     let (a, b) = (&a[..len], &b[..len]);
     for ((d, a), b) in dst

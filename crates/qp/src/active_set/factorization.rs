@@ -169,10 +169,18 @@ impl ActiveSetSolver {
         self.q = q - 1;
     }
 
-    /// `J~ = J` (upper triangular: column `j` has `j + 1` rows).
+    /// `J~ = J` (upper triangular: column `j` has `j + 1` rows). Column by
+    /// column: the triangle copied, the rows of the old extent below it
+    /// zeroed (the rows beyond the extent are zero already), so a `J~`
+    /// whose columns are still short costs little.
     pub(super) fn reset_jt(&mut self) {
-        self.jt.copy_from_slice(&self.j0);
+        let n = self.n;
         for (j, len) in self.jt_len.iter_mut().enumerate() {
+            let col = &mut self.jt[j * n..(j + 1) * n];
+            col[..=j].copy_from_slice(&self.j0[j * n..j * n + j + 1]);
+            if *len > j + 1 {
+                col[j + 1..*len].fill(0.0);
+            }
             *len = j + 1;
         }
     }

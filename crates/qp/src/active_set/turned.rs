@@ -9,8 +9,8 @@
 
 use super::ActiveSetSolver;
 use super::gather::NO_TWIN;
-use super::kernels::dot;
-use crate::turn::{RowTurn, turn_lanes, turn_span};
+use super::kernels::{Isa, dot};
+use crate::turn::{RowTurn, turn_lanes_body, turn_span_body};
 
 /// The gathered bases (see the module documentation).
 #[derive(Clone, Debug, Default)]
@@ -28,6 +28,9 @@ pub(super) struct TurnedBases {
     spans: Vec<(u32, u32)>,
     /// Per row, `[|a|^2, a.b, |b|^2]` over its packed entries.
     gram: Vec<[f64; 3]>,
+    /// Per row, this turn's cosine and sine.
+    row_cos: Vec<f64>,
+    row_sin: Vec<f64>,
 }
 
 impl TurnedBases {
@@ -59,6 +62,8 @@ impl ActiveSetSolver {
         zeroed(&mut t.lanes_b, self.interleaved.len());
         t.spans.resize(self.m, (0, 0));
         t.gram.resize(self.m, [0.0; 3]);
+        t.row_cos.resize(self.m, 1.0);
+        t.row_sin.resize(self.m, 0.0);
         t.valid = false;
     }
 
@@ -176,10 +181,13 @@ impl ActiveSetSolver {
     ) -> (bool, bool) {
         let m = self.m;
         let ready = self.gather.valid && self.turned.valid && self.turned.id == turn.id();
+        let t = &mut self.turned;
         let angles_ok = ready
+            && t.row_cos.len() == m
             && (0..m).all(|i| {
                 let (row, twin) = source(i);
                 let (c, s) = turn.angle(row as usize);
+                (t.row_cos[i], t.row_sin[i]) = (c, s);
                 c.is_finite()
                     && s.is_finite()
                     && (twin == NO_TWIN || turn.angle(twin as usize) == (c, s))
@@ -192,14 +200,27 @@ impl ActiveSetSolver {
             return result;
         }
         self.scan_valid = false;
-        let avx2 = turn.avx2();
+        self.turn_entries();
+        (true, true)
+    }
+
+    isa_dispatch!(
+        /// See [`turn_entries_body`](Self::turn_entries_body).
+        fn turn_entries => turn_entries_body, turn_entries_avx2(&mut self)
+    );
+
+    /// The packed and interleaved entries and the row norms from the bases
+    /// for the rows' angles in `row_cos`, `row_sin` (one pass, no call per
+    /// row).
+    #[inline(always)]
+    fn turn_entries_body(&mut self) {
         let n = self.n;
         let t = &self.turned;
-        for i in 0..m {
-            let (c, s) = turn.angle(source(i).0 as usize);
-            let (lo, hi) = (t.spans[i].0 as usize, t.spans[i].1 as usize);
+        let angles = t.row_cos.iter().zip(&t.row_sin);
+        for (i, ((&c, &s), &(lo, hi))) in angles.zip(&t.spans).enumerate() {
+            let (lo, hi) = (lo as usize, hi as usize);
             let dst = &mut self.packed[lo..hi];
-            turn_span(avx2, dst, c, s, &t.packed_a[lo..hi], &t.packed_b[lo..hi]);
+            turn_span_body(dst, c, s, &t.packed_a[lo..hi], &t.packed_b[lo..hi]);
             let [aa, ab, bb] = t.gram[i];
             let sq = c * c * aa + 2.0 * c * s * ab + s * s * bb;
             self.inv_norm[n + i] = if sq > 0.0 { 1.0 / sq.sqrt() } else { 1.0 };
@@ -210,22 +231,13 @@ impl ActiveSetSolver {
                 continue;
             }
             let (mut c4, mut s4) = ([0.0; 4], [0.0; 4]);
-            for lane in 0..count {
-                (c4[lane], s4[lane]) = turn.angle(source(first + lane).0 as usize);
-            }
+            c4[..count].copy_from_slice(&t.row_cos[first..first + count]);
+            s4[..count].copy_from_slice(&t.row_sin[first..first + count]);
             let len = 4 * (t.spans[first].1 - t.spans[first].0) as usize;
             let lo = b.offset as usize;
             let dst = &mut self.interleaved[lo..lo + len];
-            turn_lanes(
-                avx2,
-                dst,
-                c4,
-                s4,
-                &t.lanes_a[lo..lo + len],
-                &t.lanes_b[lo..lo + len],
-            );
+            turn_lanes_body(dst, c4, s4, &t.lanes_a[lo..lo + len], &t.lanes_b[lo..lo + len]);
         }
-        (true, true)
     }
 }
 

@@ -22,10 +22,10 @@ impl BoundRecipe {
     /// is nonzero, the others stay. Bit for bit the weights of
     /// [`MpcProblem::bound_recipe`] (a factor of 1 or -1 is exact).
     pub(super) fn turn(&mut self, factors: [f64; 4], n: [f64; 2]) {
-        for (i, (w, &f)) in self.weight.iter_mut().zip(&factors).enumerate() {
-            if f != 0.0 {
-                *w = f * n[i % 2];
-            }
+        // (a select, not a branch: it vectorizes)
+        let turned = [factors[0] * n[0], factors[1] * n[1], factors[2] * n[0], factors[3] * n[1]];
+        for ((w, &f), t) in self.weight.iter_mut().zip(&factors).zip(turned) {
+            *w = if f != 0.0 { t } else { *w };
         }
     }
 }
@@ -43,6 +43,59 @@ pub(super) fn direction_factors(r: Row) -> [f64; 4] {
     }
 }
 
+/// `upper[r] = constant - ((w0 f[i0] + w1 f[i1]) + (w2 f[i2] + w3 f[i3]))`
+/// for each row's recipe: with AVX2 (detected at run time) the four terms
+/// of a row are gathered, multiplied and summed in that order in vector
+/// registers (the same operations, so the same bits as the plain loop).
+fn evaluate_recipes(upper: &mut [f64], recipes: &[BoundRecipe], f: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && !f.is_empty() {
+        // SAFETY: AVX2 is present (checked on the line above).
+        unsafe { evaluate_recipes_avx2(upper, recipes, f) };
+        return;
+    }
+    evaluate_recipes_plain(upper, recipes, f);
+}
+
+/// [`evaluate_recipes`] without vector instructions.
+fn evaluate_recipes_plain(upper: &mut [f64], recipes: &[BoundRecipe], f: &[f64]) {
+    for (u, recipe) in upper.iter_mut().zip(recipes) {
+        let [i0, i1, i2, i3] = recipe.index.map(|i| i as usize);
+        let w = recipe.weight;
+        *u = recipe.constant - ((w[0] * f[i0] + w[1] * f[i1]) + (w[2] * f[i2] + w[3] * f[i3]));
+    }
+}
+
+/// [`evaluate_recipes`] with AVX2 gathers; `f` not empty. An index beyond
+/// `f` (never made: the recipes index [`MpcProblem::free_all`]) is clamped
+/// to its last entry, so no read leaves `f`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn evaluate_recipes_avx2(upper: &mut [f64], recipes: &[BoundRecipe], f: &[f64]) {
+    use std::arch::x86_64::{
+        __m128i, _mm_add_sd, _mm_cvtsd_f64, _mm_loadu_si128, _mm_min_epu32, _mm_set1_epi32,
+        _mm_unpackhi_pd, _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_i32gather_pd,
+        _mm256_loadu_pd, _mm256_mul_pd,
+    };
+    let last = _mm_set1_epi32(i32::try_from(f.len() - 1).unwrap_or(i32::MAX));
+    for (u, recipe) in upper.iter_mut().zip(recipes) {
+        // SAFETY: `index` is four u32 and `weight` four f64 (unaligned
+        // loads); the clamped indices are below `f.len()`, scale 8 bytes.
+        let p = unsafe {
+            let index = _mm_loadu_si128(recipe.index.as_ptr().cast::<__m128i>());
+            let index = _mm_min_epu32(index, last);
+            let values = _mm256_i32gather_pd::<8>(f.as_ptr(), index);
+            _mm256_mul_pd(_mm256_loadu_pd(recipe.weight.as_ptr()), values)
+        };
+        let (lo, hi) = (_mm256_castpd256_pd128(p), _mm256_extractf128_pd::<1>(p));
+        let sum = _mm_add_sd(
+            _mm_add_sd(lo, _mm_unpackhi_pd(lo, lo)),
+            _mm_add_sd(hi, _mm_unpackhi_pd(hi, hi)),
+        );
+        *u = recipe.constant - _mm_cvtsd_f64(sum);
+    }
+}
+
 impl MpcProblem {
     /// The rows' right-hand sides from their recipes (`O(1)` per row).
     pub(super) fn update_bounds(&mut self) {
@@ -56,12 +109,7 @@ impl MpcProblem {
         if let Some(t) = &self.tilt {
             angle.copy_from_slice(&t.angle_free);
         }
-        let f = &self.free_all;
-        for (u, recipe) in self.qp.upper.iter_mut().zip(&self.bound_recipes) {
-            let [i0, i1, i2, i3] = recipe.index.map(|i| i as usize);
-            let w = recipe.weight;
-            *u = recipe.constant - ((w[0] * f[i0] + w[1] * f[i1]) + (w[2] * f[i2] + w[3] * f[i3]));
-        }
+        evaluate_recipes(&mut self.qp.upper, &self.bound_recipes, &self.free_all);
     }
 
     /// The recipe of row `r` (rotated direction `n`): the terms of
@@ -194,5 +242,38 @@ impl MpcProblem {
                 .map_or(0.0, |t| -t.angle_free[self.impact]),
             Row::Traction(..) => f64::NAN,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{BoundRecipe, evaluate_recipes, evaluate_recipes_plain};
+
+    #[test]
+    fn vector_recipes_give_the_bits_of_the_plain_loop() {
+        let f: Vec<f64> = (0..97).map(|i| (0.37 * i as f64).sin() * 1e3_f64.powf((i % 7) as f64 / 3.0 - 1.0)).collect();
+        let recipes: Vec<BoundRecipe> = (0..300u32)
+            .map(|r| BoundRecipe {
+                constant: 0.1 * f64::from(r) - 3.0,
+                index: [r % 97, (r * 7 + 3) % 97, (r * 13 + 5) % 97, (r * 31) % 97],
+                weight: [
+                    (0.11 * f64::from(r)).cos(),
+                    -(0.07 * f64::from(r)).sin(),
+                    if r % 3 == 0 { 0.0 } else { 1.0 / (1.0 + f64::from(r)) },
+                    -1.5,
+                ],
+            })
+            .collect();
+        let (mut a, mut b) = (vec![0.0; 300], vec![0.0; 300]);
+        evaluate_recipes(&mut a, &recipes, &f);
+        evaluate_recipes_plain(&mut b, &recipes, &f);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a), bits(&b));
+        // and the plain loop is the recipe's formula
+        let r = recipes[17];
+        let [i0, i1, i2, i3] = r.index.map(|i| i as usize);
+        let w = r.weight;
+        let expected = r.constant - ((w[0] * f[i0] + w[1] * f[i1]) + (w[2] * f[i2] + w[3] * f[i3]));
+        assert_eq!(b[17].to_bits(), expected.to_bits());
     }
 }

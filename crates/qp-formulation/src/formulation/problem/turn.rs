@@ -182,14 +182,21 @@ impl MpcProblem {
         let Some(rows) = turn.rows.as_mut() else {
             return;
         };
-        for (r, direction) in turn.directions.iter().enumerate() {
+        let (cos, sin) = rows.angles_mut();
+        let per_row = turn
+            .directions
+            .iter()
+            .zip(&turn.factors)
+            .zip(self.row_normal.iter_mut().zip(&mut self.bound_recipes))
+            .zip(cos.iter_mut().zip(sin.iter_mut()));
+        for (((direction, factors), (normal, recipe)), (cos, sin)) in per_row {
             let (n, (c, s)) = direction.map_or(([0.0; 2], (1.0, 0.0)), |(v, k)| {
                 let (c, s) = (self.plan_cos[k], self.plan_sin[k]);
                 (rotate(c, s, v), (c, s))
             });
-            rows.set_angle(r, c, s);
-            self.row_normal[r] = n;
-            self.bound_recipes[r].turn(turn.factors[r], n);
+            (*cos, *sin) = (c, s);
+            *normal = n;
+            recipe.turn(*factors, n);
         }
         let moved = rows.apply(&mut self.qp.constraints);
         turn.turned = true;

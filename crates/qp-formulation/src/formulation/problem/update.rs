@@ -142,11 +142,9 @@ impl MpcProblem {
                 self.plan_sin[k] = s;
                 self.plan_cos[k] = c;
             }
-            if first {
-                self.build_constraints();
-            } else {
-                self.turn_constraints();
-            }
+            // (the first one too: construction built `C` for the zero plan,
+            // and a turn writes the same entries as a rebuild)
+            self.turn_constraints();
         }
         // the yaw rates are not in C: use this cycle's plan for the wheel bounds
         self.plan_rate.copy_from_slice(&self.candidate_rate);
