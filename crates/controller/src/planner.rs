@@ -573,7 +573,10 @@ fn tilt_of_edge(lifted_wheel: WheelId, tilt: Option<TiltObservation>) -> TiltSta
 fn update_rows(solver: &mut dyn QpSolver, problem: &MpcProblem) -> Result<(), CycleFault> {
     let qp = problem.qp();
     if problem.constraint_pattern_changed() {
-        solver.update_constraints(qp)
+        match problem.row_turn() {
+            Some(turn) => solver.load_turned_rows(qp, turn),
+            None => solver.update_constraints(qp),
+        }
     } else if let Some(turn) = problem.row_turn() {
         solver.update_turned_rows(qp, turn)
     } else {

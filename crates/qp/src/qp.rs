@@ -434,6 +434,21 @@ pub trait QpSolver {
         let _ = turn;
         self.update_constraint_values(qp)
     }
+    /// Take a new `C` as [`update_constraints`](Self::update_constraints)
+    /// does (any nonzero pattern), written by `turn`'s
+    /// [`apply`](crate::RowTurn::apply): a backend may keep `turn`'s bases
+    /// over its new rows, so that the next
+    /// [`update_turned_rows`](Self::update_turned_rows) with `turn` computes
+    /// the rows from them at once. The default calls
+    /// [`update_constraints`](Self::update_constraints).
+    fn load_turned_rows(
+        &mut self,
+        qp: &DenseQp,
+        turn: &crate::turn::RowTurn,
+    ) -> Result<(), QpError> {
+        let _ = turn;
+        self.update_constraints(qp)
+    }
 }
 
 #[cfg(test)]

@@ -103,10 +103,26 @@ impl RowTurn {
         (self.cos[r], self.sin[r])
     }
 
+    /// `A` and `B` whole (column-major, `rows()` rows).
+    pub(crate) fn flat_bases(&self) -> (&[f64], &[f64]) {
+        (&self.a, &self.b)
+    }
+
+    /// Whether no row is turned (every sine zero, as at construction).
+    pub fn unturned(&self) -> bool {
+        self.sin.iter().all(|&s| s == 0.0)
+    }
+
     /// Column `j` of `A` and of `B`.
     pub fn bases(&self, j: usize) -> (&[f64], &[f64]) {
         let m = self.m;
         (&self.a[j * m..(j + 1) * m], &self.b[j * m..(j + 1) * m])
+    }
+
+    /// Whether the AVX2 kernels are used (bit-identical to the baseline's:
+    /// the same multiplications and additions, element by element).
+    pub(crate) fn avx2(&self) -> bool {
+        self.avx2
     }
 
     /// Write the turned columns of `c` (at least `rows()` rows and
@@ -174,8 +190,31 @@ pub(crate) fn turn_span_body(dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f6
 
 /// `dst[i] = c[i % 4] a[i] + s[i % 4] b[i]` (a block's interleaved
 /// entries, four rows a column; `dst.len()` a multiple of 4).
+pub(crate) fn turn_lanes(
+    avx2: bool,
+    dst: &mut [f64],
+    c: [f64; 4],
+    s: [f64; 4],
+    a: &[f64],
+    b: &[f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: as in `turn_column`.
+        return unsafe { turn_lanes_avx2(dst, c, s, a, b) };
+    }
+    let _ = avx2;
+    turn_lanes_body(dst, c, s, a, b);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn turn_lanes_avx2(dst: &mut [f64], c: [f64; 4], s: [f64; 4], a: &[f64], b: &[f64]) {
+    turn_lanes_body(dst, c, s, a, b);
+}
+
 #[inline(always)]
-pub(crate) fn turn_lanes_body(dst: &mut [f64], c: [f64; 4], s: [f64; 4], a: &[f64], b: &[f64]) {
+fn turn_lanes_body(dst: &mut [f64], c: [f64; 4], s: [f64; 4], a: &[f64], b: &[f64]) {
     let len = dst.len();
     let (a, b) = (&a[..len], &b[..len]);
     for ((d, a), b) in dst

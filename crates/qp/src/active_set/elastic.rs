@@ -422,6 +422,25 @@ impl SlackElimination {
         self.hard.take_rows(loaded)
     }
 
+    /// [`update_constraints`](Self::update_constraints), then `turn`'s bases
+    /// gathered over the hard solver's new rows when it took them and no
+    /// slack column turns (see [`update_turned_rows`](Self::update_turned_rows)).
+    pub(super) fn load_turned_rows(
+        &mut self,
+        qp: &DenseQp,
+        turn: &crate::turn::RowTurn,
+    ) -> Result<(), QpError> {
+        self.update_constraints(qp)?;
+        let slack_turns = self.slacks.iter().any(|&j| j < turn.columns());
+        let hard_took = !self.soft_first && !self.hard_stale && self.hard.prepared;
+        if hard_took && !slack_turns && !turn.unturned() {
+            let (rows, core) = (&self.rows, &self.core);
+            self.hard
+                .gather_bases(turn, &|j| core[j], &|i| (rows[i].row, rows[i].twin));
+        }
+        Ok(())
+    }
+
     /// New rows (same dimensions, same `H`): both solvers keep their
     /// factorization of `H` and their warm start. The solver that the next
     /// solve does not go to first is updated when it is next needed (its

@@ -174,6 +174,24 @@ impl QpSolver for ActiveSetSolver {
         self.take_rows(loaded)
     }
 
+    /// [`update_constraints`](QpSolver::update_constraints), then `turn`'s
+    /// bases gathered over the new rows (when every column of the solver's
+    /// rows is turned, as in `update_turned_rows`). Not while no row is
+    /// turned ([`RowTurn::unturned`], e.g. a zero yaw plan): the first turn
+    /// from there usually changes the pattern (the entries whose first
+    /// basis is zero turn nonzero), which loads the rows again anyway; the
+    /// bases are then gathered by that turn. Allocates nothing.
+    fn load_turned_rows(&mut self, qp: &DenseQp, turn: &RowTurn) -> Result<(), QpError> {
+        if let Some(done) = self.start_row_update(qp, |e, qp| e.load_turned_rows(qp, turn)) {
+            return done;
+        }
+        let loaded = self.load_constraints(qp, false);
+        if loaded && !turn.unturned() {
+            self.gather_bases(turn, &|j| j, &|i| (i as u32, gather::NO_TWIN));
+        }
+        self.take_rows(loaded)
+    }
+
     fn set_iteration_cap(&mut self, cap: Option<usize>) {
         let configured = self.configured_max_iterations.max(1);
         let limit = cap.map_or(configured, |c| c.clamp(1, configured));

@@ -1,6 +1,6 @@
 //! Rows turned from fixed bases ([`RowTurn`]): the bases `A`, `B` gathered
-//! once over the packed entries and the blocks' interleaved lanes (through
-//! the column map of `gather`), with each row's Gram terms; a turn then
+//! once over the packed entries (row by row over the runs) and the blocks'
+//! interleaved lanes, with each row's Gram terms; a turn then
 //! writes each packed and interleaved entry as `cos A + sin B` (the same
 //! operations as [`RowTurn::apply`] on `C`, so the same bits as a reload from
 //! `C`) and each row's norm from its Gram terms, `cos^2 |a|^2 + 2 cos sin
@@ -10,7 +10,7 @@
 use super::ActiveSetSolver;
 use super::gather::NO_TWIN;
 use super::kernels::{Isa, dot};
-use crate::turn::{RowTurn, turn_lanes_body, turn_span_body};
+use crate::turn::{RowTurn, turn_lanes, turn_span_body};
 
 /// The gathered bases (see the module documentation).
 #[derive(Clone, Debug, Default)]
@@ -67,12 +67,12 @@ impl ActiveSetSolver {
         t.valid = false;
     }
 
-    /// Gather `turn`'s bases over the packed entries and lanes (the map is
-    /// valid): column `j` of the solver is `turn`'s column `col_index(j)`,
+    /// Gather `turn`'s bases over the packed entries and lanes (the runs
+    /// and blocks are those of the current rows): column `j` of the solver is `turn`'s column `col_index(j)`,
     /// row `i` its row `source(i).0`. Leaves the bases invalid when they do
     /// not cover the solver's columns, are not finite, or a twin's bases are
     /// not the exact negatives of its row's.
-    fn gather_bases(
+    pub(super) fn gather_bases(
         &mut self,
         turn: &RowTurn,
         col_index: &impl Fn(usize) -> usize,
@@ -94,26 +94,35 @@ impl ActiveSetSolver {
         {
             self.size_turned_buffers();
         }
-        let g = &self.gather;
         let t = &mut self.turned;
-        // every packed entry and used lane is in the map; a twin's bases
-        // must be the exact negatives of its row's there (outside the runs
-        // both entries stay zero: the pattern is kept)
+        // row by row over its runs; a twin's bases must be the exact
+        // negatives of its row's there (outside the runs both entries stay
+        // zero: the pattern is kept)
         let mut negated = true;
-        for j in 0..n {
-            let (a, b) = turn.bases(col_index(j));
-            let (s, mid, e) = (
-                g.start[j] as usize,
-                g.twin_start[j] as usize,
-                g.start[j + 1] as usize,
-            );
-            for &(dst, row) in &g.entries[s..e] {
-                t.packed_a[dst as usize] = a[row as usize];
-                t.packed_b[dst as usize] = b[row as usize];
-            }
-            for (&(_, row), &twin) in g.entries[mid..e].iter().zip(&g.twins[mid..e]) {
-                let (r, w) = (row as usize, twin as usize);
-                negated &= a[w] == -a[r] && b[w] == -b[r];
+        let rows = turn.rows();
+        let (fa, fb) = turn.flat_bases();
+        for i in 0..m {
+            let (row, twin) = source(i);
+            let (row, twin) = (row as usize, twin as usize);
+            let runs =
+                &self.segments[self.segment_start[i] as usize..self.segment_start[i + 1] as usize];
+            for run in runs {
+                let (s, e, o) = (run.start as usize, run.end as usize, run.offset as usize);
+                let dst = t.packed_a[o..o + e - s].iter_mut();
+                let dst = dst.zip(&mut t.packed_b[o..o + e - s]).zip(s..e);
+                if twin == NO_TWIN as usize {
+                    for ((da, db), j) in dst {
+                        let at = col_index(j) * rows + row;
+                        (*da, *db) = (fa[at], fb[at]);
+                    }
+                } else {
+                    for ((da, db), j) in dst {
+                        let at = col_index(j) * rows;
+                        let (x, y) = (fa[at + row], fb[at + row]);
+                        (*da, *db) = (x, y);
+                        negated &= fa[at + twin] == -x && fb[at + twin] == -y;
+                    }
+                }
             }
         }
         // the blocks' lanes from the packed bases (the layout of
@@ -128,21 +137,19 @@ impl ActiveSetSolver {
             };
             let len: usize = runs(first).iter().map(|r| (r.end - r.start) as usize).sum();
             let lo = blk.offset as usize;
-            for lane in 0..4 {
-                let (da, db) = (
-                    &mut t.lanes_a[lo..lo + 4 * len],
-                    &mut t.lanes_b[lo..lo + 4 * len],
-                );
-                let src = runs(first + lane.min(count - 1))
-                    .first()
-                    .map_or(0, |r| r.offset);
-                let src = src as usize..src as usize + len;
-                let (sa, sb) = (&t.packed_a[src.clone()], &t.packed_b[src]);
-                let used = lane < count;
-                for (k, (x, y)) in sa.iter().zip(sb).enumerate() {
-                    da[4 * k + lane] = if used { *x } else { 0.0 };
-                    db[4 * k + lane] = if used { *y } else { 0.0 };
-                }
+            // each lane's entries (a row's runs are contiguous in `packed`)
+            let lane = |l: usize| {
+                let o = runs(first + l.min(count - 1)).first().map_or(0, |r| r.offset) as usize;
+                (&t.packed_a[o..o + len], &t.packed_b[o..o + len])
+            };
+            let (l0, l1, l2, l3) = (lane(0), lane(1), lane(2), lane(3));
+            let (u2, u3) = (count > 2, count > 3);
+            let pick = |used: bool, v: f64| if used { v } else { 0.0 };
+            let dst = t.lanes_a[lo..lo + 4 * len].chunks_exact_mut(4);
+            let dst = dst.zip(t.lanes_b[lo..lo + 4 * len].chunks_exact_mut(4));
+            for (k, (da, db)) in dst.enumerate() {
+                da.copy_from_slice(&[l0.0[k], l1.0[k], pick(u2, l2.0[k]), pick(u3, l3.0[k])]);
+                db.copy_from_slice(&[l0.1[k], l1.1[k], pick(u2, l2.1[k]), pick(u3, l3.1[k])]);
             }
         }
         if let (Some(x), Some(y)) = (t.lanes_a.last_mut(), t.lanes_b.last_mut()) {
@@ -180,7 +187,9 @@ impl ActiveSetSolver {
         source: impl Fn(usize) -> (u32, u32),
     ) -> (bool, bool) {
         let m = self.m;
-        let ready = self.gather.valid && self.turned.valid && self.turned.id == turn.id();
+        // (the bases are invalidated with the runs; the gather map is only
+        // for a reload from `C`)
+        let ready = self.turned.valid && self.turned.id == turn.id();
         let t = &mut self.turned;
         let angles_ok = ready
             && t.row_cos.len() == m
@@ -201,6 +210,21 @@ impl ActiveSetSolver {
         }
         self.scan_valid = false;
         self.turn_entries();
+        let t = &self.turned;
+        for b in &self.blocks[..self.n_blocks] {
+            let (first, count) = (b.first as usize, b.count as usize);
+            if count < 2 {
+                continue;
+            }
+            let (mut c4, mut s4) = ([0.0; 4], [0.0; 4]);
+            c4[..count].copy_from_slice(&t.row_cos[first..first + count]);
+            s4[..count].copy_from_slice(&t.row_sin[first..first + count]);
+            let len = 4 * (t.spans[first].1 - t.spans[first].0) as usize;
+            let lo = b.offset as usize;
+            let dst = &mut self.interleaved[lo..lo + len];
+            let (a, b) = (&t.lanes_a[lo..lo + len], &t.lanes_b[lo..lo + len]);
+            turn_lanes(turn.avx2(), dst, c4, s4, a, b);
+        }
         (true, true)
     }
 
@@ -209,9 +233,8 @@ impl ActiveSetSolver {
         fn turn_entries => turn_entries_body, turn_entries_avx2(&mut self)
     );
 
-    /// The packed and interleaved entries and the row norms from the bases
-    /// for the rows' angles in `row_cos`, `row_sin` (one pass, no call per
-    /// row).
+    /// The packed entries and the row norms from the bases for the rows'
+    /// angles in `row_cos`, `row_sin` (one pass, no call per row).
     #[inline(always)]
     fn turn_entries_body(&mut self) {
         let n = self.n;
@@ -224,19 +247,6 @@ impl ActiveSetSolver {
             let [aa, ab, bb] = t.gram[i];
             let sq = c * c * aa + 2.0 * c * s * ab + s * s * bb;
             self.inv_norm[n + i] = if sq > 0.0 { 1.0 / sq.sqrt() } else { 1.0 };
-        }
-        for b in &self.blocks[..self.n_blocks] {
-            let (first, count) = (b.first as usize, b.count as usize);
-            if count < 2 {
-                continue;
-            }
-            let (mut c4, mut s4) = ([0.0; 4], [0.0; 4]);
-            c4[..count].copy_from_slice(&t.row_cos[first..first + count]);
-            s4[..count].copy_from_slice(&t.row_sin[first..first + count]);
-            let len = 4 * (t.spans[first].1 - t.spans[first].0) as usize;
-            let lo = b.offset as usize;
-            let dst = &mut self.interleaved[lo..lo + len];
-            turn_lanes_body(dst, c4, s4, &t.lanes_a[lo..lo + len], &t.lanes_b[lo..lo + len]);
         }
     }
 }
