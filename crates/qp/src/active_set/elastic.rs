@@ -262,7 +262,8 @@ impl SlackElimination {
 
     /// Fill the hard problem's `C` for the pairing. With `check`, returns
     /// whether every merged pair was an exact negative pair (the copy is
-    /// unusable otherwise); without, `true`.
+    /// unusable otherwise); without, `true` (`false` only if the pairing
+    /// names a row beyond `C`, which `pair_rows` never does).
     fn copy_rows(&mut self, qp: &DenseQp, check: bool) -> bool {
         let c = &qp.constraints;
         let core = &self.core;
@@ -272,18 +273,33 @@ impl SlackElimination {
             self.hard_qp = DenseQp::zeros(nc, mh);
             self.hard_qp.hessian = hessian;
         }
+        // every row index below `m` (the pairing was made for these
+        // dimensions: checked once here, so the loops below index unchecked)
+        let m = c.nrows();
+        let in_range = self.rows.iter().all(|hr| (hr.row as usize) < m)
+            && self
+                .twins
+                .iter()
+                .all(|&(r, t)| (r as usize) < m && (t as usize) < m);
+        if !in_range {
+            return false;
+        }
         let mut paired = true;
         for (i, &j) in core.iter().enumerate() {
             let src = c.col_as_slice(j);
+            debug_assert_eq!(src.len(), m);
+            // SAFETY: every index below is below `m = src.len()` (checked above).
+            let at = |r: u32| unsafe { *src.get_unchecked(r as usize) };
             let dst = self.hard_qp.constraints.col_as_slice_mut(i);
             for (d, hr) in dst.iter_mut().zip(&self.rows) {
-                *d = src[hr.row as usize];
+                *d = at(hr.row);
             }
             if check {
                 // branch-free over the merged pairs only
-                paired &= self.twins.iter().fold(true, |ok, &(r, t)| {
-                    ok & (src[t as usize] == -src[r as usize])
-                });
+                paired &= self
+                    .twins
+                    .iter()
+                    .fold(true, |ok, &(r, t)| ok & (at(t) == -at(r)));
             }
         }
         paired
@@ -298,12 +314,17 @@ impl SlackElimination {
         self.column_start.clear();
         for &j in &self.slacks {
             self.column_start.push(self.column.len());
-            for (r, &v) in c.col_as_slice(j)[..m].iter().enumerate() {
-                if v != 0.0 {
-                    if !v.is_finite() {
-                        return Err(non_finite_entry(r, j, v));
+            // four entries at a time: most are zero (one compare of four)
+            let col = &c.col_as_slice(j)[..m];
+            for (q, four) in col.chunks(4).enumerate() {
+                if four.iter().fold(false, |any, &v| any | (v != 0.0)) {
+                    for (t, &v) in four.iter().enumerate().filter(|(_, v)| **v != 0.0) {
+                        let r = 4 * q + t;
+                        if !v.is_finite() {
+                            return Err(non_finite_entry(r, j, v));
+                        }
+                        self.column.push((r as u32, v));
                     }
-                    self.column.push((r as u32, v));
                 }
             }
         }

@@ -120,7 +120,8 @@ impl ActiveSetSolver {
                         let at = col_index(j) * rows;
                         let (x, y) = (fa[at + row], fb[at + row]);
                         (*da, *db) = (x, y);
-                        negated &= fa[at + twin] == -x && fb[at + twin] == -y;
+                        // (branch-free)
+                        negated &= (fa[at + twin] == -x) & (fb[at + twin] == -y);
                     }
                 }
             }
@@ -147,9 +148,11 @@ impl ActiveSetSolver {
             let pick = |used: bool, v: f64| if used { v } else { 0.0 };
             let dst = t.lanes_a[lo..lo + 4 * len].chunks_exact_mut(4);
             let dst = dst.zip(t.lanes_b[lo..lo + 4 * len].chunks_exact_mut(4));
-            for (k, (da, db)) in dst.enumerate() {
-                da.copy_from_slice(&[l0.0[k], l1.0[k], pick(u2, l2.0[k]), pick(u3, l3.0[k])]);
-                db.copy_from_slice(&[l0.1[k], l1.1[k], pick(u2, l2.1[k]), pick(u3, l3.1[k])]);
+            let src = l0.0.iter().zip(l1.0).zip(l2.0.iter().zip(l3.0));
+            let src = src.zip(l0.1.iter().zip(l1.1).zip(l2.1.iter().zip(l3.1)));
+            for ((da, db), (((a0, a1), (a2, a3)), ((b0, b1), (b2, b3)))) in dst.zip(src) {
+                da.copy_from_slice(&[*a0, *a1, pick(u2, *a2), pick(u3, *a3)]);
+                db.copy_from_slice(&[*b0, *b1, pick(u2, *b2), pick(u3, *b3)]);
             }
         }
         if let (Some(x), Some(y)) = (t.lanes_a.last_mut(), t.lanes_b.last_mut()) {
