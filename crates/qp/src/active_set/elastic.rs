@@ -314,17 +314,12 @@ impl SlackElimination {
         self.column_start.clear();
         for &j in &self.slacks {
             self.column_start.push(self.column.len());
-            // four entries at a time: most are zero (one compare of four)
-            let col = &c.col_as_slice(j)[..m];
-            for (q, four) in col.chunks(4).enumerate() {
-                if four.iter().fold(false, |any, &v| any | (v != 0.0)) {
-                    for (t, &v) in four.iter().enumerate().filter(|(_, v)| **v != 0.0) {
-                        let r = 4 * q + t;
-                        if !v.is_finite() {
-                            return Err(non_finite_entry(r, j, v));
-                        }
-                        self.column.push((r as u32, v));
+            for (r, &v) in c.col_as_slice(j)[..m].iter().enumerate() {
+                if v != 0.0 {
+                    if !v.is_finite() {
+                        return Err(non_finite_entry(r, j, v));
                     }
+                    self.column.push((r as u32, v));
                 }
             }
         }

@@ -140,7 +140,9 @@ impl ActiveSetSolver {
             let lo = blk.offset as usize;
             // each lane's entries (a row's runs are contiguous in `packed`)
             let lane = |l: usize| {
-                let o = runs(first + l.min(count - 1)).first().map_or(0, |r| r.offset) as usize;
+                let o = runs(first + l.min(count - 1))
+                    .first()
+                    .map_or(0, |r| r.offset) as usize;
                 (&t.packed_a[o..o + len], &t.packed_b[o..o + len])
             };
             let (l0, l1, l2, l3) = (lane(0), lane(1), lane(2), lane(3));

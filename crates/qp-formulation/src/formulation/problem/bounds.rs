@@ -23,7 +23,12 @@ impl BoundRecipe {
     /// [`MpcProblem::bound_recipe`] (a factor of 1 or -1 is exact).
     pub(super) fn turn(&mut self, factors: [f64; 4], n: [f64; 2]) {
         // (a select, not a branch: it vectorizes)
-        let turned = [factors[0] * n[0], factors[1] * n[1], factors[2] * n[0], factors[3] * n[1]];
+        let turned = [
+            factors[0] * n[0],
+            factors[1] * n[1],
+            factors[2] * n[0],
+            factors[3] * n[1],
+        ];
         for ((w, &f), t) in self.weight.iter_mut().zip(&factors).zip(turned) {
             *w = if f != 0.0 { t } else { *w };
         }
@@ -251,7 +256,9 @@ mod tests {
 
     #[test]
     fn vector_recipes_give_the_bits_of_the_plain_loop() {
-        let f: Vec<f64> = (0..97).map(|i| (0.37 * i as f64).sin() * 1e3_f64.powf((i % 7) as f64 / 3.0 - 1.0)).collect();
+        let f: Vec<f64> = (0..97)
+            .map(|i| (0.37 * i as f64).sin() * 1e3_f64.powf((i % 7) as f64 / 3.0 - 1.0))
+            .collect();
         let recipes: Vec<BoundRecipe> = (0..300u32)
             .map(|r| BoundRecipe {
                 constant: 0.1 * f64::from(r) - 3.0,
@@ -259,7 +266,11 @@ mod tests {
                 weight: [
                     (0.11 * f64::from(r)).cos(),
                     -(0.07 * f64::from(r)).sin(),
-                    if r % 3 == 0 { 0.0 } else { 1.0 / (1.0 + f64::from(r)) },
+                    if r % 3 == 0 {
+                        0.0
+                    } else {
+                        1.0 / (1.0 + f64::from(r))
+                    },
                     -1.5,
                 ],
             })
