@@ -151,7 +151,8 @@ fn factors(out: &mut impl Write, log: &Path, passes: usize) -> Result<(), TaskEr
 
 /// Instructions per step by callgrind over the replay of `log`: one dump
 /// per call of `step`, the median, p99 and max, and the yaw-replan cycles
-/// (those whose dump names the solver's `update_constraint*`).
+/// (those whose dump names the solver's `update_constraint*`,
+/// `update_turned_rows` or `load_turned_rows`).
 fn instructions(out: &mut impl Write, log: &Path, dir: &Path) -> Result<(), TaskError> {
     writeln!(out)?;
     let exe = std::env::current_exe()?;
@@ -195,7 +196,7 @@ fn instructions(out: &mut impl Write, log: &Path, dir: &Path) -> Result<(), Task
             .and_then(|t| t.trim().parse::<f64>().ok());
         let replan = text.lines().any(|l| {
             l.starts_with("fn=")
-                && (l.contains("update_constraint") || l.contains("update_turned_rows"))
+                && (l.contains("update_constraint") || l.contains("turned_rows"))
         });
         if let Some(total) = total {
             steps.push((index, total, replan));
