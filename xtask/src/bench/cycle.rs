@@ -195,8 +195,7 @@ fn instructions(out: &mut impl Write, log: &Path, dir: &Path) -> Result<(), Task
             .find_map(|l| l.strip_prefix("totals: "))
             .and_then(|t| t.trim().parse::<f64>().ok());
         let replan = text.lines().any(|l| {
-            l.starts_with("fn=")
-                && (l.contains("update_constraint") || l.contains("turned_rows"))
+            l.starts_with("fn=") && (l.contains("update_constraint") || l.contains("turned_rows"))
         });
         if let Some(total) = total {
             steps.push((index, total, replan));

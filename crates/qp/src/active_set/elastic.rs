@@ -512,16 +512,32 @@ impl SlackElimination {
         // (one length for both, so one range check per index)
         let lower = &qp.lower[..];
         let upper = &qp.upper[..lower.len()];
+        // `pair_rows` made every row and twin index below the `m` of the
+        // pairing (`taken.len()`, its loop bound): with `m` limits here the
+        // loop below indexes unchecked (a softened solve otherwise)
+        if lower.len() != self.taken.len() {
+            return false;
+        }
+        // SAFETY: `r` and `t` are below `lower.len() = upper.len()` (above).
+        let at = |v: &[f64], i: usize| unsafe { *v.get_unchecked(i) };
         let mut crossed = false;
         for ((hl, hu), hr) in h.lower.iter_mut().zip(&mut h.upper).zip(&self.rows) {
-            let r = hr.row as usize;
-            let (mut l, mut u) = (lower[r], upper[r]);
-            if hr.twin != NO_TWIN {
-                let t = hr.twin as usize;
-                let (tl, tu) = (-upper[t], -lower[t]);
-                l = if tl > l { tl } else { l };
-                u = if tu < u { tu } else { u };
-            }
+            let (r, has_twin) = (hr.row as usize, hr.twin != NO_TWIN);
+            let t = if has_twin { hr.twin as usize } else { r };
+            let (mut l, mut u) = (at(lower, r), at(upper, r));
+            // (branch-free: a row without a twin takes the infinite limits)
+            let tl = if has_twin {
+                -at(upper, t)
+            } else {
+                f64::NEG_INFINITY
+            };
+            let tu = if has_twin {
+                -at(lower, t)
+            } else {
+                f64::INFINITY
+            };
+            l = if tl > l { tl } else { l };
+            u = if tu < u { tu } else { u };
             crossed |= l > u;
             *hl = l;
             *hu = u;

@@ -327,4 +327,37 @@ mod tests {
         }
         assert!(read.q > 0, "some row is active");
     }
+
+    #[test]
+    fn a_full_load_keeps_the_bases_for_the_next_turn() {
+        let (n, m) = (12, 20);
+        let (mut turn, mut qp) = turn_and_qp(n, m);
+        set_angles(&mut turn, &mut qp, 0.3);
+        let (mut loaded, mut read) = (ActiveSetSolver::default(), ActiveSetSolver::default());
+        loaded.prepare(&qp).unwrap();
+        read.prepare(&qp).unwrap();
+        set_angles(&mut turn, &mut qp, 0.5);
+        loaded.load_turned_rows(&qp, &turn).unwrap();
+        read.update_constraints(&qp).unwrap();
+        assert!(loaded.turned.valid, "bases gathered with the full load");
+        // the next turn computes the rows from them (no reload from C)
+        set_angles(&mut turn, &mut qp, -0.8);
+        loaded.update_turned_rows(&qp, &turn).unwrap();
+        read.update_constraint_values(&qp).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&loaded.packed), bits(&read.packed));
+        assert_eq!(bits(&loaded.interleaved), bits(&read.interleaved));
+        for (a, b) in loaded.inv_norm.iter().zip(&read.inv_norm) {
+            assert!((a - b).abs() <= 1e-14 * b.abs(), "{a} vs {b}");
+        }
+        let (a, b) = (loaded.solve(&qp).unwrap(), read.solve(&qp).unwrap());
+        assert!((a.objective - b.objective).abs() <= 1e-12 * b.objective.abs().max(1.0));
+        // no row turned (every sine zero): nothing gathered
+        for r in 0..m {
+            turn.set_angle(r, 1.0, 0.0);
+        }
+        turn.apply(&mut qp.constraints);
+        loaded.load_turned_rows(&qp, &turn).unwrap();
+        assert!(!loaded.turned.valid, "no bases for an unturned load");
+    }
 }
