@@ -224,16 +224,24 @@ impl QpSolver for ActiveSetSolver {
                 ),
             });
         }
-        qp.check_vectors(NAME)?;
-        // branch-free scan first (it vectorizes); the index only on failure
-        let crossed = |lower: &[f64], upper: &[f64]| {
+        // branch-free scans first (they vectorize), one per pair of limits
+        // for a NaN and a crossing at once; the checks' messages and the
+        // index only on failure
+        let scan = |lower: &[f64], upper: &[f64]| {
             lower
                 .iter()
                 .zip(upper)
-                .fold(false, |bad, (l, u)| bad | (l > u))
+                .fold((false, false), |(nan, bad), (l, u)| {
+                    (nan | l.is_nan() | u.is_nan(), bad | (l > u))
+                })
         };
-        let any_crossed =
-            crossed(&qp.bounds_lower, &qp.bounds_upper) | crossed(&qp.lower, &qp.upper);
+        let (nan_bounds, crossed_bounds) = scan(&qp.bounds_lower, &qp.bounds_upper);
+        let (nan_rows, crossed_rows) = scan(&qp.lower, &qp.upper);
+        let gradient_ok = qp.gradient.iter().fold(true, |ok, g| ok & g.is_finite());
+        if nan_bounds | nan_rows | !gradient_ok {
+            qp.check_vectors(NAME)?;
+        }
+        let any_crossed = crossed_bounds | crossed_rows;
         for k in (0..n + m).filter(|_| any_crossed) {
             let (l, u) = self.limits(qp, k);
             if l > u {
