@@ -93,9 +93,24 @@ impl RowTurn {
         self.sin[r] = sin;
     }
 
+    /// Every row's cosine and sine, to set them all in one pass.
+    pub fn angles_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        (&mut self.cos, &mut self.sin)
+    }
+
     /// Row `r`'s cosine and sine.
     pub fn angle(&self, r: usize) -> (f64, f64) {
         (self.cos[r], self.sin[r])
+    }
+
+    /// `A` and `B` whole (column-major, `rows()` rows).
+    pub(crate) fn flat_bases(&self) -> (&[f64], &[f64]) {
+        (&self.a, &self.b)
+    }
+
+    /// Whether no row is turned (every sine zero, as at construction).
+    pub fn unturned(&self) -> bool {
+        self.sin.iter().all(|&s| s == 0.0)
     }
 
     /// Column `j` of `A` and of `B`.
@@ -164,24 +179,8 @@ fn turn_column_body(dst: &mut [f64], cos: &[f64], sin: &[f64], a: &[f64], b: &[f
 }
 
 /// `dst[i] = c a[i] + s b[i]` (one row's packed entries).
-pub(crate) fn turn_span(avx2: bool, dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: as in `turn_column`.
-        return unsafe { turn_span_avx2(dst, c, s, a, b) };
-    }
-    let _ = avx2;
-    turn_span_body(dst, c, s, a, b);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn turn_span_avx2(dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f64]) {
-    turn_span_body(dst, c, s, a, b);
-}
-
 #[inline(always)]
-fn turn_span_body(dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f64]) {
+pub(crate) fn turn_span_body(dst: &mut [f64], c: f64, s: f64, a: &[f64], b: &[f64]) {
     let len = dst.len();
     let (a, b) = (&a[..len], &b[..len]);
     for i in 0..len {

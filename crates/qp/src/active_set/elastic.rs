@@ -262,7 +262,8 @@ impl SlackElimination {
 
     /// Fill the hard problem's `C` for the pairing. With `check`, returns
     /// whether every merged pair was an exact negative pair (the copy is
-    /// unusable otherwise); without, `true`.
+    /// unusable otherwise); without, `true` (`false` only if the pairing
+    /// names a row beyond `C`, which `pair_rows` never does).
     fn copy_rows(&mut self, qp: &DenseQp, check: bool) -> bool {
         let c = &qp.constraints;
         let core = &self.core;
@@ -272,18 +273,33 @@ impl SlackElimination {
             self.hard_qp = DenseQp::zeros(nc, mh);
             self.hard_qp.hessian = hessian;
         }
+        // every row index below `m` (the pairing was made for these
+        // dimensions: checked once here, so the loops below index unchecked)
+        let m = c.nrows();
+        let in_range = self.rows.iter().all(|hr| (hr.row as usize) < m)
+            && self
+                .twins
+                .iter()
+                .all(|&(r, t)| (r as usize) < m && (t as usize) < m);
+        if !in_range {
+            return false;
+        }
         let mut paired = true;
         for (i, &j) in core.iter().enumerate() {
             let src = c.col_as_slice(j);
+            debug_assert_eq!(src.len(), m);
+            // SAFETY: every index below is below `m = src.len()` (checked above).
+            let at = |r: u32| unsafe { *src.get_unchecked(r as usize) };
             let dst = self.hard_qp.constraints.col_as_slice_mut(i);
             for (d, hr) in dst.iter_mut().zip(&self.rows) {
-                *d = src[hr.row as usize];
+                *d = at(hr.row);
             }
             if check {
                 // branch-free over the merged pairs only
-                paired &= self.twins.iter().fold(true, |ok, &(r, t)| {
-                    ok & (src[t as usize] == -src[r as usize])
-                });
+                paired &= self
+                    .twins
+                    .iter()
+                    .fold(true, |ok, &(r, t)| ok & (at(t) == -at(r)));
             }
         }
         paired
@@ -422,6 +438,25 @@ impl SlackElimination {
         self.hard.take_rows(loaded)
     }
 
+    /// [`update_constraints`](Self::update_constraints), then `turn`'s bases
+    /// gathered over the hard solver's new rows when it took them and no
+    /// slack column turns (see [`update_turned_rows`](Self::update_turned_rows)).
+    pub(super) fn load_turned_rows(
+        &mut self,
+        qp: &DenseQp,
+        turn: &crate::turn::RowTurn,
+    ) -> Result<(), QpError> {
+        self.update_constraints(qp)?;
+        let slack_turns = self.slacks.iter().any(|&j| j < turn.columns());
+        let hard_took = !self.soft_first && !self.hard_stale && self.hard.prepared;
+        if hard_took && !slack_turns && !turn.unturned() {
+            let (rows, core) = (&self.rows, &self.core);
+            self.hard
+                .gather_bases(turn, &|j| core[j], &|i| (rows[i].row, rows[i].twin));
+        }
+        Ok(())
+    }
+
     /// New rows (same dimensions, same `H`): both solvers keep their
     /// factorization of `H` and their warm start. The solver that the next
     /// solve does not go to first is updated when it is next needed (its
@@ -477,16 +512,32 @@ impl SlackElimination {
         // (one length for both, so one range check per index)
         let lower = &qp.lower[..];
         let upper = &qp.upper[..lower.len()];
+        // `pair_rows` made every row and twin index below the `m` of the
+        // pairing (`taken.len()`, its loop bound): with `m` limits here the
+        // loop below indexes unchecked (a softened solve otherwise)
+        if lower.len() != self.taken.len() {
+            return false;
+        }
+        // SAFETY: `r` and `t` are below `lower.len() = upper.len()` (above).
+        let at = |v: &[f64], i: usize| unsafe { *v.get_unchecked(i) };
         let mut crossed = false;
         for ((hl, hu), hr) in h.lower.iter_mut().zip(&mut h.upper).zip(&self.rows) {
-            let r = hr.row as usize;
-            let (mut l, mut u) = (lower[r], upper[r]);
-            if hr.twin != NO_TWIN {
-                let t = hr.twin as usize;
-                let (tl, tu) = (-upper[t], -lower[t]);
-                l = if tl > l { tl } else { l };
-                u = if tu < u { tu } else { u };
-            }
+            let (r, has_twin) = (hr.row as usize, hr.twin != NO_TWIN);
+            let t = if has_twin { hr.twin as usize } else { r };
+            let (mut l, mut u) = (at(lower, r), at(upper, r));
+            // (branch-free: a row without a twin takes the infinite limits)
+            let tl = if has_twin {
+                -at(upper, t)
+            } else {
+                f64::NEG_INFINITY
+            };
+            let tu = if has_twin {
+                -at(lower, t)
+            } else {
+                f64::INFINITY
+            };
+            l = if tl > l { tl } else { l };
+            u = if tu < u { tu } else { u };
             crossed |= l > u;
             *hl = l;
             *hu = u;

@@ -174,6 +174,24 @@ impl QpSolver for ActiveSetSolver {
         self.take_rows(loaded)
     }
 
+    /// [`update_constraints`](QpSolver::update_constraints), then `turn`'s
+    /// bases gathered over the new rows (when every column of the solver's
+    /// rows is turned, as in `update_turned_rows`). Not while no row is
+    /// turned ([`RowTurn::unturned`], e.g. a zero yaw plan): the first turn
+    /// from there usually changes the pattern (the entries whose first
+    /// basis is zero turn nonzero), which loads the rows again anyway; the
+    /// bases are then gathered by that turn. Allocates nothing.
+    fn load_turned_rows(&mut self, qp: &DenseQp, turn: &RowTurn) -> Result<(), QpError> {
+        if let Some(done) = self.start_row_update(qp, |e, qp| e.load_turned_rows(qp, turn)) {
+            return done;
+        }
+        let loaded = self.load_constraints(qp, false);
+        if loaded && !turn.unturned() {
+            self.gather_bases(turn, &|j| j, &|i| (i as u32, gather::NO_TWIN));
+        }
+        self.take_rows(loaded)
+    }
+
     fn set_iteration_cap(&mut self, cap: Option<usize>) {
         let configured = self.configured_max_iterations.max(1);
         let limit = cap.map_or(configured, |c| c.clamp(1, configured));
@@ -206,16 +224,24 @@ impl QpSolver for ActiveSetSolver {
                 ),
             });
         }
-        qp.check_vectors(NAME)?;
-        // branch-free scan first (it vectorizes); the index only on failure
-        let crossed = |lower: &[f64], upper: &[f64]| {
+        // branch-free scans first (they vectorize), one per pair of limits
+        // for a NaN and a crossing at once; the checks' messages and the
+        // index only on failure
+        let scan = |lower: &[f64], upper: &[f64]| {
             lower
                 .iter()
                 .zip(upper)
-                .fold(false, |bad, (l, u)| bad | (l > u))
+                .fold((false, false), |(nan, bad), (l, u)| {
+                    (nan | l.is_nan() | u.is_nan(), bad | (l > u))
+                })
         };
-        let any_crossed =
-            crossed(&qp.bounds_lower, &qp.bounds_upper) | crossed(&qp.lower, &qp.upper);
+        let (nan_bounds, crossed_bounds) = scan(&qp.bounds_lower, &qp.bounds_upper);
+        let (nan_rows, crossed_rows) = scan(&qp.lower, &qp.upper);
+        let gradient_ok = qp.gradient.iter().fold(true, |ok, g| ok & g.is_finite());
+        if nan_bounds | nan_rows | !gradient_ok {
+            qp.check_vectors(NAME)?;
+        }
+        let any_crossed = crossed_bounds | crossed_rows;
         for k in (0..n + m).filter(|_| any_crossed) {
             let (l, u) = self.limits(qp, k);
             if l > u {
