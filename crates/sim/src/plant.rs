@@ -14,6 +14,7 @@ use crate::truth::{GroundTruth, SupportEdge};
 
 mod arms;
 mod build;
+mod spin;
 use crate::{SimError, SimSettings};
 
 /// Numerical floor on a contact's normal force for the wheel to count as touching, N.
@@ -84,6 +85,8 @@ pub struct PepperSim {
     wheel_slip_integral_m: [f64; 3],
     wheel_normal_force_n: [f64; 3],
     wheel_traction_n: [f64; 3],
+    /// Each grounded wheel's sliding state (`None`: it grips).
+    wheel_spin: [Option<spin::Spin>; 3],
     hull_touching: bool,
     push_anchors: Vec<Option<(usize, Vector)>>,
     imu_previous_velocity: Vector,
@@ -212,23 +215,49 @@ impl PepperSim {
             if normal <= TOUCH_FORCE_N {
                 self.wheel_slip_integral_m[w] = 0.0;
                 self.wheel_traction_n[w] = 0.0;
+                self.wheel_spin[w] = None;
                 continue;
             }
             let wheel = self.desc.wheels[w];
-            let limit = (wheel.torque_limit_n_m / wheel.radius_m)
-                .min(self.settings.wheel_friction_mu * normal);
-            let slip = wheel.radius_m * self.wheel_targets_rad_s[w] - self.wheel_rim_speed_m_s(w);
-            let mut integral = self.wheel_slip_integral_m[w] + slip * dt;
-            if kp > 0.0 {
-                integral = integral.clamp(-limit / kp, limit / kp);
+            let motor_cap = wheel.torque_limit_n_m / wheel.radius_m;
+            let friction_cap = self.settings.wheel_friction_mu * normal;
+            let ground = self.wheel_rim_speed_m_s(w);
+            let target = wheel.radius_m * self.wheel_targets_rad_s[w];
+            // A sliding wheel grips again once its rim is back at the ground's speed.
+            if let Some(spin) = self.wheel_spin[w]
+                && (spin.rim_m_s - ground) * spin.direction <= 0.0
+            {
+                self.wheel_spin[w] = None;
             }
-            self.wheel_slip_integral_m[w] = integral;
-            let mut force = (kp * integral + kd * slip).clamp(-limit, limit);
-            let tau = self.settings.wheel_tyre_relaxation_s;
-            if tau > 0.0 {
-                let previous = self.wheel_traction_n[w];
-                force = previous + (force - previous) * dt / (tau + dt);
-            }
+            let force = match self.wheel_spin[w] {
+                Some(spin) => self.slide(w, spin, friction_cap, motor_cap, target),
+                None => {
+                    let limit = motor_cap.min(friction_cap);
+                    let slip = target - ground;
+                    let mut integral = self.wheel_slip_integral_m[w] + slip * dt;
+                    if kp > 0.0 {
+                        integral = integral.clamp(-limit / kp, limit / kp);
+                    }
+                    self.wheel_slip_integral_m[w] = integral;
+                    let demand = kp * integral + kd * slip;
+                    if friction_cap < motor_cap && demand.abs() > friction_cap {
+                        // Friction-limited: the rim starts sliding.
+                        let spin = spin::Spin {
+                            rim_m_s: ground,
+                            direction: demand.signum(),
+                        };
+                        self.slide(w, spin, friction_cap, motor_cap, target)
+                    } else {
+                        let mut force = demand.clamp(-limit, limit);
+                        let tau = self.settings.wheel_tyre_relaxation_s;
+                        if tau > 0.0 {
+                            let previous = self.wheel_traction_n[w];
+                            force = previous + (force - previous) * dt / (tau + dt);
+                        }
+                        force
+                    }
+                }
+            };
             self.wheel_traction_n[w] = force;
             let direction = self.wheel_drive_world(w);
             let point = self.wheel_contact_world(w);
@@ -242,6 +271,46 @@ impl PepperSim {
                 let resist = (-roller * sliding).clamp(-cap, cap);
                 self.add_force_at(handle, across * resist, point);
             }
+        }
+    }
+
+    /// One physics step of wheel `w` sliding (`spin`): the servo spins the
+    /// rim against kinetic friction (`friction_cap` against the sliding), which
+    /// is also the traction on the base (returned, N).
+    fn slide(
+        &mut self,
+        w: usize,
+        spin: spin::Spin,
+        friction_cap: f64,
+        motor_cap: f64,
+        target: f64,
+    ) -> f64 {
+        let radius = self.desc.wheels[w].radius_m;
+        let friction = friction_cap * spin.direction;
+        let step = spin::SpinStep {
+            rim_mass_kg: self.settings.wheel_spin_inertia_kg_m2 / (radius * radius),
+            dt_s: self.params.dt,
+            kp: self.settings.wheel_servo_stiffness_n_m,
+            kd: self.settings.wheel_servo_damping_n_s_m,
+            motor_cap_n: motor_cap,
+            target_m_s: target,
+            friction_n: friction,
+        };
+        let (rim, integral) = step.advance(spin.rim_m_s, self.wheel_slip_integral_m[w]);
+        self.wheel_slip_integral_m[w] = integral;
+        self.wheel_spin[w] = Some(spin::Spin {
+            rim_m_s: rim,
+            ..spin
+        });
+        friction
+    }
+
+    /// The speed wheel `w`'s encoder reads at its rim, m/s: the ground's
+    /// speed under it while it grips, its own while it slides.
+    fn wheel_encoder_rim_m_s(&self, w: usize) -> f64 {
+        match self.wheel_spin[w] {
+            Some(spin) => spin.rim_m_s,
+            None => self.wheel_rim_speed_m_s(w),
         }
     }
 
@@ -540,7 +609,7 @@ impl PepperSim {
         };
         for w in 0..3 {
             frame.wheel_speeds_rad_s[w] = if self.wheel_normal_force_n[w] > TOUCH_FORCE_N {
-                self.wheel_rim_speed_m_s(w) / self.desc.wheels[w].radius_m
+                self.wheel_encoder_rim_m_s(w) / self.desc.wheels[w].radius_m
             } else {
                 self.wheel_targets_rad_s[w]
             };
@@ -650,6 +719,8 @@ impl PepperSim {
                     0.0
                 }
             }),
+            wheel_sliding_m_s: [0, 1, 2]
+                .map(|w| self.wheel_encoder_rim_m_s(w) - self.wheel_rim_speed_m_s(w)),
         }
     }
 }

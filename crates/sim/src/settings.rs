@@ -208,6 +208,12 @@ pub struct SimSettings {
     /// of their own that follows them. Default none (the arms rigid with
     /// the torso).
     pub arm_gestures: Vec<ArmGesture>,
+    /// Each wheel's spin inertia about its axle (wheel and the motor's rotor
+    /// as seen through the gear), kg·m², >= 0: how fast a wheel whose
+    /// traction is friction-limited spins up under its servo (docs/sim.md
+    /// "Wheel encoders"). Default 0.003 (the wheel alone; the rotor's
+    /// reflected inertia is not known).
+    pub wheel_spin_inertia_kg_m2: f64,
 }
 
 impl Default for SimSettings {
@@ -234,6 +240,7 @@ impl Default for SimSettings {
             initial_leg_joint_positions_rad: [0.0; 3],
             fall_tilt_deg: 25.0,
             arm_gestures: Vec::new(),
+            wheel_spin_inertia_kg_m2: 0.003,
         }
     }
 }
@@ -464,6 +471,12 @@ impl SimSettings {
             self.wheel_roller_friction_n_s_m,
             0.0,
             1e5,
+        )?;
+        check_finite_range(
+            "wheel_spin_inertia_kg_m2",
+            self.wheel_spin_inertia_kg_m2,
+            0.0,
+            1.0,
         )?;
         check_finite_range(
             "wheel_tyre_relaxation_s",

@@ -62,4 +62,8 @@ pub struct GroundTruth {
     /// ground under its contact along its drive direction, m/s (0 for a
     /// wheel off the ground).
     pub wheel_slip_m_s: [f64; 3],
+    /// Each wheel's sliding: the speed of its rim (what its encoder reads)
+    /// minus the speed of the ground under its contact, along its drive
+    /// direction, m/s; 0 while it grips (and for a wheel off the ground).
+    pub wheel_sliding_m_s: [f64; 3],
 }

@@ -268,6 +268,7 @@ impl PepperSim {
             wheel_slip_integral_m: [0.0; 3],
             wheel_normal_force_n: [0.0; 3],
             wheel_traction_n: [0.0; 3],
+            wheel_spin: [None; 3],
             hull_touching: false,
             push_anchors: vec![None; push_count],
             imu_previous_velocity: Vector::ZERO,
