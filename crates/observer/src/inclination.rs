@@ -146,6 +146,11 @@ impl InclinationFilter {
         self.slope_lean_world
     }
 
+    /// The world's up direction in the base frame (unit; as of the last update).
+    pub(crate) fn up(&self) -> [f64; 3] {
+        self.up
+    }
+
     /// The whole inclination of the base as a lean vector in the base frame, rad
     /// (as of the last update).
     pub(crate) fn lean_base(&self) -> [f64; 2] {

@@ -6,6 +6,7 @@ mod inclination;
 mod observer;
 mod odometry;
 mod settings;
+mod slip;
 mod state;
 mod timing;
 
@@ -14,6 +15,7 @@ pub use filter::FeedbackGains;
 pub use observer::Observer;
 pub use odometry::PlanarPose;
 pub use settings::{AccelerometerCompensation, ObserverSettings};
+pub use slip::SlipSettings;
 pub use state::{
     AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset,
     SlopeEstimate, TiltEstimate,

@@ -9,6 +9,7 @@ use crate::filter::{FeedbackGains, correct_position, correct_position_velocity, 
 use crate::inclination::{InclinationFilter, InclinationOutput, InclinationSettings};
 use crate::odometry::{PlanarPose, mean_twist, rotate};
 use crate::settings::{AccelerometerCompensation, ObserverSettings};
+use crate::slip::{SlipDetector, SlipInput};
 use crate::state::{
     AppliedCommand, EstimatedState, MassState, ObserverDiagnostics, ObserverFlags, ObserverReset,
     SlopeEstimate, TiltEstimate,
@@ -35,8 +36,13 @@ fn mass_state(axes: &MassAxes) -> MassState {
 /// One frame's accepted readings (a rejected reading is `None`).
 #[derive(Clone, Copy, Debug)]
 struct Readings {
-    /// The base twist the wheel speeds measure.
+    /// The base twist the wheel speeds measure (corrected by the slip
+    /// detector while the wheels slip).
     measured_twist: Option<BaseTwist>,
+    /// The wheels' own twist, never corrected: the accelerometer's
+    /// compensation differentiates it (the slip detector's correction comes
+    /// from the accelerometer: fed back, it would hide a wrong attitude).
+    wheel_twist: Option<BaseTwist>,
     /// The measured twist, or the applied command's when the wheels are rejected.
     twist: BaseTwist,
     /// The upper body's offset from the base (base frame, m) and its height, m,
@@ -113,6 +119,7 @@ pub struct Observer {
     /// The measured `c - b` after the backlash play operator, base frame, m.
     held_offset_m: [f64; 2],
     inclination: InclinationFilter,
+    slip: SlipDetector,
     last: EstimatedState,
 }
 
@@ -167,6 +174,7 @@ impl Observer {
                 *model.support_triangle().edges(),
                 model.gravity_m_s2,
             ),
+            slip: SlipDetector::default(),
             last: EstimatedState::default(),
         };
         observer.reset(&ObserverReset::default());
@@ -324,7 +332,7 @@ impl Observer {
 
         let mut flags = self.screen(frame);
         flags.frame_time = self.clock.last();
-        let readings = self.readings(frame, &flags, applied);
+        let mut readings = self.readings(frame, &flags, applied);
         let mut diagnostics = ObserverDiagnostics {
             odometry_twist: readings.twist,
             ..ObserverDiagnostics::default()
@@ -336,6 +344,7 @@ impl Observer {
             }
             Some(dt) => {
                 diagnostics.frame_interval_s = dt;
+                self.detect_slip(dt, &mut readings, &mut flags, &mut diagnostics);
                 self.advance_pose(&readings.twist, dt);
                 let integrator = JerkIntegrator::new(dt);
                 let odometry_acceleration = self.track_base(&integrator, dt, applied, &readings);
@@ -397,6 +406,7 @@ impl Observer {
             .then(|| self.wheel_odometry(frame, flags.gyroscope_rejected));
         Readings {
             measured_twist,
+            wheel_twist: measured_twist,
             twist: measured_twist.unwrap_or(applied.base_twist),
             posture: (!flags.leg_joints_rejected)
                 .then(|| self.leg.body_offset(&frame.leg_joint_positions_rad)),
@@ -429,8 +439,46 @@ impl Observer {
         self.omniwheel.twist(&speeds)
     }
 
+    /// The slip detector on this frame's readings; while the wheels slip the
+    /// measured twist takes the IMU's velocity correction and the gyro's yaw
+    /// rate (docs/observer.md "Wheel slip").
+    fn detect_slip(
+        &mut self,
+        dt: f64,
+        readings: &mut Readings,
+        flags: &mut ObserverFlags,
+        diagnostics: &mut ObserverDiagnostics,
+    ) {
+        let gyro = readings.gyroscope.unwrap_or([0.0; 3]);
+        let rotating = gyro[0].hypot(gyro[1]) > self.settings.slope_freeze_rate_rad_s;
+        let input = SlipInput {
+            dt_s: dt,
+            wheels: readings.measured_twist,
+            accelerometer: readings.accelerometer,
+            gyroscope: readings.gyroscope,
+            up: self.inclination.up(),
+            gravity_m_s2: self.gravity_m_s2,
+            holding: rotating || self.last.tilt.is_some(),
+        };
+        let slip = self.slip.update(&self.settings.slip, &input);
+        flags.wheel_slip = slip.slipping;
+        diagnostics.slip_score = slip.score;
+        diagnostics.slip_velocity_m_s = slip.velocity_m_s;
+        diagnostics.slip_yaw_rate_rad_s = slip.yaw_rate_rad_s;
+        if let (true, Some(mut twist)) = (slip.slipping, readings.measured_twist) {
+            twist.vx_m_s += slip.velocity_m_s[0];
+            twist.vy_m_s += slip.velocity_m_s[1];
+            if let Some(rate) = slip.gyro_yaw_rate_rad_s {
+                twist.wz_rad_s = rate;
+            }
+            readings.measured_twist = Some(twist);
+            readings.twist = twist;
+        }
+    }
+
     /// (Re)initialisation: pose held, everything else from the measurements.
     fn reinitialize(&mut self, readings: &Readings) -> InclinationOutput {
+        self.slip.reset(readings.measured_twist);
         let twist = readings.twist;
         let measured = readings.measured_twist.is_some();
         self.twist = twist;
@@ -492,16 +540,15 @@ impl Observer {
             base_predicted[k] = predict(integrator, self.base[k], applied.base_jerk_m_s3[k]);
         }
         let (b_measured, vb_measured) = self.base_measurement(&self.pose, &readings.twist);
-        let odometry_acceleration = match (readings.measured_twist, self.last_odometry_velocity_m_s)
-        {
-            (Some(_), Some(last)) => Some([
-                (vb_measured[0] - last[0]) / dt,
-                (vb_measured[1] - last[1]) / dt,
-            ]),
+        let vb_wheels = readings
+            .wheel_twist
+            .map(|twist| self.base_measurement(&self.pose, &twist).1);
+        let odometry_acceleration = match (vb_wheels, self.last_odometry_velocity_m_s) {
+            (Some(v), Some(last)) => Some([(v[0] - last[0]) / dt, (v[1] - last[1]) / dt]),
             _ => None,
         };
         let measured = readings.measured_twist.is_some();
-        self.last_odometry_velocity_m_s = measured.then_some(vb_measured);
+        self.last_odometry_velocity_m_s = vb_wheels;
         for k in 0..2 {
             self.base[k] = if measured {
                 let p = base_predicted[k];

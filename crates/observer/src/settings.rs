@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::ObserverError;
+use crate::slip::SlipSettings;
 
 /// Tuning of the [`crate::Observer`].
 ///
@@ -208,6 +209,8 @@ pub struct ObserverSettings {
     pub max_accelerometer_m_s2: f64,
     /// Largest accepted |gyroscope component|, rad/s, > 0. Default `35.0`.
     pub max_gyroscope_rad_s: f64,
+    /// The wheel-slip detector (`[observer.slip]`; docs/observer.md "Wheel slip").
+    pub slip: SlipSettings,
 }
 
 /// The base acceleration removed from the accelerometer reading
@@ -253,6 +256,7 @@ impl Default for ObserverSettings {
             leg_joint_tolerance_rad: 0.05,
             max_accelerometer_m_s2: 16.0 * 9.80665,
             max_gyroscope_rad_s: 35.0,
+            slip: SlipSettings::default(),
         }
     }
 }
@@ -378,6 +382,7 @@ impl ObserverSettings {
             self.max_time_jump_s >= self.max_frame_interval_s,
             "at least max_frame_interval_s",
         )?;
+        self.slip.validate()?;
         for (field, v) in [
             ("resync_regular_frames", self.resync_regular_frames),
             ("max_rejected_frames", self.max_rejected_frames),

@@ -105,6 +105,11 @@ pub struct ObserverFlags {
     /// How the frame's timestamp was judged (an accepted frame's:
     /// `Regular`, `First`, `Gap`, `ResyncTimeline` or `ResyncLimit`).
     pub frame_time: FrameTime,
+    /// The wheels slip: the odometry disagrees with the IMU
+    /// (`ObserverDiagnostics::slip_score` >= 1 now or within
+    /// `slip.hold_s`); the odometry's velocity then takes the IMU's
+    /// correction and the yaw follows the gyroscope.
+    pub wheel_slip: bool,
 }
 
 /// Intermediate quantities, for logging and for measuring the observer's
@@ -142,6 +147,14 @@ pub struct ObserverDiagnostics {
     pub body_offset_deviation_m: [f64; 2],
     /// Odometry base twist of this frame (the commanded twist if the wheels were rejected).
     pub odometry_twist: BaseTwist,
+    /// The slip detector's score: the larger of its residuals over its
+    /// threshold (`flags.wheel_slip` from 1 on); 0 on a (re)initialising frame.
+    pub slip_score: f64,
+    /// The velocity residual: IMU-integrated minus odometry velocity change
+    /// (leaky), base frame, m/s; the odometry's correction while slipping.
+    pub slip_velocity_m_s: [f64; 2],
+    /// The yaw-rate residual: wheels' minus gyroscope's yaw rate, low-passed, rad/s.
+    pub slip_yaw_rate_rad_s: f64,
 }
 
 /// The observer's estimate of the robot's state, handed to the supervisor and the MPC.

@@ -4,7 +4,7 @@ mod common;
 
 use common::{Gaussian, PERIOD_S, frame, pepper, wheel_speeds};
 use omnimpc_model::{BaseTwist, RobotModel};
-use omnimpc_observer::{AppliedCommand, EstimatedState, Observer, ObserverSettings};
+use omnimpc_observer::{AppliedCommand, EstimatedState, Observer, ObserverReset, ObserverSettings};
 use proptest::prelude::*;
 
 const LEVEL: [f64; 3] = [0.0, 0.0, 9.81];
@@ -19,15 +19,28 @@ fn run(twist: BaseTwist, steps: u64, mut wheels: impl FnMut(u64) -> [f64; 3]) ->
         ..ObserverSettings::default()
     };
     let mut observer = Observer::new(&model, settings).unwrap();
+    // Already moving at the first frame: the attitude cannot come from the
+    // accelerometer (it reads the turn's acceleration too), the floor is known flat.
+    observer.reset(&ObserverReset {
+        slope: Some((0.0, 0.0)),
+        ..ObserverReset::default()
+    });
     let applied = AppliedCommand {
         base_twist: twist,
         ..AppliedCommand::default()
     };
     let gyro = [0.0, 0.0, twist.wz_rad_s];
+    // The accelerometer reads the turning base's centripetal acceleration
+    // `w x v` (what the slip detector checks the wheels against).
+    let (vx, vy, wz) = (twist.vx_m_s, twist.vy_m_s, twist.wz_rad_s);
+    let accelerometer = [-wz * vy, wz * vx, LEVEL[2]];
     let mut last = EstimatedState::default();
     for k in 0..=steps {
         last = observer
-            .update(&frame(k, wheels(k), [0.0; 3], LEVEL, gyro), &applied)
+            .update(
+                &frame(k, wheels(k), [0.0; 3], accelerometer, gyro),
+                &applied,
+            )
             .unwrap();
     }
     last

@@ -46,7 +46,16 @@ fn one_frame(settings: ObserverSettings, jerk_m_s3: f64, difference_m_s: f64) ->
         base_jerk_m_s3: [jerk_m_s3, 0.0],
         ..AppliedCommand::default()
     };
-    let f = frame(5, wheel_speeds(&model, twist), [0.0; 3], level, [0.0; 3]);
+    // The accelerometer reads the acceleration the wheels show over the
+    // frame (gripping wheels: the slip detector stays quiet).
+    let accelerometer = [twist.vx_m_s / DT_S, 0.0, level[2]];
+    let f = frame(
+        5,
+        wheel_speeds(&model, twist),
+        [0.0; 3],
+        accelerometer,
+        [0.0; 3],
+    );
     let state = observer.update(&f, &applied).unwrap();
     (state.base.velocity_m_s[0], predicted)
 }
