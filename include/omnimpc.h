@@ -316,6 +316,10 @@ typedef struct OmnimpcDiagnostics {
   bool leg_ik_failed;
   // Whether the tilt-recovery plan was used or declined, and why.
   OmnimpcRecoveryDecision recovery_decision;
+  // The observer's slip flag: the wheels' odometry disagrees with the IMU.
+  bool wheel_slip;
+  // The observer's slip score (the flag from 1 on).
+  double slip_score;
 } OmnimpcDiagnostics;
 
 #ifdef __cplusplus

@@ -383,6 +383,10 @@ pub struct OmnimpcDiagnostics {
     pub leg_ik_failed: bool,
     /// Whether the tilt-recovery plan was used or declined, and why.
     pub recovery_decision: OmnimpcRecoveryDecision,
+    /// The observer's slip flag: the wheels' odometry disagrees with the IMU.
+    pub wheel_slip: bool,
+    /// The observer's slip score (the flag from 1 on).
+    pub slip_score: f64,
 }
 
 impl From<&Diagnostics> for OmnimpcDiagnostics {
@@ -415,6 +419,8 @@ impl From<&Diagnostics> for OmnimpcDiagnostics {
             sensor_rejected: d.sensor_rejected,
             leg_ik_failed: d.leg_ik_failed,
             recovery_decision: d.recovery_decision.into(),
+            wheel_slip: d.wheel_slip,
+            slip_score: d.slip_score,
         }
     }
 }

@@ -106,6 +106,8 @@ impl Cycle {
             d.yaw_rad = e.yaw_rad;
             d.slope_rad = e.slope.inclination_rad;
             d.slope_heading_rad = e.slope.downhill_heading_rad;
+            d.wheel_slip = flags.wheel_slip;
+            d.slip_score = e.diagnostics.slip_score;
             if let Some(t) = e.tilt {
                 d.tilt_angle_rad = t.angle_rad;
                 d.tilt_lifted_wheel = WheelId::from_index(t.lifted_wheel);

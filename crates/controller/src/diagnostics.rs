@@ -133,6 +133,12 @@ pub struct Diagnostics {
     /// the tilt recovery's tilt model assumed now, rad/s² (0: none;
     /// `supervisor.tilt_disturbance_persistence_s`).
     pub tilt_disturbance_rad_s2: f64,
+    /// The observer's slip flag: the wheels' odometry disagrees with the IMU
+    /// (docs/observer.md "Wheel slip"); a run of cycles with it set is a
+    /// slip episode.
+    pub wheel_slip: bool,
+    /// The observer's slip score (the flag from 1 on).
+    pub slip_score: f64,
 }
 
 impl Diagnostics {
@@ -174,7 +180,7 @@ fn wheel_or_minus_one<S: Serializer>(wheel: &Option<WheelId>, s: S) -> Result<S:
 
 /// The JSON schema of [`Diagnostics`] for the MCAP `/diagnostics` channel
 /// (flat, versioned, so Foxglove plots every field).
-pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v4";
+pub const DIAGNOSTICS_SCHEMA_NAME: &str = "omnimpc.Diagnostics.v5";
 
 /// The schema text.
 pub fn diagnostics_json_schema() -> String {
@@ -222,6 +228,8 @@ pub fn diagnostics_json_schema() -> String {
         ("search_budget_spent", boolean),
         ("landing_handover", boolean),
         ("tilt_disturbance_rad_s2", number),
+        ("wheel_slip", boolean),
+        ("slip_score", number),
     ];
     let body: Vec<String> = fields.iter().map(|(k, v)| format!("\"{k}\":{v}")).collect();
     format!(

@@ -458,7 +458,7 @@ impl Observer {
             gyroscope: readings.gyroscope,
             up: self.inclination.up(),
             gravity_m_s2: self.gravity_m_s2,
-            holding: rotating || self.last.tilt.is_some(),
+            holding: rotating,
         };
         let slip = self.slip.update(&self.settings.slip, &input);
         flags.wheel_slip = slip.slipping;

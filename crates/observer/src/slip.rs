@@ -48,6 +48,17 @@ pub struct SlipSettings {
     /// How long the flag stays raised after the score fell below 1, s, >= 0.
     /// Default `0.2`.
     pub hold_s: f64,
+    /// After a (re)initialisation the detector waits this long, s, >= 0,
+    /// before it integrates its residuals, taking the observer's attitude,
+    /// which starts from one accelerometer sample and settles with
+    /// `accelerometer_time_constant_s` (0.5 s: 2 % left after 2 s). Default `2.0`.
+    pub settle_s: f64,
+    /// Time constant of the detector's own attitude, s, > 0: the gyro's
+    /// integral corrected by the accelerometer (less the wheels'
+    /// acceleration), from the observer's at the end of `settle_s`. Slower than the
+    /// observer's (`accelerometer_time_constant_s`, 0.5 s), which takes a
+    /// lasting slip for a lean within a second. Default `3.0`.
+    pub attitude_time_constant_s: f64,
 }
 
 impl Default for SlipSettings {
@@ -58,6 +69,8 @@ impl Default for SlipSettings {
             yaw_rate_threshold_rad_s: 0.1,
             yaw_rate_time_constant_s: 0.05,
             hold_s: 0.2,
+            settle_s: 2.0,
+            attitude_time_constant_s: 3.0,
         }
     }
 }
@@ -80,6 +93,10 @@ impl SlipSettings {
                 "slip.yaw_rate_time_constant_s",
                 self.yaw_rate_time_constant_s,
             ),
+            (
+                "slip.attitude_time_constant_s",
+                self.attitude_time_constant_s,
+            ),
         ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(ObserverError::InvalidSetting {
@@ -89,12 +106,17 @@ impl SlipSettings {
                 });
             }
         }
-        if !(self.hold_s.is_finite() && self.hold_s >= 0.0) {
-            return Err(ObserverError::InvalidSetting {
-                field: "slip.hold_s",
-                value: self.hold_s,
-                expected: "a finite time >= 0 s",
-            });
+        for (field, value) in [
+            ("slip.hold_s", self.hold_s),
+            ("slip.settle_s", self.settle_s),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ObserverError::InvalidSetting {
+                    field,
+                    value,
+                    expected: "a finite time >= 0 s",
+                });
+            }
         }
         Ok(())
     }
@@ -111,13 +133,14 @@ pub(crate) struct SlipInput {
     pub accelerometer: Option<[f64; 3]>,
     /// Body rate, base frame, rad/s, if accepted.
     pub gyroscope: Option<[f64; 3]>,
-    /// The world's up direction in the base frame (the estimated attitude).
+    /// The world's up direction in the base frame (the observer's attitude:
+    /// where the detector's own starts after a reset).
     pub up: [f64; 3],
     /// Gravity's magnitude, m/s².
     pub gravity_m_s2: f64,
-    /// Whether the base rotates about a horizontal axis or is tilted: the
-    /// IMU then reads the rotation's own accelerations and a lifted wheel
-    /// is no ground speed, so the detector holds.
+    /// Whether the base rotates about a horizontal axis faster than the
+    /// slope's freeze rate (a push, a tilt): the IMU then reads the
+    /// rotation's own accelerations, so the detector holds.
     pub holding: bool,
 }
 
@@ -144,10 +167,20 @@ pub(crate) struct SlipDetector {
     yaw_rate_rad_s: f64,
     /// Time since the score was last at least 1, s (`None`: not since the reset).
     since_detected_s: Option<f64>,
+    /// Time since the reset, s (capped).
+    since_reset_s: f64,
+    /// The detector's attitude: the world's up in the base frame (`None`
+    /// until the first update after a reset).
+    up: Option<[f64; 3]>,
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn normalized(v: [f64; 3]) -> Option<[f64; 3]> {
+    let n = dot(v, v).sqrt();
+    (n > 1e-9 && n.is_finite()).then(|| [v[0] / n, v[1] / n, v[2] / n])
 }
 
 impl SlipDetector {
@@ -159,9 +192,56 @@ impl SlipDetector {
         };
     }
 
+    /// The detector's attitude after this frame: the last one turned by the
+    /// gyro (`u' = u x w`), then pulled towards the accelerometer's up less
+    /// the wheels' acceleration (unless the reading is far from `g`: 2 m/s²);
+    /// the observer's while settling.
+    fn attitude(
+        &mut self,
+        settings: &SlipSettings,
+        input: &SlipInput,
+        odometry_acceleration: Option<[f64; 2]>,
+    ) -> [f64; 3] {
+        if self.since_reset_s < settings.settle_s {
+            // Settling: the observer's attitude (which the first
+            // accelerometer sample started) converges; take it.
+            self.up = Some(input.up);
+            return input.up;
+        }
+        let mut up = self.up.unwrap_or(input.up);
+        if let Some(w) = input.gyroscope {
+            let dt = input.dt_s;
+            let turn = [
+                up[1] * w[2] - up[2] * w[1],
+                up[2] * w[0] - up[0] * w[2],
+                up[0] * w[1] - up[1] * w[0],
+            ];
+            for i in 0..3 {
+                up[i] += turn[i] * dt;
+            }
+        }
+        if let (Some(f), Some(a)) = (input.accelerometer, odometry_acceleration) {
+            let measured = [f[0] - a[0], f[1] - a[1], f[2]];
+            let magnitude = dot(measured, measured).sqrt();
+            if let (true, Some(m)) = (
+                (magnitude - input.gravity_m_s2).abs() <= 2.0,
+                normalized(measured),
+            ) {
+                let k = 1.0 - (-input.dt_s / settings.attitude_time_constant_s).exp();
+                for i in 0..3 {
+                    up[i] += k * (m[i] - up[i]);
+                }
+            }
+        }
+        let up = normalized(up).unwrap_or(input.up);
+        self.up = Some(up);
+        up
+    }
+
     /// One frame.
     pub(crate) fn update(&mut self, settings: &SlipSettings, input: &SlipInput) -> SlipOutput {
         let dt = input.dt_s;
+        self.since_reset_s = (self.since_reset_s + dt).min(1e6);
         let gyro_yaw_rate = input.gyroscope.map(|w| dot(w, input.up));
         let leak = (-dt / settings.velocity_time_constant_s).exp();
         let k_yaw = 1.0 - (-dt / settings.yaw_rate_time_constant_s).exp();
@@ -179,13 +259,15 @@ impl SlipDetector {
             ]);
         }
         self.last_wheels = input.wheels;
+        let up = self.attitude(settings, input, odometry_acceleration);
         for k in 0..2 {
             self.velocity_m_s[k] *= leak;
         }
-        if !input.holding {
+        let settled = self.since_reset_s >= settings.settle_s;
+        if !input.holding && settled {
             if let (Some(a_wheels), Some(f)) = (odometry_acceleration, input.accelerometer) {
                 for k in 0..2 {
-                    let a_imu = f[k] - input.gravity_m_s2 * input.up[k];
+                    let a_imu = f[k] - input.gravity_m_s2 * up[k];
                     self.velocity_m_s[k] += (a_imu - a_wheels[k]) * dt;
                 }
             }
@@ -202,7 +284,7 @@ impl SlipDetector {
         let velocity = self.velocity_m_s[0].hypot(self.velocity_m_s[1]);
         let score = (velocity / settings.velocity_threshold_m_s)
             .max(self.yaw_rate_rad_s.abs() / settings.yaw_rate_threshold_rad_s);
-        self.since_detected_s = if score >= 1.0 {
+        self.since_detected_s = if score >= 1.0 && settled {
             Some(0.0)
         } else {
             self.since_detected_s.map(|t| (t + dt).min(1e6))
@@ -246,8 +328,16 @@ mod tests {
 
     /// Frames at which the flag is first raised, when the base accelerates
     /// at `a_true` while the wheels' odometry reads `a_wheels` for 1 s.
+    /// The defaults without the start-up settling (the tests start settled).
+    fn settings() -> SlipSettings {
+        SlipSettings {
+            settle_s: 0.0,
+            ..SlipSettings::default()
+        }
+    }
+
     fn first_flag(a_true: f64, a_wheels: f64) -> Option<usize> {
-        let settings = SlipSettings::default();
+        let settings = settings();
         let mut detector = SlipDetector::default();
         detector.reset(Some(twist(0.0, 0.0)));
         (1..=100).find(|&k| {
@@ -268,26 +358,27 @@ mod tests {
     }
 
     #[test]
-    fn an_accelerometer_bias_below_threshold_over_the_leak_is_not_slip() {
-        // 0.09 m/s^2 of bias for 10 s: the residual settles at 0.045 m/s.
-        let settings = SlipSettings::default();
+    fn an_accelerometer_bias_is_learnt_into_the_attitude_not_taken_for_slip() {
+        // 0.09 m/s^2 of bias from the start (the attitude starts level): the
+        // residual rises to about bias x leak (0.045 m/s) while the
+        // detector's attitude (3 s) learns the bias as a lean, then fades.
+        let settings = settings();
         let mut detector = SlipDetector::default();
         detector.reset(Some(twist(0.3, 0.0)));
         let mut last = SlipOutput::default();
+        let mut peak: f64 = 0.0;
         for _ in 0..1000 {
             last = detector.update(&settings, &input(twist(0.3, 0.0), 0.09, 0.0));
             assert!(!last.slipping, "score {}", last.score);
+            peak = peak.max(last.velocity_m_s[0]);
         }
-        assert!(
-            (last.velocity_m_s[0] - 0.09 * 0.5).abs() < 0.002,
-            "{:?}",
-            last
-        );
+        assert!(peak > 0.03 && peak < 0.045, "peak {peak}");
+        assert!(last.velocity_m_s[0].abs() < 0.003, "{last:?}");
     }
 
     #[test]
     fn a_yaw_rate_the_gyro_does_not_see_is_slip_and_the_flag_is_held() {
-        let settings = SlipSettings::default();
+        let settings = settings();
         let mut detector = SlipDetector::default();
         detector.reset(Some(twist(0.0, 0.0)));
         // Turning in place at 0.5 rad/s by the wheels, centripetal-free.

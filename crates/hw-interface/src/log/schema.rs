@@ -32,7 +32,7 @@ pub const CYCLE_PERIOD_KEY: &str = "cycle_period_ns";
 pub const PROFILE: &str = "omnimpc";
 
 /// Topic of the controller's per-cycle diagnostics (schema defined by the
-/// controller: `omnimpc.Diagnostics.v4`).
+/// controller: `omnimpc.Diagnostics.v5`).
 pub const DIAGNOSTICS_TOPIC: &str = "/diagnostics";
 /// Topic of the velocity reference in effect for each cycle (needed to replay a run).
 pub const REFERENCE_TOPIC: &str = "/reference";
