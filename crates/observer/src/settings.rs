@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::ObserverError;
+use crate::slip::SlipSettings;
 
 /// Tuning of the [`crate::Observer`].
 ///
@@ -221,6 +222,8 @@ pub struct ObserverSettings {
     /// accelerometer is not gated by it (with an attitude error above this
     /// angle it is what brings the estimate back). `0` disables it.
     pub slope_freeze_tilt_rad: f64,
+    /// The wheel-slip detector (`[observer.slip]`; docs/observer.md "Wheel slip").
+    pub slip: SlipSettings,
 }
 
 /// The base acceleration removed from the accelerometer reading
@@ -267,6 +270,7 @@ impl Default for ObserverSettings {
             max_accelerometer_m_s2: 16.0 * 9.80665,
             max_gyroscope_rad_s: 35.0,
             slope_freeze_tilt_rad: 0.01,
+            slip: SlipSettings::default(),
         }
     }
 }
@@ -393,6 +397,7 @@ impl ObserverSettings {
             self.max_time_jump_s >= self.max_frame_interval_s,
             "at least max_frame_interval_s",
         )?;
+        self.slip.validate()?;
         for (field, v) in [
             ("resync_regular_frames", self.resync_regular_frames),
             ("max_rejected_frames", self.max_rejected_frames),
