@@ -466,7 +466,11 @@ impl Observer {
         diagnostics.slip_score = slip.score;
         diagnostics.slip_velocity_m_s = slip.velocity_m_s;
         diagnostics.slip_yaw_rate_rad_s = slip.yaw_rate_rad_s;
-        if let (true, Some(mut twist)) = (slip.slipping, readings.measured_twist) {
+        if let (true, true, Some(mut twist)) = (
+            self.settings.slip.correct_odometry,
+            slip.slipping,
+            readings.measured_twist,
+        ) {
             twist.vx_m_s += slip.velocity_m_s[0];
             twist.vy_m_s += slip.velocity_m_s[1];
             if let Some(rate) = slip.gyro_yaw_rate_rad_s {

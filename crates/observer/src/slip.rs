@@ -59,6 +59,14 @@ pub struct SlipSettings {
     /// observer's (`accelerometer_time_constant_s`, 0.5 s), which takes a
     /// lasting slip for a lean within a second. Default `3.0`.
     pub attitude_time_constant_s: f64,
+    /// While slip is flagged, the measured twist takes the IMU: the
+    /// odometry's velocity plus the velocity residual, the gyroscope's yaw
+    /// rate. Default `false` (the flag and score are reported, the odometry
+    /// is used as it is): on the push sweep's plants, whose encoders read
+    /// the ground speed, the correction changed pushes the detector should
+    /// not have touched (a wheel in the air, the base rotating), and it is
+    /// not yet checked there (docs/observer.md "Wheel slip").
+    pub correct_odometry: bool,
 }
 
 impl Default for SlipSettings {
@@ -71,6 +79,7 @@ impl Default for SlipSettings {
             hold_s: 0.2,
             settle_s: 2.0,
             attitude_time_constant_s: 3.0,
+            correct_odometry: false,
         }
     }
 }

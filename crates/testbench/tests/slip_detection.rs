@@ -127,14 +127,14 @@ fn slip_on_a_slippery_floor_is_flagged_within_the_stated_delay() {
     // wheel for about 9 N, the floor gives 4.7 N.
     let ice = SimSettings {
         wheel_friction_mu: 0.05,
-        ..sliding()
+        ..sliding_plant()
     };
     assert_detected("μ 0.05, flat", &watch(ice, drive_off(0.5)));
     // The same with sensor noise (the false-positive check's levels).
     let noisy_ice = SimSettings {
         wheel_friction_mu: 0.05,
         noise: noise(),
-        ..sliding()
+        ..sliding_plant()
     };
     assert_detected(
         "μ 0.05, flat, sensor noise",
@@ -145,7 +145,7 @@ fn slip_on_a_slippery_floor_is_flagged_within_the_stated_delay() {
 /// The plant whose friction-limited wheels slide and whose encoders read
 /// their rims (`SimSettings::wheel_rim_slides`): the slip the detector is
 /// for.
-fn sliding() -> SimSettings {
+fn sliding_plant() -> SimSettings {
     SimSettings {
         wheel_rim_slides: true,
         ..SimSettings::default()
@@ -167,12 +167,12 @@ fn noise() -> SensorNoise {
 fn nominal_driving_raises_no_slip_flag() {
     let noise = noise();
     for (name, sim) in [
-        ("flat", sliding()),
+        ("flat", sliding_plant()),
         (
             "flat, sensor noise",
             SimSettings {
                 noise: noise.clone(),
-                ..sliding()
+                ..sliding_plant()
             },
         ),
         (
@@ -180,7 +180,7 @@ fn nominal_driving_raises_no_slip_flag() {
             SimSettings {
                 slope_pitch_deg: 5.0,
                 noise,
-                ..sliding()
+                ..sliding_plant()
             },
         ),
     ] {
