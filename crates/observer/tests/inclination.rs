@@ -257,26 +257,6 @@ fn tilt_ramp(
     tilt_ramp_on(model, (0.0, 0.0), lifted_wheel, rate, start, seconds)
 }
 
-/// [`tilt_ramp`] with other observer settings.
-fn tilt_ramp_with(
-    model: &RobotModel,
-    settings: &ObserverSettings,
-    lifted_wheel: usize,
-    rate: f64,
-    start: f64,
-    seconds: f64,
-) -> Vec<(f64, f64, EstimatedState)> {
-    tilt_ramp_on_with(
-        model,
-        settings,
-        (0.0, 0.0),
-        lifted_wheel,
-        rate,
-        start,
-        seconds,
-    )
-}
-
 /// The same push on a known slope `(inclination, downhill heading)`.
 fn tilt_ramp_on(
     model: &RobotModel,
@@ -499,7 +479,7 @@ fn a_slow_push_is_absorbed_into_the_slope() {
         slope_freeze_tilt_rad: 0.0,
         ..settings.clone()
     };
-    let run = tilt_ramp_with(&model, &unfrozen, 2, rate, 0.0, 6.0);
+    let run = tilt_ramp_on_with(&model, &unfrozen, (0.0, 0.0), 2, rate, 0.0, 6.0);
     let (t, _, s) = *run.last().unwrap();
     assert!(
         !s.flags.slope_fast && !s.flags.slope_frozen,
