@@ -42,13 +42,23 @@ fn clarabel_costs(model: &RobotModel, config: &MpcSettings, state: &MpcState) ->
             // polished: the recovery QPs weigh their physical slacks 1e4
             // times the tilt goals, and clarabel's interior point alone
             // stops about 1e-6 (relative) above the optimum there
-            let mut c = ClarabelSolver::new(ClarabelSettings {
-                polish: true,
-                ..ClarabelSettings::default()
-            })
-            .unwrap();
-            c.prepare(p.qp()).unwrap();
-            c.solve(p.qp()).unwrap().objective + p.objective_constant()
+            // (at 1e-9 clarabel may stop for insufficient progress with
+            // residuals of 1e-16 and 1e-9; it then runs at 1e-8, and the
+            // polish takes either point to the exact KKT point)
+            let solve = |tolerance: f64| {
+                let mut c = ClarabelSolver::new(ClarabelSettings {
+                    polish: true,
+                    tolerance,
+                    ..ClarabelSettings::default()
+                })
+                .unwrap();
+                c.prepare(p.qp()).unwrap();
+                c.solve(p.qp())
+            };
+            let solved = solve(1e-9)
+                .or_else(|_| solve(1e-8))
+                .unwrap_or_else(|e| panic!("impact sample {impact_step}: {e}"));
+            solved.objective + p.objective_constant()
         })
         .collect()
 }
