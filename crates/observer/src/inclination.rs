@@ -111,6 +111,11 @@ pub(crate) struct InclinationFilter {
     filtered_rate: [f64; 2],
     /// How long the filtered rate has been below the quiet rate, s (capped).
     quiet_for_s: f64,
+    /// The slope when the rate freeze last let go, and the time since, s
+    /// (`None` once `slope_rollback_s` has passed or the fast filter ran).
+    since_unfrozen: Option<([f64; 2], f64)>,
+    /// The rate freeze held the slope last update.
+    was_frozen: bool,
     edges: [TriangleEdge; 3],
     gravity_m_s2: f64,
 }
@@ -126,7 +131,7 @@ pub(crate) struct InclinationSettings {
     pub slope_quiet_rate_rad_s: f64,
     pub slope_quiet_time_s: f64,
     pub slope_fast_min_cop_margin_m: f64,
-    pub slope_freeze_tilt_rad: f64,
+    pub slope_rollback_s: f64,
 }
 
 impl InclinationFilter {
@@ -137,6 +142,8 @@ impl InclinationFilter {
             last_gyro: [0.0; 3],
             filtered_rate: [0.0; 2],
             quiet_for_s: 0.0,
+            since_unfrozen: None,
+            was_frozen: false,
             edges,
             gravity_m_s2,
         }
@@ -194,6 +201,8 @@ impl InclinationFilter {
         };
         self.last_gyro = gyro.unwrap_or([0.0; 3]);
         self.filtered_rate = [self.last_gyro[0], self.last_gyro[1]];
+        self.since_unfrozen = None;
+        self.was_frozen = false;
         self.quiet_for_s = if self.filtered_rate[0].hypot(self.filtered_rate[1])
             < settings.slope_quiet_rate_rad_s
         {
@@ -227,13 +236,10 @@ impl InclinationFilter {
         ];
         self.last_gyro = current_gyro;
         self.up = rotate_by(self.up, [-mean[0] * dt_s, -mean[1] * dt_s, -mean[2] * dt_s]);
-        let tilted = self.tilted(settings, yaw_rad, cop_margin_m);
         let mut accelerometer_gated = false;
         // While the base rotates fast (a tilt in progress) the gyro carries the
         // attitude alone: the accelerometer then also reads the push's and the
         // rotation's own accelerations, which would drag the tilt estimate.
-        // (Not gated by the tilt itself: with an attitude error above the
-        // tilt freeze the accelerometer is what brings it back.)
         let rotating = (current_gyro[0] * current_gyro[0] + current_gyro[1] * current_gyro[1])
             .sqrt()
             > settings.slope_freeze_rate_rad_s;
@@ -287,7 +293,29 @@ impl InclinationFilter {
         // wheel (CoP well inside the triangle).
         let slope_fast = self.quiet_for_s >= settings.slope_quiet_time_s
             && cop_margin_m.is_some_and(|m| m >= settings.slope_fast_min_cop_margin_m);
-        let slope_frozen = rotating_about_edge || tilted;
+        let slope_frozen = rotating_about_edge;
+        // The apex of a tilt: the rate passes zero between two fast
+        // rotations. What the slow filter learnt since the rate freeze let
+        // go is taken back when the base rotates fast again within
+        // `slope_rollback_s` (a ramp driven onto stays quiet after its
+        // transition and keeps what was learnt).
+        self.since_unfrozen = match (self.since_unfrozen, slope_frozen) {
+            (Some((slope, t)), true) => {
+                if t <= settings.slope_rollback_s {
+                    self.slope_lean_world = slope;
+                }
+                None
+            }
+            (Some((slope, t)), false) if t + dt_s <= settings.slope_rollback_s && !slope_fast => {
+                Some((slope, t + dt_s))
+            }
+            (Some(_), false) => None,
+            (None, false) if self.was_frozen && settings.slope_rollback_s > 0.0 => {
+                Some((self.slope_lean_world, 0.0))
+            }
+            (None, _) => None,
+        };
+        self.was_frozen = slope_frozen;
         let before = self.slope_lean_world;
         if !slope_frozen {
             let tau = if slope_fast {
@@ -326,31 +354,6 @@ impl InclinationFilter {
             },
             accelerometer_gated,
         }
-    }
-
-    /// Whether the base stands tilted on two wheels as far as the filter
-    /// can tell: the tilt (the gyro-propagated inclination minus the slope,
-    /// about the best-matching edge) beyond `slope_freeze_tilt_rad`, unless
-    /// the fast slope filter's conditions held (quiet gyro, CoP well inside
-    /// the triangle: three wheels, so a new inclination is the ground's).
-    fn tilted(
-        &self,
-        settings: &InclinationSettings,
-        yaw_rad: f64,
-        cop_margin_m: Option<f64>,
-    ) -> bool {
-        if settings.slope_freeze_tilt_rad <= 0.0 {
-            return false;
-        }
-        let three_wheels = self.quiet_for_s >= settings.slope_quiet_time_s
-            && cop_margin_m.is_some_and(|m| m >= settings.slope_fast_min_cop_margin_m);
-        let lean_world = rotate(lean_of_up(self.up), yaw_rad);
-        let tilt_world = [
-            lean_world[0] - self.slope_lean_world[0],
-            lean_world[1] - self.slope_lean_world[1],
-        ];
-        let psi = self.best_edge(rotate(tilt_world, -yaw_rad), [0.0; 2]).2;
-        !three_wheels && psi > settings.slope_freeze_tilt_rad
     }
 
     /// The output without moving the filter (a (re)initialising frame).

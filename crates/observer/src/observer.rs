@@ -140,7 +140,7 @@ impl Observer {
             slope_quiet_rate_rad_s: settings.slope_quiet_rate_rad_s,
             slope_quiet_time_s: settings.slope_quiet_time_s,
             slope_fast_min_cop_margin_m: settings.slope_fast_min_cop_margin_m,
-            slope_freeze_tilt_rad: settings.slope_freeze_tilt_rad,
+            slope_rollback_s: settings.slope_rollback_s,
         };
         let base_mass_kg = model.leg.base_mass_kg();
         let mut observer = Self {

@@ -209,19 +209,16 @@ pub struct ObserverSettings {
     pub max_accelerometer_m_s2: f64,
     /// Largest accepted |gyroscope component|, rad/s, > 0. Default `35.0`.
     pub max_gyroscope_rad_s: f64,
-    /// While the tilt (the gyro-propagated inclination minus the slope, about
-    /// the best-matching edge) exceeds this, the slope estimate is frozen,
-    /// unless the fast slope filter's conditions held (quiet gyro, CoP well
-    /// inside: the base stands on three wheels, so a new inclination is the
-    /// ground's); rad, >= 0. Default `0.01` (0.57°, above the inclination
-    /// noise of about 0.1°). At the apex of a tilt the gyro rate passes zero
-    /// (no freeze by `slope_freeze_rate_rad_s`): without this the slow filter
-    /// took part of each rocking tilt into the slope, and after a 1.6 s
-    /// episode (latency-20ms plant, 18 N s from behind) the robot back on
-    /// three wheels was seen tilted by about 1° (docs/observer.md). The
-    /// accelerometer is not gated by it (with an attitude error above this
-    /// angle it is what brings the estimate back). `0` disables it.
-    pub slope_freeze_tilt_rad: f64,
+    /// What the slow slope filter learns after the rate freeze
+    /// (`slope_freeze_rate_rad_s`) lets go is taken back when the base
+    /// rotates that fast again within this time, s, >= 0. Default `0.3`.
+    /// At the apex of a rocking tilt the gyro rate passes zero between two
+    /// fast rotations, and the slow filter took part of each tilt into the
+    /// slope: after a 1.6 s episode (latency-20ms plant, 18 N s from
+    /// behind) the robot back on three wheels was seen tilted by about 1°
+    /// (docs/observer.md). A ramp driven onto stays quiet after its
+    /// transition and keeps what it learnt. `0` never takes it back.
+    pub slope_rollback_s: f64,
     /// The wheel-slip detector (`[observer.slip]`; docs/observer.md "Wheel slip").
     pub slip: SlipSettings,
 }
@@ -269,7 +266,7 @@ impl Default for ObserverSettings {
             leg_joint_tolerance_rad: 0.05,
             max_accelerometer_m_s2: 16.0 * 9.80665,
             max_gyroscope_rad_s: 35.0,
-            slope_freeze_tilt_rad: 0.01,
+            slope_rollback_s: 0.3,
             slip: SlipSettings::default(),
         }
     }
@@ -374,7 +371,7 @@ impl ObserverSettings {
         }
         for (field, v) in [
             ("slope_freeze_rate_rad_s", self.slope_freeze_rate_rad_s),
-            ("slope_freeze_tilt_rad", self.slope_freeze_tilt_rad),
+            ("slope_rollback_s", self.slope_rollback_s),
             ("tilt_report_threshold_rad", self.tilt_report_threshold_rad),
             ("leg_joint_tolerance_rad", self.leg_joint_tolerance_rad),
             ("slope_quiet_rate_rad_s", self.slope_quiet_rate_rad_s),

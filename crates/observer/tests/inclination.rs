@@ -266,27 +266,6 @@ fn tilt_ramp_on(
     start: f64,
     seconds: f64,
 ) -> Vec<(f64, f64, EstimatedState)> {
-    tilt_ramp_on_with(
-        model,
-        &adaptive(),
-        slope,
-        lifted_wheel,
-        rate,
-        start,
-        seconds,
-    )
-}
-
-/// [`tilt_ramp_on`] with other observer settings.
-fn tilt_ramp_on_with(
-    model: &RobotModel,
-    settings: &ObserverSettings,
-    slope: (f64, f64),
-    lifted_wheel: usize,
-    rate: f64,
-    start: f64,
-    seconds: f64,
-) -> Vec<(f64, f64, EstimatedState)> {
     let edge = *model.support_triangle().edge_lifting(lifted_wheel).unwrap();
     let b0 = model.base_mass_position_m();
     // Edge point in ground-frame (base_footprint) coordinates.
@@ -303,7 +282,7 @@ fn tilt_ramp_on_with(
         },
         seconds,
     };
-    run(model, settings.clone(), &scenario)
+    run(model, adaptive(), &scenario)
         .into_iter()
         .map(|(t, s)| (t, psi(t), s))
         .collect()
@@ -444,43 +423,14 @@ fn a_slow_push_is_absorbed_into_the_slope() {
     assert!((s.diagnostics.filtered_gyro_rate_rad_s - rate).abs() < 0.1 * rate);
     assert!(s.diagnostics.cop_margin_m < run[10].2.diagnostics.cop_margin_m - 0.04);
 
-    // Faster than the quiet rate but slower than the freeze rate (0.05 rad/s):
-    // the slow filter (3 s) follows the ramp with the first-order lag
-    // `rate tau_s (1 - exp(-t / tau_s))` until the tilt it leaves reaches
-    // `slope_freeze_tilt_rad` (at `t*`); from then on the slope is frozen
-    // (and the accelerometer unused), so the rest of the ramp is all tilt:
-    // seen `psi - (rate t* - theta)`.
+    // Faster than the quiet rate but slower than the freeze rate (0.02 rad/s):
+    // the slow filter (3 s); the tilt is seen, short of the first-order lag of
+    // a ramp, `rate tau_s (1 - exp(-t / tau_s))`.
     let rate = 0.02;
-    assert!(rate > settings.slope_quiet_rate_rad_s && rate < settings.slope_freeze_rate_rad_s);
     let tau_s = settings.slope_time_constant_s;
-    let theta = settings.slope_freeze_tilt_rad;
     let run = tilt_ramp(&model, 2, rate, 0.0, 6.0);
-    let (_, psi, s) = *run.last().unwrap();
+    let (t, psi, s) = *run.last().unwrap();
     assert!((psi - 0.12).abs() < 1e-9);
-    assert!(!s.flags.slope_fast && s.flags.slope_frozen, "{:?}", s.flags);
-    let t_star = -tau_s * (1.0 - theta / (rate * tau_s)).ln();
-    let absorbed = rate * t_star - theta;
-    let tilt = s.tilt.expect("a tilt at 0.02 rad/s is reported");
-    assert_eq!(tilt.lifted_wheel, 2);
-    // One 10 ms frame of the ramp (2e-4 rad) either side of t*.
-    assert!(
-        (tilt.angle_rad - (psi - absorbed)).abs() < 2.0 * rate * 0.01,
-        "seen {} vs {}",
-        tilt.angle_rad,
-        psi - absorbed
-    );
-    assert!(
-        (s.slope.inclination_rad - absorbed).abs() < 2.0 * rate * 0.01,
-        "slope {} vs {absorbed}",
-        s.slope.inclination_rad
-    );
-    // Without the tilt freeze, the slow filter takes its lag's complement.
-    let unfrozen = ObserverSettings {
-        slope_freeze_tilt_rad: 0.0,
-        ..settings.clone()
-    };
-    let run = tilt_ramp_on_with(&model, &unfrozen, (0.0, 0.0), 2, rate, 0.0, 6.0);
-    let (t, _, s) = *run.last().unwrap();
     assert!(
         !s.flags.slope_fast && !s.flags.slope_frozen,
         "{:?}",
@@ -488,6 +438,7 @@ fn a_slow_push_is_absorbed_into_the_slope() {
     );
     let lag = rate * tau_s * (1.0 - (-t / tau_s).exp());
     let tilt = s.tilt.expect("a tilt at 0.02 rad/s is reported");
+    assert_eq!(tilt.lifted_wheel, 2);
     assert!(
         (tilt.angle_rad - lag).abs() < 0.05 * lag,
         "seen {} vs lag {lag}",
