@@ -294,28 +294,7 @@ impl InclinationFilter {
         let slope_fast = self.quiet_for_s >= settings.slope_quiet_time_s
             && cop_margin_m.is_some_and(|m| m >= settings.slope_fast_min_cop_margin_m);
         let slope_frozen = rotating_about_edge;
-        // The apex of a tilt: the rate passes zero between two fast
-        // rotations. What the slow filter learnt since the rate freeze let
-        // go is taken back when the base rotates fast again within
-        // `slope_rollback_s` (a ramp driven onto stays quiet after its
-        // transition and keeps what was learnt).
-        self.since_unfrozen = match (self.since_unfrozen, slope_frozen) {
-            (Some((slope, t)), true) => {
-                if t <= settings.slope_rollback_s {
-                    self.slope_lean_world = slope;
-                }
-                None
-            }
-            (Some((slope, t)), false) if t + dt_s <= settings.slope_rollback_s && !slope_fast => {
-                Some((slope, t + dt_s))
-            }
-            (Some(_), false) => None,
-            (None, false) if self.was_frozen && settings.slope_rollback_s > 0.0 => {
-                Some((self.slope_lean_world, 0.0))
-            }
-            (None, _) => None,
-        };
-        self.was_frozen = slope_frozen;
+        self.roll_back_apex(settings, slope_frozen, slope_fast, dt_s);
         let before = self.slope_lean_world;
         if !slope_frozen {
             let tau = if slope_fast {
@@ -354,6 +333,37 @@ impl InclinationFilter {
             },
             accelerometer_gated,
         }
+    }
+
+    /// The apex of a tilt: the rate passes zero between two fast
+    /// rotations. What the slow filter learnt since the rate freeze let go
+    /// is taken back when the base rotates fast again within
+    /// `slope_rollback_s` (a ramp driven onto stays quiet after its
+    /// transition and keeps what was learnt).
+    fn roll_back_apex(
+        &mut self,
+        settings: &InclinationSettings,
+        slope_frozen: bool,
+        slope_fast: bool,
+        dt_s: f64,
+    ) {
+        self.since_unfrozen = match (self.since_unfrozen, slope_frozen) {
+            (Some((slope, t)), true) => {
+                if t <= settings.slope_rollback_s {
+                    self.slope_lean_world = slope;
+                }
+                None
+            }
+            (Some((slope, t)), false) if t + dt_s <= settings.slope_rollback_s && !slope_fast => {
+                Some((slope, t + dt_s))
+            }
+            (Some(_), false) => None,
+            (None, false) if self.was_frozen && settings.slope_rollback_s > 0.0 => {
+                Some((self.slope_lean_world, 0.0))
+            }
+            (None, _) => None,
+        };
+        self.was_frozen = slope_frozen;
     }
 
     /// The output without moving the filter (a (re)initialising frame).
