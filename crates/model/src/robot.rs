@@ -120,7 +120,7 @@ impl RobotModel {
     }
 
     /// The per-wheel traction and normal-force maps relative to the base
-    /// mass ([`TractionModel`]); fails only when the wheels cannot push every
+    /// mass ([`TractionModel`](crate::TractionModel)); fails only when the wheels cannot push every
     /// planar force and torque.
     pub fn traction(&self) -> Result<crate::TractionModel, ModelError> {
         crate::TractionModel::new(&self.wheels, self.base_position_m)
