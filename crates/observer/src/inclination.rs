@@ -348,10 +348,9 @@ impl InclinationFilter {
         dt_s: f64,
     ) {
         self.since_unfrozen = match (self.since_unfrozen, slope_frozen) {
-            (Some((slope, t)), true) => {
-                if t <= settings.slope_rollback_s {
-                    self.slope_lean_world = slope;
-                }
+            // (the state is only kept while within `slope_rollback_s`)
+            (Some((slope, _)), true) => {
+                self.slope_lean_world = slope;
                 None
             }
             (Some((slope, t)), false) if t + dt_s <= settings.slope_rollback_s && !slope_fast => {
