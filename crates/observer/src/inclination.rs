@@ -116,6 +116,15 @@ pub(crate) struct InclinationFilter {
     since_unfrozen: Option<([f64; 2], f64)>,
     /// The rate freeze held the slope last update.
     was_frozen: bool,
+    /// The innovation gate is armed (the accelerometer agreed with the
+    /// attitude since the last (re)initialisation or timeout), and how long
+    /// it has rejected the accelerometer in a row, s.
+    innovation_armed: bool,
+    innovation_gated_s: f64,
+    /// The accelerometer's direction low-passed over
+    /// `innovation_time_constant_s` (unit after normalising), what the gate
+    /// compares with the attitude.
+    innovation_direction: Option<[f64; 3]>,
     edges: [TriangleEdge; 3],
     gravity_m_s2: f64,
 }
@@ -132,6 +141,9 @@ pub(crate) struct InclinationSettings {
     pub slope_quiet_time_s: f64,
     pub slope_fast_min_cop_margin_m: f64,
     pub slope_rollback_s: f64,
+    pub innovation_gate_rad: f64,
+    pub innovation_max_gate_s: f64,
+    pub innovation_time_constant_s: f64,
 }
 
 impl InclinationFilter {
@@ -144,6 +156,9 @@ impl InclinationFilter {
             quiet_for_s: 0.0,
             since_unfrozen: None,
             was_frozen: false,
+            innovation_armed: false,
+            innovation_gated_s: 0.0,
+            innovation_direction: None,
             edges,
             gravity_m_s2,
         }
@@ -203,6 +218,9 @@ impl InclinationFilter {
         self.filtered_rate = [self.last_gyro[0], self.last_gyro[1]];
         self.since_unfrozen = None;
         self.was_frozen = false;
+        self.innovation_armed = false;
+        self.innovation_gated_s = 0.0;
+        self.innovation_direction = None;
         self.quiet_for_s = if self.filtered_rate[0].hypot(self.filtered_rate[1])
             < settings.slope_quiet_rate_rad_s
         {
@@ -251,9 +269,13 @@ impl InclinationFilter {
                 && magnitude > 1e-6
             {
                 let measured = [f[0] / magnitude, f[1] / magnitude, f[2] / magnitude];
-                let k = 1.0 - (-dt_s / settings.accelerometer_time_constant_s).exp();
-                for i in 0..3 {
-                    self.up[i] += k * (measured[i] - self.up[i]);
+                if self.innovation_admits(settings, measured, dt_s) {
+                    let k = 1.0 - (-dt_s / settings.accelerometer_time_constant_s).exp();
+                    for i in 0..3 {
+                        self.up[i] += k * (measured[i] - self.up[i]);
+                    }
+                } else {
+                    accelerometer_gated = true;
                 }
             } else {
                 accelerometer_gated = true;
@@ -333,6 +355,52 @@ impl InclinationFilter {
             },
             accelerometer_gated,
         }
+    }
+
+    /// The innovation gate (`accelerometer_innovation_gate_rad`): whether
+    /// the accelerometer's direction `measured` (unit) may correct the
+    /// attitude this frame.
+    fn innovation_admits(
+        &mut self,
+        settings: &InclinationSettings,
+        measured: [f64; 3],
+        dt_s: f64,
+    ) -> bool {
+        if settings.innovation_gate_rad <= 0.0 {
+            return true;
+        }
+        let k = 1.0 - (-dt_s / settings.innovation_time_constant_s).exp();
+        let mut direction = self.innovation_direction.unwrap_or(measured);
+        for i in 0..3 {
+            direction[i] += k * (measured[i] - direction[i]);
+        }
+        let n = norm(direction);
+        let measured = if n > 1e-9 && n.is_finite() {
+            [direction[0] / n, direction[1] / n, direction[2] / n]
+        } else {
+            measured
+        };
+        self.innovation_direction = Some(measured);
+        let cross = [
+            measured[1] * self.up[2] - measured[2] * self.up[1],
+            measured[2] * self.up[0] - measured[0] * self.up[2],
+            measured[0] * self.up[1] - measured[1] * self.up[0],
+        ];
+        let angle = norm(cross).atan2(dot(measured, self.up));
+        if !(angle > settings.innovation_gate_rad) {
+            self.innovation_armed = true;
+            self.innovation_gated_s = 0.0;
+            return true;
+        }
+        if !self.innovation_armed {
+            return true;
+        }
+        self.innovation_gated_s += dt_s;
+        if self.innovation_gated_s > settings.innovation_max_gate_s {
+            self.innovation_armed = false;
+            return true;
+        }
+        false
     }
 
     /// The apex of a tilt: the rate passes zero between two fast

@@ -221,6 +221,27 @@ pub struct ObserverSettings {
     pub slope_rollback_s: f64,
     /// The wheel-slip detector (`[observer.slip]`; docs/observer.md "Wheel slip").
     pub slip: SlipSettings,
+    /// The accelerometer corrects the inclination only while the direction it
+    /// reads (after removing the base's own acceleration, low-passed over
+    /// `accelerometer_innovation_time_constant_s`) is within this angle of
+    /// the gyro-propagated attitude, rad, >= 0, for at most
+    /// `accelerometer_innovation_max_gate_s` in a row. Default `0.05` (2.9°).
+    /// A disagreement that large, with the gyro seeing no rotation, is an
+    /// acceleration the odometry did not see (a push sliding the wheels'
+    /// rims: docs/observer.md "Innovation gate"), not a lean. The gate arms
+    /// once the reading has agreed after a (re)initialisation, so a wrong
+    /// starting attitude is still corrected. `0` disables it.
+    pub accelerometer_innovation_gate_rad: f64,
+    /// The longest run of frames the innovation gate rejects, s, >= 0; then
+    /// the accelerometer is taken again until it agrees (a real change the
+    /// gyro missed). Default `0.5`.
+    pub accelerometer_innovation_max_gate_s: f64,
+    /// Time constant of the low-pass of the accelerometer's direction that
+    /// the innovation gate compares, s, > 0. Default `0.05`: the odometry's
+    /// finite difference makes the compensated reading noisy (with 0.1 rad/s
+    /// of wheel-speed noise, about 0.7 m/s² a frame), which a per-frame gate
+    /// at 2.9° would cut one-sidedly; a push lasts tenths of a second.
+    pub accelerometer_innovation_time_constant_s: f64,
 }
 
 /// The base acceleration removed from the accelerometer reading
@@ -268,6 +289,9 @@ impl Default for ObserverSettings {
             max_gyroscope_rad_s: 35.0,
             slope_rollback_s: 0.3,
             slip: SlipSettings::default(),
+            accelerometer_innovation_gate_rad: 0.05,
+            accelerometer_innovation_max_gate_s: 0.5,
+            accelerometer_innovation_time_constant_s: 0.05,
         }
     }
 }
@@ -366,12 +390,24 @@ impl ObserverSettings {
             ("max_wheel_speed_rad_s", self.max_wheel_speed_rad_s),
             ("max_accelerometer_m_s2", self.max_accelerometer_m_s2),
             ("max_gyroscope_rad_s", self.max_gyroscope_rad_s),
+            (
+                "accelerometer_innovation_time_constant_s",
+                self.accelerometer_innovation_time_constant_s,
+            ),
         ] {
             check(field, v, v > 0.0, "a finite value > 0")?;
         }
         for (field, v) in [
             ("slope_freeze_rate_rad_s", self.slope_freeze_rate_rad_s),
             ("slope_rollback_s", self.slope_rollback_s),
+            (
+                "accelerometer_innovation_gate_rad",
+                self.accelerometer_innovation_gate_rad,
+            ),
+            (
+                "accelerometer_innovation_max_gate_s",
+                self.accelerometer_innovation_max_gate_s,
+            ),
             ("tilt_report_threshold_rad", self.tilt_report_threshold_rad),
             ("leg_joint_tolerance_rad", self.leg_joint_tolerance_rad),
             ("slope_quiet_rate_rad_s", self.slope_quiet_rate_rad_s),

@@ -17,7 +17,10 @@ use omnimpc_observer::{
 /// `accel_m_s2` for `duration_s` (a push the controller did not plan: the
 /// applied jerk stays zero), then coasts. Returns the largest inclination the
 /// observer reported during the run, rad.
-fn unplanned_acceleration(compensation: AccelerometerCompensation) -> f64 {
+fn unplanned_acceleration(
+    compensation: AccelerometerCompensation,
+    innovation_gate_rad: f64,
+) -> f64 {
     let model = pepper();
     let (start_s, duration_s, accel_m_s2) = (0.5, 0.3, 0.8);
     // Position and velocity of the base along y (closed form of the motion).
@@ -42,6 +45,7 @@ fn unplanned_acceleration(compensation: AccelerometerCompensation) -> f64 {
     };
     let settings = ObserverSettings {
         accelerometer_compensation: compensation,
+        accelerometer_innovation_gate_rad: innovation_gate_rad,
         ..ObserverSettings::default()
     };
     let mut observer = Observer::new(&model, settings).unwrap();
@@ -78,12 +82,16 @@ fn unplanned_acceleration(compensation: AccelerometerCompensation) -> f64 {
 fn an_unplanned_base_acceleration_seen_by_the_wheels_is_not_taken_for_an_inclination() {
     // 0.8 m/s² sideways for 0.3 s: uncompensated, the accelerometer would say
     // atan(0.8 / 9.81) = 4.7° of lean; the base stays level throughout.
-    let with_odometry = unplanned_acceleration(AccelerometerCompensation::Odometry);
-    let with_model = unplanned_acceleration(AccelerometerCompensation::Model);
+    let gate = ObserverSettings::default().accelerometer_innovation_gate_rad;
+    let with_odometry = unplanned_acceleration(AccelerometerCompensation::Odometry, gate);
+    let with_model = unplanned_acceleration(AccelerometerCompensation::Model, 0.0);
+    let with_model_gated = unplanned_acceleration(AccelerometerCompensation::Model, gate);
     println!(
-        "largest false inclination: odometry {:.3}°, model {:.3}°",
+        "largest false inclination: odometry {:.3}°, model {:.3}° (innovation gate off), \
+         model {:.3}° (gate on)",
         with_odometry.to_degrees(),
-        with_model.to_degrees()
+        with_model.to_degrees(),
+        with_model_gated.to_degrees()
     );
     // The odometry's finite difference is the mean acceleration over each
     // interval: exact here, the acceleration's steps fall on sample times.
@@ -92,11 +100,21 @@ fn an_unplanned_base_acceleration_seen_by_the_wheels_is_not_taken_for_an_inclina
         "odometry compensation: {}°",
         with_odometry.to_degrees()
     );
-    // The model's estimate lags (it corrects only the velocity): the push leaks
-    // into the inclination, as the setting's documentation says.
+    // The model's estimate lags (it corrects only the velocity): without the
+    // innovation gate the push leaks into the inclination, as the setting's
+    // documentation says.
     assert!(
         with_model > deg(0.5),
         "model compensation: {}°",
+        with_model.to_degrees()
+    );
+    // With the gate the reading that disagrees with the (unrotated) gyro by
+    // more than the gate is not taken: what leaks is what the model's lag
+    // leaves below the gate, a fraction of the ungated leak.
+    assert!(
+        with_model_gated < 0.5 * with_model,
+        "model compensation, innovation gate on: {}° against {}° without",
+        with_model_gated.to_degrees(),
         with_model.to_degrees()
     );
 }

@@ -404,9 +404,14 @@ const TILT_BOUND_RAD: f64 = 0.5 * PI / 180.0;
 /// tilts by more than 1 deg, compare the estimate's tilt and lifted wheel with
 /// the truth; the slope estimate must stay put.
 fn check_push(name: &str, push: Push, tips: bool) {
+    check_push_on(name, push, tips, SimSettings::default());
+}
+
+/// [`check_push`] on the plant `plant` (its pushes replaced).
+fn check_push_on(name: &str, push: Push, tips: bool, plant: SimSettings) {
     let sim = SimSettings {
         pushes: vec![push],
-        ..SimSettings::default()
+        ..plant
     };
     let (summary, samples) = run_paired(Config::default(), sim, Course::step(0.0, 0.0, 0.0, 3.0));
     assert!(!summary.fallen, "{name}: fell");
@@ -501,4 +506,33 @@ fn a_backward_push_that_does_not_tip_is_not_taken_for_slope() {
     // push's acceleration reaches the accelerometer with no rotation to freeze
     // the slope on.
     check_push("backward 80 N", push(80.0, 180.0), false);
+}
+
+#[test]
+fn pushes_that_make_the_rims_slide_are_tracked_the_same() {
+    // The plant whose friction-limited wheels slide and whose encoders read
+    // their rims (`SimSettings::wheel_rim_slides`, as a real robot's and
+    // other engines' wheels do): under the 80 N backward push the rims slide
+    // by up to 0.26 m/s, so the odometry under-reads the base's acceleration
+    // and the accelerometer less it looks like a lean of several degrees
+    // with no rotation on the gyro. The innovation gate
+    // (`observer.accelerometer_innovation_gate_rad`) keeps it out of the
+    // attitude: without it the slope estimate moves by 1.27 deg here.
+    let sliding = SimSettings {
+        wheel_rim_slides: true,
+        ..SimSettings::default()
+    };
+    check_push_on(
+        "backward 80 N, sliding rims",
+        push(80.0, 180.0),
+        false,
+        sliding.clone(),
+    );
+    check_push_on(
+        "forward 60 N, sliding rims",
+        push(60.0, 0.0),
+        true,
+        sliding.clone(),
+    );
+    check_push_on("left 60 N, sliding rims", push(60.0, 90.0), true, sliding);
 }
