@@ -257,6 +257,11 @@ pub fn sweep_variants() -> Vec<NamedVariant> {
         )
         .with_sim(|s| s.noise = SensorNoise::assumed_pepper(1)),
         v("latency-20ms", "20 ms sensor latency").with_sim(|s| s.sensor_latency_ns = 20_000_000),
+        v(
+            "rims-slide",
+            "friction-limited wheels slide and their encoders read the rims",
+        )
+        .with_sim(|s| s.wheel_rim_slides = true),
     ]
 }
 
