@@ -196,6 +196,10 @@ impl Planner {
         primary
             .prepare(problem.qp())
             .map_err(solver_error("solver"))?;
+        // (the row structure of the turned rows, out of the cycle)
+        if let Some(turn) = problem.row_bases() {
+            primary.tabulate_turned_pattern(turn);
+        }
         let fallback_solver = if config.solver.clarabel_fallback
             && config.solver.backend != SolverBackend::Clarabel
         {

@@ -449,6 +449,17 @@ pub trait QpSolver {
         let _ = turn;
         self.update_constraints(qp)
     }
+    /// Tabulate, outside the control cycle (after
+    /// [`prepare`](Self::prepare); allocates), what a later
+    /// [`load_turned_rows`](Self::load_turned_rows) with `turn` needs when
+    /// the new pattern is the widest `turn`'s bases allow (every entry with a
+    /// nonzero basis nonzero, as once every row is turned off the axes): a
+    /// backend may then take that pattern's row structure from the table and
+    /// compute the rows from the bases instead of reading `C`, the same rows
+    /// bit for bit. The default does nothing.
+    fn tabulate_turned_pattern(&mut self, turn: &crate::turn::RowTurn) {
+        let _ = turn;
+    }
 }
 
 #[cfg(test)]

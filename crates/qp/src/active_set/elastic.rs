@@ -446,8 +446,20 @@ impl SlackElimination {
         qp: &DenseQp,
         turn: &crate::turn::RowTurn,
     ) -> Result<(), QpError> {
-        self.update_constraints(qp)?;
         let slack_turns = self.slacks.iter().any(|&j| j < turn.columns());
+        if !self.soft_first && self.hard.prepared && !slack_turns && !turn.unturned() {
+            // the widest pattern, tabulated: the hard rows from the bases
+            // (the pairing kept: a twin's bases are its row's negatives and
+            // its angle its row's, so `load_rows` would keep it; the slack
+            // columns do not turn), as `update_constraints` leaves them
+            let rows = &self.rows;
+            if let Some(loaded) = self.hard.load_wide(turn, &|i| (rows[i].row, rows[i].twin)) {
+                self.soft_stale = true;
+                self.hard_stale = false;
+                return self.hard.take_rows(loaded);
+            }
+        }
+        self.update_constraints(qp)?;
         let hard_took = !self.soft_first && !self.hard_stale && self.hard.prepared;
         if hard_took && !slack_turns && !turn.unturned() {
             let (rows, core) = (&self.rows, &self.core);
@@ -455,6 +467,18 @@ impl SlackElimination {
                 .gather_bases(turn, &|j| core[j], &|i| (rows[i].row, rows[i].twin));
         }
         Ok(())
+    }
+
+    /// Tabulate the hard problem's layout of the widest pattern of `turn`'s
+    /// rows (see `wide`), for the current pairing, when no slack column
+    /// turns.
+    pub(super) fn tabulate_turned_pattern(&mut self, turn: &crate::turn::RowTurn) {
+        if self.slacks.iter().any(|&j| j < turn.columns()) {
+            return;
+        }
+        let (rows, core) = (&self.rows, &self.core);
+        self.hard
+            .tabulate_wide(turn, &|j| core[j], &|i| (rows[i].row, rows[i].twin));
     }
 
     /// New rows (same dimensions, same `H`): both solvers keep their

@@ -40,6 +40,7 @@ impl ActiveSetSolver {
     /// change, i.e. in `prepare`).
     pub(super) fn size_gather_buffers(&mut self) {
         let (n, m) = (self.n, self.m);
+        self.return_wide_bases();
         self.turned.invalidate();
         let g = &mut self.gather;
         g.valid = false;
@@ -173,7 +174,7 @@ impl ActiveSetSolver {
     /// [`pack_row`](Self::pack_row) forms); `false` when an entry is not
     /// finite.
     #[inline]
-    fn row_norm(&mut self, i: usize) -> bool {
+    pub(super) fn row_norm(&mut self, i: usize) -> bool {
         let runs = self.segment_start[i] as usize..self.segment_start[i + 1] as usize;
         let mut sq = 0.0;
         for run in &self.segments[runs.clone()] {

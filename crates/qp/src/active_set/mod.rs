@@ -180,6 +180,9 @@ pub struct ActiveSetSolver {
     gather: gather::GatherMap,
     /// The bases of turned rows over the packed entries (see `turned`).
     turned: turned::TurnedBases,
+    /// The layout of the widest pattern of turned rows, when tabulated (see
+    /// `wide`).
+    wide: Option<Box<wide::WideLayout>>,
     d: Vec<f64>,
     z: Vec<f64>,
     rv: Vec<f64>,
@@ -274,6 +277,7 @@ mod settings;
 mod solver;
 mod turned;
 mod warm;
+mod wide;
 
 #[cfg(test)]
 mod tests;

@@ -185,11 +185,30 @@ impl QpSolver for ActiveSetSolver {
         if let Some(done) = self.start_row_update(qp, |e, qp| e.load_turned_rows(qp, turn)) {
             return done;
         }
+        if !turn.unturned()
+            && let Some(loaded) = self.load_wide(turn, &|i| (i as u32, gather::NO_TWIN))
+        {
+            return self.take_rows(loaded);
+        }
         let loaded = self.load_constraints(qp, false);
         if loaded && !turn.unturned() {
             self.gather_bases(turn, &|j| j, &|i| (i as u32, gather::NO_TWIN));
         }
         self.take_rows(loaded)
+    }
+
+    /// Tabulates the layout of the widest pattern (the hard problem's, with
+    /// the slack elimination) when `turn`'s bases cover the solver's columns.
+    fn tabulate_turned_pattern(&mut self, turn: &RowTurn) {
+        match self.elastic.as_mut() {
+            Some(e) => e.tabulate_turned_pattern(turn),
+            None => {
+                if self.turned.span_count() != self.m {
+                    self.size_turned_buffers();
+                }
+                self.tabulate_wide(turn, &|j| j, &|i| (i as u32, gather::NO_TWIN));
+            }
+        }
     }
 
     fn set_iteration_cap(&mut self, cap: Option<usize>) {

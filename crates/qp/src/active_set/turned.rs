@@ -38,6 +38,38 @@ impl TurnedBases {
     pub(super) fn invalidate(&mut self) {
         self.valid = false;
     }
+
+    /// Whether they are gathered, from `turn`.
+    pub(super) fn is_valid_for(&self, turn: &RowTurn) -> bool {
+        self.valid && self.id == turn.id()
+    }
+
+    /// The number of rows they are sized for.
+    pub(super) fn span_count(&self) -> usize {
+        self.spans.len()
+    }
+
+    /// Each row's angle from `turn` (row `i` is its row `source(i).0`, its
+    /// twin `source(i).1`) when the bases are gathered from `turn`;
+    /// `false` when they are not, or an angle is not finite or a twin's is
+    /// not its row's.
+    pub(super) fn set_angles(
+        &mut self,
+        turn: &RowTurn,
+        source: &impl Fn(usize) -> (u32, u32),
+    ) -> bool {
+        let m = self.spans.len();
+        self.is_valid_for(turn)
+            && self.row_cos.len() == m
+            && (0..m).all(|i| {
+                let (row, twin) = source(i);
+                let (c, s) = turn.angle(row as usize);
+                (self.row_cos[i], self.row_sin[i]) = (c, s);
+                c.is_finite()
+                    && s.is_finite()
+                    && (twin == NO_TWIN || turn.angle(twin as usize) == (c, s))
+            })
+    }
 }
 
 /// Resize `v` to `len` zeros (allocates only when the length changes).
@@ -55,6 +87,7 @@ impl ActiveSetSolver {
     /// solver that will turn rows, so that the first gather does not
     /// allocate).
     pub(super) fn size_turned_buffers(&mut self) {
+        self.return_wide_bases();
         let t = &mut self.turned;
         zeroed(&mut t.packed_a, self.packed.len());
         zeroed(&mut t.packed_b, self.packed.len());
@@ -79,6 +112,8 @@ impl ActiveSetSolver {
         source: &impl Fn(usize) -> (u32, u32),
     ) {
         let (n, m) = (self.n, self.m);
+        // (the tabulated layout's bases are not overwritten)
+        self.return_wide_bases();
         self.turned.valid = false;
         let covered = (0..n).all(|j| col_index(j) < turn.columns())
             && (0..m).all(|i| {
@@ -191,21 +226,9 @@ impl ActiveSetSolver {
         col_index: impl Fn(usize) -> usize,
         source: impl Fn(usize) -> (u32, u32),
     ) -> (bool, bool) {
-        let m = self.m;
         // (the bases are invalidated with the runs; the gather map is only
         // for a reload from `C`)
-        let ready = self.turned.valid && self.turned.id == turn.id();
-        let t = &mut self.turned;
-        let angles_ok = ready
-            && t.row_cos.len() == m
-            && (0..m).all(|i| {
-                let (row, twin) = source(i);
-                let (c, s) = turn.angle(row as usize);
-                (t.row_cos[i], t.row_sin[i]) = (c, s);
-                c.is_finite()
-                    && s.is_finite()
-                    && (twin == NO_TWIN || turn.angle(twin as usize) == (c, s))
-            });
+        let angles_ok = self.turned.spans.len() == self.m && self.turned.set_angles(turn, &source);
         if !angles_ok {
             let result = self.reload_by_columns(column, &source);
             if result.0 && !(self.turned.valid && self.turned.id == turn.id()) {
@@ -215,6 +238,14 @@ impl ActiveSetSolver {
         }
         self.scan_valid = false;
         self.turn_entries();
+        self.turn_block_lanes(turn.avx2());
+        (true, true)
+    }
+
+    /// The blocks' interleaved entries from the lanes' bases for the rows'
+    /// angles in `row_cos`, `row_sin` (the lanes beyond a block's rows,
+    /// never read, are zero of either sign).
+    pub(super) fn turn_block_lanes(&mut self, avx2: bool) {
         let t = &self.turned;
         for b in &self.blocks[..self.n_blocks] {
             let (first, count) = (b.first as usize, b.count as usize);
@@ -228,9 +259,8 @@ impl ActiveSetSolver {
             let lo = b.offset as usize;
             let dst = &mut self.interleaved[lo..lo + len];
             let (a, b) = (&t.lanes_a[lo..lo + len], &t.lanes_b[lo..lo + len]);
-            turn_lanes(turn.avx2(), dst, c4, s4, a, b);
+            turn_lanes(avx2, dst, c4, s4, a, b);
         }
-        (true, true)
     }
 
     isa_dispatch!(

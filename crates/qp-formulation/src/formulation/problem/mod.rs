@@ -310,6 +310,13 @@ impl MpcProblem {
         self.turn.rows.as_ref().filter(|_| self.turn.turned)
     }
 
+    /// The bases the yaw replans turn the rows with (from construction on;
+    /// none for the problems whose replans rebuild `C`), for a solver's
+    /// [`tabulate_turned_pattern`](omnimpc_qp::QpSolver::tabulate_turned_pattern).
+    pub fn row_bases(&self) -> Option<&omnimpc_qp::RowTurn> {
+        self.turn.rows.as_ref()
+    }
+
     /// Index of the jerk of `mass` along `axis` (0 = x, 1 = y of the horizon
     /// frame) at step `step` in the decision vector.
     pub fn jerk_index(&self, mass: usize, axis: usize, step: usize) -> usize {
