@@ -190,3 +190,118 @@ impl ActiveSetSolver {
         Some(true)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::active_set::ActiveSetSolver;
+    use crate::qp::{DenseQp, QpSolver};
+    use crate::turn::RowTurn;
+    use faer::Mat;
+
+    /// Rows zero before column `r / 2`; the even rows lie along an axis:
+    /// their first basis is zero on the second half of the columns and
+    /// their second on the first half (so that turning them off the axis
+    /// widens their pattern, as the MPC's rows along x or y).
+    fn turn_and_qp(n: usize, m: usize) -> (RowTurn, DenseQp) {
+        let turn = RowTurn::new(m, n, vec![0; n], |r, j| {
+            let x = (r * 7 + j * 3) as f64;
+            let (a, b) = (1.0 + (0.37 * x).sin(), 0.5 - (0.23 * x).cos());
+            match (j < r / 2, r % 2 == 0, j < n / 2) {
+                (true, _, _) => (0.0, 0.0),
+                (false, true, true) => (a, 0.0),
+                (false, true, false) => (0.0, b),
+                (false, false, _) => (a, b),
+            }
+        });
+        let mut qp = DenseQp::zeros(n, m);
+        qp.hessian = Mat::from_fn(n, n, |i, j| match i.abs_diff(j) {
+            0 => 4.0,
+            1 => 1.0,
+            _ => 0.0,
+        });
+        qp.gradient = (0..n).map(|i| (i as f64 * 0.7).sin() - 2.0).collect();
+        qp.upper = (0..m).map(|r| 0.1 + 0.01 * r as f64).collect();
+        (turn, qp)
+    }
+
+    /// Every row at `phase + 0.1 r` (rows `zero_rows` at angle 0), `C` written.
+    fn set_angles(turn: &mut RowTurn, qp: &mut DenseQp, phase: f64, zero_rows: usize) {
+        for r in 0..turn.rows() {
+            let (s, c) = if r < zero_rows {
+                (0.0, 1.0)
+            } else {
+                (phase + 0.1 * r as f64).sin_cos()
+            };
+            turn.set_angle(r, c, s);
+        }
+        turn.apply(&mut qp.constraints);
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    /// The two solvers' rows and answers are the same bits.
+    fn assert_same(a: &mut ActiveSetSolver, b: &mut ActiveSetSolver, qp: &DenseQp, what: &str) {
+        let used = a.packed_len();
+        assert_eq!(used, b.packed_len(), "{what}: packed entries");
+        assert_eq!(bits(&a.packed[..used]), bits(&b.packed[..used]), "{what}");
+        assert_eq!(bits(&a.inv_norm), bits(&b.inv_norm), "{what}: row norms");
+        let (x, y) = (a.solve(qp).unwrap(), b.solve(qp).unwrap());
+        assert_eq!(x.objective.to_bits(), y.objective.to_bits(), "{what}");
+        assert_eq!(x.iterations, y.iterations, "{what}");
+        assert_eq!(bits(a.solution()), bits(b.solution()), "{what}");
+    }
+
+    #[test]
+    fn the_widest_pattern_from_the_table_equals_a_full_load() {
+        let (n, m) = (12, 20);
+        let (mut turn, mut qp) = turn_and_qp(n, m);
+        set_angles(&mut turn, &mut qp, 0.0, m);
+        let (mut tabulated, mut full) = (ActiveSetSolver::default(), ActiveSetSolver::default());
+        tabulated.prepare(&qp).unwrap();
+        tabulated.tabulate_turned_pattern(&turn);
+        full.prepare(&qp).unwrap();
+        assert_same(&mut tabulated, &mut full, &qp, "unturned");
+        let lent = |s: &ActiveSetSolver| s.wide.as_ref().is_some_and(|w| w.lent);
+        // the turn's start: the pattern widens, both load in full
+        set_angles(&mut turn, &mut qp, 0.4, 0);
+        tabulated.load_turned_rows(&qp, &turn).unwrap();
+        full.load_turned_rows(&qp, &turn).unwrap();
+        assert!(lent(&tabulated), "the rows taken from the table");
+        assert!(tabulated.turned.is_valid_for(&turn) && full.turned.is_valid_for(&turn));
+        assert_same(&mut tabulated, &mut full, &qp, "turn's start");
+        // the next turns from the bases, the same for both
+        for (k, phase) in [0.7, -0.9].into_iter().enumerate() {
+            set_angles(&mut turn, &mut qp, phase, 0);
+            tabulated.update_turned_rows(&qp, &turn).unwrap();
+            full.update_turned_rows(&qp, &turn).unwrap();
+            assert_same(&mut tabulated, &mut full, &qp, &format!("turn {k}"));
+        }
+        // back to a narrower pattern (the first rows on the axes again):
+        // a full load from `C`, the table's bases given back
+        set_angles(&mut turn, &mut qp, 0.3, 6);
+        tabulated.load_turned_rows(&qp, &turn).unwrap();
+        full.load_turned_rows(&qp, &turn).unwrap();
+        assert!(!lent(&tabulated), "not the widest pattern: loaded from C");
+        assert_same(&mut tabulated, &mut full, &qp, "narrower");
+        // and the widest again: from the table once more
+        set_angles(&mut turn, &mut qp, -0.5, 0);
+        tabulated.load_turned_rows(&qp, &turn).unwrap();
+        full.load_turned_rows(&qp, &turn).unwrap();
+        assert!(lent(&tabulated), "the table again");
+        assert_same(&mut tabulated, &mut full, &qp, "widest again");
+        assert!(full.q > 0, "some row is active");
+    }
+
+    #[test]
+    fn no_table_for_bases_that_do_not_cover_the_columns() {
+        let (n, m) = (12, 20);
+        let (_, qp) = turn_and_qp(n, m);
+        let narrow = RowTurn::new(m, n - 1, vec![0; n - 1], |_, _| (1.0, 0.0));
+        let mut solver = ActiveSetSolver::default();
+        solver.prepare(&qp).unwrap();
+        solver.tabulate_turned_pattern(&narrow);
+        assert!(solver.wide.is_none());
+    }
+}
