@@ -175,13 +175,17 @@ pub fn step_mode(controller: &Controller) -> StepMode {
 
 /// The figures of the steps of `mode` (zero steps: all zero).
 pub fn figure(steps: &[TimedStep], mode: StepMode) -> StepFigure {
-    let times = sorted(
-        steps
-            .iter()
-            .filter(|s| s.mode == mode)
-            .map(|s| s.step_us)
-            .collect(),
-    );
+    figure_of(steps.iter().filter(|s| s.mode == mode))
+}
+
+/// The figures of every step, whatever its kind (zero steps: all zero).
+pub fn figure_all(steps: &[TimedStep]) -> StepFigure {
+    figure_of(steps.iter())
+}
+
+/// The figures of `steps`.
+fn figure_of<'a>(steps: impl Iterator<Item = &'a TimedStep>) -> StepFigure {
+    let times = sorted(steps.map(|s| s.step_us).collect());
     if times.is_empty() {
         return StepFigure::default();
     }
@@ -195,21 +199,44 @@ pub fn figure(steps: &[TimedStep], mode: StepMode) -> StepFigure {
 
 /// The Markdown table rows (`| run | mode | steps | median | p99 | max |`,
 /// µs) of the kinds of cycle among `steps` of run `name` (none for a kind
-/// absent).
+/// absent), then the row `all cycles` over every step of the run.
 pub fn markdown_rows(name: &str, steps: &[TimedStep]) -> String {
     let mut out = String::new();
-    for mode in StepMode::ALL {
-        let f = figure(steps, mode);
+    let kinds = StepMode::ALL.map(|mode| (mode.name(), figure(steps, mode)));
+    for (kind, f) in kinds.into_iter().chain([("all cycles", figure_all(steps))]) {
         if f.steps > 0 {
             out += &format!(
-                "| {name} | {} | {} | {:.1} | {:.1} | {:.1} |\n",
-                mode.name(),
-                f.steps,
-                f.median_us,
-                f.p99_us,
-                f.max_us
+                "| {name} | {kind} | {} | {:.1} | {:.1} | {:.1} |\n",
+                f.steps, f.median_us, f.p99_us, f.max_us
             );
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_all_cycles_row_covers_every_step_of_the_run() {
+        // 100 balanced steps of 10 µs, one replan of 500 µs, one safe stop of 40 µs
+        let step = |mode, step_us| TimedStep { mode, step_us };
+        let mut steps = vec![step(StepMode::Balanced, 10.0); 100];
+        steps.push(step(StepMode::Replan, 500.0));
+        steps.push(step(StepMode::Other, 40.0));
+        let all = figure_all(&steps);
+        assert_eq!(all.steps, 102);
+        assert_eq!(all.max_us, 500.0);
+        // the nearest rank of 99 % of 102 steps is the 101st: the safe stop
+        assert_eq!(all.p99_us, 40.0);
+        let rows = markdown_rows("flat", &steps);
+        let lines: Vec<&str> = rows.lines().collect();
+        assert_eq!(lines.len(), 4, "{rows}");
+        assert_eq!(
+            lines[3],
+            "| flat | all cycles | 102 | 10.0 | 40.0 | 500.0 |"
+        );
+        assert!(lines[1].starts_with("| flat | replan | 1 |"), "{rows}");
+    }
 }

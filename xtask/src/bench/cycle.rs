@@ -48,7 +48,7 @@ fn step_table(out: &mut impl Write) -> Result<(), TaskError> {
     let mut allocations = 0usize;
     writeln!(
         out,
-        "`Controller::step`, wall clock, µs (median, p99, max by nearest rank), over every cycle of runs recorded once in the closed loop (defaults, N = 16) and replayed into a fresh controller (`omnimpc_testbench::step_bench`; criterion: `cargo bench -p omnimpc-testbench --bench step`): the standard course (stand, 0.5 m/s, a turn at 0.3 m/s and 0.6 rad/s, a stop) on flat ground and on a 5° slope, and the three tilting pushes of the tilting bench. balanced: balanced cycles without a yaw replan; replan: with one (the rows turned, the solver's row data updated); tilting: the impact search (unified, no clock: every candidate); other: landing, safe stop."
+        "`Controller::step`, wall clock, µs (median, p99, max by nearest rank), over every cycle of runs recorded once in the closed loop (defaults, N = 16) and replayed into a fresh controller (`omnimpc_testbench::step_bench`; criterion: `cargo bench -p omnimpc-testbench --bench step`): the standard course (stand, 0.5 m/s, a turn at 0.3 m/s and 0.6 rad/s, a stop) on flat ground and on a 5° slope, and the three tilting pushes of the tilting bench. balanced: balanced cycles without a yaw replan; replan: with one (the rows turned, the solver's row data updated); tilting: the impact search (unified, no clock: every candidate); other: landing, safe stop; all cycles: every cycle of the run, whatever its kind (the course with a turn: the flat and slope runs)."
     )?;
     writeln!(out)?;
     writeln!(out, "| run | mode | steps | median | p99 | max |")?;
