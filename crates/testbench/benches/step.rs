@@ -11,7 +11,9 @@
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use omnimpc_testbench::step_bench::{StepMode, TimedStep, markdown_rows, record_runs, time_steps};
+use omnimpc_testbench::step_bench::{
+    StepMode, TimedStep, markdown_kind_rows, record_runs, time_steps,
+};
 
 fn step(c: &mut Criterion) {
     let runs = record_runs().expect("recording the runs");
@@ -51,7 +53,7 @@ fn step(c: &mut Criterion) {
     println!("| run | mode | steps | median µs | p99 µs | max µs |");
     println!("|---|---|---:|---:|---:|---:|");
     for (name, steps) in &all {
-        print!("{}", markdown_rows(name, steps));
+        print!("{}", markdown_kind_rows(name, steps));
     }
 }
 

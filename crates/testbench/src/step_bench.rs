@@ -201,9 +201,20 @@ fn figure_of<'a>(steps: impl Iterator<Item = &'a TimedStep>) -> StepFigure {
 /// µs) of the kinds of cycle among `steps` of run `name` (none for a kind
 /// absent), then the row `all cycles` over every step of the run.
 pub fn markdown_rows(name: &str, steps: &[TimedStep]) -> String {
+    rows(name, steps, true)
+}
+
+/// [`markdown_rows`] without the `all cycles` row (for steps of one kind).
+pub fn markdown_kind_rows(name: &str, steps: &[TimedStep]) -> String {
+    rows(name, steps, false)
+}
+
+/// The rows of [`markdown_rows`], the `all cycles` one if `with_all`.
+fn rows(name: &str, steps: &[TimedStep], with_all: bool) -> String {
     let mut out = String::new();
     let kinds = StepMode::ALL.map(|mode| (mode.name(), figure(steps, mode)));
-    for (kind, f) in kinds.into_iter().chain([("all cycles", figure_all(steps))]) {
+    let all = with_all.then(|| ("all cycles", figure_all(steps)));
+    for (kind, f) in kinds.into_iter().chain(all) {
         if f.steps > 0 {
             out += &format!(
                 "| {name} | {kind} | {} | {:.1} | {:.1} | {:.1} |\n",
@@ -238,5 +249,6 @@ mod tests {
             "| flat | all cycles | 102 | 10.0 | 40.0 | 500.0 |"
         );
         assert!(lines[1].starts_with("| flat | replan | 1 |"), "{rows}");
+        assert_eq!(markdown_kind_rows("flat", &steps).lines().count(), 3);
     }
 }
