@@ -152,7 +152,7 @@ fn factors(out: &mut impl Write, log: &Path, passes: usize) -> Result<(), TaskEr
 /// Instructions per step by callgrind over the replay of `log`: one dump
 /// per call of `step`, the median, p99 and max, and the yaw-replan cycles
 /// (those whose dump names the solver's `update_constraint*`,
-/// `update_turned_rows` or `load_turned_rows`).
+/// `update_turned_rows` or `load_turned_rows`), with and without cycle 1.
 fn instructions(out: &mut impl Write, log: &Path, dir: &Path) -> Result<(), TaskError> {
     writeln!(out)?;
     let exe = std::env::current_exe()?;
@@ -205,15 +205,24 @@ fn instructions(out: &mut impl Write, log: &Path, dir: &Path) -> Result<(), Task
     let all = sorted(steps.iter().map(|s| s.1).collect());
     let replans: Vec<f64> = steps.iter().filter(|s| s.2).map(|s| s.1).collect();
     let mean = replans.iter().sum::<f64>() / replans.len().max(1) as f64;
+    // without cycle 1 (dump 1: the first load, construction rather than a replan)
+    let later: Vec<f64> = steps
+        .iter()
+        .filter(|s| s.2 && s.0 > 1)
+        .map(|s| s.1)
+        .collect();
+    let later_mean = later.iter().sum::<f64>() / later.len().max(1) as f64;
     writeln!(
         out,
-        "Instructions per step (callgrind, `--toggle-collect` and `--dump-after` on `{STEP_SYMBOL}`, over the replay of that log, {} steps; independent of the machine's load): median {:.0} k, p99 {:.0} k, max {:.0} k; the {} yaw-replan cycles (and the cycles that load new rows) {:.0} k on average (docs/controller.md gives the recipe).",
+        "Instructions per step (callgrind, `--toggle-collect` and `--dump-after` on `{STEP_SYMBOL}`, over the replay of that log, {} steps; independent of the machine's load): median {:.0} k, p99 {:.0} k, max {:.0} k; the {} yaw-replan cycles (and the cycles that load new rows) {:.0} k on average, {:.0} k over the {} without cycle 1 (the first load, construction rather than a replan) (docs/controller.md gives the recipe).",
         all.len(),
         percentile(&all, 50.0) * 1e-3,
         percentile(&all, 99.0) * 1e-3,
         all.last().copied().unwrap_or(0.0) * 1e-3,
         replans.len(),
-        mean * 1e-3
+        mean * 1e-3,
+        later_mean * 1e-3,
+        later.len()
     )?;
     Ok(())
 }
