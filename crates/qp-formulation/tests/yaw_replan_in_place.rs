@@ -4,7 +4,10 @@
 //! the new values by `update_constraint_values` answers bit for bit as one
 //! taking them by `update_constraints` (and as a fresh prepare, to
 //! rounding), and one computing them from the bases by
-//! `update_turned_rows` to rounding.
+//! `update_turned_rows` to rounding; a solver given the widest pattern's
+//! table (`tabulate_turned_pattern`) and taking the rows as the controller
+//! does (`load_turned_rows` on a new pattern) answers bit for bit as one
+//! without the table.
 
 use omnimpc_model::RobotModel;
 use omnimpc_qp_formulation::MpcSettings;
@@ -33,6 +36,8 @@ fn yaw_replans_update_the_rows_in_place() {
         MpcProblem::new(&model, &config, ProblemKind::Balanced, gravity).expect("problem");
     let (mut values, mut full) = (ActiveSetSolver::default(), ActiveSetSolver::default());
     let mut turned = ActiveSetSolver::default();
+    // the controller's way, with and without the widest pattern's table
+    let (mut tabulated, mut loaded) = (ActiveSetSolver::default(), ActiveSetSolver::default());
     let mut by_bases = 0;
     let mut plan = problem.new_plan();
     let mut state = MpcState::at_rest(&model, model.base_mass_position_m(), 0.0);
@@ -55,6 +60,9 @@ fn yaw_replans_update_the_rows_in_place() {
             values.prepare(problem.qp()).expect("prepare");
             full.prepare(problem.qp()).expect("prepare");
             turned.prepare(problem.qp()).expect("prepare");
+            tabulated.prepare(problem.qp()).expect("prepare");
+            loaded.prepare(problem.qp()).expect("prepare");
+            tabulated.tabulate_turned_pattern(problem.row_bases().expect("the bases"));
         } else if problem.constraints_changed() {
             // the rows equal those of a problem built for this state
             let mut fresh =
@@ -86,6 +94,14 @@ fn yaw_replans_update_the_rows_in_place() {
                 "cycle {k}"
             );
             previous = pattern;
+            let turn = problem.row_turn().expect("a replan turns the rows");
+            for s in [&mut tabulated, &mut loaded] {
+                if problem.constraint_pattern_changed() {
+                    s.load_turned_rows(problem.qp(), turn).expect("load");
+                } else {
+                    s.update_turned_rows(problem.qp(), turn).expect("turn");
+                }
+            }
             if problem.constraint_pattern_changed() {
                 new_pattern += 1;
                 values.update_constraints(problem.qp()).expect("rows");
@@ -103,6 +119,12 @@ fn yaw_replans_update_the_rows_in_place() {
             }
             full.update_constraints(problem.qp()).expect("rows");
         }
+        let (x, y) = (
+            tabulated.solve(problem.qp()).expect("solve"),
+            loaded.solve(problem.qp()).expect("solve"),
+        );
+        assert_eq!(x.objective.to_bits(), y.objective.to_bits(), "cycle {k}");
+        assert_eq!(tabulated.solution(), loaded.solution(), "cycle {k}");
         let a = values.solve(problem.qp()).expect("solve");
         let b = full.solve(problem.qp()).expect("solve");
         assert_eq!(a.objective.to_bits(), b.objective.to_bits(), "cycle {k}");
