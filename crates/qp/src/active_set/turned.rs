@@ -287,7 +287,7 @@ impl ActiveSetSolver {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use crate::active_set::ActiveSetSolver;
     use crate::qp::{DenseQp, QpSolver};
     use crate::turn::RowTurn;
@@ -305,6 +305,12 @@ mod tests {
                 (1.0 + (0.37 * x).sin(), 0.5 - (0.23 * x).cos())
             }
         });
+        (turn, test_qp(n, m))
+    }
+
+    /// A QP of `n` variables and `m` rows (zero until turned) with a
+    /// tridiagonal `H` and upper limits that some rows reach.
+    pub(in crate::active_set) fn test_qp(n: usize, m: usize) -> DenseQp {
         let mut qp = DenseQp::zeros(n, m);
         qp.hessian = Mat::from_fn(n, n, |i, j| match i.abs_diff(j) {
             0 => 4.0,
@@ -313,7 +319,7 @@ mod tests {
         });
         qp.gradient = (0..n).map(|i| (i as f64 * 0.7).sin() - 2.0).collect();
         qp.upper = (0..m).map(|r| 0.1 + 0.01 * r as f64).collect();
-        (turn, qp)
+        qp
     }
 
     fn set_angles(turn: &mut RowTurn, qp: &mut DenseQp, phase: f64) {

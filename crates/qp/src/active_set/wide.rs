@@ -194,9 +194,9 @@ impl ActiveSetSolver {
 #[cfg(test)]
 mod tests {
     use crate::active_set::ActiveSetSolver;
+    use crate::active_set::turned::tests::test_qp;
     use crate::qp::{DenseQp, QpSolver};
     use crate::turn::RowTurn;
-    use faer::Mat;
 
     /// Rows zero before column `r / 2`; the even rows lie along an axis:
     /// their first basis is zero on the second half of the columns and
@@ -213,15 +213,7 @@ mod tests {
                 (false, false, _) => (a, b),
             }
         });
-        let mut qp = DenseQp::zeros(n, m);
-        qp.hessian = Mat::from_fn(n, n, |i, j| match i.abs_diff(j) {
-            0 => 4.0,
-            1 => 1.0,
-            _ => 0.0,
-        });
-        qp.gradient = (0..n).map(|i| (i as f64 * 0.7).sin() - 2.0).collect();
-        qp.upper = (0..m).map(|r| 0.1 + 0.01 * r as f64).collect();
-        (turn, qp)
+        (turn, test_qp(n, m))
     }
 
     /// Every row at `phase + 0.1 r` (rows `zero_rows` at angle 0), `C` written.
