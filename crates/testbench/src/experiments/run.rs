@@ -390,7 +390,22 @@ pub fn closed_loop(
 /// and the sensor frames optionally altered by `hook(time, frame)`: the one
 /// loop ([`crate::run`]) with the course meter and this module's meter.
 pub fn closed_loop_custom(
+    controller: Controller,
+    sim: SimSettings,
+    course: Course,
+    trace_every: Option<usize>,
+    hook: Option<SensorHook>,
+) -> Result<Outcome, ExpError> {
+    let plant = (omnimpc_model::PEPPER_URDF, omnimpc_model::BUILTIN_SOURCE);
+    closed_loop_on_plant(controller, plant, sim, course, trace_every, hook)
+}
+
+/// [`closed_loop_custom`] with the simulator built from the URDF text
+/// `plant.0` (named `plant.1` in errors): a robot that differs from the
+/// controller's model ([`crate::plant_variant::PlantVariant`]).
+pub fn closed_loop_on_plant(
     mut controller: Controller,
+    plant: (&str, &str),
     sim: SimSettings,
     course: Course,
     trace_every: Option<usize>,
@@ -403,7 +418,7 @@ pub fn closed_loop_custom(
     );
     let leg = controller.model().leg.clone();
     let script = Script::course(&course);
-    let mut run = PlantRun::new(sim, trace_every, acc, leg)?;
+    let mut run = PlantRun::new(plant, sim, trace_every, acc, leg)?;
     match hook {
         Some(hook) => {
             let mut pilot = WithSensorHook {
@@ -430,17 +445,14 @@ impl PlantRun {
     /// The rate-limited reference of the meters uses the accelerations `acc`;
     /// the true body offset is computed through `leg`.
     fn new(
+        (urdf, source): (&str, &str),
         sim: SimSettings,
         trace_every: Option<usize>,
         acc: (f64, f64),
         leg: LegKinematics,
     ) -> Result<Self, ExpError> {
         let mu = sim.wheel_friction_mu;
-        let plant = PepperSim::from_urdf_str(
-            omnimpc_model::PEPPER_URDF,
-            omnimpc_model::BUILTIN_SOURCE,
-            sim,
-        )?;
+        let plant = PepperSim::from_urdf_str(urdf, source, sim)?;
         let dt = plant.cycle_period_ns() as f64 * 1e-9;
         let mut meter = Meter::new(dt, mu, trace_every, &plant.ground_truth());
         meter.acceleration = acc;
@@ -480,7 +492,8 @@ pub fn plant_only(
         leg_joint_targets_rad: sim.initial_leg_joint_positions_rad,
     };
     let leg = omnimpc_model::RobotModel::pepper()?.leg;
-    let mut run = PlantRun::new(sim, trace_every, (1.0, 1.0), leg)?;
+    let builtin = (omnimpc_model::PEPPER_URDF, omnimpc_model::BUILTIN_SOURCE);
+    let mut run = PlantRun::new(builtin, sim, trace_every, (1.0, 1.0), leg)?;
     // Trace times counted as `(k + 1) dt`, as this runner always has.
     run.meter.time_from_index = true;
     let script = Script {
