@@ -252,7 +252,7 @@ fn fit_rows(plant: &str, fits: &PlantFits, rows: &mut Vec<Vec<String>>) {
     let row = |how: &str, (fit, tr, te): &(Fit, f64, f64), chosen: &str| {
         vec![
             plant.to_string(),
-            format!("{} ({how})", fit.split.name()),
+            format!("{}, {how}", fit.split.name()),
             join(&fit.shares, 1.0, 3),
             join(&fit.heights, 1.0, 3),
             format!(
@@ -410,8 +410,8 @@ fn closed_table(
             let model = c
                 .fit
                 .as_ref()
-                .map_or("2: base | upper body (URDF)".into(), |f| {
-                    format!("{} (fitted)", f.split.name())
+                .map_or("2 (base, upper body), URDF".into(), |f| {
+                    format!("{}, fitted", f.split.name())
                 });
             rows.push(vec![
                 name.clone(),

@@ -51,9 +51,9 @@ impl Split {
     /// Name in the tables.
     pub fn name(self) -> &'static str {
         match self {
-            Split::One => "1: robot",
-            Split::Two => "2: base | upper body",
-            Split::Three => "3: base | hip + thigh | torso",
+            Split::One => "1 (robot)",
+            Split::Two => "2 (base, upper body)",
+            Split::Three => "3 (base, hip + thigh, torso)",
         }
     }
 
