@@ -323,6 +323,17 @@ mod tests {
         let model = fitted_model(&three, &mut config).unwrap();
         assert_eq!(model.reduced.len(), 3);
         assert_eq!(model.reduced.masses[2].height_m, 0.9);
+        Controller::with_model(config.clone(), model).unwrap();
+        let one = Fit {
+            split: Split::One,
+            shares: vec![1.0],
+            heights: vec![0.4],
+            offset_m: [0.02, 0.0],
+        };
+        let model = fitted_model(&one, &mut config).unwrap();
+        let r = model.reduced.masses[0].reference_position_m;
+        assert!((r[0] - nominal[0] - 0.02).abs() < 1e-12, "{r:?}");
+        assert_eq!(model.reduced.masses[0].height_m, 0.4);
         Controller::with_model(config, model).unwrap();
     }
 
