@@ -292,13 +292,13 @@ fn error_plot(
     let mut categories: Vec<String> = first
         .urdf
         .iter()
-        .map(|u| format!("{}m URDF", u.0.split.masses()))
+        .map(|u| format!("{} URDF", u.0.split.label()))
         .collect();
     categories.extend(
         first
             .fits
             .iter()
-            .map(|e| format!("{}m fitted", e.0.split.masses())),
+            .map(|e| format!("{} fitted", e.0.split.label())),
     );
     let series = all
         .iter()

@@ -33,18 +33,37 @@ pub enum Split {
     Two,
     /// Base, hip + thigh, torso (`RobotSettings::pepper_three_masses`).
     Three,
+    /// Base with the hip and thigh, and the torso (split at the hip): a fit
+    /// only, no controller model (the controller's base mass is rigid with
+    /// the wheels).
+    TwoAtHip,
 }
 
 impl Split {
-    /// The candidates, fewest masses first.
-    pub const ALL: [Split; 3] = [Split::One, Split::Two, Split::Three];
+    /// The candidates, fewest masses first; the fit-only split last.
+    pub const ALL: [Split; 4] = [Split::One, Split::Two, Split::Three, Split::TwoAtHip];
 
     /// Number of point masses.
     pub fn masses(self) -> usize {
         match self {
             Split::One => 1,
-            Split::Two => 2,
+            Split::Two | Split::TwoAtHip => 2,
             Split::Three => 3,
+        }
+    }
+
+    /// Whether the controller runs this split (`Controller::with_model`).
+    pub fn controller_model(self) -> bool {
+        self != Split::TwoAtHip
+    }
+
+    /// Short label in the figure.
+    pub fn label(self) -> &'static str {
+        match self {
+            Split::One => "1m",
+            Split::Two => "2m knee",
+            Split::Three => "3m",
+            Split::TwoAtHip => "2m hip",
         }
     }
 
@@ -54,10 +73,12 @@ impl Split {
             Split::One => "1 (robot)",
             Split::Two => "2 (base, upper body)",
             Split::Three => "3 (base, hip + thigh, torso)",
+            Split::TwoAtHip => "2 (base + hip + thigh, torso; fit only)",
         }
     }
 
-    /// The model's settings that give this split.
+    /// The model's settings that give this split (of its groups for the
+    /// fit-only split).
     pub fn settings(self) -> RobotSettings {
         match self {
             Split::One => RobotSettings {
@@ -65,7 +86,7 @@ impl Split {
                 ..RobotSettings::default()
             },
             Split::Two => RobotSettings::default(),
-            Split::Three => RobotSettings::pepper_three_masses(),
+            Split::Three | Split::TwoAtHip => RobotSettings::pepper_three_masses(),
         }
     }
 
@@ -116,12 +137,21 @@ fn positions(m: &Motion, split: Split, leg: &LegKinematics) -> Vec<Vec<[f64; 2]>
     let n = split.masses();
     let mut coms = vec![[0.0; 3]; leg.group_masses_kg().len()];
     let base = leg.base_com();
+    let kg = leg.group_masses_kg();
     (0..m.base.len())
         .map(|k| {
             leg.group_coms(&m.joints[k], &mut coms);
+            if split == Split::TwoAtHip {
+                // The base and the hip + thigh lumped (URDF masses), the torso.
+                let (a, b) = (kg[0], kg[1]);
+                coms[0] = std::array::from_fn(|i| (a * base[i] + b * coms[1][i]) / (a + b));
+                coms[1] = coms[2];
+            } else {
+                coms[0] = base;
+            }
             (0..n)
                 .map(|j| {
-                    let g = if j == 0 { base } else { coms[j] };
+                    let g = coms[j];
                     let r = rotate([g[0], g[1]], m.yaw[k]);
                     [m.base[k][0] + r[0], m.base[k][1] + r[1]]
                 })
@@ -302,14 +332,19 @@ pub fn fit(split: Split, train: &[Sample]) -> Result<Fit, ExpError> {
 pub const PARSIMONY: f64 = 0.10;
 
 /// The candidate [`PARSIMONY`] chooses from `(split, held-out RMS)`, fewest
-/// masses first; `None` if no error is finite.
+/// masses first, among the controller's models
+/// ([`Split::controller_model`]); `None` if no error is finite.
 pub fn choose(errors: &[(Split, f64)]) -> Option<Split> {
-    let best = errors
+    let mut sorted: Vec<_> = errors
+        .iter()
+        .copied()
+        .filter(|e| e.0.controller_model())
+        .collect();
+    let best = sorted
         .iter()
         .map(|e| e.1)
         .filter(|e| e.is_finite())
         .fold(f64::INFINITY, f64::min);
-    let mut sorted: Vec<_> = errors.to_vec();
     sorted.sort_by_key(|e| e.0.masses());
     sorted
         .into_iter()
@@ -415,5 +450,7 @@ mod tests {
         );
         assert_eq!(choose(&[(Three, 0.58), (One, 0.6), (Two, 0.59)]), Some(One));
         assert_eq!(choose(&[(One, f64::NAN)]), None);
+        // The fit-only split is never chosen.
+        assert_eq!(choose(&[(TwoAtHip, 0.1), (Two, 0.6)]), Some(Two));
     }
 }

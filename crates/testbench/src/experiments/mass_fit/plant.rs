@@ -192,7 +192,7 @@ pub fn fit_plant(train: &[Motion], test: &[Motion]) -> Result<PlantFits, ExpErro
         let f = fit(split, &tr)?;
         let (a, b) = (f.rms(&tr), f.rms(&te));
         fits.push((f, a, b));
-        if split != Split::Three {
+        if matches!(split, Split::One | Split::Two) {
             let u = Fit::urdf(split)?;
             let (a, b) = (u.rms(&tr), u.rms(&te));
             urdf.push((u, a, b));
@@ -213,6 +213,9 @@ pub fn fit_plant(train: &[Motion], test: &[Motion]) -> Result<PlantFits, ExpErro
 /// (one-mass model) or the base's CoM (by `offset / w_0`: the CoP's offset
 /// of a model whose base mass sits there), through the URDF's base link.
 pub fn fitted_model(fit: &Fit, config: &mut Config) -> Result<RobotModel, ExpError> {
+    if !fit.split.controller_model() {
+        return Err(format!("{}: not a model the controller runs", fit.split.name()).into());
+    }
     config.robot = fit.split.settings();
     let mut model = if fit.split == Split::One {
         RobotModel::new(&config.robot, &config.support)?
