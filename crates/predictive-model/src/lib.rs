@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 
 mod condensed;
+pub mod controllability;
 mod error;
 mod expm;
 mod horizon;

@@ -74,40 +74,14 @@
 use faer::Mat;
 use omnimpc_model::{MassGroup, MassModel, RobotModel, RobotSettings, SupportSettings, TiltModel};
 use omnimpc_predictive_model::TiltDiscretization;
+use omnimpc_predictive_model::controllability::{numerical_rank, reachability_matrix};
 
-/// Numerical rank: singular values above `1e-9` of the largest. The
-/// controllability matrices are built on a state scaled so that each
-/// coordinate's largest entry in the matrix is 1 (positions, rates and
-/// accelerations differ by powers of `T` and `omega`).
 fn rank(m: &Mat<f64>) -> usize {
-    let mut scaled = m.clone();
-    for i in 0..m.nrows() {
-        let largest = (0..m.ncols()).map(|j| m[(i, j)].abs()).fold(0.0, f64::max);
-        if largest > 0.0 {
-            for j in 0..m.ncols() {
-                scaled[(i, j)] /= largest;
-            }
-        }
-    }
-    let s = scaled.singular_values().expect("svd converges");
-    let top = s.first().copied().unwrap_or(0.0);
-    s.iter().filter(|&&v| v > 1e-9 * top).count()
+    numerical_rank(m.as_ref()).expect("svd converges")
 }
 
-/// `[B, A B, .., A^(k-1) B]` over the input columns `inputs`.
 fn kalman(a: &Mat<f64>, b: &Mat<f64>, inputs: &[usize], k: usize) -> Mat<f64> {
-    let dim = a.nrows();
-    let mut out = Mat::zeros(dim, inputs.len() * k);
-    let mut block: Mat<f64> = Mat::from_fn(dim, inputs.len(), |i, j| b[(i, inputs[j])]);
-    for p in 0..k {
-        for j in 0..inputs.len() {
-            for i in 0..dim {
-                out[(i, p * inputs.len() + j)] = block[(i, j)];
-            }
-        }
-        block = a * &block;
-    }
-    out
+    reachability_matrix(a.as_ref(), b.as_ref(), inputs, k).expect("matching shapes")
 }
 
 fn pepper(mass_model: MassModel) -> RobotModel {

@@ -20,16 +20,20 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+pub mod arms;
 pub mod feedback;
 pub mod flat;
 pub mod horizon;
 pub mod mass_fit;
+pub mod masses;
 pub mod preview;
 pub mod push;
 pub mod report;
 pub mod run;
+pub mod slip;
 pub mod slope;
 pub mod slow_push;
+pub mod tilt_rank;
 
 pub use report::{Figure, Section, Template};
 
@@ -150,6 +154,10 @@ pub fn registry() -> Vec<Experiment> {
     all.extend(slope::experiments());
     all.push(horizon::experiment());
     all.push(preview::experiment());
+    all.push(masses::experiment());
+    all.push(arms::experiment());
+    all.push(slip::experiment());
+    all.push(tilt_rank::experiment());
     all
 }
 

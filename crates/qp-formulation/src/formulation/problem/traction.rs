@@ -62,6 +62,21 @@ pub(super) fn traction_rows(samples: usize) -> impl Iterator<Item = Row> {
     (0..samples).flat_map(|k| (0..3).flat_map(move |w| (0..2).map(move |s| Row::Traction(w, s, k))))
 }
 
+impl TractionPart {
+    /// Take `gravity_n` (this cycle's normal gravity, m/s²) for the rows'
+    /// normal load `M g_n`; whether it moved by more than a millionth, so
+    /// that the rows' coefficients must be rewritten (on a slope the load is
+    /// `M g cos(slope)`, not the construction's).
+    pub(super) fn set_normal_gravity(&mut self, gravity_n: f64) -> bool {
+        let moved = (gravity_n - self.gravity_n).abs() > 1e-6 * self.gravity_n.abs()
+            && gravity_n > 0.0;
+        if moved {
+            self.gravity_n = gravity_n;
+        }
+        moved
+    }
+}
+
 impl MpcProblem {
     /// The coefficient row of traction row `(wheel, sign, k)` (yaw plan in
     /// use) added to `row`; returns the slack.

@@ -123,6 +123,10 @@ impl MpcProblem {
         }
         let g = rotate(c0, -s0, [state.gravity_m_s2[0], state.gravity_m_s2[1]]);
         self.gravity_h = [g[0], g[1], state.gravity_m_s2[2]];
+        let load_moved = self
+            .traction
+            .as_mut()
+            .is_some_and(|t| t.set_normal_gravity(-state.gravity_m_s2[2]));
         // yaw plan
         self.plan_yaw(state, preview);
         let moved = self
@@ -145,6 +149,10 @@ impl MpcProblem {
             // (the first one too: construction built `C` for the zero plan,
             // and a turn writes the same entries as a rebuild)
             self.turn_constraints();
+        } else if load_moved {
+            // the traction rows' normal load changed (a turn rebuilds them anyway)
+            self.rebuild_traction_rows();
+            self.constraints_changed = true;
         }
         // the yaw rates are not in C: use this cycle's plan for the wheel bounds
         self.plan_rate.copy_from_slice(&self.candidate_rate);
