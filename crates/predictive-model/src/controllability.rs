@@ -58,7 +58,8 @@ mod tests {
     fn a_double_integrator_is_reached_in_two_steps_and_bad_shapes_are_refused() {
         let a = Mat::from_fn(2, 2, |i, j| if j == i + 1 { 1.0 } else { 0.0 });
         let b = Mat::from_fn(2, 1, |i, _| if i == 1 { 1.0 } else { 0.0 });
-        let rank = |k| numerical_rank(reachability_matrix(a.as_ref(), b.as_ref(), &[0], k)?.as_ref());
+        let rank =
+            |k| numerical_rank(reachability_matrix(a.as_ref(), b.as_ref(), &[0], k)?.as_ref());
         assert_eq!(rank(1), Some(1));
         assert_eq!(rank(2), Some(2));
         assert_eq!(rank(3), Some(2));

@@ -15,7 +15,10 @@ use crate::arms::{arm_share, gestures, run_arms_case};
 use crate::closed_loop::{CourseRun, CourseSummary};
 
 fn text() -> Template {
-    Template::parse("arms.md", include_str!("../../templates/experiments/arms.md"))
+    Template::parse(
+        "arms.md",
+        include_str!("../../templates/experiments/arms.md"),
+    )
 }
 
 /// The experiment.
@@ -91,7 +94,8 @@ fn gesture_shift() -> Result<(f64, f64), ExpError> {
     let w = 2.0 * std::f64::consts::PI / forward.period_s;
     let d = arm_share(&base)? * forward.amplitude_m[0];
     let g = controller.model().gravity_m_s2;
-    let shift = upper.mass_kg / reduced.total_mass_kg() * (d + upper.height_m / g * 0.5 * d * w * w);
+    let shift =
+        upper.mass_kg / reduced.total_mass_kg() * (d + upper.height_m / g * 0.5 * d * w * w);
     Ok((shift, d))
 }
 
@@ -113,12 +117,16 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         ],
     )?);
     let find = |id: &str| runs.iter().find(|r| r.case == id).map(|r| &r.summary);
-    let (Some(none), Some(unknown), Some(told)) = (find("none"), find("unknown"), find("told")) else {
+    let (Some(none), Some(unknown), Some(told)) = (find("none"), find("unknown"), find("told"))
+    else {
         return Ok(out);
     };
     out.check(compare(
         "the gesture unknown takes at least half its closed-form CoP shift from the margin",
-        ("lost ", 100.0 * (none.min_cop_margin_m - unknown.min_cop_margin_m)),
+        (
+            "lost ",
+            100.0 * (none.min_cop_margin_m - unknown.min_cop_margin_m),
+        ),
         Greater,
         ("half the shift ", 50.0 * shift),
         (2, "cm"),
@@ -132,7 +140,10 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     ));
     out.check(Check::new(
         "told, every wheel stays down (not told, a wheel lifts); neither falls",
-        told.cycles_with_a_wheel_lifted == 0 && unknown.cycles_with_a_wheel_lifted > 0 && !told.fallen && !unknown.fallen,
+        told.cycles_with_a_wheel_lifted == 0
+            && unknown.cycles_with_a_wheel_lifted > 0
+            && !told.fallen
+            && !unknown.fallen,
         format!(
             "cycles with a wheel lifted: told {}, not told {}; fallen {} / {}",
             told.cycles_with_a_wheel_lifted,

@@ -106,7 +106,10 @@ fn run(params: &Value) -> Result<Value, ExpError> {
                 .ok_or_else(|| format!("masses: no plant variant {name:?}"))?;
             let sim = loose_plant(&variant.sim);
             let config = loose_configuration(&config);
-            (run_on_variant(&variant, &config, &sim, &limits_course())?.summary, None)
+            (
+                run_on_variant(&variant, &config, &sim, &limits_course())?.summary,
+                None,
+            )
         }
     };
     sanitize(&mut summary);
@@ -158,7 +161,10 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             ),
         ));
     }
-    for r in variants.iter().filter(|r| r.variant.as_deref() != Some("nominal")) {
+    for r in variants
+        .iter()
+        .filter(|r| r.variant.as_deref() != Some("nominal"))
+    {
         let s = &r.summary;
         out.check(Check::new(
             format!(
@@ -187,8 +193,18 @@ fn model_checks(out: &mut Section, models: &[(usize, RobotModel)]) {
     let urdf_mass = reference.description.total_mass_kg();
     for (n, model) in models {
         let m = model.reduced.total_mass_kg();
-        let s: f64 = model.reduced.masses.iter().map(|p| p.mass_kg * p.height_m).sum();
-        let s2: f64 = reference.reduced.masses.iter().map(|p| p.mass_kg * p.height_m).sum();
+        let s: f64 = model
+            .reduced
+            .masses
+            .iter()
+            .map(|p| p.mass_kg * p.height_m)
+            .sum();
+        let s2: f64 = reference
+            .reduced
+            .masses
+            .iter()
+            .map(|p| p.mass_kg * p.height_m)
+            .sum();
         out.check(Check::new(
             format!("{n} mass(es): the model has {n} masses, the URDF's total mass and the two-mass model's S = Σ m h"),
             model.reduced.len() == *n && (m - urdf_mass).abs() < 1e-9 && (s - s2).abs() < 1e-3,
@@ -212,7 +228,14 @@ fn model_rows(models: &[(usize, RobotModel)]) -> Vec<Vec<String>> {
                 .reduced
                 .masses
                 .iter()
-                .map(|p| format!("{} {} kg at {} m", p.name, f(p.mass_kg, 3), f(p.height_m, 4)))
+                .map(|p| {
+                    format!(
+                        "{} {} kg at {} m",
+                        p.name,
+                        f(p.mass_kg, 3),
+                        f(p.height_m, 4)
+                    )
+                })
                 .collect();
             vec![n.to_string(), masses.join("; ")]
         })

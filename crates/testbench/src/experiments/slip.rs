@@ -19,7 +19,10 @@ use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
 use crate::closed_loop::{CourseRun, run_course_observed};
 
 fn text() -> Template {
-    Template::parse("slip.md", include_str!("../../templates/experiments/slip.md"))
+    Template::parse(
+        "slip.md",
+        include_str!("../../templates/experiments/slip.md"),
+    )
 }
 
 /// The experiment.
@@ -147,7 +150,11 @@ fn run(params: &Value) -> Result<Value, ExpError> {
         SlipCase::Detect { mu, noise } => {
             let sim = SimSettings {
                 wheel_friction_mu: mu,
-                noise: if noise { noise_levels() } else { SensorNoise::default() },
+                noise: if noise {
+                    noise_levels()
+                } else {
+                    SensorNoise::default()
+                },
                 ..sliding_plant()
             };
             let label = format!("μ {mu}, flat{}", if noise { ", sensor noise" } else { "" });
@@ -287,7 +294,11 @@ fn traction(slope_deg: f64, rows: bool) -> Result<TractionRecord, ExpError> {
         r.friction_limited_cycles += u64::from(limited);
     })?;
     r.slip_rms_m_s = (slip_sq / f64::max(slip_n, 1.0)).sqrt();
-    r.travel_m = if summary.travel_m.is_finite() { summary.travel_m } else { 0.0 };
+    r.travel_m = if summary.travel_m.is_finite() {
+        summary.travel_m
+    } else {
+        0.0
+    };
     r.min_cop_margin_m = summary.min_cop_margin_m.max(-1.0);
     r.fallen = summary.fallen;
     r.qp_iterations_per_cycle = iterations as f64 / r.cycles.max(1) as f64;
@@ -402,7 +413,11 @@ fn needed_friction(
         .zip(&traction.barycentric)
         .map(|(s, b)| {
             let lambda = b[0] * cop[0] + b[1] * cop[1] + b[2];
-            if lambda > 0.0 { s / lambda } else { f64::INFINITY }
+            if lambda > 0.0 {
+                s / lambda
+            } else {
+                f64::INFINITY
+            }
         })
         .fold(0.0, f64::max);
     [share.iter().sum(), hi, leaned]
@@ -423,23 +438,42 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             _ => detections.push(r.get::<DetectRecord>()?),
         }
     }
-    traction_runs.sort_by(|a, b| (a.slope_deg, a.rows).partial_cmp(&(b.slope_deg, b.rows)).unwrap_or(Less));
+    traction_runs.sort_by(|a, b| {
+        (a.slope_deg, a.rows)
+            .partial_cmp(&(b.slope_deg, b.rows))
+            .unwrap_or(Less)
+    });
     let mut out = Section::with_intro(&t.fill("intro", &[("cap", &f(cap, 2))])?);
-    let margin = config.support.edge_margins_m.iter().copied().fold(f64::INFINITY, f64::min);
+    let margin = config
+        .support
+        .edge_margins_m
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     let lean = config.mpc.limits.body_offset_x_m;
     // [standing, accelerating] x [free CoP, CoP in the MPC's triangle]
     let needed = |slope: f64| {
         [0.0, accel].map(|a| needed_friction(&model, &traction_model, (margin, lean), slope, a))
     };
-    let rows: Vec<Vec<String>> = traction_runs.iter().map(|r| traction_row(r, needed(r.slope_deg))).collect();
+    let rows: Vec<Vec<String>> = traction_runs
+        .iter()
+        .map(|r| traction_row(r, needed(r.slope_deg)))
+        .collect();
     out.table(t.get("traction.table")?, &rows);
-    out.table(t.get("detect.table")?, &detections.iter().map(detect_row).collect::<Vec<_>>());
+    out.table(
+        t.get("detect.table")?,
+        &detections.iter().map(detect_row).collect::<Vec<_>>(),
+    );
     // the slope at which the need at the largest lean reaches `level`
     let limit = |which: usize, level: f64| {
         let (mut lo, mut hi) = (0.0, 30.0);
         for _ in 0..50 {
             let mid = 0.5 * (lo + hi);
-            if needed(mid)[which][2] > level { hi = mid } else { lo = mid }
+            if needed(mid)[which][2] > level {
+                hi = mid
+            } else {
+                lo = mid
+            }
         }
         f(lo, 1)
     };
@@ -463,11 +497,16 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
 fn traction_row(r: &TractionRecord, needed: [[f64; 3]; 2]) -> Vec<String> {
     vec![
         f(r.slope_deg, 0),
-        if r.rows { format!("μ {MU}") } else { "off".into() },
+        if r.rows {
+            format!("μ {MU}")
+        } else {
+            "off".into()
+        },
         format!("{} / {}", f(needed[0][0], 3), f(needed[1][0], 3)),
         format!("{} / {}", f(needed[0][1], 3), f(needed[1][1], 3)),
         format!("{} / {}", f(needed[0][2], 3), f(needed[1][2], 3)),
-        r.planned_mu.map_or("∞ (a wheel unloaded)".into(), |v| f(v, 3)),
+        r.planned_mu
+            .map_or("∞ (a wheel unloaded)".into(), |v| f(v, 3)),
         f(r.slack, 3),
         r.friction_limited_cycles.to_string(),
         f(1e3 * r.slip_rms_m_s, 1),
@@ -511,10 +550,8 @@ fn traction_checks(
     cap: f64,
     needed: &dyn Fn(f64) -> [f64; 2],
 ) {
-    let find = |slope: f64, rows: bool| {
-        runs.iter()
-            .find(|r| r.slope_deg == slope && r.rows == rows)
-    };
+    let find =
+        |slope: f64, rows: bool| runs.iter().find(|r| r.slope_deg == slope && r.rows == rows);
     for with in runs.iter().filter(|r| r.rows) {
         let s = with.slope_deg;
         let [standing, accelerating] = needed(s);

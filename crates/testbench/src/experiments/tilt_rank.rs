@@ -93,11 +93,12 @@ fn run(params: &Value) -> Result<Value, ExpError> {
     let model = RobotModel::new(&settings(case.masses)?, &config.support)?;
     let n = model.reduced.len();
     let period_s = config.mpc.horizon.sampling_period_s;
-    let rank = |a: &Mat<f64>, b: &Mat<f64>, inputs: &[usize], k: usize| -> Result<usize, ExpError> {
-        let m = reachability_matrix(a.as_ref(), b.as_ref(), inputs, k)
-            .ok_or("tilt-rank: mismatched system shapes")?;
-        numerical_rank(m.as_ref()).ok_or_else(|| "tilt-rank: the SVD did not converge".into())
-    };
+    let rank =
+        |a: &Mat<f64>, b: &Mat<f64>, inputs: &[usize], k: usize| -> Result<usize, ExpError> {
+            let m = reachability_matrix(a.as_ref(), b.as_ref(), inputs, k)
+                .ok_or("tilt-rank: mismatched system shapes")?;
+            numerical_rank(m.as_ref()).ok_or_else(|| "tilt-rank: the SVD did not converge".into())
+        };
     let all: Vec<usize> = (0..n).collect();
     let mut edges = Vec::new();
     let mut state_dimension = 0;
@@ -121,9 +122,11 @@ fn run(params: &Value) -> Result<Value, ExpError> {
         for steps in HORIZONS {
             let reach = reachability_matrix(disc.a.as_ref(), disc.b.as_ref(), &all, steps)
                 .ok_or("tilt-rank: mismatched system shapes")?;
-            e.horizon.push(numerical_rank(reach.as_ref()).ok_or("tilt-rank: the SVD did not converge")?);
+            e.horizon
+                .push(numerical_rank(reach.as_ref()).ok_or("tilt-rank: the SVD did not converge")?);
             let rows = reach.as_ref().subrows(disc.angle_index(), 2);
-            e.tilt_rows.push(numerical_rank(rows).ok_or("tilt-rank: the SVD did not converge")?);
+            e.tilt_rows
+                .push(numerical_rank(rows).ok_or("tilt-rank: the SVD did not converge")?);
         }
         if n == 2 {
             for input in [0, 1] {
@@ -161,7 +164,10 @@ fn per_edge(values: impl Iterator<Item = usize>) -> String {
     if v.windows(2).all(|w| w[0] == w[1]) {
         v.first().map_or("—".into(), |x| x.to_string())
     } else {
-        v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" / ")
+        v.iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(" / ")
     }
 }
 
@@ -201,8 +207,16 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     out.table(t.get("horizon.table")?, &horizon_rows);
     out.table(t.get("continuous.table")?, &continuous_rows);
     if let Some(two) = runs.iter().find(|r| r.masses == 2) {
-        let base = per_edge(two.edges.iter().filter_map(|e| e.single_input.first().copied()));
-        let upper = per_edge(two.edges.iter().filter_map(|e| e.single_input.get(1).copied()));
+        let base = per_edge(
+            two.edges
+                .iter()
+                .filter_map(|e| e.single_input.first().copied()),
+        );
+        let upper = per_edge(
+            two.edges
+                .iter()
+                .filter_map(|e| e.single_input.get(1).copied()),
+        );
         out.para(&t.fill("single", &[("base", &base), ("upper", &upper)])?);
     }
     out.para(t.get("agrees")?);
@@ -223,11 +237,17 @@ fn checks(out: &mut Section, r: &RankRecord) {
                 wrong.push(format!("wheel {} N = {steps}: {}", e.wheel, e.horizon[i]));
             }
             if e.tilt_rows[i] != (n * steps).min(2) {
-                wrong.push(format!("wheel {} tilt rows N = {steps}: {}", e.wheel, e.tilt_rows[i]));
+                wrong.push(format!(
+                    "wheel {} tilt rows N = {steps}: {}",
+                    e.wheel, e.tilt_rows[i]
+                ));
             }
         }
         if n == 2 && e.single_input != [5, 5] {
-            wrong.push(format!("wheel {} one jerk alone: {:?}", e.wheel, e.single_input));
+            wrong.push(format!(
+                "wheel {} one jerk alone: {:?}",
+                e.wheel, e.single_input
+            ));
         }
     }
     let edges = r.edges.len();

@@ -68,8 +68,8 @@ impl TractionPart {
     /// that the rows' coefficients must be rewritten (on a slope the load is
     /// `M g cos(slope)`, not the construction's).
     pub(super) fn set_normal_gravity(&mut self, gravity_n: f64) -> bool {
-        let moved = (gravity_n - self.gravity_n).abs() > 1e-6 * self.gravity_n.abs()
-            && gravity_n > 0.0;
+        let moved =
+            (gravity_n - self.gravity_n).abs() > 1e-6 * self.gravity_n.abs() && gravity_n > 0.0;
         if moved {
             self.gravity_n = gravity_n;
         }
