@@ -37,11 +37,23 @@ fn worst_excess(
 /// Worst excess over `cycles` closed-loop cycles (the plan's next state fed
 /// back) from rest uphill, and the largest traction slack.
 fn drive(mu: f64, yaw_rate: f64, cycles: usize) -> (f64, f64) {
+    drive_built_with(mu, yaw_rate, cycles, None)
+}
+
+/// [`drive`] with the problem built for `built_gravity` (default: the
+/// slope's) while every cycle's state carries the slope's gravity.
+fn drive_built_with(
+    mu: f64,
+    yaw_rate: f64,
+    cycles: usize,
+    built_gravity: Option<[f64; 3]>,
+) -> (f64, f64) {
     let model = RobotModel::pepper().unwrap();
     let mut config = MpcSettings::default();
     config.limits.traction_mu = mu;
     let gravity = gravity_on_slope(model.gravity_m_s2, 8f64.to_radians(), std::f64::consts::PI);
-    let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, gravity).unwrap();
+    let built = built_gravity.unwrap_or(gravity);
+    let mut problem = MpcProblem::new(&model, &config, ProblemKind::Balanced, built).unwrap();
     let mut solver = ActiveSetSolver::default();
     let mut plan = problem.new_plan();
     let mut state = MpcState::at_rest(&model, [0.0, 0.0], 0.0);
@@ -75,6 +87,20 @@ fn uphill_on_mu_0_3_the_planned_traction_stays_within_the_cap() {
     assert!(
         without > 0.01,
         "without the rows the plan needs more: {without}"
+    );
+}
+
+#[test]
+fn the_rows_take_the_cycles_normal_load_not_the_constructions() {
+    // built on flat ground (as the controller builds it), then on the 8°
+    // slope: the normal load is `M g cos(8°)`, 1 % below the flat one,
+    // which the rows must not keep
+    let flat = [0.0, 0.0, -RobotModel::pepper().unwrap().gravity_m_s2];
+    let (with_rows, slack) = drive_built_with(0.3, 0.0, 60, Some(flat));
+    assert_eq!(slack, 0.0, "the rows were feasible");
+    assert!(
+        with_rows <= 1e-7,
+        "excess {with_rows} of the load with the rows"
     );
 }
 

@@ -42,15 +42,15 @@ const MU: f64 = 0.3;
 /// The delay the detector is held to (docs/observer.md "Wheel slip"), s:
 /// from the first cycle a touching wheel slides by more than
 /// [`SLIDING_M_S`] to the flag.
-const STATED_DELAY_S: f64 = 0.1;
+pub const STATED_DELAY_S: f64 = 0.1;
 /// Sliding (rim minus ground speed) from which the delay counts, m/s (the
 /// detector's `observer.slip.velocity_threshold_m_s`).
-const SLIDING_M_S: f64 = 0.05;
+pub const SLIDING_M_S: f64 = 0.05;
 /// Sliding that counts as the slip's onset, m/s.
-const ONSET_M_S: f64 = 0.02;
+pub const ONSET_M_S: f64 = 0.02;
 /// A flag within this long after a wheel slid by [`ONSET_M_S`] is a true
 /// one, s (the flag's hold and the residual's decay).
-const TRUE_FLAG_WINDOW_S: f64 = 0.5;
+pub const TRUE_FLAG_WINDOW_S: f64 = 0.5;
 /// A touching wheel whose traction reaches this share of `μ N` is
 /// friction-limited.
 const AT_CAP: f64 = 0.98;
@@ -122,26 +122,43 @@ struct TractionRecord {
     qp_iterations_per_cycle: f64,
 }
 
-/// What a detection case records (times from the start, s).
+/// What a run watched by [`watch_slip`] showed (times from the start, s).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
-struct DetectRecord {
-    label: String,
+pub struct SlipWatch {
+    /// What was run.
+    pub label: String,
     /// Whether slip was injected (a slippery floor under sliding rims).
-    injected: bool,
+    pub injected: bool,
     /// First time a touching wheel slid by more than [`ONSET_M_S`].
-    onset_s: Option<f64>,
+    pub onset_s: Option<f64>,
     /// First time a touching wheel slid by more than [`SLIDING_M_S`].
-    sliding_from_s: Option<f64>,
+    pub sliding_from_s: Option<f64>,
     /// First time the diagnostics flagged slip.
-    flagged_from_s: Option<f64>,
-    flagged_cycles: u32,
+    pub flagged_from_s: Option<f64>,
+    /// Cycles flagged.
+    pub flagged_cycles: u32,
     /// Flags without a wheel sliding by [`ONSET_M_S`] in the last
     /// [`TRUE_FLAG_WINDOW_S`].
-    false_flags: u32,
-    sliding_cycles: u32,
-    max_sliding_m_s: f64,
-    max_score: f64,
-    fallen: bool,
+    pub false_flags: u32,
+    /// Cycles a touching wheel slid by more than [`SLIDING_M_S`].
+    pub sliding_cycles: u32,
+    /// Largest sliding of a touching wheel, m/s.
+    pub max_sliding_m_s: f64,
+    /// Largest slip score.
+    pub max_score: f64,
+    /// Whether the robot fell.
+    pub fallen: bool,
+}
+
+impl SlipWatch {
+    /// From the first cycle a wheel slid by more than [`SLIDING_M_S`] to
+    /// the flag, s (infinite if either never came).
+    pub fn delay_s(&self) -> f64 {
+        match (self.sliding_from_s, self.flagged_from_s) {
+            (Some(slid), Some(flagged)) => flagged - slid,
+            _ => f64::INFINITY,
+        }
+    }
 }
 
 fn run(params: &Value) -> Result<Value, ExpError> {
@@ -158,7 +175,7 @@ fn run(params: &Value) -> Result<Value, ExpError> {
                 ..sliding_plant()
             };
             let label = format!("μ {mu}, flat{}", if noise { ", sensor noise" } else { "" });
-            serde_json::to_value(watch(label, true, sim, drive_off(0.5))?)?
+            serde_json::to_value(watch_slip(label, true, sim, drive_off(0.5))?)?
         }
         SlipCase::Nominal { slope_deg } => {
             let sim = SimSettings {
@@ -167,7 +184,7 @@ fn run(params: &Value) -> Result<Value, ExpError> {
                 ..sliding_plant()
             };
             let label = format!("standard course, μ 0.8, {slope_deg:.0}° uphill, sensor noise");
-            serde_json::to_value(watch(label, false, sim, Course::standard())?)?
+            serde_json::to_value(watch_slip(label, false, sim, Course::standard())?)?
         }
     })
 }
@@ -181,7 +198,7 @@ fn uphill_course() -> Course {
 }
 
 /// Stand 2.5 s (the detector settles for 2 s), drive off at `vx` m/s, hold it to 5.5 s.
-fn drive_off(vx_m_s: f64) -> Course {
+pub fn drive_off(vx_m_s: f64) -> Course {
     Course {
         legs: vec![leg(0.0, 0.0), leg(2.5, vx_m_s)],
         duration_s: 5.5,
@@ -199,15 +216,15 @@ fn leg(start_s: f64, vx_m_s: f64) -> CourseLeg {
 
 /// The plant whose friction-limited wheels slide and whose encoders read
 /// their rims (`SimSettings::wheel_rim_slides`).
-fn sliding_plant() -> SimSettings {
+pub fn sliding_plant() -> SimSettings {
     SimSettings {
         wheel_rim_slides: true,
         ..SimSettings::default()
     }
 }
 
-/// The sensor noise of the closed-loop detection tests, per sample.
-fn noise_levels() -> SensorNoise {
+/// The sensor noise of the closed-loop detection runs, per sample.
+pub fn noise_levels() -> SensorNoise {
     SensorNoise {
         wheel_speed_rad_s: 0.1,
         leg_joint_rad: 0.004,
@@ -313,21 +330,24 @@ fn sliding(truth: &GroundTruth) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn watch(
+/// Run the default controller over `course` on the plant `sim` and watch
+/// its slip detector against the plant's wheels (`injected`: whether the
+/// run is meant to slip).
+pub fn watch_slip(
     label: String,
     injected: bool,
     sim: SimSettings,
     course: Course,
-) -> Result<DetectRecord, ExpError> {
+) -> Result<SlipWatch, ExpError> {
     let run = CourseRun {
         config: Config::default(),
         sim,
         course,
     };
-    let mut seen = DetectRecord {
+    let mut seen = SlipWatch {
         label,
         injected,
-        ..DetectRecord::default()
+        ..SlipWatch::default()
     };
     let mut last_onset_s = f64::NEG_INFINITY;
     let summary = run_course_observed(&run, None, |t, controller, truth| {
@@ -435,7 +455,7 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     for r in records {
         match r.params::<SlipCase>()? {
             SlipCase::Traction { .. } => traction_runs.push(r.get::<TractionRecord>()?),
-            _ => detections.push(r.get::<DetectRecord>()?),
+            _ => detections.push(r.get::<SlipWatch>()?),
         }
     }
     traction_runs.sort_by(|a, b| {
@@ -523,11 +543,12 @@ fn traction_row(r: &TractionRecord, needed: [[f64; 3]; 2]) -> Vec<String> {
     ]
 }
 
-fn detect_row(r: &DetectRecord) -> Vec<String> {
+fn detect_row(r: &SlipWatch) -> Vec<String> {
     let opt = |v: Option<f64>| v.map_or("never".into(), |v| f(v, 2));
-    let delay = match (r.flagged_from_s, r.sliding_from_s) {
-        (Some(a), Some(b)) => f(a - b, 2),
-        _ => "—".into(),
+    let delay = if r.delay_s().is_finite() {
+        f(r.delay_s(), 2)
+    } else {
+        "—".into()
     };
     vec![
         r.label.clone(),
@@ -621,13 +642,10 @@ fn traction_checks(
     }
 }
 
-fn detect_checks(out: &mut Section, runs: &[DetectRecord]) {
+fn detect_checks(out: &mut Section, runs: &[SlipWatch]) {
     for r in runs {
         if r.injected {
-            let delay = match (r.sliding_from_s, r.flagged_from_s) {
-                (Some(slid), Some(flagged)) => flagged - slid,
-                _ => f64::INFINITY,
-            };
+            let delay = r.delay_s();
             out.check(Check::new(
                 format!(
                     "{}: injected slip flagged within the stated {STATED_DELAY_S} s of the wheels sliding, no fall",
