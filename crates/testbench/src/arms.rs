@@ -65,6 +65,24 @@ pub fn arm_share(run: &CourseRun) -> Result<f64, TestbenchError> {
     Ok(sim.arm_mass_kg().unwrap_or(0.0) / upper)
 }
 
+/// The CoP shift the forward gesture ([`gestures`]' first) causes at its
+/// peak when nothing compensates it, m, and the upper body's CoM offset
+/// `share A` it comes from, m: the two-mass CoP of docs/math.md §4 with the
+/// upper body offset by `share A` and accelerated by `share A w² / 2` at
+/// mid-period (`w = 2 pi / period`).
+pub fn forward_gesture_cop_shift(run: &CourseRun) -> Result<(f64, f64), TestbenchError> {
+    let controller = Controller::new(run.config.clone())?;
+    let reduced = &controller.model().reduced;
+    let upper = &reduced.masses[1];
+    let forward = &gestures()[0];
+    let w = 2.0 * std::f64::consts::PI / forward.period_s;
+    let d = arm_share(run)? * forward.amplitude_m[0];
+    let g = controller.model().gravity_m_s2;
+    let shift =
+        upper.mass_kg / reduced.total_mass_kg() * (d + upper.height_m / g * 0.5 * d * w * w);
+    Ok((shift, d))
+}
+
 /// One run of the experiment.
 #[derive(Clone, Debug, Serialize)]
 pub struct ArmsRun {

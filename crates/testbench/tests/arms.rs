@@ -6,7 +6,7 @@
 use omnimpc_hw_interface::log::{
     ARM_OFFSET_JSON_SCHEMA, ARM_OFFSET_TOPIC, ArmOffsetMessage, read_log_file,
 };
-use omnimpc_testbench::arms::{arm_share, arms_experiment, gestures, run_arms_case};
+use omnimpc_testbench::arms::{arms_experiment, forward_gesture_cop_shift, run_arms_case};
 use omnimpc_testbench::closed_loop::CourseRun;
 use omnimpc_testbench::replay::replay;
 
@@ -16,17 +16,10 @@ fn told_the_gesture_the_controller_keeps_a_larger_cop_margin() {
     let runs = arms_experiment(&base).expect("runs");
     let (none, unknown, told) = (&runs[0].summary, &runs[1].summary, &runs[2].summary);
     // The CoP shift the forward gesture causes at its peak (the two-mass
-    // CoP of docs/math.md §4 with the upper body offset by share * A and its
-    // acceleration share * A w^2 / 2 at mid-period): what it takes from
+    // CoP of docs/math.md §4 with the upper body offset by share * A and
+    // its acceleration share * A w^2 / 2 at mid-period): what it takes from
     // the margin when nothing compensates it.
-    let controller = omnimpc_controller::Controller::new(base.config.clone()).expect("controller");
-    let reduced = &controller.model().reduced;
-    let upper = &reduced.masses[1];
-    let forward = &gestures()[0];
-    let w = 2.0 * std::f64::consts::PI / forward.period_s;
-    let d = arm_share(&base).expect("share") * forward.amplitude_m[0];
-    let shift =
-        upper.mass_kg / reduced.total_mass_kg() * (d + upper.height_m / 9.81 * 0.5 * d * w * w);
+    let (shift, d) = forward_gesture_cop_shift(&base).expect("shift");
     assert!(shift > 0.04, "{shift}");
     // unknown, the gesture takes the margin and more: a wheel lifts
     assert!(unknown.min_cop_margin_m < none.min_cop_margin_m - 0.5 * shift);

@@ -5,13 +5,12 @@
 
 use std::cmp::Ordering::{Greater, Less};
 
-use omnimpc_controller::Controller;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::run::{compare, f, sanitize, yn};
 use super::{Case, Check, Ctx, ExpError, Experiment, Record, Section, Template};
-use crate::arms::{arm_share, gestures, run_arms_case};
+use crate::arms::{forward_gesture_cop_shift, run_arms_case};
 use crate::closed_loop::{CourseRun, CourseSummary};
 
 fn text() -> Template {
@@ -81,24 +80,6 @@ fn run(params: &Value) -> Result<Value, ExpError> {
     })?)
 }
 
-/// The CoP shift the forward gesture causes at its peak when nothing
-/// compensates it (the two-mass CoP of docs/math.md §4 with the upper body
-/// offset by `share A` and accelerated by `share A w² / 2` at mid-period),
-/// m, and the offset `share A` itself.
-fn gesture_shift() -> Result<(f64, f64), ExpError> {
-    let base = CourseRun::default();
-    let controller = Controller::new(base.config.clone())?;
-    let reduced = &controller.model().reduced;
-    let upper = &reduced.masses[1];
-    let forward = &gestures()[0];
-    let w = 2.0 * std::f64::consts::PI / forward.period_s;
-    let d = arm_share(&base)? * forward.amplitude_m[0];
-    let g = controller.model().gravity_m_s2;
-    let shift =
-        upper.mass_kg / reduced.total_mass_kg() * (d + upper.height_m / g * 0.5 * d * w * w);
-    Ok((shift, d))
-}
-
 fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let t = text();
     let mut runs: Vec<ArmsRecord> = records
@@ -106,7 +87,7 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         .map(|r| r.get::<ArmsRecord>())
         .collect::<Result<_, _>>()?;
     runs.sort_by_key(|r| CASES.iter().position(|c| c.0 == r.case));
-    let (shift, offset) = gesture_shift()?;
+    let (shift, offset) = forward_gesture_cop_shift(&CourseRun::default())?;
     let mut out = Section::with_intro(t.get("intro")?);
     out.table(t.get("table")?, &rows(&runs));
     out.para(&t.fill(
