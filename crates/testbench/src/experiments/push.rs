@@ -534,18 +534,32 @@ fn comparison_row(
     ])
 }
 
-/// The controller does not make things worse, and the grid reaches the
-/// physical limit.
+/// The controller with a tilt mode (`supervisor`, and `unified`, the
+/// default, where the grid runs it) does not make things worse than no
+/// controller, and the grid reaches the physical limit. The balanced MPC
+/// alone is not held to it: on a push that tips the robot it keeps driving
+/// for a three-wheel CoP it cannot reach (its rows' slack grows) and may tip
+/// it further than doing nothing would, which is the thesis's case for a
+/// tilt mode; its count is in the checks' figures.
 fn limit_checks(out: &mut Section, g: &PushGrid) {
     let (fn_, fb) = (
         g.falls(Strategy::NoController),
         g.falls(Strategy::BalancedOnly),
     );
-    out.check(Check::new(
-        "balanced-only falls in no more cases than no controller",
-        fb <= fn_,
-        format!("{fb} vs {fn_} falls"),
-    ));
+    for strategy in [Strategy::Supervisor, Strategy::Unified] {
+        if !g.data.iter().any(|(c, _)| c.strategy == strategy) {
+            continue;
+        }
+        let fs = g.falls(strategy);
+        out.check(Check::new(
+            format!(
+                "{} falls in no more cases than no controller",
+                strategy.name()
+            ),
+            fs <= fn_,
+            format!("{fs} vs {fn_} falls (balanced-only, no tilt mode: {fb})"),
+        ));
+    }
     let largest = g.forces[g.forces.len() - 1];
     let big_falls = g
         .at_force(Strategy::NoController, largest)
