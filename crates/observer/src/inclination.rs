@@ -35,12 +35,18 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 fn norm(a: [f64; 3]) -> f64 {
     dot(a, a).sqrt()
+}
+
+/// `v` scaled to unit length (`None` if its length is not finite or below 1e-9).
+pub(crate) fn normalized(v: [f64; 3]) -> Option<[f64; 3]> {
+    let n = norm(v);
+    (n > 1e-9 && n.is_finite()).then(|| [v[0] / n, v[1] / n, v[2] / n])
 }
 
 /// Rotate `v` by the angle `|w|` about the axis `w / |w|` (Rodrigues).
@@ -281,12 +287,7 @@ impl InclinationFilter {
                 accelerometer_gated = true;
             }
         }
-        let n = norm(self.up);
-        self.up = if n > 1e-9 && n.is_finite() {
-            [self.up[0] / n, self.up[1] / n, self.up[2] / n]
-        } else {
-            [0.0, 0.0, 1.0]
-        };
+        self.up = normalized(self.up).unwrap_or([0.0, 0.0, 1.0]);
 
         let lean_base = lean_of_up(self.up);
         let lean_world = rotate(lean_base, yaw_rad);
@@ -374,19 +375,9 @@ impl InclinationFilter {
         for i in 0..3 {
             direction[i] += k * (measured[i] - direction[i]);
         }
-        let n = norm(direction);
-        let measured = if n > 1e-9 && n.is_finite() {
-            [direction[0] / n, direction[1] / n, direction[2] / n]
-        } else {
-            measured
-        };
-        self.innovation_direction = Some(measured);
-        let cross = [
-            measured[1] * self.up[2] - measured[2] * self.up[1],
-            measured[2] * self.up[0] - measured[0] * self.up[2],
-            measured[0] * self.up[1] - measured[1] * self.up[0],
-        ];
-        let angle = norm(cross).atan2(dot(measured, self.up));
+        let filtered = normalized(direction).unwrap_or(measured);
+        self.innovation_direction = Some(filtered);
+        let angle = norm(cross(filtered, self.up)).atan2(dot(filtered, self.up));
         if !(angle > settings.innovation_gate_rad) {
             self.innovation_armed = true;
             self.innovation_gated_s = 0.0;

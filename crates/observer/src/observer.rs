@@ -142,7 +142,6 @@ impl Observer {
             slope_fast_min_cop_margin_m: settings.slope_fast_min_cop_margin_m,
             slope_rollback_s: settings.slope_rollback_s,
             innovation_gate_rad: settings.accelerometer_innovation_gate_rad,
-
             innovation_max_gate_s: settings.accelerometer_innovation_max_gate_s,
             innovation_time_constant_s: settings.accelerometer_innovation_time_constant_s,
         };

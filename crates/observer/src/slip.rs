@@ -19,6 +19,7 @@ use omnimpc_model::BaseTwist;
 use serde::{Deserialize, Serialize};
 
 use crate::error::ObserverError;
+use crate::inclination::{dot, normalized};
 
 /// Tuning of the slip detector (`[observer.slip]`).
 ///
@@ -181,15 +182,6 @@ pub(crate) struct SlipDetector {
     /// The detector's attitude: the world's up in the base frame (`None`
     /// until the first update after a reset).
     up: Option<[f64; 3]>,
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn normalized(v: [f64; 3]) -> Option<[f64; 3]> {
-    let n = dot(v, v).sqrt();
-    (n > 1e-9 && n.is_finite()).then(|| [v[0] / n, v[1] / n, v[2] / n])
 }
 
 impl SlipDetector {
