@@ -106,6 +106,16 @@ pub struct LimitSettings {
     /// Samples of the horizon, from the first, that carry traction rows
     /// (six per sample: two per wheel; at most the horizon). Default 4.
     pub traction_samples: usize,
+    /// Whether the traction rows keep the static hold: on a slope where
+    /// standing still needs more than the cap `traction_mu -
+    /// traction_margin` at every posture the body box and the support
+    /// triangle allow, each sample's rows are relaxed by the least excess
+    /// over the cap that standing needs (in the direction that holds the
+    /// robot against the slope), so that the plan holds the robot rather
+    /// than meeting the cap by accelerating downhill, which the rows'
+    /// short horizon cannot see run away (docs/formulation.md "Traction
+    /// rows"). Default true.
+    pub traction_keeps_hold: bool,
     /// Largest jerk of each upper-body mass, m/s³ (a bound on its jerk
     /// variables; the knee's torque limits how fast the leg shifts the
     /// body). 0: unbounded. Default 0.
@@ -129,6 +139,7 @@ impl Default for LimitSettings {
             traction_mu: 0.0,
             traction_margin: 0.05,
             traction_samples: 4,
+            traction_keeps_hold: true,
             body_jerk_m_s3: 0.0,
         }
     }

@@ -242,6 +242,11 @@ pub struct Plan {
     pub next_state: MpcState,
     /// The slacks.
     pub slacks: SlackReport,
+    /// Traction rows: whether this cycle released the rows that hold the
+    /// robot against the slope, because standing still in the current
+    /// posture needs more than the cap (`limits.traction_keeps_hold`,
+    /// docs/formulation.md "Traction rows").
+    pub traction_hold_released: bool,
 }
 
 impl PlanSample {
@@ -283,6 +288,7 @@ impl Plan {
         }
         self.next_state.copy_from(&other.next_state);
         self.slacks = other.slacks;
+        self.traction_hold_released = other.traction_hold_released;
     }
 }
 

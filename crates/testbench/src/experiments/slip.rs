@@ -59,7 +59,13 @@ const AT_CAP: f64 = 0.98;
 #[serde(tag = "kind", rename_all = "snake_case")]
 enum SlipCase {
     /// Stand 1 s, 0.5 m/s uphill from 1 s to 4 s, stop; 6 s on μ 0.3.
-    Traction { slope_deg: f64, rows: bool },
+    /// `strict`: the rows with `limits.traction_keeps_hold` off.
+    Traction {
+        slope_deg: f64,
+        rows: bool,
+        #[serde(default)]
+        strict: bool,
+    },
     /// Stand 2.5 s, drive off at 0.5 m/s to 5.5 s on a floor of `mu` under
     /// wheels whose encoders read their rims.
     Detect { mu: f64, noise: bool },
@@ -69,12 +75,33 @@ enum SlipCase {
 }
 
 fn cases(quick: bool) -> Vec<Case> {
-    let slopes = grid(quick, vec![5.0], vec![0.0, 5.0, 8.0]);
+    let slopes = grid(quick, vec![5.0], vec![0.0, 5.0, 6.5, 7.5, 8.0]);
     let mut v = Vec::new();
     for slope_deg in slopes {
         for rows in [false, true] {
-            let id = format!("traction-{slope_deg:.0}deg-{}", on_off(rows));
-            v.push(Case::new(id, SlipCase::Traction { slope_deg, rows }));
+            let id = format!("traction-{slope_deg}deg-{}", on_off(rows));
+            let strict = false;
+            v.push(Case::new(
+                id,
+                SlipCase::Traction {
+                    slope_deg,
+                    rows,
+                    strict,
+                },
+            ));
+        }
+        // where standing needs more than the cap: the rows without the release
+        if slope_deg >= 8.0 {
+            let id = format!("traction-{slope_deg}deg-rows-strict");
+            let (rows, strict) = (true, true);
+            v.push(Case::new(
+                id,
+                SlipCase::Traction {
+                    slope_deg,
+                    rows,
+                    strict,
+                },
+            ));
         }
     }
     for noise in grid(quick, vec![false], vec![false, true]) {
@@ -99,6 +126,13 @@ fn on_off(rows: bool) -> &'static str {
 struct TractionRecord {
     slope_deg: f64,
     rows: bool,
+    /// The rows with `limits.traction_keeps_hold` off.
+    #[serde(default)]
+    strict: bool,
+    /// Balanced cycles whose plan released the rows that hold the robot
+    /// against the slope (`Plan::traction_hold_released`).
+    #[serde(default)]
+    released_cycles: u64,
     /// Largest `|f_i| / N_i` the plan asked for over the rows' samples, in
     /// balanced cycles (the controller's own slope estimate); `None` when a
     /// planned wheel load was not positive.
@@ -117,6 +151,9 @@ struct TractionRecord {
     /// Cycles with a touching wheel's traction at 98 % of `μ N`.
     friction_limited_cycles: u64,
     travel_m: f64,
+    /// Base displacement up the slope (along the robot's initial heading)
+    /// from the first to the last cycle, m: negative when it ran downhill.
+    uphill_m: f64,
     min_cop_margin_m: f64,
     fallen: bool,
     qp_iterations_per_cycle: f64,
@@ -163,7 +200,11 @@ impl SlipWatch {
 
 fn run(params: &Value) -> Result<Value, ExpError> {
     Ok(match serde_json::from_value(params.clone())? {
-        SlipCase::Traction { slope_deg, rows } => serde_json::to_value(traction(slope_deg, rows)?)?,
+        SlipCase::Traction {
+            slope_deg,
+            rows,
+            strict,
+        } => serde_json::to_value(traction(slope_deg, rows, strict)?)?,
         SlipCase::Detect { mu, noise } => {
             let sim = SimSettings {
                 wheel_friction_mu: mu,
@@ -256,10 +297,11 @@ fn planned_ratio(
     Some(worst)
 }
 
-fn traction(slope_deg: f64, rows: bool) -> Result<TractionRecord, ExpError> {
+fn traction(slope_deg: f64, rows: bool, strict: bool) -> Result<TractionRecord, ExpError> {
     let mut config = Config::default();
     if rows {
         config.mpc.limits.traction_mu = MU;
+        config.mpc.limits.traction_keeps_hold = !strict;
     }
     let samples = config.mpc.limits.traction_samples;
     let sim = SimSettings {
@@ -273,6 +315,7 @@ fn traction(slope_deg: f64, rows: bool) -> Result<TractionRecord, ExpError> {
     let mut r = TractionRecord {
         slope_deg,
         rows,
+        strict,
         planned_mu: Some(0.0),
         ..TractionRecord::default()
     };
@@ -282,8 +325,11 @@ fn traction(slope_deg: f64, rows: bool) -> Result<TractionRecord, ExpError> {
         sim,
         course: uphill_course(),
     };
+    let mut start_x_m = None;
     let summary = run_course_observed(&run, None, |t, controller, truth| {
         r.cycles += 1;
+        let x = truth.base_position_m[0];
+        r.uphill_m = x - *start_x_m.get_or_insert(x);
         iterations += u64::from(controller.diagnostics().qp_iterations);
         match controller.last_plan() {
             Some(plan) => r.slack = r.slack.max(plan.slacks.traction),
@@ -294,6 +340,10 @@ fn traction(slope_deg: f64, rows: bool) -> Result<TractionRecord, ExpError> {
         }
         if let Some(ratio) = planned_ratio(controller, &traction, &masses, samples) {
             r.balanced_cycles += 1;
+            let released = controller
+                .last_plan()
+                .is_some_and(|p| p.traction_hold_released);
+            r.released_cycles += u64::from(released);
             r.planned_mu = r
                 .planned_mu
                 .filter(|_| ratio.is_finite())
@@ -459,8 +509,8 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         }
     }
     traction_runs.sort_by(|a, b| {
-        (a.slope_deg, a.rows)
-            .partial_cmp(&(b.slope_deg, b.rows))
+        (a.slope_deg, a.rows, a.strict)
+            .partial_cmp(&(b.slope_deg, b.rows, b.strict))
             .unwrap_or(Less)
     });
     let mut out = Section::with_intro(&t.fill("intro", &[("cap", &f(cap, 2))])?);
@@ -475,9 +525,12 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
     let needed = |slope: f64| {
         [0.0, accel].map(|a| needed_friction(&model, &traction_model, (margin, lean), slope, a))
     };
+    // standing in the rest posture (no lean): where the rows release
+    let at_rest =
+        |slope: f64| needed_friction(&model, &traction_model, (margin, 0.0), slope, 0.0)[2];
     let rows: Vec<Vec<String>> = traction_runs
         .iter()
-        .map(|r| traction_row(r, needed(r.slope_deg)))
+        .map(|r| traction_row(r, needed(r.slope_deg), at_rest(r.slope_deg)))
         .collect();
     out.table(t.get("traction.table")?, &rows);
     out.table(
@@ -485,11 +538,11 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         &detections.iter().map(detect_row).collect::<Vec<_>>(),
     );
     // the slope at which the need at the largest lean reaches `level`
-    let limit = |which: usize, level: f64| {
+    let crossing = |need: &dyn Fn(f64) -> f64, level: f64| {
         let (mut lo, mut hi) = (0.0, 30.0);
         for _ in 0..50 {
             let mid = 0.5 * (lo + hi);
-            if needed(mid)[which][2] > level {
+            if need(mid) > level {
                 hi = mid
             } else {
                 lo = mid
@@ -497,6 +550,7 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         }
         f(lo, 1)
     };
+    let limit = |which: usize, level: f64| crossing(&|s| needed(s)[which][2], level);
     out.para(&t.fill(
         "agrees",
         &[
@@ -507,24 +561,37 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             ("stand_mu", &limit(0, MU)),
             ("accel_cap", &limit(1, cap)),
             ("accel_mu", &limit(1, MU)),
+            ("rest_cap", &crossing(&at_rest, cap)),
         ],
     )?);
-    traction_checks(&mut out, &traction_runs, cap, &|s| needed(s).map(|v| v[2]));
+    traction_checks(
+        &mut out,
+        &traction_runs,
+        cap,
+        &|s| needed(s).map(|v| v[2]),
+        &at_rest,
+    );
     detect_checks(&mut out, &detections);
     Ok(out)
 }
 
-fn traction_row(r: &TractionRecord, needed: [[f64; 3]; 2]) -> Vec<String> {
+fn traction_row(r: &TractionRecord, needed: [[f64; 3]; 2], at_rest: f64) -> Vec<String> {
     vec![
-        f(r.slope_deg, 0),
+        r.slope_deg.to_string(),
+        match (r.rows, r.strict) {
+            (false, _) => "off".into(),
+            (true, false) => format!("μ {MU}"),
+            (true, true) => format!("μ {MU}, strict"),
+        },
         if r.rows {
-            format!("μ {MU}")
+            r.released_cycles.to_string()
         } else {
-            "off".into()
+            "—".into()
         },
         format!("{} / {}", f(needed[0][0], 3), f(needed[1][0], 3)),
         format!("{} / {}", f(needed[0][1], 3), f(needed[1][1], 3)),
         format!("{} / {}", f(needed[0][2], 3), f(needed[1][2], 3)),
+        f(at_rest, 3),
         r.planned_mu
             .map_or("∞ (a wheel unloaded)".into(), |v| f(v, 3)),
         f(r.slack, 3),
@@ -537,6 +604,7 @@ fn traction_row(r: &TractionRecord, needed: [[f64; 3]; 2]) -> Vec<String> {
             None => "0".into(),
         },
         f(r.travel_m, 3),
+        f(r.uphill_m, 3),
         f(100.0 * r.min_cop_margin_m, 2),
         yn(r.fallen),
         f(r.qp_iterations_per_cycle, 2),
@@ -564,44 +632,51 @@ fn detect_row(r: &SlipWatch) -> Vec<String> {
     ]
 }
 
-/// `needed(slope)`: `[standing, accelerating]` at the largest forward lean.
+/// `needed(slope)`: `[standing, accelerating]` at the largest forward
+/// lean; `at_rest(slope)`: standing in the rest posture.
 fn traction_checks(
     out: &mut Section,
     runs: &[TractionRecord],
     cap: f64,
     needed: &dyn Fn(f64) -> [f64; 2],
+    at_rest: &dyn Fn(f64) -> f64,
 ) {
     let find =
         |slope: f64, rows: bool| runs.iter().find(|r| r.slope_deg == slope && r.rows == rows);
-    for with in runs.iter().filter(|r| r.rows) {
+    for with in runs.iter().filter(|r| r.rows && !r.strict) {
         let s = with.slope_deg;
         let [standing, accelerating] = needed(s);
         let without = find(s, false);
-        if standing <= cap {
+        let strict = runs.iter().find(|r| r.slope_deg == s && r.rows && r.strict);
+        let rest = at_rest(s);
+        if rest <= cap {
             out.check(Check::new(
                 format!(
-                    "{s:.0}°, traction rows: the planned traction never exceeds the cap μ − margin in balanced mode (standing needs {} at the largest lean)",
-                    f(standing, 3)
+                    "{s}°, traction rows: the planned traction never exceeds the cap μ − margin in balanced mode (standing in the rest posture needs {})",
+                    f(rest, 3)
                 ),
-                with.planned_mu.is_some_and(|m| m <= cap + 1e-6) && with.slack <= 1e-6,
+                with.planned_mu.is_some_and(|m| m <= cap + 1e-6)
+                    && with.slack <= 1e-6
+                    && with.released_cycles == 0,
                 format!(
-                    "planned max {} vs cap {}, slack {}, over {} balanced cycles",
+                    "planned max {} vs cap {}, slack {}, hold released in {} of {} balanced cycles",
                     with.planned_mu.map_or("∞".into(), |m| f(m, 4)),
                     f(cap, 2),
                     f(with.slack, 4),
+                    with.released_cycles,
                     with.balanced_cycles
                 ),
             ));
             if let Some(without) = without.filter(|w| w.friction_limited_cycles > 0) {
                 out.check(compare(
-                    format!("{s:.0}°: fewer friction-limited cycles with the rows than without"),
+                    format!("{s}°: fewer friction-limited cycles with the rows than without"),
                     ("rows ", with.friction_limited_cycles as f64),
                     Less,
                     ("no rows ", without.friction_limited_cycles as f64),
                     (0, "cycles"),
                 ));
                 out.check(compare(
-                    format!("{s:.0}°: less slip (RMS) with the rows than without"),
+                    format!("{s}°: less slip (RMS) with the rows than without"),
                     ("rows ", 1e3 * with.slip_rms_m_s),
                     Less,
                     ("no rows ", 1e3 * without.slip_rms_m_s),
@@ -611,23 +686,52 @@ fn traction_checks(
         } else {
             out.check(Check::new(
                 format!(
-                    "{s:.0}°: standing at the largest lean needs more than the cap, and the rows cannot hold the robot (their slack is used)"
+                    "{s}°: standing in the rest posture needs more than the cap, the rows release their hold direction, and the robot stays up without running downhill"
                 ),
-                with.slack > 1e-6 && (with.fallen || with.planless_cycles > 0),
+                with.released_cycles > 0 && !with.fallen && with.uphill_m > 0.0,
                 format!(
-                    "needed standing {} vs cap {}; slack {}, cycles without a plan {}, fallen {}",
+                    "needed standing at rest {} (at the largest lean {}) vs cap {}; hold released in {} of {} balanced cycles, uphill {} m, fallen {}",
+                    f(rest, 3),
                     f(standing, 3),
                     f(cap, 2),
-                    f(with.slack, 3),
-                    with.planless_cycles,
+                    with.released_cycles,
+                    with.balanced_cycles,
+                    f(with.uphill_m, 3),
                     yn(with.fallen)
                 ),
             ));
+            if let Some(without) = without {
+                out.check(Check::new(
+                    format!("{s}°: the wheels slip no more with the released rows than without the rows (RMS, within 5 %)"),
+                    with.slip_rms_m_s <= 1.05 * without.slip_rms_m_s,
+                    format!(
+                        "rows {} vs no rows {} mm/s; friction-limited cycles {} vs {}",
+                        f(1e3 * with.slip_rms_m_s, 2),
+                        f(1e3 * without.slip_rms_m_s, 2),
+                        with.friction_limited_cycles,
+                        without.friction_limited_cycles
+                    ),
+                ));
+            }
+            if let Some(strict) = strict {
+                out.check(Check::new(
+                    format!(
+                        "{s}°, strict rows (no release): meeting the cap means running downhill"
+                    ),
+                    strict.uphill_m < -0.5,
+                    format!(
+                        "uphill {} m, fallen {}, slack {}",
+                        f(strict.uphill_m, 3),
+                        yn(strict.fallen),
+                        f(strict.slack, 3)
+                    ),
+                ));
+            }
         }
         if let Some(without) = without.filter(|_| accelerating > MU) {
             out.check(Check::new(
                 format!(
-                    "{s:.0}°, no rows: accelerating needs more than the floor's μ at the largest lean ({}), and the wheels are friction-limited",
+                    "{s}°, no rows: accelerating needs more than the floor's μ at the largest lean ({}), and the wheels are friction-limited",
                     f(accelerating, 3)
                 ),
                 without.friction_limited_cycles > 0,

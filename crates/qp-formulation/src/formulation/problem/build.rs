@@ -253,6 +253,7 @@ fn traction_part(
         first_row,
         slack,
         -gravity_m_s2[2],
+        samples,
     )))
 }
 

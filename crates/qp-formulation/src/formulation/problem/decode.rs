@@ -27,6 +27,7 @@ impl MpcProblem {
                 tilt_disturbance: Default::default(),
             },
             slacks: SlackReport::default(),
+            traction_hold_released: false,
         }
     }
 
@@ -59,6 +60,7 @@ impl MpcProblem {
         self.decode_samples(solution, plan);
         self.decode_next_state(solution, state, plan);
         plan.slacks = self.slack_report(solution);
+        plan.traction_hold_released = self.traction.as_ref().is_some_and(|t| t.hold_released());
         Ok(())
     }
 

@@ -36,6 +36,15 @@ pub(super) struct TractionPart {
     /// The normal gravity `g_n` of the construction, m/s² (the rows'
     /// coefficients are built with `C`).
     gravity_n: f64,
+    /// `limits.traction_keeps_hold`.
+    keeps_hold: bool,
+    /// Per traction sample, whether this cycle's rows that hold the robot
+    /// against the slope are released: standing still in the current
+    /// posture needs more than the cap.
+    hold_released: Vec<bool>,
+    /// Per traction sample and wheel, the traction standing still needs
+    /// (units of the normal load, signed along the wheel's drive direction).
+    hold_traction: Vec<[f64; 3]>,
 }
 
 impl TractionPart {
@@ -45,6 +54,7 @@ impl TractionPart {
         first_row: usize,
         slack: usize,
         gravity_n: f64,
+        samples: usize,
     ) -> Self {
         Self {
             first_row,
@@ -53,7 +63,16 @@ impl TractionPart {
             barycentric: model.barycentric,
             cap: limits.traction_mu - limits.traction_margin,
             gravity_n,
+            keeps_hold: limits.traction_keeps_hold,
+            hold_released: vec![false; samples],
+            hold_traction: vec![[0.0; 3]; samples],
         }
+    }
+
+    /// Whether this cycle released the hold-direction rows of a sample
+    /// (`limits.traction_keeps_hold`).
+    pub(super) fn hold_released(&self) -> bool {
+        self.hold_released.iter().any(|&r| r)
     }
 }
 
@@ -152,9 +171,43 @@ impl MpcProblem {
         self.pattern_changed |= moved;
     }
 
+    /// Per traction sample, the traction standing still needs (the ground
+    /// force `-M g_h` split over the wheels by the planned yaw) and whether
+    /// the current posture can give it within the cap: the CoP of the
+    /// masses where they are now, at rest, with the slope's offset
+    /// `S g_h / (M g_n)`. When it cannot, meeting the rows means
+    /// accelerating downhill, which their few samples do not see run away:
+    /// the rows that hold the robot against the slope are released
+    /// (`limits.traction_keeps_hold`, docs/formulation.md "Traction rows").
+    fn update_hold(&mut self) {
+        let Some(mut t) = self.traction.take() else {
+            return;
+        };
+        let mut posture = self.cop_offset_m;
+        for j in 1..self.masses {
+            for (a, p) in posture.iter_mut().enumerate() {
+                *p += self.cop_position[j] * (self.x0[2 * j + a][0] - self.x0[a][0]);
+            }
+        }
+        for k in 0..t.hold_released.len() {
+            let mut released = false;
+            for wheel in 0..3 {
+                let (c, b) = self.traction_directions(&t, wheel, k);
+                // `c` is per unit of `M g_n`: the wheel's share of `-M g_h`
+                let f = -(c[0] * self.gravity_h[0] + c[1] * self.gravity_h[1]);
+                t.hold_traction[k][wheel] = f;
+                let share = b[0] * posture[0] + b[1] * posture[1] + t.barycentric[wheel][2];
+                released |= f.abs() > t.cap * share;
+            }
+            t.hold_released[k] = t.keeps_hold && released;
+        }
+        self.traction = Some(t);
+    }
+
     /// The traction rows' right-hand sides from this cycle's free responses
     /// (after [`update_bounds`](Self::update_bounds)).
     pub(super) fn update_traction_bounds(&mut self) {
+        self.update_hold();
         let Some(t) = &self.traction else {
             return;
         };
@@ -166,6 +219,10 @@ impl MpcProblem {
             let s = if sign == 0 { 1.0 } else { -1.0 };
             let (c, b) = self.traction_directions(t, wheel, k);
             let alpha = t.barycentric[wheel][2];
+            if t.hold_released[k] && s * t.hold_traction[k][wheel] > 0.0 {
+                self.qp.upper[r] = f64::INFINITY;
+                continue;
+            }
             let mut upper = t.cap * alpha;
             for a in 0..2 {
                 let mut force = -self.total_mass_kg * self.gravity_h[a];
