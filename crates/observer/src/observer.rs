@@ -469,13 +469,13 @@ impl Observer {
         diagnostics.slip_score = slip.score;
         diagnostics.slip_velocity_m_s = slip.velocity_m_s;
         diagnostics.slip_yaw_rate_rad_s = slip.yaw_rate_rad_s;
-        if let (true, true, Some(mut twist)) = (
-            self.settings.slip.correct_odometry,
-            slip.slipping,
-            readings.measured_twist,
-        ) {
-            twist.vx_m_s += slip.velocity_m_s[0];
-            twist.vy_m_s += slip.velocity_m_s[1];
+        let velocity = self.settings.slip.correct_odometry;
+        let yaw = velocity || self.settings.slip.correct_yaw;
+        if let (true, true, Some(mut twist)) = (yaw, slip.slipping, readings.measured_twist) {
+            if velocity {
+                twist.vx_m_s += slip.velocity_m_s[0];
+                twist.vy_m_s += slip.velocity_m_s[1];
+            }
             if let Some(rate) = slip.gyro_yaw_rate_rad_s {
                 twist.wz_rad_s = rate;
             }

@@ -68,6 +68,10 @@ pub struct SlipSettings {
     /// not have touched (a wheel in the air, the base rotating), and it is
     /// not yet checked there (docs/observer.md "Wheel slip").
     pub correct_odometry: bool,
+    /// While slip is flagged, the measured twist's yaw rate is the
+    /// gyroscope's (the yaw and the pose then turn with the gyro); implied
+    /// by `correct_odometry`. Default `true`.
+    pub correct_yaw: bool,
 }
 
 impl Default for SlipSettings {
@@ -81,6 +85,7 @@ impl Default for SlipSettings {
             settle_s: 2.0,
             attitude_time_constant_s: 3.0,
             correct_odometry: false,
+            correct_yaw: true,
         }
     }
 }

@@ -98,3 +98,60 @@ fn nominal_driving_raises_no_slip_flag() {
         assert!(seen.max_score > 1e-3, "{name}: {seen:?}");
     }
 }
+
+/// Largest and final `|yaw estimate - true yaw|` (rad) while turning on ice
+/// under wheels whose encoders read the rims, with the slip episodes' yaw
+/// taken from the gyroscope (`correct_yaw`) or from the wheels.
+fn yaw_error_turning_on_ice(correct_yaw: bool) -> (f64, f64) {
+    use omnimpc_controller::{Config, CourseLeg};
+    use omnimpc_testbench::closed_loop::{CourseRun, run_course_observed};
+    let mut config = Config::default();
+    config.observer.slip.correct_yaw = correct_yaw;
+    let turn = |start_s: f64, vx_m_s: f64, wz_rad_s: f64| CourseLeg {
+        start_s,
+        vx_m_s,
+        vy_m_s: 0.0,
+        wz_rad_s,
+    };
+    let run = CourseRun {
+        config,
+        sim: SimSettings {
+            wheel_friction_mu: 0.05,
+            ..sliding_plant()
+        },
+        course: Course {
+            // stand while the detector settles, then drive off turning
+            legs: vec![turn(0.0, 0.0, 0.0), turn(2.5, 0.5, 1.0)],
+            duration_s: 5.5,
+        },
+    };
+    let (mut offset, mut worst, mut last) = (None, 0.0f64, 0.0);
+    run_course_observed(&run, None, |_, controller, truth| {
+        // the estimate's yaw from the truth's at the start (both unwrapped)
+        let error = controller.estimate().yaw_rad - truth.base_yaw_rad;
+        let e = error - *offset.get_or_insert(error);
+        let e = (e + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        worst = worst.max(e.abs());
+        last = e.abs();
+    })
+    .expect("the closed loop runs");
+    (worst, last)
+}
+
+#[test]
+fn while_the_wheels_slip_the_yaw_follows_the_gyroscope() {
+    let (gyro_worst, gyro_last) = yaw_error_turning_on_ice(true);
+    let (wheels_worst, wheels_last) = yaw_error_turning_on_ice(false);
+    println!(
+        "turning on ice: yaw error with the gyro while slipping {gyro_worst:.4} rad \
+         (final {gyro_last:.4}), from the wheels {wheels_worst:.4} rad (final {wheels_last:.4})"
+    );
+    assert!(
+        wheels_worst > 0.05,
+        "the spinning rims mislead the wheels' yaw: {wheels_worst} rad"
+    );
+    assert!(
+        gyro_worst < 0.5 * wheels_worst,
+        "the gyro's yaw while slipping: {gyro_worst} rad against {wheels_worst} from the wheels"
+    );
+}

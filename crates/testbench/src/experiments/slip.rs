@@ -551,6 +551,28 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         f(lo, 1)
     };
     let limit = |which: usize, level: f64| crossing(&|s| needed(s)[which][2], level);
+    // what the strict rows did on the steepest slope, and the injected runs' late flags
+    let strict_outcome =
+        traction_runs
+            .iter()
+            .rfind(|r| r.strict)
+            .map_or("(not run in this grid)".into(), |r| {
+                let end = if r.fallen {
+                    "and falls".to_string()
+                } else {
+                    format!(
+                        "its true CoP margin down to {} cm",
+                        f(100.0 * r.min_cop_margin_m, 2)
+                    )
+                };
+                format!("runs {} m down the slope, {end}", f(-r.uphill_m, 1))
+            });
+    let late_flags = detections
+        .iter()
+        .filter(|d| d.injected)
+        .map(|d| format!("{} in *{}*", d.false_flags, d.label))
+        .collect::<Vec<_>>()
+        .join(", ");
     out.para(&t.fill(
         "agrees",
         &[
@@ -562,6 +584,8 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
             ("accel_cap", &limit(1, cap)),
             ("accel_mu", &limit(1, MU)),
             ("rest_cap", &crossing(&at_rest, cap)),
+            ("strict", &strict_outcome),
+            ("late_flags", &late_flags),
         ],
     )?);
     traction_checks(
