@@ -246,8 +246,16 @@ pub fn sweep_variants() -> Vec<NamedVariant> {
             s.leg_servo_stiffness_n_m_rad *= 0.25;
             s.leg_servo_damping_n_m_s_rad *= 0.5;
         }),
-        v("mass-x1.15", "every link 15 % heavier").with_plant(masses(1.15)),
-        v("mass-x0.85", "every link 15 % lighter").with_plant(masses(0.85)),
+        v(
+            "mass-x1.15",
+            "the base's, torso's, head's and arms' links 15 % heavier (hip and pelvis not)",
+        )
+        .with_plant(masses(1.15)),
+        v(
+            "mass-x0.85",
+            "the base's, torso's, head's and arms' links 15 % lighter (hip and pelvis not)",
+        )
+        .with_plant(masses(0.85)),
         v("com-fwd-3cm", "upper-body CoM 3 cm forward").with_plant(com_shift([0.03, 0.0, 0.0])),
         v("com-back-3cm", "upper-body CoM 3 cm back").with_plant(com_shift([-0.03, 0.0, 0.0])),
         v("com-left-3cm", "upper-body CoM 3 cm left").with_plant(com_shift([0.0, 0.03, 0.0])),

@@ -19,8 +19,9 @@ use crate::script::Script;
 const BASE_LINK: &str = "Tibia";
 
 /// The plants of the fit: the URDF itself, a payload on the torso (mass
-/// distribution changed), every link lighter (distribution unchanged) and
-/// the upper body's CoM 3 cm forward.
+/// distribution changed), the base's and the upper body's links lighter
+/// (the hip and pelvis not: the upper-body share rises by 0.012) and the
+/// upper body's CoM 3 cm forward.
 pub fn plants(quick: bool) -> Vec<&'static str> {
     if quick {
         vec!["upper-x1.3"]
