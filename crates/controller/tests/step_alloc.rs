@@ -13,9 +13,12 @@ omnimpc_alloc_counter::install!();
 
 /// The cycles of the standard course that allocated, (cycle, count), for `config`.
 fn allocating_cycles(config: Config) -> Vec<(usize, usize)> {
-    let mut sim =
-        PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", SimSettings::default())
-            .expect("sim");
+    allocating_cycles_on(config, SimSettings::default())
+}
+
+/// [`allocating_cycles`] on the plant `sim`.
+fn allocating_cycles_on(config: Config, sim: SimSettings) -> Vec<(usize, usize)> {
+    let mut sim = PepperSim::from_urdf_str(omnimpc_model::PEPPER_URDF, "pepper", sim).expect("sim");
     let mut controller = Controller::new(config).expect("controller");
     let course = Course::standard();
     let mut per_cycle = Vec::with_capacity(1000);
@@ -45,6 +48,26 @@ fn step_allocates_nothing_over_a_course() {
         allocating.is_empty(),
         "cycles that allocated (cycle, count): {allocating:?}"
     );
+}
+
+/// The same with the traction rows on, on a μ 0.3 floor and on 5° and 8°
+/// slopes (on 8° the rows holding the robot are released every cycle).
+#[test]
+fn step_allocates_nothing_with_traction_rows() {
+    for slope_pitch_deg in [5.0, 8.0] {
+        let mut config = Config::default();
+        config.mpc.limits.traction_mu = 0.3;
+        let sim = SimSettings {
+            wheel_friction_mu: 0.3,
+            slope_pitch_deg,
+            ..SimSettings::default()
+        };
+        let allocating = allocating_cycles_on(config, sim);
+        assert!(
+            allocating.is_empty(),
+            "{slope_pitch_deg}°: cycles that allocated (cycle, count): {allocating:?}"
+        );
+    }
 }
 
 /// The same with the one- and three-mass models (the masses derived from
