@@ -78,30 +78,21 @@ fn cases(quick: bool) -> Vec<Case> {
     let slopes = grid(quick, vec![5.0], vec![0.0, 5.0, 6.5, 7.5, 8.0]);
     let mut v = Vec::new();
     for slope_deg in slopes {
-        for rows in [false, true] {
-            let id = format!("traction-{slope_deg}deg-{}", on_off(rows));
-            let strict = false;
-            v.push(Case::new(
-                id,
-                SlipCase::Traction {
-                    slope_deg,
-                    rows,
-                    strict,
-                },
-            ));
-        }
-        // where standing needs more than the cap: the rows without the release
+        // (rows, strict): off, on; where standing needs more than the cap,
+        // also the rows without the release
+        let mut variants = vec![(false, false), (true, false)];
         if slope_deg >= 8.0 {
-            let id = format!("traction-{slope_deg}deg-rows-strict");
-            let (rows, strict) = (true, true);
-            v.push(Case::new(
-                id,
-                SlipCase::Traction {
-                    slope_deg,
-                    rows,
-                    strict,
-                },
-            ));
+            variants.push((true, true));
+        }
+        for (rows, strict) in variants {
+            let suffix = if strict { "-strict" } else { "" };
+            let id = format!("traction-{slope_deg}deg-{}{suffix}", on_off(rows));
+            let case = SlipCase::Traction {
+                slope_deg,
+                rows,
+                strict,
+            };
+            v.push(Case::new(id, case));
         }
     }
     for noise in grid(quick, vec![false], vec![false, true]) {
