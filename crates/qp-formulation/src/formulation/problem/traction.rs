@@ -197,7 +197,8 @@ impl MpcProblem {
                 let f = -(c[0] * self.gravity_h[0] + c[1] * self.gravity_h[1]);
                 t.hold_traction[k][wheel] = f;
                 let share = b[0] * posture[0] + b[1] * posture[1] + t.barycentric[wheel][2];
-                released |= f.abs() > t.cap * share;
+                // (a CoP outside the triangle gives the wheel no load)
+                released |= f.abs() > t.cap * share.max(0.0);
             }
             t.hold_released[k] = t.keeps_hold && released;
         }
