@@ -528,7 +528,7 @@ fn summarise(_ctx: &Ctx, records: &[Record]) -> Result<Section, ExpError> {
         t.get("detect.table")?,
         &detections.iter().map(detect_row).collect::<Vec<_>>(),
     );
-    // the slope at which the need at the largest lean reaches `level`
+    // the slope at which `need` reaches `level`
     let crossing = |need: &dyn Fn(f64) -> f64, level: f64| {
         let (mut lo, mut hi) = (0.0, 30.0);
         for _ in 0..50 {
@@ -656,13 +656,15 @@ fn traction_checks(
     needed: &dyn Fn(f64) -> [f64; 2],
     at_rest: &dyn Fn(f64) -> f64,
 ) {
-    let find =
-        |slope: f64, rows: bool| runs.iter().find(|r| r.slope_deg == slope && r.rows == rows);
+    let find = |slope: f64, rows: bool, strict: bool| {
+        runs.iter()
+            .find(|r| r.slope_deg == slope && r.rows == rows && r.strict == strict)
+    };
     for with in runs.iter().filter(|r| r.rows && !r.strict) {
         let s = with.slope_deg;
         let [standing, accelerating] = needed(s);
-        let without = find(s, false);
-        let strict = runs.iter().find(|r| r.slope_deg == s && r.rows && r.strict);
+        let without = find(s, false, false);
+        let strict = find(s, true, true);
         let rest = at_rest(s);
         if rest <= cap {
             out.check(Check::new(
